@@ -11,9 +11,13 @@ PYTHON313 ?= $(shell for p in /root/.pyenv/versions/3.13.*/bin/python3.13 $$(com
 OUT    ?= out/demo
 JOBS   ?= auto
 
-.PHONY: demo test venv lock clean
+.PHONY: demo test venv sysdeps lock clean
 
 venv: $(STAMP)
+
+# System packages the tests use (Blender 3.4, OSMesa, Chromium, Xvfb): installed when root.
+sysdeps:
+	@scripts/system_deps.sh
 
 $(STAMP): requirements.lock
 	@test -n "$(PYTHON313)" || { echo "error: Python 3.13 not found; set PYTHON313=/path/to/python3.13" >&2; exit 1; }
@@ -24,7 +28,7 @@ $(STAMP): requirements.lock
 demo: $(STAMP)
 	$(PY) scripts/demo.py --out $(OUT)
 
-test: $(STAMP)
+test: $(STAMP) sysdeps
 	$(PY) -m pytest -n $(JOBS) tests
 
 # Re-resolve requirements.in into requirements.lock (needs the registry; uv comes from the venv).
