@@ -86,7 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "in float64 first; see --explain and docs/robustness.md)")
     r.add_argument("--plan", choices=("minimal", "full"), default="minimal",
                    help="minimal (default): model only what the scene needs (skip zero terms, cull lights "
-                        "that cannot change a pixel by half an 8-bit code value); full: every term of every light")
+                        "that cannot change a pixel by half an 8-bit code value, choose the precision); full: no plan, every "
+                        "term of every light (and float64 under --precision auto)")
     r.add_argument("--explain", action="store_true",
                    help="print the shading plan (terms, culled lights and the error they allow, precision) before rendering")
     r.add_argument("--resolution", type=_resolution, metavar="WxH",

@@ -33,9 +33,10 @@ def dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def normalize(v, fallback=None):
-    """Unit vectors (3, N); where the length is ~0, ``fallback`` (3, N) or (3, 1), else 0."""
-    n2 = dot(v, v)
+def normalize(v, fallback=None, n2=None):
+    """Unit vectors (3, N); where the length is ~0, ``fallback`` (3, N) or (3, 1), else 0.
+    ``n2``: dot(v, v) when the caller has it already."""
+    n2 = dot(v, v) if n2 is None else n2
     ok = n2 > TINY
     inv = 1.0 / np.sqrt(np.where(ok, n2, 1.0))
     out = v * inv
@@ -107,7 +108,7 @@ def prepare_light(light: Light, eye: np.ndarray, dtype, plan=None) -> PreparedLi
 def _point(lt: PreparedLight, P, N):
     Lv = lt.position - P
     d2 = dot(Lv, Lv)
-    L = normalize(Lv, fallback=N)  # light exactly at the point: take the normal
+    L = normalize(Lv, fallback=N, n2=d2)  # light exactly at the point: take the normal
     if not lt.attenuated:
         return L, None
     d = np.sqrt(d2)

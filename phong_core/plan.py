@@ -19,6 +19,9 @@ and the Blender node builder), so both model the same terms:
 - the precision: float32 when the visible geometry's camera-relative coordinates are small
   enough that float32 rounding stays far below the errors above (see ``choose_precision``).
 
+Without a plan (``full=True``, ``--plan full``) every term of every light is evaluated and
+the precision is float64.
+
 ``explain(plan)`` renders the plan as text (``python -m phong_core render --explain``).
 """
 
@@ -154,7 +157,9 @@ def choose_precision(scene: Scene, cam=None, visible=None, boxes=None) -> tuple[
 
 
 def make_plan(scene: Scene, cull_bound: float = LINEAR_BOUND, full: bool = False) -> ShadingPlan:
-    """The plan for ``scene``; ``full=True`` evaluates every term of every light (the baseline)."""
+    """The plan for ``scene``; ``full=True`` is the baseline without a plan: every term of every
+    light, no culling, and float64 (the precision a renderer must take when it does not look
+    at the scene's extent)."""
     cam, boxes, visible = _bounds(scene)
     used_mats = sorted({int(k) for i in visible
                         for k in np.flatnonzero(np.bincount(scene.meshes[i].material_index, minlength=1))})
@@ -200,7 +205,10 @@ def make_plan(scene: Scene, cull_bound: float = LINEAR_BOUND, full: bool = False
         plans = tuple(LightPlan(index=p.index, name=p.name, kind=p.kind, ambient=True, diffuse=True, specular=True,
                                 attenuation=p.kind != "directional", spot=p.kind == "spot", culled=False,
                                 bound=p.bound, reason=p.reason) for p in plans)
-    precision, why = choose_precision(scene, cam, visible, boxes)
+    if full:  # nothing decided from the scene: the safe precision
+        precision, why = "float64", "full plan: no precision choice, float64 everywhere"
+    else:
+        precision, why = choose_precision(scene, cam, visible, boxes)
     return ShadingPlan(
         lights=plans,
         emission=full or bool(np.any(ke)),

@@ -31,7 +31,7 @@ from .lighting import prepare_light
 from .plan import make_plan
 from .scene import PRECISIONS, SHADING_MODES, Scene, Shading
 from .shading import SHADING_MODES as MODE_FUNCS
-from .shading import FaceData, MaterialTable, ShadeContext, visible_faces
+from .shading import FaceData, MaterialTable, ShadeContext, take, visible_faces
 
 GUARD = 3.0  # guard band half-width in NDC units: raster coordinates stay within +-1 image
 BAND_SAMPLES = 1 << 22  # samples per band (bounds the depth buffer and shading arrays)
@@ -77,7 +77,21 @@ class RenderResult:
     seconds: float
     stats: dict = field(default_factory=dict)
     plan: object = None  # the plan.ShadingPlan used
-    surface: np.ndarray | None = None  # (H, W, 2) int64 (mesh index, polygon index) shown; -1 empty; None if spp > 1
+    face: np.ndarray | None = None  # (H, W) int64 visible face (flattened geometry) per pixel; -1 empty; None if spp > 1
+    face_surfaces: np.ndarray | None = None  # (F, 2) int64 mesh index and polygon index of each face
+
+    @property
+    def surface(self) -> np.ndarray | None:
+        """(H, W, 2) int64 (mesh index, polygon index) each pixel shows; -1 where empty; None
+        if spp > 1. Built on first use (the batch's visibility mask), not on every render."""
+        if self.face is None or self.face_surfaces is None:
+            return None
+        cached = self.__dict__.get("_surface")
+        if cached is None:
+            fs = self.face_surfaces
+            cached = np.where((self.face >= 0)[..., None], fs[np.maximum(self.face, 0)], -1)
+            self.__dict__["_surface"] = cached
+        return cached
 
     @property
     def rgb(self) -> np.ndarray:
@@ -130,7 +144,7 @@ class Renderer:
         vis = self._visibility(cam, shading, stats)
         ctx_common = self._context(scene, shading, cam, dtype, plan)
         out = np.empty((H, W, 4), dtype=np.float32)
-        face = np.full((H, W), -1, dtype=np.int64) if n == 1 else None  # visible face per pixel
+        face = np.empty((H, W), dtype=np.int64) if n == 1 else None  # visible face per pixel (bands fill it)
         nthreads = _threads(settings.threads)
         rows = max(1, BAND_SAMPLES // (W * n * n))
         if nthreads > 1 and H >= 16 * nthreads:
@@ -141,13 +155,12 @@ class Renderer:
         def band(b):
             r0, r1 = b
             ids = raster_mod.rasterize(vis["rt"], W * n, H * n, vis["far_key"], r0 * n, r1 * n)
-            if face is not None:
-                hit = ids >= 0
-                face[r0:r1][hit] = vis["src"][vis["rt"].index[ids[hit]]]
-            rgba, ncov = self._shade_band(scene, shading, cam, vis, ids, r0 * n, ctx_common)
             if n > 1:
-                rgba = rgba.reshape(r1 - r0, n, W, n, 4).mean(axis=(1, 3), dtype=np.float64)
-            out[r0:r1] = rgba
+                rgba = np.empty(((r1 - r0) * n, W * n, 4), dtype=np.float32)
+                ncov = self._shade_band(scene, shading, cam, vis, ids, r0 * n, ctx_common, rgba)
+                out[r0:r1] = rgba.reshape(r1 - r0, n, W, n, 4).mean(axis=(1, 3), dtype=np.float64)
+            else:  # shade straight into the output, and record each pixel's face
+                ncov = self._shade_band(scene, shading, cam, vis, ids, r0, ctx_common, out[r0:r1], face[r0:r1])
             done[0] += 1
             done[1] += ncov
             if settings.progress is not None:
@@ -161,11 +174,8 @@ class Renderer:
                 band(b)
         stats["samples_covered"] = done[1]
         stats["bands"] = len(bands)
-        surface = None
-        if face is not None:  # (mesh, polygon) of each pixel's face: what the pixel shows
-            fs = self._face_surfaces()
-            surface = np.where((face >= 0)[..., None], fs[np.maximum(face, 0)], -1)
-        return RenderResult(rgba=out, seconds=time.perf_counter() - t0, stats=stats, plan=plan, surface=surface)
+        return RenderResult(rgba=out, seconds=time.perf_counter() - t0, stats=stats, plan=plan, face=face,
+                            face_surfaces=self._face_surfaces() if face is not None else None)
 
     def _face_surfaces(self) -> np.ndarray:
         """(F, 2) int64: each face's mesh index and polygon index in that mesh (its
@@ -348,34 +358,42 @@ class Renderer:
             perspective=cam.perspective, forward=cam.forward.reshape(3, 1).astype(dtype),
         )
 
-    def _shade_band(self, scene, shading, cam, vis, ids, row0, ctx_common):
-        """Shade the samples of one band of rows; returns ((rows, W, 4) float32, covered count)."""
+    def _shade_band(self, scene, shading, cam, vis, ids, row0, ctx_common, out, face=None):
+        """Shade the samples of one band of rows into ``out`` ((rows, W, 4) float32) and, when
+        given, each covered sample's source face into ``face`` ((rows, W)); returns the
+        number of covered samples. Samples are addressed by their flat index in the band
+        (one flatnonzero, 1-D gathers and scatters: several times cheaper than 2-D ones)."""
         rows, W = ids.shape
-        dtype = ctx_common["dtype"]
-        out = np.empty((rows, W, 4), dtype=np.float32)
-        out[..., :3] = np.asarray(scene.background, dtype=np.float32)
-        out[..., 3] = 0.0
-        py, px = np.nonzero(ids >= 0)
-        rid_all = vis["rt"].index[ids[py, px]]
-        npix = py.size
+        flat_out = out.reshape(rows * W, 4)
+        flat_out[:, :3] = np.asarray(scene.background, dtype=np.float32)
+        flat_out[:, 3] = 0.0
+        flat_ids = ids.reshape(-1)
+        lin_all = np.flatnonzero(flat_ids >= 0)
+        rid_all = vis["rt"].index[flat_ids[lin_all]]
+        src_all = vis["src"][rid_all]
+        if face is not None:
+            flat_face = face.reshape(-1)
+            flat_face.fill(-1)
+            flat_face[lin_all] = src_all
+        npix = lin_all.size
         fd = ctx_common["faces"]
         mode = MODE_FUNCS[shading.mode]
         for s in range(0, npix, SHADE_CHUNK):
             e = min(npix, s + SHADE_CHUNK)
-            x, y = px[s:e] + 0.5, py[s:e] + (row0 + 0.5)
-            rid = rid_all[s:e]
-            src = vis["src"][rid]
+            lin, rid, src = lin_all[s:e], rid_all[s:e], src_all[s:e]
             if shading.mode == "flat" and scene.fog.mode == "off":
                 # one colour per face and no per-pixel distance: nothing to interpolate
                 ctx = ShadeContext(src=src, bary=None, ray_d=None, P=None, **ctx_common)
                 c = mode(ctx)
                 c = np.clip(c, 0.0, 1.0) if shading.clamp_vertex_colors else c  # as below
-                out[py[s:e], px[s:e], :3] = self._checked(c).T
+                self._write(flat_out, lin, c)
                 continue
-            o, d = cam.ray_arrays(x, y, dtype)
+            py, px = np.divmod(lin, W)
+            x, y = px + 0.5, py + (row0 + 0.5)
+            o, d = cam.ray_arrays(x, y, ctx_common["dtype"])
             if shading.interpolation == "screen":
-                bary = _screen_bary(vis, rid, x, y, dtype)
-                P = fd.v[0][:, src] * bary[0] + fd.v[1][:, src] * bary[1] + fd.v[2][:, src] * bary[2]
+                bary = _screen_bary(vis, rid, x, y, ctx_common["dtype"])
+                P = sum(take(fd.v[i], src) * bary[i] for i in range(3))
             else:
                 bary, P = _ray_barycentrics(o, d, fd, src) if o is not None else _eye_ray_barycentrics(d, fd, src)
             ctx = ShadeContext(src=src, bary=bary, ray_d=d, P=P, **ctx_common)
@@ -388,9 +406,16 @@ class Renderer:
                     z = np.sqrt(P[0] * P[0] + P[1] * P[1] + P[2] * P[2])
                 c = apply_fog(scene.fog, c, z)
             c = np.clip(c, 0.0, 1.0) if shading.clamp_vertex_colors else c  # GL: fixed-point pixel write
-            out[py[s:e], px[s:e], :3] = self._checked(c).T
-        out[py, px, 3] = 1.0
-        return out, npix
+            self._write(flat_out, lin, c)
+        flat_out[lin_all, 3] = 1.0
+        return npix
+
+    @classmethod
+    def _write(cls, flat_out, lin, c):
+        """Scatter colours (3, N) to the samples ``lin`` of a (S, 4) output, after the check."""
+        cls._checked(c)
+        for k in range(3):
+            flat_out[lin, k] = c[k]
 
     @staticmethod
     def _checked(c: np.ndarray) -> np.ndarray:
@@ -407,7 +432,7 @@ class Renderer:
 
 def _screen_bary(vis, rid, x, y, dtype):
     """Affine barycentrics of raster points in their raster triangle, mapped to the source face."""
-    xy = vis["xy"][:, rid]  # (3, N, 2) unsnapped raster coordinates
+    xy = np.take(vis["xy"], rid, axis=1)  # (3, N, 2) unsnapped raster coordinates
     x0, y0 = xy[0, :, 0], xy[0, :, 1]
     x1, y1 = xy[1, :, 0], xy[1, :, 1]
     x2, y2 = xy[2, :, 0], xy[2, :, 1]
@@ -451,9 +476,9 @@ def _ray_barycentrics(o, d, fd: FaceData, src):
     tests/test_stability_precision.py).
     """
     dtype = d.dtype
-    v0 = fd.v[0][:, src].astype(np.float64)
-    e1 = fd.v[1][:, src] - v0
-    e2 = fd.v[2][:, src] - v0
+    v0 = take(fd.v[0], src).astype(np.float64)
+    e1 = take(fd.v[1], src) - v0
+    e2 = take(fd.v[2], src) - v0
     d = d.astype(np.float64, copy=False)
     o = None if o is None else o.astype(np.float64, copy=False)
     pvec = _cross(d, e2)
@@ -492,12 +517,16 @@ def _eye_ray_barycentrics(d, fd: FaceData, src):
     dot3 = lambda a, b: a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
     s0, k1, k2 = dot3(v0, n), dot3(v0, g1), dot3(v0, g2)
     d = d.astype(np.float64, copy=False)
+    # one gather of the 12 per-face values per pixel (np.take along axis 1 is ~4x faster than a[:, idx])
+    per_face = np.take(np.concatenate([n, g1, g2, np.stack([s0, k1, k2])]), slot, axis=1)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        t = s0[slot] / dot3(d, n[:, slot])
-        b1 = t * dot3(d, g1[:, slot]) - k1[slot]
-        b2 = t * dot3(d, g2[:, slot]) - k2[slot]
+        t = per_face[9] / dot3(d, per_face[0:3])
+        b = np.empty((3, t.size))
+        b[1] = t * dot3(d, per_face[3:6]) - per_face[10]
+        b[2] = t * dot3(d, per_face[6:9]) - per_face[11]
+        np.subtract(1.0 - b[1], b[2], out=b[0])
         P = t * d
-    b = _clamp_bary(np.stack([1.0 - b1 - b2, b1, b2]))
+    b = _clamp_bary(b)
     bad = ~np.isfinite(P).all(axis=0)
     if bad.any():  # the ray runs along the face's plane: take the point the barycentrics give
         P[:, bad] = (v0[:, slot[bad]] + b[1, bad] * e1[:, slot[bad]] + b[2, bad] * e2[:, slot[bad]])

@@ -21,6 +21,12 @@ import numpy as np
 from .lighting import MaterialArrays, dot, illuminate, normalize
 
 
+def take(a: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Columns ``index`` of a channels-first (C, F) array: ``a[:, index]``, through np.take,
+    which is about 4x faster for the (3, N) gathers of the hot path (numpy 2.x, measured)."""
+    return np.take(a, index, axis=1)
+
+
 @dataclass
 class ShadeContext:
     """Everything a mode needs, in camera-relative world space and the working dtype."""
@@ -76,8 +82,8 @@ class MaterialTable:
         if index is None or self.shininess.shape[0] == 1:
             return MaterialArrays(self.ambient[:, :1], self.diffuse[:, :1], self.specular[:, :1],
                                   self.emission[:, :1], self.shininess[0])
-        return MaterialArrays(self.ambient[:, index], self.diffuse[:, index], self.specular[:, index],
-                              self.emission[:, index], self.shininess[index])
+        return MaterialArrays(take(self.ambient, index), take(self.diffuse, index), take(self.specular, index),
+                              take(self.emission, index), self.shininess[index])
 
 
 def _view_vectors(ctx: ShadeContext, P):
@@ -91,9 +97,9 @@ def _backfacing_faces(ctx: ShadeContext, faces: np.ndarray) -> np.ndarray:
     seen from one side. That plane is the polygon's (its centre and Newell normal, Blender's
     face domain) for the triangles of an n-gon, so every triangle of a polygon gets the same
     answer, even where a non-planar polygon's triangles tilt apart; a triangle's own otherwise."""
-    n = ctx.faces.flat_n[:, faces]
+    n = take(ctx.faces.flat_n, faces)
     if ctx.perspective:
-        return dot(n, ctx.faces.center[:, faces]) > 0
+        return dot(n, take(ctx.faces.center, faces)) > 0
     return dot(n, ctx.forward) > 0
 
 
@@ -126,9 +132,9 @@ def _mat_index(ctx: ShadeContext, faces):
 def shade_phong(ctx: ShadeContext) -> np.ndarray:
     f, b = ctx.src, ctx.bary
     fd = ctx.faces
-    P = ctx.P if ctx.P is not None else fd.v[0][:, f] * b[0] + fd.v[1][:, f] * b[1] + fd.v[2][:, f] * b[2]
-    ng = fd.ng[:, f]
-    N = normalize(fd.n[0][:, f] * b[0] + fd.n[1][:, f] * b[1] + fd.n[2][:, f] * b[2], fallback=ng)
+    P = ctx.P if ctx.P is not None else sum(take(fd.v[i], f) * b[i] for i in range(3))
+    ng = take(fd.ng, f)
+    N = normalize(take(fd.n[0], f) * b[0] + take(fd.n[1], f) * b[1] + take(fd.n[2], f) * b[2], fallback=ng)
     if ctx.two_sided:
         back = dot(ng, ctx.ray_d) > 0
         N = np.where(back, -N, N)
@@ -155,7 +161,7 @@ def shade_gouraud(ctx: ShadeContext) -> np.ndarray:
     nf = faces.size
     back = _backfacing_faces(ctx, faces) if ctx.two_sided else np.zeros(nf, dtype=bool)
     if fd.corner_id is not None:
-        key = fd.corner_id[:, faces] * 2 + back  # (3, nf)
+        key = take(fd.corner_id, faces) * 2 + back  # (3, nf)
         seen = np.zeros(2 * fd.n_corner_ids, dtype=bool)
         seen[key.ravel()] = True
         keys = np.flatnonzero(seen)
@@ -175,8 +181,8 @@ def shade_gouraud(ctx: ShadeContext) -> np.ndarray:
     N = np.empty((3, f.size), dtype=ctx.dtype)
     for i in range(3):
         sel = corner == i
-        P[:, sel] = fd.v[i][:, f[sel]]
-        N[:, sel] = fd.n[i][:, f[sel]]
+        P[:, sel] = take(fd.v[i], f[sel])
+        N[:, sel] = take(fd.n[i], f[sel])
     N = np.where(back[face_slot], -N, N)
     mi = _mat_index(ctx, f)
     lit = _light(ctx, P, N, mi)
@@ -184,7 +190,7 @@ def shade_gouraud(ctx: ShadeContext) -> np.ndarray:
     w0, w1, w2 = where[0][slot], where[1][slot], where[2][slot]
 
     def interp(c):
-        return c[:, w0] * b[0] + c[:, w1] * b[1] + c[:, w2] * b[2]
+        return take(c, w0) * b[0] + take(c, w1) * b[1] + take(c, w2) * b[2]
 
     if isinstance(lit, tuple):
         return _combine((interp(lit[0]), interp(lit[1])))
@@ -195,15 +201,15 @@ def shade_flat(ctx: ShadeContext) -> np.ndarray:
     fd = ctx.faces
     faces, slot = visible_faces(ctx.src, fd.ng.shape[1])
     if ctx.flat == "provoking":
-        P, N = fd.v[2][:, faces], fd.n[2][:, faces]
+        P, N = take(fd.v[2], faces), take(fd.n[2], faces)
     else:
-        P, N = fd.center[:, faces], fd.flat_n[:, faces]
+        P, N = take(fd.center, faces), take(fd.flat_n, faces)
     if ctx.two_sided:
         N = np.where(_backfacing_faces(ctx, faces), -N, N)
     lit = _light(ctx, P, N, _mat_index(ctx, faces))
     if isinstance(lit, tuple):
-        return _combine((lit[0][:, slot], lit[1][:, slot]))
-    return lit[:, slot]
+        return _combine((take(lit[0], slot), take(lit[1], slot)))
+    return take(lit, slot)
 
 
 SHADING_MODES: dict[str, Callable[[ShadeContext], np.ndarray]] = {

@@ -167,18 +167,26 @@ def target(args, blender: BlenderSide | None) -> dict:
 
 
 def plan_speedup(args) -> dict:
-    """16 point lights of which 12 cannot change a pixel: minimal plan against full, 1280x1280."""
+    """16 point lights of which 12 cannot change a pixel, 1280x1280: the render with the plan
+    against the render without one (every term of every light, float64), and in between the
+    render with every term at the plan's precision, so the two parts of the gain are apart."""
     sc = many_lights_scene(1280, 1280)
     r = Renderer(sc)
-    full_s, _, full = timed(r, args.runs, plan="full")
+    none_s, _, none = timed(r, args.runs, plan="full")  # no plan: precision 'auto' means float64 here
+    full32_s, _, _ = timed(r, args.runs, plan="full", precision="float32")
     min_s, _, minimal = timed(r, args.runs, plan="minimal")
-    err = error_stats(minimal.rgba, full.rgba, sc.color_space)
+    err = error_stats(minimal.rgba, none.rgba, sc.color_space)
     out = {"lights": len(sc.lights), "lights_evaluated": minimal.stats["lights_evaluated"],
-           "full_seconds": full_s, "minimal_seconds": min_s, "speedup": full_s / min_s,
+           "resolution": [sc.render.width, sc.render.height], "samples_covered": minimal.stats["samples_covered"],
+           "no_plan_precision": none.stats["precision"], "plan_precision": minimal.stats["precision"],
+           "no_plan_seconds": none_s, "every_term_float32_seconds": full32_s, "minimal_seconds": min_s,
+           "speedup": none_s / min_s, "speedup_terms_and_culling": full32_s / min_s,
            "max_delta_e2000": err["max"], "culled_error_bound": minimal.plan.culled_error,
-           "max_abs_linear": float(np.abs(minimal.rgba - full.rgba).max())}
-    print(f"  plan: {out['lights']} lights, {out['lights_evaluated']} evaluated: {full_s:.3f} s -> {min_s:.3f} s "
-          f"({out['speedup']:.2f}x), max ΔE2000 {err['max']:.2g}", flush=True)
+           "max_abs_linear": float(np.abs(minimal.rgba - none.rgba).max())}
+    print(f"  plan: {out['lights']} lights, {out['lights_evaluated']} evaluated: {none_s:.3f} s without a plan "
+          f"({out['no_plan_precision']}), {full32_s:.3f} s every term in float32, {min_s:.3f} s with the plan "
+          f"({out['speedup']:.2f}x; terms and culling alone {out['speedup_terms_and_culling']:.2f}x), "
+          f"max ΔE2000 {err['max']:.2g}", flush=True)
     return out
 
 
@@ -343,12 +351,18 @@ def markdown(doc: dict) -> str:
             lines.append(f"| {r['shading']} | {r['spp']} | {r['precision']} | {r['plan']} | {r['time']:.2f} | "
                          f"{r['ref']:.3g} | {r['cyc']:.3g} | {'*' if i in front else ''} |")
     pl = doc.get("plan")
-    if pl:
-        lines += ["", f"**Modelling only what a scene needs**: {pl['lights']} point lights of which "
-                  f"{pl['lights'] - pl['lights_evaluated']} cannot change a pixel (1280x1280): {pl['full_seconds']:.3f} s "
-                  f"with every term, {pl['minimal_seconds']:.3f} s with the plan ({pl['speedup']:.2f}x); max ΔE2000 "
-                  f"between the two {pl['max_delta_e2000']:.2g}, max linear difference {pl['max_abs_linear']:.2g} "
-                  f"(the plan's bound: {pl['culled_error_bound']:.2g})."]
+    if pl and "no_plan_seconds" in pl:
+        w, h = pl["resolution"]
+        lines += ["", f"**Modelling only what a scene needs** (`many_lights_scene`, {w}x{h}, "
+                  f"{pl['samples_covered']:,} covered pixels): {pl['lights']} point lights of which "
+                  f"{pl['lights'] - pl['lights_evaluated']} cannot change a pixel. Without a plan (every term of "
+                  f"every light, {pl['no_plan_precision']}) {pl['no_plan_seconds']:.3f} s; with the plan "
+                  f"({pl['lights_evaluated']} lights, zero terms skipped, {pl['plan_precision']}) "
+                  f"{pl['minimal_seconds']:.3f} s: **{pl['speedup']:.2f}x**. Of that, skipping terms and culling "
+                  f"lights give {pl['speedup_terms_and_culling']:.2f}x ({pl['every_term_float32_seconds']:.3f} s with "
+                  f"every term in float32) and the precision choice the rest. Max ΔE2000 against the render "
+                  f"without a plan {pl['max_delta_e2000']:.2g}, max linear difference {pl['max_abs_linear']:.2g} "
+                  f"(the plan's bound for the culled lights: {pl['culled_error_bound']:.2g})."]
     sc = doc.get("scaling")
     if sc:
         lines += ["", f"**Scaling** (core Phong, benchmark spheres): time ~ pixels^{sc['pixels_exponent']:.2f} "

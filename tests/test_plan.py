@@ -59,7 +59,7 @@ def test_spot_pointing_away_is_culled():
     sc = scene([quad(half=2.0)], [MAT], [away], down_camera(5.0), 16, 16)
     plan = make_plan(sc)
     assert plan.lights[0].culled and plan.lights[0].bound == 0.0 and "cone" in plan.lights[0].reason
-    assert np.abs(render(sc, plan="full").rgba - render(sc).rgba).max() == 0.0
+    assert np.abs(render(sc, plan="full", precision="float32").rgba - render(sc).rgba).max() == 0.0
 
 
 def test_precision_choice():
@@ -70,3 +70,14 @@ def test_precision_choice():
     sc_dir = scene([quad(half=5000.0)], [MAT], [Light(type="directional", direction=(0, 0, -1))],
                    down_camera(10.0), 16, 16)
     assert make_plan(sc_dir).precision == "float32"
+
+
+def test_full_plan_is_no_plan_and_float64():
+    """--plan full is the baseline without a plan: every light and term, float64 under 'auto'."""
+    sc = sixteen_lights()
+    full = make_plan(sc, full=True)
+    assert full.precision == "float64" and make_plan(sc).precision == "float32"
+    assert all(l.active and l.ambient and l.diffuse and l.specular and l.attenuation for l in full.lights)
+    res = render(sc, plan="full")
+    assert res.stats["precision"] == "float64" and res.stats["lights_evaluated"] == 16
+    assert "no precision choice" in explain(full, sc)
