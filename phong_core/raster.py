@@ -12,7 +12,12 @@ The hot loop evaluates edge functions on small tiles of candidate pixels with br
 (no Python loop per triangle): each triangle's pixel bounding box picks a tile shape
 (kx, ky) from ``LEVELS``; boxes larger than 16 pixels are cut into 16 x 16 tiles. Inside a
 tile the arithmetic is float64 on integer values; it is exact wherever the result is small
-enough to matter for the sign (|E| < 2^53), and sign-correct elsewhere.
+enough to matter for the sign (|E| < 2^53), and sign-correct elsewhere. Large tiles are
+first classified in 4 x 4 cells with exact int64 bounds of E (a cell outside an edge is
+dropped, one inside all three needs no per-pixel test; ``fragments`` explains why this
+agrees exactly with the per-pixel float64 test), and the float64 values of the remaining
+pixels are computed with the same operations as for the whole tile, so the cells change
+the speed, not a single bit of E or of the depth key.
 
 Depth: each raster vertex carries a key that is affine in raster space (-1/w for perspective,
 view depth for orthographic); smaller is nearer. Ties in depth go to the higher triangle
@@ -27,7 +32,8 @@ import numpy as np
 
 LEVELS = np.array([1, 2, 3, 4, 6, 8, 12, 16])
 TILE = 16
-CHUNK = 1 << 21  # candidate pixels evaluated per vectorized step (bounds memory)
+CHUNK = 1 << 16  # candidate pixels per vectorized step: bounds memory, temporaries stay in cache
+SUB = 4  # side of the cells that tiles are classified in (trivial accept / reject)
 COORD_BITS = 27  # |fixed-point coordinate| < 2^27 keeps A*x + B*y + C below 2^57
 
 
@@ -113,9 +119,8 @@ def setup(X: np.ndarray, Y: np.ndarray, key: np.ndarray, index: np.ndarray, widt
                            front=front, bits=bits)
 
 
-def _level(n: np.ndarray) -> np.ndarray:
-    """Index into LEVELS of the smallest level >= n (n <= TILE)."""
-    return np.searchsorted(LEVELS, n)
+_LEVEL_OF = np.searchsorted(LEVELS, np.arange(TILE + 1))  # box side n -> smallest level >= n
+_CLASS_OF = (_LEVEL_OF[:, None] * len(LEVELS) + _LEVEL_OF).astype(np.uint8).ravel()  # [w * 17 + h]
 
 
 def tiles(tri: RasterTriangles, row0: int, row1: int):
@@ -127,95 +132,204 @@ def tiles(tri: RasterTriangles, row0: int, row1: int):
     b = tri.bbox
     y0 = np.maximum(b[2], row0)
     y1 = np.minimum(b[3], row1 - 1)
-    live = (b[0] <= b[1]) & (y0 <= y1)
-    t = np.flatnonzero(live)
-    x0, y0, y1 = b[0, t], y0[t], y1[t]
-    w = b[1, t] - x0 + 1
-    h = y1 - y0 + 1
+    t = np.flatnonzero((b[0] <= b[1]) & (y0 <= y1))
+    x0, y0 = b[0].take(t), y0.take(t)
+    w = b[1].take(t) - x0 + 1
+    h = y1.take(t) - y0 + 1
     small = (w <= TILE) & (h <= TILE)
-    ts, ox, oy = t[small], x0[small], y0[small]
-    cls = _level(w[small]) * len(LEVELS) + _level(h[small])
-    big = ~small
-    if big.any():
-        tb, bx0, by0 = t[big], x0[big], y0[big]
-        ntx = (w[big] + TILE - 1) // TILE
-        nty = (h[big] + TILE - 1) // TILE
+    s = np.flatnonzero(small)
+    cls = _CLASS_OF.take(w.take(s) * (TILE + 1) + h.take(s))
+    count = np.bincount(cls, minlength=len(LEVELS) ** 2)
+    s = s.take(np.argsort(cls, kind="stable"))  # small boxes grouped by class (radix sort)
+    ts, ox, oy = t.take(s), x0.take(s), y0.take(s)
+    big = np.flatnonzero(~small)
+    if big.size:  # TILE x TILE tiles, appended to the last class
+        tb, bx0, by0 = t.take(big), x0.take(big), y0.take(big)
+        ntx = (w.take(big) + TILE - 1) // TILE
+        nty = (h.take(big) + TILE - 1) // TILE
         n = ntx * nty
         rep = np.repeat(np.arange(tb.size), n)
         local = np.arange(rep.size) - np.repeat(np.cumsum(n) - n, n)
-        ty, tx = np.divmod(local, ntx[rep])
-        ts = np.concatenate([ts, tb[rep]])
-        ox = np.concatenate([ox, bx0[rep] + tx * TILE])
-        oy = np.concatenate([oy, by0[rep] + ty * TILE])
-        top = len(LEVELS) - 1
-        cls = np.concatenate([cls, np.full(rep.size, top * len(LEVELS) + top)])
-    order = np.argsort(cls, kind="stable")
-    cls, ts, ox, oy = cls[order], ts[order], ox[order], oy[order]
-    bounds = np.flatnonzero(np.diff(cls)) + 1
-    for lo, hi in zip(np.r_[0, bounds], np.r_[bounds, cls.size]):
-        if lo == hi:
-            continue
-        c = int(cls[lo])
+        ty, tx = np.divmod(local, ntx.take(rep))
+        ts = np.concatenate([ts, tb.take(rep)])
+        ox = np.concatenate([ox, bx0.take(rep) + tx * TILE])
+        oy = np.concatenate([oy, by0.take(rep) + ty * TILE])
+        count[-1] += rep.size
+    hi = 0
+    for c in np.flatnonzero(count):
+        lo, hi = hi, hi + int(count[c])
         kx, ky = int(LEVELS[c // len(LEVELS)]), int(LEVELS[c % len(LEVELS)])
-        step = max(1, CHUNK // (kx * ky))
+        cw, ch = _cell_shape(kx, ky)
+        cells = (kx // cw) * (ky // ch)
+        # CHUNK candidate pixels per step, or CHUNK cells where tiles are classified in cells
+        # (fragments() then cuts the surviving cells into steps of CHUNK pixels).
+        step = max(1, CHUNK // (cells if cells > 1 else kx * ky))
         for s in range(lo, hi, step):
             e = min(hi, s + step)
             yield kx, ky, ts[s:e], ox[s:e], oy[s:e]
 
 
-_TEMPLATE_CACHE: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+_TEMPLATE_CACHE: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
-def _template(kx: int, ky: int):
-    tpl = _TEMPLATE_CACHE.get((kx, ky))
+def _template(w: int, h: int, stride: int):
+    """Offsets inside a w x h cell: x (w, 1), y (h, 1) and buffer offsets (h, w, 1)."""
+    tpl = _TEMPLATE_CACHE.get((w, h, stride))
     if tpl is None:
-        dy, dx = np.divmod(np.arange(kx * ky), kx)
-        tpl = (dx.astype(np.int64), dy.astype(np.int64))
-        _TEMPLATE_CACHE[(kx, ky)] = tpl
+        dx, dy = np.arange(w, dtype=np.int64), np.arange(h, dtype=np.int64)
+        tpl = (dx[:, None], dy[:, None], (dy[:, None] * stride + dx)[:, :, None])
+        _TEMPLATE_CACHE[(w, h, stride)] = tpl
     return tpl
 
 
-def fragments(tri: RasterTriangles, kx: int, ky: int, t: np.ndarray, ox: np.ndarray, oy: np.ndarray):
-    """Covered pixel centres of one tile group: (t_frag, px, py, E (3, n) float64)."""
+def _cell_shape(kx: int, ky: int) -> tuple[int, int]:
+    """Cells (classified as a whole) that a kx x ky tile is cut into: SUB x SUB where it divides."""
+    return (SUB if kx % SUB == 0 else kx), (SUB if ky % SUB == 0 else ky)
+
+
+def fragments(tri: RasterTriangles, kx: int, ky: int, t: np.ndarray, ox: np.ndarray, oy: np.ndarray,
+              stride: int, row0: int = 0, far_key: float | None = np.inf):
+    """Covered pixel centres of one tile group: yields blocks (pix, tf, key).
+
+    ``pix = (py - row0) * stride + px`` is the buffer index of each fragment, ``tf`` its
+    triangle (into ``tri``) and ``key`` its depth key; fragments with key > far_key are left
+    out (``far_key=None``: no depth, key is None). The order within and across blocks is
+    unspecified; every covered (triangle, pixel centre) pair appears exactly once.
+
+    Tile sides that are multiples of SUB are cut into SUB-pixel cells (``_cell_shape``).
+    When that makes more than one cell, each cell is classified from the exact int64
+    extremes of the three edge functions over its pixel centres (found at the cell's corner
+    pixels): outside one edge -> dropped; inside all three -> all its pixels are fragments,
+    no per-pixel test; otherwise each pixel is tested. Other tiles are tested pixel by pixel.
+
+    Why the classification agrees exactly with the per-pixel float64 test ``E > 0``
+    (E = (e0 + A*one*dx) + B*one*dy, e0 = float(I0) + bias, I0 the exact integer E at the
+    tile's first pixel centre): |A|, |B| < 2^28 and one <= 2^16, so the steps A*one*dx and
+    B*one*dy (dx, dy < 16) are exact integers below 2^48. If |I0| < 2^51 every intermediate
+    is a multiple of 1/2 below 2^52, so the float E equals I0 + steps + bias exactly. If
+    |I0| >= 2^51 the true value exceeds 2^50 in magnitude while the four roundings (each at
+    most half an ulp of a number below 2^58, i.e. <= 32) cannot reach it, so the sign is
+    right. Hence ``E > 0`` <=> the exact integer E_int >= thr (thr = 0 where the bias
+    makes a centre on the edge inside, else 1), and the extremes of E_int over a cell decide
+    all of its pixels.
+    """
     one = 1 << tri.bits
     half = one >> 1
-    dx, dy = _template(kx, ky)
-    pxc = (2 * ox + 1) * half  # fixed-point centre of the tile's first pixel
-    pyc = (2 * oy + 1) * half
-    inside = None
+    # Per tile and edge (3, n): exact E at the tile's first pixel centre, the same as float64
+    # with the tie bias, and the exact steps per pixel. take() is much faster than A[:, t].
+    A, B = tri.A.take(t, axis=1), tri.B.take(t, axis=1)
+    I0 = A * ((2 * ox + 1) * half) + B * ((2 * oy + 1) * half) + tri.C.take(t, axis=1)
+    bias = tri.bias.take(t, axis=1)
+    e0 = I0.astype(np.float64) + bias
+    A1, B1 = A * one, B * one
+    base = (oy - row0) * stride + ox
+    cw, ch = _cell_shape(kx, ky)
+    mx, my = kx // cw, ky // ch
+    if mx * my == 1:
+        yield _cells(tri, True, cw, ch, t, e0, A1, B1, 0, 0, base, stride, far_key)
+        return
+    # slack = E_int - thr at each cell's first pixel (my, mx, n); the cell is outside edge e
+    # when even its largest slack is negative, inside when its smallest one is >= 0.
+    cx = (np.arange(mx, dtype=np.int64) * cw)[:, None]
+    cy = (np.arange(my, dtype=np.int64) * ch)[:, None, None]
+    slack0 = I0 - (bias == 0)
+    rise = np.maximum(A1, 0) * (cw - 1) + np.maximum(B1, 0) * (ch - 1)  # max - first, (3, n)
+    fall = np.minimum(A1, 0) * (cw - 1) + np.minimum(B1, 0) * (ch - 1)  # min - first (<= 0)
+    reject = accept = None
+    for e in range(3):
+        s = (slack0[e] + A1[e] * cx) + B1[e] * cy
+        r, a = s < -rise[e], s >= -fall[e]
+        reject = r if reject is None else reject | r
+        accept = a if accept is None else accept & a
+    n = t.size
+    step = max(1, CHUNK // (cw * ch))
+    for test, cells in ((False, np.flatnonzero(accept)), (True, np.flatnonzero(~(reject | accept)))):
+        for s in range(0, cells.size, step):
+            sel = cells[s:s + step]
+            q = sel // n  # cell q = iy * mx + ix of tile j
+            j = sel - q * n
+            iy = q // mx
+            offx, offy = (q - iy * mx) * cw, iy * ch
+            yield _cells(tri, test, cw, ch, t.take(j), e0.take(j, axis=1), A1.take(j, axis=1),
+                         B1.take(j, axis=1), offx, offy, base.take(j) + offy * stride + offx, stride,
+                         far_key)
+
+
+def _cells(tri, test, cw, ch, tj, e0, A1, B1, offx, offy, base, stride, far_key):
+    """Fragments (pix, tf, key) of m cells of cw x ch pixels at offset (offx, offy) in their
+    tile; e0, A1, B1 (3, m) are the tile's edge data, ``base`` the cells' first pixel index.
+
+    The float64 edge values use exactly the operations of the per-tile formula
+    E = (e0 + A*one*dx) + B*one*dy (dx, dy from the tile's first pixel; both products are
+    exact), so E and the depth key do not depend on how the tile is cut. The layout
+    (ch, cw, m) keeps the long axis innermost, and e0 + A*one*dx depends on x only.
+    """
+    dx, dy, off = _template(cw, ch, stride)
     E = []
     for e in range(3):
-        A, B = tri.A[e, t], tri.B[e, t]
-        e0 = (A * pxc + B * pyc + tri.C[e, t]).astype(np.float64)
-        e0 += tri.bias[e, t]  # ties: E == 0 counts as inside
-        ee = e0[:, None] + (A * one).astype(np.float64)[:, None] * dx + (B * one).astype(np.float64)[:, None] * dy
-        E.append(ee)
-        inside = ee > 0 if inside is None else inside & (ee > 0)
-    sel = np.flatnonzero(inside)
-    k = kx * ky
-    tile, local = np.divmod(sel, k)
-    Es = np.stack([E[0].ravel()[sel], E[1].ravel()[sel], E[2].ravel()[sel]])
-    return t[tile], ox[tile] + dx[local], oy[tile] + dy[local], Es
+        R = e0[e] + A1[e].astype(np.float64) * (offx + dx)  # (cw, m)
+        E.append(R[None] + (B1[e].astype(np.float64) * (offy + dy))[:, None])  # (ch, cw, m)
+    if test:
+        mask = E[0] > 0
+        mask &= E[1] > 0
+        mask &= E[2] > 0
+        sel = np.flatnonzero(mask)
+        m = tj.size
+        q = sel // m  # pixel q = y * cw + x of cell c
+        c = sel - q * m
+        pix = base.take(c) + off.ravel().take(q)
+        tf = tj.take(c)
+        if far_key is None:
+            return pix, tf, None
+        E = [x.ravel().take(sel) for x in E]
+        k = tri.key.take(tj, axis=1).take(c, axis=1)
+        area2 = tri.area2.take(tj).take(c)
+    else:
+        pix = (base + off).ravel()
+        tf = np.broadcast_to(tj, (ch, cw, tj.size)).ravel()
+        if far_key is None:
+            return pix, tf, None
+        k = tri.key.take(tj, axis=1)
+        area2 = tri.area2.take(tj)
+    key = E[0] * k[0]  # the reference key: ((E0 k0 + E1 k1) + E2 k2) / area2
+    key += E[1] * k[1]
+    key += E[2] * k[2]
+    key /= area2
+    key = key.ravel()
+    ok = key <= far_key  # also drops NaN
+    if not ok.all():
+        sel = np.flatnonzero(ok)
+        pix, tf, key = pix.take(sel), tf.take(sel), key.take(sel)
+    return pix, tf, key
 
 
 class DepthBuffer:
-    """Nearest-key z-buffer for rows [row0, row1) with a TILE-pixel margin right and below."""
+    """Nearest-key z-buffer for rows [row0, row1) with a TILE-pixel margin right and below.
+
+    Per pixel it keeps the smallest key and, among the fragments with exactly that key, the
+    highest id, whatever the order and grouping of the inserts. An untouched pixel holds key
+    NaN: ``fmin`` ignores it and ``new < NaN`` is false, so a first fragment needs no reset."""
 
     def __init__(self, width: int, row0: int, row1: int):
         self.width, self.row0, self.row1 = width, row0, row1
         self.stride = width + TILE
         n = (row1 - row0 + TILE) * self.stride
-        self.key = np.full(n, np.inf)
+        self.key = np.full(n, np.nan)
         self.id = np.full(n, -1, dtype=np.int64)
 
-    def insert(self, px, py, key, ids):
-        pix = (py - self.row0) * self.stride + px
-        old = self.key[pix]
-        np.minimum.at(self.key, pix, key)
-        new = self.key[pix]
-        self.id[pix[new < old]] = -1  # a nearer fragment arrived: forget the previous winner
+    def insert(self, pix, key, ids):
+        """Fragments at buffer indices ``pix`` ((py - row0) * stride + px); keys not NaN."""
+        old = self.key.take(pix)
+        np.fmin.at(self.key, pix, key)
+        new = self.key.take(pix)
+        drop = np.flatnonzero(new < old)  # a nearer fragment arrived: forget the previous winner
+        if drop.size:
+            self.id[pix.take(drop)] = -1
         win = key == new
-        np.maximum.at(self.id, pix[win], ids[win])
+        if not win.all():
+            sel = np.flatnonzero(win)
+            pix, ids = pix.take(sel), ids.take(sel)
+        np.maximum.at(self.id, pix, ids)
 
     def ids(self) -> np.ndarray:
         """(rows, width) winning triangle ids, -1 where nothing was drawn."""
@@ -228,12 +342,8 @@ def rasterize(tri: RasterTriangles, width: int, height: int, far_key: float = np
     row1 = height if row1 is None else row1
     zb = DepthBuffer(width, row0, row1)
     for kx, ky, t, ox, oy in tiles(tri, row0, row1):
-        tf, px, py, E = fragments(tri, kx, ky, t, ox, oy)
-        key = (E[0] * tri.key[0, tf] + E[1] * tri.key[1, tf] + E[2] * tri.key[2, tf]) / tri.area2[tf]
-        ok = key <= far_key
-        if not ok.all():
-            tf, px, py, key = tf[ok], px[ok], py[ok], key[ok]
-        zb.insert(px, py, key, tf)
+        for pix, tf, key in fragments(tri, kx, ky, t, ox, oy, zb.stride, row0, far_key):
+            zb.insert(pix, key, tf)
         if progress is not None:
             progress(t.size)
     return zb.ids()
@@ -241,8 +351,9 @@ def rasterize(tri: RasterTriangles, width: int, height: int, far_key: float = np
 
 def coverage_count(tri: RasterTriangles, width: int, height: int) -> np.ndarray:
     """How many triangles cover each pixel centre, ignoring depth (fill-rule tests)."""
-    count = np.zeros(((height + TILE) * (width + TILE)), dtype=np.int64)
+    stride = width + TILE
+    count = np.zeros((height + TILE) * stride, dtype=np.int64)
     for kx, ky, t, ox, oy in tiles(tri, 0, height):
-        _, px, py, _ = fragments(tri, kx, ky, t, ox, oy)
-        np.add.at(count, py * (width + TILE) + px, 1)
-    return count.reshape(height + TILE, width + TILE)[:height, :width]
+        for pix, _, _ in fragments(tri, kx, ky, t, ox, oy, stride, 0, None):
+            np.add.at(count, pix, 1)
+    return count.reshape(height + TILE, stride)[:height, :width]
