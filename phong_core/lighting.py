@@ -148,12 +148,27 @@ class MaterialArrays:
     shininess: np.ndarray
 
 
+def int_power(x, n: int):
+    """x ** n for an integer n >= 0 by repeated squaring (0 ** 0 = 1, as np.power): at most
+    2 log2(n) multiplications; within about n/2 ulps of x^n (each squaring doubles the
+    relative error), the order pow inherits from the rounding of x itself."""
+    result = None
+    while n:
+        if n & 1:
+            result = x if result is None else result * x
+        n >>= 1
+        if n:
+            x = x * x
+    return np.ones_like(x) if result is None else result
+
+
 def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_model="phong",
-               attenuation_cutoff=0.0, split=False, emission=True, ambient=True):
+               attenuation_cutoff=0.0, split=False, emission=True, ambient=True, int_exponent=None):
     """Evaluate the equation at points P (3, N) with unit normals N and unit view vectors V.
 
     ``emission`` / ``ambient`` (global) and each light's ``use_*`` flags say which terms to
-    evaluate (the shading plan); skipped terms are zero by construction. Returns the colour
+    evaluate (the shading plan); skipped terms are zero by construction. ``int_exponent``:
+    the materials' common integer shininess (the plan's), evaluated by repeated squaring. Returns the colour
     (3, N); with ``split=True`` returns (primary, secondary) where the secondary colour is the
     specular sum (GL_SEPARATE_SPECULAR_COLOR).
     """
@@ -172,7 +187,7 @@ def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_mo
             continue
         L, factor = LIGHT_KINDS[lt.kind](lt, P, N)
         if factor is not None and attenuation_cutoff > 0.0:
-            factor = np.where(factor < attenuation_cutoff, 0.0, factor).astype(dtype)
+            factor = np.where(factor < attenuation_cutoff, 0.0, factor).astype(dtype, copy=False)
         ndl = dot(N, L)
         term = None
         if lt.use_diffuse:
@@ -190,7 +205,8 @@ def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_mo
             else:
                 base = dot(N, normalize(L + V, fallback=N))
             base = np.clip(base, 0.0, 1.0)
-            s = np.where(lit, np.power(base, n_exp), 0.0).astype(dtype)
+            powered = np.power(base, n_exp) if int_exponent is None else int_power(base, int_exponent)
+            s = np.where(lit, powered, 0.0).astype(dtype, copy=False)
             if factor is not None:
                 s *= factor
             secondary += (lt.specular * mat.specular) * s

@@ -16,6 +16,11 @@ and the Blender node builder), so both model the same terms:
   specular factor <= 1), with att_max from the nearest point of the visible meshes' bounding
   boxes and spot_max = 0 when every box lies outside the cone. Culled bounds are summed, so
   the total error allowed stays below the bound;
+- the specular power: when every visible material has the same integer shininess n
+  (0 <= n <= 1024, the course's exponents), x^n is evaluated by repeated squaring (at most
+  2 log2(n) multiplications) instead of a general pow. Each squaring doubles the relative
+  error, so the result is within about n/2 ulps of x^n: the same order as what pow inherits
+  from the rounding of its base (a relative error e in x is n e in x^n);
 - the precision: float32 when the visible geometry's camera-relative coordinates are small
   enough that float32 rounding stays far below the errors above (see ``choose_precision``).
 
@@ -37,6 +42,7 @@ from .scene import Material, Scene
 SRGB_MAX_SLOPE = 12.92
 HALF_CODE_VALUE = 0.5 / 255.0
 LINEAR_BOUND = HALF_CODE_VALUE / SRGB_MAX_SLOPE  # 1.52e-4
+MAX_INT_EXPONENT = 1024  # integer shininess up to this is evaluated by repeated squaring
 
 
 @dataclass(frozen=True)
@@ -70,6 +76,7 @@ class ShadingPlan:
     culled_error: float  # sum of the culled lights' bounds: the largest error culling allows
     visible_meshes: tuple[int, ...] = field(default_factory=tuple)
     full: bool = False
+    integer_exponent: int | None = None  # every visible material's shininess, when one integer <= MAX_INT_EXPONENT
 
     def light_plan(self, index: int) -> LightPlan:
         return self.lights[index]
@@ -209,7 +216,14 @@ def make_plan(scene: Scene, cull_bound: float = LINEAR_BOUND, full: bool = False
         precision, why = "float64", "full plan: no precision choice, float64 everywhere"
     else:
         precision, why = choose_precision(scene, cam, visible, boxes)
+    shininess = {float(m.shininess) for m in mats}
+    n_int = None
+    if not full and len(shininess) == 1:
+        n = shininess.pop()
+        if n.is_integer() and 0 <= n <= MAX_INT_EXPONENT:
+            n_int = int(n)
     return ShadingPlan(
+        integer_exponent=n_int,
         lights=plans,
         emission=full or bool(np.any(ke)),
         global_ambient=full or bool(np.any(ka * np.asarray(scene.ambient, float))),
@@ -230,6 +244,13 @@ def explain(plan: ShadingPlan, scene: Scene) -> str:
     lines.append(f"  global ambient term: {'yes' if plan.global_ambient else 'no (Ia * Ka is zero)'}")
     lines.append(f"  fog: {scene.fog.mode if plan.fog else 'off'}")
     lines.append(f"  precision: {plan.precision} ({plan.precision_reason})")
+    if plan.integer_exponent is not None:
+        n = plan.integer_exponent
+        lines.append(f"  specular power: x^{n} by repeated squaring ({max(0, n.bit_length() - 1 + bin(n).count('1') - 1)} "
+                     f"multiplications; every visible material has shininess {n})")
+    else:
+        lines.append("  specular power: general pow" + ("" if plan.full else
+                     " (the visible materials' shininess is not one integer <= 1024)"))
     lines.append(f"  light culling bound: {plan.cull_bound:.3g} linear (half an 8-bit sRGB code value / 12.92); "
                  f"culled lights may change a pixel by at most {plan.culled_error:.3g}")
     for l in plan.lights:

@@ -35,7 +35,7 @@ from .shading import FaceData, MaterialTable, ShadeContext, take, visible_faces
 
 GUARD = 3.0  # guard band half-width in NDC units: raster coordinates stay within +-1 image
 BAND_SAMPLES = 1 << 22  # samples per band (bounds the depth buffer and shading arrays)
-SHADE_CHUNK = 1 << 20  # samples shaded per vectorized step
+SHADE_CHUNK = 1 << 17  # samples shaded per vectorized step (small enough for the temporaries to stay in cache)
 _F32_MAX = float(np.finfo(np.float32).max)
 
 
@@ -350,7 +350,7 @@ class Renderer:
         return dict(
             dtype=dtype, faces=fd,
             lights=[prepare_light(scene.lights[p.index], cam.eye, dtype, p) for p in plan.active_lights],
-            emission=plan.emission, ambient=plan.global_ambient,
+            emission=plan.emission, ambient=plan.global_ambient, int_exponent=plan.integer_exponent,
             global_ambient=np.asarray(scene.ambient, dtype=dtype).reshape(3, 1),
             materials=self._materials(dtype), specular=shading.specular, viewer=shading.viewer,
             two_sided=shading.two_sided, flat=shading.flat, clamp=shading.clamp_vertex_colors,
@@ -365,8 +365,8 @@ class Renderer:
         (one flatnonzero, 1-D gathers and scatters: several times cheaper than 2-D ones)."""
         rows, W = ids.shape
         flat_out = out.reshape(rows * W, 4)
-        flat_out[:, :3] = np.asarray(scene.background, dtype=np.float32)
-        flat_out[:, 3] = 0.0
+        for k, v in enumerate((*scene.background, 0.0)):  # per channel: 2x faster than a (4,) row broadcast
+            flat_out[:, k] = v
         flat_ids = ids.reshape(-1)
         lin_all = np.flatnonzero(flat_ids >= 0)
         rid_all = vis["rt"].index[flat_ids[lin_all]]
@@ -516,6 +516,7 @@ def _eye_ray_barycentrics(d, fd: FaceData, src):
         g2 = np.stack(_cross(n, e1)) * inv
     dot3 = lambda a, b: a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
     s0, k1, k2 = dot3(v0, n), dot3(v0, g1), dot3(v0, g2)
+    d_work = d
     d = d.astype(np.float64, copy=False)
     # one gather of the 12 per-face values per pixel (np.take along axis 1 is ~4x faster than a[:, idx])
     per_face = np.take(np.concatenate([n, g1, g2, np.stack([s0, k1, k2])]), slot, axis=1)
@@ -525,12 +526,13 @@ def _eye_ray_barycentrics(d, fd: FaceData, src):
         b[1] = t * dot3(d, per_face[3:6]) - per_face[10]
         b[2] = t * dot3(d, per_face[6:9]) - per_face[11]
         np.subtract(1.0 - b[1], b[2], out=b[0])
-        P = t * d
+        # the hit point in the working dtype: t rounded once, then one product per coordinate
+        P = t.astype(dtype, copy=False) * d_work
     b = _clamp_bary(b)
-    bad = ~np.isfinite(P).all(axis=0)
+    bad = ~np.isfinite(P[0] + P[1] + P[2])  # any inf or NaN coordinate makes the sum non-finite
     if bad.any():  # the ray runs along the face's plane: take the point the barycentrics give
         P[:, bad] = (v0[:, slot[bad]] + b[1, bad] * e1[:, slot[bad]] + b[2, bad] * e2[:, slot[bad]])
-    return b.astype(dtype, copy=False), P.astype(dtype, copy=False)
+    return b.astype(dtype, copy=False), P
 
 
 def render(scene: Scene, settings: RenderSettings | None = None, **overrides) -> RenderResult:

@@ -51,6 +51,7 @@ class ShadeContext:
     P: np.ndarray | None = None  # (3, N) interpolated position of each pixel (camera-relative)
     emission: bool = True  # evaluate the emission term (plan)
     ambient: bool = True  # evaluate the global ambient term (plan)
+    int_exponent: int | None = None  # the materials' integer shininess (plan): repeated squaring
 
 
 @dataclass
@@ -109,10 +110,11 @@ def _light(ctx: ShadeContext, P, N, mat_index):
     mat = ctx.materials.at(mat_index)
     if ctx.separate_specular and ctx.clamp:
         prim, sec = illuminate(P, N, V, mat, ctx.lights, ctx.global_ambient, ctx.specular,
-                               ctx.attenuation_cutoff, split=True, emission=ctx.emission, ambient=ctx.ambient)
+                               ctx.attenuation_cutoff, split=True, emission=ctx.emission, ambient=ctx.ambient,
+                               int_exponent=ctx.int_exponent)
         return np.clip(prim, 0.0, 1.0), np.clip(sec, 0.0, 1.0)
     c = illuminate(P, N, V, mat, ctx.lights, ctx.global_ambient, ctx.specular, ctx.attenuation_cutoff,
-                   emission=ctx.emission, ambient=ctx.ambient)
+                   emission=ctx.emission, ambient=ctx.ambient, int_exponent=ctx.int_exponent)
     return np.clip(c, 0.0, 1.0) if ctx.clamp else c
 
 

@@ -81,3 +81,33 @@ def test_full_plan_is_no_plan_and_float64():
     res = render(sc, plan="full")
     assert res.stats["precision"] == "float64" and res.stats["lights_evaluated"] == 16
     assert "no precision choice" in explain(full, sc)
+
+
+def test_integer_shininess_is_evaluated_by_repeated_squaring():
+    from phong_core.lighting import int_power
+
+    rng = np.random.default_rng(7)
+    x = np.concatenate([[0.0, 1.0, 0.5, 1e-3], rng.random(2000)])
+    for dtype in (np.float32, np.float64):
+        xd = x.astype(dtype)
+        for n in (0, 1, 2, 3, 5, 16, 20, 127, 1024):
+            got = int_power(xd, n)
+            assert got.dtype == dtype
+            want = np.power(xd.astype(np.float64), float(n))  # float64 pow of the same inputs as the reference
+            # squaring doubles the relative error each time: at most ~n/2 ulps (measured 234 at n = 1024)
+            tol = (n / 2 + 2) * np.finfo(dtype).eps * want + np.finfo(dtype).tiny
+            assert (np.abs(got - want) <= tol).all(), (dtype, n)
+    assert int_power(np.zeros(3), 0).tolist() == [1.0, 1.0, 1.0]  # 0^0 = 1, as np.power
+
+
+def test_plan_picks_the_integer_exponent_only_when_it_is_one_integer():
+    assert make_plan(sixteen_lights()).integer_exponent == 16
+    assert make_plan(sixteen_lights(), full=True).integer_exponent is None
+    assert "repeated squaring" in explain(make_plan(sixteen_lights()), sixteen_lights())
+    light = [Light(type="point", position=(0.5, 0.5, 2.0))]
+    for shininess, want in ((5.5, None), (2000.0, None), (0.0, 0), (64.0, 64)):
+        mat = Material(diffuse=(0.5, 0.5, 0.5), specular=(0.5, 0.5, 0.5), shininess=shininess)
+        sc = scene([quad(half=2.0)], [mat], light, down_camera(5.0), 16, 16)
+        assert make_plan(sc).integer_exponent == want, shininess
+        np.testing.assert_allclose(render(sc, precision="float64").rgba,
+                                   render(sc, plan="full", precision="float64").rgba, rtol=1e-12, atol=1e-15)
