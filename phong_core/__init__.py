@@ -9,6 +9,7 @@ No Blender here: this package reads a scene file (``scenefile``), renders it
     pc.write_image("out.exr", result.rgba, scene.color_space)
 """
 
+from .memory import retain_freed_memory
 from .render import Renderer, RenderResult, RenderSettings, render
 from .scene import Camera, Fog, Light, Material, Mesh, Render, Scene, Shading
 from .scenefile import SceneError, load_scene, save_scene
@@ -33,5 +34,5 @@ def write_image(path, rgba, color_space="Linear Rec.709"):
 __all__ = [
     "Camera", "Fog", "Light", "Material", "Mesh", "Render", "Scene", "Shading",
     "SceneError", "load_scene", "save_scene", "render", "Renderer", "RenderResult",
-    "RenderSettings", "read_image", "write_image", "__version__",
+    "RenderSettings", "read_image", "write_image", "retain_freed_memory", "__version__",
 ]

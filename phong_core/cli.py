@@ -127,12 +127,14 @@ def _summary(scene) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from .memory import retain_freed_memory  # noqa: PLC0415
     from .scenefile import SceneError, load_scene  # noqa: PLC0415 - keep --help fast
 
     try:
         scene = load_scene(args.scene)
     except SceneError as e:
         return _fail(f"{args.scene}: {e}", EXIT_BAD_INPUT)
+    retain_freed_memory()  # our own process: reuse big freed arrays (phong_core/memory.py)
     if args.command == "validate":
         print(_summary(scene))
         return 0

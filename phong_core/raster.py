@@ -100,11 +100,17 @@ def setup(X: np.ndarray, Y: np.ndarray, key: np.ndarray, index: np.ndarray, widt
         key = np.stack([key[0], np.where(swapped, key[2], key[1]), np.where(swapped, key[1], key[2])])
     area = np.abs(area)
     # Edge e goes from vertex e+1 to vertex e+2; E_e(p) > 0 inside.
+    # (in place where possible: with millions of triangles every fresh (3, T) array costs
+    # page faults; -(A xa + B ya) equals -A xa - B ya exactly in int64)
     xa, ya = X[[1, 2, 0]], Y[[1, 2, 0]]
-    xb, yb = X[[2, 0, 1]], Y[[2, 0, 1]]
-    A = ya - yb
-    B = xb - xa
-    C = -A * xa - B * ya
+    A = Y[[2, 0, 1]]
+    np.subtract(ya, A, out=A)  # ya - yb
+    B = X[[2, 0, 1]]
+    B -= xa  # xb - xa
+    C = A * xa
+    ya *= B
+    C += ya
+    np.negative(C, out=C)
     bias = np.where((A > 0) | ((A == 0) & (B > 0)), 0.5, 0.0)
     half = one >> 1
     # pixel i is a candidate when i + 0.5 lies in [min, max]

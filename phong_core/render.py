@@ -295,11 +295,23 @@ class Renderer:
                     cache[key] = geometry_mod.winding_number(g.positions, t, cam.eye)
                 if abs(cache[key]) > 0.25:
                     continue  # the eye is inside
-                away = np.einsum("ij,ij->i", g.face_normal[f0:f1], g.positions[t[:, 0]] - cam.eye) * orient > 0
+                # n.(v0 - eye) as n.v0 - n.eye: n.v0 is cached per mesh, n.eye is one matrix-vector
+                # product (the float64 rounding, ~1e-16 of |v0|, only matters for faces seen
+                # exactly edge-on, which cover no pixel)
+                away = (self._face_plane_offsets(f0, f1) - g.face_normal[f0:f1] @ cam.eye) * orient > 0
             else:
                 away = (g.face_normal[f0:f1] @ cam.forward) * orient > 0
             hidden[f0:f1] = away
         return hidden
+
+    def _face_plane_offsets(self, f0: int, f1: int) -> np.ndarray:
+        """n.v0 of faces [f0, f1) (their planes' offsets), cached: geometry only."""
+        cache = self.__dict__.setdefault("_plane_offset_cache", {})
+        if (f0, f1) not in cache:
+            g = self.geometry
+            n, v0 = g.face_normal[f0:f1], g.positions[g.triangles[f0:f1, 0]]
+            cache[(f0, f1)] = n[:, 0] * v0[:, 0] + n[:, 1] * v0[:, 1] + n[:, 2] * v0[:, 2]
+        return cache[(f0, f1)]
 
     @staticmethod
     def _key(cam: CameraModel, cv: np.ndarray) -> np.ndarray:

@@ -494,6 +494,9 @@ def run_merge(argv) -> int:
 
 def main(argv=None) -> int:
     _reexec_outside_blender()
+    from phong_core.memory import retain_freed_memory  # noqa: PLC0415
+
+    retain_freed_memory()  # the core renders here: reuse big freed arrays (phong_core/memory.py)
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "merge":
         return run_merge(argv[1:])

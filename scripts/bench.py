@@ -42,6 +42,7 @@ for p in (ROOT, ROOT / "addon"):
         sys.path.insert(0, str(p))
 
 from phong_core import Renderer  # noqa: E402
+from phong_core.memory import retain_freed_memory  # noqa: E402
 from phong_core.builders import benchmark_scene, many_lights_scene  # noqa: E402
 from phong_core.compare import compare  # noqa: E402
 
@@ -404,6 +405,7 @@ def main(argv=None) -> int:
     ap.add_argument("--publish", action="store_true",
                     help="copy the plots to docs/img/ and the tables into README.md between its bench markers")
     args = ap.parse_args(argv)
+    retain_freed_memory()  # as the CLI and the batch do (phong_core/memory.py)
     if args.runs < 1:
         ap.error("--runs must be at least 1")
     if args.quick:
