@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import statistics
@@ -358,18 +359,24 @@ def markdown(doc: dict) -> str:
                   f"{pl['samples_covered']:,} covered pixels): {pl['lights']} point lights of which "
                   f"{pl['lights'] - pl['lights_evaluated']} cannot change a pixel. Without a plan (every term of "
                   f"every light, {pl['no_plan_precision']}) {pl['no_plan_seconds']:.3f} s; with the plan "
-                  f"({pl['lights_evaluated']} lights, zero terms skipped, {pl['plan_precision']}) "
-                  f"{pl['minimal_seconds']:.3f} s: **{pl['speedup']:.2f}x**. Of that, skipping terms and culling "
-                  f"lights give {pl['speedup_terms_and_culling']:.2f}x ({pl['every_term_float32_seconds']:.3f} s with "
+                  f"({pl['lights_evaluated']} lights, zero terms skipped, x^n by squaring, {pl['plan_precision']}) "
+                  f"{pl['minimal_seconds']:.3f} s: **{pl['speedup']:.2f}x**. Of that, skipping terms, culling "
+                  f"lights and the integer power give {pl['speedup_terms_and_culling']:.2f}x ({pl['every_term_float32_seconds']:.3f} s with "
                   f"every term in float32) and the precision choice the rest. Max ΔE2000 against the render "
                   f"without a plan {pl['max_delta_e2000']:.2g}, max linear difference {pl['max_abs_linear']:.2g} "
                   f"(the plan's bound for the culled lights: {pl['culled_error_bound']:.2g})."]
     sc = doc.get("scaling")
     if sc:
+        last = lambda rows, k: math.log(rows[-1]["seconds"] / rows[-2]["seconds"]) / math.log(rows[-1][k] / rows[-2][k])
         lines += ["", f"**Scaling** (core Phong, benchmark spheres): time ~ pixels^{sc['pixels_exponent']:.2f} "
-                  f"({sc['pixels'][0]['pixels']:,} to {sc['pixels'][-1]['pixels']:,} pixels), "
+                  f"({sc['pixels'][0]['pixels']:,} to {sc['pixels'][-1]['pixels']:,} pixels; "
+                  f"{last(sc['pixels'], 'pixels'):.2f} between the two largest), "
                   f"~ triangles^{sc['triangles_exponent']:.2f} ({sc['triangles'][0]['triangles']:,} to "
-                  f"{sc['triangles'][-1]['triangles']:,} triangles at 960x540)."]
+                  f"{sc['triangles'][-1]['triangles']:,} triangles at 960x540; "
+                  f"{last(sc['triangles'], 'triangles'):.2f} between the two largest). Below the largest sizes the "
+                  "other count's fixed work dominates (the triangles' set-up at small images, the pixels' shading "
+                  "with few triangles), so the fitted exponents are below 1 and the largest pair shows the "
+                  "asymptotic cost."]
     return "\n".join(lines) + "\n"
 
 
