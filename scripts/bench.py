@@ -373,10 +373,9 @@ def markdown(doc: dict) -> str:
                   f"{last(sc['pixels'], 'pixels'):.2f} between the two largest), "
                   f"~ triangles^{sc['triangles_exponent']:.2f} ({sc['triangles'][0]['triangles']:,} to "
                   f"{sc['triangles'][-1]['triangles']:,} triangles at 960x540; "
-                  f"{last(sc['triangles'], 'triangles'):.2f} between the two largest). Below the largest sizes the "
-                  "other count's fixed work dominates (the triangles' set-up at small images, the pixels' shading "
-                  "with few triangles), so the fitted exponents are below 1 and the largest pair shows the "
-                  "asymptotic cost."]
+                  f"{last(sc['triangles'], 'triangles'):.2f} between the two largest). Sub-linear because part of the "
+                  "work depends on the other count (the triangles' set-up whatever the image size, the covered "
+                  "pixels' shading whatever the triangle count); the exponents approach 1 as one count grows."]
     return "\n".join(lines) + "\n"
 
 
@@ -479,4 +478,9 @@ def publish(out: Path, doc: dict) -> None:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    code = main()
+    # Leave without the interpreter's teardown: once, bpy 5.3 crashed there (SIGSEGV, exit 139)
+    # after an EEVEE study had written every output; the status must be ours.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
