@@ -250,7 +250,7 @@ def explain(plan: ShadingPlan, scene: Scene) -> str:
                      f"multiplications; every visible material has shininess {n})")
     else:
         lines.append("  specular power: general pow" + ("" if plan.full else
-                     " (the visible materials' shininess is not one integer <= 1024)"))
+                     f" (the visible materials' shininess is not one integer <= {MAX_INT_EXPONENT})"))
     lines.append(f"  light culling bound: {plan.cull_bound:.3g} linear (half an 8-bit sRGB code value / 12.92); "
                  f"culled lights may change a pixel by at most {plan.culled_error:.3g}")
     for l in plan.lights:

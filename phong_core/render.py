@@ -377,8 +377,8 @@ class Renderer:
         (one flatnonzero, 1-D gathers and scatters: several times cheaper than 2-D ones)."""
         rows, W = ids.shape
         flat_out = out.reshape(rows * W, 4)
-        for k, v in enumerate((*scene.background, 0.0)):  # per channel: 2x faster than a (4,) row broadcast
-            flat_out[:, k] = v
+        flat_out[:, :3] = np.asarray(scene.background, dtype=np.float32)
+        flat_out[:, 3] = 0.0
         flat_ids = ids.reshape(-1)
         lin_all = np.flatnonzero(flat_ids >= 0)
         rid_all = vis["rt"].index[flat_ids[lin_all]]

@@ -187,7 +187,7 @@ def plan_speedup(args) -> dict:
            "max_abs_linear": float(np.abs(minimal.rgba - none.rgba).max())}
     print(f"  plan: {out['lights']} lights, {out['lights_evaluated']} evaluated: {none_s:.3f} s without a plan "
           f"({out['no_plan_precision']}), {full32_s:.3f} s every term in float32, {min_s:.3f} s with the plan "
-          f"({out['speedup']:.2f}x; terms and culling alone {out['speedup_terms_and_culling']:.2f}x), "
+          f"({out['speedup']:.2f}x; terms, culling and x^n by squaring alone {out['speedup_terms_and_culling']:.2f}x), "
           f"max ΔE2000 {err['max']:.2g}", flush=True)
     return out
 

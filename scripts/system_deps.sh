@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The system packages the tests need beyond Python (called by `make test` and `make demo`).
+# The system packages the tests need beyond Python (called by `make test`).
 # As root with apt-get, missing ones are installed; otherwise the command to run is printed
 # and the tests that need them fail with a message naming the package.
 #
