@@ -19,10 +19,12 @@ venv: $(STAMP)
 sysdeps:
 	@scripts/system_deps.sh
 
-$(STAMP): requirements.lock
+$(STAMP): requirements.lock pyproject.toml
 	@test -n "$(PYTHON313)" || { echo "error: Python 3.13 not found; set PYTHON313=/path/to/python3.13" >&2; exit 1; }
 	@test -x $(PY) || $(PYTHON313) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check --require-hashes -r requirements.lock
+	@# the project itself, editable (no dependencies: the lock has them; setuptools comes from the lock)
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 
 demo: $(STAMP)

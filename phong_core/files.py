@@ -1,0 +1,79 @@
+"""Writing files so that a crash never leaves a partial one: the project's one atomic write.
+
+Everything the project writes (scene files, images, reports, .blend files, plots) goes to a
+temporary name in the target's own folder and is renamed over the target once complete
+(``os.replace`` is atomic within one file system), so a reader sees the old file or the whole
+new one. The temporary name is hidden (``.NAME.XXXX.tmp``) and removed on any failure,
+including KeyboardInterrupt.
+
+    atomic_write(path, lambda f: f.write(data))   # a writer that takes an open binary file
+    with atomic_path(path) as tmp:                 # a writer that takes a file name
+        image.save(tmp)                            #   (OpenImageIO, matplotlib, Blender)
+    write_text(path, text) / write_bytes(path, data)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+
+def _current_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+# mkstemp creates 0600 files; a finished file gets the permissions open() would have given it
+_FILE_MODE = 0o666 & ~_current_umask()
+
+
+class WriteError(OSError):
+    """A file could not be written; the message names the file and the reason."""
+
+
+def _temporary(path: Path) -> str:
+    if not path.parent.is_dir():
+        raise WriteError(f"cannot write {str(path)!r}: directory {str(path.parent)!r} does not exist")
+    try:
+        # keep the suffix: writers that pick a format from the name (OpenImageIO, matplotlib) need it
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    except OSError as e:
+        raise WriteError(f"cannot write {str(path)!r}: {e.strerror or e}") from None
+    os.close(fd)
+    return tmp
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary file name beside ``path``; rename it over ``path`` when the block ends
+    without an exception, remove it otherwise."""
+    path = Path(path)
+    tmp = _temporary(path)
+    try:
+        yield tmp
+        os.chmod(tmp, _FILE_MODE)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write(path, write) -> None:
+    """Call ``write(fileobj)`` on a temporary binary file beside ``path``, flush it to disk, then
+    rename it over ``path``."""
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+
+
+def write_bytes(path, data: bytes) -> None:
+    atomic_write(path, lambda f: f.write(data))
+
+
+def write_text(path, text: str) -> None:
+    atomic_write(path, lambda f: f.write(text.encode("utf-8")))
