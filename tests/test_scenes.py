@@ -1,7 +1,7 @@
 """The scene library blend_scenes/: every file opens and extracts, every scene is rendered, and
 each scene shows what blend_scenes/README.md says it shows.
 
-Expected values come from the scenes' definitions (the numbers in scripts/make_scenes.py, which
+Expected values come from the scenes' definitions (the numbers in phong_tools/scenes/, which
 the README states) and closed forms written out here: the course's equation at one point,
 Lambert ratios, the spot and fog formulas, pinhole projection, polygon areas, the course's mean
 vertex normals and Blender's angle-weighted ones, linear superposition of lights. Nothing here
@@ -30,16 +30,25 @@ import pytest
 from phong_core import load_scene
 from phong_core.builders import benchmark_scene
 from phong_core.render import Renderer
+from phong_tools.scenes import SCENES  # registers every scene; no bpy at import time
+from phong_tools.scenes.benchmark import BENCH_CENTRES, BENCH_TRIANGLES
+from phong_tools.scenes.course import MISSED_EYE, MISSED_POINT, MISSED_TRIANGLE
+from phong_tools.scenes.fog import (FOG_AMBIENT, FOG_COLOUR, FOG_CUBE_X, FOG_DEPTHS, FOG_EYE, FOG_KD, FOG_LIGHT,
+                                    FOG_SETTINGS)
+from phong_tools.scenes.hard import (FAR_OFFSET, GRAZING_DEG, GRAZING_KA, GRAZING_KD, GRAZING_WARM, NEAR_CLIP,
+                                     NEAR_EYE_HEIGHT, NEAR_LENS, NEAR_PITCH_DEG, TINY, ngon_shapes)
+from phong_tools.scenes.layout import ROW4_X, ROW5_X, ROW_RES, ROW_SCALE
+from phong_tools.scenes.lights import (MANY_LIGHTS, SPOT_CUTOFF_X, SPOT_CUTOFFS, SPOT_EXPONENT_CUTOFF, SPOT_EXPONENT_X,
+                                       SPOT_EXPONENTS, SPOT_HEIGHT, SPOT_Y, TOP_RES, TOP_SCALE)
+from phong_tools.scenes.publish import MODE_THUMB_WIDTH, THUMB_WIDTH, thumb_names
 from tests.helpers import assert_image_close, save_failure
 
 ROOT = Path(__file__).resolve().parents[1]
 LIBRARY = ROOT / "blend_scenes"
 MAKE = ROOT / "scripts" / "make_scenes.py"
-sys.path.insert(0, str(ROOT / "scripts"))
-import make_scenes as ms  # noqa: E402  (no bpy at import time)
 
-NAMES = [s.name for s in ms.SCENES]
-SPECS = {s.name: s for s in ms.SCENES}
+NAMES = [s.name for s in SCENES]
+SPECS = {s.name: s for s in SCENES}
 HOW_TO_GET_BLENDER = ("install Debian's Blender 3.4 (apt-get install blender python3-numpy) or set "
                       "BLENDER=/path/to/blender-3.4")
 
@@ -48,8 +57,8 @@ CHILD = r'''
 import json, os, sys
 argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
 root, out, blends = argv[0], argv[1], argv[2:]
-for p in (root, os.path.join(root, "addon")):
-    sys.path.insert(0, p)
+import runpy
+runpy.run_path(os.path.join(root, "scripts", "blender_bootstrap.py"))  # the project's one bootstrap
 import bpy
 from phong_compare import schema
 from phong_compare.extract import extract_blend
@@ -156,7 +165,8 @@ def covered(img):
 # ----------------------------------------------------------------------------- the library itself
 def test_library_files_match_the_generator():
     on_disk = sorted(p.stem for p in LIBRARY.glob("*.blend"))
-    assert on_disk == sorted(NAMES), f"blend_scenes/ and make_scenes.py disagree: {set(on_disk) ^ set(NAMES)}"
+    assert on_disk == sorted(NAMES), \
+        f"blend_scenes/ and the registry (phong_tools.scenes) disagree: {set(on_disk) ^ set(NAMES)}"
     total = sum(p.stat().st_size for p in LIBRARY.rglob("*") if p.is_file())
     assert total < 5 * 1024 * 1024, f"blend_scenes/ is {total / 1e6:.1f} MB: keep it a few MB"
     assert max(p.stat().st_size for p in LIBRARY.glob("*.blend")) < 300 * 1024
@@ -164,16 +174,16 @@ def test_library_files_match_the_generator():
 
 def test_readme_table_has_every_scene_and_thumbnail():
     text = (LIBRARY / "README.md").read_text(encoding="utf-8")
-    for spec in ms.SCENES:
+    for spec in SCENES:
         row = next((ln for ln in text.splitlines() if ln.startswith(f"| [`{spec.name}`]({spec.name}.blend)")), None)
         assert row is not None, f"README has no row for {spec.name}"
-        for thumb, _mode in ms.thumb_names(spec):
+        for thumb, _mode in thumb_names(spec):
             path = LIBRARY / "thumbs" / thumb
             assert f"(thumbs/{thumb})" in row, f"README row of {spec.name} lacks {thumb}"
             data = path.read_bytes()
             assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
             width = int.from_bytes(data[16:20], "big")
-            assert width == (ms.MODE_THUMB_WIDTH if spec.modes else ms.THUMB_WIDTH), f"{path}: width {width}"
+            assert width == (MODE_THUMB_WIDTH if spec.modes else THUMB_WIDTH), f"{path}: width {width}"
             assert len(data) < 60 * 1024
 
 
@@ -182,6 +192,60 @@ def test_make_scenes_rejects_bad_arguments(tmp_path):
                        capture_output=True, text=True, timeout=120, cwd=ROOT, env=_child_env())
     assert r.returncode == 2 and "unknown scene 'no_such_scene'" in r.stderr, r.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_registry_holds_each_scenes_settings():
+    """Per-scene settings are arguments of the decorator: the spot sweeps are top views, the
+    benchmark is full HD, every other scene has the row resolution."""
+    assert NAMES == sorted(NAMES) and len(set(NAMES)) == len(NAMES) == 32
+    other = {n: s.resolution for n, s in SPECS.items() if s.resolution != ROW_RES}
+    assert other == {"14_spot_cutoff_sweep": TOP_RES, "15_spot_exponent_sweep": TOP_RES, "32_benchmark": (1920, 1080)}
+    assert [n for n, s in SPECS.items() if s.modes] == ["07_shading_spheres", "08_shading_suzanne",
+                                                         "09_gouraud_missed_highlight", "26_hard_ngons_concave"]
+    groups = [s.group for s in SCENES]
+    assert groups == ["course"] * 20 + ["hard"] * 8 + ["plain"] * 3 + ["benchmark"]
+
+
+@pytest.mark.slow
+def test_a_file_is_replaced_only_when_its_content_changed(tmp_path):
+    """Blender never writes the same bytes twice: a second run keeps the first run's file, a run
+    that finds another content recorded in facts.json replaces it."""
+    name = "12_light_directional"
+    out = tmp_path / "lib"
+
+    def run():
+        r = subprocess.run([sys.executable, str(MAKE), "--out", str(out), "--only", name], capture_output=True,
+                           text=True, timeout=300, cwd=ROOT, env=_child_env())
+        assert r.returncode == 0, f"make_scenes.py failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+        return r.stdout, (out / f"{name}.blend").read_bytes()
+
+    log, first = run()
+    assert f"{name}.blend  written" in log
+    assert (out / "README.md").exists() and (out / "thumbs" / f"{name}.png").exists()
+    log, second = run()
+    assert f"{name}.blend  unchanged" in log and second == first
+    facts_path = out / "thumbs" / "facts.json"
+    facts = json.loads(facts_path.read_text())
+    facts[name]["content"] = "0" * 64
+    facts_path.write_text(json.dumps(facts))
+    log, third = run()
+    assert f"{name}.blend  written" in log and third != first
+    assert sorted(p.name for p in out.iterdir()) == [f"{name}.blend", "README.md", "thumbs"], "no staging left behind"
+
+
+@pytest.mark.slow
+def test_blender_option_saves_with_that_blender(tmp_path):
+    """--blender runs the entry point inside that Blender (through the bootstrap), also with --no-thumbs."""
+    exe = blender34()
+    if exe is None:
+        pytest.skip(f"no Blender 3.4 executable: {HOW_TO_GET_BLENDER}")
+    name = "07_shading_spheres"
+    r = subprocess.run([sys.executable, str(MAKE), "--blender", exe, "--out", str(tmp_path / "lib"), "--no-thumbs",
+                        "--only", name], capture_output=True, text=True, timeout=300, cwd=ROOT, env=_child_env())
+    assert r.returncode == 0, f"make_scenes.py failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+    assert sorted(p.name for p in (tmp_path / "lib").iterdir()) == [f"{name}.blend"]
+    facts = extract_all([tmp_path / "lib" / f"{name}.blend"], tmp_path / "x")
+    assert facts[name]["file_version"][:2] == [3, 4], f"not saved by Blender 3.4: {facts[name]['file_version']}"
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "32_benchmark" else n for n in NAMES])
@@ -193,6 +257,7 @@ def test_scene_extracts_and_renders(library, name):
     img = render(library, name, resolution=res)
     cov = covered(img)
     assert img.shape[:2] == ((scene.render.height, scene.render.width) if res is None else res[::-1])
+    assert (scene.render.width, scene.render.height) == SPECS[name].resolution
     assert cov.mean() > 0.02, f"{name}: only {cov.mean():.1%} of the image is covered"
     assert (img[..., :3] >= 0).all()
     assert np.abs(img[cov][:, :3] - scene.background).max() > 0.05, f"{name}: the objects are invisible on the background"
@@ -284,13 +349,13 @@ def test_every_file_opens_and_extracts_in_blender_34(library, tmp_path):
 
 
 # ----------------------------------------------------------------------------- row scenes
-PX = ms.ROW_RES[0] / ms.ROW_SCALE  # 32 pixels per unit
+PX = ROW_RES[0] / ROW_SCALE  # 32 pixels per unit
 
 
 def row_window(img, x, half=28):
     """The square of pixels around the object at world x of a row scene (centre row 90)."""
-    c = int(round((x + ms.ROW_SCALE / 2) * PX))
-    r = ms.ROW_RES[1] // 2
+    c = int(round((x + ROW_SCALE / 2) * PX))
+    r = ROW_RES[1] // 2
     return img[r - half:r + half, c - half:c + half]
 
 
@@ -310,7 +375,7 @@ def test_ambient_only_is_flat_ka_times_ia(library):
 
 def test_diffuse_sweep_scales_with_kd(library):
     kd = (0.2, 0.4, 0.6, 0.8, 1.0)
-    wins, both = row_windows(render(library, "02_diffuse_kd_sweep"), ms.ROW5_X)
+    wins, both = row_windows(render(library, "02_diffuse_kd_sweep"), ROW5_X)
     ref = wins[-1]
     lit = both & (ref[..., 0] > 0.01)
     assert ref[lit].max() > 0.99, "Kd = 1 sphere should reach Isd Kd cos 0 = 1 where N = L"
@@ -321,7 +386,7 @@ def test_diffuse_sweep_scales_with_kd(library):
 
 def test_diffuse_ambient_sweep_keeps_ka_ia_on_the_dark_side(library):
     kd = (0.15, 0.3, 0.45, 0.6, 0.75)
-    wins, both = row_windows(render(library, "03_diffuse_ambient_kd_sweep"), ms.ROW5_X)
+    wins, both = row_windows(render(library, "03_diffuse_ambient_kd_sweep"), ROW5_X)
     for w in wins:
         assert abs(w[both].min() - 0.2) < 1e-6, "the unlit side is Ka Ia = 0.2"
     diff_ref = (wins[-1] - 0.2) / kd[-1]
@@ -331,12 +396,12 @@ def test_diffuse_ambient_sweep_keeps_ka_ia_on_the_dark_side(library):
 
 def test_specular_highlight_shrinks_as_n_grows(library):
     scale = 4
-    img = render(library, "04_specular_n_sweep", resolution=(ms.ROW_RES[0] * scale, ms.ROW_RES[1] * scale))
+    img = render(library, "04_specular_n_sweep", resolution=(ROW_RES[0] * scale, ROW_RES[1] * scale))
     # Without the specular term I <= Ka Ia + Kd (cos theta <= 1): brighter pixels are highlight.
     limit = 0.1 * 1.0 + 0.35 + 0.01  # red channel
     counts = []
-    for x in ms.ROW5_X:
-        c = int((x + ms.ROW_SCALE / 2) * PX * scale)
+    for x in ROW5_X:
+        c = int((x + ROW_SCALE / 2) * PX * scale)
         win = img[:, c - 30 * scale:c + 30 * scale, 0]
         counts.append(int((win > limit).sum()))
     assert all(a > b for a, b in zip(counts, counts[1:])), f"highlight pixel counts for n = 1..1000: {counts}"
@@ -344,7 +409,7 @@ def test_specular_highlight_shrinks_as_n_grows(library):
 
 
 def test_phong_sum_is_ambient_plus_diffuse_plus_specular(library):
-    (a, d, s, total), both = row_windows(render(library, "05_phong_sum"), ms.ROW4_X)
+    (a, d, s, total), both = row_windows(render(library, "05_phong_sum"), ROW4_X)
     assert_image_close("test_scenes/phong-sum", total, a + d + s, both, atol=1e-5)
     assert s[both].max() > 0.4 and d[both].max() > 0.5
 
@@ -390,7 +455,7 @@ def test_flat_suzanne_has_one_colour_per_face(library):
 def test_gouraud_misses_the_highlight_inside_the_triangle(library):
     scene = library["09_gouraud_missed_highlight"][0]
     (light,) = scene.lights
-    eye, P, N = np.array(ms.MISSED_EYE), np.array(ms.MISSED_POINT), np.array([0.0, 0.0, 1.0])
+    eye, P, N = np.array(MISSED_EYE), np.array(MISSED_POINT), np.array([0.0, 0.0, 1.0])
     ka = kd = np.array([0.2, 0.3, 0.5])
     ks, n, ia = 0.8, 60.0, 0.2
 
@@ -405,7 +470,7 @@ def test_gouraud_misses_the_highlight_inside_the_triangle(library):
     assert (2 * N.dot(Lm) * N - Lm).dot((eye - P) / np.linalg.norm(eye - P)) == pytest.approx(1.0, abs=1e-6), \
         "the light sits on the mirror ray through MISSED_POINT"
     peak = phong_at(P)
-    corners = np.max([phong_at(np.array(c)) for c in ms.MISSED_TRIANGLE], axis=0)
+    corners = np.max([phong_at(np.array(c)) for c in MISSED_TRIANGLE], axis=0)
     g = render(library, "09_gouraud_missed_highlight", "gouraud")
     p = render(library, "09_gouraud_missed_highlight", "phong")
     g_max, p_max = g[covered(g)][:, :3].max(axis=0), p[covered(p)][:, :3].max(axis=0)
@@ -479,8 +544,8 @@ def test_spot_light_leaves_only_ambient_outside_the_cone(library):
 
 def _top_world(width, height):
     """World (x, y) of the pixel centres of the top view (16 px per unit at 320 px)."""
-    px = width / ms.TOP_SCALE
-    x = (np.arange(width) + 0.5) / px - ms.TOP_SCALE / 2
+    px = width / TOP_SCALE
+    x = (np.arange(width) + 0.5) / px - TOP_SCALE / 2
     y = (height / 2 - (np.arange(height) + 0.5)) / px
     return np.meshgrid(x, y)
 
@@ -488,12 +553,12 @@ def _top_world(width, height):
 def _spot_expectation(width, height, xs, cutoffs, exponents, margin_px=1.0):
     """Ka Ia + Kd (cos)^(e+1) under spots pointing down from height h; mask away from cone edges."""
     X, Y = _top_world(width, height)
-    h = ms.SPOT_HEIGHT
+    h = SPOT_HEIGHT
     expected = np.full(X.shape, 0.05 * 1.0)
     keep = np.ones(X.shape, bool)
-    px = width / ms.TOP_SCALE
+    px = width / TOP_SCALE
     for xs_, c, e in zip(xs, cutoffs, exponents):
-        r = np.hypot(X - xs_, Y - ms.SPOT_Y)
+        r = np.hypot(X - xs_, Y - SPOT_Y)
         cos = h / np.hypot(r, h)  # = -L.S (spot axis straight down) = N.L (ground normal up)
         inside = cos >= math.cos(math.radians(c))
         expected = expected + np.where(inside, cos ** (e + 1), 0.0)
@@ -502,24 +567,24 @@ def _spot_expectation(width, height, xs, cutoffs, exponents, margin_px=1.0):
 
 
 def test_spot_cutoff_sweep_disk_areas_and_values(library):
-    w, h = ms.TOP_RES[0] * 2, ms.TOP_RES[1] * 2
+    w, h = TOP_RES[0] * 2, TOP_RES[1] * 2
     img = render(library, "14_spot_cutoff_sweep", resolution=(w, h))
-    expected, keep = _spot_expectation(w, h, ms.SPOT_CUTOFF_X, ms.SPOT_CUTOFFS, [0.0] * 4)
+    expected, keep = _spot_expectation(w, h, SPOT_CUTOFF_X, SPOT_CUTOFFS, [0.0] * 4)
     assert_image_close("test_scenes/spot-cutoff", img, np.repeat(expected[..., None], 3, -1), keep & covered(img),
                        atol=1e-5)
-    px = w / ms.TOP_SCALE
+    px = w / TOP_SCALE
     X, _ = _top_world(w, h)
-    for x, c in zip(ms.SPOT_CUTOFF_X, ms.SPOT_CUTOFFS):
+    for x, c in zip(SPOT_CUTOFF_X, SPOT_CUTOFFS):
         lit = (img[..., 0] > 0.05 + 1e-3) & (np.abs(X - x) < 2.5)
-        area = math.pi * (ms.SPOT_HEIGHT * math.tan(math.radians(c)) * px) ** 2
+        area = math.pi * (SPOT_HEIGHT * math.tan(math.radians(c)) * px) ** 2
         assert abs(lit.sum() - area) < 0.03 * area + 10, f"cutoff {c}: {lit.sum()} lit pixels, disk area {area:.0f}"
 
 
 def test_spot_exponent_sweep_closed_form(library):
-    w, h = ms.TOP_RES
+    w, h = TOP_RES
     img = render(library, "15_spot_exponent_sweep")
-    n = len(ms.SPOT_EXPONENTS)
-    expected, keep = _spot_expectation(w, h, ms.SPOT_EXPONENT_X, [ms.SPOT_EXPONENT_CUTOFF] * n, ms.SPOT_EXPONENTS)
+    n = len(SPOT_EXPONENTS)
+    expected, keep = _spot_expectation(w, h, SPOT_EXPONENT_X, [SPOT_EXPONENT_CUTOFF] * n, SPOT_EXPONENTS)
     assert_image_close("test_scenes/spot-exponent", img, np.repeat(expected[..., None], 3, -1), keep & covered(img),
                        atol=1e-5)
 
@@ -540,7 +605,7 @@ def test_more_than_eight_lights_add_up(library):
     from dataclasses import replace
 
     scene = library["17_many_lights"][0]
-    assert len(scene.lights) == ms.MANY_LIGHTS > 8
+    assert len(scene.lights) == MANY_LIGHTS > 8
     assert all(max(lt.diffuse) > 0 for lt in scene.lights)
 
     def with_lights(lights):
@@ -559,16 +624,16 @@ def test_more_than_eight_lights_add_up(library):
 def test_fog_row_fades_toward_the_fog_colour(library, mode):
     name = {"linear": "18_fog_linear", "exp": "19_fog_exp", "exp2": "20_fog_exp2"}[mode]
     img = render(library, name)
-    settings = ms.FOG_SETTINGS[mode]
-    W, H = ms.ROW_RES
+    settings = FOG_SETTINGS[mode]
+    W, H = ROW_RES
     focal = 30.0 / 36.0 * W  # lens / sensor width, in pixels
-    fog = np.array(ms.FOG_COLOUR)
-    to_light = -np.array(ms.FOG_LIGHT) / np.linalg.norm(ms.FOG_LIGHT)
-    c0 = np.array(ms.FOG_KD) * ms.FOG_AMBIENT + np.array(ms.FOG_KD) * max(to_light.dot((0.0, -1.0, 0.0)), 0.0)
+    fog = np.array(FOG_COLOUR)
+    to_light = -np.array(FOG_LIGHT) / np.linalg.norm(FOG_LIGHT)
+    c0 = np.array(FOG_KD) * FOG_AMBIENT + np.array(FOG_KD) * max(to_light.dot((0.0, -1.0, 0.0)), 0.0)
     dists = []
-    for x, z in zip(ms.FOG_CUBE_X, ms.FOG_DEPTHS):  # z = eye-space depth of the cube's front face
+    for x, z in zip(FOG_CUBE_X, FOG_DEPTHS):  # z = eye-space depth of the cube's front face
         col = int(W / 2 + x / z * focal)
-        row = int(H / 2 - (0.5 - ms.FOG_EYE[2]) / z * focal)
+        row = int(H / 2 - (0.5 - FOG_EYE[2]) / z * focal)
         if mode == "linear":
             f = (settings["fog_end"] - z) / (settings["fog_end"] - settings["fog_start"])
         elif mode == "exp":
@@ -587,16 +652,16 @@ def test_fog_row_fades_toward_the_fog_colour(library, mode):
 # ----------------------------------------------------------------------------- hard cases
 def test_ground_through_the_near_plane(library):
     img = render(library, "21_hard_near_plane")
-    W, H = ms.ROW_RES
-    p = math.radians(ms.NEAR_PITCH_DEG)
-    v = (H / 2 - (np.arange(H) + 0.5)) / W * (36.0 / ms.NEAR_LENS)  # view-plane y at depth 1
+    W, H = ROW_RES
+    p = math.radians(NEAR_PITCH_DEG)
+    v = (H / 2 - (np.arange(H) + 0.5)) / W * (36.0 / NEAR_LENS)  # view-plane y at depth 1
     dz = -math.sin(p) + v * math.cos(p)  # world z of the ray (forward component 1)
     with np.errstate(divide="ignore"):
-        depth = np.where(dz < 0, ms.NEAR_EYE_HEIGHT / -dz, np.inf)  # where the ray meets z = 0
+        depth = np.where(dz < 0, NEAR_EYE_HEIGHT / -dz, np.inf)  # where the ray meets z = 0
     reach = depth * (math.cos(p) + v * math.sin(p))  # distance along +Y of that point
     cov = covered(img)[:, :100]  # left of the sphere
-    inside = (depth > 1.1 * ms.NEAR_CLIP) & (reach < 90.0)
-    cut = depth < 0.9 * ms.NEAR_CLIP
+    inside = (depth > 1.1 * NEAR_CLIP) & (reach < 90.0)
+    cut = depth < 0.9 * NEAR_CLIP
     assert cut.sum() >= 5 and inside.sum() >= 50, "the near plane cuts the ground inside the view"
     assert cov[inside].all(), f"rows beyond the near plane must be covered: {np.where(inside & ~cov.all(1))[0]}"
     assert not cov[cut].any(), f"rows nearer than clip start must be cut: {np.where(cut & cov.any(1))[0]}"
@@ -607,7 +672,7 @@ def test_far_from_origin_renders_as_at_the_origin(library):
     from dataclasses import replace
 
     scene = library["22_hard_far_from_origin"][0]
-    o = np.array(ms.FAR_OFFSET)
+    o = np.array(FAR_OFFSET)
     assert np.linalg.norm(o) == pytest.approx(1e5)
     assert all(np.linalg.norm(m.positions.mean(0)) > 0.99e5 for m in scene.meshes)
     m = np.array(scene.camera.world_from_camera, dtype=np.float64)
@@ -624,15 +689,15 @@ def test_far_from_origin_renders_as_at_the_origin(library):
 
 def test_grazing_light_on_the_ground(library):
     img = render(library, "23_hard_grazing_light")
-    cos = math.cos(math.radians(ms.GRAZING_DEG))
-    expected = ms.GRAZING_KA * 1.0 + ms.GRAZING_KD * cos * np.array(ms.GRAZING_WARM)  # the 90 degree light adds 0
+    cos = math.cos(math.radians(GRAZING_DEG))
+    expected = GRAZING_KA * 1.0 + GRAZING_KD * cos * np.array(GRAZING_WARM)  # the 90 degree light adds 0
     cov = covered(img)
     ground = cov & np.all(np.abs(img[..., :3] - expected) < 2e-5, axis=-1)
     assert ground.sum() > 0.3 * cov.sum(), f"ground pixels at Ka Ia + Kd cos(89.5) Id: {ground.sum()} of {cov.sum()}"
 
 
 def test_shininess_zero_and_ten_thousand(library):
-    (ref, n0, n128, n1e4), both = row_windows(render(library, "24_hard_shininess_extremes"), ms.ROW4_X)
+    (ref, n0, n128, n1e4), both = row_windows(render(library, "24_hard_shininess_extremes"), ROW4_X)
     d = ref - 0.1  # the diffuse part (Ka Ia = 0.1)
     lit, unlit = both & (d.min(-1) > 1e-4), both & (np.abs(d).max(-1) < 1e-6)
     assert lit.sum() > 500 and unlit.sum() > 100
@@ -649,7 +714,7 @@ def test_mirrored_objects(library):
     (a, b), both = row_windows(img, (-3.0, -1.0))
     assert (covered(row_window(img, -3.0)) != covered(row_window(img, -1.0))).sum() <= 2
     assert_image_close("test_scenes/mirrored-sphere", b, a, both, atol=1e-5)
-    axis = int((2.5 + ms.ROW_SCALE / 2) * PX)  # the mirror plane x = 2.5 falls on a pixel boundary
+    axis = int((2.5 + ROW_SCALE / 2) * PX)  # the mirror plane x = 2.5 falls on a pixel boundary
     left = covered(img)[:, axis - 64:axis]
     right = covered(img)[:, axis:axis + 64]
     assert left.sum() > 300
@@ -671,10 +736,10 @@ def test_ngons_and_concave_polygons(library):
     """Coverage is exactly the pixel centres inside each polygon; flat shading lights each once."""
     flat = render(library, "26_hard_ngons_concave", "flat")
     cov = covered(flat)
-    W, H = ms.ROW_RES
-    X, Z = np.meshgrid((np.arange(W) + 0.5) / PX - ms.ROW_SCALE / 2, (H / 2 - (np.arange(H) + 0.5)) / PX)
+    W, H = ROW_RES
+    X, Z = np.meshgrid((np.arange(W) + 0.5) / PX - ROW_SCALE / 2, (H / 2 - (np.arange(H) + 0.5)) / PX)
     union = np.zeros(cov.shape, bool)
-    for name, (cx, outline, _ys) in ms.ngon_shapes().items():
+    for name, (cx, outline, _ys) in ngon_shapes().items():
         pts = [(cx + x, z) for x, z in outline]
         inside = _inside_polygon(X, Z, pts)
         union |= inside
@@ -699,9 +764,9 @@ def test_tiny_and_sliver_triangles_cover_without_cracks(library):
     img = render(library, "28_hard_tiny_sliver")
     scene = library["28_hard_tiny_sliver"][0]
     assert scene.triangle_count > 80_000
-    W, H = ms.ROW_RES
-    X, Z = np.meshgrid((np.arange(W) + 0.5) / PX - ms.ROW_SCALE / 2, (H / 2 - (np.arange(H) + 0.5)) / PX)
-    t = ms.TINY
+    W, H = ROW_RES
+    X, Z = np.meshgrid((np.arange(W) + 0.5) / PX - ROW_SCALE / 2, (H / 2 - (np.arange(H) + 0.5)) / PX)
+    t = TINY
     inside = np.zeros((H, W), bool)
     outside = np.ones((H, W), bool)
     m = 1.0 / PX  # one pixel
@@ -766,7 +831,7 @@ def test_plain_scenes_use_the_default_mapping(library):
 @pytest.mark.slow
 def test_benchmark_scene_is_the_core_issue_definition(library):
     scene, facts = library["32_benchmark"]
-    assert scene.triangle_count == 783_360 == ms.BENCH_TRIANGLES
+    assert scene.triangle_count == 783_360 == BENCH_TRIANGLES
     for k in range(3):
         ob = facts["objects"][f"Sphere{k}"]
         assert ob["stored_vertices"] == 0 and ob["modifiers"] == ["NODES"], "spheres are generated, not stored"
@@ -779,7 +844,7 @@ def test_benchmark_scene_is_the_core_issue_definition(library):
     assert np.allclose(mat.diffuse, (0.8, 0.2, 0.1)) and np.allclose(mat.specular, 0.5)
     assert mat.shininess == 20 and np.allclose(mat.ambient, 0.05) and np.allclose(scene.ambient, 1.0)
     centres = sorted(tuple(np.round(mh.positions.mean(0), 6)) for mh in scene.meshes)
-    assert np.allclose(centres, sorted(ms.BENCH_CENTRES), atol=1e-6)
+    assert np.allclose(centres, sorted(BENCH_CENTRES), atol=1e-6)
     # Against the core's own benchmark builder (an independent sphere): the same picture.
     res = (480, 270)
     got = render(library, "32_benchmark", resolution=res)
