@@ -98,6 +98,11 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("validate", help="check a scene file and print a summary",
                        description="Load and validate SCENE; print a summary, or the first problem found.")
     v.add_argument("scene", metavar="SCENE")
+
+    sc = sub.add_parser("schema", help="print the scene file's JSON Schema (docs/scene.schema.json)",
+                        description="Print the JSON Schema of the scene file, generated from the scene "
+                                    "records' field metadata (what docs/scene.schema.json holds).")
+    sc.add_argument("-o", "--output", metavar="FILE", help="write it to FILE (atomically) instead of printing it")
     return p
 
 
@@ -125,8 +130,24 @@ def _summary(scene) -> str:
             f"{scene.render.width}x{scene.render.height}, fog {scene.fog.mode}, defaults {scene.defaults}")
 
 
+def _schema(output: str | None) -> int:
+    from .files import WriteError, write_text  # noqa: PLC0415
+    from .scenefile import json_schema_text  # noqa: PLC0415
+
+    if output is None:
+        sys.stdout.write(json_schema_text())
+        return 0
+    try:
+        write_text(output, json_schema_text())
+    except (WriteError, OSError) as e:
+        return _fail(str(e), EXIT_OUTPUT)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.command == "schema":
+        return _schema(args.output)
     from .memory import retain_freed_memory  # noqa: PLC0415
     from .scenefile import SceneError, load_scene  # noqa: PLC0415 - keep --help fast
 

@@ -7,12 +7,19 @@ They disagree on the material (slide 4.3 gives ambient <0,0,0,1>, diffuse <1,1,1
 Where the slides say nothing (shininess, emission, global ambient, attenuation, spot and fog
 parameters) the course set takes the specification's value, since the slides present their
 model as "the one OpenGL uses". docs/scene-format.md has the same table.
+
+The values themselves live on the records' fields (scene.py, ``FieldSpec.default``); this
+module gathers them per set.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from types import MappingProxyType
+
+from .fields import REQUIRED, specs
+from .scene import DEFAULT_SETS as SET_NAMES
+from .scene import Fog, Light, Material, Scene
 
 
 @dataclass(frozen=True)
@@ -25,54 +32,31 @@ class DefaultSet:
     scene: MappingProxyType
 
 
-def _ro(**kw) -> MappingProxyType:
-    return MappingProxyType(kw)
-
-
-_COMMON_LIGHT = dict(
-    ambient=(0.0, 0.0, 0.0),
-    constant_attenuation=1.0,
-    linear_attenuation=0.0,
-    quadratic_attenuation=0.0,
-    spot_cutoff=180.0,
-    spot_exponent=0.0,
-)
-_COMMON_SCENE = dict(
-    ambient=(0.2, 0.2, 0.2),  # GL_LIGHT_MODEL_AMBIENT
-    background=(0.0, 0.0, 0.0),
-    fog=dict(mode="off", start=0.0, end=1.0, density=1.0, color=(0.0, 0.0, 0.0), distance="depth"),
-)
-
-DEFAULT_SETS: dict[str, DefaultSet] = {
-    "course": DefaultSet(
-        name="course",
-        source="slides 4.2 and 4.3 (Gesquiere, Synthese d'images: Illumination)",
-        material=_ro(
-            ambient=(0.0, 0.0, 0.0),
-            diffuse=(1.0, 1.0, 1.0),
-            specular=(1.0, 1.0, 1.0),
-            emission=(0.0, 0.0, 0.0),
-            shininess=0.0,
-        ),
-        light0=_ro(diffuse=(1.0, 1.0, 1.0), specular=(1.0, 1.0, 1.0), **_COMMON_LIGHT),
-        light_other=_ro(diffuse=(1.0, 1.0, 1.0), specular=(1.0, 1.0, 1.0), **_COMMON_LIGHT),
-        scene=_ro(**_COMMON_SCENE),
-    ),
-    "opengl": DefaultSet(
-        name="opengl",
-        source="OpenGL 2.1 specification, tables 2.10 and 6.8-6.10",
-        material=_ro(
-            ambient=(0.2, 0.2, 0.2),
-            diffuse=(0.8, 0.8, 0.8),
-            specular=(0.0, 0.0, 0.0),
-            emission=(0.0, 0.0, 0.0),
-            shininess=0.0,
-        ),
-        light0=_ro(diffuse=(1.0, 1.0, 1.0), specular=(1.0, 1.0, 1.0), **_COMMON_LIGHT),
-        light_other=_ro(diffuse=(0.0, 0.0, 0.0), specular=(0.0, 0.0, 0.0), **_COMMON_LIGHT),
-        scene=_ro(**_COMMON_SCENE),
-    ),
+SOURCES = {
+    "course": "slides 4.2 and 4.3 (Gesquiere, Synthese d'images: Illumination)",
+    "opengl": "OpenGL 2.1 specification, tables 2.10 and 6.8-6.10",
 }
+
+
+def _values(record, name: str, other_light: bool = False, skip=("name", "type", "position", "direction")) -> dict:
+    return {k: fs.default_for(name, other_light) for k, fs in specs(record).items()
+            if k not in skip and fs.default is not REQUIRED and fs.kind not in ("array", "matrix")}
+
+
+def _build(name: str) -> DefaultSet:
+    scene = {k: v for k, v in _values(Scene, name).items() if k in ("ambient", "background")}
+    scene["fog"] = _values(Fog, name)
+    return DefaultSet(
+        name=name,
+        source=SOURCES[name],
+        material=MappingProxyType(_values(Material, name)),
+        light0=MappingProxyType(_values(Light, name)),
+        light_other=MappingProxyType(_values(Light, name, other_light=True)),
+        scene=MappingProxyType(scene),
+    )
+
+
+DEFAULT_SETS: dict[str, DefaultSet] = {n: _build(n) for n in SET_NAMES}
 
 
 def get(name: str) -> DefaultSet:

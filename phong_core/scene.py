@@ -6,6 +6,11 @@ with +Y up, as Blender's and OpenGL's cameras do.
 
 Values here are already complete: filling in defaults (the course's or the OpenGL
 specification's, see ``defaults.py``) and validating is the job of ``scenefile.py``.
+
+Every field carries its ``FieldSpec`` (fields.py): kind, default per default set, range, the
+light types that have it, its documentation and whether the Blender add-on shows it. That
+metadata is the scene schema's one source: the file reader, ``scenefile.validate_scene``,
+docs/scene.schema.json and the add-on's properties are all generated from it.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
+
+from .fields import spec
 
 RGB = tuple[float, float, float]
 Vec3 = tuple[float, float, float]
@@ -29,6 +36,20 @@ FLAT_CONVENTIONS = ("centroid", "provoking")
 SENSOR_FITS = ("AUTO", "HORIZONTAL", "VERTICAL")
 CAMERA_TYPES = ("perspective", "orthographic")
 PRECISIONS = ("float32", "float64")
+DEFAULT_SETS = ("course", "opengl")
+COLOR_SPACES = ("Linear Rec.709", "Linear Rec.2020", "ACEScg", "ACES2065-1", "Linear DCI-P3 D65",
+                "Linear CIE-XYZ D65", "Non-Color")
+
+
+def _gl(course, opengl, other=None):
+    """Defaults of the two sets (defaults.py explains where each comes from)."""
+    d = {"course": course, "opengl": opengl}
+    if other is not None:
+        d["opengl:other"] = other
+    return d
+
+
+_BLACK, _WHITE, _GREY = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0), (0.2, 0.2, 0.2)
 
 
 @dataclass(frozen=True)
@@ -36,17 +57,22 @@ class Camera:
     """A Blender camera. ``world_from_camera`` is the camera object's 4x4 world matrix
     (scale is ignored, as Blender ignores it for the view)."""
 
-    world_from_camera: np.ndarray  # (4, 4) float64
-    type: Literal["perspective", "orthographic"] = "perspective"
-    lens: float = 50.0  # focal length, mm (perspective)
-    ortho_scale: float = 7.0  # width of the view along the fitted axis, scene units
-    sensor_width: float = 36.0  # mm
-    sensor_height: float = 24.0  # mm
-    sensor_fit: Literal["AUTO", "HORIZONTAL", "VERTICAL"] = "AUTO"
-    shift_x: float = 0.0  # in units of the fitted view size, as Blender's shift
-    shift_y: float = 0.0
-    clip_start: float = 0.1
-    clip_end: float = 1000.0
+    world_from_camera: np.ndarray = spec(  # (4, 4) float64
+        "matrix", "Blender's camera.matrix_world (looking along its local -Z, +Y up; scale ignored)",
+        key="matrix_world")
+    type: Literal["perspective", "orthographic"] = spec("choice", "projection", "perspective", choices=CAMERA_TYPES)
+    lens: float = spec("number", "focal length, mm (perspective)", 50.0, positive=True)
+    ortho_scale: float = spec("number", "width of the view along the fitted axis, scene units (orthographic)",
+                              7.0, positive=True)
+    sensor_width: float = spec("number", "sensor width, mm", 36.0, positive=True)
+    sensor_height: float = spec("number", "sensor height, mm", 24.0, positive=True)
+    sensor_fit: Literal["AUTO", "HORIZONTAL", "VERTICAL"] = spec(
+        "choice", "AUTO: sensor_width on the larger image axis; HORIZONTAL; VERTICAL (sensor_height)", "AUTO",
+        choices=SENSOR_FITS)
+    shift_x: float = spec("number", "lens shift in units of the fitted view size, as Blender's shift", 0.0)
+    shift_y: float = spec("number", "lens shift in units of the fitted view size, as Blender's shift", 0.0)
+    clip_start: float = spec("number", "near plane (view depth), > 0", 0.1, positive=True)
+    clip_end: float = spec("number", "far plane (view depth), > clip_start", 1000.0, positive=True)
 
     @property
     def eye(self) -> np.ndarray:
@@ -66,13 +92,17 @@ class Camera:
         return np.stack([x, y, z], axis=1)
 
 
+MAX_RESOLUTION = 65536
+
+
 @dataclass(frozen=True)
 class Render:
-    resolution_x: int = 1920
-    resolution_y: int = 1080
-    resolution_percentage: int = 100
-    pixel_aspect_x: float = 1.0
-    pixel_aspect_y: float = 1.0
+    resolution_x: int = spec("integer", "image width before the percentage", 1920, lo=1, hi=MAX_RESOLUTION)
+    resolution_y: int = spec("integer", "image height before the percentage", 1080, lo=1, hi=MAX_RESOLUTION)
+    resolution_percentage: int = spec("integer", "the image is resolution * percentage / 100 pixels", 100,
+                                      lo=1, hi=10000)
+    pixel_aspect_x: float = spec("number", "pixel aspect ratio, x", 1.0, positive=True)
+    pixel_aspect_y: float = spec("number", "pixel aspect ratio, y", 1.0, positive=True)
 
     @property
     def width(self) -> int:
@@ -87,12 +117,20 @@ class Render:
 class Material:
     """The course's material (slide 4.3): coefficients per R, G, B channel."""
 
-    name: str = "Material"
-    ambient: RGB = (0.0, 0.0, 0.0)  # Ka
-    diffuse: RGB = (1.0, 1.0, 1.0)  # Kd
-    specular: RGB = (1.0, 1.0, 1.0)  # Ks
-    emission: RGB = (0.0, 0.0, 0.0)  # Ke
-    shininess: float = 0.0  # n in (cos alpha)^n
+    name: str = spec("string", "material name", "Material")
+    ambient: RGB = spec("rgb", "Ka, ambient reflection coefficient", _gl(_BLACK, _GREY), ui=True,
+                        label="Ambient (Ka)")
+    diffuse: RGB = spec("rgb", "Kd, diffuse reflection coefficient", _gl(_WHITE, (0.8, 0.8, 0.8)), ui=True,
+                        label="Diffuse (Kd)")
+    specular: RGB = spec("rgb", "Ks, specular reflection coefficient", _gl(_WHITE, _BLACK), ui=True,
+                         label="Specular (Ks)")
+    emission: RGB = spec("rgb", "Ke, emitted colour", _BLACK, ui=True, label="Emission (Ke)")
+    shininess: float = spec("number", "n in (cos alpha)^n (GL_SHININESS; OpenGL allows 0 to 128)", 0.0, lo=0.0,
+                            ui=True, label="Shininess (n)", soft_max=1000.0)
+
+
+_POSITIONAL = ("point", "spot")
+_AIMED = ("directional", "spot")
 
 
 @dataclass(frozen=True)
@@ -103,18 +141,27 @@ class Light:
     GL_SPOT_DIRECTION and Blender's -Z light axis; for a directional light the vector toward
     the light is ``-direction`` (OpenGL's GL_POSITION (x, y, z, 0) is that vector)."""
 
-    type: Literal["point", "directional", "spot"]
-    name: str = "Light"
-    position: Vec3 = (0.0, 0.0, 0.0)
-    direction: Vec3 = (0.0, 0.0, -1.0)
-    ambient: RGB = (0.0, 0.0, 0.0)  # Isa of this light
-    diffuse: RGB = (1.0, 1.0, 1.0)  # Isd
-    specular: RGB = (1.0, 1.0, 1.0)  # Iss
-    constant_attenuation: float = 1.0  # kc
-    linear_attenuation: float = 0.0  # kl
-    quadratic_attenuation: float = 0.0  # kq
-    spot_cutoff: float = 180.0  # degrees, [0, 90] or 180
-    spot_exponent: float = 0.0  # [0, 128] in OpenGL; any value >= 0 here
+    type: Literal["point", "directional", "spot"] = spec("choice", "light type", choices=LIGHT_TYPES)
+    name: str = spec("string", "light name", "Light")
+    position: Vec3 = spec("vector", "world position (point, spot)", (0.0, 0.0, 0.0), kinds=_POSITIONAL,
+                          required_if=_POSITIONAL)
+    direction: Vec3 = spec("vector", "direction the light travels (directional, spot)", (0.0, 0.0, -1.0),
+                           nonzero=True, kinds=_AIMED, required_if=_AIMED)
+    ambient: RGB = spec("rgb", "Isa, ambient intensity of this light", _BLACK, ui=True, label="Ambient (Isa)",
+                        soft_max=1.0)
+    diffuse: RGB = spec("rgb", "Isd, diffuse intensity", _gl(_WHITE, _WHITE, _BLACK), ui=True,
+                        label="Diffuse (Isd)", soft_max=1.0)
+    specular: RGB = spec("rgb", "Iss, specular intensity", _gl(_WHITE, _WHITE, _BLACK), ui=True,
+                         label="Specular (Iss)", soft_max=1.0)
+    constant_attenuation: float = spec("number", "kc in att = 1 / (kc + kl d + kq d^2)", 1.0, lo=0.0,
+                                       kinds=_POSITIONAL, ui=True, label="Constant (kc)")
+    linear_attenuation: float = spec("number", "kl", 0.0, lo=0.0, kinds=_POSITIONAL, ui=True, label="Linear (kl)")
+    quadratic_attenuation: float = spec("number", "kq", 0.0, lo=0.0, kinds=_POSITIONAL, ui=True,
+                                        label="Quadratic (kq)")
+    spot_cutoff: float = spec("number", "GL_SPOT_CUTOFF, degrees: [0, 90], or 180 for no cone", 180.0,
+                              lo=0.0, hi=90.0, also=(180.0,), kinds=("spot",))
+    spot_exponent: float = spec("number", "GL_SPOT_EXPONENT ([0, 128] in OpenGL; any value >= 0 here)", 0.0,
+                                lo=0.0, kinds=("spot",), ui=True, soft_max=128.0)
 
     @property
     def positional(self) -> bool:
@@ -123,33 +170,48 @@ class Light:
 
 @dataclass(frozen=True)
 class Fog:
-    mode: Literal["off", "linear", "exp", "exp2"] = "off"
-    start: float = 0.0
-    end: float = 1.0
-    density: float = 1.0
-    color: RGB = (0.0, 0.0, 0.0)
+    mode: Literal["off", "linear", "exp", "exp2"] = spec(
+        "choice", "GL_FOG_MODE, or off", "off", choices=FOG_MODES, ui=True, labels=("Off", "Linear", "Exp", "Exp2"))
+    start: float = spec("number", "GL_FOG_START (linear)", 0.0, ui=True)
+    end: float = spec("number", "GL_FOG_END (linear)", 1.0, ui=True)
+    density: float = spec("number", "GL_FOG_DENSITY (exp, exp2)", 1.0, lo=0.0, ui=True)
+    color: RGB = spec("rgb", "GL_FOG_COLOR", _BLACK, ui=True)
     # 'depth' = eye-space |z| (what Mesa and most GL implementations use, and Blender's
     # Camera Data "View Z Depth"); 'euclidean' = distance to the eye ("View Distance").
-    distance: Literal["depth", "euclidean"] = "depth"
+    distance: Literal["depth", "euclidean"] = spec(
+        "choice", "z of the fog factor: eye-space |z| (GL, Mesa) or the distance to the eye", "depth",
+        choices=FOG_DISTANCES, ui=True, labels=("Depth |z|", "Euclidean"))
 
 
 @dataclass(frozen=True)
 class Shading:
     """How the model is evaluated. The course's choices are the defaults."""
 
-    mode: Literal["flat", "gouraud", "phong"] = "phong"
-    specular: Literal["phong", "blinn"] = "phong"
-    viewer: Literal["local", "infinite"] = "local"
-    interpolation: Literal["perspective", "screen"] = "perspective"
-    flat: Literal["centroid", "provoking"] = "centroid"
-    two_sided: bool = True  # back faces lit with the normal flipped toward the viewer
-    backface_culling: bool = False
+    mode: Literal["flat", "gouraud", "phong"] = spec(
+        "choice", "where the equation is evaluated: per face, per corner (colours interpolated), per pixel",
+        "phong", choices=SHADING_MODES, ui=True)
+    specular: Literal["phong", "blinn"] = spec(
+        "choice", "max(R.V, 0)^n (the course) or max(N.H, 0)^n (OpenGL)", "phong", choices=SPECULAR_MODELS,
+        ui=True, labels=("Phong (R.V)", "Blinn (N.H)"))
+    viewer: Literal["local", "infinite"] = spec(
+        "choice", "true direction to the eye, or OpenGL's default infinite viewer", "local", choices=VIEWERS,
+        ui=True, labels=("Local Viewer", "Infinite Viewer"))
+    interpolation: Literal["perspective", "screen"] = spec(
+        "choice", "perspective-correct (OpenGL, Blender) or linear in screen space (the course's scanlines)",
+        "perspective", choices=INTERPOLATIONS)
+    flat: Literal["centroid", "provoking"] = spec(
+        "choice", "flat shading lit at the face centre with the face normal, or at the provoking (last) vertex",
+        "centroid", choices=FLAT_CONVENTIONS, ui=True, labels=("Face Centre", "Provoking Vertex"))
+    two_sided: bool = spec("bool", "back faces lit with the normal flipped toward the viewer", True, ui=True)
+    backface_culling: bool = spec("bool", "drop faces seen from behind", False)
     # OpenGL fixed-function extras (the course's model leaves them off)
-    clamp_vertex_colors: bool = False  # clamp lit colours to [0, 1] before interpolation (and the
-    #                                    final colour after fog, as a fixed-point framebuffer does)
-    separate_specular: bool = False  # GL_SEPARATE_SPECULAR_COLOR: clamp specular apart
-    # Mesa's shortcut: skip a positional light whose attenuation is below this (0 = never)
-    attenuation_cutoff: float = 0.0
+    clamp_vertex_colors: bool = spec(
+        "bool", "clamp lit colours to [0, 1] before interpolation, and the final colour after fog "
+                "(OpenGL with a fixed-point framebuffer)", False)
+    separate_specular: bool = spec("bool", "GL_SEPARATE_SPECULAR_COLOR: clamp the specular sum apart", False)
+    attenuation_cutoff: float = spec(
+        "number", "skip a positional light whose attenuation is below this (Mesa's shortcut uses 1e-3; 0 = never)",
+        0.0, lo=0.0)
 
 
 @dataclass(frozen=True)
@@ -163,12 +225,15 @@ class Mesh:
     polygon_index  (F,) int64      source polygon of each triangle (n-gons), or None
     """
 
-    name: str
-    positions: np.ndarray
-    triangles: np.ndarray
-    corner_normals: np.ndarray
-    material_index: np.ndarray
-    polygon_index: np.ndarray | None = None
+    name: str = spec("string", "mesh name")
+    positions: np.ndarray = spec("array", "(V, 3) world-space vertex positions", array=("f", (3,), False))
+    triangles: np.ndarray = spec("array", "(F, 3) vertex indices, counter-clockwise seen from the front",
+                                 array=("i", (3,), False))
+    corner_normals: np.ndarray = spec("array", "(F, 3, 3) shading normal of each corner",
+                                      array=("f", (3, 3), True))
+    material_index: np.ndarray = spec("array", "(F,) index into materials", array=("i", (), True))
+    polygon_index: np.ndarray | None = spec("array", "(F,) source polygon of each triangle (optional)", None,
+                                            array=("i", (), True))
 
     @property
     def triangle_count(self) -> int:
@@ -182,13 +247,17 @@ class Scene:
     meshes: tuple[Mesh, ...] = ()
     materials: tuple[Material, ...] = ()
     lights: tuple[Light, ...] = ()
-    ambient: RGB = (0.2, 0.2, 0.2)  # global ambient (GL_LIGHT_MODEL_AMBIENT)
-    background: RGB = (0.0, 0.0, 0.0)
+    ambient: RGB = spec("rgb", "global ambient light Ia (GL_LIGHT_MODEL_AMBIENT)", _GREY, ui=True,
+                        label="Global Ambient", soft_max=1.0)
+    background: RGB = spec("rgb", "colour of uncovered pixels (alpha 0 there)", _BLACK)
     fog: Fog = field(default_factory=Fog)
     shading: Shading = field(default_factory=Shading)
-    defaults: Literal["course", "opengl"] = "course"
-    color_space: str = "Linear Rec.709"
-    name: str = "scene"
+    defaults: Literal["course", "opengl"] = spec(
+        "choice", "which default set fills fields left out", "course", choices=DEFAULT_SETS, ui=True,
+        labels=("Course", "OpenGL"))
+    color_space: str = spec("choice", "working space of every colour (Blender's scene setting)",
+                            "Linear Rec.709", choices=COLOR_SPACES)
+    name: str = spec("string", "scene name", "scene")
 
     def with_shading(self, **changes) -> "Scene":
         return replace(self, shading=replace(self.shading, **changes))

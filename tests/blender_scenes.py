@@ -109,6 +109,8 @@ def ngon(name="Ngon", vertices=6, radius=0.6, location=(0.0, 0.0, 0.0), rotation
 
 
 def set_scene_phong(scene, **values):
+    """The scene's ``phong`` group as raw ID properties (the core's names; ``shading`` and ``fog``
+    are nested groups, as the add-on stores them)."""
     scene["phong"] = values
 
 
@@ -149,8 +151,9 @@ def parity_scene(kind: str, fog: bool, width=96, height=72):
                          constant_attenuation=1.0, linear_attenuation=0.0, quadratic_attenuation=0.02,
                          spot_exponent=8.0))
     fog_mode, fog_distance = FOG_FOR_LIGHT[kind] if fog else ("off", "depth")
-    set_scene_phong(scene, use_world_ambient=False, ambient=(0.2, 0.2, 0.2), fog_mode=fog_mode, fog_start=4.0,
-                    fog_end=10.0, fog_density=0.12, fog_color=(0.5, 0.6, 0.7), fog_distance=fog_distance)
+    set_scene_phong(scene, use_world_ambient=False, ambient=(0.2, 0.2, 0.2),
+                    fog=dict(mode=fog_mode, start=4.0, end=10.0, density=0.12, color=(0.5, 0.6, 0.7),
+                             distance=fog_distance))
     return scene
 
 

@@ -119,14 +119,49 @@ def test_skipped_text_truncates_and_unknown_timing_is_an_error():
                                      timings={"render": 1.0}, heat_scale=1.0)
 
 
-# ----------------------------------------------------------------------------- schema labels
+# ----------------------------------------------------------------------------- schema
 def test_every_enum_has_one_label_per_item():
-    for kind, fields in schema.FIELDS.items():
-        for name, ftype, default, opts in fields:
-            if ftype == "enum":
-                assert len(schema.enum_labels(opts)) == len(opts["items"]), (kind, name)
-                assert default in opts["items"], (kind, name)
-    assert schema.label("fog_start", {}) == "Fog Start"
+    for kind in schema.RECORDS:
+        for name, fs in schema.fields(kind):
+            if fs.kind == "choice":
+                assert len(schema.enum_labels(fs)) == len(fs.choices), (kind, name)
+                assert schema.default(fs) in fs.choices, (kind, name)
+    assert schema.label("two_sided") == "Two Sided"
+
+
+def test_the_addon_fields_are_the_core_records_fields():
+    """Same names, kinds and defaults as the core's records (the add-on has no schema of its own)."""
+    import dataclasses
+
+    import phong_core.scene as records
+
+    for kind, record in (("material", records.Material), ("light", records.Light), ("scene", records.Scene),
+                         ("shading", records.Shading), ("fog", records.Fog)):
+        own = {name for name, _ in schema.ADDON_FIELDS.get(kind, ())}
+        core_fields = {f.name: f for f in dataclasses.fields(record)}
+        for name, fs in schema.fields(kind):
+            if name in own:
+                continue
+            assert name in core_fields, f"{kind}.{name} is not a field of {record.__name__}"
+            assert schema.default(fs) == core_fields[name].default, (kind, name)
+
+
+class _Group(dict):
+    """An ID property group as Blender returns it: a mapping (enums stored as ints)."""
+
+
+def test_read_fills_defaults_and_reads_nested_and_legacy_groups():
+    assert schema.read(None, "material")["diffuse"] == (1.0, 1.0, 1.0)  # the course's default Kd
+    nested = _Group(shading=_Group(mode=1), fog=_Group(start=3.0, mode=2))  # gouraud; exp
+    got = schema.read(nested, "scene")
+    assert got["shading"]["mode"] == "gouraud" and got["fog"]["mode"] == "exp" and got["fog"]["start"] == 3.0
+    assert got["fog"]["end"] == 1.0 and got["use_world_ambient"] is True
+    legacy = _Group(shading_mode=0, fog_mode=1, fog_start=2.5, fog_end=9.0, flat_convention=1)  # add-on 0.1
+    got = schema.read(legacy, "scene")
+    assert got["shading"]["mode"] == "flat" and got["shading"]["flat"] == "provoking"
+    assert got["fog"] == {**schema.defaults("fog"), "mode": "linear", "start": 2.5, "end": 9.0}
+    with pytest.raises(ValueError, match="not one of"):
+        schema.read(_Group(shading=_Group(mode=7)), "scene")
 
 
 # ----------------------------------------------------------------------------- progress

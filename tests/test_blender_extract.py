@@ -359,8 +359,9 @@ def test_phong_properties_and_mapping_are_read():
     lamp = bs.light(scene, "point", phong=dict(diffuse=(0.3, 0.2, 0.1), specular=(0.9, 0.8, 0.7),
                                                ambient=(0.01, 0.0, 0.0), constant_attenuation=0.5,
                                                linear_attenuation=0.25, quadratic_attenuation=0.125))
-    bs.set_scene_phong(scene, use_world_ambient=False, ambient=(0.3, 0.3, 0.3), shading_mode="gouraud",
-                       specular_model="blinn", fog_mode="exp", fog_density=0.25, two_sided=False)
+    bs.set_scene_phong(scene, use_world_ambient=False, ambient=(0.3, 0.3, 0.3),
+                       shading=dict(mode="gouraud", specular="blinn", two_sided=False),
+                       fog=dict(mode="exp", density=0.25))
     core_scene, _ = extract.extract_scene(scene)
     mats = {m.name: m for m in core_scene.materials}
     assert mats["Raw"].specular == pytest.approx((0.5, 0.6, 0.7)) and mats["Raw"].shininess == 42.0

@@ -154,14 +154,14 @@ def test_plan_builds_only_needed_nodes():
     assert ("ShaderNodeMath", "POWER") not in _generated_nodes()
     # fog on: one fog group reading View Z Depth
     nodes.restore_original_materials(scene)
-    scene["phong"]["fog_mode"] = "exp"
+    scene["phong"]["fog"]["mode"] = "exp"
     nodes.build_phong_nodes(scene, mode="gouraud")
     fog = bpy.data.node_groups["PhongCompare Fog"]
     cam = next(n for n in fog.nodes if n.bl_idname == "ShaderNodeCameraData")
     assert cam.outputs["View Z Depth"].is_linked and not cam.outputs["View Distance"].is_linked
     # a light the core's plan culls (negligible) gets no nodes either
     nodes.restore_original_materials(scene)
-    scene["phong"]["fog_mode"] = "off"
+    scene["phong"]["fog"]["mode"] = "off"
     bs.light(scene, "point", "Faint", location=(0.0, 0.0, 50.0),
              phong=dict(diffuse=(1e-6, 1e-6, 1e-6), specular=(0.0, 0.0, 0.0)))
     report = nodes.build_phong_nodes(scene, mode="phong")
@@ -171,8 +171,8 @@ def test_plan_builds_only_needed_nodes():
 
 # ----------------------------------------------------------------------------- options
 OPTION_CASES = {
-    "one_sided": dict(two_sided=False),
-    "blinn_infinite_viewer": dict(specular_model="blinn", viewer="infinite"),
+    "one_sided": dict(shading=dict(two_sided=False)),
+    "blinn_infinite_viewer": dict(shading=dict(specular="blinn", viewer="infinite")),
 }
 
 

@@ -63,7 +63,7 @@ class ExtractionError(ValueError):
 def extract_scene(bl_scene, depsgraph=None, *, shading=None):
     """Extract ``bl_scene`` into a core Scene. Returns (scene, skipped).
 
-    ``shading``: None (the scene's ``phong.shading_mode``), a mode name ('flat', 'gouraud',
+    ``shading``: None (the scene's ``phong.shading.mode``), a mode name ('flat', 'gouraud',
     'phong'), a dict of ``phong_core.Shading`` fields, or a ``Shading``.
     """
     if bl_scene is None:
@@ -243,8 +243,7 @@ def _extract(bl_scene, depsgraph, shading):
         materials.append(rec)
         skipped += notes
     ambient = world_rgb if settings["use_world_ambient"] else settings["ambient"]
-    fog = pc.Fog(mode=settings["fog_mode"], start=settings["fog_start"], end=settings["fog_end"],
-                 density=settings["fog_density"], color=settings["fog_color"], distance=settings["fog_distance"])
+    fog = pc.Fog(**settings["fog"])
     scene = pc.Scene(camera=camera, render=render, meshes=tuple(meshes), materials=tuple(materials),
                      lights=tuple(lights), ambient=tuple(ambient), background=tuple(world_rgb), fog=fog,
                      shading=shading_rec, defaults=settings["defaults"], color_space=working_space(),
@@ -253,11 +252,9 @@ def _extract(bl_scene, depsgraph, shading):
 
 
 def _validated(scene):
-    """Round-trip through the scene-file reader: everything extracted passes its checks."""
-    doc, arrays = scenefile.scene_to_dict(scene, "arrays.npz")
-    doc.pop("arrays", None)  # the arrays are given in memory
+    """The extracted scene checked with the scene-file reader's rules (phong_core.scenefile)."""
     try:
-        return scenefile.scene_from_dict(doc, arrays_override=arrays)
+        return scenefile.validate_scene(scene)
     except scenefile.SceneError as e:
         raise ExtractionError(f"extracted scene is invalid: {e}") from None
 
@@ -349,8 +346,7 @@ def _render(r):
 
 
 def _shading(settings, override):
-    rec = pc.Shading(mode=settings["shading_mode"], specular=settings["specular_model"], viewer=settings["viewer"],
-                     flat=settings["flat_convention"], two_sided=settings["two_sided"])
+    rec = pc.Shading(**settings["shading"])
     if override is None:
         return rec
     if isinstance(override, str):

@@ -62,7 +62,7 @@ the statistics appear in the Phong panel of the Render properties"""
                                     "or compare without 'Use Existing Images'")
                 a, b = images.pixels(got[images.CORE]), images.pixels(got[images.BLENDER])
                 color_space = working_space(scene)
-                mode = scene.phong.shading_mode.lower()
+                mode = scene.phong.shading.mode.lower()
             else:
                 a, core_scene, skipped, t = render_core(context, progress, (0.0, 0.4))
                 timings.update(t)

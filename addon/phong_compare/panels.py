@@ -110,10 +110,13 @@ class PHONG_PT_render_model(_Properties, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         phong = context.scene.phong
-        _fields(layout, phong, ("defaults", "shading_mode"))
-        if phong.shading_mode == "FLAT":
-            layout.prop(phong, "flat_convention")
-        _fields(layout, phong, ("specular_model", "viewer", "two_sided", "use_world_ambient"))
+        shading = phong.shading
+        layout.prop(phong, "defaults")
+        layout.prop(shading, "mode")
+        if shading.mode == "FLAT":
+            layout.prop(shading, "flat")
+        _fields(layout, shading, ("specular", "viewer", "two_sided"))
+        layout.prop(phong, "use_world_ambient")
         row = layout.row()
         row.active = not phong.use_world_ambient
         row.prop(phong, "ambient")
@@ -128,15 +131,15 @@ class PHONG_PT_render_fog(_Properties, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         layout.use_property_split = True
-        phong = context.scene.phong
-        layout.prop(phong, "fog_mode")
+        fog = context.scene.phong.fog
+        layout.prop(fog, "mode")
         col = layout.column()
-        col.active = phong.fog_mode != "OFF"
-        if phong.fog_mode in {"OFF", "LINEAR"}:
-            _fields(col, phong, ("fog_start", "fog_end"))
-        if phong.fog_mode in {"OFF", "EXP", "EXP2"}:
-            col.prop(phong, "fog_density")
-        _fields(col, phong, ("fog_color", "fog_distance"))
+        col.active = fog.mode != "OFF"
+        if fog.mode in {"OFF", "LINEAR"}:
+            _fields(col, fog, ("start", "end"))
+        if fog.mode in {"OFF", "EXP", "EXP2"}:
+            col.prop(fog, "density")
+        _fields(col, fog, ("color", "distance"))
 
 
 class PHONG_PT_render_statistics(_Properties, bpy.types.Panel):

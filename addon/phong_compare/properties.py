@@ -1,9 +1,10 @@
-"""PropertyGroups of the add-on, generated from schema.py (the Phong parameters) and stats.py.
+"""PropertyGroups of the add-on, generated from schema.py (the core records' fields) and stats.py.
 
-``Material.phong``, ``Light.phong`` and ``Scene.phong`` are PointerProperties to groups whose
-fields are exactly ``schema.FIELDS[kind]`` (same names, defaults, enum items in schema order, so
-the ID properties Blender stores are what ``schema.read(id.get("phong"), kind)`` expects when
-the add-on is not loaded). Beyond the schema, only fields nobody extracts:
+``Material.phong``, ``Light.phong`` and ``Scene.phong`` (with its nested ``shading`` and ``fog``)
+are PointerProperties to groups whose fields are exactly ``schema.fields(kind)`` (the core's
+names, defaults, ranges and documentation; enum items in the core's order, so the ID properties
+Blender stores are what ``schema.read(id.get("phong"), kind)`` expects when the add-on is not
+loaded). Beyond the schema, only fields nobody extracts:
 
 - ``Light.phong.spot_cutoff``: read-only, derived (GL_SPOT_CUTOFF = spot_size / 2; 180 degrees
   for point lights), never stored;
@@ -20,42 +21,55 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorPro
                        PointerProperty, StringProperty)
 
 from . import schema, stats
+from .core import module
+
+_fields = module("fields")
 
 ENGINES = (("CYCLES", "Cycles", "Cycles CPU, 1 sample through each pixel centre"),
            ("EEVEE", "EEVEE", "EEVEE, 1 TAA sample, filter size 0 (half-float attributes)"))
 
 
-def _common(name, opts):
-    return {"name": schema.label(name, opts), "description": opts.get("description", "")}
+def _common(name, fs):
+    doc = fs.doc[:1].upper() + fs.doc[1:] if fs.doc else ""
+    return {"name": schema.label(name, fs), "description": doc}
 
 
-def _limits(opts):
-    return {k: opts[k] for k in ("min", "max", "soft_min", "soft_max") if k in opts}
+def _limits(fs):
+    out = {}
+    if fs.positive:
+        out["min"] = _fields.MIN_POSITIVE
+    elif fs.lo is not None:
+        out["min"] = fs.lo
+    if fs.hi is not None and not fs.also:
+        out["max"] = fs.hi
+    if fs.soft_max is not None:
+        out["soft_max"] = fs.soft_max
+    return out
 
 
-def _bool(name, default, opts):
-    return BoolProperty(default=default, **_common(name, opts))
+def _bool(name, fs):
+    return BoolProperty(default=schema.default(fs), **_common(name, fs))
 
 
-def _float(name, default, opts):
-    return FloatProperty(default=default, **_limits(opts), **_common(name, opts))
+def _float(name, fs):
+    return FloatProperty(default=schema.default(fs), **_limits(fs), **_common(name, fs))
 
 
-def _color(name, default, opts):
-    limits = {"min": 0.0, "soft_max": 1.0, **_limits(opts)}
-    return FloatVectorProperty(default=default, size=3, subtype="COLOR", **limits, **_common(name, opts))
+def _color(name, fs):
+    limits = {"min": 0.0, "soft_max": 1.0, **_limits(fs)}
+    return FloatVectorProperty(default=schema.default(fs), size=3, subtype="COLOR", **limits, **_common(name, fs))
 
 
-def _enum(name, default, opts):
-    items = [(v.upper(), lab, "") for v, lab in zip(opts["items"], schema.enum_labels(opts))]
-    return EnumProperty(items=items, default=default.upper(), **_common(name, opts))
+def _enum(name, fs):
+    items = [(v.upper(), lab, "") for v, lab in zip(fs.choices, schema.enum_labels(fs))]
+    return EnumProperty(items=items, default=schema.default(fs).upper(), **_common(name, fs))
 
 
-MAKERS = {"bool": _bool, "float": _float, "color": _color, "enum": _enum}
+MAKERS = {"bool": _bool, "number": _float, "rgb": _color, "choice": _enum}
 
 
 def schema_annotations(kind: str) -> dict:
-    return {name: MAKERS[ftype](name, default, opts) for name, ftype, default, opts in schema.FIELDS[kind]}
+    return {name: MAKERS[fs.kind](name, fs) for name, fs in schema.fields(kind)}
 
 
 RESULT_MAKERS = {
@@ -92,10 +106,22 @@ PHONG_PG_light = type("PHONG_PG_light", (bpy.types.PropertyGroup,), {
     },
 })
 
+PHONG_PG_shading = type("PHONG_PG_shading", (bpy.types.PropertyGroup,), {
+    "__doc__": "How the Phong model is evaluated (the core's Shading record)",
+    "__annotations__": schema_annotations("shading"),
+})
+
+PHONG_PG_fog = type("PHONG_PG_fog", (bpy.types.PropertyGroup,), {
+    "__doc__": "OpenGL fog (the core's Fog record)",
+    "__annotations__": schema_annotations("fog"),
+})
+
 PHONG_PG_scene = type("PHONG_PG_scene", (bpy.types.PropertyGroup,), {
     "__doc__": "Phong lighting model, fog and comparison settings of the scene",
     "__annotations__": {
         **schema_annotations("scene"),
+        "shading": PointerProperty(type=PHONG_PG_shading, name="Shading"),
+        "fog": PointerProperty(type=PHONG_PG_fog, name="Fog"),
         "engine": EnumProperty(name="Engine", items=ENGINES, default="CYCLES",
                                description="Engine for the Blender image of the comparison"),
         "result": PointerProperty(type=PHONG_PG_result),
@@ -103,7 +129,7 @@ PHONG_PG_scene = type("PHONG_PG_scene", (bpy.types.PropertyGroup,), {
 })
 
 # Registered in this order (a group before the groups that point to it).
-classes = (PHONG_PG_result, PHONG_PG_material, PHONG_PG_light, PHONG_PG_scene)
+classes = (PHONG_PG_result, PHONG_PG_material, PHONG_PG_light, PHONG_PG_shading, PHONG_PG_fog, PHONG_PG_scene)
 # (ID type, property name, group)
 POINTERS = ((bpy.types.Material, "phong", PHONG_PG_material),
             (bpy.types.Light, "phong", PHONG_PG_light),

@@ -1,81 +1,88 @@
-"""The add-on's Phong parameters, described once without bpy.
+"""The add-on's Phong parameters: the core's own fields, read from Blender data without bpy.
 
-Blender stores them as ID properties named ``phong`` on materials, lights and scenes (a
-PointerProperty to a PropertyGroup when the add-on is enabled). Because ID properties live in
-the .blend file, extraction reads them even when the add-on is not registered (batch runs with
-the bpy module), falling back to each field's default here: use ``read_id(id, kind)``, which
-finds the group where each Blender version keeps it (``id.get("phong")`` up to 4.x, the system
-properties ``id.bl_system_properties_get()["phong"]`` from 5.0 on).
+The fields are the core records' (phong_core/scene.py): every field marked ``ui`` in its
+``FieldSpec`` becomes a property of the same name, default, range and documentation
+(properties.py builds the PropertyGroups from this module). Beyond them the add-on has a few
+fields of its own (``ADDON_FIELDS``: ``use_phong``, ``use_world_ambient``). The scene group
+holds the core's ``Shading`` and ``Fog`` records as nested groups, so a value has the same path
+in Blender as in a scene file: ``scene.phong.fog.start`` is the file's ``fog.start``.
 
-``use_phong`` on a material or light says the stored values are authoritative; when False
-(or the group is absent) the documented default mapping from Blender's own data applies
-(docs/blender-mapping.md). Enum values are the core scene file's strings, upper-cased for
-Blender (RNA enum identifiers): 'PHONG' <-> 'phong'.
+Blender stores the values as ID properties named ``phong`` on materials, lights and scenes
+(through the PropertyGroups when the add-on is enabled). Because ID properties live in the
+.blend file, extraction reads them even when the add-on is not registered (batch runs with the
+bpy module): ``read_id(id, kind)`` finds the group where each Blender version keeps it
+(``id.get("phong")`` up to 4.x, ``id.bl_system_properties_get()["phong"]`` from 5.0 on) and
+fills the fields a file does not hold with their defaults (the course's default set). Files
+saved by add-on 0.1 kept the scene's shading and fog settings flat (``fog_start``,
+``shading_mode``, ...): ``LEGACY_SCENE_NAMES`` reads them.
 
-Each field: (name, kind, default, options) with kind in
-'bool', 'float', 'color' (3 floats), 'enum' (options['items'] = tuple of core strings).
-Options the UI uses (properties.py) and ``read`` ignores: 'name' (label; default from the field
-name, see ``label``), 'description', 'labels' (one per enum item), 'min', 'max', 'soft_min',
-'soft_max'.
+``use_phong`` on a material or light says the stored values are authoritative; when False (or
+the group is absent) the documented default mapping from Blender's own data applies
+(docs/blender-mapping.md). Enum values are the core's strings, upper-cased for Blender (RNA enum
+identifiers): 'PHONG' <-> 'phong'; ID properties store them as ints in item order.
 """
 
 from __future__ import annotations
 
-MATERIAL_FIELDS = (
-    ("use_phong", "bool", False, {"description": "Use these Phong coefficients instead of the mapping from the Principled BSDF"}),
-    ("ambient", "color", (0.0, 0.0, 0.0), {"name": "Ambient (Ka)", "description": "Ka, ambient reflection coefficient"}),
-    ("diffuse", "color", (0.8, 0.8, 0.8), {"name": "Diffuse (Kd)", "description": "Kd, diffuse reflection coefficient"}),
-    ("specular", "color", (0.5, 0.5, 0.5), {"name": "Specular (Ks)", "description": "Ks, specular reflection coefficient"}),
-    ("emission", "color", (0.0, 0.0, 0.0), {"name": "Emission (Ke)", "description": "Ke, emitted colour"}),
-    ("shininess", "float", 20.0, {"name": "Shininess (n)", "min": 0.0, "soft_max": 1000.0, "description": "n in (cos alpha)^n"}),
-)
+from .core import module
 
-LIGHT_FIELDS = (
-    ("use_phong", "bool", False, {"description": "Use these OpenGL light parameters instead of the mapping from power and colour"}),
-    ("ambient", "color", (0.0, 0.0, 0.0), {"name": "Ambient (Isa)", "soft_max": 1.0, "description": "Ambient intensity of this light (Isa)"}),
-    ("diffuse", "color", (1.0, 1.0, 1.0), {"name": "Diffuse (Isd)", "soft_max": 1.0, "description": "Diffuse intensity (Isd)"}),
-    ("specular", "color", (1.0, 1.0, 1.0), {"name": "Specular (Iss)", "soft_max": 1.0, "description": "Specular intensity (Iss)"}),
-    ("constant_attenuation", "float", 1.0, {"name": "Constant (kc)", "min": 0.0, "description": "kc"}),
-    ("linear_attenuation", "float", 0.0, {"name": "Linear (kl)", "min": 0.0, "description": "kl"}),
-    ("quadratic_attenuation", "float", 0.0, {"name": "Quadratic (kq)", "min": 0.0, "description": "kq"}),
-    ("spot_exponent", "float", 0.0, {"min": 0.0, "soft_max": 128.0, "description": "GL_SPOT_EXPONENT; the cutoff is spot_size / 2"}),
-)
+_scene = module("scene")
+_fields = module("fields")
+FieldSpec = _fields.FieldSpec
 
-SCENE_FIELDS = (
-    ("defaults", "enum", "course", {"items": ("course", "opengl"), "labels": ("Course", "OpenGL"), "description": "Default set for values a scene leaves out"}),
-    ("ambient", "color", (0.2, 0.2, 0.2), {"name": "Global Ambient", "soft_max": 1.0, "description": "Global ambient light (GL_LIGHT_MODEL_AMBIENT)"}),
-    ("use_world_ambient", "bool", True, {"description": "Take the global ambient from the world colour instead"}),
-    ("shading_mode", "enum", "phong", {"items": ("flat", "gouraud", "phong"), "description": "Where the equation is evaluated"}),
-    ("specular_model", "enum", "phong", {"items": ("phong", "blinn"), "labels": ("Phong (R.V)", "Blinn (N.H)"), "description": "R.V (the course) or N.H (OpenGL)"}),
-    ("viewer", "enum", "local", {"items": ("local", "infinite"), "labels": ("Local Viewer", "Infinite Viewer"), "description": "True eye direction, or OpenGL's default infinite viewer"}),
-    ("flat_convention", "enum", "centroid", {"items": ("centroid", "provoking"), "labels": ("Face Centre", "Provoking Vertex"), "description": "Flat shading lit at the face centre or at the last vertex"}),
-    ("two_sided", "bool", True, {"description": "Light back faces with the normal flipped toward the viewer"}),
-    ("fog_mode", "enum", "off", {"items": ("off", "linear", "exp", "exp2"), "labels": ("Off", "Linear", "Exp", "Exp2"), "description": "GL_FOG_MODE"}),
-    ("fog_start", "float", 0.0, {"description": "GL_FOG_START"}),
-    ("fog_end", "float", 1.0, {"description": "GL_FOG_END"}),
-    ("fog_density", "float", 1.0, {"min": 0.0, "description": "GL_FOG_DENSITY"}),
-    ("fog_color", "color", (0.0, 0.0, 0.0), {"description": "GL_FOG_COLOR"}),
-    ("fog_distance", "enum", "depth", {"items": ("depth", "euclidean"), "labels": ("Depth |z|", "Euclidean"), "description": "Eye-space |z| (GL, Mesa) or distance to the eye"}),
-)
+# kind -> the core record whose ``ui`` fields the group has
+RECORDS = {"material": _scene.Material, "light": _scene.Light, "scene": _scene.Scene,
+           "shading": _scene.Shading, "fog": _scene.Fog}
+# groups nested in a group: kind -> {field name: kind of the nested group}
+NESTED = {"scene": {"shading": "shading", "fog": "fog"}}
 
-FIELDS = {"material": MATERIAL_FIELDS, "light": LIGHT_FIELDS, "scene": SCENE_FIELDS}
+ADDON_FIELDS = {
+    "material": (("use_phong", FieldSpec("bool", "Use these Phong coefficients instead of the mapping from the "
+                                         "Principled BSDF", False)),),
+    "light": (("use_phong", FieldSpec("bool", "Use these OpenGL light parameters instead of the mapping from "
+                                      "power and colour", False)),),
+    "scene": (("use_world_ambient", FieldSpec("bool", "Take the global ambient from the world colour instead",
+                                              True)),),
+}
+
+# add-on 0.1 (flat scene group) -> (nested group, field)
+LEGACY_SCENE_NAMES = {
+    "shading_mode": ("shading", "mode"), "specular_model": ("shading", "specular"),
+    "viewer": ("shading", "viewer"), "flat_convention": ("shading", "flat"), "two_sided": ("shading", "two_sided"),
+    "fog_mode": ("fog", "mode"), "fog_start": ("fog", "start"), "fog_end": ("fog", "end"),
+    "fog_density": ("fog", "density"), "fog_color": ("fog", "color"), "fog_distance": ("fog", "distance"),
+}
 
 
-def label(name: str, opts: dict | None = None) -> str:
-    """The field's UI label: options['name'], else 'fog_start' -> 'Fog Start'."""
-    return (opts or {}).get("name") or name.replace("_", " ").title()
+def fields(kind: str) -> tuple[tuple[str, FieldSpec], ...]:
+    """(name, FieldSpec) of the group ``kind``: the add-on's own fields, then the record's ``ui``
+    fields, in the record's order."""
+    own = ADDON_FIELDS.get(kind, ())
+    core = tuple((name, fs) for name, fs in _fields.specs(RECORDS[kind]).items() if fs.ui)
+    return own + core
 
 
-def enum_labels(opts: dict) -> tuple[str, ...]:
-    items = opts["items"]
-    labels = opts.get("labels") or tuple(label(v) for v in items)
-    if len(labels) != len(items):
-        raise ValueError(f"enum labels {labels} do not match items {items}")
+def default(fs: FieldSpec):
+    return fs.default_for("course")
+
+
+def label(name: str, fs: FieldSpec | None = None) -> str:
+    """The field's UI label: its spec's label, else 'two_sided' -> 'Two Sided'."""
+    return (fs.label if fs is not None else "") or name.replace("_", " ").title()
+
+
+def enum_labels(fs: FieldSpec) -> tuple[str, ...]:
+    labels = fs.labels or tuple(label(v) for v in fs.choices)
+    if len(labels) != len(fs.choices):
+        raise ValueError(f"enum labels {labels} do not match items {fs.choices}")
     return labels
 
 
 def defaults(kind: str) -> dict:
-    return {name: default for name, _, default, _ in FIELDS[kind]}
+    out = {name: default(fs) for name, fs in fields(kind)}
+    for name, sub in NESTED.get(kind, {}).items():
+        out[name] = defaults(sub)
+    return out
 
 
 def stored(id_block):
@@ -98,8 +105,29 @@ def read_id(id_block, kind: str) -> dict:
     return read(stored(id_block), kind)
 
 
+def _value(fs: FieldSpec, v, where: str):
+    if fs.kind == "choice":
+        items = fs.choices
+        if isinstance(v, int) and not isinstance(v, bool) and 0 <= v < len(items):
+            return items[v]
+        if isinstance(v, str) and v.lower() in items:
+            return v.lower()
+        raise ValueError(f"{where}: stored value {v!r} is not one of {items}")
+    if fs.kind == "rgb":
+        v = tuple(float(x) for x in v)
+        if len(v) != 3:
+            raise ValueError(f"{where}: expected 3 components, got {len(v)}")
+        return v
+    if fs.kind == "number":
+        return float(v)
+    if fs.kind == "bool":
+        return bool(v)
+    return v
+
+
 def read(group, kind: str) -> dict:
-    """Values of an ID property group (a mapping, or None) with defaults for missing fields.
+    """Values of an ID property group (a mapping, or None) with defaults for missing fields;
+    nested groups (the scene's shading and fog) as nested dicts.
 
     ``group`` is what ``id.get("phong")`` returns: an IDPropertyGroup (mapping-like, enums
     stored as ints in item order) or None.
@@ -107,25 +135,15 @@ def read(group, kind: str) -> dict:
     out = defaults(kind)
     if group is None:
         return out
-    for name, ftype, default, opts in FIELDS[kind]:
-        if name not in group:
-            continue
-        v = group[name]
-        if ftype == "enum":
-            items = opts["items"]
-            if isinstance(v, int) and 0 <= v < len(items):
-                v = items[v]
-            elif isinstance(v, str) and v.lower() in items:
-                v = v.lower()
-            else:
-                raise ValueError(f"{kind} phong.{name}: stored value {v!r} is not one of {items}")
-        elif ftype == "color":
-            v = tuple(float(x) for x in v)
-            if len(v) != 3:
-                raise ValueError(f"{kind} phong.{name}: expected 3 components, got {len(v)}")
-        elif ftype == "float":
-            v = float(v)
-        elif ftype == "bool":
-            v = bool(v)
-        out[name] = v
+    for name, fs in fields(kind):
+        if name in group:
+            out[name] = _value(fs, group[name], f"{kind} phong.{name}")
+    for name, sub in NESTED.get(kind, {}).items():
+        nested = group[name] if name in group else None
+        out[name] = read(nested, sub)
+        if kind == "scene":  # add-on 0.1 kept these flat
+            sub_fields = dict(fields(sub))
+            for old, (where, field) in LEGACY_SCENE_NAMES.items():
+                if where == name and old in group and (nested is None or field not in nested):
+                    out[name][field] = _value(sub_fields[field], group[old], f"scene phong.{old}")
     return out
