@@ -20,7 +20,6 @@ needed only to build a scene (builder.py) or extract a saved one (publish.py).
 
 from .registry import SCENES, SceneSpec, scene
 
-# each module registers its scenes when imported
-from . import benchmark, course, fog, hard, lights, plain  # noqa: E402, F401  isort: skip
+from . import benchmark, course, fog, hard, lights, plain  # noqa: F401 - importing registers their scenes
 
 __all__ = ["SCENES", "SceneSpec", "scene"]

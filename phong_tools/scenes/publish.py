@@ -24,7 +24,7 @@ from pathlib import Path
 
 from phong_core.files import write_text
 
-from .registry import SCENES, SceneSpec
+from .registry import GROUPS, SCENES, SceneSpec
 
 
 THUMB_WIDTH = 192  # one thumbnail; scenes comparing shading modes get three of MODE_THUMB_WIDTH
@@ -151,8 +151,6 @@ def write_readme(out_dir: Path, facts: dict) -> Path:
              f"{thumbs / 1024:.0f} KiB (measured by make_scenes.py when it wrote this page).")
     lines = [README_HEAD.format(versions=vtext, spp=THUMB_SPP), "",
              "| Scene | What it shows (course section) | Phong settings | Thumbnail |", "|---|---|---|---|"]
-    groups = {"course": "Course figures", "hard": "Hard cases", "plain": "Plain Blender scenes (default mapping)",
-              "benchmark": "Benchmark"}
     current = None
     for spec in SCENES:
         f = facts.get(spec.name)
@@ -160,7 +158,7 @@ def write_readme(out_dir: Path, facts: dict) -> Path:
             continue
         if spec.group != current:
             current = spec.group
-            lines.append(f"| **{groups[current]}** | | | |")
+            lines.append(f"| **{GROUPS[current]}** | | | |")
         imgs = " ".join(f"![{t}](thumbs/{t})" for t in f["thumbs"])
         shows = f"**{spec.title}.** {spec.shows} *({spec.course})*".replace("|", "\\|")
         lines.append(f"| [`{spec.name}`]({spec.name}.blend) | {shows} | {f['summary'].replace('|', '/')} | {imgs} |")

@@ -15,7 +15,9 @@ from typing import Callable
 
 from .layout import ROW_RES
 
-GROUPS = ("course", "hard", "plain", "benchmark")  # README sections, in README order
+# group -> its section title in blend_scenes/README.md
+GROUPS = {"course": "Course figures", "hard": "Hard cases", "plain": "Plain Blender scenes (default mapping)",
+          "benchmark": "Benchmark"}
 
 
 @dataclass(frozen=True)
