@@ -1,8 +1,10 @@
-"""Test helpers: an independent pinhole camera, the Phong equation written out per pixel,
-small scene constructors, and saving actual/expected/difference images when a test fails.
+"""Test helpers: the Phong equation written out per pixel, and saving actual/expected/difference
+images when a test fails.
 
 Nothing here calls the renderer's camera, raster or lighting code: expected values are
-computed from closed forms so that the tests check the renderer, not themselves.
+computed from closed forms so that the tests check the renderer, not themselves. The
+independent pinhole camera and the small scene constructors the tests share with the studies
+are in phong_tools.reference and phong_tools.simple_scenes.
 """
 
 from __future__ import annotations
@@ -12,43 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from phong_core.scene import Camera, Light, Material, Mesh, Render, Scene, Shading
+from phong_core.scene import Material
 
 FAIL_DIR = Path(os.environ.get("PHONG_TEST_FAILURES", "out/test-failures"))
-
-
-def down_camera(height: float, lens=50.0, sensor=36.0, clip_start=0.1, clip_end=1000.0, x=0.0, y=0.0) -> Camera:
-    """A camera at (x, y, height) looking straight down -Z, image +X right and +Y up."""
-    m = np.eye(4)
-    m[:3, 3] = (x, y, height)
-    return Camera(world_from_camera=m, lens=lens, sensor_width=sensor, clip_start=clip_start, clip_end=clip_end)
-
-
-def pinhole_rays(width, height, lens=50.0, sensor=36.0):
-    """Directions (H, W, 3) through pixel centres of a camera looking down -Z (sensor fits the
-    wider axis, no shift): the textbook pinhole, written independently of phong_core.camera."""
-    px = np.arange(width) + 0.5
-    py = np.arange(height) + 0.5
-    scale = sensor / lens / max(width, height)  # view-plane units per pixel at distance 1
-    X, Y = np.meshgrid((px - width / 2) * scale, (height / 2 - py) * scale)
-    d = np.stack([X, Y, -np.ones_like(X)], axis=-1)
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
-
-
-def quad(z=0.0, half=1.0, material=0, name="Quad", normal_up=True) -> Mesh:
-    """A square in the plane z, +Z normal (two CCW triangles seen from above)."""
-    P = np.array([[-half, -half, z], [half, -half, z], [half, half, z], [-half, half, z]], dtype=float)
-    T = np.array([[0, 1, 2], [0, 2, 3]])
-    if not normal_up:
-        T = T[:, ::-1].copy()
-    n = np.array([0, 0, 1.0 if normal_up else -1.0])
-    return Mesh(name=name, positions=P, triangles=T, corner_normals=np.broadcast_to(n, (2, 3, 3)).copy(),
-                material_index=np.full(2, material))
-
-
-def scene(meshes, materials, lights, camera, width=64, height=64, **kw) -> Scene:
-    return Scene(camera=camera, render=Render(width, height), meshes=tuple(meshes), materials=tuple(materials),
-                 lights=tuple(lights), **kw)
 
 
 def phong_reference(P, N, eye, mat: Material, lights, ambient, specular="phong"):

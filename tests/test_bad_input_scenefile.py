@@ -277,7 +277,7 @@ def test_colour_overflow_is_a_clear_error(tmp_path, precision):
     Regression: float32 raised FloatingPointError (a traceback, 'please report'), float64
     wrote Inf into the image. Now: exit 2, one line naming the overflow, nothing written."""
     from phong_core.scene import Material
-    from tests.helpers import down_camera, quad, scene
+    from phong_tools.simple_scenes import down_camera, quad, scene
 
     lights = [Light(type="point", position=(0.0, 0.0, 1.0), diffuse=(1e9,) * 3, specular=(0, 0, 0),
                     constant_attenuation=0.0, linear_attenuation=0.0, quadratic_attenuation=0.0)] * 4

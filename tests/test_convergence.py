@@ -13,8 +13,10 @@ import pytest
 from phong_core import render
 from phong_core.builders import uv_sphere
 from phong_core.scene import Light, Material, Shading
+from phong_tools.reference import pinhole_rays
+from phong_tools.simple_scenes import down_camera, scene
 
-from .helpers import down_camera, phong_reference, pinhole_rays, scene
+from .helpers import phong_reference
 
 W = H = 96
 EYE = np.array([0.0, 0.0, 4.0])

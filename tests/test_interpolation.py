@@ -13,8 +13,10 @@ import pytest
 
 from phong_core import render
 from phong_core.scene import Material, Mesh, Shading
+from phong_tools.reference import pinhole_rays
+from phong_tools.simple_scenes import down_camera, scene
 
-from .helpers import down_camera, phong_reference, pinhole_rays, scene
+from .helpers import phong_reference
 
 W = H = 40
 H_CAM = 4.0

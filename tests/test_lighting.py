@@ -13,8 +13,10 @@ import pytest
 from phong_core import render
 from phong_core.scene import Fog, Light, Material, Shading
 from phong_core.scenefile import scene_from_dict
+from phong_tools.reference import pinhole_rays
+from phong_tools.simple_scenes import down_camera, quad, scene
 
-from .helpers import assert_image_close, down_camera, phong_reference, pinhole_rays, quad, scene
+from .helpers import assert_image_close, phong_reference
 
 H_CAM = 5.0
 W = H = 48

@@ -9,8 +9,7 @@ from phong_core.builders import many_lights_scene
 from phong_core.compare import delta_e2000
 from phong_core.plan import LINEAR_BOUND, explain, make_plan
 from phong_core.scene import Light, Material
-
-from .helpers import down_camera, quad, scene
+from phong_tools.simple_scenes import down_camera, quad, scene
 
 MAT = Material(ambient=(0.1, 0.1, 0.1), diffuse=(0.6, 0.5, 0.4), specular=(0.4, 0.4, 0.4), shininess=16.0)
 

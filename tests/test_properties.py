@@ -10,7 +10,7 @@
   1, and each colour channel within the bounds the equation implies,
   Ke + Ia Ka <= I <= Ke + Ia Ka + sum_l att_max_l (Ia_l Ka + Id_l Kd + Is_l Ks),
   att_max_l = 1 / max(kc + kl d_l + kq d_l^2, 1e-20) with d_l the light's distance to the
-  nearest surface (tests/stability.equation_bounds).
+  nearest surface (phong_tools.reference.equation_bounds).
 
 Reproducible: derandomized, no example database, bounded example counts.
 """
@@ -26,8 +26,10 @@ from scipy.spatial import Delaunay
 from phong_core import raster
 from phong_core.builders import camera_look_at, uv_sphere
 from phong_core.scene import Light, Material, Render, Scene, Shading
+from phong_tools.reference import equation_bounds
+from phong_tools.simple_scenes import mesh
+from phong_tools.stability import EPS32, render_checked
 
-from .stability import EPS32, equation_bounds, mesh, render_checked
 from .test_raster import covers_exact, tri_setup
 from .test_stability_geometry import pipeline_coverage, ray_triangle_hits
 

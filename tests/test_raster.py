@@ -14,8 +14,7 @@ import pytest
 
 from phong_core import raster, render
 from phong_core.scene import Light, Material, Shading
-
-from .helpers import down_camera, scene
+from phong_tools.simple_scenes import down_camera, scene
 
 BITS = 8
 
@@ -145,7 +144,7 @@ def test_depth_resolves_to_nearest_and_ties_deterministically():
 
 
 def _ground_scene(cam, size=200.0, width=64, height=48):
-    from .helpers import quad
+    from phong_tools.simple_scenes import quad
 
     emit = Material(ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(0, 0, 0), emission=(1.0, 0.5, 0.25))
     return scene([quad(half=size)], [emit], [], cam, width, height)
@@ -185,7 +184,7 @@ def test_ground_plane_under_and_behind_the_camera():
 def test_near_plane_cuts_geometry_in_view():
     """Looking down at a plane 1 unit away with clip_start 1.5: nothing is drawn; with 0.5 all."""
     emit = Material(ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(0, 0, 0), emission=(1, 1, 1))
-    from .helpers import quad
+    from phong_tools.simple_scenes import quad
 
     for near, expect in ((1.5, 0.0), (0.5, 1.0), (1.0 - 1e-9, 1.0)):
         sc = scene([quad(half=5.0)], [emit], [], down_camera(1.0, clip_start=near), 16, 16)
@@ -194,7 +193,7 @@ def test_near_plane_cuts_geometry_in_view():
 
 def test_tilted_plane_crossing_the_near_plane():
     """A plane tilted so the near plane cuts it mid-image: covered iff hit depth >= near."""
-    from .helpers import quad
+    from phong_tools.simple_scenes import quad
     from phong_core.scene import Mesh
 
     q = quad(half=20.0)
@@ -207,7 +206,7 @@ def test_tilted_plane_crossing_the_near_plane():
     cam = down_camera(2.0, clip_start=1.9)
     sc = scene([mesh], [emit], [], cam, 40, 40)
     img = render(sc).rgba
-    from .helpers import pinhole_rays
+    from phong_tools.reference import pinhole_rays
 
     d = pinhole_rays(40, 40)
     n = R @ [0, 0, 1.0]

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from phong_core.scene import Fog, Material
-
-from .helpers import down_camera, pinhole_rays, quad, scene
-from .stability import MODES, PRECISIONS, mesh, render_checked
+from phong_tools.reference import pinhole_rays
+from phong_tools.simple_scenes import down_camera, mesh, quad, scene
+from phong_tools.stability import MODES, PRECISIONS, render_checked
 
 C = np.array([0.9, 0.5, 0.1])
 C_FOG = np.array([0.2, 0.3, 0.4])

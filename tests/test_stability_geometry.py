@@ -19,9 +19,9 @@ from phong_core import Renderer, raster, render
 from phong_core.builders import camera_look_at, uv_sphere
 from phong_core.camera import CameraModel
 from phong_core.scene import Light, Material, Mesh, Render, Scene
+from phong_tools.simple_scenes import down_camera, mesh, quad, scene
+from phong_tools.stability import MODES, PRECISIONS, render_checked
 
-from .helpers import down_camera, quad, scene
-from .stability import MODES, PRECISIONS, mesh, render_checked
 from .test_raster import expected_count, tri_setup
 
 MAT = Material(ambient=(0.1, 0.1, 0.1), diffuse=(0.6, 0.5, 0.4), specular=(0.4, 0.4, 0.4), shininess=12.0)

@@ -2,8 +2,9 @@
 surface, degenerate attenuation, spot limits, grazing light and grazing view.
 
 Each test states its property. The reference is the equation evaluated in float64 by
-tests/stability.equation (independent of phong_core.lighting) at the exact ray-plane hits of
-a camera looking straight down at the plane z = 0, or a closed form. float64 renders must
+phong_tools.reference.equation (independent of phong_core.lighting) at the exact ray-plane
+hits of a camera looking straight down at the plane z = 0, or a closed form (the scenes:
+phong_tools.stability_lighting). float64 renders must
 match to 1e-6 relative; float32 renders within the bound stated in each test (the measured
 values are in docs/robustness.md, produced by scripts/robustness.py). Every render of every
 case is checked for NaN and Inf in all three shading modes.
@@ -17,29 +18,17 @@ import numpy as np
 import pytest
 
 from phong_core import render
-from phong_core.scene import Light, Material, Shading
+from phong_core.scene import Light, Material
+from phong_tools.reference import barycentric_2d, equation, equation_bounds
+from phong_tools.simple_scenes import down_camera, quad, scene
+from phong_tools.stability import EPS32, MODES, PRECISIONS, assert_within_bounds, render_checked
+from phong_tools.stability_lighting import (EYE, H_CAM, LIGHT, MAT, RES, UP, grazing_view_case, hits, plane_scene,
+                                            spot)
 
-from .helpers import assert_image_close, down_camera, quad, scene
-from .stability import (EPS32, MODES, PRECISIONS, assert_within_bounds, barycentric_2d, down_plane_hits, equation,
-                        equation_bounds, mesh, render_checked)
-
-H_CAM = 5.0
-RES = 33  # odd: the centre pixel's ray is exactly the camera axis, through (0, 0, 0)
-EYE = (0.0, 0.0, H_CAM)
-UP = np.array([0.0, 0.0, 1.0])
-MAT = Material(ambient=(0.1, 0.1, 0.1), diffuse=(0.4, 0.5, 0.6), specular=(0.5, 0.5, 0.5), shininess=8.0)
+from .helpers import assert_image_close
 
 # numpy floating-point warnings anywhere (overflow, invalid) fail these tests
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
-
-
-def plane_scene(lights, mat=MAT, ambient=(0.2, 0.2, 0.2), res=RES, **shading):
-    return scene([quad(half=3.0)], [mat], lights, down_camera(H_CAM), res, res, ambient=ambient,
-                 shading=Shading(**shading))
-
-
-def hits(res=RES):
-    return down_plane_hits(res, res, H_CAM)
 
 
 def render_phong(sc, precision, **kw):
@@ -135,10 +124,6 @@ def _reference_two_triangles(m, P, mat, lights, ambient, mode):
     b0 = barycentric_2d(P, *V[m.triangles[0]])
     edge = np.abs(b0).min(-1) < 1e-9  # on the shared diagonal: either triangle may win
     return out, ~edge
-
-
-LIGHT = Light(type="point", position=(0.4, -0.3, 1.2), ambient=(0.05, 0.05, 0.05), diffuse=(0.9, 0.9, 0.9),
-              specular=(0.8, 0.8, 0.8), linear_attenuation=0.1)
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -255,11 +240,6 @@ def test_directional_light_with_a_zero_vector_points_down():
 
 
 # ----------------------------------------------------------------------------- spots
-def spot(cutoff, exponent, position=(0.0, 0.0, 1.0), direction=(0.0, 0.0, -1.0)):
-    return Light(type="spot", position=position, direction=direction, spot_cutoff=cutoff, spot_exponent=exponent,
-                 ambient=(0.1, 0.1, 0.1), diffuse=(0.9, 0.9, 0.9), specular=(0.6, 0.6, 0.6))
-
-
 @pytest.mark.parametrize("exponent", [0.0, 128.0, 1e6])
 def test_spot_cutoff_zero_lights_the_axis_only(exponent):
     """Cut-off 0: the cone is the axis. Every pixel off the axis gets no light from the spot
@@ -352,40 +332,6 @@ def test_grazing_incidence(sign, prec):
             np.testing.assert_allclose(b, 0.6, rtol=1e-6)
         else:
             assert (a == 0).all() and (b == 0).all()
-
-
-def grazing_view_case(specular):
-    """The grazing-view scene, its float64 reference, the rays' hit mask and N.V per pixel."""
-    from phong_core.builders import camera_look_at
-
-    eye = np.array([0.0, 0.0, 0.02])
-    W, H, lens = 48, 32, 500.0
-    row_angle = 36.0 / lens / W  # radians per pixel at the centre
-    pitch = 0.5 * row_angle - 1e-4  # row H/2 then looks 1e-4 rad below the horizon
-    target = (0.0, 100.0, 0.02 + 100.0 * np.tan(pitch))
-    cam = camera_look_at(eye, target, clip_start=0.01, clip_end=1e4, lens=lens)
-    P4 = np.array([[-2e3, -2e3, 0], [2e3, -2e3, 0], [2e3, 2e3, 0], [-2e3, 2e3, 0]], float)
-    m = mesh(P4, [[0, 1, 2], [0, 2, 3]])
-    light = Light(type="point", position=(3.0, 40.0, 2.0), ambient=(0.05,) * 3, diffuse=(1, 1, 1), specular=(1, 1, 1),
-                  quadratic_attenuation=0.001)
-    mat = replace(MAT, shininess=20.0)
-    sc = scene([m], [mat], [light], cam, W, H, ambient=(0.2, 0.2, 0.2), shading=Shading(specular=specular))
-    # rays of this camera, built here from the look-at definition (36 mm sensor)
-    fwd = np.array(target) - eye; fwd /= np.linalg.norm(fwd)
-    right = np.cross(fwd, [0, 0, 1.0]); right /= np.linalg.norm(right)
-    up = np.cross(right, fwd)
-    s = 18.0 / lens / (W / 2)
-    px = (np.arange(W) + 0.5 - W / 2) * s
-    py = (H / 2 - np.arange(H) - 0.5) * s
-    d = fwd + px[None, :, None] * right + py[:, None, None] * up
-    with np.errstate(divide="ignore"):
-        t = -eye[2] / d[..., 2]
-    P = eye + t[..., None] * d
-    hit = (d[..., 2] < 0) & (t <= 1e4) & (np.abs(P[..., 0]) < 2e3) & (np.abs(P[..., 1]) < 2e3)
-    P = np.where(hit[..., None], P, 1.0)
-    ref = equation(P, UP, eye, mat, [light], (0.2, 0.2, 0.2), specular)
-    nv = np.sum((eye - P) / np.linalg.norm(eye - P, axis=-1, keepdims=True) * UP, axis=-1)
-    return sc, ref, hit, nv
 
 
 @pytest.mark.parametrize("specular", ["phong", "blinn"])

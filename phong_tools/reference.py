@@ -1,42 +1,36 @@
-"""Shared pieces of the stability tests (tests/test_stability_*.py, tests/test_properties.py).
+"""Independent float64 references: what a render should be, written without phong_core's
+camera, raster, lighting or shading code (tests/test_stability_*.py, tests/test_properties.py,
+and the robustness and convergence studies compare renders against these).
 
-Everything here is written independently of phong_core's lighting, shading and raster code:
-the illumination equation in float64 with (..., 3) arrays (including the two documented
-edge conventions the equation itself leaves open: the attenuation denominator is floored at
-``ATT_FLOOR`` and a light exactly at the surface point lights it along the normal), the
-a-priori bounds the equation implies, plane hits of a down-looking pinhole camera and
-barycentric coordinates of points in a triangle.
+Defines:
+- ``equation``: the illumination equation in float64 with (..., 3) arrays, written from the
+  course's slides and the GL specification, with the two documented edge conventions the
+  equation itself leaves open: the attenuation denominator is floored at ``ATT_FLOOR`` and a
+  light exactly at the surface point lights it along the normal;
+- ``equation_bounds``: the a-priori per-channel bounds the equation implies;
+- ``pinhole_rays`` and ``down_plane_hits``: the textbook pinhole camera's pixel-centre rays and
+  their hits on the plane z = 0 seen from straight above;
+- ``barycentric_2d``: barycentric coordinates of points in a triangle.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from phong_core import render
-from phong_core.scene import Light, Material, Mesh
+from phong_core.scene import Material
 
-MODES = ("flat", "gouraud", "phong")
-PRECISIONS = ("float32", "float64")
-EPS32 = 2.0 ** -24  # unit roundoff of float32
 ATT_FLOOR = 1e-20  # documented in phong_core/lighting.py: att = 1 / max(kc + kl d + kq d^2, 1e-20)
 
 
-def mesh(P, T, N=None, material=0, name="m") -> Mesh:
-    """A mesh from positions and triangles; corner normals default to +Z."""
-    P = np.asarray(P, dtype=np.float64)
-    T = np.asarray(T, dtype=np.int64).reshape(-1, 3)
-    if N is None:
-        N = np.broadcast_to([0.0, 0.0, 1.0], (T.shape[0], 3, 3)).copy()
-    return Mesh(name, P, T, np.asarray(N, dtype=np.float64), np.full(T.shape[0], material, dtype=np.int64))
-
-
-def render_checked(sc, name="", **kw) -> np.ndarray:
-    """Render and assert that every output value is finite and alpha is 0 or 1."""
-    img = render(sc, **kw).rgba
-    bad = ~np.isfinite(img)
-    assert not bad.any(), f"{name} {kw}: {int(bad.sum())} non-finite output values"
-    assert np.isin(img[..., 3], (0.0, 1.0)).all(), f"{name} {kw}: alpha not 0/1"
-    return img
+def pinhole_rays(width, height, lens=50.0, sensor=36.0):
+    """Directions (H, W, 3) through pixel centres of a camera looking down -Z (sensor fits the
+    wider axis, no shift): the textbook pinhole, written independently of phong_core.camera."""
+    px = np.arange(width) + 0.5
+    py = np.arange(height) + 0.5
+    scale = sensor / lens / max(width, height)  # view-plane units per pixel at distance 1
+    X, Y = np.meshgrid((px - width / 2) * scale, (height / 2 - py) * scale)
+    d = np.stack([X, Y, -np.ones_like(X)], axis=-1)
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
 def _unit(v):
@@ -104,21 +98,9 @@ def equation_bounds(materials, lights, ambient, dmin=None):
     return lo, hi
 
 
-def assert_within_bounds(img, lo, hi, name="", rel=2e-6):
-    """Covered pixels lie in [lo, hi] per channel, up to float32 rounding (rel)."""
-    cov = img[..., 3] == 1
-    c = img[..., :3][cov].astype(np.float64)
-    below = c < lo * (1 - rel) - 1e-30
-    above = c > hi * (1 + rel) + 1e-30
-    assert not below.any(), f"{name}: {int(below.sum())} values below the bound {lo} (min {c.min(axis=0)})"
-    assert not above.any(), f"{name}: {int(above.sum())} values above the bound {hi} (max {c.max(axis=0)})"
-
-
 def down_plane_hits(width, height, h, lens=50.0, sensor=36.0):
     """Hit points (H, W, 3) on z = 0 of pixel-centre rays from a camera at (0, 0, h) looking
-    down -Z (the textbook pinhole, tests/helpers.pinhole_rays)."""
-    from .helpers import pinhole_rays
-
+    down -Z (the textbook pinhole, ``pinhole_rays``)."""
     d = pinhole_rays(width, height, lens, sensor)
     t = h / -d[..., 2]
     return np.array([0.0, 0.0, h]) + t[..., None] * d
