@@ -2,7 +2,8 @@
 
 Each case is a fixed-function program (glLight / glMaterial / glLightModel / glFog /
 glShadeModel as records, ``opengl.GLProgram``). Mesa draws it through OSMesa into a float
-buffer (tests/gl_mesa.py); the core renders ``opengl.to_scene(program)``. Criterion of issue
+buffer (phong_tools.gl_mesa); the core renders ``opengl.to_scene(program)``. The programs
+and the criterion are phong_tools.opengl_cases (``CASES``, ``judge``). Criterion of issue
 8, over the pixels both cover: at least 99.5 % within 1/255 per channel, none beyond 3/255.
 Coverage must agree too: few mismatches, all on silhouettes.
 
@@ -19,21 +20,19 @@ Failures write actual / expected / difference images under out/test-failures/.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-from typing import Callable
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from phong_core import builders, render
 from phong_core import opengl as glm
-from phong_core.scene import Material, Scene
+from phong_core.scene import Scene
+from phong_tools import gl_mesa
+from phong_tools.opengl_cases import CASES, core_triangle_ids, judge
 
-from . import gl_mesa
 from .helpers import save_failure
 
-W, H = 240, 180
-TOL, TOL_MAX, FRACTION = 1.0 / 255.0, 3.0 / 255.0, 0.995
 MAX_COVERAGE_MISMATCH = 0.001  # of the pixels either renderer covers
 MAX_TRIANGLE_MISMATCH = 0.002  # flat shading: pixels whose triangle differs, of those both cover
 
@@ -45,243 +44,6 @@ def _mesa():
         return gl_mesa.renderer_string()
     except gl_mesa.OSMesaUnavailable as e:
         pytest.fail(str(e), pytrace=False)
-
-
-# ----------------------------------------------------------------------------- scenes
-VIEW = glm.look_at((0.6, -5.0, 2.6), (0.0, 0.0, -0.4), (0.0, 0.0, 1.0))
-PROJ = glm.perspective(40.0, W / H, 0.5, 50.0)
-MATS = (
-    glm.GLMaterial(ambient=(0.25, 0.1, 0.1), diffuse=(0.8, 0.3, 0.2), specular=(0.6, 0.6, 0.6), shininess=30.0),
-    glm.GLMaterial(ambient=(0.1, 0.12, 0.1), diffuse=(0.4, 0.6, 0.4), specular=(0.3, 0.3, 0.3), shininess=8.0),
-    glm.GLMaterial(diffuse=(0.2, 0.3, 0.9), specular=(1.0, 1.0, 1.0), shininess=100.0, emission=(0.05, 0.0, 0.05)),
-)
-
-
-def _spheres_and_ground():
-    return (builders.uv_sphere(1.0, 24, 12, (0.0, 0.0, 0.0), material=0),
-            builders.grid((8.0, 8.0), (10, 10), (0.0, 0.0, -1.0), material=1),
-            builders.uv_sphere(0.5, 16, 8, (1.6, 0.8, -0.5), material=2))
-
-
-def _bowl():
-    """The lower half of a UV sphere, open at the top: from above its inside shows back faces."""
-    s = builders.uv_sphere(1.2, 24, 12, (0.0, 0.0, 0.0), material=0)
-    keep = s.positions[s.triangles].mean(axis=1)[:, 2] < 0.0
-    return replace(s, name="Bowl", triangles=s.triangles[keep], corner_normals=s.corner_normals[keep],
-                   material_index=s.material_index[keep])
-
-
-def _one_material():
-    return tuple(replace(m, material_index=np.zeros_like(m.material_index)) for m in _spheres_and_ground())
-
-
-def world_light(**kw) -> glm.GLLight:
-    """A light whose GL_POSITION / GL_SPOT_DIRECTION are given after gluLookAt (world coordinates)."""
-    return glm.GLLight(modelview=VIEW, **kw)
-
-
-POINT = world_light(position=(2.0, -2.0, 3.0, 1.0), ambient=(0.1, 0.1, 0.1), diffuse=(1.0, 0.9, 0.8),
-                    specular=(1.0, 1.0, 1.0), linear_attenuation=0.05, quadratic_attenuation=0.02)
-
-
-def program(**kw) -> glm.GLProgram:
-    base = dict(view=VIEW, projection=PROJ, width=W, height=H, meshes=_spheres_and_ground(), materials=MATS,
-                lights=(POINT,))
-    base.update(kw)
-    return glm.GLProgram(**base)
-
-
-@dataclass
-class Case:
-    prog: glm.GLProgram
-    ablation: Callable[[Scene, glm.GLProgram], Scene]  # the core scene with the exercised feature changed
-    clamp: bool = True  # False: both renderers unclamped (multi-pass Mesa)
-    check_bound: bool = False  # assert no per-vertex clamping can occur (closed-form bound <= 1)
-
-
-def shading(**kw):
-    """Ablation: change the core's Shading."""
-    return lambda s, prog: s.with_shading(**kw)
-
-
-def fog(**kw):
-    return lambda s, prog: replace(s, fog=replace(s.fog, **kw))
-
-
-def lights(**kw):
-    """Ablation: change every light of one type ('spot' lights by default)."""
-    kind = kw.pop("type", "spot")
-    return lambda s, prog: replace(s, lights=tuple(replace(l, **kw) if l.type == kind else l for l in s.lights))
-
-
-def course_defaults(s: Scene, prog: glm.GLProgram) -> Scene:
-    """Ablation: the parameters the program leaves unset take the slides' defaults."""
-    return glm.to_scene(prog, defaults="course")
-
-
-def no_scene_colour(s: Scene, prog: glm.GLProgram) -> Scene:
-    """Ablation: the slides' equation, without emission and global ambient."""
-    return replace(s, ambient=(0.0, 0.0, 0.0), materials=tuple(replace(m, emission=(0, 0, 0)) for m in s.materials))
-
-
-def spot_on_ambient_off(s: Scene, prog: glm.GLProgram) -> Scene:
-    """The course's reading: the spot cone limits diffuse and specular but not the light's ambient."""
-    extra = tuple(replace(l, type="point", diffuse=(0, 0, 0), specular=(0, 0, 0), spot_cutoff=180.0)
-                  for l in s.lights if l.type == "spot")
-    dimmed = tuple(replace(l, ambient=(0, 0, 0)) if l.type == "spot" else l for l in s.lights)
-    return replace(s, lights=dimmed + extra)
-
-
-def _twelve_lights(scale: float) -> tuple:
-    rng = np.random.default_rng(8)
-    out = []
-    for i in range(12):
-        a = 2 * np.pi * i / 12
-        col = tuple(float(x) for x in scale * rng.uniform(0.3, 1.0, 3))
-        kind = i % 3
-        if kind == 0:
-            out.append(world_light(position=(3.5 * np.cos(a), 3.5 * np.sin(a), 2.0, 1.0), diffuse=col, specular=col,
-                                   ambient=tuple(0.3 * c for c in col), linear_attenuation=0.1))
-        elif kind == 1:
-            out.append(world_light(position=(np.cos(a), np.sin(a), 1.5, 0.0), diffuse=col, specular=col))
-        else:
-            p = np.array([3.0 * np.cos(a), 3.0 * np.sin(a), 3.0])
-            out.append(world_light(position=(*p, 1.0), spot_direction=tuple(-p), spot_cutoff=35.0, spot_exponent=4.0,
-                                   diffuse=col, specular=col, ambient=tuple(0.3 * c for c in col)))
-    return tuple(out)
-
-
-SPOT = world_light(position=(1.5, -1.5, 3.0, 1.0), spot_direction=(-1.2, 1.5, -3.5), spot_cutoff=28.0,
-                   spot_exponent=6.0, ambient=(0.3, 0.3, 0.3), diffuse=(1.0, 1.0, 1.0), specular=(1.0, 1.0, 1.0),
-                   constant_attenuation=0.6, quadratic_attenuation=0.03)
-SUN = world_light(position=(-1.0, -2.0, 2.0, 0.0), diffuse=(0.9, 0.9, 1.0), specular=(1.0, 1.0, 1.0),
-                  ambient=(0.2, 0.2, 0.2))
-BRIGHT = world_light(position=(1.0, -3.0, 3.0, 1.0), diffuse=(2.5, 2.2, 2.0), specular=(1.5, 1.5, 1.5))
-
-NEAR_VIEW = glm.look_at((0.3, -3.0, -0.45), (0.0, 0.0, -0.7), (0.0, 0.0, 1.0))  # low: the ground crosses near
-
-CASES = {
-    # every light type, Gouraud (GL_SMOOTH)
-    "point": Case(program(), ablation=shading(specular="phong")),
-    "directional": Case(program(lights=(SUN,)), ablation=shading(viewer="local")),
-    "spot": Case(program(lights=(SPOT,)), ablation=lights(spot_exponent=0.0)),
-    "spot_ambient": Case(program(lights=(SPOT,), light_model=glm.GLLightModel(ambient=(0, 0, 0))),
-                         ablation=spot_on_ambient_off),
-    "spot_no_exponent": Case(program(lights=(replace(SPOT, spot_exponent=0.0, spot_cutoff=20.0),)),
-                             ablation=lights(spot_cutoff=180.0)),
-    # GL keeps the spot factor of a directional light (constant over the scene)
-    "directional_spot_cutoff": Case(program(lights=(replace(SUN, spot_direction=(0.9, 1.6, -2.0), spot_cutoff=30.0,
-                                                            spot_exponent=20.0), POINT)),
-                                    ablation=shading(specular="phong")),
-    "point_and_sun_eye_space": Case(program(lights=(glm.GLLight(position=(0.0, 1.0, 1.0, 0.0), diffuse=(0.5, 0.4, 0.3)),
-                                                    POINT)),
-                                    ablation=shading(specular="phong")),
-    # scene colour = emission + global ambient x Ka (the slides' equation has neither term)
-    "scene_colour": Case(program(light_model=glm.GLLightModel(ambient=(0.35, 0.3, 0.3)),
-                                 materials=(replace(MATS[0], emission=(0.1, 0.0, 0.15)),) + MATS[1:]),
-                         ablation=no_scene_colour),
-    # every fog mode (on |z_eye|)
-    "fog_linear": Case(program(fog=glm.GLFog(mode="linear", start=3.0, end=9.0, color=(0.5, 0.6, 0.7)),
-                               clear_color=(0.5, 0.6, 0.7)), ablation=fog(distance="euclidean")),
-    "fog_exp": Case(program(fog=glm.GLFog(mode="exp", density=0.15, color=(0.7, 0.7, 0.75))),
-                    ablation=fog(distance="euclidean")),
-    "fog_exp2": Case(program(fog=glm.GLFog(mode="exp2", density=0.14, color=(0.6, 0.5, 0.4))),
-                     ablation=fog(distance="euclidean")),
-    # glShadeModel(GL_FLAT): the provoking (last) vertex
-    "flat": Case(program(shade_model="flat"), ablation=shading(flat="centroid")),
-    "flat_spot_fog": Case(program(shade_model="flat", lights=(SPOT, SUN),
-                                  fog=glm.GLFog(mode="exp", density=0.1, color=(0.3, 0.3, 0.3))),
-                          ablation=shading(flat="centroid")),
-    # glLightModel
-    "local_viewer_on": Case(program(light_model=glm.GLLightModel(local_viewer=True)), ablation=shading(viewer="infinite")),
-    "local_viewer_off": Case(program(light_model=glm.GLLightModel(local_viewer=False)), ablation=shading(viewer="local")),
-    "two_side_on": Case(program(meshes=(_bowl(),), light_model=glm.GLLightModel(two_side=True),
-                                lights=(world_light(position=(0.5, -1.0, 4.0, 1.0), specular=(1, 1, 1)),)),
-                        ablation=shading(two_sided=False)),
-    "two_side_off": Case(program(meshes=(_bowl(),), light_model=glm.GLLightModel(two_side=False),
-                                 lights=(world_light(position=(0.5, -1.0, 4.0, 1.0), specular=(1, 1, 1)),)),
-                         ablation=shading(two_sided=True)),
-    "two_side_flat": Case(program(meshes=(_bowl(),), shade_model="flat", light_model=glm.GLLightModel(two_side=True),
-                                  lights=(world_light(position=(0.5, -1.0, 4.0, 1.0), specular=(1, 1, 1)),)),
-                          ablation=shading(two_sided=False)),
-    "separate_specular": Case(program(light_model=glm.GLLightModel(color_control="separate"), lights=(BRIGHT, POINT)),
-                              ablation=shading(separate_specular=False)),
-    "separate_specular_fog": Case(program(light_model=glm.GLLightModel(color_control="separate"), lights=(BRIGHT, POINT),
-                                          fog=glm.GLFog(mode="linear", start=2.0, end=10.0, color=(0.2, 0.3, 0.4))),
-                                  ablation=shading(separate_specular=False)),
-    "vertex_clamp": Case(program(lights=(BRIGHT, POINT)), ablation=shading(clamp_vertex_colors=False)),
-    # the specification's defaults: nothing set but glEnable(GL_LIGHT0) (and GL_LIGHT1 with a position)
-    "defaults": Case(program(meshes=_one_material(), materials=(glm.GLMaterial(),), lights=(glm.GLLight(),)),
-                     ablation=course_defaults),
-    "defaults_light1_and_shininess0": Case(
-        program(materials=(glm.GLMaterial(specular=(0.5, 0.5, 0.5)), glm.GLMaterial(diffuse=(0.2, 0.9, 0.2)),
-                           glm.GLMaterial()),
-                lights=(glm.GLLight(position=(0.3, 0.2, 1.0, 0.0)), world_light(position=(0.0, -3.0, 1.0, 1.0)))),
-        ablation=course_defaults),
-    "defaults_fog_mode": Case(program(fog=glm.GLFog(density=0.2)), ablation=fog(mode="exp2")),
-    "ortho": Case(program(projection=glm.ortho(-3.2, 2.8, -2.25, 2.25, 1.0, 20.0)), ablation=shading(specular="phong")),
-    "off_centre_frustum": Case(program(projection=glm.frustum(-0.15, 0.25, -0.12, 0.18, 0.5, 30.0)),
-                               ablation=shading(specular="phong")),
-    # the near plane cuts the ground: GL interpolates colours at the clipped vertices
-    "near_plane_clipping": Case(program(view=NEAR_VIEW, projection=glm.perspective(70.0, W / H, 0.6, 30.0),
-                                        lights=(glm.GLLight(position=(0.4, -2.2, -0.75, 1.0), diffuse=(1, 1, 1),
-                                                            specular=(1, 1, 1), quadratic_attenuation=0.5,
-                                                            modelview=NEAR_VIEW),)),
-                                ablation=shading(interpolation="screen")),
-    # all eight GL_LIGHTi in one pass
-    "eight_lights": Case(program(lights=_twelve_lights(0.35)[:8]), ablation=shading(specular="phong")),
-    # more than GL_MAX_LIGHTS: two additive passes in Mesa
-    "twelve_lights_unclamped": Case(program(lights=_twelve_lights(0.3)), clamp=False,
-                                    ablation=shading(specular="phong")),
-    "twelve_lights_clamped_model": Case(program(lights=_twelve_lights(0.045), light_model=glm.GLLightModel(ambient=(0.1,) * 3)),
-                                        clamp=False, check_bound=True, ablation=shading(viewer="local")),
-}
-
-
-# ----------------------------------------------------------------------------- comparison
-def core_triangle_ids(scene: Scene) -> np.ndarray:
-    """The core's visible triangle per pixel (-1 = none): every face its own material whose
-    emission is its number, no lights, flat shading, nothing clamped."""
-    F = scene.triangle_count
-    mats = tuple(Material(name=f"id{i}", ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(0, 0, 0),
-                          emission=(float(i + 1), 0.0, 0.0)) for i in range(F))
-    meshes, base = [], 0
-    for m in scene.meshes:
-        meshes.append(replace(m, material_index=np.arange(base, base + m.triangle_count)))
-        base += m.triangle_count
-    s = replace(scene, meshes=tuple(meshes), materials=mats, lights=(), ambient=(0.0, 0.0, 0.0),
-                fog=replace(scene.fog, mode="off"))
-    s = s.with_shading(mode="flat", clamp_vertex_colors=False, separate_specular=False)
-    rgba = render(s, precision="float64").rgba
-    return np.where(rgba[..., 3] > 0, np.rint(rgba[..., 0]).astype(np.int64) - 1, -1)
-
-
-@dataclass
-class Verdict:
-    ok: bool
-    text: str
-    stats: dict
-
-
-def judge(actual: np.ndarray, expected: np.ndarray, same_triangle: np.ndarray | None = None) -> Verdict:
-    """Issue 8's criterion for the core image ``actual`` against Mesa's ``expected``."""
-    cov_a, cov_e = actual[..., 3] > 0.5, expected[..., 3] > 0.5
-    both = cov_a & cov_e
-    mism = cov_a ^ cov_e
-    mask = both if same_triangle is None else both & same_triangle
-    d = np.abs(actual[..., :3].astype(np.float64) - expected[..., :3]).max(axis=-1)
-    dm = d[mask]
-    within = float((dm <= TOL).mean()) if dm.size else 0.0
-    beyond = int((dm > TOL_MAX).sum())
-    stats = dict(covered_both=int(both.sum()), compared=int(mask.sum()), within_1=within, beyond_3=beyond,
-                 max_diff_255=float(dm.max() * 255) if dm.size else 0.0, coverage_mismatch=int(mism.sum()),
-                 triangle_mismatch=0 if same_triangle is None else int((both & ~same_triangle).sum()),
-                 beyond_3_all=int((d[both] > TOL_MAX).sum()))
-    ok = dm.size > 0 and within >= FRACTION and beyond == 0
-    text = (f"{stats['compared']} px compared: {100 * within:.3f}% within 1/255, {beyond} beyond 3/255, "
-            f"max {stats['max_diff_255']:.3f}/255; coverage mismatch {stats['coverage_mismatch']}, "
-            f"triangle mismatch {stats['triangle_mismatch']} ({stats['beyond_3_all']} beyond 3/255 counting them)")
-    return Verdict(ok, text, stats)
 
 
 def _silhouette_only(cov_a: np.ndarray, cov_e: np.ndarray) -> bool:

@@ -229,7 +229,7 @@ def test_missing_osmesa_fails_with_the_install_hint():
     from .test_cli import ROOT  # noqa: PLC0415
 
     code = ("import os; os.environ['PYOPENGL_PLATFORM'] = 'egl'\n"
-            "from tests import gl_mesa\n"
+            "from phong_tools import gl_mesa\n"
             "try:\n    gl_mesa.renderer_string()\nexcept gl_mesa.OSMesaUnavailable as e:\n"
             "    print(e); raise SystemExit(3)\n")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60)

@@ -4,7 +4,8 @@ Renders an ``opengl.GLProgram`` (what a student's glLight / glMaterial / glFog p
 or a core ``Scene`` in the OpenGL model through glLightfv / glMaterialfv / glLightModel /
 glFog / glShadeModel calls into a GL_FLOAT RGBA buffer, and returns it as (H, W, 4) float32,
 row 0 at the top, alpha = coverage. Only parameters the program sets are passed to GL, so
-GL's own defaults are what the defaults tests check.
+GL's own defaults are what the defaults tests check. tests/test_opengl_mesa.py and
+phong_tools.opengl_figures (docs/course-vs-opengl.md) draw with it.
 
 What a student's 8-bit window shows, without its quantization (``clamp=True``):
 - GL_CLAMP_VERTEX_COLOR TRUE (the default): lit colours clamped per vertex by GL.
@@ -28,6 +29,9 @@ Every render uses a fresh context, so parameters a program leaves unset keep Mes
 initial values. PYOPENGL_PLATFORM must be 'osmesa' before OpenGL is
 first imported; this module sets it. Missing OSMesa raises ``OSMesaUnavailable`` naming the
 Debian package (tests fail with that message; they never skip).
+
+Defines ``render_program``, ``render_scene``, ``render_triangle_ids``, ``renderer_string``,
+``program_of``, ``projection_of``, ``MAX_LIGHTS`` and ``OSMesaUnavailable``.
 """
 
 from __future__ import annotations
