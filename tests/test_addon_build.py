@@ -1,4 +1,5 @@
-"""scripts/build_addon.py: the two zips, Blender's own manifest validator, clean failures.
+"""scripts/build_addon.py (phong_tools.addon_build): the two zips, Blender's own manifest
+validator, clean failures.
 
 Contents are checked against the source tree and the manifest (not against the build script's
 own lists); validation is Blender's blender_ext.py from the bpy wheel.
@@ -131,12 +132,9 @@ def test_missing_blender_ext_fails_cleanly(tmp_path):
 
 @pytest.mark.parametrize("bad", ["wheels = [\"./wheels/colour_science-9.9.9-py3-none-any.whl\"]"])
 def test_manifest_wheel_version_must_match_the_lock(bad):
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import build_addon
-    finally:
-        sys.path.pop(0)
+    from phong_tools import addon_build
+
     manifest = {**MANIFEST, **tomllib.loads(bad)}
-    lock = build_addon.lock_hashes(ROOT / "requirements.lock")
-    with pytest.raises(build_addon.BuildError, match=r"is colour_science 9.9.9 but requirements.lock pins \d"):
-        build_addon.check_versions(manifest, build_addon.wheel_pins(manifest), lock)
+    lock = addon_build.lock_hashes(ROOT / "requirements.lock")
+    with pytest.raises(addon_build.BuildError, match=r"is colour_science 9.9.9 but requirements.lock pins \d"):
+        addon_build.check_versions(manifest, addon_build.wheel_pins(manifest), lock)
