@@ -1,52 +1,6 @@
-"""`make demo`: the project's main job on the bundled scenes.
+"""`make demo`: the batch comparison over blend_scenes/ (phong_tools.demo)."""
 
-Runs the batch comparison (scripts/batch.py) over blend_scenes/ with the bpy module as the
-embedded Blender (Cycles and EEVEE, every shading mode, one Blender process per CPU) and
-prints where the report is. Without scenes in blend_scenes/ it renders the core's built-in
-example scene in each shading mode instead.
-"""
-
-from __future__ import annotations
-
-import argparse
-import os
-import subprocess
-import sys
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-
-def core_only(out: Path) -> int:
-    from phong_core import render
-    from phong_core.imageio import write_exr, write_png
-
-    sys.path.insert(0, str(ROOT / "scripts"))
-    from make_readme_figures import course_scene  # noqa: PLC0415
-
-    out.mkdir(parents=True, exist_ok=True)
-    for mode in ("flat", "gouraud", "phong"):
-        r = render(course_scene(mode), spp=4)
-        write_exr(out / f"course_{mode}.exr", r.rgba)
-        write_png(out / f"course_{mode}.png", r.rgba)
-        print(f"{mode:8s} {r.seconds:6.2f} s  -> {out / f'course_{mode}.png'}")
-    print(f"core renders are in {out}")
-    return 0
-
-
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", type=Path, default=ROOT / "out" / "demo")
-    args = ap.parse_args()
-    blends = sorted((ROOT / "blend_scenes").glob("*.blend"))
-    batch = ROOT / "scripts" / "batch.py"
-    if blends and batch.exists():
-        jobs = str(max(1, min(4, len(os.sched_getaffinity(0)))))
-        return subprocess.call([sys.executable, str(batch), str(ROOT / "blend_scenes"), "--out", str(args.out),
-                                "--engines", "cycles,eevee", "--jobs", jobs])
-    return core_only(args.out)
-
+from phong_tools.demo import main
 
 if __name__ == "__main__":
     raise SystemExit(main())
