@@ -1,10 +1,20 @@
 """Colour spaces: scene-linear working spaces, CIE XYZ, and the sRGB display encoding.
 
 The renderer computes in the scene's linear working space (Blender's scene setting: Linear
-Rec.709 by default; Blender 5 also offers Linear Rec.2020 and ACEScg). Conversions use
-colour-science's colourspace definitions; ACEScg's white (ACES, ~D60) is adapted to D65 with
-the Bradford transform. The PNG encoding is IEC 61966-2-1 sRGB of the Rec.709 primaries,
-clamped to [0, 1], which is what Blender's 'Standard' view transform writes.
+Rec.709 by default; Blender 5 also offers Linear Rec.2020 and ACEScg). Conversions to CIE XYZ
+and between working spaces are colour-science's (``colour.RGB_to_XYZ``, ``colour.RGB_to_RGB``;
+ACEScg's white, ACES ~D60, is adapted to D65 with the Bradford transform), imported only when a
+comparison needs them: ``import colour`` takes seconds (it loads its plotting module and
+matplotlib), and rendering or writing an image never needs it.
+
+What the render path needs is here without colour-science, each value checked against it in
+tests/test_colour.py:
+
+- ``CHROMATICITIES``: the primaries and white of each working space (ITU-R BT.709, BT.2020,
+  ACES TB-2014-004), for the OpenEXR 'chromaticities' attribute;
+- ``srgb_encode`` / ``srgb_decode``: the IEC 61966-2-1 sRGB transfer function. The PNG encoding
+  is sRGB of the Rec.709 primaries, clamped to [0, 1], which is what Blender's 'Standard' view
+  transform writes.
 """
 
 from __future__ import annotations
@@ -20,6 +30,14 @@ WORKING_SPACES = {
     "Linear Rec.2020": ("ITU-R BT.2020", "lin_rec2020_scene"),
     "ACEScg": ("ACEScg", "lin_ap1_scene"),
 }
+# red xy, green xy, blue xy, white xy (BT.709-6 table 1; BT.2020-2 table 4; ACES AP1 with the
+# ACES white, TB-2014-004)
+CHROMATICITIES = {
+    "Linear Rec.709": (0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290),
+    "Linear Rec.2020": (0.708, 0.292, 0.170, 0.797, 0.131, 0.046, 0.3127, 0.3290),
+    "ACEScg": (0.713, 0.293, 0.165, 0.830, 0.128, 0.044, 0.32168, 0.33767),
+}
+D65_NAME = ("CIE 1931 2 Degree Standard Observer", "D65")
 
 
 @functools.cache
@@ -30,42 +48,44 @@ def _colour():
     return colour
 
 
+def _check(name: str) -> str:
+    if name not in WORKING_SPACES:
+        raise ValueError(f"unknown working colour space {name!r}; known: {sorted(WORKING_SPACES)}")
+    return name
+
+
 def _space(name: str):
-    try:
-        cs_name = WORKING_SPACES[name][0]
-    except KeyError:
-        raise ValueError(f"unknown working colour space {name!r}; known: {sorted(WORKING_SPACES)}") from None
-    return _colour().RGB_COLOURSPACES[cs_name]
+    return _colour().RGB_COLOURSPACES[WORKING_SPACES[_check(name)][0]]
 
 
-@functools.cache
-def xyz_from_rgb_matrix(name: str) -> np.ndarray:
-    """3x3 matrix from linear ``name`` RGB to CIE XYZ under D65."""
-    colour = _colour()
-    cs = _space(name)
-    d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-    m = np.asarray(cs.matrix_RGB_to_XYZ, dtype=np.float64)
-    if not np.allclose(cs.whitepoint, d65, atol=1e-4):
-        cat = colour.adaptation.matrix_chromatic_adaptation_VonKries(
-            colour.xy_to_XYZ(cs.whitepoint), colour.xy_to_XYZ(d65), transform="Bradford")
-        m = cat @ m
-    return m
-
-
-@functools.cache
-def rec709_from_rgb_matrix(name: str) -> np.ndarray:
-    return np.linalg.inv(xyz_from_rgb_matrix("Linear Rec.709")) @ xyz_from_rgb_matrix(name)
+def _d65():
+    observer, illuminant = D65_NAME
+    return _colour().CCS_ILLUMINANTS[observer][illuminant]
 
 
 def rgb_to_xyz(rgb: np.ndarray, name: str) -> np.ndarray:
     """(..., 3) linear RGB in working space ``name`` -> (..., 3) CIE XYZ (D65, Y of white = 1)."""
-    return np.asarray(rgb, dtype=np.float64) @ xyz_from_rgb_matrix(name).T
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return _colour().RGB_to_XYZ(np.asarray(rgb, dtype=np.float64), _space(name), illuminant=_d65(),
+                                    chromatic_adaptation_transform="Bradford")
+
+
+def rgb_to_rgb(rgb: np.ndarray, source: str, target: str) -> np.ndarray:
+    """(..., 3) linear RGB from working space ``source`` to ``target`` (Bradford adaptation)."""
+    if source == target:
+        return np.asarray(rgb, dtype=np.float64)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return _colour().RGB_to_RGB(np.asarray(rgb, dtype=np.float64), _space(source), _space(target),
+                                    chromatic_adaptation_transform="Bradford")
 
 
 def to_rec709(rgb: np.ndarray, name: str) -> np.ndarray:
-    if name == "Linear Rec.709":
+    if _check(name) == "Linear Rec.709":
         return rgb
-    return np.asarray(rgb) @ rec709_from_rgb_matrix(name).T.astype(np.asarray(rgb).dtype)
+    dtype = np.asarray(rgb).dtype
+    return rgb_to_rgb(rgb, name, "Linear Rec.709").astype(dtype, copy=False)
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
@@ -75,6 +95,7 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
 
 
 def srgb_decode(encoded: np.ndarray) -> np.ndarray:
+    """The inverse of ``srgb_encode`` (IEC 61966-2-1) on [0, 1]."""
     x = np.asarray(encoded, dtype=np.float64)
     return np.where(x <= 0.04045, x / 12.92, np.power((x + 0.055) / 1.055, 2.4))
 
@@ -84,14 +105,10 @@ def display_8bit(rgb: np.ndarray, name: str = "Linear Rec.709") -> np.ndarray:
     return np.rint(srgb_encode(to_rec709(rgb, name)) * 255.0).astype(np.uint8)
 
 
-@functools.cache
 def chromaticities(name: str) -> tuple[float, ...]:
     """OpenEXR 'chromaticities' attribute: red, green, blue and white xy."""
-    cs = _space(name)
-    p = np.asarray(cs.primaries, dtype=float).ravel().tolist()
-    w = np.asarray(cs.whitepoint, dtype=float).tolist()
-    return tuple(p + w)
+    return CHROMATICITIES[_check(name)]
 
 
 def interop_id(name: str) -> str:
-    return WORKING_SPACES[name][1]
+    return WORKING_SPACES[_check(name)][1]

@@ -65,10 +65,9 @@ def _colour():
 def lab_from_rgb(rgb: np.ndarray, color_space: str) -> np.ndarray:
     colour = _colour()
     xyz = colour_mod.rgb_to_xyz(rgb, color_space)
-    d65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return colour.XYZ_to_Lab(xyz, illuminant=d65)
+        return colour.XYZ_to_Lab(xyz, illuminant=colour_mod._d65())
 
 
 def delta_e2000(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "Linear Rec.709") -> np.ndarray:
@@ -82,10 +81,9 @@ def delta_e2000(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "Linear
 def delta_e_itp(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "Linear Rec.709") -> np.ndarray:
     """Per-pixel ΔE ITP (BT.2124), scene-linear 1.0 = REFERENCE_WHITE_NITS."""
     colour = _colour()
-    m = np.linalg.inv(colour_mod.xyz_from_rgb_matrix("Linear Rec.2020")) @ colour_mod.xyz_from_rgb_matrix(color_space)
 
     def ictcp(rgb):
-        bt2020 = np.maximum(np.asarray(rgb, dtype=np.float64) @ m.T, 0.0) * REFERENCE_WHITE_NITS
+        bt2020 = np.maximum(colour_mod.rgb_to_rgb(rgb, color_space, "Linear Rec.2020"), 0.0) * REFERENCE_WHITE_NITS
         return colour.RGB_to_ICtCp(bt2020, method="ITU-R BT.2100-2 PQ")
 
     with warnings.catch_warnings():
@@ -181,39 +179,48 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
     )
 
 
+def same_surface(blender_ids: np.ndarray, objects, core_surface: np.ndarray) -> np.ndarray | None:
+    """(H, W) bool: False where Blender shows another surface than the core.
+
+    ``blender_ids`` (H, W, 2): object number and polygon index per pixel from Blender's
+    surface-id render (-1 where empty, object 0 where Blender could not tell); ``objects``: the
+    object number of each core mesh (0: none); ``core_surface`` (H, W, 2): the core's mesh
+    index and polygon index per pixel (RenderResult.surface; -1 where empty). Pixels of objects
+    that either side cannot identify count as the same surface. None when the sizes differ."""
+    ids = np.asarray(blender_ids)
+    if ids.shape != core_surface.shape:
+        return None
+    number = np.asarray(list(objects) + [0], dtype=np.int64)  # per core mesh; index -1: none
+    core_obj = np.where(core_surface[..., 0] >= 0, number[core_surface[..., 0]], -1)
+    unknown = (ids[..., 0] == 0) | (core_obj == 0)
+    return unknown | ((ids[..., 0] == core_obj) & (ids[..., 1] == core_surface[..., 1]))
+
+
 def write_heatmap(path, heat: np.ndarray, vmax: float | None = None, title: str = "ΔE2000",
                   marks: np.ndarray | None = None) -> float:
-    """A ΔE heat-map PNG with a colour bar (matplotlib). Returns the scale's top value.
-
-    Uncompared pixels (NaN) are grey; the scale runs from 0 to ``vmax`` (default: the larger
-    of 1 JND and the 99.9th percentile of the unmarked pixels, so a perfect match still reads
-    as 'below 1'). ``marks`` (H, W) bool: pixels drawn in cyan (visibility mismatches).
-    """
+    """A ΔE heat-map PNG with a colour bar: heatmap.heat_srgb's colours (grey: not compared,
+    cyan: ``marks``, the visibility mismatches), framed by matplotlib. Returns the scale's top."""
     import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # noqa: PLC0415
+    from matplotlib.colors import ListedColormap, Normalize  # noqa: PLC0415
 
-    from .imageio import _atomic  # noqa: PLC0415
+    from .files import atomic_path  # noqa: PLC0415
+    from .heatmap import heat_srgb, inferno_srgb  # noqa: PLC0415
 
-    finite = heat[np.isfinite(heat) & (True if marks is None else ~marks)]
-    if vmax is None:
-        vmax = max(JND, float(np.percentile(finite, 99.9)) if finite.size else JND)
+    srgb, vmax = heat_srgb(heat, vmax, marks)
     h, w = heat.shape
     dpi = 100
     fig = plt.figure(figsize=(w / dpi + 1.4, h / dpi + 0.4), dpi=dpi)
     ax = fig.add_axes([0.0, 0.0, w / (w + 140), 1.0])
-    cmap = plt.get_cmap("inferno").copy()
-    cmap.set_bad((0.5, 0.5, 0.5))
-    im = ax.imshow(np.ma.masked_invalid(heat), cmap=cmap, vmin=0.0, vmax=vmax, interpolation="nearest")
-    if marks is not None and marks.any():
-        overlay = np.zeros(heat.shape + (4,))
-        overlay[marks] = (0.0, 0.9, 1.0, 1.0)
-        ax.imshow(overlay, interpolation="nearest")
+    ax.imshow(srgb, interpolation="nearest")
     ax.set_axis_off()
     cax = fig.add_axes([w / (w + 140) + 0.02, 0.08, 0.03, 0.84])
-    cb = fig.colorbar(im, cax=cax)
+    bar = plt.cm.ScalarMappable(norm=Normalize(0.0, vmax), cmap=ListedColormap(inferno_srgb(np.linspace(0, 1, 256))))
+    cb = fig.colorbar(bar, cax=cax)
     cb.set_label(title)
-    _atomic(path, lambda tmp: fig.savefig(tmp, dpi=dpi, bbox_inches="tight", pad_inches=0.05))
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", pad_inches=0.05, format="png")
     plt.close(fig)
     return vmax

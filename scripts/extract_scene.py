@@ -1,87 +1,13 @@
-"""Extract a .blend scene into a core scene file (SCENE.json + SCENE.npz).
+"""Extract a .blend scene into a core scene file (SCENE.json + SCENE.npz): phong_tools.extract.
 
-With the bpy module (Python 3.13 venv):
     python scripts/extract_scene.py IN.blend -o SCENE [--scene NAME] [--shading MODE]
-With a real Blender (e.g. Debian's 3.4.1; keep --disable-autoexec so no script stored in the
-file runs):
     blender -b --disable-autoexec IN.blend -P scripts/extract_scene.py -- -o SCENE
-    blender -b --disable-autoexec -P scripts/extract_scene.py -- IN.blend -o SCENE
-
-IN.blend given as an argument is opened with scripts disabled (``extract_blend``); without it
-the file Blender loaded is used. Prints what was skipped and why. On error: one line on
-stderr, exit status 1, nothing written.
 """
 
-from __future__ import annotations
+import os, runpy  # noqa: E401 - the project's bootstrap (scripts/blender_bootstrap.py)
+runpy.run_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), "blender_bootstrap.py"))
 
-import argparse
-import os
-import sys
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-for p in (os.path.join(ROOT, "addon"), ROOT):
-    if p not in sys.path:
-        sys.path.insert(0, p)
-
-
-def _in_blender() -> bool:
-    """True inside a Blender executable (arguments for us come after '--')."""
-    import bpy
-
-    exe = os.path.basename(bpy.app.binary_path or "").lower()
-    return exe.startswith("blender") and not exe.startswith("python")
-
-
-def main(argv=None) -> int:
-    import bpy
-
-    inside = _in_blender()
-    if argv is None:
-        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else ([] if inside else sys.argv[1:])
-    ap = argparse.ArgumentParser(prog="extract_scene.py", description=__doc__.split("\n\n")[0])
-    ap.add_argument("blend", nargs="?", help="the .blend file (default inside Blender: the loaded file)")
-    ap.add_argument("-o", "--output", required=True, help="output scene path (writes OUTPUT.json and OUTPUT.npz)")
-    ap.add_argument("--scene", help="scene name (default: the file's active scene)")
-    ap.add_argument("--shading", choices=("flat", "gouraud", "phong"), help="override the scene's shading mode")
-    args = ap.parse_args(argv)
-
-    from phong_compare.extract import ExtractionError, extract_blend, extract_scene
-    from phong_compare.core import module
-
-    scenefile = module("scenefile")
-    try:
-        if args.blend:
-            scene, skipped = extract_blend(args.blend, scene=args.scene, shading=args.shading)
-        else:
-            if not inside:
-                raise ExtractionError("give the .blend file to extract")
-            if not bpy.data.filepath:
-                raise ExtractionError("no .blend file loaded: give one (blender -b IN.blend -P ... or after '--')")
-            prefs = bpy.context.preferences.filepaths
-            if getattr(prefs, "use_scripts_auto_execute", False) and "--disable-autoexec" not in sys.argv:
-                print("warning: auto-run of Python scripts is enabled; pass --disable-autoexec so that "
-                      "scripts stored in the .blend never run", file=sys.stderr)
-            bl_scene = bpy.data.scenes.get(args.scene) if args.scene else bpy.context.scene
-            if bl_scene is None:
-                raise ExtractionError(f"no scene named '{args.scene}'")
-            scene, skipped = extract_scene(bl_scene, shading=args.shading)
-            from dataclasses import replace
-            scene = replace(scene, name=os.path.splitext(os.path.basename(bpy.data.filepath))[0])
-        path = scenefile.save_scene(scene, args.output)
-    except (ExtractionError, scenefile.SceneError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    for name, reason in skipped:
-        print(f"skipped: {name}: {reason}")
-    tris = sum(m.triangle_count for m in scene.meshes)
-    print(f"wrote {path}: {len(scene.meshes)} meshes, {tris} triangles, {len(scene.materials)} materials, "
-          f"{len(scene.lights)} lights, {scene.render.width}x{scene.render.height}, {scene.color_space}")
-    return 0
-
+from phong_tools.extract import run  # noqa: E402
 
 if __name__ == "__main__":
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    if code:
-        os._exit(code)  # Blender ignores sys.exit() in a -P script; the exit status matters
+    run()

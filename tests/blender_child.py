@@ -7,22 +7,18 @@ by tests/test_blender_cli.py. Prints one JSON line prefixed 'RESULT ' and exits 
     render BLEND MODE OUT.exr  open BLEND with scripts disabled, build the Phong nodes, render Cycles
 """
 
-from __future__ import annotations
+import os, runpy  # noqa: E401 - the project's bootstrap (scripts/blender_bootstrap.py)
+runpy.run_path(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts",
+                            "blender_bootstrap.py"))
 
-import json
-import os
-import sys
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-for p in (os.path.join(ROOT, "addon"), ROOT):
-    if p not in sys.path:
-        sys.path.insert(0, p)
+import json  # noqa: E402
+import sys  # noqa: E402
 
 
 def make(blend, marker_dir):
     import bpy
 
-    from tests import blender_scenes as bs
+    from phong_tools import blender_scenes as bs
 
     bs.parity_scene("point", fog=True)
     text = bpy.data.texts.new("autorun.py")
@@ -38,11 +34,11 @@ def make(blend, marker_dir):
 def render(blend, mode, out):
     import bpy
 
-    from phong_compare import extract, nodes, render_setup
+    from phong_compare import pipeline
 
-    core_scene, skipped = extract.extract_blend(blend, shading=mode)
-    report = nodes.build_phong_nodes(bpy.context.scene, core_scene, mode=mode)
-    rgba, seconds = render_setup.render_blender(bpy.context.scene, "CYCLES", out)
+    core_scene, skipped = pipeline.extract_file(blend, shading=mode)
+    with pipeline.phong_setup(bpy.context.scene, core_scene, mode) as report:
+        rgba, seconds = pipeline.render(bpy.context.scene, "CYCLES", out)
     return {"blender": bpy.app.version_string, "seconds": seconds, "shape": list(rgba.shape),
             "groups": report.node_groups, "lights_live": report.lights_live}
 

@@ -1,4 +1,4 @@
-"""The add-on's bpy-free logic: heat-map colours, statistics, progress, the core import.
+"""The add-on's bpy-free logic: statistics, progress, the schema, the core import.
 
 Loaded without the package __init__ (which needs bpy), see addon_support.load_pure.
 Expected values come from matplotlib's own colour map, the sRGB formula, numpy percentiles and
@@ -17,52 +17,10 @@ import pytest
 
 from tests.addon_support import load_pure
 
-heatmap = load_pure("heatmap")
 stats = load_pure("stats")
 ops_common = load_pure("ops_common")
 core = load_pure("core")
 schema = load_pure("schema")
-
-
-def srgb_to_linear(v):
-    """IEC 61966-2-1, written out here independently of phong_core.colour."""
-    v = np.asarray(v, dtype=np.float64)
-    return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
-
-
-# ----------------------------------------------------------------------------- heat map
-def test_inferno_matches_matplotlib_within_7_of_255():
-    import matplotlib
-
-    t = np.linspace(0.0, 1.0, 2001)
-    ref = matplotlib.colormaps["inferno"](t)[:, :3]
-    got = heatmap.inferno_srgb(t)
-    err = np.abs(got - ref).max() * 255
-    assert err < 7.0, f"largest difference from matplotlib's inferno: {err:.2f}/255"
-
-
-def test_heat_rgba_scale_grey_and_linear_encoding():
-    heat = np.array([[0.0, 5.0], [10.0, np.nan]])
-    rgba, vmax = heatmap.heat_rgba(heat)
-    assert vmax == pytest.approx(np.percentile([0.0, 5.0, 10.0], 99.9))
-    assert rgba.shape == (2, 2, 4) and rgba.dtype == np.float32
-    np.testing.assert_allclose(rgba[..., 3], 1.0)
-    np.testing.assert_allclose(rgba[1, 1, :3], srgb_to_linear([0.5, 0.5, 0.5]), rtol=1e-6)  # not compared
-    np.testing.assert_allclose(rgba[0, 0, :3], srgb_to_linear(heatmap.INFERNO_SRGB[0]), rtol=1e-6)
-    # 10 is just above the 99.9th percentile: clamped to the top colour
-    np.testing.assert_allclose(rgba[1, 0, :3], srgb_to_linear(heatmap.INFERNO_SRGB[-1]), rtol=1e-6)
-
-
-def test_heat_scale_never_below_one_jnd():
-    assert heatmap.scale_max(np.full((3, 3), 0.01)) == 1.0
-    assert heatmap.scale_max(np.full((3, 3), np.nan)) == 1.0
-
-
-def test_heat_rgba_rejects_bad_input():
-    with pytest.raises(ValueError, match=r"\(H, W\)"):
-        heatmap.heat_rgba(np.zeros((2, 2, 3)))
-    with pytest.raises(ValueError, match="positive"):
-        heatmap.heat_rgba(np.zeros((2, 2)), vmax=0.0)
 
 
 # ----------------------------------------------------------------------------- statistics

@@ -15,7 +15,7 @@ import sys
 import numpy as np
 import pytest
 
-from tests import blender_scenes as bs
+from phong_tools import blender_scenes as bs
 from tests.helpers import save_failure
 
 ROOT = bs.ROOT

@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scripts.blender_parity import run_case
-from tests import blender_scenes as bs
+from phong_tools.parity import run_case
+from phong_tools import blender_scenes as bs
 from tests.helpers import save_failure
 
 pytestmark = pytest.mark.blender

@@ -5,17 +5,21 @@ Three layouts, one import (``from .core import pc``; sub-modules with ``core.mod
 - built zip (legacy add-on or 4.2+ extension): ``scripts/build_addon.py`` copies the core into
   this package as the sub-package ``phong_compare/phong_core/`` (relative import, so the add-on
   never clashes with another ``phong_core`` on ``sys.path``);
-- repository checkout (tests, or ``addon/phong_compare`` linked into Blender's add-on folder):
-  ``phong_core/`` sits two levels above this file and is imported as a top-level package;
+- repository checkout (the project's venv, where ``make venv`` installs the checkout, or a
+  Blender executable running a script after scripts/blender_bootstrap.py): ``phong_core`` is an
+  importable top-level package;
 - the pure-Python dependencies Blender does not ship (colour-science, typing-extensions): the
   4.2+ extension gets them from the wheels its manifest lists (Blender installs those itself);
   the legacy zip carries them unpacked in ``phong_compare/_vendor/``, which ``add_vendor_path``
-  appends to ``sys.path`` (appended, so a copy the user installed in Blender's Python wins).
+  makes importable with a finder for exactly those top-level names, placed after Python's own
+  finders (so a copy the user installed in Blender's Python wins). ``sys.path`` is never edited.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.abc
+import importlib.machinery
 import importlib.util
 import sys
 from pathlib import Path
@@ -27,26 +31,39 @@ VENDOR_DIR = PACKAGE_DIR / "_vendor"
 def _load_core():
     if (PACKAGE_DIR / "phong_core" / "__init__.py").is_file():
         return importlib.import_module(".phong_core", __package__)
-    checkout = PACKAGE_DIR.parents[1]  # addon/phong_compare -> repository root
-    if (checkout / "phong_core" / "__init__.py").is_file():
-        if str(checkout) not in sys.path and not _importable("phong_core"):
-            sys.path.append(str(checkout))
+    if _importable("phong_core"):
         return importlib.import_module("phong_core")
     raise ImportError(
-        f"phong_core not found: neither {PACKAGE_DIR / 'phong_core'} (built zip) nor "
-        f"{checkout / 'phong_core'} (repository checkout); build the add-on with scripts/build_addon.py")
+        f"phong_core not found: neither {PACKAGE_DIR / 'phong_core'} (built zip) nor an importable phong_core "
+        "(a checkout: run `make venv`, or start Blender scripts through scripts/blender_bootstrap.py); "
+        "build the add-on with scripts/build_addon.py")
 
 
 def _importable(name: str) -> bool:
     return importlib.util.find_spec(name) is not None
 
 
+class _VendorFinder(importlib.abc.MetaPathFinder):
+    """Finds the top-level packages bundled in ``_vendor/`` (and only those); their submodules
+    are found through the packages' own ``__path__`` as usual."""
+
+    def __init__(self, folder: Path):
+        self.folder = str(folder)
+        self.names = {p.name.removesuffix(".py") for p in folder.iterdir()
+                      if (p.is_dir() and (p / "__init__.py").is_file()) or p.suffix == ".py"}
+
+    def find_spec(self, fullname, path=None, target=None):
+        if path is not None or fullname not in self.names:
+            return None
+        return importlib.machinery.PathFinder.find_spec(fullname, [self.folder])
+
+
 def add_vendor_path() -> bool:
     """Make the legacy zip's unpacked dependencies importable. True if the folder exists."""
     if not VENDOR_DIR.is_dir():
         return False
-    if str(VENDOR_DIR) not in sys.path:
-        sys.path.append(str(VENDOR_DIR))
+    if not any(isinstance(f, _VendorFinder) and f.folder == str(VENDOR_DIR) for f in sys.meta_path):
+        sys.meta_path.append(_VendorFinder(VENDOR_DIR))
     return True
 
 

@@ -1,9 +1,8 @@
 """Extraction: a Blender scene -> a core scene (``phong_core.Scene``), exactly as Blender renders it.
 
-API (stable; the add-on's operators and scripts/batch.py call it):
+API (pipeline.py calls it: ``pipeline.extract`` and ``pipeline.extract_file``):
 
     extract_scene(bl_scene, depsgraph=None, *, shading=None) -> (Scene, skipped)
-    extract_blend(path, *, scene=None, shading=None) -> (Scene, skipped)
     ExtractionError                       one-line message naming the problem (a ValueError)
 
 ``skipped`` is a list of (name, reason) for everything left out of the core scene or only
@@ -38,7 +37,6 @@ Runs in Blender 3.4 (Debian, Python 3.11) to 5.x; needs numpy only.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import replace
 
 import bpy
@@ -76,30 +74,6 @@ def extract_scene(bl_scene, depsgraph=None, *, shading=None):
     if depsgraph is not None:
         return _extract(bl_scene, depsgraph, shading)
     return _with_render_depsgraph(bl_scene, lambda dg: _extract(bl_scene, dg, shading))
-
-
-def extract_blend(path, *, scene=None, shading=None):
-    """Open ``path`` with scripts disabled and extract a scene (the file's active one, or
-    ``scene`` by name). The current session's data is replaced; the file is never saved."""
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise ExtractionError(f"{path}: no such .blend file")
-    try:
-        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(path), load_ui=False, use_scripts=False)
-    except RuntimeError as e:
-        msg = str(e).strip().splitlines()[-1] if str(e).strip() else "unreadable"
-        msg = msg.removeprefix("Error: ").strip()
-        raise ExtractionError(f"{path}: cannot open: {msg}") from None
-    if scene is None:
-        bl_scene = bpy.context.scene
-    else:
-        bl_scene = bpy.data.scenes.get(scene)
-        if bl_scene is None:
-            raise ExtractionError(f"{path}: no scene named '{scene}' (scenes: {', '.join(s.name for s in bpy.data.scenes)})")
-    core_scene, skipped = extract_scene(bl_scene, shading=shading)
-    stem = os.path.splitext(os.path.basename(path))[0]
-    name = stem if len(bpy.data.scenes) == 1 else f"{stem}:{bl_scene.name}"
-    return replace(core_scene, name=name), skipped
 
 
 # ----------------------------------------------------------------------------- render depsgraph

@@ -1,6 +1,6 @@
 """The Phong node setup in Blender: build it for a scene, and take it away again.
 
-API (stable; the add-on's operators and scripts/batch.py call it):
+API (pipeline.py calls it; operators, the batch and the tests go through the pipeline):
 
     build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None) -> BuildReport
     build_surface_id_nodes(bl_scene, core_scene) -> SurfaceIdReport

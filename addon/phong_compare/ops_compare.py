@@ -2,7 +2,7 @@
 
 Compare renders both images (ops_render.py), compares them with phong_core.compare (CIEDE2000
 over pixels covered in both, coverage mismatches apart), stores the images 'Phong Core',
-'Phong Blender' and 'Phong ΔE2000' (heat map, heatmap.py), keeps the statistics in
+'Phong Blender' and 'Phong ΔE2000' (heat map, phong_core.heatmap), keeps the statistics in
 ``scene.phong.result`` for the render panel and shows the heat map in an Image Editor.
 """
 
@@ -13,7 +13,7 @@ import time
 import bpy
 from bpy.props import BoolProperty, EnumProperty
 
-from . import core, heatmap, images, stats
+from . import core, images, stats
 from .ops_common import Progress, UserError, execute_safely
 from .ops_render import working_space, render_blender, render_core
 
@@ -77,7 +77,7 @@ the statistics appear in the Phong panel of the Render properties"""
             progress.update(0.85, "CIEDE2000 comparison")
             t0 = time.perf_counter()
             comparison = core.module("compare").compare(a, b, color_space)
-            heat, vmax = heatmap.heat_rgba(comparison.heat)
+            heat, vmax = core.module("heatmap").heat_rgba(comparison.heat, marks=comparison.visibility)
             timings["compare"] = time.perf_counter() - t0
             heat_image = images.store(images.HEAT, heat, "Linear Rec.709")  # the colour map is sRGB/Rec.709
             values = stats.values_from_comparison(

@@ -1,12 +1,14 @@
 """Operators that switch the scene's materials to the Phong node setup and back.
 
-The node builders live in nodes.py (the Blender pipeline); these operators only call them
-from the UI. Building is non-destructive: each used material is replaced in its slots by a
+The node builders live in nodes.py, reached through pipeline.py; these operators only call
+the pipeline from the UI. Building is non-destructive: each used material is replaced in its slots by a
 generated copy '<name> [Phong]' that remembers the original, and
 ``restore_original_materials(scene)`` puts the originals back and deletes the generated data.
 """
 
 from __future__ import annotations
+
+import contextlib
 
 import bpy
 
@@ -15,21 +17,27 @@ from .ops_common import UserError, execute_safely, scene_error
 
 def phong_nodes_active(scene) -> bool:
     """Whether any material slot of the scene holds a generated Phong material."""
-    from .nodes import TAG
-    return any(slot.material is not None and slot.material.get(TAG)
-               for ob in scene.objects for slot in ob.material_slots)
+    from . import pipeline
+    return pipeline.nodes_active(scene)
+
+
+@contextlib.contextmanager
+def as_user_error():
+    """The pipeline's one-line refusals (unsupported mode, bad scene: ValueErrors) as UserError."""
+    try:
+        yield
+    except ValueError as e:
+        raise UserError(str(e)) from None
 
 
 def build(scene, core_scene=None):
-    """build_phong_nodes with its one-line refusals (unsupported mode, bad scene) as UserError."""
-    from .nodes import build_phong_nodes  # the pipeline's builder, loaded on use
+    """Build the Phong node setup (pipeline.build_nodes) for the operators."""
+    from . import pipeline  # loaded on use
     problem = scene_error(scene)
     if problem:
         raise UserError(problem)
-    try:
-        return build_phong_nodes(scene, core_scene)
-    except ValueError as e:  # ExtractionError and the builder's refusals are one-line ValueErrors
-        raise UserError(str(e)) from None
+    with as_user_error():
+        return pipeline.build_nodes(scene, core_scene)
 
 
 def describe_build(report) -> str:
@@ -81,8 +89,8 @@ class PHONG_OT_restore_materials(bpy.types.Operator):
 
     def execute(self, context):
         def run():
-            from .nodes import restore_original_materials
-            return describe_restore(restore_original_materials(context.scene))
+            from . import pipeline
+            return describe_restore(pipeline.restore(context.scene))
         return execute_safely(self, run)
 
 

@@ -29,15 +29,15 @@ def check_scene(scene) -> None:
 
 def render_core(context, progress: Progress, span=(0.0, 1.0)):
     """Extract and render with the core. Returns (rgba, core_scene, skipped, timings)."""
-    from .extract import ExtractionError, extract_scene  # the pipeline's extraction, loaded on use
+    from . import pipeline  # loaded on use (the pipeline imports the node builders)
     scene = context.scene
     check_scene(scene)
     lo, hi = span
     progress.update(lo, "extracting the scene")
     t0 = time.perf_counter()
-    try:  # depsgraph None: evaluated as a render evaluates it (render visibility, render levels)
-        core_scene, skipped = extract_scene(scene)
-    except ExtractionError as e:
+    try:  # evaluated as a render evaluates it (render visibility, render levels)
+        core_scene, skipped = pipeline.extract(scene)
+    except pipeline.ExtractionError as e:
         raise UserError(str(e)) from None
     t_extract = time.perf_counter() - t0
     if not core_scene.meshes:
@@ -56,24 +56,16 @@ def render_blender(context, progress: Progress, span=(0.0, 1.0), core_scene=None
     when given, so both images come from one extraction). If the scene had its original
     materials before, they are restored afterwards: the render leaves the scene as it was.
     """
-    from .ops_materials import build, phong_nodes_active
-    from .nodes import restore_original_materials
-    from .render_setup import deterministic_settings  # the pipeline's render set-up, loaded on use
-    from .render_setup import render_blender as render_with_blender
+    from . import pipeline
+    from .ops_materials import as_user_error
     scene = context.scene
     check_scene(scene)
     engine = scene.phong.engine
-    was_active = phong_nodes_active(scene)
     progress.update(span[0], "building the Phong nodes")
-    try:
-        build(scene, core_scene)
+    with as_user_error(), pipeline.phong_setup(scene, core_scene):
         progress.update(span[0] + 0.1 * (span[1] - span[0]), f"{engine.title()} render")
         with tempfile.TemporaryDirectory(prefix="phong_compare_") as tmp:
-            with deterministic_settings(scene, engine):
-                rgba, seconds = render_with_blender(scene, engine, os.path.join(tmp, "blender.exr"))
-    finally:
-        if not was_active:
-            restore_original_materials(scene)
+            rgba, seconds = pipeline.render(scene, engine, os.path.join(tmp, "blender.exr"))
     progress.update(span[1])
     return rgba, seconds
 

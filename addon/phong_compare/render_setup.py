@@ -1,8 +1,9 @@
 """The deterministic Blender render (REFERENCE.md, "Deterministic Cycles"), and rendering with it.
 
-API (stable; the add-on's operators and scripts/batch.py call it):
+API (pipeline.py calls it; everything else goes through pipeline.render):
 
-    deterministic_settings(bl_scene, engine)   context manager: applies the settings below,
+    deterministic_settings(bl_scene, engine, spp=1)
+                                               context manager: applies the settings below,
                                                restores every value it changed on exit
     render_blender(bl_scene, engine, out_path) -> (rgba float32 (H, W, 4), seconds)
     render_surface_ids(bl_scene, engine, out_path) -> (H, W, 2) int32 (object number, polygon)
@@ -49,8 +50,9 @@ def engine_id(engine: str) -> str:
     raise ValueError(f"engine {engine!r} is not CYCLES or EEVEE")
 
 
-def _settings(bl_scene, engine: str):
-    """(owner, attribute, value) triples, applied in order."""
+def _settings(bl_scene, engine: str, spp: int = 1):
+    """(owner, attribute, value) triples, applied in order. ``spp`` > 1 (Cycles): that many
+    samples, box filter of one pixel (each pixel's average, like the core's n x n grid)."""
     r = bl_scene.render
     vs = bl_scene.view_settings
     img = r.image_settings
@@ -84,11 +86,11 @@ def _settings(bl_scene, engine: str):
         c = bl_scene.cycles
         out += [
             (c, "device", "CPU"),
-            (c, "samples", 1),
+            (c, "samples", int(spp)),
             (c, "use_adaptive_sampling", False),
             (c, "use_denoising", False),
             (c, "pixel_filter_type", "BOX"),
-            (c, "filter_width", 0.01),
+            (c, "filter_width", 0.01 if spp == 1 else 1.0),
             (c, "max_bounces", 0),
             (c, "seed", 0),
             (c, "use_animated_seed", False),
@@ -119,12 +121,14 @@ def _settings(bl_scene, engine: str):
 
 
 @contextlib.contextmanager
-def deterministic_settings(bl_scene, engine):
+def deterministic_settings(bl_scene, engine, spp: int = 1):
     """Apply the deterministic render configuration to ``bl_scene``; restore it afterwards.
 
     Yields the list of (owner, attribute) pairs that were set (for reports and tests)."""
     engine = engine_id(engine)
-    wanted = [(o, a, v) for o, a, v in _settings(bl_scene, engine) if o is not None and hasattr(o, a)]
+    if int(spp) < 1 or (int(spp) > 1 and engine != "CYCLES"):
+        raise ValueError(f"spp {spp}: more than one sample is a Cycles setting (EEVEE renders 1)")
+    wanted = [(o, a, v) for o, a, v in _settings(bl_scene, engine, spp) if o is not None and hasattr(o, a)]
     # every old value is read before anything is set: setting one may change another
     # (switching the file format resets the colour depth)
     old_values = [getattr(o, a) for o, a, _ in wanted]

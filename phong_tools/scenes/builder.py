@@ -59,26 +59,44 @@ def _schema():
 
 
 def _set_phong(id_block, kind: str, values: dict) -> None:
-    """Set Phong fields on ``id_block.phong`` (the registered group) and check they read back."""
+    """Set Phong fields on ``id_block.phong`` (the registered group; the scene's ``shading`` and
+    ``fog`` are nested dicts, the core's records) and check they read back through
+    ``schema.read_id`` (what extraction sees, add-on or not)."""
     schema = _schema()
-    fields = {name: ftype for name, ftype, _, _ in schema.FIELDS[kind]}
-    group = id_block.phong
+    _assign(id_block.phong, kind, values, schema)
+    _compare(schema.read_id(id_block, kind), values, f"{id_block.name}: phong", kind, schema)
+
+
+def _assign(group, kind, values, schema):
+    fields = dict(schema.fields(kind))
+    nested = schema.NESTED.get(kind, {})
     for name, v in values.items():
+        if name in nested:
+            _assign(getattr(group, name), nested[name], v, schema)
+            continue
         if name not in fields:
             raise KeyError(f"{kind} phong has no field {name!r}")
-        if fields[name] == "enum":
-            v = v.upper()
-        elif fields[name] == "color":
-            v = tuple(float(c) for c in v)
-        setattr(group, name, v)
-    got = schema.read_id(id_block, kind)
-    for name, v in values.items():
-        want = v if fields[name] != "color" else tuple(float(c) for c in v)
-        g = got[name]
-        same = (all(abs(a - b) <= 1e-6 * max(1.0, abs(b)) for a, b in zip(g, want)) if fields[name] == "color"
-                else abs(g - want) <= 1e-6 * max(1.0, abs(want)) if fields[name] == "float" else g == want)
+        kind_ = fields[name].kind
+        setattr(group, name, v.upper() if kind_ == "choice" else tuple(float(c) for c in v) if kind_ == "rgb" else v)
+
+
+def _compare(got, values, where, kind, schema):
+    fields = dict(schema.fields(kind))
+    nested = schema.NESTED.get(kind, {})
+    for name, want in values.items():
+        if name in nested:
+            _compare(got[name], want, f"{where}.{name}", nested[name], schema)
+            continue
+        g, k = got[name], fields[name].kind
+        if k == "rgb":
+            want = tuple(float(c) for c in want)
+            same = all(abs(a - b) <= 1e-6 * max(1.0, abs(b)) for a, b in zip(g, want))
+        elif k == "number":
+            same = abs(g - want) <= 1e-6 * max(1.0, abs(want))
+        else:
+            same = g == want
         if not same:
-            raise RuntimeError(f"{id_block.name}: phong.{name} reads back as {g!r}, set {want!r}")
+            raise RuntimeError(f"{where}.{name} reads back as {g!r}, set {want!r}")
 
 
 def grey(v) -> tuple[float, float, float]:

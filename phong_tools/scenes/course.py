@@ -103,7 +103,7 @@ def _gl_example(st: Stage):
 def _shading_spheres(st: Stage):
     st.perspective((0.0, -7.0, 1.5), (0.0, 0.0, 0.0), lens=50.0)
     st.world((0.02, 0.02, 0.03))
-    st.phong(ambient=0.15, shading_mode="gouraud")
+    st.phong(ambient=0.15, shading={"mode": "gouraud"})
     mat = st.material("Red", ka=(0.7, 0.25, 0.2), kd=(0.7, 0.25, 0.2), ks=0.6, n=40)
     st.sphere("LowPoly", mat, (-1.2, 0.0, 0.0), 10, 5, 1.0)
     st.sphere("HighPoly", mat, (1.2, 0.0, 0.0), 64, 32, 1.0)
@@ -116,7 +116,7 @@ def _shading_spheres(st: Stage):
 def _shading_suzanne(st: Stage):
     st.perspective((0.0, -5.0, 0.6), (0.0, 0.0, 0.1), lens=50.0)
     st.world((0.02, 0.02, 0.03))
-    st.phong(ambient=0.1, shading_mode="phong")
+    st.phong(ambient=0.1, shading={"mode": "phong"})
     st.monkey("Suzanne", st.material("Gold", ka=(0.8, 0.6, 0.2), kd=(0.8, 0.6, 0.2), ks=0.7, n=60),
               rotation=(0.0, 0.0, math.radians(-20)))
     st.light("point", "Key", (-3.0, -4.0, 3.0), phong=white_light())
@@ -136,7 +136,7 @@ MISSED_TRIANGLE = ((-3.0, -1.0, 0.0), (3.0, -1.0, 0.0), (0.0, 4.0, 0.0))
 def _missed_highlight(st: Stage):
     st.perspective(MISSED_EYE, (0.0, 0.8, 0.0), lens=26.0)
     st.world((0.02, 0.02, 0.03))
-    st.phong(ambient=0.2, shading_mode="phong")
+    st.phong(ambient=0.2, shading={"mode": "phong"})
     st.obj("Triangle", st.pydata_mesh("Triangle", MISSED_TRIANGLE, [(0, 1, 2)]),
            st.material("Blue", ka=(0.2, 0.3, 0.5), kd=(0.2, 0.3, 0.5), ks=0.8, n=60))
     # Light on the mirror ray: the eye's direction from the point, reflected about the normal +Z.

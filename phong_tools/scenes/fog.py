@@ -21,15 +21,14 @@ FOG_BACKGROUND = (0.02, 0.02, 0.05)
 FOG_LIGHT = (-0.5, 1.0, -0.8)  # travels away from the camera and down
 FOG_KD = (0.85, 0.45, 0.2)
 FOG_AMBIENT = 0.15
-FOG_SETTINGS = {"linear": {"fog_start": 3.0, "fog_end": 30.0}, "exp": {"fog_density": 0.08},
-                "exp2": {"fog_density": 0.06}}
+FOG_SETTINGS = {"linear": {"start": 3.0, "end": 30.0}, "exp": {"density": 0.08}, "exp2": {"density": 0.06}}
 
 
 def fog_stage(st: Stage, mode):
     eye = FOG_EYE
     st.perspective(eye, (eye[0], eye[1] + 10.0, eye[2]), lens=30.0)
     st.world(FOG_BACKGROUND)
-    st.phong(ambient=FOG_AMBIENT, fog_mode=mode, fog_color=FOG_COLOUR, fog_distance="depth", **FOG_SETTINGS[mode])
+    st.phong(ambient=FOG_AMBIENT, fog={"mode": mode, "color": FOG_COLOUR, "distance": "depth", **FOG_SETTINGS[mode]})
     st.grid("Ground", st.material("Ground", ka=0.35, kd=0.35, ks=0.0), 30.0, 40.0, 30, 40,
             (0.0, 19.0, 0.0))
     mat = st.material("Orange", ka=FOG_KD, kd=FOG_KD, ks=0.0)

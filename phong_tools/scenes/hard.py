@@ -157,7 +157,7 @@ def ngon_shapes():
 def _ngons(st: Stage):
     st.ortho_front()
     st.world((0.02, 0.02, 0.03))
-    st.phong(ambient=1.0, shading_mode="flat")
+    st.phong(ambient=1.0, shading={"mode": "flat"})
     colours = [(0.8, 0.35, 0.2), (0.9, 0.75, 0.2), (0.3, 0.7, 0.35), (0.25, 0.5, 0.85), (0.7, 0.35, 0.8)]
     for (name, (cx, outline, ys)), c in zip(ngon_shapes().items(), colours):
         verts = [(cx + x, 0.0 if ys is None else ys[k], z) for k, (x, z) in enumerate(outline)]
@@ -190,7 +190,7 @@ def _bowl_mesh(segments=48, bands=12, radius=1.4):
 def _open_inside(st: Stage):
     st.perspective((0.0, -5.5, 6.0), (0.0, 0.0, -0.3), lens=40.0)
     st.world((0.02, 0.02, 0.03))
-    st.phong(ambient=0.1, two_sided=True)
+    st.phong(ambient=0.1, shading={"two_sided": True})
     bowl = st.material("Bowl", ka=(0.8, 0.5, 0.3), kd=(0.8, 0.5, 0.3), ks=0.4, n=30)
     st.obj("Bowl", st.pydata_mesh("Bowl", *_bowl_mesh(), smooth=True), bowl, (-1.5, 0.0, 0.0))
     st.obj("Tube", st.cone_mesh(48, 0.8, 0.8, 1.6, caps=False), st.material(

@@ -1,4 +1,5 @@
-"""Blender test scenes built with bpy (shared by tests/test_blender_*.py and scripts/blender_parity.py).
+"""Small Blender scenes built with bpy: the parity scenes and the test fixtures (tests/test_blender_*.py,
+phong_tools/parity.py).
 
 Every value is set through bpy directly (objects, lights, cameras, and the ``phong`` ID
 properties as plain custom properties, i.e. as a .blend saved without the add-on has them),
@@ -9,17 +10,10 @@ from __future__ import annotations
 
 import math
 import os
-import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-for p in (str(ROOT / "addon"), str(ROOT)):
-    if p not in sys.path:
-        sys.path.insert(0, p)
-
-import bpy  # noqa: E402
+import bpy
 
 LIGHT_TYPES = ("point", "directional", "spot")
 FOG_FOR_LIGHT = {"point": ("linear", "depth"), "directional": ("exp", "euclidean"), "spot": ("exp2", "depth")}
@@ -31,7 +25,7 @@ def reset():
 
 
 def pipeline():
-    """The add-on's pipeline modules (imported from the checkout)."""
+    """The add-on's stage modules (extract, nodes, render_setup, precision), for tests of the stages."""
     from phong_compare import extract, nodes, precision, render_setup  # noqa: PLC0415
     return extract, nodes, render_setup, precision
 

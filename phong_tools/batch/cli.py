@@ -1,0 +1,204 @@
+"""Batch comparison: render many .blend scenes with Blender and with the core, report the difference.
+
+    python scripts/batch.py [PATHS...] --out DIR [options]              (bpy module as Blender)
+    blender -b -P scripts/batch.py -- [PATHS...] --out DIR [options]    (a real Blender)
+    python scripts/batch.py merge DIR... --out DIR                      (combine shard outputs)
+
+PATHS are .blend files or folders searched recursively (default: blend_scenes/). Each file goes
+through jobs.SceneJob (Blender in a worker process, then the core render and the comparison);
+the report (report.py, html.py) goes into DIR:
+
+    scenes/<name>/...  report.json  report.csv  index.html  speed_error.png
+
+A scene that fails gets status "error" with its message; the batch goes on and exits with
+status 1 at the end (2 for bad arguments).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import os
+import re
+import shutil
+import sys
+import threading
+import time
+from pathlib import Path
+
+from . import report as batch_report
+from .jobs import ENGINES, ROOT, SHADINGS, SceneJob, _usage_error, assign_names, code_version, find_blends
+
+
+# ----------------------------------------------------------------------------- real Blender
+def _reexec_outside_blender() -> None:
+    """Started as ``blender -b -P batch.py -- ...``: continue in the project's Python, with this
+    Blender as the renderer (the core side needs numpy, OpenImageIO and colour-science)."""
+    bpy = sys.modules.get("bpy")  # preloaded inside Blender; never import the module just to ask
+    if bpy is None:
+        return
+    binary = getattr(bpy.app, "binary_path", "")
+    if not binary:
+        return  # the bpy module: we are the project's Python already
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    py = os.environ.get("PHONG_PYTHON") or str(ROOT / ".venv" / "bin" / "python")
+    if not Path(py).exists():
+        print(f"error: the project's Python {py} does not exist; run `make venv` or set PHONG_PYTHON", file=sys.stderr)
+        os._exit(2)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execv(py, [py, str(ROOT / "scripts" / "batch.py"), *argv, "--blender", binary])
+
+
+# ----------------------------------------------------------------------------- CLI
+def parse_args(argv):
+    ap = argparse.ArgumentParser(prog="scripts/batch.py", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("paths", nargs="*", metavar="PATHS", help=".blend files or folders (default: blend_scenes/)")
+    ap.add_argument("--out", required=True, help="output folder (created)")
+    ap.add_argument("--engines", default="cycles", help="comma list of cycles, eevee (default cycles)")
+    ap.add_argument("--shading", default="flat,gouraud,phong", help="comma list of flat, gouraud, phong (default all)")
+    size = ap.add_mutually_exclusive_group()
+    size.add_argument("--resolution", metavar="WxH", help="render every scene at this size")
+    size.add_argument("--scale", type=float, metavar="S", help="scale each scene's own resolution (e.g. 0.5)")
+    ap.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel Blender processes (default 1)")
+    ap.add_argument("--shard", metavar="I/N", help="process only shard I of N (1 <= I <= N), split by sorted path")
+    ap.add_argument("--resume", action="store_true", help="reuse results whose input, settings and code are unchanged")
+    ap.add_argument("--timeout", type=float, default=1800.0, help="seconds allowed for one file's Blender side")
+    ap.add_argument("--retries", type=int, default=2, metavar="N",
+                    help="rerun a file's Blender side up to N times when Blender crashes (killed by a signal; "
+                         "EEVEE on a software GL driver occasionally does, mostly while starting); default 2")
+    ap.add_argument("--blender", default=None, help="a Blender executable for the Blender side (default: the bpy module)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = ap.parse_args(argv)
+    engines = [e.strip().lower() for e in args.engines.split(",") if e.strip()]
+    shadings = [s.strip().lower() for s in args.shading.split(",") if s.strip()]
+    bad = [e for e in engines if e not in ENGINES] + [s for s in shadings if s not in SHADINGS]
+    if bad or not engines or not shadings:
+        ap.error(f"unknown engine or shading {bad}; engines: {', '.join(ENGINES)}; shadings: {', '.join(SHADINGS)}")
+    args.engine_list, args.shading_list = engines, shadings
+    args.res = None
+    if args.resolution:
+        m = re.fullmatch(r"(\d+)[xX](\d+)", args.resolution.strip())
+        if not m or not (0 < int(m.group(1)) <= 65536 and 0 < int(m.group(2)) <= 65536):
+            ap.error(f"--resolution {args.resolution!r} is not WIDTHxHEIGHT")
+        args.res = [int(m.group(1)), int(m.group(2))]
+    if args.scale is not None and not (0 < args.scale <= 16):
+        ap.error(f"--scale {args.scale} must be in (0, 16]")
+    if args.jobs < 1:
+        ap.error("--jobs must be at least 1")
+    if args.retries < 0:
+        ap.error("--retries must be 0 or more")
+    args.shard_i, args.shard_n = 1, 1
+    if args.shard:
+        m = re.fullmatch(r"(\d+)/(\d+)", args.shard.strip())
+        if not m or not (1 <= int(m.group(1)) <= int(m.group(2))):
+            ap.error(f"--shard {args.shard!r} must be I/N with 1 <= I <= N")
+        args.shard_i, args.shard_n = int(m.group(1)), int(m.group(2))
+    if args.blender and not shutil.which(args.blender) and not Path(args.blender).exists():
+        ap.error(f"--blender {args.blender!r} not found")
+    return args
+
+
+def settings_of(args) -> dict:
+    return {"engines": args.engine_list, "shadings": args.shading_list, "resolution": args.res, "scale": args.scale,
+            "blender": "module" if not args.blender else Path(args.blender).name}
+
+
+def clean_stale(scenes_dir: Path) -> None:
+    """Remove temporary scene folders left by a batch that was killed (its pid is gone)."""
+    if not scenes_dir.is_dir():
+        return
+    for d in scenes_dir.iterdir():
+        m = re.fullmatch(r"\.(.+)\.(\d+)\.[^.]+|\.(.+)\.old-(\d+)-\d+", d.name)
+        if not (m and d.is_dir()):
+            continue
+        pid = int(m.group(2) or m.group(4))
+        try:
+            os.kill(pid, 0)
+            alive = pid != os.getpid()
+        except ProcessLookupError:
+            alive = False
+        except PermissionError:
+            alive = True
+        if not alive:
+            shutil.rmtree(d, ignore_errors=True)
+
+
+def run_batch(argv) -> int:
+    args = parse_args(argv)
+
+    paths = args.paths or [str(ROOT / "blend_scenes")]
+    blends = find_blends(paths)
+    if not blends:
+        return _usage_error(f"no .blend files in {', '.join(paths)}")
+    names = assign_names(blends)
+    ordered = sorted(blends, key=lambda q: str(q.resolve()))
+    mine = [b for k, b in enumerate(ordered) if k % args.shard_n == args.shard_i - 1]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    clean_stale(out / "scenes")
+    code = code_version()
+    settings = settings_of(args)
+    jobs = [SceneJob(b, names[b], args, settings, code) for b in mine]
+    results: dict[str, dict] = {}
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm  # noqa: PLC0415
+
+        bar = tqdm(total=len(jobs), desc="scenes", unit="scene", file=sys.stderr, dynamic_ncols=True)
+    lock = threading.Lock()
+
+    def one(job: SceneJob):
+        try:
+            doc = job.run()
+        except Exception as e:  # noqa: BLE001 - a scene never takes the batch down
+            doc = job._error(f"{type(e).__name__}: {e}", None, time.perf_counter())
+        with lock:
+            results[job.name] = doc
+            if bar is not None:
+                tag = "resumed" if doc.get("resumed") else doc["status"]
+                bar.set_postfix_str(f"{job.name}: {tag}")
+                bar.update(1)
+        return doc
+
+    t0 = time.perf_counter()
+    with cf.ThreadPoolExecutor(max_workers=args.jobs) as ex:
+        list(ex.map(one, jobs))
+    if bar is not None:
+        bar.close()
+    report = batch_report.build_report([results[j.name] for j in jobs], settings, code,
+                                       shard=f"{args.shard_i}/{args.shard_n}", seconds=time.perf_counter() - t0)
+    batch_report.write_all(out, report)
+    print(batch_report.summary(report, out))
+    return 1 if any(s["status"] != "ok" for s in report["scenes"]) else 0
+
+
+def run_merge(argv) -> int:
+    ap = argparse.ArgumentParser(prog="scripts/batch.py merge", description="Combine shard outputs into one report.")
+    ap.add_argument("dirs", nargs="+", metavar="DIR")
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    try:
+        report = batch_report.merge([Path(d) for d in args.dirs], out)
+    except (OSError, ValueError) as e:
+        return _usage_error(str(e))
+    batch_report.write_all(out, report)
+    print(batch_report.summary(report, out))
+    return 1 if any(s["status"] != "ok" for s in report["scenes"]) else 0
+
+
+def main(argv=None) -> int:
+    _reexec_outside_blender()
+    from phong_core.memory import retain_freed_memory  # noqa: PLC0415
+
+    retain_freed_memory()  # the core renders here: reuse big freed arrays (phong_core/memory.py)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "merge":
+        return run_merge(argv[1:])
+    return run_batch(argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

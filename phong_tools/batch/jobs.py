@@ -1,0 +1,317 @@
+"""One scene of the batch: the Blender side in a worker process, then the core and the comparison.
+
+``SceneJob.run`` takes one .blend through the comparison. The Blender half runs in its own
+process (scripts/blender_worker.py -> phong_compare.pipeline.run_task: open with scripts
+disabled, extract the core scene, build the Phong node setup, deterministic renders, surface
+ids), so a crash or a leak in one file cannot take the batch down; it is retried when Blender
+dies of a signal. This process then renders the core image of every run and compares both in
+CIE Lab / CIEDE2000 (phong_core.compare). Outputs, under ``--out``:
+
+    scenes/<name>/scene.json, scene.npz, worker.json, result.json
+    scenes/<name>/<engine>-<shading>/core.exr blender.exr core.png blender.png heat.png
+
+Every file is written under a temporary name and renamed; a scene's folder is swapped in whole
+when the scene is done, so an interrupted batch leaves complete results only, and ``--resume``
+reuses every result whose key (the .blend's SHA-256, the settings, the code version) still
+matches. A scene that fails gets status "error" with its message.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from phong_core.files import write_text
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPTS = ROOT / "scripts"
+ENGINES = ("cycles", "eevee")
+SHADINGS = ("flat", "gouraud", "phong")
+CODE_FILES = ("phong_core", "addon/phong_compare", "phong_tools/batch", "scripts/blender_worker.py")
+
+
+# ----------------------------------------------------------------------------- helpers
+def _die_with_parent() -> None:
+    """preexec_fn: the worker gets SIGKILL if this process dies (Linux prctl PR_SET_PDEATHSIG),
+    so a killed batch leaves no orphan still writing into its temporary folder."""
+    try:
+        import ctypes  # noqa: PLC0415
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, 9)  # PR_SET_PDEATHSIG, SIGKILL
+    except (OSError, AttributeError):
+        pass
+
+
+def safe_name(text: str) -> str:
+    """A file-system-safe name: letters, digits, '.', '_', '-'; never '.', '..' or hidden."""
+    s = re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("._-") or "scene"
+    return s[:80]
+
+
+def find_blends(paths: list[str]) -> list[Path]:
+    found: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            found += sorted(q for q in p.rglob("*.blend") if q.is_file())
+        elif p.is_file():
+            if p.suffix.lower() != ".blend":
+                raise SystemExit(_usage_error(f"{p} is not a .blend file"))
+            found.append(p)
+        else:
+            raise SystemExit(_usage_error(f"{p} does not exist"))
+    seen, out = set(), []
+    for p in found:
+        r = p.resolve()
+        if r not in seen:
+            seen.add(r)
+            out.append(p)
+    return out
+
+
+def _usage_error(msg: str) -> int:
+    print(f"error: {msg}", file=sys.stderr)
+    return 2
+
+
+def assign_names(blends: list[Path]) -> dict[Path, str]:
+    """Unique safe names from file stems, disambiguated in sorted-path order (shard-stable)."""
+    names, used = {}, set()
+    for p in sorted(blends, key=lambda q: str(q.resolve())):
+        base = safe_name(p.stem)
+        name, k = base, 2
+        while name.lower() in used:
+            name, k = f"{base}-{k}", k + 1
+        used.add(name.lower())
+        names[p] = name
+    return names
+
+
+def sha256_file(path: Path) -> str:
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
+
+
+def code_version() -> str:
+    h = hashlib.sha256()
+    for rel in CODE_FILES:
+        p = ROOT / rel
+        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
+        for f in files:
+            if f.is_file():
+                h.update(str(f.relative_to(ROOT)).encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def inside(base: Path, target: Path) -> Path:
+    """``target`` resolved, refusing anything outside ``base`` (names cannot escape --out)."""
+    b, t = base.resolve(), target.resolve()
+    if t != b and b not in t.parents:
+        raise ValueError(f"{target} is outside {base}")
+    return t
+
+
+# ----------------------------------------------------------------------------- one scene
+class SceneJob:
+    def __init__(self, blend: Path, name: str, args, settings: dict, code: str):
+        self.blend, self.name, self.args, self.settings, self.code = blend, name, args, settings, code
+        self.out = Path(args.out)
+        self.dir = inside(self.out, self.out / "scenes" / name)
+
+    def key(self) -> str:
+        h = hashlib.sha256()
+        h.update(sha256_file(self.blend).encode())
+        h.update(json.dumps(self.settings, sort_keys=True).encode())
+        h.update(self.code.encode())
+        return h.hexdigest()
+
+    def cached(self, key: str) -> dict | None:
+        p = self.dir / "result.json"
+        if not p.exists():
+            return None
+        try:
+            doc = json.loads(p.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None
+        return doc if doc.get("key") == key and doc.get("status") == "ok" else None
+
+    @staticmethod
+    def worker_env() -> dict:
+        """The environment for a worker: without an OCIO variable pointing into another
+        Blender's data (bpy sets one when imported; a different Blender cannot read it)."""
+        env = dict(os.environ)
+        if "bpy" in env.get("OCIO", "") or "blender" in env.get("OCIO", "").lower():
+            env.pop("OCIO")
+        return env
+
+    def worker_cmd(self, task_path: Path) -> list[str]:
+        worker = str(SCRIPTS / "blender_worker.py")
+        if self.args.blender:
+            return [self.args.blender, "-b", "--factory-startup", "--disable-autoexec", "--python-exit-code", "1",
+                    "-P", worker, "--", str(task_path)]
+        return [sys.executable, worker, str(task_path)]
+
+    def run(self) -> dict:
+        t_start = time.perf_counter()
+        try:
+            key = self.key()
+        except OSError as e:
+            return self._error(f"cannot read {self.blend}: {e.strerror or e}", None, t_start)
+        if self.args.resume:
+            hit = self.cached(key)
+            if hit is not None:
+                hit["resumed"] = True
+                return hit
+        (self.out / "scenes").mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{self.name}.{os.getpid()}.", dir=self.out / "scenes"))
+        try:
+            doc = self._run_in(tmp, key, t_start)
+            write_text(tmp / "result.json", json.dumps(doc, indent=1))
+            self._swap_in(tmp)
+            return doc
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+
+    def _swap_in(self, tmp: Path) -> None:
+        old = None
+        if self.dir.exists():
+            old = self.dir.with_name(f".{self.name}.old-{os.getpid()}-{threading.get_ident()}")
+            os.replace(self.dir, old)
+        os.replace(tmp, self.dir)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+
+    def _error(self, msg, key, t_start, extra=None) -> dict:
+        doc = {"scene": self.name, "blend": str(self.blend), "status": "error", "error": msg, "key": key,
+               "runs": [], "seconds": time.perf_counter() - t_start}
+        doc.update(extra or {})
+        return doc
+
+    def _run_in(self, tmp: Path, key: str, t_start: float) -> dict:
+        task = {"blend": str(self.blend.resolve()), "out": str(tmp), "engines": self.settings["engines"],
+                "shadings": self.settings["shadings"], "resolution": self.settings["resolution"],
+                "scale": self.settings["scale"]}
+        task_path = tmp / "task.json"
+        task_path.write_text(json.dumps(task))
+        wj = tmp / "worker.json"
+        crashes = []
+        for attempt in range(1 + self.args.retries):
+            try:
+                p = subprocess.run(self.worker_cmd(task_path), capture_output=True, text=True,
+                                   timeout=self.args.timeout, cwd=ROOT, env=self.worker_env(),
+                                   preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
+            except subprocess.TimeoutExpired:
+                return self._error(f"the Blender side took longer than {self.args.timeout} s", key, t_start)
+            if wj.exists():
+                break
+            tail = (p.stderr or p.stdout or "").strip().splitlines()[-3:]
+            crashes.append(f"Blender exited with status {p.returncode} before finishing"
+                           + (f": {' | '.join(tail)}" if tail else ""))
+            if p.returncode >= 0:  # a clean exit without a result is not a crash worth retrying
+                break
+            for d in tmp.iterdir():  # a crash (a signal, e.g. in EEVEE's GL driver): start over
+                if d.is_dir():
+                    shutil.rmtree(d, ignore_errors=True)
+        if not wj.exists():
+            return self._error(crashes[-1] + (f" ({len(crashes)} attempts)" if len(crashes) > 1 else ""),
+                               key, t_start, {"crashes": crashes})
+        worker = json.loads(wj.read_text())
+        if crashes:
+            worker["crashes"] = crashes
+        (tmp / "blender.log").write_text((p.stdout or "") + (p.stderr or ""))
+        if not worker.get("ok"):
+            return self._error(worker.get("error") or "the Blender side failed", key, t_start)
+        return self._compare(tmp, worker, key, t_start)
+
+    def _compare(self, tmp: Path, worker: dict, key: str, t_start: float) -> dict:
+        import numpy as np  # noqa: PLC0415
+
+        from phong_core import compare, load_scene  # noqa: PLC0415
+        from phong_core.imageio import read_image, write_exr, write_png  # noqa: PLC0415
+        from phong_core.render import Renderer  # noqa: PLC0415
+
+        scene = load_scene(tmp / "scene.json")
+        renderer = Renderer(scene)
+        core_cache: dict[str, tuple] = {}
+        core_surface: dict = {}
+        runs, errors = [], []
+        for w in worker["runs"]:
+            engine, shading = w["engine"], w["shading"]
+            entry = {"engine": engine, "shading": shading, "status": "ok", "error": None}
+            run_dir = tmp / f"{engine}-{shading}"
+            run_dir.mkdir(exist_ok=True)
+            if not w.get("ok"):
+                entry.update(status="error", error=w.get("error"))
+                errors.append(f"{engine}/{shading}: {w.get('error')}")
+                runs.append(entry)
+                continue
+            if shading not in core_cache:
+                res = renderer.render(shading=shading)
+                core_cache[shading] = (res.rgba, res.seconds, res.stats)
+                core_surface[shading] = res.surface
+            core, core_s, stats = core_cache[shading]
+            blender = read_image(run_dir / "blender.exr")
+            if blender.shape[2] == 3:
+                blender = np.concatenate([blender, np.ones_like(blender[..., :1])], axis=2)
+            same = same_surface(tmp, worker, engine, core_surface[shading])
+            if blender.shape != core.shape:
+                entry.update(status="error", error=f"image sizes differ: Blender {blender.shape[1]}x{blender.shape[0]}, "
+                                                    f"core {core.shape[1]}x{core.shape[0]}")
+                errors.append(f"{engine}/{shading}: {entry['error']}")
+                runs.append(entry)
+                continue
+            cmp = compare.compare(core, blender, scene.color_space, same_surface=same)
+            write_exr(run_dir / "core.exr", core, scene.color_space)
+            write_png(run_dir / "core.png", core, scene.color_space)
+            # Blender's film is transparent (premultiplied, black where empty): show it over the
+            # scene's background like the core image, so flipping between them compares shading
+            bg = np.asarray(scene.background, dtype=np.float32)
+            shown = blender[..., :3] + (1.0 - blender[..., 3:4]) * bg
+            write_png(run_dir / "blender.png", shown, scene.color_space)
+            vmax = compare.write_heatmap(run_dir / "heat.png", cmp.heat, marks=cmp.visibility)
+            s = cmp.summary()
+            entry.update(
+                core_seconds=core_s, blender_seconds=w["blender_seconds"],
+                delta_e2000=s["delta_e2000"], above_jnd=s["above_jnd"], delta_e_itp=s["delta_e_itp"],
+                coverage_mismatch=s["coverage_mismatch"], coverage_mismatch_pixels=s["coverage_mismatch_pixels"],
+                visibility_mismatch=s["visibility_mismatch"], visibility_mismatch_pixels=s["visibility_mismatch_pixels"],
+                delta_e2000_all=s["delta_e2000_all"], above_jnd_all=s["above_jnd_all"],
+                pixels_compared=s["pixels_compared"], oiio=s["oiio"], max_abs_linear=s["max_abs_linear"],
+                heat_scale=vmax, core_stats=stats,
+                images={k: f"scenes/{self.name}/{engine}-{shading}/{k}.png" for k in ("core", "blender", "heat")},
+            )
+            runs.append(entry)
+        doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
+               "error": "; ".join(errors) if errors else None, "key": key, "runs": runs,
+               "blender_version": worker.get("blender_version"), "color_space": worker.get("color_space"),
+               "skipped": worker.get("skipped", []), "width": worker.get("width"), "height": worker.get("height"),
+               "triangles": worker.get("triangles"), "lights": worker.get("lights"),
+               "worker_crashes_retried": len(worker.get("crashes", [])),
+               "seconds": time.perf_counter() - t_start}
+        return doc
+
+
+def same_surface(tmp: Path, worker: dict, engine: str, core_surface):
+    """(H, W) bool from the worker's surface-id render (``<engine>-surface.npz``) against the
+    core's visible polygons (phong_core.compare.same_surface); None when either is missing."""
+    import numpy as np  # noqa: PLC0415
+
+    from phong_core.compare import same_surface as match  # noqa: PLC0415
+
+    info = worker.get("surface_ids") or {}
+    path = tmp / f"{engine}-surface.npz"
+    if core_surface is None or info.get("objects") is None or not path.exists():
+        return None
+    with np.load(path) as f:
+        ids = f["ids"]
+    return match(ids, info["objects"], core_surface)

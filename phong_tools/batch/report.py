@@ -1,0 +1,170 @@
+"""The batch report: report.json, report.csv, index.html (html.py) and the speed-against-error plot.
+
+``build_report`` turns per-scene results (jobs.py) into the report document; ``write_all``
+writes every file atomically; ``summary`` is the one-screen text printed at the end (worst
+scenes first); ``merge`` combines the outputs of several shards.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import platform
+import shutil
+import time
+from pathlib import Path
+
+from phong_core.files import write_bytes
+
+from .html import scene_badness, worst, write_html
+
+CSV_FIELDS = ("scene", "status", "engine", "shading", "delta_e2000_mean", "delta_e2000_p95", "delta_e2000_p99",
+              "delta_e2000_p999", "delta_e2000_max", "above_jnd", "coverage_mismatch", "visibility_mismatch",
+              "delta_e2000_max_all", "pixels_compared",
+              "delta_e_itp_max", "max_abs_linear", "psnr", "core_seconds", "blender_seconds", "error", "blend")
+TIMING_KEYS = ("seconds", "core_seconds", "blender_seconds", "resumed", "generated", "extract_seconds", "core_stats")
+
+
+def _atomic(path: Path, data: bytes | str) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename (phong_core.files)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_bytes(path, data.encode() if isinstance(data, str) else data)
+
+
+def build_report(scenes: list[dict], settings: dict, code: str, shard: str = "1/1", seconds: float = 0.0) -> dict:
+    clean = [dict(s) for s in scenes]
+    return {
+        "format": "phong-batch-report", "version": 1,
+        "generated": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()})",
+        "settings": settings, "code_version": code, "shard": shard, "seconds": seconds,
+        "scenes": sorted(clean, key=lambda s: s["scene"]),
+    }
+
+
+def csv_rows(report: dict):
+    for s in report["scenes"]:
+        runs = s["runs"] or [{}]
+        for r in runs:
+            de = r.get("delta_e2000") or {}
+            yield {
+                "scene": s["scene"], "status": r.get("status", s["status"]), "engine": r.get("engine", ""),
+                "shading": r.get("shading", ""),
+                **{f"delta_e2000_{k}": de.get(k, "") for k in ("mean", "p95", "p99", "p999", "max")},
+                "above_jnd": r.get("above_jnd", ""), "coverage_mismatch": r.get("coverage_mismatch", ""),
+                "visibility_mismatch": r.get("visibility_mismatch", ""),
+                "delta_e2000_max_all": (r.get("delta_e2000_all") or {}).get("max", ""),
+                "pixels_compared": r.get("pixels_compared", ""),
+                "delta_e_itp_max": (r.get("delta_e_itp") or {}).get("max", ""),
+                "max_abs_linear": r.get("max_abs_linear", ""), "psnr": (r.get("oiio") or {}).get("PSNR", ""),
+                "core_seconds": r.get("core_seconds", ""), "blender_seconds": r.get("blender_seconds", ""),
+                "error": r.get("error") or (s.get("error") if not s["runs"] else "") or "", "blend": s["blend"],
+            }
+
+
+def write_csv(path: Path, report: dict) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CSV_FIELDS)
+    w.writeheader()
+    for row in csv_rows(report):
+        w.writerow(row)
+    _atomic(path, buf.getvalue())
+
+
+def write_plot(path: Path, report: dict) -> bool:
+    """Core time against ΔE2000 (p99 filled, mean hollow) per run; Blender times for reference."""
+    runs = [(s["scene"], r) for s in report["scenes"] for r in s["runs"] if r.get("delta_e2000")]
+    if not runs:
+        return False
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    colors = {"flat": "#d95f02", "gouraud": "#7570b3", "phong": "#1b9e77"}
+    markers = {"cycles": "o", "eevee": "s"}
+    fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=110)
+    floor = 1e-4
+    seen = set()
+    for _, r in runs:
+        c, m = colors.get(r["shading"], "k"), markers.get(r["engine"], "^")
+        label = f"{r['shading']} vs {r['engine']}"
+        ax.scatter(r["core_seconds"], max(r["delta_e2000"]["p99"], floor), color=c, marker=m,
+                   label=None if label in seen else label, alpha=0.85)
+        ax.scatter(r["core_seconds"], max(r["delta_e2000"]["mean"], floor), facecolors="none", edgecolors=c,
+                   marker=m, alpha=0.6, linewidths=0.8)
+        seen.add(label)
+    bt = [r["blender_seconds"] for _, r in runs]
+    ax.axvspan(min(bt), max(bt), color="0.85", zorder=0, label="Blender render times")
+    ax.axhline(1.0, color="0.4", ls="--", lw=0.8)
+    ax.text(ax.get_xlim()[0] if ax.get_xlim()[0] > 0 else min(r["core_seconds"] for _, r in runs), 1.05,
+            " just-noticeable difference (ΔE = 1)", fontsize=7, color="0.3")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("core render time (s)")
+    ax.set_ylabel("ΔE2000 vs Blender (filled: p99, hollow: mean)")
+    ax.set_title("Speed against error, per scene and run")
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    _atomic(path, buf.getvalue())
+    return True
+
+
+def write_all(out: Path, report: dict) -> None:
+    _atomic(out / "report.json", json.dumps(report, indent=1))
+    write_csv(out / "report.csv", report)
+    plot = write_plot(out / "speed_error.png", report)
+    write_html(out / "index.html", report, plot)
+
+
+def summary(report: dict, out: Path) -> str:
+    scenes = sorted(report["scenes"], key=lambda s: -scene_badness(s))
+    lines = [f"{'scene':28s} {'status':6s} {'worst run':18s} {'mean':>7s} {'p99':>7s} {'max':>7s} {'>JND':>7s} {'cover':>7s} "
+             f"{'visib':>7s}"]
+    for s in scenes[:20]:
+        if s["status"] != "ok" and not any(r.get("delta_e2000") for r in s["runs"]):
+            lines.append(f"{s['scene'][:28]:28s} ERROR  {(s.get('error') or '')[:70]}")
+            continue
+        runs = [r for r in s["runs"] if r.get("delta_e2000")]
+        r = max(runs, key=worst)
+        de = r["delta_e2000"]
+        lines.append(f"{s['scene'][:28]:28s} {s['status']:6s} {r['engine'] + '/' + r['shading']:18s} "
+                     f"{de['mean']:7.3f} {de['p99']:7.3f} {de['max']:7.3f} {100 * r['above_jnd']:6.2f}% "
+                     f"{100 * r['coverage_mismatch']:6.3f}% {100 * r.get('visibility_mismatch', 0.0):6.3f}%")
+    if len(scenes) > 20:
+        lines.append(f"... and {len(scenes) - 20} more in the report")
+    n_err = sum(s["status"] != "ok" for s in scenes)
+    lines.append(f"{len(scenes)} scenes, {n_err} with errors. Report: {out / 'index.html'} "
+                 f"(also report.json, report.csv)")
+    return "\n".join(lines)
+
+
+def merge(dirs: list[Path], out: Path) -> dict:
+    """One report from several shard folders; scene folders are copied into ``out``."""
+    scenes, settings, code = {}, None, None
+    for d in dirs:
+        p = d / "report.json"
+        if not p.exists():
+            raise ValueError(f"{d} has no report.json (not a batch output folder?)")
+        rep = json.loads(p.read_text())
+        if settings is None:
+            settings, code = rep["settings"], rep["code_version"]
+        elif rep["settings"] != settings:
+            raise ValueError(f"{d} was run with different settings ({rep['settings']} vs {settings})")
+        for s in rep["scenes"]:
+            if s["scene"] in scenes:
+                raise ValueError(f"scene {s['scene']!r} is in more than one shard")
+            scenes[s["scene"]] = (d, s)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, (d, s) in scenes.items():
+        src, dst = d / "scenes" / name, out / "scenes" / name
+        if src.exists() and src.resolve() != dst.resolve():
+            if dst.exists():
+                shutil.rmtree(dst)
+            shutil.copytree(src, dst)
+    return build_report([s for _, s in scenes.values()], settings, code, shard=f"merged {len(dirs)}")
