@@ -27,7 +27,7 @@ Two things live here.
 
 docs/course-vs-opengl.md lists every difference between the two models with pictures;
 tests/test_opengl_mesa.py renders the same programs through Mesa's real fixed-function
-OpenGL (tests/gl_mesa.py) and compares.
+OpenGL (phong_tools/gl_mesa.py) and compares.
 """
 
 from __future__ import annotations
