@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .camera import look_at
 from .geometry import normalize_rows
 from .scene import Camera, Light, Material, Mesh, Render, Scene, Shading
-from .scenefile import look_at_matrix
 
 
 def uv_sphere(radius=1.0, segments=32, rings=16, center=(0.0, 0.0, 0.0), smooth=True, material=0,
@@ -64,7 +64,8 @@ def _mesh(name, P, T, vertex_normals, material) -> Mesh:
 
 
 def camera_look_at(eye, target, up=(0.0, 0.0, 1.0), **kw) -> Camera:
-    return Camera(world_from_camera=look_at_matrix(eye, target, up), **kw)
+    """A camera at ``eye`` looking at ``target`` (``camera.look_at``); ``kw``: the other Camera fields."""
+    return Camera(world_from_camera=look_at(eye, target, up), **kw)
 
 
 def benchmark_scene(segments=512, rings=256, width=1920, height=1080, shading="phong") -> Scene:

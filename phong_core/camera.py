@@ -1,4 +1,4 @@
-"""Camera model with Blender's conventions: view plane, projection, pixel rays.
+"""Camera model with Blender's conventions: look-at frames, the view plane, projection, rays.
 
 The view plane follows Cycles' ``blender_camera_viewplane`` (intern/cycles/blender/camera.cpp)
 and Blender's ``BKE_camera_params_compute_viewplane``: the sensor (or ``ortho_scale``) spans the
@@ -10,9 +10,19 @@ Spaces (pbrt's naming: ``a_from_b`` maps b to a):
   world      Blender world space.
   rel        world minus the eye (camera-relative world; keeps float32 exact far from origin).
   view       camera space: +X right, +Y up, looking along -Z (OpenGL/Blender camera).
-  clip       homogeneous clip space: x_ndc = x_clip / w, w = -z_view (perspective) or 1.
+  plane      the view plane: (u, v) = (x_view, y_view) / -z_view (perspective: the plane at
+             distance 1) or (x_view, y_view) (orthographic).
+  clip       homogeneous clip space (x, y, z_view, w): x_ndc = x_clip / w, w = -z_view
+             (perspective) or 1.
+  ndc        normalized device coordinates: the view plane's extent maps to [-1, 1]^2, +y up.
   raster     pixels, origin at the image's top-left corner, +y down; pixel (i, j) has its
              centre at (i + 0.5, j + 0.5). Row 0 is the top row, as in Blender's EXR output.
+
+One chain maps between the last four, each step a small function (``ndc_from_plane``,
+``raster_from_ndc``) with its inverse (``ndc_from_raster``, ``plane_from_ndc``); projection
+is ``clip_from_view`` (``ndc_from_plane`` before the division by w, which clipping needs),
+and rays are the inverse chain ``plane_from_raster`` lifted to view space
+(``rays_from_raster``).
 """
 
 from __future__ import annotations
@@ -22,6 +32,53 @@ from dataclasses import dataclass
 import numpy as np
 
 from .scene import Camera, Render
+
+LOOK_AT_PARALLEL = 1e-9  # |up x view direction| below this fraction of |up|: no camera frame
+
+
+class LookAtError(ValueError):
+    """A look-at that defines no camera frame. ``argument`` names the input at fault ('eye',
+    'target' or 'up'); ``reason`` says what is wrong with it ("is parallel to the view
+    direction"), so a caller can report it under its own field names."""
+
+    def __init__(self, argument: str, reason: str):
+        super().__init__(f"look_at: {argument} {reason}")
+        self.argument = argument
+        self.reason = reason
+
+
+def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """``world_from_camera`` (4, 4) of a camera at ``eye`` looking at ``target``, ``up`` upward.
+
+    The camera looks along its local -Z with +Y up (Blender's and OpenGL's cameras), so its
+    axes in world space are Z = -f, X = up x Z / |up x Z|, Y = Z x X with f the unit direction
+    from ``eye`` to ``target``: gluLookAt's frame (s = f x up, u = s x f, glu/src/libutil/
+    project.c) written as camera axes, and the inverse of gluLookAt's matrix. Raises
+    ``LookAtError`` (a ValueError) when ``target`` equals ``eye``, when ``up`` is zero or
+    parallel to the view direction, or when an input is not three finite numbers.
+
+    >>> look_at((0.0, -5.0, 0.0), (0.0, 0.0, 0.0))[:3, 2]  # +Z of the camera points back at the eye
+    array([-0., -1., -0.])
+    """
+    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
+    for name, v in (("eye", eye), ("target", target), ("up", up)):
+        if v.shape != (3,) or not np.isfinite(v).all():
+            raise LookAtError(name, f"must be three finite numbers, got {v.tolist()!r}")
+    fwd = target - eye
+    if np.linalg.norm(fwd) == 0:
+        raise LookAtError("target", "equals the camera position")
+    z = -fwd / np.linalg.norm(fwd)
+    x = np.cross(up, z)
+    norm_up = np.linalg.norm(up)
+    if norm_up == 0:
+        raise LookAtError("up", "is zero")
+    if np.linalg.norm(x) < LOOK_AT_PARALLEL * norm_up:
+        raise LookAtError("up", "is parallel to the view direction")
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = x, y, z, eye
+    return m
 
 
 @dataclass(frozen=True)
@@ -114,6 +171,7 @@ class CameraModel:
         """World-space unit vector the camera looks along (its -Z axis)."""
         return -self.world_from_view[:, 2]
 
+    # ------------------------------------------------------------------ world -> rel -> view -> clip
     def rel_from_world(self, p_world: np.ndarray) -> np.ndarray:
         """Camera-relative world coordinates, subtracted in float64."""
         return np.asarray(p_world, dtype=np.float64) - self.eye
@@ -122,59 +180,63 @@ class CameraModel:
         return p_rel @ self.world_from_view  # row vectors: (R^T p)^T = p^T R
 
     def clip_from_view(self, p_view: np.ndarray) -> np.ndarray:
-        """(..., 3) view -> (..., 4) clip (x, y, z_view, w); NDC x = x/w maps the plane to [-1, 1]."""
-        pl = self.plane
+        """(..., 3) view -> (..., 4) clip (x, y, z_view, w): ``ndc_from_plane`` of the homogeneous
+        point (x_view, y_view, w), i.e. before the division by w, where clipping is linear."""
         x, y, z = p_view[..., 0], p_view[..., 1], p_view[..., 2]
-        if self.perspective:
-            w = -z
-            xc = (x - pl.cx * w) / pl.hx
-            yc = (y - pl.cy * w) / pl.hy
-        else:
-            w = np.ones_like(z)
-            xc = (x - pl.cx) / pl.hx
-            yc = (y - pl.cy) / pl.hy
-        return np.stack([xc, yc, z, w], axis=-1)
+        w = -z if self.perspective else np.ones_like(z)
+        x_clip, y_clip = self.ndc_from_plane(x, y, w)
+        return np.stack([x_clip, y_clip, z, w], axis=-1)
 
-    def raster_from_ndc(self, x_ndc: np.ndarray, y_ndc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # ------------------------------------------------------------------ plane <-> ndc <-> raster
+    def ndc_from_plane(self, u, v, w=1.0):
+        """View-plane points -> NDC: x_ndc = (u - cx) / hx, y_ndc = (v - cy) / hy. Given a
+        homogeneous point (u w, v w, w) it returns (x_ndc w, y_ndc w), the clip coordinates."""
+        pl = self.plane
+        return (u - pl.cx * w) / pl.hx, (v - pl.cy * w) / pl.hy
+
+    def plane_from_ndc(self, x_ndc, y_ndc):
+        """The inverse of ``ndc_from_plane``: u = cx + hx x_ndc, v = cy + hy y_ndc."""
+        pl = self.plane
+        return pl.cx + pl.hx * x_ndc, pl.cy + pl.hy * y_ndc
+
+    @staticmethod
+    def ndc_from_clip(x_clip, y_clip, w):
+        """The perspective division."""
+        return x_clip / w, y_clip / w
+
+    def raster_from_ndc(self, x_ndc, y_ndc):
+        """NDC -> raster (OpenGL's viewport transform, glspec21 2.11.1, with +y down)."""
         return (x_ndc + 1.0) * (0.5 * self.width), (1.0 - y_ndc) * (0.5 * self.height)
 
-    def pixel_rays(self, px: np.ndarray, py: np.ndarray, dtype=np.float64) -> tuple[np.ndarray, np.ndarray]:
-        """Rays through raster points (px, py) (pixel centres are i + 0.5), camera-relative world.
+    def ndc_from_raster(self, px, py):
+        """The inverse of ``raster_from_ndc``."""
+        return 2.0 * px / self.width - 1.0, 1.0 - 2.0 * py / self.height
 
-        Returns (origin_rel, direction), direction unit length. Perspective rays start at the
-        eye (origin 0); orthographic rays start on the camera plane, as in Cycles.
+    def plane_from_raster(self, px, py):
+        """``plane_from_ndc(ndc_from_raster(px, py))``, folded into one multiply-add per axis:
+        the chain at raster (0, 0) plus px, py times its slopes (the plane's size per pixel)."""
+        u0, v0 = self.plane_from_ndc(*self.ndc_from_raster(0.0, 0.0))  # the image's top-left corner
+        du = self.plane.hx * 2.0 / self.width  # hx * d(x_ndc)/d(px); hx * 2 is exact
+        dv = self.plane.hy * 2.0 / self.height
+        return u0 + px * du, v0 - py * dv
+
+    # ------------------------------------------------------------------ rays
+    def rays_from_raster(self, px: np.ndarray, py: np.ndarray, dtype=np.float32):
+        """Rays through raster points (px, py) (pixel centres are i + 0.5): (o_rel, d_rel),
+        channels-first (3, N) arrays in camera-relative world space and ``dtype``.
+
+        The view-plane point (u, v) = ``plane_from_raster(px, py)`` lifted to view space:
+        perspective rays start at the eye (``o_rel`` is None: the origin of camera-relative
+        space) along d_view = (u, v, -1), NOT normalized, which is all a ray-triangle
+        intersection and a facing test need; orthographic rays start on the camera plane at
+        (u, v, 0) along the unit forward axis, as in Cycles.
         """
-        pl = self.plane
-        u = pl.cx + pl.hx * (2.0 * px / self.width - 1.0)
-        v = pl.cy + pl.hy * (1.0 - 2.0 * py / self.height)
-        R = self.world_from_view
-        if self.perspective:
-            d_view = np.stack([u, v, -np.ones_like(u)], axis=-1)
-            d = d_view @ R.T
-            d /= np.linalg.norm(d, axis=-1, keepdims=True)
-            o = np.zeros_like(d)
-        else:
-            o = np.stack([u, v, np.zeros_like(u)], axis=-1) @ R.T
-            d = np.broadcast_to(self.forward, o.shape).copy()
-        return o.astype(dtype, copy=False), d.astype(dtype, copy=False)
-
-    def ray_arrays(self, px: np.ndarray, py: np.ndarray, dtype=np.float32) -> tuple[np.ndarray, np.ndarray]:
-        """Rays through raster points as channels-first (3, N) arrays, camera-relative world.
-
-        The hot-path form of ``pixel_rays``: directions are NOT normalized (perspective: the
-        view-space direction (u, v, -1); orthographic: the unit forward axis), which is all a
-        ray-triangle intersection and a facing test need. Origins are None for perspective
-        rays (the eye, i.e. 0 in camera-relative coordinates).
-        """
-        pl = self.plane
-        u = (pl.cx - pl.hx) + px * (2.0 * pl.hx / self.width)
-        v = (pl.cy + pl.hy) - py * (2.0 * pl.hy / self.height)
+        u, v = self.plane_from_raster(px, py)
         R = self.world_from_view.astype(dtype)
         u, v = u.astype(dtype), v.astype(dtype)
         if self.perspective:
-            d = np.stack([R[i, 0] * u + R[i, 1] * v - R[i, 2] for i in range(3)])
-            return None, d
-        o = np.stack([R[i, 0] * u + R[i, 1] * v for i in range(3)])
-        d = np.broadcast_to(self.forward.astype(dtype).reshape(3, 1), o.shape)
-        return o, d
-
+            d_rel = np.stack([R[i, 0] * u + R[i, 1] * v - R[i, 2] for i in range(3)])
+            return None, d_rel
+        o_rel = np.stack([R[i, 0] * u + R[i, 1] * v for i in range(3)])
+        d_rel = np.broadcast_to(self.forward.astype(dtype).reshape(3, 1), o_rel.shape)
+        return o_rel, d_rel

@@ -52,9 +52,9 @@ class PreparedLight:
     """A light in camera-relative world space, colours as (3, 1) columns of the working dtype."""
 
     kind: str
-    position: np.ndarray  # (3, 1) rel
-    to_light: np.ndarray  # (3, 1) unit, directional lights: -direction
-    spot_dir: np.ndarray  # (3, 1) unit
+    p_rel: np.ndarray  # (3, 1) position, camera-relative
+    to_light_world: np.ndarray  # (3, 1) unit, directional lights: -direction
+    spot_dir_world: np.ndarray  # (3, 1) unit spot axis S
     cos_cutoff: float
     exponent: float
     kc: float
@@ -81,9 +81,9 @@ def prepare_light(light: Light, eye: np.ndarray, dtype, plan=None) -> PreparedLi
     cutoff = float(light.spot_cutoff) if light.type == "spot" else 180.0
     return PreparedLight(
         kind=light.type,
-        position=col(np.asarray(light.position, dtype=np.float64) - eye),
-        to_light=col(-d),
-        spot_dir=col(d),
+        p_rel=col(np.asarray(light.position, dtype=np.float64) - eye),
+        to_light_world=col(-d),
+        spot_dir_world=col(d),
         cos_cutoff=-2.0 if cutoff == 180.0 else math.cos(math.radians(cutoff)),
         exponent=float(light.spot_exponent),
         kc=float(light.constant_attenuation),
@@ -106,7 +106,7 @@ def prepare_light(light: Light, eye: np.ndarray, dtype, plan=None) -> PreparedLi
 # factor (N,) attenuation * spot effect, or None for 1.
 
 def _point(lt: PreparedLight, P, N):
-    Lv = lt.position - P
+    Lv = lt.p_rel - P
     d2 = dot(Lv, Lv)
     L = normalize(Lv, fallback=N, n2=d2)  # light exactly at the point: take the normal
     if not lt.attenuated:
@@ -120,7 +120,7 @@ def _spot(lt: PreparedLight, P, N):
     L, att = _point(lt, P, N)
     if not lt.spotted:  # cutoff 180: uniform
         return L, att
-    c = -dot(L, lt.spot_dir)  # cosine between the spot axis and the direction to the point
+    c = -dot(L, lt.spot_dir_world)  # cosine between the spot axis and the direction to the point
     inside = c >= lt.cos_cutoff
     if lt.exponent == 0.0:
         spot = inside.astype(P.dtype)
@@ -130,7 +130,7 @@ def _spot(lt: PreparedLight, P, N):
 
 
 def _directional(lt: PreparedLight, P, N):
-    return lt.to_light, None
+    return lt.to_light_world, None
 
 
 LIGHT_KINDS = {"point": _point, "spot": _spot, "directional": _directional}

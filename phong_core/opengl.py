@@ -38,6 +38,7 @@ from typing import Callable, Literal
 
 import numpy as np
 
+from . import camera as camera_mod
 from . import defaults as defaults_mod
 from .scene import Camera, Fog, Light, Material, Mesh, Render, Scene, Shading
 
@@ -267,20 +268,19 @@ def perspective(fovy, aspect, near, far) -> GLProjection:
 
 
 def look_at(eye, center, up=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """gluLookAt's matrix (eye_from_world): the camera at ``eye`` looking at ``center``."""
-    eye, center, up = (np.asarray(v, dtype=np.float64) for v in (eye, center, up))
-    f = center - eye
-    if np.linalg.norm(f) == 0:
-        raise ValueError("gluLookAt: center equals eye")
-    f /= np.linalg.norm(f)
-    s = np.cross(f, up)
-    if np.linalg.norm(s) < 1e-12 * max(np.linalg.norm(up), 1e-300):
-        raise ValueError("gluLookAt: up is parallel to the view direction")
-    s /= np.linalg.norm(s)
-    u = np.cross(s, f)
+    """gluLookAt's matrix (eye_from_world): the camera at ``eye`` looking at ``center``.
+
+    The inverse of ``camera.look_at``'s world_from_camera, whose axes are gluLookAt's frame:
+    rows s, u, -f, and the translation -R eye."""
+    try:
+        world_from_eye = camera_mod.look_at(eye, center, up)
+    except camera_mod.LookAtError as e:
+        name = "center" if e.argument == "target" else e.argument  # gluLookAt's parameter names
+        reason = "equals eye" if e.argument == "target" and e.reason.startswith("equals") else e.reason
+        raise ValueError(f"gluLookAt: {name} {reason}") from None
     m = np.eye(4)
-    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
-    m[:3, 3] = -m[:3, :3] @ eye
+    m[:3, :3] = world_from_eye[:3, :3].T
+    m[:3, 3] = -m[:3, :3] @ world_from_eye[:3, 3]
     return m
 
 

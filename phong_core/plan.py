@@ -78,9 +78,6 @@ class ShadingPlan:
     full: bool = False
     integer_exponent: int | None = None  # every visible material's shininess, when one integer <= MAX_INT_EXPONENT
 
-    def light_plan(self, index: int) -> LightPlan:
-        return self.lights[index]
-
     @property
     def active_lights(self) -> tuple[LightPlan, ...]:
         return tuple(l for l in self.lights if l.active)
@@ -100,8 +97,8 @@ def _bounds(scene: Scene):
         lo, hi = p.min(axis=0), p.max(axis=0)
         boxes.append((lo, hi))
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        clip = cam.clip_from_view(cam.view_from_rel(cam.rel_from_world(corners)))
-        x, y, z, w = clip[:, 0], clip[:, 1], clip[:, 2], clip[:, 3]
+        p_clip = cam.clip_from_view(cam.view_from_rel(cam.rel_from_world(corners)))
+        x, y, z, w = p_clip[:, 0], p_clip[:, 1], p_clip[:, 2], p_clip[:, 3]
         outside = ((x > w).all() or (x < -w).all() or (y > w).all() or (y < -w).all()
                    or (-z < cam.near).all() or (-z > cam.far).all())
         if not outside:

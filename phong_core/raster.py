@@ -46,7 +46,7 @@ def subpixel_bits(width: int, height: int, guard: float) -> int:
     return min(s, 16)
 
 
-@dataclass
+@dataclass(frozen=True)
 class RasterTriangles:
     """Triangles in raster space, oriented so that their signed area is positive.
 
@@ -354,12 +354,3 @@ def rasterize(tri: RasterTriangles, width: int, height: int, far_key: float = np
             progress(t.size)
     return zb.ids()
 
-
-def coverage_count(tri: RasterTriangles, width: int, height: int) -> np.ndarray:
-    """How many triangles cover each pixel centre, ignoring depth (fill-rule tests)."""
-    stride = width + TILE
-    count = np.zeros((height + TILE) * stride, dtype=np.int64)
-    for kx, ky, t, ox, oy in tiles(tri, 0, height):
-        for pix, _, _ in fragments(tri, kx, ky, t, ox, oy, stride, 0, None):
-            np.add.at(count, pix, 1)
-    return count.reshape(height + TILE, stride)[:height, :width]

@@ -6,9 +6,13 @@
     gouraud  at the three corners with the corner normals; colours interpolated (slide 4.1.1).
     phong    normals and positions interpolated, the normal renormalized, lit per pixel (4.1.2).
 
-A mode is a function of a ``ShadeContext`` (the visible pixels with their face, barycentrics
-and view rays) returning the lit colour (3, N) before fog; the registry ``SHADING_MODES``
-maps names to them. Two-sided lighting flips the normal of back faces toward the viewer.
+A mode is a function of the render's ``ShadingSetup`` (faces, materials, lights, options)
+and one chunk of ``Samples`` (the visible samples with their face, barycentrics, ray and hit
+point) returning the lit colour (3, N) before fog; the registry ``SHADING_MODES`` maps names
+to them. Two-sided lighting flips the normal of back faces toward the viewer.
+
+Everything here is in camera-relative world space ("rel": world minus the eye, the same axes
+as world, so directions are world directions) and the working dtype, channels-first.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from typing import Callable
 
 import numpy as np
 
-from .lighting import MaterialArrays, dot, illuminate, normalize
+from .lighting import MaterialArrays, PreparedLight, dot, illuminate, normalize
 
 
 def take(a: np.ndarray, index: np.ndarray) -> np.ndarray:
@@ -27,48 +31,21 @@ def take(a: np.ndarray, index: np.ndarray) -> np.ndarray:
     return np.take(a, index, axis=1)
 
 
-@dataclass
-class ShadeContext:
-    """Everything a mode needs, in camera-relative world space and the working dtype."""
-
-    dtype: type
-    src: np.ndarray  # (N,) visible source face per pixel
-    bary: np.ndarray  # (3, N) barycentrics of the pixel in its source face
-    ray_d: np.ndarray  # (3, N) ray direction (eye -> pixel), any length: used for facing tests
-    faces: "FaceData"
-    lights: list
-    global_ambient: np.ndarray
-    materials: "MaterialTable"
-    specular: str
-    viewer: str
-    two_sided: bool
-    flat: str
-    clamp: bool
-    separate_specular: bool
-    attenuation_cutoff: float
-    perspective: bool
-    forward: np.ndarray  # (3, 1) camera view direction
-    P: np.ndarray | None = None  # (3, N) interpolated position of each pixel (camera-relative)
-    emission: bool = True  # evaluate the emission term (plan)
-    ambient: bool = True  # evaluate the global ambient term (plan)
-    int_exponent: int | None = None  # the materials' integer shininess (plan): repeated squaring
-
-
-@dataclass
+@dataclass(frozen=True)
 class FaceData:
-    """Per-face arrays (3, F) in the working dtype, camera-relative."""
+    """Per-face arrays (3, F) in the working dtype: positions camera-relative, directions world."""
 
-    v: tuple  # three (3, F) corner positions
-    n: tuple  # three (3, F) corner normals (unit)
-    ng: np.ndarray  # (3, F) unit geometric normal
-    center: np.ndarray  # (3, F) flat-shading point
-    flat_n: np.ndarray  # (3, F) flat-shading normal
+    p_rel: tuple  # three (3, F) corner positions
+    n_world: tuple  # three (3, F) corner normals (unit)
+    ng_world: np.ndarray  # (3, F) unit geometric normal
+    center_rel: np.ndarray  # (3, F) flat-shading point
+    flat_n_world: np.ndarray  # (3, F) flat-shading normal
     material: np.ndarray  # (F,) material index
     corner_id: np.ndarray | None = None  # (3, F) id shared by corners that light identically
     n_corner_ids: int = 0
 
 
-@dataclass
+@dataclass(frozen=True)
 class MaterialTable:
     """Material coefficients as (3, M) colours and (M,) shininess, working dtype."""
 
@@ -87,35 +64,69 @@ class MaterialTable:
                               take(self.emission, index), self.shininess[index])
 
 
-def _view_vectors(ctx: ShadeContext, P):
-    if ctx.viewer == "local" and ctx.perspective:
-        return normalize(-P, fallback=-ctx.forward)
-    return np.broadcast_to(-ctx.forward, P.shape)
+@dataclass(frozen=True)
+class ShadingSetup:
+    """What every sample of one render is shaded with: the scene's faces, materials and
+    lights in the working dtype, the shading options, and the plan's choices."""
+
+    dtype: type
+    faces: FaceData
+    lights: tuple[PreparedLight, ...]  # the plan's active lights
+    global_ambient: np.ndarray  # (3, 1) the scene's ambient light Ia
+    materials: MaterialTable
+    specular: str  # 'phong' (R.V) or 'blinn' (N.H)
+    viewer: str  # 'local' or 'infinite'
+    two_sided: bool
+    flat: str  # 'centroid' or 'provoking'
+    clamp: bool  # clamp lit colours to [0, 1] (OpenGL's per-vertex clamp)
+    separate_specular: bool
+    attenuation_cutoff: float
+    perspective: bool
+    forward: np.ndarray  # (3, 1) camera view direction, world
+    emission: bool = True  # evaluate the emission term (plan)
+    ambient: bool = True  # evaluate the global ambient term (plan)
+    int_exponent: int | None = None  # the materials' integer shininess (plan): repeated squaring
 
 
-def _backfacing_faces(ctx: ShadeContext, faces: np.ndarray) -> np.ndarray:
+@dataclass(frozen=True)
+class Samples:
+    """One chunk of visible samples. Flat shading without fog needs ``face`` only."""
+
+    face: np.ndarray  # (N,) source face of each sample
+    bary: np.ndarray | None = None  # (3, N) barycentrics of the sample in its face
+    d_rel: np.ndarray | None = None  # (3, N) ray direction (eye -> sample), any length: for facing tests
+    p_rel: np.ndarray | None = None  # (3, N) the sample's point on its face
+
+
+def _view_vectors(setup: ShadingSetup, P):
+    if setup.viewer == "local" and setup.perspective:
+        return normalize(-P, fallback=-setup.forward)
+    return np.broadcast_to(-setup.forward, P.shape)
+
+
+def _backfacing_faces(setup: ShadingSetup, faces: np.ndarray) -> np.ndarray:
     """Back-facing test per face for flat and Gouraud shading: the plane a face is lit on is
     seen from one side. That plane is the polygon's (its centre and Newell normal, Blender's
     face domain) for the triangles of an n-gon, so every triangle of a polygon gets the same
     answer, even where a non-planar polygon's triangles tilt apart; a triangle's own otherwise."""
-    n = take(ctx.faces.flat_n, faces)
-    if ctx.perspective:
-        return dot(n, take(ctx.faces.center, faces)) > 0
-    return dot(n, ctx.forward) > 0
+    n = take(setup.faces.flat_n_world, faces)
+    if setup.perspective:
+        return dot(n, take(setup.faces.center_rel, faces)) > 0
+    return dot(n, setup.forward) > 0
 
 
-def _light(ctx: ShadeContext, P, N, mat_index):
+def _light(setup: ShadingSetup, P, N, mat_index):
     """Illuminate with clamping as configured. Returns (3, N) or (primary, secondary)."""
-    V = _view_vectors(ctx, P)
-    mat = ctx.materials.at(mat_index)
-    if ctx.separate_specular and ctx.clamp:
-        prim, sec = illuminate(P, N, V, mat, ctx.lights, ctx.global_ambient, ctx.specular,
-                               ctx.attenuation_cutoff, split=True, emission=ctx.emission, ambient=ctx.ambient,
-                               int_exponent=ctx.int_exponent)
+    V = _view_vectors(setup, P)
+    mat = setup.materials.at(mat_index)
+    if setup.separate_specular and setup.clamp:
+        prim, sec = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular,
+                               setup.attenuation_cutoff, split=True, emission=setup.emission,
+                               ambient=setup.ambient, int_exponent=setup.int_exponent)
         return np.clip(prim, 0.0, 1.0), np.clip(sec, 0.0, 1.0)
-    c = illuminate(P, N, V, mat, ctx.lights, ctx.global_ambient, ctx.specular, ctx.attenuation_cutoff,
-                   emission=ctx.emission, ambient=ctx.ambient, int_exponent=ctx.int_exponent)
-    return np.clip(c, 0.0, 1.0) if ctx.clamp else c
+    c = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular, setup.attenuation_cutoff,
+                   emission=setup.emission, ambient=setup.ambient, int_exponent=setup.int_exponent)
+    return np.clip(c, 0.0, 1.0) if setup.clamp else c
 
 
 def _combine(lit):
@@ -127,41 +138,42 @@ def _combine(lit):
     return lit
 
 
-def _mat_index(ctx: ShadeContext, faces):
-    return None if ctx.materials.shininess.shape[0] == 1 else ctx.faces.material[faces]
+def _mat_index(setup: ShadingSetup, faces):
+    return None if setup.materials.shininess.shape[0] == 1 else setup.faces.material[faces]
 
 
-def shade_phong(ctx: ShadeContext) -> np.ndarray:
-    f, b = ctx.src, ctx.bary
-    fd = ctx.faces
-    P = ctx.P if ctx.P is not None else sum(take(fd.v[i], f) * b[i] for i in range(3))
-    ng = take(fd.ng, f)
-    N = normalize(take(fd.n[0], f) * b[0] + take(fd.n[1], f) * b[1] + take(fd.n[2], f) * b[2], fallback=ng)
-    if ctx.two_sided:
-        back = dot(ng, ctx.ray_d) > 0
+def shade_phong(setup: ShadingSetup, samples: Samples) -> np.ndarray:
+    f, b = samples.face, samples.bary
+    fd = setup.faces
+    P = samples.p_rel if samples.p_rel is not None else sum(take(fd.p_rel[i], f) * b[i] for i in range(3))
+    ng = take(fd.ng_world, f)
+    N = normalize(take(fd.n_world[0], f) * b[0] + take(fd.n_world[1], f) * b[1] + take(fd.n_world[2], f) * b[2],
+                  fallback=ng)
+    if setup.two_sided:
+        back = dot(ng, samples.d_rel) > 0
         N = np.where(back, -N, N)
-    return _combine(_light(ctx, P, N, _mat_index(ctx, f)))
+    return _combine(_light(setup, P, N, _mat_index(setup, f)))
 
 
-def visible_faces(src: np.ndarray, face_count: int):
-    """Distinct faces among the pixels and each pixel's slot in that list."""
+def visible_faces(face: np.ndarray, face_count: int):
+    """Distinct faces among the samples' faces ``face`` and each sample's slot in that list."""
     seen = np.zeros(face_count, dtype=bool)
-    seen[src] = True
+    seen[face] = True
     faces = np.flatnonzero(seen)
     slot = np.empty(face_count, dtype=np.int64)
     slot[faces] = np.arange(faces.size)
-    return faces, slot[src]
+    return faces, slot[face]
 
 
-def shade_gouraud(ctx: ShadeContext) -> np.ndarray:
+def shade_gouraud(setup: ShadingSetup, samples: Samples) -> np.ndarray:
     """Light each distinct corner of the visible faces once, interpolate per pixel.
 
     Corners are distinct by (vertex, normal, material) (``FaceData.corner_id``) and by the
     facing of their face (two-sided lighting flips the normal of back faces)."""
-    fd = ctx.faces
-    faces, slot = visible_faces(ctx.src, fd.ng.shape[1])
+    fd = setup.faces
+    faces, slot = visible_faces(samples.face, fd.ng_world.shape[1])
     nf = faces.size
-    back = _backfacing_faces(ctx, faces) if ctx.two_sided else np.zeros(nf, dtype=bool)
+    back = _backfacing_faces(setup, faces) if setup.two_sided else np.zeros(nf, dtype=bool)
     if fd.corner_id is not None:
         key = take(fd.corner_id, faces) * 2 + back  # (3, nf)
         seen = np.zeros(2 * fd.n_corner_ids, dtype=bool)
@@ -179,16 +191,16 @@ def shade_gouraud(ctx: ShadeContext) -> np.ndarray:
         face_slot = np.tile(np.arange(nf), 3)
         where = np.arange(3 * nf).reshape(3, nf)
     f = faces[face_slot]
-    P = np.empty((3, f.size), dtype=ctx.dtype)
-    N = np.empty((3, f.size), dtype=ctx.dtype)
+    P = np.empty((3, f.size), dtype=setup.dtype)
+    N = np.empty((3, f.size), dtype=setup.dtype)
     for i in range(3):
         sel = corner == i
-        P[:, sel] = take(fd.v[i], f[sel])
-        N[:, sel] = take(fd.n[i], f[sel])
+        P[:, sel] = take(fd.p_rel[i], f[sel])
+        N[:, sel] = take(fd.n_world[i], f[sel])
     N = np.where(back[face_slot], -N, N)
-    mi = _mat_index(ctx, f)
-    lit = _light(ctx, P, N, mi)
-    b = ctx.bary
+    mi = _mat_index(setup, f)
+    lit = _light(setup, P, N, mi)
+    b = samples.bary
     w0, w1, w2 = where[0][slot], where[1][slot], where[2][slot]
 
     def interp(c):
@@ -199,22 +211,22 @@ def shade_gouraud(ctx: ShadeContext) -> np.ndarray:
     return interp(lit)
 
 
-def shade_flat(ctx: ShadeContext) -> np.ndarray:
-    fd = ctx.faces
-    faces, slot = visible_faces(ctx.src, fd.ng.shape[1])
-    if ctx.flat == "provoking":
-        P, N = take(fd.v[2], faces), take(fd.n[2], faces)
+def shade_flat(setup: ShadingSetup, samples: Samples) -> np.ndarray:
+    fd = setup.faces
+    faces, slot = visible_faces(samples.face, fd.ng_world.shape[1])
+    if setup.flat == "provoking":
+        P, N = take(fd.p_rel[2], faces), take(fd.n_world[2], faces)
     else:
-        P, N = take(fd.center, faces), take(fd.flat_n, faces)
-    if ctx.two_sided:
-        N = np.where(_backfacing_faces(ctx, faces), -N, N)
-    lit = _light(ctx, P, N, _mat_index(ctx, faces))
+        P, N = take(fd.center_rel, faces), take(fd.flat_n_world, faces)
+    if setup.two_sided:
+        N = np.where(_backfacing_faces(setup, faces), -N, N)
+    lit = _light(setup, P, N, _mat_index(setup, faces))
     if isinstance(lit, tuple):
         return _combine((take(lit[0], slot), take(lit[1], slot)))
     return take(lit, slot)
 
 
-SHADING_MODES: dict[str, Callable[[ShadeContext], np.ndarray]] = {
+SHADING_MODES: dict[str, Callable[[ShadingSetup, Samples], np.ndarray]] = {
     "flat": shade_flat,
     "gouraud": shade_gouraud,
     "phong": shade_phong,

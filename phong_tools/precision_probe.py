@@ -125,7 +125,7 @@ def _sphere_scene():
 
 
 def _core_field(core_scene, fn):
-    """Render ``fn(ctx) -> (3, N)`` per pixel with the core's visibility and barycentrics."""
+    """Render ``fn(setup, samples) -> (3, N)`` per pixel with the core's visibility and barycentrics."""
     import phong_core  # noqa: PLC0415
 
     rmod = importlib.import_module("phong_core.render")
@@ -141,10 +141,10 @@ def _normal_minus_exact(k):
     """Per pixel: 0.5 + k (N - normalize(P)), N the interpolated normal, P on the unit sphere."""
     from phong_core.lighting import normalize  # noqa: PLC0415
 
-    def fn(ctx):
-        fd, b, f = ctx.faces, ctx.bary, ctx.src
-        N = normalize(fd.n[0][:, f] * b[0] + fd.n[1][:, f] * b[1] + fd.n[2][:, f] * b[2])
-        return 0.5 + k * (N - normalize(ctx.P + fn.eye))
+    def fn(setup, samples):
+        fd, b, f = setup.faces, samples.bary, samples.face
+        N = normalize(fd.n_world[0][:, f] * b[0] + fd.n_world[1][:, f] * b[1] + fd.n_world[2][:, f] * b[2])
+        return 0.5 + k * (N - normalize(samples.p_rel + fn.eye))
     return fn
 
 

@@ -35,7 +35,7 @@ from phong_tools.reference import equation
 from phong_tools.simple_scenes import down_camera, mesh, quad, scene
 
 ROOT = Path(__file__).resolve().parents[1]
-render_mod = importlib.import_module("phong_core.render")
+bary_mod = importlib.import_module("phong_core.barycentrics")
 
 
 def _render(sc, prec, **kw):
@@ -50,13 +50,13 @@ def max_abs(a, b, mask=None):
 @contextmanager
 def float32_moller_trumbore():
     """The renderer's ray-triangle step as it was before commit 19a2a10: all in float32."""
-    saved = render_mod._ray_barycentrics
+    saved = bary_mod.ray_barycentrics
 
     def mt32(o, d, fd, src):
-        cross = render_mod._cross
-        v0 = fd.v[0][:, src]
-        e1 = fd.v[1][:, src] - v0
-        e2 = fd.v[2][:, src] - v0
+        cross = bary_mod.cross
+        v0 = fd.p_rel[0][:, src]
+        e1 = fd.p_rel[1][:, src] - v0
+        e2 = fd.p_rel[2][:, src] - v0
         pvec = cross(d, e2)
         det = e1[0] * pvec[0] + e1[1] * pvec[1] + e1[2] * pvec[2]
         tvec = -v0 if o is None else o - v0
@@ -65,14 +65,14 @@ def float32_moller_trumbore():
             inv = 1.0 / det
             u = (tvec[0] * pvec[0] + tvec[1] * pvec[1] + tvec[2] * pvec[2]) * inv
             v = (d[0] * qvec[0] + d[1] * qvec[1] + d[2] * qvec[2]) * inv
-        b = render_mod._clamp_bary(np.stack([1.0 - u - v, u, v])).astype(d.dtype)
+        b = bary_mod.clamp_barycentrics(np.stack([1.0 - u - v, u, v])).astype(d.dtype)
         return b, v0 + b[1] * e1 + b[2] * e2
 
-    render_mod._ray_barycentrics = mt32
+    bary_mod.ray_barycentrics = mt32
     try:
         yield
     finally:
-        render_mod._ray_barycentrics = saved
+        bary_mod.ray_barycentrics = saved
 
 
 # ----------------------------------------------------------------------------- measurements

@@ -169,8 +169,9 @@ def _ndotl(core_scene, kind):
 
     cam = CameraModel.from_scene(core_scene.camera, core_scene.render)
     py, px = np.mgrid[0:H, 0:W] + 0.5
-    o, d = cam.pixel_rays(px.ravel(), py.ravel())
-    o = o + cam.eye
+    o_rel, d_rel = cam.rays_from_raster(px.ravel(), py.ravel(), np.float64)
+    d = d_rel.T / np.linalg.norm(d_rel, axis=0)[:, None]  # (N, 3) unit directions
+    o = np.broadcast_to(cam.eye, d.shape) if o_rel is None else o_rel.T + cam.eye  # (N, 3) world
     # ray / unit sphere at the origin
     b = np.einsum("ij,ij->i", o, d)
     c = np.einsum("ij,ij->i", o, o) - 1.0

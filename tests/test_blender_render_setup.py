@@ -136,6 +136,6 @@ def test_sample_shift_moves_pixel_centres_by_the_offset():
         b = CameraModel.from_scene(precision.cycles_sample_shift(sc).camera, sc.render)
         px, py = np.array([0.5, w - 0.5, 10.5]), np.array([0.5, 7.5, h - 0.5])
         d_off = precision.CYCLES_SAMPLE_OFFSET_PX
-        _, want = a.pixel_rays(px + d_off, py - d_off)
-        _, got = b.pixel_rays(px, py)
+        _, want = a.rays_from_raster(px + d_off, py - d_off, np.float64)  # (3, N), view z of -1: comparable
+        _, got = b.rays_from_raster(px, py, np.float64)
         assert np.allclose(got, want, atol=1e-12), fit

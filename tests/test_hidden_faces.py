@@ -17,7 +17,7 @@ def render_both(sc):
     r = Renderer(sc)
     a = r.render(precision="float64")
     r2 = Renderer(sc)
-    r2._hidden_faces = lambda cam, depth: None  # the reference: rasterize every face
+    r2.hidden_faces = None  # the reference: rasterize every face
     b = r2.render(precision="float64")
     return a, b
 

@@ -23,14 +23,13 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import Delaunay
 
-from phong_core import raster
 from phong_core.builders import camera_look_at, uv_sphere
 from phong_core.scene import Light, Material, Render, Scene, Shading
 from phong_tools.reference import equation_bounds
 from phong_tools.simple_scenes import mesh
 from phong_tools.stability import EPS32, render_checked
 
-from .test_raster import covers_exact, tri_setup
+from .test_raster import coverage_count, covers_exact, tri_setup
 from .test_stability_geometry import pipeline_coverage, ray_triangle_hits
 
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
@@ -56,7 +55,7 @@ def test_random_triangles_match_the_exact_fill_rule(tris):
     """Any triangles (degenerate, slivers, sub-pixel, partly off-image): coverage equals the
     exact rational reference pixel by pixel."""
     W = H = 12
-    got = raster.coverage_count(tri_setup(tris, W, H), W, H)
+    got = coverage_count(tri_setup(tris, W, H), W, H)
     want = np.zeros((H, W), dtype=int)
     from fractions import Fraction
 
@@ -88,7 +87,7 @@ def test_random_triangulations_cover_each_centre_once(pts, rotate):
     T = np.roll(tri.simplices, rotate % 3, axis=1)  # which vertex comes first does not matter
     tris = [[tuple(P[a]), tuple(P[b]), tuple(P[c])] for a, b, c in T]
     W = H = 12
-    got = raster.coverage_count(tri_setup(tris, W, H), W, H)
+    got = coverage_count(tri_setup(tris, W, H), W, H)
     cx, cy = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
     margin = _hull_margin(P, cx, cy)
     assert got.max() <= 1, f"{int((got > 1).sum())} centres covered twice"

@@ -28,6 +28,17 @@ def tri_setup(tris_xy, width, height, bits=BITS):
     return raster.setup(X, Y, key, np.arange(xy.shape[0]), width, height, bits)
 
 
+def coverage_count(tri: raster.RasterTriangles, width: int, height: int) -> np.ndarray:
+    """How many triangles cover each pixel centre, ignoring depth: every fragment that
+    raster.tiles / raster.fragments produce, counted per pixel."""
+    stride = width + raster.TILE
+    count = np.zeros((height + raster.TILE) * stride, dtype=np.int64)
+    for kx, ky, t, ox, oy in raster.tiles(tri, 0, height):
+        for pix, _, _ in raster.fragments(tri, kx, ky, t, ox, oy, stride, 0, None):
+            np.add.at(count, pix, 1)
+    return count.reshape(height + raster.TILE, stride)[:height, :width]
+
+
 def covers_exact(tri, px, py) -> bool:
     """Is the pixel centre (px, py) inside triangle ``tri`` after the (eps, eps^2) perturbation?"""
     (x0, y0), (x1, y1), (x2, y2) = [(Fraction(a), Fraction(b)) for a, b in tri]
@@ -70,7 +81,7 @@ def fan(center, radius, k, rotation=0.0, snap=1 / 16):
 ])
 def test_fan_covers_each_pixel_once(center, k, rot):
     tris = fan(center, 6.0, k, rot)
-    got = raster.coverage_count(tri_setup(tris, 17, 17), 17, 17)
+    got = coverage_count(tri_setup(tris, 17, 17), 17, 17)
     want = expected_count(tris, 17, 17)
     assert want.max() == 1, "the fan itself must not overlap"
     np.testing.assert_array_equal(got, want)
@@ -90,7 +101,7 @@ def test_grid_of_quads_covers_rectangle_exactly_once():
             c = (a[0] + step, a[1] + step)
             d = (a[0], a[1] + step)
             tris += [[a, b, c], [a, c, d]] if (gx + gy) % 2 else [[a, b, d], [b, c, d]]
-    got = raster.coverage_count(tri_setup(tris, 20, 16), 20, 16)
+    got = coverage_count(tri_setup(tris, 20, 16), 20, 16)
     cx = np.arange(20) + 0.5
     cy = np.arange(16) + 0.5
     inside_x = (cx >= x0) & (cx < x0 + 5 * step)  # p + (eps, eps^2): left and top edges inclusive
@@ -111,7 +122,7 @@ def test_random_triangulations_are_watertight():
         tris = [[tuple(cc), tuple(ring[i]), tuple(ring[(i + 1) % k])] for i in range(k)]
         if any(_cross(t) <= 0 for t in tris):  # a reflex step would fold the fan; skip that sample
             continue
-        got = raster.coverage_count(tri_setup(tris, 17, 17), 17, 17)
+        got = coverage_count(tri_setup(tris, 17, 17), 17, 17)
         np.testing.assert_array_equal(got, expected_count(tris, 17, 17), err_msg=f"trial {trial}")
 
 
@@ -123,7 +134,7 @@ def _cross(t):
 def test_large_triangle_tiles_cover_exactly():
     """A triangle larger than a tile (16 px) is cut into tiles; coverage still exact."""
     tris = [[(0.3, 0.7), (70.1, 5.2), (20.6, 50.9)], [(0.3, 0.7), (20.6, 50.9), (-3.0, 40.0)]]
-    got = raster.coverage_count(tri_setup(tris, 72, 56), 72, 56)
+    got = coverage_count(tri_setup(tris, 72, 56), 72, 56)
     np.testing.assert_array_equal(got, expected_count(tris, 72, 56))
 
 

@@ -15,14 +15,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from phong_core import Renderer, raster, render
+from phong_core import Renderer, render
 from phong_core.builders import camera_look_at, uv_sphere
 from phong_core.camera import CameraModel
+from phong_core.visibility import visible_set
 from phong_core.scene import Light, Material, Mesh, Render, Scene
 from phong_tools.simple_scenes import down_camera, mesh, quad, scene
 from phong_tools.stability import MODES, PRECISIONS, render_checked
 
-from .test_raster import expected_count, tri_setup
+from .test_raster import coverage_count, expected_count, tri_setup
 
 MAT = Material(ambient=(0.1, 0.1, 0.1), diffuse=(0.6, 0.5, 0.4), specular=(0.4, 0.4, 0.4), shininess=12.0)
 LIGHT = Light(type="point", position=(0.5, -0.4, 3.0), ambient=(0.05, 0.05, 0.05))
@@ -42,15 +43,17 @@ def pipeline_coverage(sc) -> np.ndarray:
     clipping and snapping (ignoring depth): the pipeline's fill-rule coverage."""
     r = Renderer(sc)
     cam = CameraModel.from_scene(sc.camera, sc.render)
-    vis = r._visibility(cam, sc.shading, {})
-    return raster.coverage_count(vis["rt"], sc.render.width, sc.render.height)
+    visible = visible_set(r.geometry, cam, sc.shading.backface_culling, r.hidden_faces)
+    return coverage_count(visible.raster, sc.render.width, sc.render.height)
 
 
 def ray_triangle_hits(cam_model, tris_world, width, height, near, far):
     """(H, W) number of triangles hit by each pixel-centre ray at view depth in [near, far]:
-    float64 Moller-Trumbore written here, rays from the camera's own pixel_rays."""
+    float64 Moller-Trumbore written here, rays from the camera's own rays_from_raster."""
     px, py = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
-    o, d = cam_model.pixel_rays(px.ravel(), py.ravel())
+    o, d = cam_model.rays_from_raster(px.ravel(), py.ravel(), np.float64)
+    d = np.ascontiguousarray(d.T)  # (N, 3); any length: the hit test and view depth do not depend on it
+    o = np.zeros_like(d) if o is None else o.T
     fwd = cam_model.forward
     count = np.zeros(width * height, dtype=int)
     for v0, v1, v2 in tris_world:
@@ -111,7 +114,7 @@ def test_sliver_fan_covers_a_square_exactly_once():
     far = [(x0 + s, y0 + s * ti) for ti in t[:-1]] + [(x0 + s - s * ti, y0 + s) for ti in t]
     far = [(np.round(x * 256) / 256, np.round(y * 256) / 256) for x, y in far]
     tris = [[(x0, y0), far[i], far[i + 1]] for i in range(len(far) - 1)]
-    got = raster.coverage_count(tri_setup(tris, 24, 24), 24, 24)
+    got = coverage_count(tri_setup(tris, 24, 24), 24, 24)
     c = np.arange(24) + 0.5
     inside = np.outer((c > y0) & (c < y0 + s), (c > x0) & (c < x0 + s)).astype(int)
     np.testing.assert_array_equal(got, inside)
@@ -130,7 +133,7 @@ def test_sub_pixel_triangles_tile_exactly_once():
             a, b, c2, d = (xs[i], ys[j]), (xs[i + 1], ys[j]), (xs[i + 1], ys[j + 1]), (xs[i], ys[j + 1])
             tris += [[a, b, c2], [a, c2, d]] if (i + j) % 2 else [[a, b, d], [b, c2, d]]
     W = H = 21
-    got = raster.coverage_count(tri_setup(tris, W, H), W, H)
+    got = coverage_count(tri_setup(tris, W, H), W, H)
     cx = np.arange(W) + 0.5
     inside = np.outer((cx >= ys[0]) & (cx < ys[-1]), (cx >= xs[0]) & (cx < xs[-1])).astype(int)
     np.testing.assert_array_equal(got, inside)
@@ -143,7 +146,7 @@ def test_many_triangles_sharing_one_vertex_on_a_pixel_centre():
     ang = 2 * np.pi * np.arange(64) / 64
     ring = [(np.round((c[0] + 7 * np.cos(a)) * 16) / 16, np.round((c[1] + 7 * np.sin(a)) * 16) / 16) for a in ang]
     tris = [[c, ring[i], ring[(i + 1) % 64]] for i in range(64)]
-    got = raster.coverage_count(tri_setup(tris, 17, 17), 17, 17)
+    got = coverage_count(tri_setup(tris, 17, 17), 17, 17)
     want = expected_count(tris, 17, 17)
     assert want.max() == 1 and got[8, 8] == 1
     np.testing.assert_array_equal(got, want)

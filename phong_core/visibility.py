@@ -1,0 +1,206 @@
+"""Visibility set-up: transform -> outcodes -> clip -> snap -> raster triangles.
+
+``visible_set`` takes the scene's flattened geometry through the camera and hands the
+rasterizer one batch of ``RasterTriangles`` (raster.py), recording for each raster triangle
+the source face it came from, its unsnapped raster corners (for screen-space barycentrics)
+and, for triangles made by the clipper, the barycentrics of its corners in the source face.
+
+Vertices are classified by outcodes (the Cohen-Sutherland bits of Foley et al., Computer
+Graphics: Principles and Practice, 2nd ed., 3.12.3, extended to the near and far planes and
+the guard band). A triangle all of whose corners lie outside one viewport, near or far
+plane is rejected; one with every corner inside the near plane and the guard band is
+accepted as is; only the rest go through the clipper (clip.py). Accepted triangles come
+first in the raster batch, clipped ones after them.
+
+``HiddenFaces`` skips the far side of closed meshes seen from outside, which no ray can
+reach before a face turned toward it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import clip as clip_mod
+from . import geometry as geometry_mod
+from . import raster as raster_mod
+from .camera import CameraModel
+from .geometry import Geometry
+from .raster import RasterTriangles
+from .scene import Scene
+
+GUARD = 3.0  # guard band half-width in NDC units: raster coordinates stay within +-1 image
+
+# Outcode bits of a vertex: near plane, guard band (4 sides), viewport (4 sides), far plane.
+NEAR_BIT = 0
+GUARD_BITS = (1, 2, 3, 4)  # x <= g w, x >= -g w, y <= g w, y >= -g w violated (clip.plane_distances order)
+VIEW_BITS = (5, 6, 7, 8)  # the same sides of the viewport (g = 1)
+FAR_BIT = 9
+REJECT = 0b1111100001  # every corner outside the same one of these planes: nothing to draw
+CLIP = 0b0000011111  # some corner outside one of these: the clipper decides
+
+
+@dataclass(frozen=True)
+class VisibleSet:
+    """What the rasterizer draws, and how each raster triangle maps back to the scene.
+
+    Raster triangles [0, accepted_count) are source faces taken whole, the rest come from
+    the clipper; ``raster.index`` numbers them before raster set-up dropped degenerate or
+    culled ones, and that number indexes the arrays below."""
+
+    raster: RasterTriangles  # the oriented, boxed triangles (index = position in the arrays below)
+    far_key: float  # depth key of the far plane: fragments beyond it are dropped
+    source_face: np.ndarray  # (R,) int64 face (flattened geometry) of each raster triangle
+    raster_xy: np.ndarray  # (3, R, 2) float64 unsnapped raster corners, for 'screen' barycentrics
+    clipped_bary: np.ndarray  # (R - accepted_count, 3, 3): per clipped triangle, its corners' barycentrics in the source face
+    accepted_count: int  # raster triangles taken whole from a source face
+    clipped_count: int  # source faces that went through the clipper
+    hidden_count: int | None  # faces skipped as hidden (None: no closed mesh looked at)
+
+
+def depth_key(cam: CameraModel, p_clip: np.ndarray) -> np.ndarray:
+    """The rasterizer's depth key (affine in raster space, smaller = nearer): -1/w for
+    perspective, the view depth -z_view for orthographic."""
+    return -1.0 / p_clip[..., 3] if cam.perspective else -p_clip[..., 2]
+
+
+def outcodes(cam: CameraModel, p_clip: np.ndarray) -> np.ndarray:
+    """(V,) int32 outcode bits of clip-space vertices ``p_clip`` (V, 4)."""
+    d_guard = clip_mod.plane_distances(p_clip, cam.near, GUARD)  # (V, 5): near, then the guard band
+    d_view = clip_mod.plane_distances(p_clip, cam.near, 1.0)[:, 1:]  # (V, 4): the viewport
+    bit = lambda cond, k: cond.astype(np.int32) << k
+    code = bit(d_guard[:, 0] < 0, NEAR_BIT) | bit(-p_clip[:, 2] > cam.far, FAR_BIT)
+    for k in range(4):
+        code |= bit(d_guard[:, 1 + k] < 0, GUARD_BITS[k]) | bit(d_view[:, k] < 0, VIEW_BITS[k])
+    return code
+
+
+def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = False,
+                hidden_faces: "HiddenFaces | None" = None) -> VisibleSet:
+    """Transform, classify, clip and snap every face of ``geometry``; see the module docstring."""
+    g = geometry
+    W, H = cam.width, cam.height
+    p_rel = cam.rel_from_world(g.positions)
+    p_clip = cam.clip_from_view(cam.view_from_rel(p_rel))  # (V, 4)
+    code = outcodes(cam, p_clip)
+    corner_vertex = g.triangles_t  # (3, F): vertex of each corner
+    code0, code1, code2 = code[corner_vertex[0]], code[corner_vertex[1]], code[corner_vertex[2]]
+    rejected = (code0 & code1 & code2 & REJECT) != 0
+    hidden = None if hidden_faces is None else hidden_faces.mask(cam, -p_clip[:, 2])
+    if hidden is not None:
+        rejected |= hidden
+    needs_clip = ((code0 | code1 | code2) & CLIP != 0) & ~rejected
+    accepted = np.flatnonzero(~rejected & ~needs_clip)
+    to_clip = np.flatnonzero(needs_clip)
+
+    # Per-vertex raster positions (only vertices inside the guard band and near plane are
+    # used directly; the others reach the rasterizer through the clipper).
+    bits = raster_mod.subpixel_bits(W, H, GUARD)
+    inside = (code & CLIP) == 0
+    w = np.where(inside, p_clip[:, 3], 1.0)
+    x_raster, y_raster = cam.raster_from_ndc(*cam.ndc_from_clip(np.where(inside, p_clip[:, 0], 0.0),
+                                                                 np.where(inside, p_clip[:, 1], 0.0), w))
+    X_vertex, Y_vertex = raster_mod.snap(x_raster, bits), raster_mod.snap(y_raster, bits)
+    key_vertex = depth_key(cam, np.where(inside[:, None], p_clip, 1.0))
+    corners = corner_vertex[:, accepted]  # (3, A)
+    X_parts, Y_parts, key_parts, face_parts = [X_vertex[corners]], [Y_vertex[corners]], [key_vertex[corners]], [accepted]
+    xy_parts = [np.stack([x_raster[corners], y_raster[corners]], axis=-1)]  # (3, A, 2) unsnapped
+    clipped_bary = np.zeros((0, 3, 3))
+    if to_clip.size:
+        records = np.zeros((to_clip.size, 3, clip_mod.NCH))
+        records[:, :, :4] = p_clip[g.triangles[to_clip]]
+        records[:, :, 4:] = np.eye(3)  # each corner's barycentrics in its own face
+        poly, count = clip_mod.clip_polygons(records, cam.near, GUARD)
+        clipped, owner = clip_mod.fan_triangulate(poly, count)
+        c_clip = np.moveaxis(clipped[..., :4], 1, 0)  # (3, N, 4)
+        cx, cy = cam.raster_from_ndc(*cam.ndc_from_clip(c_clip[..., 0], c_clip[..., 1], c_clip[..., 3]))
+        X_parts.append(raster_mod.snap(cx, bits))
+        Y_parts.append(raster_mod.snap(cy, bits))
+        key_parts.append(depth_key(cam, c_clip))
+        xy_parts.append(np.stack([cx, cy], axis=-1))
+        face_parts.append(to_clip[owner])
+        clipped_bary = clipped[..., 4:]
+    source_face = np.concatenate(face_parts)
+    cull = "back" if backface_culling else "none"
+    raster = raster_mod.setup(np.concatenate(X_parts, axis=1), np.concatenate(Y_parts, axis=1),
+                              np.concatenate(key_parts, axis=1), np.arange(source_face.size), W, H, bits, cull=cull)
+    return VisibleSet(
+        raster=raster,
+        far_key=-1.0 / cam.far if cam.perspective else cam.far,
+        source_face=source_face,
+        raster_xy=np.concatenate(xy_parts, axis=1),
+        clipped_bary=clipped_bary,
+        accepted_count=int(accepted.size),
+        clipped_count=int(to_clip.size),
+        hidden_count=None if hidden is None else int(hidden.sum()),
+    )
+
+
+class HiddenFaces:
+    """Faces that cannot be visible: the far side of a closed mesh seen from outside.
+
+    For a closed, consistently wound mesh entirely beyond the near plane, with the eye
+    outside it (winding number ~0; orthographic rays all start outside then), every ray
+    meets a face turned toward it before any face turned away: the latter are hidden
+    whatever else is in the scene. Skipping them halves the rasterization of closed
+    meshes and changes no pixel. Topology, winding numbers and plane offsets are cached,
+    so one instance serves every render of a scene.
+    """
+
+    def __init__(self, scene: Scene, geometry: Geometry):
+        self.scene = scene
+        self.geometry = geometry
+        self._closed = None  # [(first face, end face, orientation)] of the closed meshes
+        self._winding: dict = {}  # (first face, eye) -> winding number of the eye
+        self._plane_offsets: dict = {}  # (first face, end face) -> n.v0 per face
+
+    def closed_meshes(self) -> list[tuple[int, int, int]]:
+        """(first face, end face, orientation) of each closed mesh."""
+        if self._closed is None:
+            out, f0 = [], 0
+            for m in self.scene.meshes:
+                f1 = f0 + m.triangle_count
+                o = geometry_mod.closed_orientation(np.asarray(m.positions), np.asarray(m.triangles))
+                if o:
+                    out.append((f0, f1, o))
+                f0 = f1
+            self._closed = out
+        return self._closed
+
+    def mask(self, cam: CameraModel, depth_v: np.ndarray) -> np.ndarray | None:
+        """(F,) bool mask of hidden faces, or None when the scene has no closed mesh.
+        ``depth_v``: (V,) view depth -z_view of every vertex."""
+        closed = self.closed_meshes()
+        if not closed:
+            return None
+        g = self.geometry
+        hidden = np.zeros(g.face_count, dtype=bool)
+        for f0, f1, orient in closed:
+            t = g.triangles[f0:f1]
+            vmin = int(t.min())
+            vmax = int(t.max()) + 1
+            if depth_v[vmin:vmax].min() <= cam.near:
+                continue  # the near plane may cut it open
+            if cam.perspective:
+                key = (f0, tuple(cam.eye))
+                if key not in self._winding:
+                    self._winding[key] = geometry_mod.winding_number(g.positions, t, cam.eye)
+                if abs(self._winding[key]) > 0.25:
+                    continue  # the eye is inside
+                # n.(v0 - eye) as n.v0 - n.eye: n.v0 is cached per mesh, n.eye is one matrix-vector
+                # product (the float64 rounding, ~1e-16 of |v0|, only matters for faces seen
+                # exactly edge-on, which cover no pixel)
+                away = (self.plane_offsets(f0, f1) - g.face_normal[f0:f1] @ cam.eye) * orient > 0
+            else:
+                away = (g.face_normal[f0:f1] @ cam.forward) * orient > 0
+            hidden[f0:f1] = away
+        return hidden
+
+    def plane_offsets(self, f0: int, f1: int) -> np.ndarray:
+        """n.v0 of faces [f0, f1) (their planes' offsets)."""
+        if (f0, f1) not in self._plane_offsets:
+            g = self.geometry
+            n, v0 = g.face_normal[f0:f1], g.positions[g.triangles[f0:f1, 0]]
+            self._plane_offsets[(f0, f1)] = n[:, 0] * v0[:, 0] + n[:, 1] * v0[:, 1] + n[:, 2] * v0[:, 2]
+        return self._plane_offsets[(f0, f1)]
