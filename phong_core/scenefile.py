@@ -30,6 +30,7 @@ import numpy as np
 
 from .fields import (MAX_INTENSITY, MAX_MAGNITUDE, MIN_POSITIVE, REQUIRED, FieldSpec, SceneError, applies, check,
                      finite_number, fmt, json_key, kind_of, object_schema, specs, validate_record, value_schema)
+from .camera import LookAtError, look_at
 from .files import atomic_write
 from .scene import (COLOR_SPACES, LIGHT_TYPES, MAX_RESOLUTION, Camera, Fog, Light, Material, Mesh,
                     Render, Scene, Shading)
@@ -110,20 +111,13 @@ def read_fields(record, o: JsonObject, default_set: str = "course", light_type: 
 
 # ----------------------------------------------------------------------------- records
 def look_at_matrix(eye, target, up=(0.0, 0.0, 1.0), field: str = "camera") -> np.ndarray:
-    """World-from-camera matrix of a camera at ``eye`` looking at ``target`` (camera -Z)."""
-    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
-    fwd = target - eye
-    if np.linalg.norm(fwd) == 0:
-        raise SceneError(f"{field}.look_at", "equals the camera position")
-    z = -fwd / np.linalg.norm(fwd)
-    x = np.cross(up, z)
-    if np.linalg.norm(x) < 1e-9 * np.linalg.norm(up):
-        raise SceneError(f"{field}.up", "is parallel to the view direction")
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = x, y, z, eye
-    return m
+    """World-from-camera matrix of a camera at ``eye`` looking at ``target`` (camera.look_at),
+    its refusals as SceneError naming the JSON field."""
+    try:
+        return look_at(eye, target, up)
+    except LookAtError as e:
+        key = {"eye": "position", "target": "look_at", "up": "up"}[e.argument]
+        raise SceneError(f"{field}.{key}", e.reason) from None
 
 
 _VECTOR = FieldSpec("vector", "a point")

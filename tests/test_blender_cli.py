@@ -14,11 +14,12 @@ import sys
 
 import numpy as np
 import pytest
+from pathlib import Path
 
 from phong_tools import blender_scenes as bs
 from tests.helpers import save_failure
 
-ROOT = bs.ROOT
+ROOT = Path(__file__).resolve().parents[1]
 EXTRACT = ROOT / "scripts" / "extract_scene.py"
 CHILD = ROOT / "tests" / "blender_child.py"
 BLENDER = bs.blender_executable()

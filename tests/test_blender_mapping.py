@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from tests import blender_scenes as bs
+from phong_tools import blender_scenes as bs
 from tests.helpers import save_failure
 
 bpy = bs.bpy

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from tests import blender_scenes as bs
+from phong_tools import blender_scenes as bs
 
 bpy = bs.bpy
 extract, nodes, render_setup, precision = bs.pipeline()
