@@ -12,12 +12,15 @@ import types
 
 import numpy as np
 import pytest
+from pathlib import Path
 
 from phong_tools import blender_scenes as bs
 from tests.helpers import save_failure
 
 bpy = bs.bpy
+ROOT = Path(__file__).resolve().parents[1]
 extract, nodes, render_setup, precision = bs.pipeline()
+from phong_compare import pipeline  # noqa: E402
 
 pytestmark = pytest.mark.blender
 
@@ -107,7 +110,7 @@ def test_camera_framing_matches_blender_projection_in_cycles_and_core(name):
     import phong_core
 
     core = phong_core.render(core_scene).rgba
-    cycles, _ = render_setup.render_blender(scene, "CYCLES", bs.ROOT / "out" / "test-blender" / f"framing_{name}.exr")
+    cycles, _ = render_setup.render_blender(scene, "CYCLES", ROOT / "out" / "test-blender" / f"framing_{name}.exr")
     sure = margin > 0.01  # pixel centres clearly inside or outside (Cycles samples 2^-11 px off centre)
     for label, img in (("core", core), ("cycles", cycles)):
         got = img[..., 3] > 0.5
@@ -400,7 +403,7 @@ def test_extract_blend_never_runs_stored_python(tmp_path):
     markers.mkdir()
     _write_blend_with_scripts(blend, markers)
     before = blend.read_bytes()
-    core_scene, _ = extract.extract_blend(blend)
+    core_scene, _ = pipeline.extract_file(blend)
     assert core_scene.name == "scripts" and core_scene.meshes
     assert sorted(p.name for p in markers.iterdir()) == []
     assert blend.read_bytes() == before  # never saved over
@@ -413,8 +416,8 @@ def test_extract_blend_never_runs_stored_python(tmp_path):
 
 def test_extract_blend_errors(tmp_path):
     with pytest.raises(extract.ExtractionError, match="no such .blend file"):
-        extract.extract_blend(tmp_path / "missing.blend")
+        pipeline.extract_file(tmp_path / "missing.blend")
     bad = tmp_path / "bad.blend"
     bad.write_bytes(b"not a blend file at all")
     with pytest.raises(extract.ExtractionError, match="cannot open"):
-        extract.extract_blend(bad)
+        pipeline.extract_file(bad)

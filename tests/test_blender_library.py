@@ -29,11 +29,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from pathlib import Path
 
 from phong_tools import blender_scenes as bs
 from tests.helpers import save_failure
 
 bpy = bs.bpy
+ROOT = Path(__file__).resolve().parents[1]
 extract, nodes, render_setup, precision = bs.pipeline()
 
 pytestmark = pytest.mark.blender
@@ -304,7 +306,7 @@ def test_batch_counts_visibility_mismatches_apart(tmp_path):
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
     out = tmp_path / "out"
     p = subprocess.run([sys.executable, "scripts/batch.py", str(blend), "--out", str(out), "--no-progress",
-                        "--shading", "phong,flat"], capture_output=True, text=True, cwd=bs.ROOT, timeout=600)
+                        "--shading", "phong,flat"], capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert p.returncode == 0, p.stdout + p.stderr
     runs = json.loads((out / "report.json").read_text())["scenes"][0]["runs"]
     for run in runs:

@@ -13,11 +13,13 @@ import math
 
 import numpy as np
 import pytest
+from pathlib import Path
 
 from phong_tools import blender_scenes as bs
 from tests.helpers import save_failure
 
 bpy = bs.bpy
+ROOT = Path(__file__).resolve().parents[1]
 extract, nodes, render_setup, precision = bs.pipeline()
 from phong_compare import mapping  # noqa: E402
 
@@ -109,7 +111,7 @@ def _cycles_direct_light(scene, name, samples):
     """Cycles' own shading, deterministic except for the light: max_bounces 0 (direct only)."""
     with render_setup.deterministic_settings(scene, "CYCLES"):
         scene.cycles.samples = samples
-        return render_setup.render_blender(scene, "CYCLES", bs.ROOT / "out" / "test-blender" / f"mapping_{name}.exr")[0]
+        return render_setup.render_blender(scene, "CYCLES", ROOT / "out" / "test-blender" / f"mapping_{name}.exr")[0]
 
 
 # Limits from the measurements in docs/blender-mapping.md (about 3x above them). 'as is': the

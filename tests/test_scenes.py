@@ -61,13 +61,13 @@ import runpy
 runpy.run_path(os.path.join(root, "scripts", "blender_bootstrap.py"))  # the project's one bootstrap
 import bpy
 from phong_compare import schema
-from phong_compare.extract import extract_blend
+from phong_compare.pipeline import extract_file
 from phong_core.scenefile import save_scene
 facts = {}
 for path in blends:
     stem = os.path.splitext(os.path.basename(path))[0]
     try:
-        scene, skipped = extract_blend(path)
+        scene, skipped = extract_file(path)
     except Exception as e:
         facts[stem] = {"error": f"{type(e).__name__}: {e}"}
         continue
@@ -635,11 +635,11 @@ def test_fog_row_fades_toward_the_fog_colour(library, mode):
         col = int(W / 2 + x / z * focal)
         row = int(H / 2 - (0.5 - FOG_EYE[2]) / z * focal)
         if mode == "linear":
-            f = (settings["fog_end"] - z) / (settings["fog_end"] - settings["fog_start"])
+            f = (settings["end"] - z) / (settings["end"] - settings["start"])
         elif mode == "exp":
-            f = math.exp(-settings["fog_density"] * z)
+            f = math.exp(-settings["density"] * z)
         else:
-            f = math.exp(-(settings["fog_density"] * z) ** 2)
+            f = math.exp(-(settings["density"] * z) ** 2)
         f = min(max(f, 0.0), 1.0)
         expected = f * c0 + (1 - f) * fog  # C = f C + (1 - f) C_fog
         got = img[row, col, :3]

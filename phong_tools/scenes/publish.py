@@ -95,13 +95,13 @@ def thumb_names(spec: SceneSpec) -> list[tuple[str, str | None]]:
 
 def render_thumbs(spec: SceneSpec, blend: Path, thumbs_dir: Path) -> dict:
     """Extract ``blend`` (scripts disabled), render its thumbnails with the core; facts for README."""
-    from phong_compare.extract import extract_blend  # noqa: PLC0415
+    from phong_compare.pipeline import extract_file  # noqa: PLC0415
     from phong_core.imageio import write_png  # noqa: PLC0415
     from phong_core.render import Renderer  # noqa: PLC0415
 
     import bpy  # noqa: PLC0415
 
-    scene, skipped = extract_blend(blend)
+    scene, skipped = extract_file(blend)
     saved_by = "{}.{}".format(*bpy.data.version[:2])  # (major, minor, file subversion) of the saving Blender
     renderer = Renderer(scene)
     w = MODE_THUMB_WIDTH if spec.modes else THUMB_WIDTH
@@ -192,7 +192,7 @@ def content_hash(scene) -> str:
 def publish(staged: Path, out_dir: Path, specs, facts: dict) -> None:
     """Move each freshly saved file from ``staged`` into ``out_dir``, unless the file already
     there has the same content (then the old bytes stay and git sees no change)."""
-    from phong_compare.extract import extract_blend  # noqa: PLC0415
+    from phong_compare.pipeline import extract_file  # noqa: PLC0415
 
     import bpy  # noqa: PLC0415
 
@@ -200,7 +200,7 @@ def publish(staged: Path, out_dir: Path, specs, facts: dict) -> None:
         new = staged / f"{spec.name}.blend"
         if not new.exists():
             raise SystemExit(f"error: {new} was not generated")
-        scene, _ = extract_blend(new)
+        scene, _ = extract_file(new)
         digest = content_hash(scene)
         version = "{}.{}".format(*bpy.data.version[:2])
         old = out_dir / f"{spec.name}.blend"
