@@ -136,6 +136,18 @@ def _directional(lt: PreparedLight, P, N):
 LIGHT_KINDS = {"point": _point, "spot": _spot, "directional": _directional}
 
 
+def mesa_attenuated(lt: PreparedLight) -> bool:
+    """Whether Mesa's fixed-function vertex program gives this light an att * spot factor: a
+    spot cut-off other than 180, or a positional light whose (kc, kl, kq) is not (1, 0, 0)
+    (compared in float32, as GL stores them). With GL_SHININESS 0 that program evaluates the
+    specular factor of such a light as (N.L)^(N.L), of the others as 1 (src/mesa/main/
+    ffvertex_prog.c, build_lighting: the zero-shininess program feeds N.L to the LIT opcode
+    as both base and exponent; see docs/course-vs-opengl.md)."""
+    if lt.kind == "spot" and lt.cos_cutoff != -2.0:
+        return True
+    return lt.kind != "directional" and tuple(np.float32((lt.kc, lt.kl, lt.kq))) != (1.0, 0.0, 0.0)
+
+
 # ----------------------------------------------------------------------------- the equation
 @dataclass(frozen=True)
 class MaterialArrays:
@@ -163,14 +175,16 @@ def int_power(x, n: int):
 
 
 def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_model="phong",
-               attenuation_cutoff=0.0, split=False, emission=True, ambient=True, int_exponent=None):
+               attenuation_cutoff=0.0, split=False, emission=True, ambient=True, int_exponent=None,
+               zero_shininess="spec"):
     """Evaluate the equation at points P (3, N) with unit normals N and unit view vectors V.
 
     ``emission`` / ``ambient`` (global) and each light's ``use_*`` flags say which terms to
     evaluate (the shading plan); skipped terms are zero by construction. ``int_exponent``:
     the materials' common integer shininess (the plan's), evaluated by repeated squaring. Returns the colour
     (3, N); with ``split=True`` returns (primary, secondary) where the secondary colour is the
-    specular sum (GL_SEPARATE_SPECULAR_COLOR).
+    specular sum (GL_SEPARATE_SPECULAR_COLOR). ``zero_shininess``: 'spec' (0^0 = 1) or 'mesa'
+    ((N.L)^(N.L) for lights that are ``mesa_attenuated``, where the shininess is 0).
     """
     dtype = P.dtype
     npts = P.shape[1]
@@ -206,6 +220,9 @@ def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_mo
                 base = dot(N, normalize(L + V, fallback=N))
             base = np.clip(base, 0.0, 1.0)
             powered = np.power(base, n_exp) if int_exponent is None else int_power(base, int_exponent)
+            if zero_shininess == "mesa" and mesa_attenuated(lt) and np.any(n_exp == 0):
+                x = np.clip(ndl, 0.0, 1.0)
+                powered = np.where(n_exp == 0, np.power(x, x), powered)
             s = np.where(lit, powered, 0.0).astype(dtype, copy=False)
             if factor is not None:
                 s *= factor

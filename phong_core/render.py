@@ -248,6 +248,7 @@ class Renderer:
             materials=self._materials(dtype), specular=shading.specular, viewer=shading.viewer,
             two_sided=shading.two_sided, flat=shading.flat, clamp=shading.clamp_vertex_colors,
             separate_specular=shading.separate_specular, attenuation_cutoff=shading.attenuation_cutoff,
+            facing=shading.facing, zero_shininess=shading.zero_shininess,
             perspective=cam.perspective, forward=cam.forward.reshape(3, 1).astype(dtype),
         )
 

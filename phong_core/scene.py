@@ -33,6 +33,8 @@ SPECULAR_MODELS = ("phong", "blinn")
 VIEWERS = ("local", "infinite")
 INTERPOLATIONS = ("perspective", "screen")
 FLAT_CONVENTIONS = ("centroid", "provoking")
+FACING_TESTS = ("polygon", "triangle")
+ZERO_SHININESS = ("spec", "mesa")
 SENSOR_FITS = ("AUTO", "HORIZONTAL", "VERTICAL")
 CAMERA_TYPES = ("perspective", "orthographic")
 PRECISIONS = ("float32", "float64")
@@ -203,12 +205,20 @@ class Shading:
         "choice", "flat shading lit at the face centre with the face normal, or at the provoking (last) vertex",
         "centroid", choices=FLAT_CONVENTIONS, ui=True, labels=("Face Centre", "Provoking Vertex"))
     two_sided: bool = spec("bool", "back faces lit with the normal flipped toward the viewer", True, ui=True)
+    facing: Literal["polygon", "triangle"] = spec(
+        "choice", "which plane decides that a face is seen from behind (two-sided flat and Gouraud): the source "
+                  "polygon's (Blender's face domain) or each triangle's own (OpenGL's window winding)", "polygon",
+        choices=FACING_TESTS)
     backface_culling: bool = spec("bool", "drop faces seen from behind", False)
     # OpenGL fixed-function extras (the course's model leaves them off)
     clamp_vertex_colors: bool = spec(
         "bool", "clamp lit colours to [0, 1] before interpolation, and the final colour after fog "
                 "(OpenGL with a fixed-point framebuffer)", False)
     separate_specular: bool = spec("bool", "GL_SEPARATE_SPECULAR_COLOR: clamp the specular sum apart", False)
+    zero_shininess: Literal["spec", "mesa"] = spec(
+        "choice", "specular factor of a material with shininess 0 where N.L > 0: 'spec' 0^0 = 1 (glspec21 eq. 2.5); "
+                  "'mesa' (N.L)^(N.L) under spot and attenuated point lights, 1 under the others (Mesa's "
+                  "fixed-function vertex program)", "spec", choices=ZERO_SHININESS)
     attenuation_cutoff: float = spec(
         "number", "skip a positional light whose attenuation is below this (Mesa's shortcut uses 1e-3; 0 = never)",
         0.0, lo=0.0)

@@ -86,6 +86,8 @@ class ShadingSetup:
     emission: bool = True  # evaluate the emission term (plan)
     ambient: bool = True  # evaluate the global ambient term (plan)
     int_exponent: int | None = None  # the materials' integer shininess (plan): repeated squaring
+    facing: str = "polygon"  # 'polygon' or 'triangle': the plane of the back-face test (flat, Gouraud)
+    zero_shininess: str = "spec"  # 'spec' (0^0 = 1) or 'mesa' (lighting.mesa_attenuated)
 
 
 @dataclass(frozen=True)
@@ -108,10 +110,15 @@ def _backfacing_faces(setup: ShadingSetup, faces: np.ndarray) -> np.ndarray:
     """Back-facing test per face for flat and Gouraud shading: the plane a face is lit on is
     seen from one side. That plane is the polygon's (its centre and Newell normal, Blender's
     face domain) for the triangles of an n-gon, so every triangle of a polygon gets the same
-    answer, even where a non-planar polygon's triangles tilt apart; a triangle's own otherwise."""
-    n = take(setup.faces.flat_n_world, faces)
+    answer, even where a non-planar polygon's triangles tilt apart; a triangle's own otherwise.
+    ``facing='triangle'`` tests each triangle's own plane, as OpenGL's window-space winding
+    does (glspec21 2.14.1, eq. 2.6), whatever polygon it came from."""
+    if setup.facing == "triangle":
+        n, p = take(setup.faces.ng_world, faces), take(setup.faces.p_rel[0], faces)
+    else:
+        n, p = take(setup.faces.flat_n_world, faces), take(setup.faces.center_rel, faces)
     if setup.perspective:
-        return dot(n, take(setup.faces.center_rel, faces)) > 0
+        return dot(n, p) > 0
     return dot(n, setup.forward) > 0
 
 
@@ -122,10 +129,12 @@ def _light(setup: ShadingSetup, P, N, mat_index):
     if setup.separate_specular and setup.clamp:
         prim, sec = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular,
                                setup.attenuation_cutoff, split=True, emission=setup.emission,
-                               ambient=setup.ambient, int_exponent=setup.int_exponent)
+                               ambient=setup.ambient, int_exponent=setup.int_exponent,
+                               zero_shininess=setup.zero_shininess)
         return np.clip(prim, 0.0, 1.0), np.clip(sec, 0.0, 1.0)
     c = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular, setup.attenuation_cutoff,
-                   emission=setup.emission, ambient=setup.ambient, int_exponent=setup.int_exponent)
+                   emission=setup.emission, ambient=setup.ambient, int_exponent=setup.int_exponent,
+                   zero_shininess=setup.zero_shininess)
     return np.clip(c, 0.0, 1.0) if setup.clamp else c
 
 
