@@ -15,7 +15,8 @@ import warnings
 from pathlib import Path
 
 from . import __version__
-from .scene import FLAT_CONVENTIONS, INTERPOLATIONS, PRECISIONS, SHADING_MODES, SPECULAR_MODELS, VIEWERS
+from .scene import (FLAT_CONVENTIONS, INTERPOLATIONS, PRECISIONS, SHADING_MODES, SPECULAR_MODELS, VIEWERS,
+                    ZERO_SHININESS)
 
 EXIT_BAD_INPUT = 2
 EXIT_OUTPUT = 3
@@ -67,7 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="course: the slides' model (R.V, local viewer, no clamping, flat at the centroid); "
                         "opengl: OpenGL 1.x fixed-function as Mesa computes it (N.H, infinite viewer, colours "
                         "clamped per vertex, GL_FLAT at the provoking vertex, Gouraud for phong; "
-                        "docs/course-vs-opengl.md). Default: the scene's own settings")
+                        "docs/course-vs-opengl.md). It prints each scene setting it changes; opengl takes "
+                        "--viewer, --two-sided, --separate-specular and --zero-shininess as glLightModel "
+                        "settings (default: GL's). Default: the scene's own settings")
     r.add_argument("--specular", choices=SPECULAR_MODELS,
                    help="phong: max(R.V,0)^n, the course; blinn: max(N.H,0)^n, what OpenGL computes")
     r.add_argument("--viewer", choices=VIEWERS,
@@ -78,6 +81,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--flat", choices=FLAT_CONVENTIONS,
                    help="flat shading lit at the face centroid with the face normal (default), or at the "
                         "provoking (last) vertex like glShadeModel(GL_FLAT)")
+    r.add_argument("--two-sided", action=argparse.BooleanOptionalAction, default=None,
+                   help="light back faces with the normal flipped toward the viewer (GL_LIGHT_MODEL_TWO_SIDE); "
+                        "default: the scene's, off under --model opengl")
+    r.add_argument("--separate-specular", action=argparse.BooleanOptionalAction, default=None,
+                   help="GL_SEPARATE_SPECULAR_COLOR: the specular sum clamped and interpolated apart; "
+                        "default: the scene's, off under --model opengl")
+    r.add_argument("--zero-shininess", choices=ZERO_SHININESS,
+                   help="specular factor of shininess 0 where N.L > 0: spec = 1 (0^0, the specification), "
+                        "mesa = (N.L)^(N.L) under spot and attenuated point lights, as Mesa computes it; "
+                        "default: the scene's, mesa under --model opengl")
     r.add_argument("--spp", type=_spp, default=1, metavar="N",
                    help="samples per pixel, a perfect square: an n x n stratified grid, box filtered (default 1: the pixel centre)")
     r.add_argument("--precision", choices=PRECISIONS + ("auto",), default="auto",
@@ -144,6 +157,41 @@ def _schema(output: str | None) -> int:
     return 0
 
 
+def _apply_model(scene, args):
+    """``--model`` and the light-model options: under opengl they are glLightModel settings
+    (unset ones take GL's values); otherwise they override the scene's settings. Prints what
+    the model changes (unless -q) and every value it clamps to a GL limit."""
+    gl_options = {"two_sided": args.two_sided, "separate_specular": args.separate_specular,
+                  "zero_shininess": args.zero_shininess}
+    given = {k: v for k, v in gl_options.items() if v is not None}
+    if args.model is None:
+        return scene.with_shading(**given) if given else scene
+    from .opengl import apply_model, model_changes  # noqa: PLC0415
+
+    options = {}
+    if args.model == "opengl":
+        options = dict(shading=args.shading, local_viewer=args.viewer == "local", two_side=bool(args.two_sided),
+                       separate_specular=bool(args.separate_specular),
+                       zero_shininess=args.zero_shininess or "mesa")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = apply_model(scene, args.model, **options)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    if not args.quiet:
+        for setting, old, new in model_changes(scene, result):
+            hint = _KEEP_HINT.get(setting, "") if args.model == "opengl" else ""
+            print(f"note: --model {args.model} changes {setting} from {old!r} to {new!r}{hint}", file=sys.stderr)
+    if args.model != "opengl" and given:
+        result = result.with_shading(**given)
+    return result
+
+
+_KEEP_HINT = {"shading.viewer": " (--viewer local keeps it)", "shading.two_sided": " (--two-sided keeps it)",
+              "shading.separate_specular": " (--separate-specular keeps it)",
+              "shading.zero_shininess": " (--zero-shininess spec keeps it)"}
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command == "schema":
@@ -160,13 +208,10 @@ def main(argv: list[str] | None = None) -> int:
         print(_summary(scene))
         return 0
 
-    if args.model is not None:
-        from .opengl import apply_model  # noqa: PLC0415
-
-        try:
-            scene = apply_model(scene, args.model, **({"shading": args.shading} if args.model == "opengl" else {}))
-        except ValueError as e:
-            return _fail(str(e), EXIT_BAD_INPUT)
+    try:
+        scene = _apply_model(scene, args)
+    except ValueError as e:
+        return _fail(str(e), EXIT_BAD_INPUT)
 
     out = Path(args.output)
     problem = _check_output(out)

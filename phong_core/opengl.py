@@ -13,9 +13,13 @@ Two things live here.
    with H = normalize(L + V), V = (0, 0, 1) in eye space unless GL_LIGHT_MODEL_LOCAL_VIEWER,
    lit colours clamped to [0, 1] per vertex before interpolation, GL_FLAT taking the
    provoking (last) vertex's colour, GL_LIGHT_MODEL_TWO_SIDE lighting back faces with -N
-   (off: back faces are lit with the front normal), GL_SEPARATE_SPECULAR_COLOR clamping and
-   interpolating the specular sum apart and adding it after interpolation, and fog on the
-   eye-space depth |z_eye| (Mesa's default GL_EYE_PLANE_ABSOLUTE_NV).
+   (off: back faces are lit with the front normal; a back face is decided per triangle, by
+   its winding), GL_SEPARATE_SPECULAR_COLOR clamping and interpolating the specular sum apart
+   and adding it after interpolation, and fog on the eye-space depth |z_eye| (Mesa's default
+   GL_EYE_PLANE_ABSOLUTE_NV). With GL_SHININESS 0, Mesa's program evaluates the specular
+   factor of spot and attenuated point lights as (N.L)^(N.L) instead of the specification's
+   0^0 = 1 (``zero_shininess``: 'mesa' by default, 'spec' for the specification). GL refuses
+   GL_SHININESS and GL_SPOT_EXPONENT above 128: ``apply_model`` clamps them with a warning.
 
 2. The builder (``GLLight``, ``GLMaterial``, ``GLLightModel``, ``GLFog``, ``GLProgram``,
    ``to_scene``): a student's glLightfv / glMaterialfv / glLightModel / glFog / glShadeModel
@@ -33,14 +37,15 @@ OpenGL (phong_tools/gl_mesa.py) and compares.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+import warnings
+from dataclasses import dataclass, field, fields, replace
 from typing import Callable, Literal
 
 import numpy as np
 
 from . import camera as camera_mod
 from . import defaults as defaults_mod
-from .scene import Camera, Fog, Light, Material, Mesh, Render, Scene, Shading
+from .scene import ZERO_SHININESS, Camera, Fog, Light, Material, Mesh, Render, Scene, Shading
 
 GL_MAX_LIGHTS = 8  # Mesa's (and the specification's minimum); the model itself has no limit
 MAX_SHININESS = 128.0  # glspec21 table 2.11: GL_SHININESS and GL_SPOT_EXPONENT in [0, 128]
@@ -52,17 +57,26 @@ GL_FOG_MODE = "exp"  # glspec21 table 6.9: GL_FOG_MODE defaults to GL_EXP
 ShadeModel = Literal["smooth", "flat"]
 
 
+class GLLimitWarning(UserWarning):
+    """A scene value OpenGL refuses (GL_INVALID_VALUE), clamped by ``apply_model``, or a GL
+    program the model does not reproduce exactly."""
+
+
 # ----------------------------------------------------------------------------- the model switch
 def opengl_shading(shade_model: str = "smooth", local_viewer: bool = False, two_side: bool = False,
-                   separate_specular: bool = False, backface_culling: bool = False) -> Shading:
+                   separate_specular: bool = False, backface_culling: bool = False,
+                   zero_shininess: str = "mesa") -> Shading:
     """The core's ``Shading`` that reproduces glShadeModel + glLightModel semantics.
 
     ``shade_model``: 'smooth' (GL_SMOOTH, also accepted as 'gouraud') or 'flat' (GL_FLAT).
+    ``zero_shininess``: 'mesa' (what Mesa computes for GL_SHININESS 0) or 'spec' (0^0 = 1).
     """
     mode = {"smooth": "gouraud", "gouraud": "gouraud", "flat": "flat"}.get(shade_model)
     if mode is None:
         raise ValueError(f"shade model {shade_model!r}: OpenGL 1.x has GL_SMOOTH ('smooth') and GL_FLAT "
                          "('flat') only; per-pixel (Phong) shading is not fixed-function")
+    if zero_shininess not in ZERO_SHININESS:
+        raise ValueError(f"zero_shininess {zero_shininess!r} is not one of {list(ZERO_SHININESS)}")
     return Shading(
         mode=mode,
         specular="blinn",  # glspec21 eq. 2.5: (n . h)^s with h = VP + (0,0,1) or VP + VE
@@ -70,9 +84,11 @@ def opengl_shading(shade_model: str = "smooth", local_viewer: bool = False, two_
         interpolation="perspective",  # smooth colours are interpolated perspective-correctly
         flat="provoking",  # glspec21 table 2.12: the last vertex of a triangle
         two_sided=bool(two_side),  # GL_LIGHT_MODEL_TWO_SIDE: back faces lit with -N
+        facing="triangle",  # glspec21 2.14.1: front or back from each triangle's window winding
         backface_culling=bool(backface_culling),
         clamp_vertex_colors=True,  # glspec21 2.14.6: lit colours clamped to [0, 1] per vertex
         separate_specular=bool(separate_specular),  # GL_LIGHT_MODEL_COLOR_CONTROL
+        zero_shininess=zero_shininess,  # Mesa: (N.L)^(N.L) under spot / attenuated lights (ffvertex_prog.c)
         attenuation_cutoff=0.0,  # llvmpipe has no 1e-3 light-skipping shortcut (the classic tnl had)
     )
 
@@ -97,8 +113,27 @@ def _course_model(scene: Scene, **options) -> Scene:
                               separate_specular=False, attenuation_cutoff=0.0)
 
 
+def _within_gl_limits(scene: Scene) -> Scene:
+    """GL_SHININESS and GL_SPOT_EXPONENT clamped to [0, 128] (glspec21 table 2.11: GL refuses
+    larger values with GL_INVALID_VALUE), with a warning naming each clamped value. Extracted
+    scenes reach them (a Principled roughness near 0 maps to a shininess in the hundreds)."""
+    def clamped(records, attr, limit, what):
+        out = []
+        for r in records:
+            value = getattr(r, attr)
+            if value > limit:
+                warnings.warn(f"{what} {r.name!r}: {attr} {value:g} is above OpenGL's {limit:g} (GL_INVALID_VALUE); "
+                              f"the OpenGL model uses {limit:g}", GLLimitWarning, stacklevel=4)
+                r = replace(r, **{attr: limit})
+            out.append(r)
+        return tuple(out)
+
+    return replace(scene, materials=clamped(scene.materials, "shininess", MAX_SHININESS, "material"),
+                   lights=clamped(scene.lights, "spot_exponent", MAX_SPOT_EXPONENT, "light"))
+
+
 def _opengl_model(scene: Scene, shading: str | None = None, local_viewer: bool = False, two_side: bool = False,
-                  separate_specular: bool = False) -> Scene:
+                  separate_specular: bool = False, zero_shininess: str = "mesa") -> Scene:
     """OpenGL fixed-function semantics; the scene's Phong mode becomes GL_SMOOTH (Gouraud)."""
     if shading == "phong":
         raise ValueError("--model opengl: OpenGL 1.x fixed-function has no per-pixel (Phong) shading; "
@@ -106,8 +141,8 @@ def _opengl_model(scene: Scene, shading: str | None = None, local_viewer: bool =
     _check_local_viewer(scene.camera.type == "orthographic", local_viewer)
     mode = shading or scene.shading.mode
     gl = opengl_shading("flat" if mode == "flat" else "smooth", local_viewer, two_side, separate_specular,
-                        scene.shading.backface_culling)
-    return replace(scene, shading=gl, fog=replace(scene.fog, distance="depth"))
+                        scene.shading.backface_culling, zero_shininess)
+    return replace(_within_gl_limits(scene), shading=gl, fog=replace(scene.fog, distance="depth"))
 
 
 MODELS: dict[str, Callable[..., Scene]] = {"course": _course_model, "opengl": _opengl_model}
@@ -118,8 +153,11 @@ def apply_model(scene: Scene, model: str | None, **options) -> Scene:
 
     Options of 'opengl': ``shading`` ('gouraud' | 'flat' | None = the scene's mode, Phong
     becoming Gouraud), ``local_viewer``, ``two_side``, ``separate_specular`` (glLightModel,
-    all False by default as in OpenGL). Material and light defaults are the scene file's
-    business ("defaults": "opengl"), not the model's: a loaded scene has explicit values.
+    all False by default as in OpenGL, whatever the scene says), ``zero_shininess`` ('mesa'
+    by default, or 'spec'). Shininess and spot exponents above 128 are clamped to 128 with a
+    ``GLLimitWarning``. Material and light defaults are the scene file's business
+    ("defaults": "opengl"), not the model's: a loaded scene has explicit values.
+    ``model_changes(scene, result)`` lists what the model changed.
     """
     if model is None:
         return scene
@@ -128,6 +166,21 @@ def apply_model(scene: Scene, model: str | None, **options) -> Scene:
     except KeyError:
         raise ValueError(f"model {model!r} is not one of {list(MODELS)}") from None
     return fn(scene, **options)
+
+
+def model_changes(before: Scene, after: Scene) -> list[tuple[str, object, object]]:
+    """What ``apply_model`` changed, as (setting, old value, new value): each shading setting,
+    the fog distance, and each clamped material or light value, e.g.
+    ('shading.viewer', 'local', 'infinite') or ('materials[1].shininess', 312.0, 128.0)."""
+    out = [(f"shading.{f.name}", getattr(before.shading, f.name), getattr(after.shading, f.name))
+           for f in fields(Shading) if getattr(before.shading, f.name) != getattr(after.shading, f.name)]
+    if before.fog.mode != "off" and before.fog.distance != after.fog.distance:
+        out.append(("fog.distance", before.fog.distance, after.fog.distance))
+    for kind, attr, old, new in (("materials", "shininess", before.materials, after.materials),
+                                 ("lights", "spot_exponent", before.lights, after.lights)):
+        out += [(f"{kind}[{i}].{attr}", getattr(a, attr), getattr(b, attr))
+                for i, (a, b) in enumerate(zip(old, new)) if getattr(a, attr) != getattr(b, attr)]
+    return out
 
 
 # ----------------------------------------------------------------------------- the builder
@@ -422,11 +475,12 @@ def camera_from_gl(view: np.ndarray, projection: GLProjection, width: int, heigh
     return cam, render
 
 
-def to_scene(program: GLProgram, defaults: str = "opengl") -> Scene:
+def to_scene(program: GLProgram, defaults: str = "opengl", zero_shininess: str = "mesa") -> Scene:
     """The core scene (OpenGL model) that ``program`` draws.
 
     ``defaults`` fills the parameters the program leaves unset: 'opengl' (the specification,
     what OpenGL does) or 'course' (the slides' defaults, to see what they would change).
+    ``zero_shininess``: 'mesa' (Mesa's specular factor for GL_SHININESS 0) or 'spec' (0^0 = 1).
     """
     cam, render = camera_from_gl(program.view, program.projection, program.width, program.height)
     world_from_eye = cam.world_from_camera
@@ -438,8 +492,9 @@ def to_scene(program: GLProgram, defaults: str = "opengl") -> Scene:
         if mi.size and (mi.min() < 0 or mi.max() >= len(materials)):
             raise ValueError(f"meshes[{k}].material_index: {int(mi.max())} has no material "
                              f"({len(materials)} given)")
-    lights = tuple(light_from_gl(lt, i, world_from_eye, defaults) for i, lt in enumerate(program.lights)
-                   if lt is not None)
+    enabled = [(i, lt, light_from_gl(lt, i, world_from_eye, defaults)) for i, lt in enumerate(program.lights)
+               if lt is not None]
+    lights = tuple(light for _, _, light in enabled)
     lm = program.light_model
     _check_local_viewer(program.projection.kind == "ortho", lm.local_viewer)
     if lm.color_control not in ("single", "separate"):
@@ -447,7 +502,15 @@ def to_scene(program: GLProgram, defaults: str = "opengl") -> Scene:
     dset = defaults_mod.get(defaults)
     ambient = _rgb(dset.scene["ambient"] if lm.ambient is None else lm.ambient, "light_model.ambient")
     shading = opengl_shading(program.shade_model, lm.local_viewer, lm.two_side, lm.color_control == "separate",
-                             program.cull_face)
+                             program.cull_face, zero_shininess)
+    if zero_shininess == "mesa" and any(m.shininess == 0 and any(m.specular) for m in materials):
+        for i, lt, light in enabled:
+            if light.type == "directional" and lt.spot_cutoff not in (None, 180.0) and any(light.specular):
+                # Mesa's zero-shininess program gives (N.L)^(N.L) under this light too; the core's
+                # directional lights carry the spot factor in their colours and get 1
+                warnings.warn(f"lights[{i}]: a directional light with a spot cut-off and a material with shininess 0: "
+                              "Mesa's specular factor (N.L)^(N.L) is not reproduced (the model gives 1)",
+                              GLLimitWarning, stacklevel=2)
     background = tuple(min(max(c, 0.0), 1.0) for c in _rgb(program.clear_color, "clear_color"))
     return Scene(camera=cam, render=render, meshes=tuple(program.meshes), materials=materials, lights=lights,
                  ambient=ambient, background=background, fog=fog_from_gl(program.fog, defaults), shading=shading,

@@ -42,6 +42,7 @@ import numpy as np
 
 from phong_core import opengl as glm
 from phong_core.camera import CameraModel
+from phong_core.lighting import mesa_attenuated, prepare_light
 from phong_core.scene import Scene
 
 INSTALL_HINT = ("OSMesa (Mesa's off-screen OpenGL) is needed for the OpenGL parity tests: "
@@ -341,6 +342,18 @@ def program_of(scene: Scene) -> glm.GLProgram:
         problems.append("fog.distance='euclidean' (Mesa uses |z_eye|)")
     if s.attenuation_cutoff:
         problems.append("shading.attenuation_cutoff (llvmpipe has no such shortcut)")
+    if s.two_sided and s.facing != "triangle":
+        problems.append("shading.facing='polygon' (GL decides back faces per triangle)")
+    if s.zero_shininess != "mesa" and any(m.shininess == 0 for m in scene.materials) and any(
+            mesa_attenuated(prepare_light(l, np.zeros(3), np.float64)) for l in scene.lights):
+        problems.append("shading.zero_shininess='spec' (Mesa gives (N.L)^(N.L) for shininess 0 under these lights)")
+    for i, m in enumerate(scene.materials):
+        if m.shininess > glm.MAX_SHININESS:
+            problems.append(f"materials[{i}].shininess {m.shininess:g} > {glm.MAX_SHININESS:g} (GL_INVALID_VALUE)")
+    for i, l in enumerate(scene.lights):
+        if l.type == "spot" and l.spot_exponent > glm.MAX_SPOT_EXPONENT:
+            problems.append(f"lights[{i}].spot_exponent {l.spot_exponent:g} > {glm.MAX_SPOT_EXPONENT:g} "
+                            "(GL_INVALID_VALUE)")
     if problems:
         raise ValueError("scene is not in the OpenGL model: " + "; ".join(problems)
                          + " (use phong_core.opengl.apply_model(scene, 'opengl'))")

@@ -12,7 +12,8 @@ per channel, none beyond 3/255. Flat cases compare only where both chose the sam
 (``core_triangle_ids`` against ``gl_mesa.render_triangle_ids``).
 
 Defines ``W``, ``H``, ``TOL``, ``TOL_MAX``, ``FRACTION``, the program pieces (``VIEW``, ``PROJ``,
-``MATS``, ``POINT``, ``SPOT``, ``SUN``, ``BRIGHT``, ``NEAR_VIEW``, ``world_light``, ``program``),
+``MATS``, ``SHININESS_0``, ``POINT``, ``SPOT``, ``SUN``, ``BRIGHT``, ``TOP_LIGHT``, ``NEAR_VIEW``, ``LOW_VIEW``,
+``world_light``, ``program``),
 ``Case`` and ``CASES``, the ablations (``shading``, ``fog``, ``lights``, ``course_defaults``,
 ``no_scene_colour``, ``spot_on_ambient_off``), ``core_triangle_ids``, ``Verdict`` and ``judge``.
 """
@@ -54,6 +55,23 @@ def _bowl():
     keep = s.positions[s.triangles].mean(axis=1)[:, 2] < 0.0
     return replace(s, name="Bowl", triangles=s.triangles[keep], corner_normals=s.corner_normals[keep],
                    material_index=s.material_index[keep])
+
+
+def _bumpy_quads(open_top: bool = True):
+    """A 24 x 12 UV sphere whose vertices are moved radially at random (seeded) by up to 12 %, so
+    its quads (two triangles each, ``polygon_index``) are not planar, opened at the top like
+    ``_bowl``: seen from a low eye, near its silhouettes a triangle can face the eye while its
+    quad's plane does not (two-sided lighting decides per triangle in GL, per polygon in Blender)."""
+    s = builders.uv_sphere(1.2, 24, 12, (0.0, 0.0, 0.0), material=0)
+    seg, rings = 24, 12
+    quads = seg + np.arange((rings - 2) * seg).reshape(rings - 2, 1, seg)  # ring r, segment j: two triangles
+    poly = np.concatenate([np.arange(seg), np.broadcast_to(quads, (rings - 2, 2, seg)).ravel(),
+                           seg + (rings - 2) * seg + np.arange(seg)])  # the builder's triangle order
+    rng = np.random.default_rng(15)
+    P = s.positions * (1.0 + rng.uniform(-0.12, 0.12, (s.positions.shape[0], 1)))
+    keep = P[s.triangles].mean(axis=1)[:, 2] < 0.0 if open_top else np.ones(s.triangle_count, dtype=bool)
+    return replace(s, name="BumpyBowl", positions=P, triangles=s.triangles[keep], corner_normals=s.corner_normals[keep],
+                   material_index=s.material_index[keep], polygon_index=poly[keep])
 
 
 def _one_material():
@@ -144,6 +162,9 @@ SUN = world_light(position=(-1.0, -2.0, 2.0, 0.0), diffuse=(0.9, 0.9, 1.0), spec
 BRIGHT = world_light(position=(1.0, -3.0, 3.0, 1.0), diffuse=(2.5, 2.2, 2.0), specular=(1.5, 1.5, 1.5))
 
 NEAR_VIEW = glm.look_at((0.3, -3.0, -0.45), (0.0, 0.0, -0.7), (0.0, 0.0, 1.0))  # low: the ground crosses near
+LOW_VIEW = glm.look_at((0.3, -4.0, 1.2), (0.0, 0.0, -0.2), (0.0, 0.0, 1.0))  # the bowl's rim nearly edge-on
+TOP_LIGHT = world_light(position=(0.5, -1.0, 4.0, 1.0), specular=(1, 1, 1))
+SHININESS_0 = tuple(replace(m, shininess=0.0) for m in MATS)
 
 CASES = {
     # every light type, Gouraud (GL_SMOOTH)
@@ -180,15 +201,20 @@ CASES = {
     # glLightModel
     "local_viewer_on": Case(program(light_model=glm.GLLightModel(local_viewer=True)), ablation=shading(viewer="infinite")),
     "local_viewer_off": Case(program(light_model=glm.GLLightModel(local_viewer=False)), ablation=shading(viewer="local")),
-    "two_side_on": Case(program(meshes=(_bowl(),), light_model=glm.GLLightModel(two_side=True),
-                                lights=(world_light(position=(0.5, -1.0, 4.0, 1.0), specular=(1, 1, 1)),)),
+    "two_side_on": Case(program(meshes=(_bowl(),), light_model=glm.GLLightModel(two_side=True), lights=(TOP_LIGHT,)),
                         ablation=shading(two_sided=False)),
-    "two_side_off": Case(program(meshes=(_bowl(),), light_model=glm.GLLightModel(two_side=False),
-                                 lights=(world_light(position=(0.5, -1.0, 4.0, 1.0), specular=(1, 1, 1)),)),
+    "two_side_off": Case(program(meshes=(_bowl(),), light_model=glm.GLLightModel(two_side=False), lights=(TOP_LIGHT,)),
                          ablation=shading(two_sided=True)),
     "two_side_flat": Case(program(meshes=(_bowl(),), shade_model="flat", light_model=glm.GLLightModel(two_side=True),
-                                  lights=(world_light(position=(0.5, -1.0, 4.0, 1.0), specular=(1, 1, 1)),)),
+                                  lights=(TOP_LIGHT,)),
                           ablation=shading(two_sided=False)),
+    # non-planar quads nearly edge-on: GL decides front or back per triangle, not per source polygon
+    "two_side_nonplanar_quads": Case(program(meshes=(_bumpy_quads(),), view=LOW_VIEW, lights=(TOP_LIGHT,),
+                                             light_model=glm.GLLightModel(two_side=True)),
+                                     ablation=shading(facing="polygon")),
+    "two_side_nonplanar_quads_flat": Case(program(meshes=(_bumpy_quads(),), view=LOW_VIEW, lights=(TOP_LIGHT,),
+                                                  shade_model="flat", light_model=glm.GLLightModel(two_side=True)),
+                                          ablation=shading(facing="polygon")),
     "separate_specular": Case(program(light_model=glm.GLLightModel(color_control="separate"), lights=(BRIGHT, POINT)),
                               ablation=shading(separate_specular=False)),
     "separate_specular_fog": Case(program(light_model=glm.GLLightModel(color_control="separate"), lights=(BRIGHT, POINT),
@@ -204,6 +230,15 @@ CASES = {
                 lights=(glm.GLLight(position=(0.3, 0.2, 1.0, 0.0)), world_light(position=(0.0, -3.0, 1.0, 1.0)))),
         ablation=course_defaults),
     "defaults_fog_mode": Case(program(fog=glm.GLFog(density=0.2)), ablation=fog(mode="exp2")),
+    # GL_SHININESS 0 under a spot or an attenuated point light: Mesa's (N.L)^(N.L), not 0^0 = 1
+    "shininess0_spot": Case(program(materials=SHININESS_0, lights=(SPOT,)), ablation=shading(zero_shininess="spec")),
+    "shininess0_point_attenuated": Case(program(materials=(SHININESS_0[0], MATS[1], SHININESS_0[2]), lights=(POINT,)),
+                                        ablation=shading(zero_shininess="spec")),
+    "shininess0_two_side_separate_local": Case(
+        program(meshes=(_bowl(),), materials=SHININESS_0,
+                light_model=glm.GLLightModel(two_side=True, color_control="separate", local_viewer=True),
+                lights=(replace(TOP_LIGHT, linear_attenuation=0.2),)),
+        ablation=shading(zero_shininess="spec")),
     "ortho": Case(program(projection=glm.ortho(-3.2, 2.8, -2.25, 2.25, 1.0, 20.0)), ablation=shading(specular="phong")),
     "off_centre_frustum": Case(program(projection=glm.frustum(-0.15, 0.25, -0.12, 0.18, 0.5, 30.0)),
                                ablation=shading(specular="phong")),

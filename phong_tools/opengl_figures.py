@@ -82,6 +82,10 @@ FIGURES = [
     Figure("many_lights", "Twelve lights: one sum in the model, two additive passes of 8 in Mesa",
            "twelve_lights_unclamped", lambda s, p: _first_lights(s, 8), "only GL_MAX_LIGHTS = 8", "all 12 lights",
            "test_core_matches_mesa[twelve_lights_unclamped], [twelve_lights_clamped_model], [eight_lights]"),
+    Figure("zero_shininess", "Shininess 0 under a spot: (cos)^0 = 1 (course, glspec21) or (N.L)^(N.L) (Mesa)",
+           "shininess0_spot", shading(zero_shininess="spec"), "course, glspec21: 0^0 = 1", "Mesa: (N.L)^(N.L)",
+           "test_core_matches_mesa[shininess0_spot], [shininess0_point_attenuated], "
+           "[shininess0_two_side_separate_local]"),
 ]
 
 

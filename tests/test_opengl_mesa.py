@@ -25,13 +25,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from phong_core import builders, render
+from phong_core import builders, render, save_scene
 from phong_core import opengl as glm
+from phong_core.imageio import read_image
 from phong_core.scene import Scene
 from phong_tools import gl_mesa
-from phong_tools.opengl_cases import CASES, core_triangle_ids, judge
+from phong_tools.opengl_cases import CASES, SPOT, TOP_LIGHT, _bowl, core_triangle_ids, judge, program
 
 from .helpers import save_failure
+from .test_cli import run
 
 MAX_COVERAGE_MISMATCH = 0.001  # of the pixels either renderer covers
 MAX_TRIANGLE_MISMATCH = 0.002  # flat shading: pixels whose triangle differs, of those both cover
@@ -218,3 +220,64 @@ def test_a_core_scene_through_mesa():
     np.testing.assert_allclose(gl_mesa.render_scene(glm.to_scene(prog)), gl_mesa.render_program(prog), atol=2e-5)
     with pytest.raises(ValueError, match="not in the OpenGL model"):
         gl_mesa.render_scene(builders.benchmark_scene(8, 4, 16, 9))
+
+
+def _course_scene(prog: glm.GLProgram) -> Scene:
+    """A GL program's scene with the course's settings, as an extracted scene would have them."""
+    return glm.apply_model(glm.to_scene(prog), "course").with_shading(two_sided=True, facing="polygon",
+                                                                      zero_shininess="spec", mode="phong")
+
+
+def test_shininess_above_128_is_clamped_as_gl_can_draw_it():
+    """Extraction yields shininess 312 (and spot exponents above 128); GL refuses both
+    (GL_INVALID_VALUE). The OpenGL model clamps them to 128 with a warning, and that scene is
+    what Mesa draws; the unclamped one cannot be drawn at all."""
+    prog = program(lights=(SPOT,))
+    scene = _course_scene(prog)
+    scene = replace(scene, materials=(replace(scene.materials[0], shininess=312.0),) + scene.materials[1:],
+                    lights=(replace(scene.lights[0], spot_exponent=150.0, spot_cutoff=60.0),))
+    with pytest.warns(glm.GLLimitWarning):
+        gl = glm.apply_model(scene, "opengl")
+    assert gl.materials[0].shininess == 128.0 and gl.lights[0].spot_exponent == 128.0
+    v = judge(render(gl, precision="float64").rgba, gl_mesa.render_scene(gl))
+    print(f"clamped to 128: {v.text}")
+    assert v.ok, v.text
+    unclamped = replace(gl, materials=scene.materials, lights=scene.lights)
+    with pytest.raises(ValueError, match=r"materials\[0\].shininess 312 > 128 \(GL_INVALID_VALUE\).*"
+                                         r"lights\[0\].spot_exponent 150 > 128"):
+        gl_mesa.program_of(unclamped)
+
+
+def test_cli_light_model_options_draw_what_mesa_draws(tmp_path):
+    """``--model opengl --two-sided --viewer local --separate-specular`` is the scene Mesa draws
+    with GL_LIGHT_MODEL_TWO_SIDE, LOCAL_VIEWER and SEPARATE_SPECULAR_COLOR; without them the
+    GL defaults, which differ on this open bowl (its inside shows back faces)."""
+    scene = _course_scene(program(meshes=(_bowl(),), lights=(replace(TOP_LIGHT, linear_attenuation=0.1),)))
+    path = save_scene(scene, tmp_path / "bowl")
+    images = {}
+    for name, flags, options in (
+            ("set", ["--two-sided", "--viewer", "local", "--separate-specular"],
+             dict(two_side=True, local_viewer=True, separate_specular=True)),
+            ("defaults", [], {})):
+        out = tmp_path / f"{name}.exr"
+        code, _, stderr = run("render", path, "-o", out, "--model", "opengl", "--precision", "float64", *flags)
+        assert code == 0, stderr
+        mesa = gl_mesa.render_scene(glm.apply_model(scene, "opengl", **options))
+        images[name] = mesa
+        v = judge(read_image(out), mesa)
+        print(f"--model opengl {' '.join(flags)}: {v.text}")
+        assert v.ok, v.text
+    assert not judge(images["set"], images["defaults"]).ok  # the options change what Mesa draws
+
+
+def test_directional_spot_light_with_shininess_0_is_not_reproduced():
+    """The documented gap: Mesa's zero-shininess program gives (N.L)^(N.L) under a directional
+    light with a spot cut-off as well; the core keeps that light's constant spot factor in its
+    colours and gives 1. ``to_scene`` warns, and Mesa's image does differ."""
+    sun = glm.GLLight(position=(0.3, 0.2, 1.0, 0.0), spot_direction=(-0.3, -0.2, -1.0), spot_cutoff=30.0,
+                      specular=(1, 1, 1))
+    prog = program(lights=(sun,), materials=(glm.GLMaterial(diffuse=(0.3, 0.3, 0.3), specular=(0.6, 0.6, 0.6)),) * 3)
+    with pytest.warns(glm.GLLimitWarning, match="not reproduced"):
+        scene = glm.to_scene(prog)
+    v = judge(render(scene, precision="float64").rgba, gl_mesa.render_program(prog))
+    assert not v.ok, v.text

@@ -8,6 +8,8 @@ transformed), written out here, not from the code under test.
 from __future__ import annotations
 
 import math
+import warnings
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,6 +18,7 @@ from phong_core import builders, render, save_scene
 from phong_core import opengl as glm
 from phong_core.camera import CameraModel
 from phong_core.imageio import read_image
+from phong_core.scene import Light, Material, Scene
 
 from .test_cli import run
 
@@ -193,11 +196,14 @@ def test_apply_model():
     assert glm.apply_model(scene, None) is scene
     gl = glm.apply_model(scene, "opengl")
     s = gl.shading
-    assert (s.mode, s.specular, s.viewer, s.flat, s.clamp_vertex_colors, s.two_sided) == (
-        "gouraud", "blinn", "infinite", "provoking", True, False)
+    assert (s.mode, s.specular, s.viewer, s.flat, s.clamp_vertex_colors, s.two_sided, s.facing, s.zero_shininess) == (
+        "gouraud", "blinn", "infinite", "provoking", True, False, "triangle", "mesa")
     assert gl.fog.distance == "depth"
     assert glm.apply_model(scene, "opengl", shading="flat", local_viewer=True, two_side=True,
                            separate_specular=True).shading == glm.opengl_shading("flat", True, True, True)
+    assert glm.apply_model(scene, "opengl", zero_shininess="spec").shading.zero_shininess == "spec"
+    with pytest.raises(ValueError, match="zero_shininess 'one' is not one of"):
+        glm.apply_model(scene, "opengl", zero_shininess="one")
     back = glm.apply_model(gl, "course").shading
     assert (back.specular, back.viewer, back.flat, back.clamp_vertex_colors, back.separate_specular) == (
         "phong", "local", "centroid", False, False)
@@ -205,6 +211,93 @@ def test_apply_model():
         glm.apply_model(scene, "opengl", shading="phong")
     with pytest.raises(ValueError, match="model 'direct3d' is not one of"):
         glm.apply_model(scene, "direct3d")
+
+
+def _quad_scene(light: Light, shininess: float = 0.0) -> Scene:
+    """A 2 x 2 quad at z = 0 (normal +z) seen from above, lit by ``light``: specular only."""
+    quad = builders.grid((2.0, 2.0), (8, 8), (0.0, 0.0, 0.0), material=0)
+    prog = glm.GLProgram(view=glm.look_at((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+                         projection=glm.ortho(-1, 1, -1, 1, 1.0, 10.0), width=8, height=8, meshes=(quad,),
+                         materials=(glm.GLMaterial(ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(1, 1, 1),
+                                                   shininess=shininess),),
+                         light_model=glm.GLLightModel(ambient=(0, 0, 0)))
+    return replace(glm.to_scene(prog), lights=(light,))
+
+
+@pytest.mark.parametrize("light,mesa_path", [
+    (Light(type="point", position=(0.7, -0.4, 0.9)), False),  # kc, kl, kq = 1, 0, 0: no att factor
+    (Light(type="point", position=(0.7, -0.4, 0.9), constant_attenuation=2.0), True),
+    (Light(type="point", position=(0.7, -0.4, 0.9), quadratic_attenuation=0.5), True),
+    (Light(type="spot", position=(0.7, -0.4, 0.9), direction=(-0.6, 0.3, -0.9), spot_cutoff=80.0), True),
+    (Light(type="spot", position=(0.7, -0.4, 0.9), spot_cutoff=180.0), False),
+    (Light(type="directional", direction=(-0.5, 0.3, -0.8)), False),
+])
+def test_zero_shininess_specular_factor(light, mesa_path):
+    """GL_SHININESS 0 at the quad's vertices (pixel centres on the grid's vertices would be
+    interpolated: use flat shading at the provoking vertex, one vertex per face): 'spec' gives
+    att * spot * 1, 'mesa' gives att * spot * (N.L)^(N.L) for spot and attenuated lights
+    (Mesa's ffvertex_prog.c), written out here from N = +z."""
+    scene = _quad_scene(light).with_shading(mode="flat")
+    corner = scene.meshes[0].positions[scene.meshes[0].triangles[:, 2]]  # provoking vertices
+    if light.type == "directional":
+        L = -np.asarray(light.direction) / np.linalg.norm(light.direction) + 0 * corner
+        factor = np.ones(len(corner))
+    else:
+        D = np.asarray(light.position) - corner
+        d = np.linalg.norm(D, axis=1)
+        L = D / d[:, None]
+        factor = 1 / (light.constant_attenuation + light.linear_attenuation * d + light.quadratic_attenuation * d * d)
+        if light.type == "spot" and light.spot_cutoff != 180.0:
+            S = np.asarray(light.direction) / np.linalg.norm(light.direction)
+            factor = factor * (np.sum(-L * S, axis=1) >= math.cos(math.radians(light.spot_cutoff)))
+    ndl = L[:, 2]
+    expected = {"spec": factor * (ndl > 0), "mesa": factor * (ndl > 0) * (ndl ** ndl if mesa_path else 1.0)}
+    for mode, value in expected.items():
+        r = render(scene.with_shading(zero_shininess=mode), precision="float64")
+        got = r.rgba[..., 0][r.face >= 0]
+        want = value[r.face[r.face >= 0]]
+        np.testing.assert_allclose(got, want, atol=1e-12, err_msg=mode)
+    assert mesa_path == (not np.allclose(expected["spec"], expected["mesa"]))
+    # a shininess just above 0 is the ordinary power in both readings: ~1 wherever N.H > 0
+    tiny = render(_quad_scene(light, 1e-30).with_shading(mode="flat"), precision="float64").rgba
+    np.testing.assert_allclose(tiny, render(scene.with_shading(mode="flat", zero_shininess="spec"),
+                                            precision="float64").rgba, atol=1e-12)
+
+
+def test_a_directional_spot_light_with_shininess_0_warns():
+    """Mesa gives (N.L)^(N.L) under a directional light with a spot cut-off too; the core folds
+    that light's spot factor into its colours and cannot, so ``to_scene`` says so."""
+    prog = _program(lights=(glm.GLLight(spot_cutoff=30.0, spot_direction=(0, 0, -1)),),
+                    materials=(glm.GLMaterial(specular=(1, 1, 1)),))
+    with pytest.warns(glm.GLLimitWarning, match="not reproduced"):
+        glm.to_scene(prog)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        glm.to_scene(prog, zero_shininess="spec")
+        glm.to_scene(replace(prog, materials=(glm.GLMaterial(specular=(1, 1, 1), shininess=5.0),)))
+
+
+def test_apply_model_clamps_what_gl_refuses_with_a_warning():
+    """GL_SHININESS and GL_SPOT_EXPONENT are in [0, 128] (glspec21 table 2.11); extracted scenes
+    reach 312 or 987. The OpenGL model uses 128, says so, and lists it in model_changes."""
+    scene = builders.benchmark_scene(16, 8, 40, 30)
+    scene = replace(scene, materials=(replace(scene.materials[0], shininess=312.0),) + scene.materials[1:],
+                    lights=scene.lights + (Light(type="spot", position=(0, -3, 3), direction=(0, 1, -1),
+                                                 spot_cutoff=30.0, spot_exponent=200.0),))
+    with pytest.warns(glm.GLLimitWarning) as caught:
+        gl = glm.apply_model(scene, "opengl")
+    messages = [str(w.message) for w in caught]
+    assert any("shininess 312 is above OpenGL's 128" in m for m in messages)
+    assert any("spot_exponent 200 is above OpenGL's 128" in m for m in messages)
+    assert gl.materials[0].shininess == 128.0 and gl.lights[-1].spot_exponent == 128.0
+    changes = dict((k, (a, b)) for k, a, b in glm.model_changes(scene, gl))
+    assert changes["materials[0].shininess"] == (312.0, 128.0)
+    assert changes["lights[1].spot_exponent"] == (200.0, 128.0)
+    assert changes["shading.two_sided"] == (True, False) and changes["shading.viewer"] == ("local", "infinite")
+    with warnings.catch_warnings():  # within the limits: no warning, and the course model clamps nothing
+        warnings.simplefilter("error")
+        glm.apply_model(builders.benchmark_scene(16, 8, 40, 30), "opengl")
+        assert glm.apply_model(scene, "course").materials[0].shininess == 312.0
 
 
 def test_cli_model_option(tmp_path):
@@ -218,6 +311,43 @@ def test_cli_model_option(tmp_path):
     code, _, stderr = run("render", path, "-o", tmp_path / "x.exr", "--model", "opengl", "--shading", "phong")
     assert code == 2 and stderr.startswith("error:") and "no per-pixel" in stderr
     assert not (tmp_path / "x.exr").exists()
+
+
+def test_cli_model_opengl_prints_what_it_overrides_and_takes_the_light_model(tmp_path):
+    """--model opengl changes the scene's two-sided, viewer and separate-specular settings to
+    GL's defaults: it says so, and --two-sided, --viewer, --separate-specular, --zero-shininess
+    set them (as apply_model's options). Without --model they override the scene's settings."""
+    scene = builders.benchmark_scene(16, 8, 40, 30).with_shading(separate_specular=True)
+    scene = replace(scene, materials=(replace(scene.materials[0], shininess=312.0),))
+    path = save_scene(scene, tmp_path / "s")
+    code, _, stderr = run("render", path, "-o", tmp_path / "a.exr", "--model", "opengl", "--precision", "float64")
+    assert code == 0, stderr
+    for line in ("shading.two_sided from True to False (--two-sided keeps it)",
+                 "shading.viewer from 'local' to 'infinite' (--viewer local keeps it)",
+                 "shading.separate_specular from True to False (--separate-specular keeps it)",
+                 "shading.zero_shininess from 'spec' to 'mesa'", "shading.mode from 'phong' to 'gouraud'",
+                 "materials[0].shininess from 312.0 to 128.0"):
+        assert f"note: --model opengl changes {line}" in stderr, stderr
+    assert "warning: material 'Bench': shininess 312 is above OpenGL's 128" in stderr
+    with pytest.warns(glm.GLLimitWarning):
+        plain = glm.apply_model(scene, "opengl")
+    np.testing.assert_allclose(read_image(tmp_path / "a.exr"), render(plain, precision="float64").rgba, atol=1e-6)
+
+    code, _, stderr = run("render", path, "-o", tmp_path / "b.exr", "--model", "opengl", "--two-sided", "--viewer",
+                          "local", "--separate-specular", "--zero-shininess", "spec", "--precision", "float64", "-q")
+    assert code == 0, stderr
+    assert "note:" not in stderr and "warning:" in stderr  # -q keeps the warnings only
+    with pytest.warns(glm.GLLimitWarning):
+        kept = glm.apply_model(scene, "opengl", two_side=True, local_viewer=True, separate_specular=True,
+                               zero_shininess="spec")
+    assert (kept.shading.two_sided, kept.shading.viewer, kept.shading.separate_specular) == (True, "local", True)
+    np.testing.assert_allclose(read_image(tmp_path / "b.exr"), render(kept, precision="float64").rgba, atol=1e-6)
+
+    code, _, stderr = run("render", path, "-o", tmp_path / "c.exr", "--no-two-sided", "--no-separate-specular",
+                          "--precision", "float64")
+    assert code == 0 and "note:" not in stderr, stderr
+    own = scene.with_shading(two_sided=False, separate_specular=False)
+    np.testing.assert_allclose(read_image(tmp_path / "c.exr"), render(own, precision="float64").rgba, atol=1e-6)
 
 
 def test_missing_osmesa_fails_with_the_install_hint():
