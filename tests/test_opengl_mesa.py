@@ -281,3 +281,33 @@ def test_directional_spot_light_with_shininess_0_is_not_reproduced():
         scene = glm.to_scene(prog)
     v = judge(render(scene, precision="float64").rgba, gl_mesa.render_program(prog))
     assert not v.ok, v.text
+
+
+_QUAD_VIEW = glm.look_at((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+
+
+@pytest.mark.parametrize("light,mesa_path", [
+    (dict(position=(0.7, -0.4, 0.9, 1.0)), False),  # (kc, kl, kq) = (1, 0, 0): no attenuation factor
+    (dict(position=(0.7, -0.4, 0.9, 1.0), constant_attenuation=2.0), True),
+    (dict(position=(0.7, -0.4, 0.9, 1.0), linear_attenuation=0.3), True),
+    (dict(position=(0.7, -0.4, 0.9, 1.0), quadratic_attenuation=0.5), True),
+    (dict(position=(0.7, -0.4, 0.9, 1.0), spot_direction=(-0.7, 0.4, -0.9), spot_cutoff=60.0, spot_exponent=2.0), True),
+    (dict(position=(0.5, -0.3, 0.8, 0.0)), False),
+    (dict(position=(0.5, -0.3, 0.8, 0.0), constant_attenuation=2.0), False),  # no distance: no factor
+], ids=["point", "point_kc", "point_kl", "point_kq", "spot", "directional", "directional_kc"])
+def test_zero_shininess_per_light_kind(light, mesa_path):
+    """GL_SHININESS 0 on a finely divided quad, specular only, under each kind of light: the
+    OpenGL model matches Mesa, and the specification's 0^0 = 1 differs exactly where Mesa's
+    program takes its LIT path (a spot cut-off, or a positional light not at (1, 0, 0))."""
+    quad = builders.grid((2.0, 2.0), (48, 48), (0.0, 0.0, 0.0), material=0)
+    prog = glm.GLProgram(view=_QUAD_VIEW, projection=glm.ortho(-1, 1, -1, 1, 1.0, 10.0), width=48, height=48,
+                         meshes=(quad,), materials=(glm.GLMaterial(ambient=(0, 0, 0), diffuse=(0, 0, 0),
+                                                                   specular=(1, 1, 1), shininess=0.0),),
+                         lights=(glm.GLLight(modelview=_QUAD_VIEW, **light),),
+                         light_model=glm.GLLightModel(ambient=(0, 0, 0)))
+    scene = glm.to_scene(prog)
+    mesa = gl_mesa.render_program(prog)
+    v = judge(render(scene, precision="float64").rgba, mesa)
+    assert v.ok, v.text
+    spec = judge(render(scene.with_shading(zero_shininess="spec"), precision="float64").rgba, mesa)
+    assert spec.ok != mesa_path, spec.text
