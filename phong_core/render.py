@@ -202,21 +202,24 @@ class Renderer:
 
     # ------------------------------------------------------------------ shading set-up
     def _face_data(self, cam: CameraModel, dtype) -> FaceData:
-        """The faces in the working dtype, camera-relative (cached per eye and dtype)."""
+        """The faces in the working dtype, camera-relative (cached per eye and dtype; the
+        directions, which do not depend on the eye, per dtype)."""
         key = (tuple(cam.eye), np.dtype(dtype).str)
         cached = getattr(self, "_faces_cache", None)
         if cached is not None and cached[0] == key:
             return cached[1]
         g = self.geometry
-        p_rel = cam.rel_from_world(g.positions)
-        t = g.triangles
-        soa = lambda a: np.ascontiguousarray(a.T, dtype=dtype)
+        directions = self.__dict__.setdefault("_directions_cache", {})
+        if key[1] not in directions:
+            directions[key[1]] = (tuple(_soa(g.corner_normals[:, i], dtype) for i in range(3)),
+                                  _soa(g.face_normal, dtype), _soa(g.face_flat_normal, dtype))
+        n_world, ng_world, flat_n_world = directions[key[1]]
+        p_rel = _soa(cam.rel_from_world(g.positions), dtype)  # (3, V): gathered per corner below
         fd = FaceData(
-            p_rel=tuple(soa(p_rel[t[:, i]]) for i in range(3)),
-            n_world=tuple(soa(g.corner_normals[:, i]) for i in range(3)),
-            ng_world=soa(g.face_normal),
-            center_rel=soa(g.face_center - cam.eye),
-            flat_n_world=soa(g.face_flat_normal),
+            p_rel=tuple(p_rel.take(g.triangles_t[i], axis=1) for i in range(3)),
+            n_world=n_world, ng_world=ng_world,
+            center_rel=_soa(g.face_center - cam.eye, dtype),
+            flat_n_world=flat_n_world,
             material=g.material_index,
         )
         self._faces_cache = (key, fd)
@@ -319,6 +322,14 @@ class Renderer:
             raise ValueError("the lit colour overflows float32 (beyond 3.4e38): lights and materials too "
                              "intense for this geometry (kc = kl = kq = 0 gives an attenuation of 1e20)")
         return c
+
+
+def _soa(a: np.ndarray, dtype) -> np.ndarray:
+    """(N, 3) rows -> (3, N) contiguous ``dtype`` channels (one strided pass per channel)."""
+    out = np.empty((3, a.shape[0]), dtype=dtype)
+    for k in range(3):
+        out[k] = a[:, k]
+    return out
 
 
 def _fog_distance(fog, p_rel, forward):

@@ -76,13 +76,35 @@ def outcodes(cam: CameraModel, p_clip: np.ndarray) -> np.ndarray:
     return code
 
 
+BLAS_ROWS = 16384  # rows per matrix product: below OpenBLAS's threading threshold (m n k < 2^18)
+
+
+def rows_times(a: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """``a @ m`` for (N, 3) rows ``a`` and a (3, 3) or (3,) ``m``, in steps of BLAS_ROWS rows.
+
+    The same products, bit for bit (each row is one dot product per column whatever the
+    split), but OpenBLAS then stays on the calling thread: threaded, it waited up to 150 ms
+    per call for a busy core on a shared 2-core machine, against 3 ms."""
+    if a.shape[0] <= BLAS_ROWS:
+        return a @ m
+    out = np.empty(a.shape[:1] + m.shape[1:], dtype=np.result_type(a, m))
+    for s in range(0, a.shape[0], BLAS_ROWS):
+        np.matmul(a[s:s + BLAS_ROWS], m, out=out[s:s + BLAS_ROWS])
+    return out
+
+
+def view_from_rel(cam: CameraModel, p_rel: np.ndarray) -> np.ndarray:
+    """``cam.view_from_rel`` through ``rows_times``."""
+    return rows_times(p_rel, cam.world_from_view)
+
+
 def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = False,
                 hidden_faces: "HiddenFaces | None" = None) -> VisibleSet:
     """Transform, classify, clip and snap every face of ``geometry``; see the module docstring."""
     g = geometry
     W, H = cam.width, cam.height
     p_rel = cam.rel_from_world(g.positions)
-    p_clip = cam.clip_from_view(cam.view_from_rel(p_rel))  # (V, 4)
+    p_clip = cam.clip_from_view(view_from_rel(cam, p_rel))  # (V, 4)
     code = outcodes(cam, p_clip)
     corner_vertex = g.triangles_t  # (3, F): vertex of each corner
     code0, code1, code2 = code[corner_vertex[0]], code[corner_vertex[1]], code[corner_vertex[2]]
@@ -152,6 +174,8 @@ class HiddenFaces:
         self.scene = scene
         self.geometry = geometry
         self._closed = None  # [(first face, end face, orientation)] of the closed meshes
+        self._bounds: dict = {}  # first face -> (lo, hi) corners of the mesh's bounding box
+        self._vertices: dict = {}  # first face -> range of the flattened vertices its faces use
         self._winding: dict = {}  # (first face, eye) -> winding number of the eye
         self._plane_offsets: dict = {}  # (first face, end face) -> n.v0 per face
 
@@ -161,12 +185,28 @@ class HiddenFaces:
             out, f0 = [], 0
             for m in self.scene.meshes:
                 f1 = f0 + m.triangle_count
-                o = geometry_mod.closed_orientation(np.asarray(m.positions), np.asarray(m.triangles))
+                p = np.asarray(m.positions)
+                o = geometry_mod.closed_orientation(p, np.asarray(m.triangles))
                 if o:
                     out.append((f0, f1, o))
+                    self._bounds[f0] = (p.min(axis=0), p.max(axis=0))
+                    t = self.geometry.triangles[f0:f1]
+                    self._vertices[f0] = (int(t.min()), int(t.max()) + 1)
                 f0 = f1
             self._closed = out
         return self._closed
+
+    def eye_inside(self, f0: int, f1: int, eye: np.ndarray) -> bool:
+        """Whether the eye is inside the closed mesh of faces [f0, f1): its winding number,
+        which is exactly 0 outside the mesh's bounding box (no need to sum solid angles there)."""
+        lo, hi = self._bounds[f0]
+        if (eye < lo).any() or (eye > hi).any():
+            return False
+        key = (f0, tuple(eye))
+        if key not in self._winding:
+            g = self.geometry
+            self._winding[key] = geometry_mod.winding_number(g.positions, g.triangles[f0:f1], eye)
+        return abs(self._winding[key]) > 0.25
 
     def mask(self, cam: CameraModel, depth_v: np.ndarray) -> np.ndarray | None:
         """(F,) bool mask of hidden faces, or None when the scene has no closed mesh.
@@ -177,23 +217,18 @@ class HiddenFaces:
         g = self.geometry
         hidden = np.zeros(g.face_count, dtype=bool)
         for f0, f1, orient in closed:
-            t = g.triangles[f0:f1]
-            vmin = int(t.min())
-            vmax = int(t.max()) + 1
+            vmin, vmax = self._vertices[f0]
             if depth_v[vmin:vmax].min() <= cam.near:
                 continue  # the near plane may cut it open
             if cam.perspective:
-                key = (f0, tuple(cam.eye))
-                if key not in self._winding:
-                    self._winding[key] = geometry_mod.winding_number(g.positions, t, cam.eye)
-                if abs(self._winding[key]) > 0.25:
-                    continue  # the eye is inside
+                if self.eye_inside(f0, f1, cam.eye):
+                    continue
                 # n.(v0 - eye) as n.v0 - n.eye: n.v0 is cached per mesh, n.eye is one matrix-vector
                 # product (the float64 rounding, ~1e-16 of |v0|, only matters for faces seen
                 # exactly edge-on, which cover no pixel)
-                away = (self.plane_offsets(f0, f1) - g.face_normal[f0:f1] @ cam.eye) * orient > 0
+                away = (self.plane_offsets(f0, f1) - rows_times(g.face_normal[f0:f1], cam.eye)) * orient > 0
             else:
-                away = (g.face_normal[f0:f1] @ cam.forward) * orient > 0
+                away = rows_times(g.face_normal[f0:f1], cam.forward) * orient > 0
             hidden[f0:f1] = away
         return hidden
 
