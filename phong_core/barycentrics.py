@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .shading import FaceData, take, visible_faces
+from .shading import BandFaces, FaceData, take, visible_faces
 
 if TYPE_CHECKING:
     from .visibility import VisibleSet
@@ -80,10 +80,11 @@ def ray_barycentrics(o_rel, d_rel, faces: FaceData, face):
     return b.astype(dtype, copy=False), (v0 + b[1] * e1 + b[2] * e2).astype(dtype, copy=False)
 
 
-def eye_ray_barycentrics(d_rel, faces: FaceData, face):
+def eye_ray_barycentrics(d_rel, faces: FaceData, face, band: BandFaces | None = None, slot=None):
     """Barycentrics and hit points of rays from the eye (perspective), in float64.
 
-    Per visible face, once: the normal n = e1 x e2, the dual basis g1 = (e2 x n) / |n|^2 and
+    Per visible face, once (``eye_ray_table``; per band when ``band`` and each sample's
+    ``slot`` in it are given): the normal n = e1 x e2, the dual basis g1 = (e2 x n) / |n|^2 and
     g2 = (n x e1) / |n|^2 of the face's plane (X - v0 = b1 e1 + b2 e2 gives b1 = (X - v0).g1,
     b2 = (X - v0).g2), and v0.n, v0.g1, v0.g2. Per pixel the ray X = t d meets the plane at
     t = v0.n / d.n, so b1 = t d.g1 - v0.g1 and b2 = t d.g2 - v0.g2: three dot products instead
@@ -91,20 +92,14 @@ def eye_ray_barycentrics(d_rel, faces: FaceData, face):
     ray-plane point (no rebuilding from the face's vertices).
     """
     dtype = d_rel.dtype
-    visible, slot = visible_faces(face, faces.ng_world.shape[1])
-    v0 = faces.p_rel[0][:, visible].astype(np.float64)
-    e1 = faces.p_rel[1][:, visible] - v0
-    e2 = faces.p_rel[2][:, visible] - v0
-    n = np.stack(cross(e1, e2))
-    nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        inv = np.where(nn > 0, 1.0 / nn, np.nan)  # a degenerate face: NaN, then the centroid
-        g1 = np.stack(cross(e2, n)) * inv
-        g2 = np.stack(cross(n, e1)) * inv
-    s0, k1, k2 = dot(v0, n), dot(v0, g1), dot(v0, g2)
+    if band is None:
+        visible, slot = visible_faces(face, faces.ng_world.shape[1])
+        table = eye_ray_table(faces, visible)
+    else:
+        table = band.get("eye_ray", lambda visible: eye_ray_table(faces, visible))
     d = d_rel.astype(np.float64, copy=False)
     # one gather of the 12 per-face values per pixel (np.take along axis 1 is ~4x faster than a[:, idx])
-    per_face = np.take(np.concatenate([n, g1, g2, np.stack([s0, k1, k2])]), slot, axis=1)
+    per_face = np.take(table, slot, axis=1)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = per_face[9] / dot(d, per_face[0:3])
         b = np.empty((3, t.size))
@@ -116,8 +111,29 @@ def eye_ray_barycentrics(d_rel, faces: FaceData, face):
     b = clamp_barycentrics(b)
     bad = ~np.isfinite(p_rel[0] + p_rel[1] + p_rel[2])  # any inf or NaN coordinate makes the sum non-finite
     if bad.any():  # the ray runs along the face's plane: take the point the barycentrics give
-        p_rel[:, bad] = (v0[:, slot[bad]] + b[1, bad] * e1[:, slot[bad]] + b[2, bad] * e2[:, slot[bad]])
+        v0, e1, e2 = _face_edges(faces, face[bad])
+        p_rel[:, bad] = (v0 + b[1, bad] * e1 + b[2, bad] * e2)
     return b.astype(dtype, copy=False), p_rel
+
+
+def _face_edges(faces: FaceData, face):
+    """v0 and the edges e1 = v1 - v0, e2 = v2 - v0 of faces ``face``, (3, n) float64 each."""
+    v0 = faces.p_rel[0][:, face].astype(np.float64)
+    return v0, faces.p_rel[1][:, face] - v0, faces.p_rel[2][:, face] - v0
+
+
+def eye_ray_table(faces: FaceData, visible) -> np.ndarray:
+    """(12, nf) float64 rows n, g1, g2 and (v0.n, v0.g1, v0.g2) of the faces ``visible``
+    (``eye_ray_barycentrics``); each column depends on its face alone."""
+    v0, e1, e2 = _face_edges(faces, visible)
+    n = np.stack(cross(e1, e2))
+    nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        inv = np.where(nn > 0, 1.0 / nn, np.nan)  # a degenerate face: NaN, then the centroid
+        g1 = np.stack(cross(e2, n)) * inv
+        g2 = np.stack(cross(n, e1)) * inv
+    s0, k1, k2 = dot(v0, n), dot(v0, g1), dot(v0, g2)
+    return np.concatenate([n, g1, g2, np.stack([s0, k1, k2])])
 
 
 def screen_barycentrics(visible: "VisibleSet", raster_id, x, y, dtype):

@@ -38,11 +38,11 @@ from .lighting import prepare_light
 from .plan import make_plan
 from .scene import PRECISIONS, SHADING_MODES, Material, Scene, Shading
 from .shading import SHADING_MODES as MODE_FUNCS
-from .shading import FaceData, MaterialTable, Samples, ShadingSetup, take
+from .shading import BandFaces, FaceData, MaterialTable, Samples, ShadingSetup, take, visible_faces
 from .visibility import HiddenFaces, VisibleSet, visible_set
 
 BAND_SAMPLES = 1 << 22  # samples per band (bounds the depth buffer and shading arrays)
-SHADE_CHUNK = 1 << 17  # samples shaded per vectorized step (small enough for the temporaries to stay in cache)
+SHADE_CHUNK = 1 << 14  # samples shaded per vectorized step: the temporaries stay in the L2 cache
 _F32_MAX = float(np.finfo(np.float32).max)
 
 
@@ -143,12 +143,13 @@ class Renderer:
         n = math.isqrt(settings.spp)
         W, H = scene.render.width, scene.render.height
         cam = CameraModel.from_scene(scene.camera, scene.render, W * n, H * n)
-        plan = make_plan(scene, full=settings.plan == "full")
+        plan = self._plan(scene, settings)
         precision = plan.precision if settings.precision == "auto" else settings.precision
         dtype = np.dtype(precision).type
         stats: dict = {"triangles": self.geometry.face_count, "spp": settings.spp, "precision": precision,
                        "lights": len(scene.lights), "lights_evaluated": len(plan.active_lights)}
-        visible = visible_set(self.geometry, cam, shading.backface_culling, self.hidden_faces)
+        visible = visible_set(self.geometry, cam, shading.backface_culling, self.hidden_faces,
+                              raster_xy=shading.interpolation == "screen")
         if visible.hidden_count is not None:
             stats["hidden_faces_skipped"] = visible.hidden_count
         stats["clipped"] = visible.clipped_count
@@ -187,6 +188,15 @@ class Renderer:
         stats["bands"] = len(bands)
         return RenderResult(rgba=out, seconds=time.perf_counter() - t0, stats=stats, plan=plan, face=face,
                             face_surfaces=self._face_surfaces() if face is not None else None)
+
+    def _plan(self, scene: Scene, settings: RenderSettings):
+        """The shading plan of ``scene`` (this renderer's, at ``settings.resolution``), cached:
+        it looks at every vertex for the bounding boxes."""
+        key = (settings.plan, settings.resolution)
+        plans = self.__dict__.setdefault("_plan_cache", {})
+        if key not in plans:
+            plans[key] = make_plan(scene, full=settings.plan == "full")
+        return plans[key]
 
     def _face_surfaces(self) -> np.ndarray:
         """(F, 2) int64: each face's mesh index and polygon index in that mesh (its
@@ -278,12 +288,14 @@ class Renderer:
             flat_face[sample_all] = face_all
         nsamples = sample_all.size
         mode = MODE_FUNCS[shading.mode]
+        faces, slot_all = visible_faces(face_all, self.geometry.face_count)
+        band = BandFaces(faces)  # per-face work once per band, whatever the chunks
         for s in range(0, nsamples, SHADE_CHUNK):
             e = min(nsamples, s + SHADE_CHUNK)
-            sample, raster_id, face_id = sample_all[s:e], raster_id_all[s:e], face_all[s:e]
+            sample, raster_id, face_id, slot = sample_all[s:e], raster_id_all[s:e], face_all[s:e], slot_all[s:e]
             if shading.mode == "flat" and scene.fog.mode == "off":
                 # one colour per face and no per-pixel distance: nothing to interpolate
-                c = mode(setup, Samples(face=face_id))
+                c = mode(setup, Samples(face=face_id, band=band, slot=slot))
                 c = np.clip(c, 0.0, 1.0) if shading.clamp_vertex_colors else c  # as below
                 self._write(flat_out, sample, c)
                 continue
@@ -296,8 +308,8 @@ class Renderer:
             elif o_rel is not None:
                 bary, p_rel = bary_mod.ray_barycentrics(o_rel, d_rel, setup.faces, face_id)
             else:
-                bary, p_rel = bary_mod.eye_ray_barycentrics(d_rel, setup.faces, face_id)
-            c = mode(setup, Samples(face=face_id, bary=bary, d_rel=d_rel, p_rel=p_rel))
+                bary, p_rel = bary_mod.eye_ray_barycentrics(d_rel, setup.faces, face_id, band, slot)
+            c = mode(setup, Samples(face=face_id, bary=bary, d_rel=d_rel, p_rel=p_rel, band=band, slot=slot))
             if scene.fog.mode != "off":
                 c = apply_fog(scene.fog, c, _fog_distance(scene.fog, p_rel, setup.forward))
             c = np.clip(c, 0.0, 1.0) if shading.clamp_vertex_colors else c  # GL: fixed-point pixel write

@@ -17,7 +17,7 @@ as world, so directions are world directions) and the working dtype, channels-fi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -90,6 +90,22 @@ class ShadingSetup:
     zero_shininess: str = "spec"  # 'spec' (0^0 = 1) or 'mesa' (lighting.mesa_attenuated)
 
 
+@dataclass
+class BandFaces:
+    """The distinct faces of one band of samples, found once for all the band's chunks, and
+    what the stages derive per face (lit colours, ray-plane tables), cached by name, so a
+    face is set up once per band however many chunks its pixels fall in."""
+
+    faces: np.ndarray  # (nf,) the distinct faces, ascending
+    cache: dict = field(default_factory=dict)
+
+    def get(self, name: str, make: Callable):
+        """The per-face quantity ``name``, made by ``make(faces)`` on first use."""
+        if name not in self.cache:
+            self.cache[name] = make(self.faces)
+        return self.cache[name]
+
+
 @dataclass(frozen=True)
 class Samples:
     """One chunk of visible samples. Flat shading without fog needs ``face`` only."""
@@ -98,6 +114,15 @@ class Samples:
     bary: np.ndarray | None = None  # (3, N) barycentrics of the sample in its face
     d_rel: np.ndarray | None = None  # (3, N) ray direction (eye -> sample), any length: for facing tests
     p_rel: np.ndarray | None = None  # (3, N) the sample's point on its face
+    band: BandFaces | None = None  # the band's distinct faces; None: the chunk's own
+    slot: np.ndarray | None = None  # (N,) position of each sample's face in ``band.faces``
+
+    def faces_and_slot(self, face_count: int):
+        """(distinct faces, each sample's position among them): the band's, or the chunk's."""
+        if self.band is not None:
+            return self.band, self.slot
+        faces, slot = visible_faces(self.face, face_count)
+        return BandFaces(faces), slot
 
 
 def _view_vectors(setup: ShadingSetup, P):
@@ -179,8 +204,23 @@ def shade_gouraud(setup: ShadingSetup, samples: Samples) -> np.ndarray:
 
     Corners are distinct by (vertex, normal, material) (``FaceData.corner_id``) and by the
     facing of their face (two-sided lighting flips the normal of back faces)."""
+    band, slot = samples.faces_and_slot(setup.faces.ng_world.shape[1])
+    where, lit = band.get("gouraud", lambda faces: _gouraud_corners(setup, faces))
+    b = samples.bary
+    w0, w1, w2 = where[0][slot], where[1][slot], where[2][slot]
+
+    def interp(c):
+        return take(c, w0) * b[0] + take(c, w1) * b[1] + take(c, w2) * b[2]
+
+    if isinstance(lit, tuple):
+        return _combine((interp(lit[0]), interp(lit[1])))
+    return interp(lit)
+
+
+def _gouraud_corners(setup: ShadingSetup, faces: np.ndarray):
+    """The lit colours of the distinct corners of ``faces``, and (3, nf) where each face's
+    corners are in that list."""
     fd = setup.faces
-    faces, slot = visible_faces(samples.face, fd.ng_world.shape[1])
     nf = faces.size
     back = _backfacing_faces(setup, faces) if setup.two_sided else np.zeros(nf, dtype=bool)
     if fd.corner_id is not None:
@@ -207,29 +247,24 @@ def shade_gouraud(setup: ShadingSetup, samples: Samples) -> np.ndarray:
         P[:, sel] = take(fd.p_rel[i], f[sel])
         N[:, sel] = take(fd.n_world[i], f[sel])
     N = np.where(back[face_slot], -N, N)
-    mi = _mat_index(setup, f)
-    lit = _light(setup, P, N, mi)
-    b = samples.bary
-    w0, w1, w2 = where[0][slot], where[1][slot], where[2][slot]
-
-    def interp(c):
-        return take(c, w0) * b[0] + take(c, w1) * b[1] + take(c, w2) * b[2]
-
-    if isinstance(lit, tuple):
-        return _combine((interp(lit[0]), interp(lit[1])))
-    return interp(lit)
+    return where, _light(setup, P, N, _mat_index(setup, f))
 
 
-def shade_flat(setup: ShadingSetup, samples: Samples) -> np.ndarray:
+def _flat_colours(setup: ShadingSetup, faces: np.ndarray):
+    """The lit colour of each face of ``faces`` (3, nf), or (primary, secondary)."""
     fd = setup.faces
-    faces, slot = visible_faces(samples.face, fd.ng_world.shape[1])
     if setup.flat == "provoking":
         P, N = take(fd.p_rel[2], faces), take(fd.n_world[2], faces)
     else:
         P, N = take(fd.center_rel, faces), take(fd.flat_n_world, faces)
     if setup.two_sided:
         N = np.where(_backfacing_faces(setup, faces), -N, N)
-    lit = _light(setup, P, N, _mat_index(setup, faces))
+    return _light(setup, P, N, _mat_index(setup, faces))
+
+
+def shade_flat(setup: ShadingSetup, samples: Samples) -> np.ndarray:
+    band, slot = samples.faces_and_slot(setup.faces.ng_world.shape[1])
+    lit = band.get("flat", lambda faces: _flat_colours(setup, faces))
     if isinstance(lit, tuple):
         return _combine((take(lit[0], slot), take(lit[1], slot)))
     return take(lit, slot)

@@ -52,7 +52,7 @@ class VisibleSet:
     raster: RasterTriangles  # the oriented, boxed triangles (index = position in the arrays below)
     far_key: float  # depth key of the far plane: fragments beyond it are dropped
     source_face: np.ndarray  # (R,) int64 face (flattened geometry) of each raster triangle
-    raster_xy: np.ndarray  # (3, R, 2) float64 unsnapped raster corners, for 'screen' barycentrics
+    raster_xy: np.ndarray | None  # (3, R, 2) float64 unsnapped raster corners, for 'screen' barycentrics (or None)
     clipped_bary: np.ndarray  # (R - accepted_count, 3, 3): per clipped triangle, its corners' barycentrics in the source face
     accepted_count: int  # raster triangles taken whole from a source face
     clipped_count: int  # source faces that went through the clipper
@@ -67,13 +67,33 @@ def depth_key(cam: CameraModel, p_clip: np.ndarray) -> np.ndarray:
 
 def outcodes(cam: CameraModel, p_clip: np.ndarray) -> np.ndarray:
     """(V,) int32 outcode bits of clip-space vertices ``p_clip`` (V, 4)."""
-    d_guard = clip_mod.plane_distances(p_clip, cam.near, GUARD)  # (V, 5): near, then the guard band
-    d_view = clip_mod.plane_distances(p_clip, cam.near, 1.0)[:, 1:]  # (V, 4): the viewport
-    bit = lambda cond, k: cond.astype(np.int32) << k
-    code = bit(d_guard[:, 0] < 0, NEAR_BIT) | bit(-p_clip[:, 2] > cam.far, FAR_BIT)
-    for k in range(4):
-        code |= bit(d_guard[:, 1 + k] < 0, GUARD_BITS[k]) | bit(d_view[:, k] < 0, VIEW_BITS[k])
+    return clip_outcodes(cam, *(np.ascontiguousarray(p_clip[:, k]) for k in range(4)))
+
+
+def clip_outcodes(cam: CameraModel, x, y, z, w) -> np.ndarray:
+    """``outcodes`` of clip coordinates given as (V,) columns: the signs of
+    ``clip.plane_distances`` (near, then the guard band and the viewport: g w -+ x, g w -+ y)
+    and the far plane, computed column by column without building the (V, 5) tables."""
+    code = ((-z - cam.near) < 0).astype(np.int32) << NEAR_BIT
+    code |= ((-z) > cam.far).astype(np.int32) << FAR_BIT
+    for g, bits in ((GUARD, GUARD_BITS), (1.0, VIEW_BITS)):
+        gw = g * w
+        for d, k in zip((gw - x, gw + x, gw - y, gw + y), bits):
+            code |= (d < 0).astype(np.int32) << k
     return code
+
+
+def _clip_columns(cam: CameraModel, p_view: np.ndarray):
+    """``cam.clip_from_view`` as four contiguous (V,) columns x, y, z_view, w (the same
+    operations as the (V, 4) form, which is strided to read)."""
+    x, y, z = (np.ascontiguousarray(p_view[:, k]) for k in range(3))
+    w = -z if cam.perspective else np.ones_like(z)
+    x_clip, y_clip = cam.ndc_from_plane(x, y, w)
+    return x_clip, y_clip, z, w
+
+
+def _joined(parts: list, axis: int = 0) -> np.ndarray:
+    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=axis)
 
 
 BLAS_ROWS = 16384  # rows per matrix product: below OpenBLAS's threading threshold (m n k < 2^18)
@@ -99,17 +119,19 @@ def view_from_rel(cam: CameraModel, p_rel: np.ndarray) -> np.ndarray:
 
 
 def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = False,
-                hidden_faces: "HiddenFaces | None" = None) -> VisibleSet:
-    """Transform, classify, clip and snap every face of ``geometry``; see the module docstring."""
+                hidden_faces: "HiddenFaces | None" = None, raster_xy: bool = True) -> VisibleSet:
+    """Transform, classify, clip and snap every face of ``geometry``; see the module docstring.
+    ``raster_xy=False`` leaves out the unsnapped raster corners (only 'screen' interpolation
+    reads them)."""
     g = geometry
     W, H = cam.width, cam.height
     p_rel = cam.rel_from_world(g.positions)
-    p_clip = cam.clip_from_view(view_from_rel(cam, p_rel))  # (V, 4)
-    code = outcodes(cam, p_clip)
+    x_clip, y_clip, z_view, w_clip = _clip_columns(cam, view_from_rel(cam, p_rel))  # clip space, (V,) each
+    code = clip_outcodes(cam, x_clip, y_clip, z_view, w_clip)
     corner_vertex = g.triangles_t  # (3, F): vertex of each corner
     code0, code1, code2 = code[corner_vertex[0]], code[corner_vertex[1]], code[corner_vertex[2]]
     rejected = (code0 & code1 & code2 & REJECT) != 0
-    hidden = None if hidden_faces is None else hidden_faces.mask(cam, -p_clip[:, 2])
+    hidden = None if hidden_faces is None else hidden_faces.mask(cam, -z_view)
     if hidden is not None:
         rejected |= hidden
     needs_clip = ((code0 | code1 | code2) & CLIP != 0) & ~rejected
@@ -120,18 +142,20 @@ def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = F
     # used directly; the others reach the rasterizer through the clipper).
     bits = raster_mod.subpixel_bits(W, H, GUARD)
     inside = (code & CLIP) == 0
-    w = np.where(inside, p_clip[:, 3], 1.0)
-    x_raster, y_raster = cam.raster_from_ndc(*cam.ndc_from_clip(np.where(inside, p_clip[:, 0], 0.0),
-                                                                 np.where(inside, p_clip[:, 1], 0.0), w))
+    w = np.where(inside, w_clip, 1.0)
+    x_raster, y_raster = cam.raster_from_ndc(*cam.ndc_from_clip(np.where(inside, x_clip, 0.0),
+                                                                 np.where(inside, y_clip, 0.0), w))
     X_vertex, Y_vertex = raster_mod.snap(x_raster, bits), raster_mod.snap(y_raster, bits)
-    key_vertex = depth_key(cam, np.where(inside[:, None], p_clip, 1.0))
+    key_vertex = -1.0 / w if cam.perspective else -np.where(inside, z_view, 1.0)  # depth_key of the inside vertices
     corners = corner_vertex[:, accepted]  # (3, A)
     X_parts, Y_parts, key_parts, face_parts = [X_vertex[corners]], [Y_vertex[corners]], [key_vertex[corners]], [accepted]
-    xy_parts = [np.stack([x_raster[corners], y_raster[corners]], axis=-1)]  # (3, A, 2) unsnapped
+    xy_parts = [np.stack([x_raster[corners], y_raster[corners]], axis=-1)] if raster_xy else []  # (3, A, 2) unsnapped
     clipped_bary = np.zeros((0, 3, 3))
     if to_clip.size:
         records = np.zeros((to_clip.size, 3, clip_mod.NCH))
-        records[:, :, :4] = p_clip[g.triangles[to_clip]]
+        corner_of = g.triangles[to_clip]
+        for k, column in enumerate((x_clip, y_clip, z_view, w_clip)):
+            records[:, :, k] = column[corner_of]
         records[:, :, 4:] = np.eye(3)  # each corner's barycentrics in its own face
         poly, count = clip_mod.clip_polygons(records, cam.near, GUARD)
         clipped, owner = clip_mod.fan_triangulate(poly, count)
@@ -140,18 +164,19 @@ def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = F
         X_parts.append(raster_mod.snap(cx, bits))
         Y_parts.append(raster_mod.snap(cy, bits))
         key_parts.append(depth_key(cam, c_clip))
-        xy_parts.append(np.stack([cx, cy], axis=-1))
+        if raster_xy:
+            xy_parts.append(np.stack([cx, cy], axis=-1))
         face_parts.append(to_clip[owner])
         clipped_bary = clipped[..., 4:]
-    source_face = np.concatenate(face_parts)
+    source_face = _joined(face_parts)
     cull = "back" if backface_culling else "none"
-    raster = raster_mod.setup(np.concatenate(X_parts, axis=1), np.concatenate(Y_parts, axis=1),
-                              np.concatenate(key_parts, axis=1), np.arange(source_face.size), W, H, bits, cull=cull)
+    raster = raster_mod.setup(_joined(X_parts, 1), _joined(Y_parts, 1), _joined(key_parts, 1),
+                              np.arange(source_face.size), W, H, bits, cull=cull)
     return VisibleSet(
         raster=raster,
         far_key=-1.0 / cam.far if cam.perspective else cam.far,
         source_face=source_face,
-        raster_xy=np.concatenate(xy_parts, axis=1),
+        raster_xy=_joined(xy_parts, 1) if raster_xy else None,
         clipped_bary=clipped_bary,
         accepted_count=int(accepted.size),
         clipped_count=int(to_clip.size),
