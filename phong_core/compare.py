@@ -50,11 +50,19 @@ class Comparison:
     delta_e2000_all: dict | None = None  # stats over every pixel covered in both (surfaces given)
     above_jnd_all: float | None = None
     visibility: np.ndarray | None = None  # (H, W) bool: the visibility mismatches
+    # for large differences (metrics=("hyab", "flip")): ΔE HyAB and FLIP over the same pixels
+    delta_e_hyab: dict | None = None  # mean, p95, p99, p999, max
+    flip: dict | None = None  # mean, p95, p99, p999, max of the FLIP error in [0, 1]
+    heat_hyab: np.ndarray | None = None  # (H, W), NaN where not compared
+    heat_flip: np.ndarray | None = None
 
     def summary(self) -> dict:
         d = asdict(self)
-        d.pop("heat")
-        d.pop("visibility")
+        for k in ("heat", "visibility", "heat_hyab", "heat_flip"):
+            d.pop(k)
+        for k in ("delta_e_hyab", "flip"):
+            if d[k] is None:
+                d.pop(k)
         return d
 
 
@@ -89,6 +97,34 @@ def delta_e_itp(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "Linear
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return colour.delta_E(ictcp(rgb_a), ictcp(rgb_b), method="ITP")
+
+
+def delta_e_hyab(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "Linear Rec.709") -> np.ndarray:
+    """Per-pixel ΔE HyAB (Abasi, Amani Tehran and Fairchild 2020: |ΔL*| + sqrt(Δa*^2 + Δb*^2)),
+    a distance meant for large colour differences, where CIEDE2000 is not."""
+    colour = _colour()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return colour.delta_E(lab_from_rgb(rgb_a, color_space), lab_from_rgb(rgb_b, color_space), method="HyAB")
+
+
+def flip_map(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear Rec.709",
+             background=(0.0, 0.0, 0.0), pixels_per_degree: float = 67.0) -> np.ndarray:
+    """(H, W) FLIP error in [0, 1] (Andersson et al. 2020, "FLIP: A Difference Evaluator for
+    Alternating Images", HPG; NVIDIA's ``flip-evaluator``) of the two renders as a display shows
+    them: each composited over ``background``, in Rec.709, sRGB-encoded and clamped (LDR-FLIP,
+    the 'Standard' view), 67 pixels per degree (FLIP's default: a 0.7 m wide 4K screen at 0.7 m).
+    ``a`` is the reference."""
+    import flip_evaluator  # noqa: PLC0415 - optional, the batch's venv has it
+
+    def display(rgba):
+        rgba = np.asarray(rgba, dtype=np.float64)
+        rgb = rgba[..., :3] + (1.0 - np.clip(rgba[..., 3:4], 0.0, 1.0)) * np.asarray(background, dtype=np.float64)
+        return np.ascontiguousarray(colour_mod.srgb_encode(colour_mod.to_rec709(rgb, color_space)), dtype=np.float32)
+
+    error, _, _ = flip_evaluator.evaluate(display(a_rgba), display(b_rgba), "LDR", inputsRGB=True, applyMagma=False,
+                                          computeMeanError=False, parameters={"ppd": float(pixels_per_degree)})
+    return np.asarray(error, dtype=np.float64).reshape(a_rgba.shape[:2])
 
 
 def _stats(x: np.ndarray, keys=("mean", "p95", "p99", "p999", "max")) -> dict:
@@ -130,12 +166,21 @@ def oiio_compare(a: np.ndarray, b: np.ndarray) -> dict:
             "nfail_1_255": int(r.nfail)}
 
 
+METRICS = ("hyab", "flip")
+
+
 def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear Rec.709",
-            same_surface: np.ndarray | None = None) -> Comparison:
+            same_surface: np.ndarray | None = None, metrics=(), background=(0.0, 0.0, 0.0)) -> Comparison:
     """Compare two (H, W, 4) linear renders (alpha = coverage).
 
     ``same_surface``: optional (H, W) bool, False where the two images show different surfaces;
-    those pixels are counted as visibility mismatches and left out of the ΔE statistics."""
+    those pixels are counted as visibility mismatches and left out of the ΔE statistics.
+    ``metrics``: also ``"hyab"`` (ΔE HyAB) and ``"flip"`` (FLIP, over the display image composited
+    over ``background``), for differences too large for CIEDE2000, statistics over the same
+    pixels."""
+    unknown = set(metrics) - set(METRICS)
+    if unknown:
+        raise ValueError(f"unknown metric(s) {sorted(unknown)}; known: {list(METRICS)}")
     if a_rgba.shape != b_rgba.shape:
         raise ValueError(f"image sizes differ: {a_rgba.shape[1]}x{a_rgba.shape[0]} vs {b_rgba.shape[1]}x{b_rgba.shape[0]}")
     if a_rgba.ndim != 3 or a_rgba.shape[2] != 4:
@@ -162,6 +207,15 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
     extra = {}
     if same_surface is not None:
         extra = dict(delta_e2000_all=_stats(de_all), above_jnd_all=float((de_all > JND).mean()) if de_all.size else 0.0)
+    if "hyab" in metrics:
+        heat_hyab = np.full(a_rgba.shape[:2], np.nan)
+        if ra.size:
+            heat_hyab[both] = delta_e_hyab(ra, rb, color_space)
+        extra.update(delta_e_hyab=_stats(heat_hyab[both]), heat_hyab=heat_hyab)
+    if "flip" in metrics:
+        full = flip_map(a_rgba, b_rgba, color_space, background)
+        heat_flip = np.where(both, full, np.nan)
+        extra.update(flip=_stats(heat_flip[both]), heat_flip=heat_flip)
     return Comparison(
         delta_e2000=_stats(de),
         above_jnd=float((de > JND).mean()) if de.size else 0.0,

@@ -42,5 +42,5 @@ def main() -> int:
     if blends and batch.exists():
         jobs = str(max(1, min(4, len(os.sched_getaffinity(0)))))
         return subprocess.call([sys.executable, str(batch), str(ROOT / "blend_scenes"), "--out", str(args.out),
-                                "--engines", "cycles,eevee", "--jobs", jobs])
+                                "--engines", "cycles,eevee", "--against", "nodes,native", "--jobs", jobs])
     return core_only(args.out)

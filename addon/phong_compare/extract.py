@@ -58,9 +58,12 @@ class ExtractionError(ValueError):
 
 
 # ----------------------------------------------------------------------------- public API
-def extract_scene(bl_scene, depsgraph=None, *, shading=None):
+def extract_scene(bl_scene, depsgraph=None, *, shading=None, mapping_only=False):
     """Extract ``bl_scene`` into a core Scene. Returns (scene, skipped).
 
+    ``mapping_only``: ignore the Phong properties of materials and lights (``use_phong``) and
+    take the default mapping from Blender's own data everywhere: the Phong model that stands
+    for what Blender itself renders (the native comparison).
     ``shading``: None (the scene's ``phong.shading.mode``), a mode name ('flat', 'gouraud',
     'phong'), a dict of ``phong_core.Shading`` fields, or a ``Shading``.
     """
@@ -72,8 +75,8 @@ def extract_scene(bl_scene, depsgraph=None, *, shading=None):
     if cam_ob.type != "CAMERA":
         raise ExtractionError(f"scene '{bl_scene.name}': the active camera '{cam_ob.name}' is a {cam_ob.type}, not a camera")
     if depsgraph is not None:
-        return _extract(bl_scene, depsgraph, shading)
-    return _with_render_depsgraph(bl_scene, lambda dg: _extract(bl_scene, dg, shading))
+        return _extract(bl_scene, depsgraph, shading, mapping_only)
+    return _with_render_depsgraph(bl_scene, lambda dg: _extract(bl_scene, dg, shading, mapping_only))
 
 
 # ----------------------------------------------------------------------------- render depsgraph
@@ -137,7 +140,7 @@ def _with_render_depsgraph(bl_scene, fn):
 
 
 # ----------------------------------------------------------------------------- the extraction
-def _extract(bl_scene, depsgraph, shading):
+def _extract(bl_scene, depsgraph, shading, mapping_only=False):
     skipped: list[tuple[str, str]] = []
     settings = schema.read_id(bl_scene, "scene")
     camera = _camera(bl_scene.camera, bl_scene.camera.evaluated_get(depsgraph))
@@ -161,7 +164,7 @@ def _extract(bl_scene, depsgraph, shading):
             skipped.append((label, "disabled in renders (hide_render)"))
             continue
         if ob.type == "LIGHT":
-            light, why = _light(ob, np.array(inst.matrix_world, dtype=np.float64), label, settings)
+            light, why = _light(ob, np.array(inst.matrix_world, dtype=np.float64), label, settings, mapping_only)
             if light is None:
                 skipped.append((label, why))
             else:
@@ -213,7 +216,7 @@ def _extract(bl_scene, depsgraph, shading):
 
     materials = []
     for mat in mat_keys:
-        rec, notes = _material(mat, shading_rec.specular)
+        rec, notes = _material(mat, shading_rec.specular, mapping_only)
         materials.append(rec)
         skipped += notes
     ambient = world_rgb if settings["use_world_ambient"] else settings["ambient"]
@@ -455,7 +458,7 @@ def _user_material(mat):
 
 
 # ----------------------------------------------------------------------------- lights
-def _light(ob, M, label, scene_settings):
+def _light(ob, M, label, scene_settings, mapping_only=False):
     """(Light or None, reason)."""
     data = ob.data
     kind = {"POINT": "point", "SUN": "directional", "SPOT": "spot"}.get(data.type)
@@ -473,7 +476,7 @@ def _light(ob, M, label, scene_settings):
     kw = {}
     if kind == "spot":
         kw["spot_cutoff"] = mapping.spot_cutoff(data.spot_size)
-    if p["use_phong"]:
+    if p["use_phong"] and not mapping_only:
         kw.update(ambient=p["ambient"], diffuse=p["diffuse"], specular=p["specular"])
         if kind != "directional":
             kw.update(constant_attenuation=p["constant_attenuation"], linear_attenuation=p["linear_attenuation"],
@@ -500,12 +503,12 @@ def _light(ob, M, label, scene_settings):
 
 
 # ----------------------------------------------------------------------------- materials
-def _material(mat, specular_model):
+def _material(mat, specular_model, mapping_only=False):
     """(Material, notes) for a Blender material (None = faces without a material)."""
     if mat is None:
         return pc.Material(name=NO_MATERIAL, **mapping.default_surface()), []
     p = schema.read_id(mat, "material")
-    if p["use_phong"]:
+    if p["use_phong"] and not mapping_only:
         return pc.Material(name=material_key(mat), ambient=p["ambient"], diffuse=p["diffuse"], specular=p["specular"],
                            emission=p["emission"], shininess=p["shininess"]), []
     values, notes = _mapped_material(mat, specular_model)

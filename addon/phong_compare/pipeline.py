@@ -16,6 +16,9 @@ and given back in one way everywhere:
                                                   the Phong node setup (nodes.py)
     render(bl_scene, engine, out_path, *, spp=1) -> (rgba, seconds)
                                                   one deterministic render (render_setup.py)
+    render_native(bl_scene, engine, out_path, *, as_is=False, seed=0) -> (rgba, seconds, passes)
+                                                  the file's own materials and lights, isolated
+                                                  to the course's model or as saved
     restore(bl_scene) -> RestoreReport            the original materials back, generated data gone
     phong_setup(bl_scene, core_scene, mode)       context manager: build, then restore on exit
                                                   unless the user had built the nodes before
@@ -92,9 +95,10 @@ def set_size(bl_scene, resolution=None, scale=None) -> tuple[int, int]:
 
 
 # ----------------------------------------------------------------------------- extract
-def extract(bl_scene, *, shading=None, depsgraph=None):
-    """(core scene, skipped) of ``bl_scene`` (extract.extract_scene)."""
-    return extract_mod.extract_scene(bl_scene, depsgraph, shading=shading)
+def extract(bl_scene, *, shading=None, depsgraph=None, mapping_only=False):
+    """(core scene, skipped) of ``bl_scene`` (extract.extract_scene; ``mapping_only``: the
+    default mapping from Blender's own materials and lights, Phong properties ignored)."""
+    return extract_mod.extract_scene(bl_scene, depsgraph, shading=shading, mapping_only=mapping_only)
 
 
 def extract_file(path, *, scene=None, shading=None):
@@ -148,6 +152,51 @@ def render_phong(bl_scene, core_scene, mode, engine, out_path, *, spp: int = 1, 
         return render(bl_scene, engine, out_path, spp=spp)
 
 
+def native_lights(bl_scene) -> tuple[list, bool]:
+    """The light objects a render of ``bl_scene`` uses, and whether each can be rendered alone
+    (False when lights come from instances, which have no switch of their own)."""
+    lights = [ob for ob in bl_scene.objects if ob.type == "LIGHT" and not ob.hide_render]
+    depsgraph = bpy.context.evaluated_depsgraph_get() if bpy.context.scene == bl_scene else None
+    instanced = depsgraph is not None and any(inst.is_instance and inst.object.type == "LIGHT"
+                                              for inst in depsgraph.object_instances)
+    return lights, not instanced
+
+
+def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed: int = 0):
+    """Blender's own rendering of the file: its materials and lights untouched, with the
+    isolating configuration of render_setup.native_settings_list (direct light only, no shadows,
+    radius 0, no world light) or, ``as_is``, as saved. Returns (rgba, seconds, passes).
+
+    Cycles samples one light per sample, so a render with several lights is noisy at one sample;
+    direct light is linear in the lights, so the isolating Cycles render is one render per light
+    (the others switched off) plus one with none (emission only), summed: sum(pass_k) - (K - 1)
+    base. Each pass has one delta light and no world, which Cycles evaluates exactly at one
+    sample. ``out_path``: the EXR folder's file name stem for the passes (kept beside it)."""
+    import numpy as np  # noqa: PLC0415
+
+    engine_name = render_setup.engine_id(engine)
+    out_path = Path(out_path) if out_path is not None else Path(bpy.app.tempdir or "/tmp") / "native.exr"
+    triples = render_setup.native_settings_list(bl_scene, engine_name, as_is, seed)
+    if not as_is:
+        triples.append((bl_scene, "world", None))  # no world light on surfaces (background not compared)
+    with render_setup.applied(bl_scene, triples):
+        lights, separable = native_lights(bl_scene)
+        if engine_name != "CYCLES" or as_is or not separable or len(lights) <= 1:
+            rgba, seconds = render_setup.render_blender(bl_scene, engine_name, out_path)
+            return rgba, seconds, 1
+        off = [(ob, "hide_render", True) for ob in lights]
+        with render_setup.applied(bl_scene, off):
+            base, seconds = render_setup.render_blender(bl_scene, engine_name, out_path.with_suffix(".base.exr"))
+            total = base.astype(np.float64)
+            for k, ob in enumerate(lights):
+                with render_setup.applied(bl_scene, [(ob, "hide_render", False)]):
+                    rgba, t = render_setup.render_blender(bl_scene, engine_name,
+                                                          out_path.with_suffix(f".light{k}.exr"))
+                total += rgba.astype(np.float64) - base
+                seconds += t
+        return total.astype(np.float32), seconds, len(lights) + 1
+
+
 def surface_ids(bl_scene, core_scene, engine, out_path):
     """Which object and polygon each pixel shows, as ``engine`` samples it: ((H, W, 2) int32,
     the object number of each core mesh). The surface-id setup is removed again."""
@@ -167,11 +216,13 @@ def run_task(task: dict) -> dict:
     """The Blender half of one batch task (scripts/blender_worker.py documents ``task``).
 
     Opens the .blend (scripts disabled), sizes it, extracts the core scene into
-    ``out/scene.json``, renders ``<engine>-<shading>/blender.exr`` for every run and
-    ``<engine>-surface.npz`` per engine, and returns what worker.json holds: timings, the
-    skipped list and each run's error (a failed run does not stop the others)."""
-    import numpy as np  # noqa: PLC0415
-
+    ``out/scene.json``; against the Phong node setup (``task["against"]`` has "nodes", the
+    default) renders ``<engine>-<shading>/blender.exr`` for every run; against Blender's own
+    shading ("native") extracts the default mapping into ``out/native/scene.json`` and renders
+    ``<engine>-native/blender.npz`` (and ``blender-seed1.npz``, the same render with another seed:
+    the noise floor) per engine, with the fitted Phong parameters of its materials in
+    ``<engine>-native/fits.json``; ``<engine>-surface.npz`` per engine. Returns what worker.json
+    holds: timings, the skipped list and each run's error (a failed run does not stop the others)."""
     save_scene = core_module("scenefile").save_scene
     out = Path(task["out"])
     t0 = time.perf_counter()
@@ -186,6 +237,17 @@ def run_task(task: dict) -> dict:
               "skipped": [list(s) for s in skipped], "extract_seconds": time.perf_counter() - t0,
               "width": core_scene.render.width, "height": core_scene.render.height,
               "triangles": core_scene.triangle_count, "lights": len(core_scene.lights), "runs": []}
+    against = task.get("against") or ["nodes"]
+    if "nodes" in against:
+        _node_runs(bl_scene, core_scene, task, out, result)
+    if "native" in against:
+        result["native"] = _native_runs(bl_scene, task, out)
+    _surface_ids(bl_scene, core_scene, task, out, result)
+    result["seconds"] = time.perf_counter() - t0
+    return result
+
+
+def _node_runs(bl_scene, core_scene, task, out: Path, result: dict) -> None:
     for shading in task["shadings"]:
         try:
             build_nodes(bl_scene, core_scene, mode=shading)
@@ -207,7 +269,60 @@ def run_task(task: dict) -> dict:
                 entry.update(ok=False, error=f"{engine} render failed: {type(e).__name__}: {e}")
             result["runs"].append(entry)
     restore(bl_scene)
-    # which surface each pixel shows (the batch counts pixels showing different surfaces apart)
+
+
+def native_core_scene(bl_scene, as_is: bool = False):
+    """The core scene standing for Blender's own rendering: the default mapping everywhere;
+    in the isolating configuration without the world's light (Blender renders none), so no
+    global ambient term either."""
+    core_scene, skipped = extract(bl_scene, mapping_only=True)
+    if not as_is:
+        core_scene = replace(core_scene, ambient=(0.0, 0.0, 0.0))
+    return core_scene, skipped
+
+
+def _native_runs(bl_scene, task, out: Path) -> dict:
+    import json  # noqa: PLC0415
+
+    import numpy as np  # noqa: PLC0415
+
+    as_is = bool(task.get("native_as_is"))
+    save_scene = core_module("scenefile").save_scene
+    info = {"config": "as-is" if as_is else "isolated", "engines": {}}
+    core_scene, _ = native_core_scene(bl_scene, as_is)
+    save_scene(core_scene, out / "native" / "scene")
+    for engine in task["engines"]:
+        run_dir = out / f"{engine}-native"
+        run_dir.mkdir(exist_ok=True)
+        entry = info["engines"][engine] = {"ok": False, "error": None}
+        try:
+            rgba, seconds, passes = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is, seed=0)
+            np.savez_compressed(run_dir / "blender.npz", rgba=rgba)
+            again, seconds_again, _ = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is, seed=1)
+            np.savez_compressed(run_dir / "blender-seed1.npz", rgba=again)
+            for p in run_dir.glob("render*.exr"):
+                p.unlink()
+            entry.update(ok=True, blender_seconds=float(seconds), floor_seconds=float(seconds_again), passes=passes)
+        except Exception as e:  # noqa: BLE001 - this engine's native runs fail, the rest go on
+            entry["error"] = f"{engine} native render failed: {type(e).__name__}: {e}"
+            continue
+        try:
+            from . import probes  # noqa: PLC0415 - the probe renders of the fit
+
+            t = time.perf_counter()
+            fits = probes.fit_scene_materials(bl_scene, core_scene, engine, core_scene.shading.specular,
+                                              cache_dir=task.get("fit_cache"))
+            core_module("files").write_text(run_dir / "fits.json", json.dumps(fits, indent=1))
+            entry["fit_seconds"] = time.perf_counter() - t
+        except Exception as e:  # noqa: BLE001 - the default mapping's comparison goes on without it
+            entry["fit_error"] = f"fitting Phong parameters failed: {type(e).__name__}: {e}"
+    return info
+
+
+def _surface_ids(bl_scene, core_scene, task, out: Path, result: dict) -> None:
+    """Which surface each pixel shows (the batch counts pixels showing different surfaces apart)."""
+    import numpy as np  # noqa: PLC0415
+
     surfaces = result["surface_ids"] = {"objects": None, "engines": {}}
     for engine in task["engines"]:
         try:
@@ -222,5 +337,3 @@ def run_task(task: dict) -> dict:
                 surfaces["error"] = f"{type(e).__name__}: {e}"
                 break
     restore(bl_scene)
-    result["seconds"] = time.perf_counter() - t0
-    return result

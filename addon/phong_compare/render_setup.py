@@ -11,7 +11,8 @@ API (pipeline.py calls it; everything else goes through pipeline.render):
     engine_id(engine) -> Blender's identifier  'CYCLES' | 'EEVEE' (any Blender spelling)
 
 Cycles: CPU, 1 sample, adaptive sampling and denoising off, pixel filter BOX of width 0.01
-(the one sample goes through the pixel centre), max_bounces 0, fixed seed (not animated),
+(the one sample goes through the pixel centre), max_bounces 0, fixed seed (not animated), light
+threshold 0 (Cycles otherwise drops light samples below 0.01 at random),
 film exposure 1, no sample clamping, no motion blur. EEVEE: 1 TAA render sample, filter size 0
 (hard pixel-centre sampling), no bloom, AO, SSR, motion blur, shadows or ray tracing where the
 version has them. Both: view transform 'Standard', look 'None', exposure 0, gamma 1, no curve
@@ -95,6 +96,7 @@ def _settings(bl_scene, engine: str, spp: int = 1):
             (c, "seed", 0),
             (c, "use_animated_seed", False),
             (c, "film_exposure", 1.0),
+            (c, "light_sampling_threshold", 0.0),  # no random termination of weak light samples
             (c, "sample_clamp_direct", 0.0),
             (c, "sample_clamp_indirect", 0.0),
             (c, "use_pixel_jitter", False),  # 5.x: no jitter of the pixel sample position
@@ -128,7 +130,59 @@ def deterministic_settings(bl_scene, engine, spp: int = 1):
     engine = engine_id(engine)
     if int(spp) < 1 or (int(spp) > 1 and engine != "CYCLES"):
         raise ValueError(f"spp {spp}: more than one sample is a Cycles setting (EEVEE renders 1)")
-    wanted = [(o, a, v) for o, a, v in _settings(bl_scene, engine, spp) if o is not None and hasattr(o, a)]
+    with applied(bl_scene, _settings(bl_scene, engine, spp)) as saved:
+        yield saved
+
+
+# what "as saved" keeps of the deterministic configuration: the output (a linear float EXR with
+# coverage in alpha, at the batch's size) and nothing that changes the picture itself
+_OUTPUT_ONLY = {"engine", "view_transform", "look", "exposure", "gamma", "use_curve_mapping", "use_white_balance",
+                "dither_intensity", "film_transparent", "use_compositing", "use_sequencer", "use_border",
+                "use_crop_to_border", "use_multiview", "use_file_extension", "use_single_layer", "file_format",
+                "color_mode", "color_depth", "exr_codec", "use_preview", "color_management", "device", "seed",
+                "use_animated_seed"}
+
+
+def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int = 0):
+    """(owner, attribute, value) triples of a render of the file's own materials and lights.
+
+    Isolating (the default): the deterministic configuration, plus what takes a render down to
+    the course's model: no shadows (every object invisible to shadow rays, every light casting
+    none), point and spot radius 0, sun angle 0, no world light on surfaces (a black world; the
+    world stays out of the comparison, which covers surfaces only: film transparent), direct
+    light only (Cycles max_bounces 0), EEVEE's light threshold at its smallest (lights are not
+    cut off at an influence distance) and no soft shadows. ``as_is``: the file's own settings
+    for everything that shapes the picture (samples, bounces, shadows, radii, world); only the
+    output and its colour management are set."""
+    engine = engine_id(engine)
+    base = _settings(bl_scene, engine, 1)
+    if as_is:
+        out = [(o, a, v) for o, a, v in base if a in _OUTPUT_ONLY]
+    else:
+        out = list(base)
+        for ob in bl_scene.objects:
+            if hasattr(ob, "visible_shadow"):
+                out.append((ob, "visible_shadow", False))
+            if ob.type == "LIGHT":
+                light = ob.data
+                out += [(light, "use_shadow", False), (light, "shadow_soft_size", 0.0)]
+                if light.type == "SUN":
+                    out.append((light, "angle", 0.0))
+                cycles = getattr(light, "cycles", None)
+                if cycles is not None:
+                    out.append((cycles, "cast_shadow", False))  # Blender 3.x's Cycles switch
+        if engine != "CYCLES":
+            out += [(bl_scene.eevee, "light_threshold", 1e-6), (bl_scene.eevee, "use_soft_shadows", False)]
+    if engine == "CYCLES":
+        out.append((bl_scene.cycles, "seed", int(seed)))
+    return out
+
+
+@contextlib.contextmanager
+def applied(bl_scene, triples):
+    """Set (owner, attribute, value) triples in order (skipping what this version lacks); give
+    every old value back on exit. Yields the (owner, attribute) pairs that were set."""
+    wanted = [(o, a, v) for o, a, v in triples if o is not None and hasattr(o, a)]
     # every old value is read before anything is set: setting one may change another
     # (switching the file format resets the colour depth)
     old_values = [getattr(o, a) for o, a, _ in wanted]

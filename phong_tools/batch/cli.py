@@ -31,6 +31,9 @@ from .jobs import ENGINES, ROOT, SHADINGS, SceneJob, _usage_error, assign_names,
 
 
 # ----------------------------------------------------------------------------- real Blender
+AGAINST = ("nodes", "native")
+
+
 def _reexec_outside_blender() -> None:
     """Started as ``blender -b -P batch.py -- ...``: continue in the project's Python, with this
     Blender as the renderer (the core side needs numpy, OpenImageIO and colour-science)."""
@@ -58,6 +61,13 @@ def parse_args(argv):
     ap.add_argument("--out", required=True, help="output folder (created)")
     ap.add_argument("--engines", default="cycles", help="comma list of cycles, eevee (default cycles)")
     ap.add_argument("--shading", default="flat,gouraud,phong", help="comma list of flat, gouraud, phong (default all)")
+    ap.add_argument("--against", default="nodes",
+                    help="comma list: nodes (Blender renders the course's equation as a node setup: parity) and/or "
+                         "native (Blender renders the file's own materials and lights: how far Phong is from Blender, "
+                         "with the default mapping and with Phong parameters fitted to each material); default nodes")
+    ap.add_argument("--native-as-is", action="store_true",
+                    help="native renders as the file is saved (shadows, bounces, light radii, world light) instead of "
+                         "the isolating configuration (direct light only, no shadows, radius 0, no world light)")
     size = ap.add_mutually_exclusive_group()
     size.add_argument("--resolution", metavar="WxH", help="render every scene at this size")
     size.add_argument("--scale", type=float, metavar="S", help="scale each scene's own resolution (e.g. 0.5)")
@@ -76,7 +86,14 @@ def parse_args(argv):
     bad = [e for e in engines if e not in ENGINES] + [s for s in shadings if s not in SHADINGS]
     if bad or not engines or not shadings:
         ap.error(f"unknown engine or shading {bad}; engines: {', '.join(ENGINES)}; shadings: {', '.join(SHADINGS)}")
-    args.engine_list, args.shading_list = engines, shadings
+    against = [a.strip().lower() for a in args.against.split(",") if a.strip()]
+    if not against or any(a not in AGAINST for a in against):
+        ap.error(f"--against {args.against!r}: a comma list of {', '.join(AGAINST)}")
+    if len(set(engines)) != len(engines) or len(set(shadings)) != len(shadings) or len(set(against)) != len(against):
+        ap.error("an engine, shading or --against value is given twice")
+    if args.native_as_is and "native" not in against:
+        ap.error("--native-as-is needs --against native")
+    args.engine_list, args.shading_list, args.against_list = engines, shadings, against
     args.res = None
     if args.resolution:
         m = re.fullmatch(r"(\d+)[xX](\d+)", args.resolution.strip())
@@ -101,8 +118,11 @@ def parse_args(argv):
 
 
 def settings_of(args) -> dict:
-    return {"engines": args.engine_list, "shadings": args.shading_list, "resolution": args.res, "scale": args.scale,
-            "blender": "module" if not args.blender else Path(args.blender).name}
+    doc = {"engines": args.engine_list, "shadings": args.shading_list, "resolution": args.res, "scale": args.scale,
+           "blender": "module" if not args.blender else Path(args.blender).name}
+    if args.against_list != ["nodes"]:  # (the default leaves the settings, and so --resume keys, as they were)
+        doc.update(against=args.against_list, native_as_is=bool(args.native_as_is))
+    return doc
 
 
 def clean_stale(scenes_dir: Path) -> None:

@@ -79,6 +79,100 @@ document.querySelectorAll('.flip').forEach(function(f){
 """
 
 
+NATIVE_CONFIG = {"isolated": "isolating configuration: direct light only, no shadows, light radius 0, no world light",
+                 "as-is": "the file as saved: shadows, bounces, light radii and world light included"}
+
+
+def _flip_pair(a_src: str, a_alt: str, b_src: str, label_a: str) -> str:
+    esc = html.escape
+    return (f'<div><div class="flip" title="hover or click: Blender"><img class="a" src="{esc(a_src)}" alt="{esc(a_alt)}">'
+            f'<img class="b" src="{esc(b_src)}" alt="Blender"></div>'
+            f'<div class="tag">showing <span class="which">{esc(label_a)}</span> (hover or click for Blender)</div></div>')
+
+
+def _stats_rows(rows) -> str:
+    return "".join(f"<tr><th>{html.escape(k)}</th>" + "".join(f"<td>{v}</td>" for v in vals) + "</tr>" for k, vals in rows)
+
+
+def _parity_run(r: dict) -> str:
+    esc = html.escape
+    im = r["images"]
+    de = r["delta_e2000"]
+    stats = ('<table class="stats"><tr><th>ΔE2000 mean</th><td>' + _fmt(de["mean"]) + '</td></tr>'
+             + "".join(f"<tr><th>{k}</th><td>{_fmt(de[k])}</td></tr>" for k in ("p95", "p99", "p999", "max"))
+             + f'<tr><th>&gt; JND (1)</th><td>{_fmt(100 * r["above_jnd"], 3)}%</td></tr>'
+             + f'<tr><th>ΔE ITP max</th><td>{_fmt(r["delta_e_itp"]["max"])}</td></tr>'
+             + f'<tr><th>coverage mismatch</th><td>{r["coverage_mismatch_pixels"]} px</td></tr>'
+             + (f'<tr><th>visibility mismatch (cyan)</th><td>{r["visibility_mismatch_pixels"]} px</td></tr>'
+                f'<tr><th>max ΔE, all covered</th><td>{_fmt(r["delta_e2000_all"]["max"])}</td></tr>'
+                if r.get("delta_e2000_all") else "")
+             + f'<tr><th>pixels compared</th><td>{r["pixels_compared"]}</td></tr>'
+             + f'<tr><th>max |linear diff|</th><td>{_fmt(r["max_abs_linear"])}</td></tr>'
+             + f'<tr><th>PSNR (OIIO)</th><td>{_fmt(r["oiio"]["PSNR"])}</td></tr>'
+             + f'<tr><th>core / Blender</th><td>{_fmt(r["core_seconds"])} s / {_fmt(r["blender_seconds"])} s</td></tr>'
+             + "</table>")
+    return (f'<h3>{esc(r["engine"])} &middot; {esc(r["shading"])}</h3><div class="run">'
+            + _flip_pair(im["core"], "core", im["blender"], "core")
+            + f'<div class="heat"><img src="{esc(im["heat"])}" alt="ΔE2000 heat map"></div>{stats}</div>')
+
+
+def _metric_rows(default: dict, fitted: dict | None) -> list:
+    rows = []
+    for label, key in (("ΔE2000", "delta_e2000"), ("ΔE HyAB", "delta_e_hyab"), ("FLIP", "flip")):
+        for stat in ("mean", "p95", "max"):
+            d = (default.get(key) or {}).get(stat)
+            f = ((fitted or {}).get(key) or {}).get(stat)
+            rows.append((f"{label} {stat}", [_fmt(d), _fmt(f) if fitted else ""]))
+    return rows
+
+
+def _native_run(r: dict) -> str:
+    esc = html.escape
+    im, fitted = r["images"], r.get("fitted")
+    floor = r.get("noise_floor") or {}
+    rows = _metric_rows(r, fitted)
+    rows.append(("pixels compared", [str(r.get("pixels_compared", "")), str((fitted or {}).get("pixels_compared", ""))]))
+    rows.append(("noise floor (max ΔE2000, two seeds)", [_fmt(floor.get("max")), ""]))
+    stats = ('<table class="stats"><tr><th></th><th>default mapping</th><th>fitted</th></tr>' + _stats_rows(rows)
+             + "</table>")
+    heats = "".join(f'<div class="heat"><div class="tag">{esc(t)}</div><img src="{esc(im[k])}" alt="{esc(t)}"></div>'
+                    for k, t in (("heat", "ΔE2000, default mapping"), ("heat_hyab", "ΔE HyAB"), ("heat_flip", "FLIP"))
+                    if k in im)
+    out = [f'<h4>{esc(r["engine"])} native &middot; core {esc(r["shading"])}</h4><div class="run">',
+           _flip_pair(im["core"], "core, default mapping", im["blender"], "core (default mapping)"), heats, stats, "</div>"]
+    if fitted:
+        heats_f = "".join(f'<div class="heat"><div class="tag">{esc(t)}</div><img src="{esc(im[k])}" alt="{esc(t)}"></div>'
+                          for k, t in (("heat_fitted", "ΔE2000, fitted"), ("heat_hyab_fitted", "ΔE HyAB, fitted"),
+                                       ("heat_flip_fitted", "FLIP, fitted")) if k in im)
+        mats = "".join(f'<tr><td class="l">{esc(name)}</td><td>{_vec(m["diffuse"])}</td><td>{_vec(m["specular"])}</td>'
+                       f'<td>{_fmt(m["shininess"])}</td><td class="l">{esc(str(m.get("specular_model", "")))}</td></tr>'
+                       for name, m in fitted["materials"].items())
+        out += ['<div class="run">', _flip_pair(im["core_fitted"], "core, fitted", im["blender"], "core (fitted)"),
+                heats_f, '<table class="stats"><tr><th class="l">material</th><th>Kd</th><th>Ks</th><th>n</th>'
+                '<th class="l">model</th></tr>' + mats + "</table></div>"]
+    elif r.get("fit_error"):
+        out.append(f'<p class="error">{esc(r["fit_error"])}</p>')
+    if r.get("floor_note"):
+        out.append(f'<p class="error">{esc(r["floor_note"])}</p>')
+    return "".join(out)
+
+
+def _engine_gap(gap: dict) -> str:
+    esc = html.escape
+    im = gap["images"]
+    rows = [(f"{label} {stat}", [_fmt((gap.get(key) or {}).get(stat))])
+            for label, key in (("ΔE2000", "delta_e2000"), ("ΔE HyAB", "delta_e_hyab"), ("FLIP", "flip"))
+            for stat in ("mean", "p95", "max")]
+    heats = "".join(f'<div class="heat"><div class="tag">{esc(t)}</div><img src="{esc(im[k])}" alt="{esc(t)}"></div>'
+                    for k, t in (("heat", "ΔE2000"), ("heat_hyab", "ΔE HyAB"), ("heat_flip", "FLIP")) if k in im)
+    return ('<h4>The engines\' own gap: EEVEE native against Cycles native</h4><div class="run">' + heats
+            + '<table class="stats">' + _stats_rows(rows) + "</table></div>")
+
+
+def _vec(v) -> str:
+    return "(" + ", ".join(_fmt(float(x)) for x in v) + ")"
+
+
 def write_html(path: Path, report: dict, plot: bool) -> None:
     esc = html.escape
     rows = []
@@ -88,7 +182,8 @@ def write_html(path: Path, report: dict, plot: bool) -> None:
             err = r.get("status", s["status"]) != "ok"
             bad = float("inf") if err else worst(r)
             cells = [f'<td class="l"><a href="#{esc(s["scene"])}">{esc(s["scene"])}</a></td>',
-                     f'<td class="l">{esc(r.get("engine", ""))}</td>', f'<td class="l">{esc(r.get("shading", ""))}</td>']
+                     f'<td class="l">{esc(r.get("engine", ""))}</td>', f'<td class="l">{esc(r.get("shading", ""))}</td>',
+                     f'<td class="l">{esc(r.get("against", "nodes"))}</td>']
             for k in ("mean", "p95", "p99", "p999", "max"):
                 v = de.get(k)
                 cells.append(f'<td data-v="{v if v is not None else (1e9 if err else "")}">{_fmt(v)}</td>')
@@ -103,7 +198,7 @@ def write_html(path: Path, report: dict, plot: bool) -> None:
             rows.append((bad, f'<tr class="{"err" if err else ""}">' + "".join(cells) + "</tr>"))
     rows.sort(key=lambda t: -t[0])
     table = ('<table id="runs"><thead><tr><th class="l">scene</th><th class="l">engine</th><th class="l">shading</th>'
-             '<th>ΔE mean</th><th>p95</th><th class="sorted-desc">p99</th><th>p99.9</th><th>max</th>'
+             '<th class="l">against</th><th>ΔE mean</th><th>p95</th><th class="sorted-desc">p99</th><th>p99.9</th><th>max</th>'
              '<th>&gt; JND</th><th>coverage mismatch</th><th>visibility mismatch</th><th>core s</th><th>Blender s</th><th class="l">error</th>'
              '</tr></thead><tbody>' + "".join(r for _, r in rows) + "</tbody></table>")
     sections = []
@@ -117,31 +212,21 @@ def write_html(path: Path, report: dict, plot: bool) -> None:
         if s.get("skipped"):
             parts.append('<details><summary>skipped: ' + str(len(s["skipped"])) + '</summary><ul>'
                          + "".join(f"<li>{esc(str(n))}: {esc(str(w))}</li>" for n, w in s["skipped"]) + "</ul></details>")
+        native = [r for r in s["runs"] if r.get("against") == "native"]
         for r in s["runs"]:
             if r.get("status") != "ok":
-                parts.append(f'<p class="error">{esc(r["engine"])} / {esc(r["shading"])}: {esc(r.get("error") or "")}</p>')
-                continue
-            im = r["images"]
-            de = r["delta_e2000"]
-            stats = ('<table class="stats"><tr><th>ΔE2000 mean</th><td>' + _fmt(de["mean"]) + '</td></tr>'
-                     + "".join(f"<tr><th>{k}</th><td>{_fmt(de[k])}</td></tr>" for k in ("p95", "p99", "p999", "max"))
-                     + f'<tr><th>&gt; JND (1)</th><td>{_fmt(100 * r["above_jnd"], 3)}%</td></tr>'
-                     + f'<tr><th>ΔE ITP max</th><td>{_fmt(r["delta_e_itp"]["max"])}</td></tr>'
-                     + f'<tr><th>coverage mismatch</th><td>{r["coverage_mismatch_pixels"]} px</td></tr>'
-                     + (f'<tr><th>visibility mismatch (cyan)</th><td>{r["visibility_mismatch_pixels"]} px</td></tr>'
-                        f'<tr><th>max ΔE, all covered</th><td>{_fmt(r["delta_e2000_all"]["max"])}</td></tr>'
-                        if r.get("delta_e2000_all") else "")
-                     + f'<tr><th>pixels compared</th><td>{r["pixels_compared"]}</td></tr>'
-                     + f'<tr><th>max |linear diff|</th><td>{_fmt(r["max_abs_linear"])}</td></tr>'
-                     + f'<tr><th>PSNR (OIIO)</th><td>{_fmt(r["oiio"]["PSNR"])}</td></tr>'
-                     + f'<tr><th>core / Blender</th><td>{_fmt(r["core_seconds"])} s / {_fmt(r["blender_seconds"])} s</td></tr>'
-                     + "</table>")
-            parts.append(
-                f'<h3>{esc(r["engine"])} &middot; {esc(r["shading"])}</h3><div class="run">'
-                f'<div><div class="flip" title="hover or click: Blender"><img class="a" src="{esc(im["core"])}" alt="core">'
-                f'<img class="b" src="{esc(im["blender"])}" alt="Blender"></div>'
-                f'<div class="tag">showing <span class="which">core</span> (hover or click for Blender)</div></div>'
-                f'<div class="heat"><img src="{esc(im["heat"])}" alt="ΔE2000 heat map"></div>{stats}</div>')
+                parts.append(f'<p class="error">{esc(r["engine"])} / {esc(r["shading"])} / {esc(r.get("against", "nodes"))}: '
+                             f'{esc(r.get("error") or "")}</p>')
+            elif r.get("against", "nodes") == "nodes":
+                parts.append(_parity_run(r))
+        if native:
+            config = s.get("native_config", "isolated")
+            parts.append(f'<h3 class="native">Against Blender\'s own shading ({esc(NATIVE_CONFIG[config])})</h3>'
+                         '<p class="tag">Blender renders the file\'s own materials and lights; the core renders the Phong '
+                         'model with the default mapping from them, and with Phong parameters fitted to each material.</p>')
+            parts += [_native_run(r) for r in native if r.get("status") == "ok"]
+            if s.get("native_engine_gap"):
+                parts.append(_engine_gap(s["native_engine_gap"]))
         parts.append("</div>")
         sections.append("".join(parts))
     n_err = sum(s["status"] != "ok" for s in report["scenes"])

@@ -32,6 +32,8 @@ from pathlib import Path
 
 from phong_core.files import write_text
 
+from . import native
+
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / "scripts"
 ENGINES = ("cycles", "eevee")
@@ -200,7 +202,9 @@ class SceneJob:
     def _run_in(self, tmp: Path, key: str, t_start: float) -> dict:
         task = {"blend": str(self.blend.resolve()), "out": str(tmp), "engines": self.settings["engines"],
                 "shadings": self.settings["shadings"], "resolution": self.settings["resolution"],
-                "scale": self.settings["scale"]}
+                "scale": self.settings["scale"], "against": self.settings.get("against", ["nodes"]),
+                "native_as_is": self.settings.get("native_as_is", False),
+                "fit_cache": str((self.out / "fit-cache").resolve())}
         task_path = tmp / "task.json"
         task_path.write_text(json.dumps(task))
         wj = tmp / "worker.json"
@@ -247,7 +251,7 @@ class SceneJob:
         runs, errors = [], []
         for w in worker["runs"]:
             engine, shading = w["engine"], w["shading"]
-            entry = {"engine": engine, "shading": shading, "status": "ok", "error": None}
+            entry = {"engine": engine, "shading": shading, "against": "nodes", "status": "ok", "error": None}
             run_dir = tmp / f"{engine}-{shading}"
             run_dir.mkdir(exist_ok=True)
             if not w.get("ok"):
@@ -291,6 +295,11 @@ class SceneJob:
                 images={k: f"scenes/{self.name}/{engine}-{shading}/{k}.png" for k in ("core", "blender", "heat")},
             )
             runs.append(entry)
+        gap = None
+        if worker.get("native"):
+            native_runs, gap = native.compare_runs(tmp, worker, self.name, self.settings["shadings"])
+            runs += native_runs
+            errors += [f"{r['engine']}/{r['shading']}/native: {r['error']}" for r in native_runs if r["status"] != "ok"]
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
                "error": "; ".join(errors) if errors else None, "key": key, "runs": runs,
                "blender_version": worker.get("blender_version"), "color_space": worker.get("color_space"),
@@ -298,6 +307,10 @@ class SceneJob:
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),
                "worker_crashes_retried": len(worker.get("crashes", [])),
                "seconds": time.perf_counter() - t_start}
+        if worker.get("native"):
+            doc["native_config"] = worker["native"]["config"]
+        if gap is not None:
+            doc["native_engine_gap"] = gap
         return doc
 
 

@@ -20,10 +20,12 @@ from phong_core.files import write_bytes
 
 from .html import scene_badness, worst, write_html
 
-CSV_FIELDS = ("scene", "status", "engine", "shading", "delta_e2000_mean", "delta_e2000_p95", "delta_e2000_p99",
+CSV_FIELDS = ("scene", "status", "engine", "shading", "against", "delta_e2000_mean", "delta_e2000_p95", "delta_e2000_p99",
               "delta_e2000_p999", "delta_e2000_max", "above_jnd", "coverage_mismatch", "visibility_mismatch",
               "delta_e2000_max_all", "pixels_compared",
-              "delta_e_itp_max", "max_abs_linear", "psnr", "core_seconds", "blender_seconds", "error", "blend")
+              "delta_e_itp_max", "max_abs_linear", "psnr", "delta_e_hyab_mean", "delta_e_hyab_p95", "flip_mean",
+              "flip_p95", "fitted_delta_e2000_mean", "fitted_delta_e2000_p95", "fitted_delta_e_hyab_p95", "fitted_flip_p95",
+              "noise_floor_max", "core_seconds", "blender_seconds", "error", "blend")
 TIMING_KEYS = ("seconds", "core_seconds", "blender_seconds", "resumed", "generated", "extract_seconds", "core_stats")
 
 
@@ -51,7 +53,7 @@ def csv_rows(report: dict):
             de = r.get("delta_e2000") or {}
             yield {
                 "scene": s["scene"], "status": r.get("status", s["status"]), "engine": r.get("engine", ""),
-                "shading": r.get("shading", ""),
+                "shading": r.get("shading", ""), "against": r.get("against", "nodes" if s["runs"] else ""),
                 **{f"delta_e2000_{k}": de.get(k, "") for k in ("mean", "p95", "p99", "p999", "max")},
                 "above_jnd": r.get("above_jnd", ""), "coverage_mismatch": r.get("coverage_mismatch", ""),
                 "visibility_mismatch": r.get("visibility_mismatch", ""),
@@ -59,6 +61,12 @@ def csv_rows(report: dict):
                 "pixels_compared": r.get("pixels_compared", ""),
                 "delta_e_itp_max": (r.get("delta_e_itp") or {}).get("max", ""),
                 "max_abs_linear": r.get("max_abs_linear", ""), "psnr": (r.get("oiio") or {}).get("PSNR", ""),
+                "delta_e_hyab_mean": (r.get("delta_e_hyab") or {}).get("mean", ""),
+                "delta_e_hyab_p95": (r.get("delta_e_hyab") or {}).get("p95", ""),
+                "flip_mean": (r.get("flip") or {}).get("mean", ""), "flip_p95": (r.get("flip") or {}).get("p95", ""),
+                **{f"fitted_{k}_{q}": ((r.get("fitted") or {}).get(k) or {}).get(q, "")
+                   for k, q in (("delta_e2000", "mean"), ("delta_e2000", "p95"), ("delta_e_hyab", "p95"), ("flip", "p95"))},
+                "noise_floor_max": (r.get("noise_floor") or {}).get("max", ""),
                 "core_seconds": r.get("core_seconds", ""), "blender_seconds": r.get("blender_seconds", ""),
                 "error": r.get("error") or (s.get("error") if not s["runs"] else "") or "", "blend": s["blend"],
             }
@@ -75,7 +83,8 @@ def write_csv(path: Path, report: dict) -> None:
 
 def write_plot(path: Path, report: dict) -> bool:
     """Core time against ΔE2000 (p99 filled, mean hollow) per run; Blender times for reference."""
-    runs = [(s["scene"], r) for s in report["scenes"] for r in s["runs"] if r.get("delta_e2000")]
+    runs = [(s["scene"], r) for s in report["scenes"] for r in s["runs"]
+            if r.get("delta_e2000") and r.get("against", "nodes") == "nodes"]
     if not runs:
         return False
     import matplotlib  # noqa: PLC0415

@@ -1,0 +1,194 @@
+"""The batch's comparison against Blender's own shading (``--against native``).
+
+The worker (phong_compare.pipeline.run_task) renders the file's own materials and lights,
+untouched, in each engine (``<engine>-native/blender.npz``; again with another seed,
+``blender-seed1.npz``), extracts the default mapping (``native/scene.json``) and fits Phong
+parameters to each material (``<engine>-native/fits.json``). Here the core renders that scene in
+each shading mode twice, with the default mapping and with the fitted parameters, and each is
+compared with Blender's image in CIEDE2000, ΔE HyAB and FLIP (the differences are large:
+CIEDE2000 is meant for small ones). Per engine the noise floor (the two seeds against each
+other, pixels away from edges) says how much of a difference Blender's own noise could explain;
+with both engines, EEVEE's native image against Cycles' shows the engines' own gap.
+
+Run entries (report.json): ``against: "native"``, ``native_config`` ("isolated" or "as-is"),
+the default mapping's statistics at the top level (``delta_e2000``, ``delta_e_hyab``, ``flip``,
+...), the fit's under ``fitted`` with the parameters under ``fitted.materials``, and
+``noise_floor``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+METRICS = ("hyab", "flip")
+FLOOR_LIMIT = 0.01  # the isolating configuration's noise floor must stay below this (max ΔE2000)
+
+
+def edge_pixels(ids: np.ndarray | None, alpha: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels next to an edge, where a 3 x 3 neighbourhood holds another object,
+    or both covered and uncovered pixels (an object's outline), as Blender's surface ids say
+    (or the coverage alone without them)."""
+    covered = alpha >= 0.5
+    keys = covered.astype(np.int64) if ids is None else np.where(covered, ids[..., 0].astype(np.int64) + 1, 0)
+    pad = np.pad(keys, 1, mode="edge")
+    h, w = keys.shape
+    edge = np.zeros_like(covered)
+    for dy in (0, 1, 2):
+        for dx in (0, 1, 2):
+            edge |= pad[dy:dy + h, dx:dx + w] != keys
+    return edge
+
+
+def noise_floor(a: np.ndarray, b: np.ndarray, ids, color_space: str) -> dict:
+    """ΔE2000 between two renders that differ only in their seed, over pixels covered in both and
+    away from edges: the largest difference Blender's own sampling noise makes."""
+    from phong_core.compare import delta_e2000  # noqa: PLC0415
+
+    keep = (a[..., 3] >= 0.999) & (b[..., 3] >= 0.999) & ~edge_pixels(ids, a[..., 3])
+    if not keep.any():
+        return {"max": 0.0, "mean": 0.0, "pixels": 0}
+    de = delta_e2000(a[keep][:, :3].astype(np.float64), b[keep][:, :3].astype(np.float64), color_space)
+    return {"max": float(de.max()), "mean": float(de.mean()), "pixels": int(keep.sum())}
+
+
+def fitted_scene(scene, fits: dict):
+    """``scene`` with each material's fitted Phong parameters (materials without a fit keep the
+    default mapping)."""
+    from phong_core.scene import Material  # noqa: PLC0415
+
+    mats = []
+    for m in scene.materials:
+        f = fits.get(m.name)
+        if f is None:
+            mats.append(m)
+            continue
+        mats.append(Material(name=m.name, ambient=tuple(f["ambient"]), diffuse=tuple(f["diffuse"]),
+                             specular=tuple(f["specular"]), emission=tuple(f["emission"]),
+                             shininess=float(f["shininess"])))
+    return replace(scene, materials=tuple(mats))
+
+
+def per_material(heat: np.ndarray, material: np.ndarray, names) -> dict:
+    """ΔE statistics per material: ``heat`` (H, W) with NaN where not compared, ``material``
+    (H, W) the core material index each pixel shows (-1 where none)."""
+    out = {}
+    for k, name in enumerate(names):
+        v = heat[(material == k) & np.isfinite(heat)]
+        if v.size:
+            out[name] = {"mean": float(v.mean()), "p95": float(np.percentile(v, 95)), "max": float(v.max()),
+                         "pixels": int(v.size)}
+    return out
+
+
+def _material_ids(renderer, result) -> np.ndarray:
+    face = result.face
+    mat = renderer.geometry.material_index
+    return np.where(face >= 0, mat[np.maximum(face, 0)], -1)
+
+
+def _load(path: Path):
+    with np.load(path) as f:
+        return f["rgba"]
+
+
+def _stats_of(cmp) -> dict:
+    s = cmp.summary()
+    keys = ("delta_e2000", "above_jnd", "delta_e_itp", "delta_e_hyab", "flip", "coverage_mismatch",
+            "coverage_mismatch_pixels", "visibility_mismatch", "visibility_mismatch_pixels", "delta_e2000_all",
+            "above_jnd_all", "pixels_compared", "max_abs_linear")
+    return {k: s[k] for k in keys if k in s}
+
+
+def _heat_maps(compare, cmp, run_dir: Path, suffix: str = "") -> dict:
+    scales = {f"heat{suffix}": compare.write_heatmap(run_dir / f"heat{suffix}.png", cmp.heat, marks=cmp.visibility)}
+    scales[f"heat_hyab{suffix}"] = compare.write_heatmap(run_dir / f"heat_hyab{suffix}.png", cmp.heat_hyab,
+                                                         title="ΔE HyAB", marks=cmp.visibility)
+    scales[f"heat_flip{suffix}"] = compare.write_heatmap(run_dir / f"heat_flip{suffix}.png", cmp.heat_flip, vmax=1.0,
+                                                         title="FLIP", marks=cmp.visibility)
+    return scales
+
+
+def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings) -> tuple[list[dict], dict | None]:
+    """The native runs of one scene (engine x shading) and the engines' gap (None with one engine)."""
+    from phong_core import compare, load_scene  # noqa: PLC0415
+    from phong_core.imageio import write_png  # noqa: PLC0415
+    from phong_core.render import Renderer  # noqa: PLC0415
+
+    from .jobs import same_surface  # noqa: PLC0415
+
+    info = worker["native"]
+    scene = load_scene(tmp / "native" / "scene.json")
+    cs, bg = scene.color_space, scene.background
+    default = Renderer(scene)
+    core_default: dict = {}
+    runs, natives = [], {}
+    for engine, e in info["engines"].items():
+        run_dir = tmp / f"{engine}-native"
+        base = {"engine": engine, "against": "native", "native_config": info["config"]}
+        if not e.get("ok"):
+            runs += [{**base, "shading": s, "status": "error", "error": e.get("error")} for s in shadings]
+            continue
+        blender = _load(run_dir / "blender.npz")
+        natives[engine] = blender
+        ids_path = tmp / f"{engine}-surface.npz"
+        ids = np.load(ids_path)["ids"] if ids_path.exists() else None
+        floor = noise_floor(blender, _load(run_dir / "blender-seed1.npz"), ids, cs)
+        fits, fitted_renderer, fit_error = {}, None, e.get("fit_error")
+        if (run_dir / "fits.json").exists():
+            fits = json.loads((run_dir / "fits.json").read_text())
+            fitted_renderer = Renderer(fitted_scene(scene, fits))
+        elif fit_error is None:
+            fit_error = "no fitted parameters"
+        shown = blender[..., :3] + (1.0 - blender[..., 3:4]) * np.asarray(bg, dtype=np.float32)
+        write_png(run_dir / "blender.png", shown, cs)
+        for shading in shadings:
+            entry = {**base, "shading": shading, "status": "ok", "error": None,
+                     "blender_seconds": e.get("blender_seconds"), "passes": e.get("passes"), "noise_floor": floor}
+            if shading not in core_default:
+                res = default.render(shading=shading)
+                core_default[shading] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
+            core, core_s, surface, material = core_default[shading]
+            names = [m.name for m in scene.materials]
+            same = same_surface(tmp, worker, engine, surface)
+            out_dir = run_dir / shading
+            out_dir.mkdir(exist_ok=True)
+            cmp = compare.compare(core, blender, cs, same_surface=same, metrics=METRICS, background=bg)
+            write_png(out_dir / "core.png", core, cs)
+            scales = _heat_maps(compare, cmp, out_dir)
+            entry.update(core_seconds=core_s, heat_scale=scales["heat"], **_stats_of(cmp))
+            entry["per_material"] = per_material(np.where(cmp.visibility, np.nan, cmp.heat), material, names)
+            images = {"core": f"scenes/{scene_name}/{engine}-native/{shading}/core.png",
+                      "blender": f"scenes/{scene_name}/{engine}-native/blender.png",
+                      **{k: f"scenes/{scene_name}/{engine}-native/{shading}/{k}.png" for k in scales}}
+            if fitted_renderer is not None:
+                fitted = fitted_renderer.render(shading=shading)
+                cmp_f = compare.compare(fitted.rgba, blender, cs, same_surface=same, metrics=METRICS, background=bg)
+                write_png(out_dir / "core_fitted.png", fitted.rgba, cs)
+                scales_f = _heat_maps(compare, cmp_f, out_dir, "_fitted")
+                entry["fitted"] = {**_stats_of(cmp_f), "materials": fits, "core_seconds": fitted.seconds,
+                                   "per_material": per_material(np.where(cmp_f.visibility, np.nan, cmp_f.heat),
+                                                                material, names)}
+                images["core_fitted"] = f"scenes/{scene_name}/{engine}-native/{shading}/core_fitted.png"
+                images.update({k: f"scenes/{scene_name}/{engine}-native/{shading}/{k}.png" for k in scales_f})
+            else:
+                entry["fitted"] = None
+                entry["fit_error"] = fit_error
+            if floor["max"] > FLOOR_LIMIT and info["config"] == "isolated":
+                entry["floor_note"] = (f"the noise floor (max ΔE2000 {floor['max']:.3g} between two seeds) is above "
+                                       f"{FLOOR_LIMIT}: Blender's own noise explains differences up to it")
+            entry["images"] = images
+            runs.append(entry)
+    gap = None
+    if len(natives) == 2:
+        a, b = natives["cycles"], natives["eevee"]
+        cmp = compare.compare(a, b, cs, metrics=METRICS, background=bg)
+        gap_dir = tmp / "native-engine-gap"
+        gap_dir.mkdir(exist_ok=True)
+        scales = _heat_maps(compare, cmp, gap_dir)
+        gap = {"reference": "cycles", "test": "eevee", **_stats_of(cmp), "heat_scale": scales["heat"],
+               "images": {k: f"scenes/{scene_name}/native-engine-gap/{k}.png" for k in scales}}
+    return runs, gap
