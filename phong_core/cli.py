@@ -58,7 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Render SCENE to OUT. EXR output is 32-bit float scene-linear RGBA "
                                    "(alpha = coverage) in the scene's working colour space; PNG output "
                                    "is 8-bit sRGB like Blender's 'Standard' view transform.")
-    r.add_argument("scene", metavar="SCENE", help="scene file (.json, with its .npz beside it)")
+    r.add_argument("scene", metavar="SCENE", help="scene file S.json (with its .npz beside it), or S as "
+                                                  "extraction and save_scene name it")
     r.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="output image; the extension picks the format: .exr (linear float) or .png (sRGB 8-bit)")
     r.add_argument("--shading", choices=SHADING_MODES,
@@ -110,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("validate", help="check a scene file and print a summary",
                        description="Load and validate SCENE; print a summary, or the first problem found.")
-    v.add_argument("scene", metavar="SCENE")
+    v.add_argument("scene", metavar="SCENE", help="S.json, or S")
 
     sc = sub.add_parser("schema", help="print the scene file's JSON Schema (docs/scene.schema.json)",
                         description="Print the JSON Schema of the scene file, generated from the scene "

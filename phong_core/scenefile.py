@@ -36,7 +36,7 @@ from .scene import (COLOR_SPACES, LIGHT_TYPES, MAX_RESOLUTION, Camera, Fog, Ligh
                     Render, Scene, Shading)
 
 __all__ = ["SceneError", "load_scene", "save_scene", "scene_from_dict", "scene_to_dict", "validate_scene",
-           "scene_paths", "json_schema", "look_at_matrix", "FORMAT", "VERSION", "COLOR_SPACES", "MAX_MAGNITUDE",
+           "scene_paths", "scene_file", "json_schema", "look_at_matrix", "FORMAT", "VERSION", "COLOR_SPACES", "MAX_MAGNITUDE",
            "MAX_INTENSITY", "MIN_POSITIVE", "MAX_TRIANGLES", "MAX_RESOLUTION", "atomic_write"]
 
 FORMAT = "phong-scene"
@@ -349,15 +349,28 @@ def scene_paths(path: str | os.PathLike) -> tuple[Path, Path]:
     return p.with_name(p.name + ".json"), p.with_name(p.name + ".npz")
 
 
-def load_scene(path: str | os.PathLike) -> Scene:
-    """Read and validate a scene (``.json`` plus the ``.npz`` it names)."""
+def scene_file(path: str | os.PathLike) -> Path:
+    """The scene file ``path`` names: itself when it is a file or ends in .json, else
+    PATH.json when that exists (``scene_paths``: 'out/S' for out/S.json and out/S.npz)."""
     path = Path(path)
+    if not path.is_file() and path.suffix.lower() != ".json":
+        named = scene_paths(path)[0]
+        if named.is_file():
+            return named
+    return path
+
+
+def load_scene(path: str | os.PathLike) -> Scene:
+    """Read and validate a scene (``.json`` plus the ``.npz`` it names). ``path`` is the
+    .json, or the name extraction and ``save_scene`` were given: 'out/S' reads out/S.json."""
+    path = scene_file(path)
     if path.is_dir():
         raise SceneError("", f"{str(path)!r} is a directory, not a scene .json file")
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise SceneError("", f"scene file {str(path)!r} does not exist") from None
+        also = "" if path.suffix.lower() == ".json" else f" (nor {str(scene_paths(path)[0])!r})"
+        raise SceneError("", f"scene file {str(path)!r} does not exist{also}") from None
     except (OSError, UnicodeDecodeError) as e:
         raise SceneError("", f"cannot read {str(path)!r}: {e}") from None
     try:

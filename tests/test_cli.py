@@ -126,3 +126,18 @@ def test_python_api_returns_float_array(scene_path):
     result = pc.render(pc.load_scene(scene_path), shading="flat")
     assert result.rgba.dtype == np.float32 and result.rgba.shape == (30, 40, 4)
     assert set(np.unique(result.alpha)) <= {0.0, 1.0}
+
+
+def test_scene_named_as_extraction_names_it(scene_path, tmp_path):
+    """``extract_scene.py IN.blend -o S`` writes S.json and S.npz: S and S.json both name it."""
+    stem = scene_path.with_suffix("")  # .../s, which does not exist itself
+    assert not stem.exists()
+    for name in (stem, scene_path):
+        out = tmp_path / f"{Path(name).name}.exr"
+        code, _, stderr = run("render", name, "-o", out, "-q")
+        assert code == 0, stderr
+        assert read_image(out).shape == (30, 40, 4)
+        code, stdout, stderr = run("validate", name)
+        assert code == 0 and "triangles" in stdout, stderr
+    code, _, stderr = run("render", tmp_path / "nothing", "-o", tmp_path / "n.exr")
+    assert code == 2 and "does not exist (nor" in stderr and "nothing.json" in stderr

@@ -160,3 +160,14 @@ def test_save_is_atomic_and_leaves_no_temporaries(tmp_path):
     sc = builders.benchmark_scene(8, 4, 10, 10)
     save_scene(sc, tmp_path / "a")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", "a.npz"]
+
+
+def test_load_scene_takes_the_name_without_json(tmp_path):
+    from phong_core.scenefile import scene_file
+
+    json_path = save_scene(builders.benchmark_scene(8, 4, 16, 12), tmp_path / "S")
+    assert json_path == tmp_path / "S.json"
+    a, b = load_scene(tmp_path / "S"), load_scene(json_path)
+    assert a.triangle_count == b.triangle_count > 0
+    assert scene_file(tmp_path / "S") == json_path and scene_file(json_path) == json_path
+    assert scene_file(tmp_path / "other.txt") == tmp_path / "other.txt"  # a file of another name is itself
