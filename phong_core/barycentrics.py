@@ -50,7 +50,7 @@ def clamp_barycentrics(b: np.ndarray) -> np.ndarray:
     return b
 
 
-def ray_barycentrics(o_rel, d_rel, faces: FaceData, face):
+def ray_barycentrics(o_rel, d_rel, faces: FaceData, face, arithmetic=np.float64):
     """Moller-Trumbore: barycentrics (3, N) and hit points (3, N) of rays (o_rel, d_rel) in
     faces ``face`` (N,).
 
@@ -61,13 +61,14 @@ def ray_barycentrics(o_rel, d_rel, faces: FaceData, face):
     float32 the barycentrics of slivers and of faces seen at grazing angles, and the position
     rebuilt from a huge face's far vertices, err by far more than 2^-24 (7.9e-4 on the
     benchmark, 0.17 on a 1e6 plane under the camera; see tests/test_stability_precision.py).
+    ``arithmetic`` = float32 is the renderer before that fix (phong_tools/robustness.py measures it).
     """
     dtype = d_rel.dtype
-    v0 = take(faces.p_rel[0], face).astype(np.float64)
-    e1 = take(faces.p_rel[1], face) - v0
-    e2 = take(faces.p_rel[2], face) - v0
-    d = d_rel.astype(np.float64, copy=False)
-    o = None if o_rel is None else o_rel.astype(np.float64, copy=False)
+    v0 = take(faces.p_rel[0], face).astype(arithmetic)
+    e1 = take(faces.p_rel[1], face).astype(arithmetic, copy=False) - v0
+    e2 = take(faces.p_rel[2], face).astype(arithmetic, copy=False) - v0
+    d = d_rel.astype(arithmetic, copy=False)
+    o = None if o_rel is None else o_rel.astype(arithmetic, copy=False)
     pvec = cross(d, e2)
     det = e1[0] * pvec[0] + e1[1] * pvec[1] + e1[2] * pvec[2]
     tvec = -v0 if o is None else o - v0

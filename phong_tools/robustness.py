@@ -49,30 +49,21 @@ def max_abs(a, b, mask=None):
 
 @contextmanager
 def float32_moller_trumbore():
-    """The renderer's ray-triangle step as it was before commit 19a2a10: all in float32."""
-    saved = bary_mod.ray_barycentrics
+    """The renderer's ray-triangle step as it was before commit 19a2a10: Moller-Trumbore all in
+    float32, for rays from the eye (perspective) as for the others."""
+    saved = bary_mod.ray_barycentrics, bary_mod.eye_ray_barycentrics
 
-    def mt32(o, d, fd, src):
-        cross = bary_mod.cross
-        v0 = fd.p_rel[0][:, src]
-        e1 = fd.p_rel[1][:, src] - v0
-        e2 = fd.p_rel[2][:, src] - v0
-        pvec = cross(d, e2)
-        det = e1[0] * pvec[0] + e1[1] * pvec[1] + e1[2] * pvec[2]
-        tvec = -v0 if o is None else o - v0
-        qvec = cross(tvec, e1)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            inv = 1.0 / det
-            u = (tvec[0] * pvec[0] + tvec[1] * pvec[1] + tvec[2] * pvec[2]) * inv
-            v = (d[0] * qvec[0] + d[1] * qvec[1] + d[2] * qvec[2]) * inv
-        b = bary_mod.clamp_barycentrics(np.stack([1.0 - u - v, u, v])).astype(d.dtype)
-        return b, v0 + b[1] * e1 + b[2] * e2
+    def mt32(o_rel, d_rel, faces, face, arithmetic=None):
+        return saved[0](o_rel, d_rel, faces, face, np.float32)
 
-    bary_mod.ray_barycentrics = mt32
+    def eye32(d_rel, faces, face, band=None, slot=None):
+        return saved[0](None, d_rel, faces, face, np.float32)
+
+    bary_mod.ray_barycentrics, bary_mod.eye_ray_barycentrics = mt32, eye32
     try:
         yield
     finally:
-        bary_mod.ray_barycentrics = saved
+        bary_mod.ray_barycentrics, bary_mod.eye_ray_barycentrics = saved
 
 
 # ----------------------------------------------------------------------------- measurements
