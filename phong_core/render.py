@@ -118,9 +118,11 @@ class Renderer:
     None rasterizes every face (the reference the tests compare it with)."""
 
     def __init__(self, scene: Scene):
+        t0 = time.perf_counter()
         self.scene = scene
         self.geometry = geometry_mod.build(scene)
         self.hidden_faces: HiddenFaces | None = HiddenFaces(scene, self.geometry)
+        self.setup_seconds = time.perf_counter() - t0  # what a first render adds to its own seconds
 
     # ------------------------------------------------------------------ set-up
     def effective(self, settings: RenderSettings) -> tuple[Scene, Shading]:

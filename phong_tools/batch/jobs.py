@@ -261,7 +261,9 @@ class SceneJob:
                 continue
             if shading not in core_cache:
                 res = renderer.render(shading=shading)
-                core_cache[shading] = (res.rgba, res.seconds, res.stats)
+                # core_seconds: the render and the renderer's set-up, as one core process spends them
+                core_cache[shading] = (res.rgba, renderer.setup_seconds + res.seconds,
+                                       {**res.stats, "setup_seconds": renderer.setup_seconds})
                 core_surface[shading] = res.surface
             core, core_s, stats = core_cache[shading]
             blender = read_image(run_dir / "blender.exr")

@@ -1,0 +1,62 @@
+"""The renderer's bookkeeping: how it splits the work never changes a bit of the image.
+
+Bands, shading chunks, threads, what is cached between renders (the plan, the face data,
+per-band face tables) are ways of doing the same arithmetic: every split must give the
+same rgba and face ids as the plainest one (one band, one chunk, one thread, fresh renderer).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+
+from phong_core import Renderer
+from phong_core.builders import benchmark_scene, many_lights_scene
+
+render_mod = importlib.import_module("phong_core.render")
+
+
+@pytest.fixture(scope="module")
+def scenes():
+    return {"spheres": benchmark_scene(48, 24, 160, 90), "lights": many_lights_scene(96, 96)}
+
+
+def plain(scene, monkeypatch, **kw):
+    """One band, one chunk, one thread, a fresh renderer."""
+    with monkeypatch.context() as m:
+        m.setattr(render_mod, "SHADE_CHUNK", 1 << 30)
+        m.setattr(render_mod, "BAND_SAMPLES", 1 << 30)
+        return Renderer(scene).render(threads=1, **kw)
+
+
+@pytest.mark.parametrize("name", ["spheres", "lights"])
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_splits_and_caches_change_no_bit(scenes, name, shading, monkeypatch):
+    scene = scenes[name]
+    want = plain(scene, monkeypatch, shading=shading)
+    r = Renderer(scene)
+    for chunk, band, threads in ((1 << 14, 1 << 22, 2), (97, 1000, 2), (1 << 30, 1 << 30, 1), (1000, 4096, 1)):
+        with monkeypatch.context() as m:
+            m.setattr(render_mod, "SHADE_CHUNK", chunk)
+            m.setattr(render_mod, "BAND_SAMPLES", band)
+            for _ in range(2):  # first and warm renders of one renderer
+                got = r.render(shading=shading, threads=threads)
+                assert np.array_equal(got.rgba, want.rgba), (chunk, band, threads)
+                assert np.array_equal(got.face, want.face), (chunk, band, threads)
+
+
+def test_the_plan_cache_follows_the_settings(scenes):
+    r = Renderer(scenes["lights"])
+    a = r.render(plan="full")
+    b = r.render(plan="minimal")
+    c = r.render(plan="minimal", resolution=(48, 48))
+    assert a.stats["lights_evaluated"] == len(scenes["lights"].lights) > b.stats["lights_evaluated"]
+    assert c.rgba.shape == (48, 48, 4)
+    assert np.array_equal(c.rgba, Renderer(scenes["lights"]).render(resolution=(48, 48)).rgba)
+
+
+def test_setup_seconds_are_recorded(scenes):
+    r = Renderer(scenes["spheres"])
+    assert 0 < r.setup_seconds < 60
