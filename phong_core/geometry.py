@@ -222,9 +222,10 @@ def closed_orientation(positions: np.ndarray, triangles: np.ndarray) -> int:
     # they come in pairs (lo, hi, a < b), (lo, hi, a > b) with each (lo, hi) in one pair only,
     # i.e. every directed edge once and its reverse once.
     forward = a < b
-    key = np.where(forward, a, b) * nv + np.where(forward, b, a)
-    key *= 2
-    key += forward
+    key = np.minimum(a, b) * nv
+    key += np.maximum(a, b)
+    key <<= 1
+    key |= forward
     key.sort()
     even, odd = key[0::2], key[1::2]
     if (even & 1).any() or not np.array_equal(even + 1, odd):
@@ -247,18 +248,20 @@ def _vertex_components(nv: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Connected-component label (smallest vertex id) of each vertex, edges a[i] - b[i]:
     hooking of roots to the smaller root, then pointer jumping (O(log V) rounds)."""
     parent = np.arange(nv)
+    ra, rb = a, b  # the roots of the ends: each vertex is its own at first
     while True:
-        ra, rb = parent[a], parent[b]
         m = ra != rb
         if not m.any():
             return parent
-        a, b, ra, rb = a[m], b[m], ra[m], rb[m]
+        if not m.all():
+            a, b, ra, rb = a[m], b[m], ra[m], rb[m]
         np.minimum.at(parent, np.maximum(ra, rb), np.minimum(ra, rb))
         while True:
             j = parent[parent]
             if (j == parent).all():
                 break
             parent = j
+        ra, rb = parent[a], parent[b]
 
 
 def winding_number(positions: np.ndarray, triangles: np.ndarray, point) -> float:

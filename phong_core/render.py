@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -118,11 +118,23 @@ class Renderer:
     None rasterizes every face (the reference the tests compare it with)."""
 
     def __init__(self, scene: Scene):
+        """Flatten the scene and find its closed meshes (side by side on two threads), then the
+        default plan's face directions: what every render needs whatever the eye."""
         t0 = time.perf_counter()
         self.scene = scene
-        self.geometry = geometry_mod.build(scene)
-        self.hidden_faces: HiddenFaces | None = HiddenFaces(scene, self.geometry)
+        self.hidden_faces: HiddenFaces | None = HiddenFaces(scene)
+        with _SideThread() as side:
+            topology = side.submit(self._prepare_topology)
+            self.geometry = geometry_mod.build(scene)
+            self.geometry.triangles_t  # noqa: B018 - cached on the geometry, read by every render
+            topology.result()
+        self.hidden_faces.geometry = self.geometry
+        self._directions(np.dtype(self._plan(scene, RenderSettings()).precision))
         self.setup_seconds = time.perf_counter() - t0  # what a first render adds to its own seconds
+
+    def _prepare_topology(self) -> None:
+        self.hidden_faces.closed_meshes()
+        self._plan(self.scene, RenderSettings())
 
     # ------------------------------------------------------------------ set-up
     def effective(self, settings: RenderSettings) -> tuple[Scene, Shading]:
@@ -150,13 +162,15 @@ class Renderer:
         dtype = np.dtype(precision).type
         stats: dict = {"triangles": self.geometry.face_count, "spp": settings.spp, "precision": precision,
                        "lights": len(scene.lights), "lights_evaluated": len(plan.active_lights)}
-        visible = visible_set(self.geometry, cam, shading.backface_culling, self.hidden_faces,
-                              raster_xy=shading.interpolation == "screen")
+        with _SideThread(settings.threads) as side:  # the faces in the working dtype, beside the visibility stage
+            shading_setup = side.submit(self._shading_setup, scene, shading, cam, dtype, plan)
+            visible = visible_set(self.geometry, cam, shading.backface_culling, self.hidden_faces,
+                                  raster_xy=shading.interpolation == "screen")
+            setup = shading_setup.result()
         if visible.hidden_count is not None:
             stats["hidden_faces_skipped"] = visible.hidden_count
         stats["clipped"] = visible.clipped_count
         stats["raster_triangles"] = visible.raster.count
-        setup = self._shading_setup(scene, shading, cam, dtype, plan)
         out = np.empty((H, W, 4), dtype=np.float32)
         face = np.empty((H, W), dtype=np.int64) if n == 1 else None  # visible face per pixel (bands fill it)
         nthreads = _threads(settings.threads)
@@ -221,11 +235,7 @@ class Renderer:
         if cached is not None and cached[0] == key:
             return cached[1]
         g = self.geometry
-        directions = self.__dict__.setdefault("_directions_cache", {})
-        if key[1] not in directions:
-            directions[key[1]] = (tuple(_soa(g.corner_normals[:, i], dtype) for i in range(3)),
-                                  _soa(g.face_normal, dtype), _soa(g.face_flat_normal, dtype))
-        n_world, ng_world, flat_n_world = directions[key[1]]
+        n_world, ng_world, flat_n_world = self._directions(dtype)
         p_rel = _soa(cam.rel_from_world(g.positions), dtype)  # (3, V): gathered per corner below
         fd = FaceData(
             p_rel=tuple(p_rel.take(g.triangles_t[i], axis=1) for i in range(3)),
@@ -236,6 +246,17 @@ class Renderer:
         )
         self._faces_cache = (key, fd)
         return fd
+
+    def _directions(self, dtype):
+        """Corner normals, face normals and flat-shading normals as (3, F) ``dtype`` (cached per
+        dtype: they do not depend on the eye)."""
+        directions = self.__dict__.setdefault("_directions_cache", {})
+        key = np.dtype(dtype).str
+        if key not in directions:
+            g = self.geometry
+            directions[key] = (tuple(_soa(g.corner_normals[:, i], dtype) for i in range(3)),
+                               _soa(g.face_normal, dtype), _soa(g.face_flat_normal, dtype))
+        return directions[key]
 
     def _corner_ids(self):
         """Distinct corners for Gouraud (geometry.corner_ids), computed once per renderer."""
@@ -336,6 +357,31 @@ class Renderer:
             raise ValueError("the lit colour overflows float32 (beyond 3.4e38): lights and materials too "
                              "intense for this geometry (kc = kl = kq = 0 gives an attenuation of 1e20)")
         return c
+
+
+class _SideThread:
+    """``submit(fn, *args)`` runs ``fn`` on one more thread while the caller goes on (inline
+    when the process has one CPU); the block waits for it on exit. Each stage of the set-up and
+    of a render's start is numpy work that releases the GIL, so two of them overlap."""
+
+    def __init__(self, threads: int = 0):
+        self.threads = threads  # as RenderSettings.threads: 0 = by the CPUs, 1 = none
+
+    def __enter__(self):
+        self.pool = ThreadPoolExecutor(1, thread_name_prefix="phong-side") if _threads(self.threads) > 1 else None
+        return self
+
+    def submit(self, fn, *args) -> Future:
+        if self.pool is not None:
+            return self.pool.submit(fn, *args)
+        done: Future = Future()
+        done.set_result(fn(*args))
+        return done
+
+    def __exit__(self, *exc):
+        if self.pool is not None:
+            self.pool.shutdown(wait=True)
+        return False
 
 
 def _soa(a: np.ndarray, dtype) -> np.ndarray:

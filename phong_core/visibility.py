@@ -195,9 +195,9 @@ class HiddenFaces:
     so one instance serves every render of a scene.
     """
 
-    def __init__(self, scene: Scene, geometry: Geometry):
+    def __init__(self, scene: Scene, geometry: Geometry | None = None):
         self.scene = scene
-        self.geometry = geometry
+        self.geometry = geometry  # the scene's flattened geometry; the topology needs only the scene
         self._closed = None  # [(first face, end face, orientation)] of the closed meshes
         self._bounds: dict = {}  # first face -> (lo, hi) corners of the mesh's bounding box
         self._vertices: dict = {}  # first face -> range of the flattened vertices its faces use
@@ -207,17 +207,16 @@ class HiddenFaces:
     def closed_meshes(self) -> list[tuple[int, int, int]]:
         """(first face, end face, orientation) of each closed mesh."""
         if self._closed is None:
-            out, f0 = [], 0
+            out, f0, v0 = [], 0, 0
             for m in self.scene.meshes:
                 f1 = f0 + m.triangle_count
-                p = np.asarray(m.positions)
-                o = geometry_mod.closed_orientation(p, np.asarray(m.triangles))
+                p, t = np.asarray(m.positions), np.asarray(m.triangles)
+                o = geometry_mod.closed_orientation(p, t)
                 if o:
                     out.append((f0, f1, o))
                     self._bounds[f0] = (p.min(axis=0), p.max(axis=0))
-                    t = self.geometry.triangles[f0:f1]
-                    self._vertices[f0] = (int(t.min()), int(t.max()) + 1)
-                f0 = f1
+                    self._vertices[f0] = (v0 + int(t.min()), v0 + int(t.max()) + 1)  # in the flattened geometry
+                f0, v0 = f1, v0 + p.shape[0]
             self._closed = out
         return self._closed
 
