@@ -1,0 +1,413 @@
+"""Fitted Phong parameters: the Kd, Ks, n (and Ke) that best reproduce observed radiance.
+
+Given samples of a surface lit by one light each (per sample: N.L, the specular base R.V or
+N.H, the light's irradiance factor and the observed RGB radiance, e.g. the pixels of a probe
+sphere rendered by Blender), find the course's material that reproduces them (slides 3.1-3.2):
+
+    I_c = Ke_c + E_c * ( Kd_c * max(N.L, 0)  +  Ks_c * max(base, 0)^n )      base = R.V or N.H
+                                                          └ only where N.L > 0
+
+with E the light's factor in the core's units (Id * att * spot: for the default mapping of
+phong_compare.mapping, P / (4 pi^2 d^2) for a point light, E / pi for a sun), so the fitted
+values plug into a core scene as they are.
+
+Once n is fixed, Kd and Ks of each channel are a linear least-squares problem with two
+non-negative unknowns, solved exactly by an active set of four cases (both free, one at zero,
+both at zero). n is found by a search in log n: a coarse grid, then golden-section search in
+the best bracket. The error is measured in a perceptual space: each channel's residual is
+weighted by the slope of the CIE 1976 lightness function f(Y) = Y^(1/3) (CIE 15:2004) at the
+observed value, so that a residual counts as the change of f it causes and a highlight peak
+at ten times white does not outweigh the dark side of the sphere; the weights are then
+refined once with the secant slope between observation and fit (iteratively reweighted least
+squares, so the fit minimizes sum (f(I_fit) - f(I_obs))^2). Ke is the mean radiance of the
+unlit samples (N.L < 0) unless given.
+
+API:
+
+    Samples(n_dot_l, r_dot_v, n_dot_h, irradiance, observed, weight=None,
+            specular_irradiance=None, n_dot_v=None, light=None)      one record of many samples
+    Samples.concatenate(list) / Samples.subset(mask)
+    fit_phong(samples, specular_model='phong', *, emission=None, n_range=(0.25, 1e5)) -> PhongFit
+    fit_diffuse_specular(samples, specular_model, shininess, *, emission=None) -> (Kd, Ks, objective)
+    nnls2(s_aa, s_ab, s_bb, s_ay, s_by) -> (x_a, x_b)           the 2-unknown non-negative LS
+    predict(samples, diffuse, specular, shininess, specular_model='phong', emission=0) -> (N, 3)
+    error_stats(samples, predicted, color_space='Linear Rec.709', lit_only=True) -> dict
+    perceptual_weight(y) -> (...)                               f'(y), the L* slope
+    FitError                                                    degenerate input (a ValueError)
+
+Pure numpy (it also runs inside Blender's Python, vendored with the add-on); CIEDE2000 comes
+from ``ciede2000.py``.
+
+References
+----------
+- CIE 15:2004, Colorimetry, 8.2.1: the lightness function f and its linear segment.
+- Lawson, C. L., Hanson, R. J. (1974), Solving Least Squares Problems, ch. 23 (NNLS by an
+  active set; with two unknowns every active set can be tried).
+- Kiefer, J. (1953), "Sequential minimax search for a maximum", Proc. AMS 4(3): golden-section
+  search.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import ciede2000
+
+SPECULAR_MODELS = ("phong", "blinn")
+N_RANGE = (0.25, 1.0e5)
+GRID_POINTS = 22  # coarse grid in log n over N_RANGE (about 0.27 decades apart)
+LOG_TOLERANCE = 1.0e-3  # golden-section search stops at a bracket this narrow in ln n (0.1 %)
+UNLIT = -0.05  # N.L below this: unlit for the emission estimate (clear of the terminator)
+MIN_LIT = 8
+UNDERFLOW = 46.0  # base^n below e^-46 (1e-20) is left out of the sums
+INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
+EPSILON = ciede2000.EPSILON
+F_SLOPE_LINEAR = 1.0 / (3.0 * (6.0 / 29.0) ** 2)  # f'(t) on the linear segment (7.787)
+
+
+class FitError(ValueError):
+    """The samples cannot determine a fit; the message says why in one line."""
+
+
+def _vec(x, name, n=None):
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim != 1:
+        raise FitError(f"{name} must be one value per sample (shape (N,)), got shape {a.shape}")
+    if n is not None and a.shape[0] != n:
+        raise FitError(f"{name} has {a.shape[0]} samples, n_dot_l has {n}")
+    return a
+
+
+def _rgb(x, name, n):
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim == 1 and a.shape == (3,):
+        a = np.broadcast_to(a, (n, 3))
+    if a.shape != (n, 3):
+        raise FitError(f"{name} must be (N, 3) RGB per sample (N = {n}), got shape {a.shape}")
+    return a
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Radiance samples of one material, each lit by one light (arrays over N samples).
+
+    ``n_dot_l``: cosine between the unit normal and the unit direction to the light (any sign);
+    ``r_dot_v``, ``n_dot_h``: the course's and Blinn's specular bases; ``irradiance`` (N, 3):
+    the light's factor E = Id * att * spot in the core's units (what multiplies Kd N.L);
+    ``specular_irradiance`` (N, 3): Is * att * spot (default: ``irradiance``); ``observed``
+    (N, 3): the radiance to reproduce; ``weight`` (N,): a sample's share of the error (pixel
+    area, default 1); ``n_dot_v`` and ``light`` (an integer per sample: which light) are for
+    diagnostics (rings near the silhouette, one light's pixels)."""
+
+    n_dot_l: np.ndarray
+    r_dot_v: np.ndarray
+    n_dot_h: np.ndarray
+    irradiance: np.ndarray
+    observed: np.ndarray
+    weight: np.ndarray | None = None
+    specular_irradiance: np.ndarray | None = None
+    n_dot_v: np.ndarray | None = None
+    light: np.ndarray | None = None
+
+    def __post_init__(self):
+        n_dot_l = _vec(self.n_dot_l, "n_dot_l")
+        n = n_dot_l.shape[0]
+        values = {
+            "n_dot_l": n_dot_l,
+            "r_dot_v": _vec(self.r_dot_v, "r_dot_v", n),
+            "n_dot_h": _vec(self.n_dot_h, "n_dot_h", n),
+            "irradiance": _rgb(self.irradiance, "irradiance", n),
+            "observed": _rgb(self.observed, "observed", n),
+            "weight": np.ones(n) if self.weight is None else _vec(self.weight, "weight", n),
+        }
+        values["specular_irradiance"] = (values["irradiance"] if self.specular_irradiance is None
+                                         else _rgb(self.specular_irradiance, "specular_irradiance", n))
+        values["n_dot_v"] = None if self.n_dot_v is None else _vec(self.n_dot_v, "n_dot_v", n)
+        values["light"] = None if self.light is None else np.asarray(self.light, dtype=np.int64).reshape(n)
+        for name in ("n_dot_l", "r_dot_v", "n_dot_h", "irradiance", "observed", "weight", "specular_irradiance"):
+            if not np.isfinite(values[name]).all():
+                raise FitError(f"{name} has non-finite values")
+        if (values["weight"] < 0).any():
+            raise FitError("weight has negative values")
+        if (values["irradiance"] < 0).any() or (values["specular_irradiance"] < 0).any():
+            raise FitError("irradiance has negative values")
+        for name, v in values.items():
+            object.__setattr__(self, name, v)
+
+    def __len__(self) -> int:
+        return int(self.n_dot_l.shape[0])
+
+    def base(self, specular_model: str) -> np.ndarray:
+        """The specular base of ``specular_model``: R.V ('phong', the course's) or N.H ('blinn')."""
+        if specular_model == "phong":
+            return self.r_dot_v
+        if specular_model == "blinn":
+            return self.n_dot_h
+        raise FitError(f"specular model {specular_model!r} is not one of {', '.join(SPECULAR_MODELS)}")
+
+    def subset(self, mask) -> "Samples":
+        def pick(v):
+            return None if v is None else v[mask]
+        return Samples(self.n_dot_l[mask], self.r_dot_v[mask], self.n_dot_h[mask], self.irradiance[mask],
+                       self.observed[mask], self.weight[mask], self.specular_irradiance[mask],
+                       pick(self.n_dot_v), pick(self.light))
+
+    @staticmethod
+    def concatenate(parts) -> "Samples":
+        parts = list(parts)
+        if not parts:
+            raise FitError("no samples to concatenate")
+
+        def cat(name):
+            vals = [getattr(p, name) for p in parts]
+            return None if any(v is None for v in vals) else np.concatenate(vals)
+        return Samples(*(cat(k) for k in ("n_dot_l", "r_dot_v", "n_dot_h", "irradiance", "observed", "weight",
+                                           "specular_irradiance", "n_dot_v", "light")))
+
+
+@dataclass(frozen=True)
+class PhongFit:
+    """The fitted material: Kd, Ks, Ke per channel and one n, for ``specular_model``."""
+
+    diffuse: tuple
+    specular: tuple
+    shininess: float
+    emission: tuple
+    specular_model: str
+    objective: float  # the weighted perceptual sum of squares at the fit
+    lit_samples: int
+    evaluations: int  # objective evaluations of the n search
+
+    def material(self) -> dict:
+        """The core's material fields (Ka = Kd, as in the default mapping)."""
+        return {"ambient": self.diffuse, "diffuse": self.diffuse, "specular": self.specular,
+                "emission": self.emission, "shininess": self.shininess}
+
+
+# ----------------------------------------------------------------------------- perceptual weights
+def lightness_f(y) -> np.ndarray:
+    """The CIE 1976 lightness function f(t): t^(1/3) above (6/29)^3, linear below (CIE 15:2004)."""
+    t = np.asarray(y, dtype=np.float64)
+    return np.where(t > EPSILON, np.cbrt(np.maximum(t, EPSILON)), t * F_SLOPE_LINEAR + 4.0 / 29.0)
+
+
+def perceptual_weight(y) -> np.ndarray:
+    """f'(y): how much the lightness function changes per unit of linear radiance at ``y``."""
+    t = np.maximum(np.asarray(y, dtype=np.float64), EPSILON)
+    c = np.cbrt(t)
+    return np.where(t > EPSILON, 1.0 / (3.0 * c * c), F_SLOPE_LINEAR)
+
+
+def _secant_weight(y, p) -> np.ndarray:
+    """(f(p) - f(y)) / (p - y), the exact slope between observation and prediction."""
+    d = p - y
+    small = np.abs(d) < 1e-9 * (1.0 + np.abs(y))
+    slope = (lightness_f(p) - lightness_f(y)) / np.where(small, 1.0, d)
+    return np.where(small, perceptual_weight(0.5 * (y + p)), slope)
+
+
+# ----------------------------------------------------------------------------- 2-unknown NNLS
+def nnls2(s_aa, s_ab, s_bb, s_ay, s_by, s_yy=None):
+    """argmin over x_a, x_b >= 0 of |x_a a + x_b b - y|^2 given the sums a.a, a.b, b.b, a.y, b.y.
+
+    Arrays of any matching shape (one problem per element). The four active sets are tried:
+    both unknowns free (the normal equations), only a, only b, neither; the feasible one with
+    the least residual wins (Lawson and Hanson 1974, ch. 23). Returns (x_a, x_b), and the
+    residual |.|^2 too when ``s_yy`` is given."""
+    s_aa, s_ab, s_bb, s_ay, s_by = (np.asarray(v, dtype=np.float64) for v in (s_aa, s_ab, s_bb, s_ay, s_by))
+    tiny = 1e-300
+    det = s_aa * s_bb - s_ab * s_ab
+    ok = det > 1e-12 * np.maximum(s_aa * s_bb, tiny)
+    safe = np.where(ok, det, 1.0)
+    xa_free = (s_bb * s_ay - s_ab * s_by) / safe
+    xb_free = (s_aa * s_by - s_ab * s_ay) / safe
+    free_ok = ok & (xa_free >= 0) & (xb_free >= 0)
+    xa_only = np.maximum(s_ay, 0.0) / np.maximum(s_aa, tiny)
+    xb_only = np.maximum(s_by, 0.0) / np.maximum(s_bb, tiny)
+
+    def reduction(xa, xb):  # |y|^2 minus the residual of (xa, xb)
+        return 2.0 * (xa * s_ay + xb * s_by) - (xa * xa * s_aa + 2.0 * xa * xb * s_ab + xb * xb * s_bb)
+
+    r_a, r_b = reduction(xa_only, 0.0), reduction(0.0, xb_only)
+    use_a = r_a >= r_b
+    xa = np.where(free_ok, xa_free, np.where(use_a, xa_only, 0.0))
+    xb = np.where(free_ok, xb_free, np.where(use_a, 0.0, xb_only))
+    if s_yy is None:
+        return xa, xb
+    return xa, xb, np.maximum(np.asarray(s_yy, dtype=np.float64) - reduction(xa, xb), 0.0)
+
+
+# ----------------------------------------------------------------------------- the fit
+@dataclass
+class _Problem:
+    """What the n search needs, gathered once: lit samples, weights, n-independent sums."""
+
+    a: np.ndarray  # (L, 3) E_d * N.L
+    es: np.ndarray  # (L, 3) E_s
+    y: np.ndarray  # (L, 3) observed - Ke
+    log_s: np.ndarray  # (S,) ln(base) of the lit samples whose base is > 0
+    spec: np.ndarray  # (S,) indices of those samples among the lit ones
+    w2: np.ndarray = None  # (L, 3) squared weights
+    sums: dict = None
+
+
+def _problem(samples: Samples, specular_model: str, emission):
+    base = samples.base(specular_model)
+    if emission is None:
+        unlit = samples.n_dot_l < UNLIT
+        if unlit.any():
+            w = samples.weight[unlit][:, None]
+            emission = np.maximum((w * samples.observed[unlit]).sum(0) / max(float(w.sum()), 1e-300), 0.0)
+        else:
+            emission = np.zeros(3)
+    emission = np.asarray(emission, dtype=np.float64).reshape(3)
+    lit = (samples.n_dot_l > 0.0) & (samples.weight > 0.0) & (samples.irradiance.max(1) > 0.0)
+    n_lit = int(lit.sum())
+    if n_lit < MIN_LIT:
+        raise FitError(f"only {n_lit} of {len(samples)} samples are lit (N.L > 0 with a light): "
+                       f"at least {MIN_LIT} are needed")
+    ndl = samples.n_dot_l[lit]
+    if float(ndl.max() - ndl.min()) < 1e-3:
+        raise FitError("every lit sample has the same N.L: diffuse and specular cannot be told apart")
+    a = samples.irradiance[lit] * ndl[:, None]
+    es = samples.specular_irradiance[lit]
+    y = samples.observed[lit] - emission
+    b = np.clip(base[lit], 0.0, 1.0)
+    spec = np.flatnonzero(b > 0.0)
+    log_s = np.log(b[spec])
+    order = np.argsort(-log_s, kind="stable")  # brightest first: base^n of the tail vanishes
+    prob = _Problem(a=a, es=es, y=y, log_s=log_s[order], spec=spec[order])
+    return prob, emission, lit, samples.weight[lit]
+
+
+def _set_weights(prob: _Problem, w2):
+    prob.w2 = w2
+    a, y = prob.a, prob.y
+    prob.sums = {"aa": (w2 * a * a).sum(0), "ay": (w2 * a * y).sum(0), "yy": (w2 * y * y).sum(0)}
+    ws = w2[prob.spec]
+    es = prob.es[prob.spec]
+    # (3, S) rows, contiguous: each sum over samples is one matrix-vector product with base^n
+    prob.sums["A_ab"] = np.ascontiguousarray((ws * a[prob.spec] * es).T)  # times q: sum w2 a b
+    prob.sums["A_by"] = np.ascontiguousarray((ws * es * y[prob.spec]).T)  # times q: sum w2 b y
+    prob.sums["A_bb"] = np.ascontiguousarray((ws * es * es).T)  # times q^2: sum w2 b b
+
+
+def _solve(prob: _Problem, ns):
+    """(Kd, Ks, objective) for each n in ``ns`` (K,): (K, 3), (K, 3), (K,)."""
+    ns = np.atleast_1d(np.asarray(ns, dtype=np.float64))
+    s = prob.sums
+    s_ab, s_bb, s_by = (np.empty((len(ns), 3)) for _ in range(3))
+    # -log_s ascends: for each n only the samples with base^n above e^-UNDERFLOW count
+    ends = np.searchsorted(-prob.log_s, UNDERFLOW / np.maximum(ns, 1e-300), side="right")
+    for k, (n, m) in enumerate(zip(ns, ends)):  # one n at a time: thin matrix products are slow in BLAS
+        q = np.exp(n * prob.log_s[:m])  # (m,) base^n
+        s_ab[k], s_by[k], s_bb[k] = s["A_ab"][:, :m] @ q, s["A_by"][:, :m] @ q, s["A_bb"][:, :m] @ (q * q)
+    kd, ks, res = nnls2(s["aa"][None], s_ab, s_bb, s["ay"][None], s_by, s["yy"][None])
+    return kd, ks, res.sum(-1)
+
+
+def _search(prob: _Problem, lo: float, hi: float, grid: int):
+    """The n in [lo, hi] with the least objective: grid in ln n, then golden-section search."""
+    logs = np.linspace(math.log(lo), math.log(hi), grid)
+    _, _, obj = _solve(prob, np.exp(logs))
+    evaluations = grid
+    k = int(np.argmin(obj))
+    a, b = logs[max(k - 1, 0)], logs[min(k + 1, grid - 1)]
+    c, d = b - INV_PHI * (b - a), a + INV_PHI * (b - a)
+    fc, fd = (float(v) for v in _solve(prob, np.exp([c, d]))[2])
+    evaluations += 2
+    while b - a > LOG_TOLERANCE:
+        if fc <= fd:
+            b, d, fd = d, c, fc
+            c = b - INV_PHI * (b - a)
+            fc = float(_solve(prob, [math.exp(c)])[2][0])
+        else:
+            a, c, fc = c, d, fd
+            d = a + INV_PHI * (b - a)
+            fd = float(_solve(prob, [math.exp(d)])[2][0])
+        evaluations += 1
+    candidates = ((float(obj[k]), logs[k]), (fc, c), (fd, d))
+    return math.exp(min(candidates)[1]), evaluations
+
+
+def fit_phong(samples: Samples, specular_model: str = "phong", *, emission=None, n_range=N_RANGE,
+              reweight: int = 1) -> PhongFit:
+    """The Kd, Ks (per channel), n and Ke that best reproduce ``samples`` (module docstring).
+
+    ``emission``: Ke if known (e.g. 0); None estimates it from the unlit samples (N.L < -0.05),
+    0 when there are none. ``n_range``: where n is searched. ``reweight``: refinements of the
+    perceptual weights at the fit (secant slopes of f between observation and fit)."""
+    if specular_model not in SPECULAR_MODELS:
+        raise FitError(f"specular model {specular_model!r} is not one of {', '.join(SPECULAR_MODELS)}")
+    lo, hi = (float(v) for v in n_range)
+    if not (0.0 < lo < hi and math.isfinite(hi)):
+        raise FitError(f"n_range {n_range!r} must be 0 < low < high")
+    prob, ke, lit, w_lit = _problem(samples, specular_model, emission)
+    observed = samples.observed[lit]
+    _set_weights(prob, w_lit[:, None] * perceptual_weight(observed) ** 2)
+    n, evaluations = _search(prob, lo, hi, GRID_POINTS)
+    for _ in range(int(reweight)):
+        kd, ks, _ = _solve(prob, [n])
+        pred = _predict_lit(prob, kd[0], ks[0], n) + ke
+        _set_weights(prob, w_lit[:, None] * _secant_weight(observed, pred) ** 2)
+        span = 0.35  # ln n either side of the current n (a factor of 1.4)
+        n2, more = _search(prob, max(lo, n * math.exp(-span)), min(hi, n * math.exp(span)), 5)
+        n, evaluations = n2, evaluations + more
+    kd, ks, obj = _solve(prob, [n])
+    return PhongFit(diffuse=tuple(float(v) for v in kd[0]), specular=tuple(float(v) for v in ks[0]),
+                    shininess=float(n), emission=tuple(float(v) for v in ke), specular_model=specular_model,
+                    objective=float(obj[0]), lit_samples=int(lit.sum()), evaluations=evaluations)
+
+
+def _predict_lit(prob: _Problem, kd, ks, n):
+    spec = np.zeros(prob.a.shape[0])
+    spec[prob.spec] = np.exp(n * prob.log_s)
+    return prob.a * kd + prob.es * spec[:, None] * ks
+
+
+def fit_diffuse_specular(samples: Samples, specular_model: str, shininess: float, *, emission=None,
+                         weights="perceptual"):
+    """Kd and Ks (per channel) for a given n: (Kd, Ks, objective). ``weights``: 'perceptual'
+    (f' at the observed value, then refined once at the fit) or 'linear' (plain least squares)."""
+    prob, ke, lit, w_lit = _problem(samples, specular_model, emission)
+    observed = samples.observed[lit]
+    if weights == "linear":
+        _set_weights(prob, np.broadcast_to(w_lit[:, None], observed.shape).copy())
+    else:
+        _set_weights(prob, w_lit[:, None] * perceptual_weight(observed) ** 2)
+        kd, ks, _ = _solve(prob, [shininess])
+        pred = _predict_lit(prob, kd[0], ks[0], shininess) + ke
+        _set_weights(prob, w_lit[:, None] * _secant_weight(observed, pred) ** 2)
+    kd, ks, obj = _solve(prob, [shininess])
+    return tuple(float(v) for v in kd[0]), tuple(float(v) for v in ks[0]), float(obj[0])
+
+
+# ----------------------------------------------------------------------------- evaluation
+def predict(samples: Samples, diffuse, specular, shininess, specular_model: str = "phong", emission=0.0):
+    """(N, 3) radiance of the course's equation for each sample (the module docstring's I)."""
+    kd, ks = np.asarray(diffuse, dtype=np.float64), np.asarray(specular, dtype=np.float64)
+    ke = np.broadcast_to(np.asarray(emission, dtype=np.float64), (3,))
+    ndl = samples.n_dot_l
+    base = np.clip(samples.base(specular_model), 0.0, 1.0)
+    s = np.where(ndl > 0.0, base ** float(shininess), 0.0)
+    return (ke + samples.irradiance * kd * np.maximum(ndl, 0.0)[:, None]
+            + samples.specular_irradiance * ks * s[:, None])
+
+
+def error_stats(samples: Samples, predicted, color_space: str = "Linear Rec.709", lit_only: bool = True,
+                mask=None) -> dict:
+    """CIEDE2000 between ``predicted`` and the observed radiance: mean, p95, max, samples.
+
+    ``lit_only``: over samples with N.L > 0 only (the unlit side shows emission alone, where
+    any fit agrees); ``mask`` restricts further (a ring near the silhouette, one light)."""
+    keep = np.ones(len(samples), dtype=bool) if mask is None else np.asarray(mask, dtype=bool).copy()
+    if lit_only:
+        keep &= samples.n_dot_l > 0.0
+    if not keep.any():
+        return {"mean": 0.0, "p95": 0.0, "max": 0.0, "samples": 0}
+    de = ciede2000.delta_e2000_rgb(np.asarray(predicted)[keep], samples.observed[keep], color_space)
+    return {"mean": float(de.mean()), "p95": float(np.percentile(de, 95.0)), "max": float(de.max()),
+            "samples": int(keep.sum())}
