@@ -94,7 +94,7 @@ def eye_ray_barycentrics(d_rel, faces: FaceData, face, band: BandFaces | None = 
     """
     dtype = d_rel.dtype
     if band is None:
-        visible, slot = visible_faces(face, faces.ng_world.shape[1])
+        visible, slot = visible_faces(face, faces.count)
         table = eye_ray_table(faces, visible)
     else:
         table = band.get("eye_ray", lambda visible: eye_ray_table(faces, visible))

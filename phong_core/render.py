@@ -118,18 +118,16 @@ class Renderer:
     None rasterizes every face (the reference the tests compare it with)."""
 
     def __init__(self, scene: Scene):
-        """Flatten the scene and find its closed meshes (side by side on two threads), then the
-        default plan's face directions: what every render needs whatever the eye."""
+        """Flatten the scene and, side by side on a second thread, find its closed meshes and
+        the default plan: what every render needs whatever the eye."""
         t0 = time.perf_counter()
         self.scene = scene
         self.hidden_faces: HiddenFaces | None = HiddenFaces(scene)
         with _SideThread() as side:
             topology = side.submit(self._prepare_topology)
             self.geometry = geometry_mod.build(scene)
-            self.geometry.triangles_t  # noqa: B018 - cached on the geometry, read by every render
             topology.result()
         self.hidden_faces.geometry = self.geometry
-        self._directions(np.dtype(self._plan(scene, RenderSettings()).precision))
         self.setup_seconds = time.perf_counter() - t0  # what a first render adds to its own seconds
 
     def _prepare_topology(self) -> None:
@@ -227,37 +225,6 @@ class Renderer:
         return fs
 
     # ------------------------------------------------------------------ shading set-up
-    def _face_data(self, cam: CameraModel, dtype) -> FaceData:
-        """The faces in the working dtype, camera-relative (cached per eye and dtype; the
-        directions, which do not depend on the eye, per dtype)."""
-        key = (tuple(cam.eye), np.dtype(dtype).str)
-        cached = getattr(self, "_faces_cache", None)
-        if cached is not None and cached[0] == key:
-            return cached[1]
-        g = self.geometry
-        n_world, ng_world, flat_n_world = self._directions(dtype)
-        p_rel = _soa(cam.rel_from_world(g.positions), dtype)  # (3, V): gathered per corner below
-        fd = FaceData(
-            p_rel=tuple(p_rel.take(g.triangles_t[i], axis=1) for i in range(3)),
-            n_world=n_world, ng_world=ng_world,
-            center_rel=_soa(g.face_center - cam.eye, dtype),
-            flat_n_world=flat_n_world,
-            material=g.material_index,
-        )
-        self._faces_cache = (key, fd)
-        return fd
-
-    def _directions(self, dtype):
-        """Corner normals, face normals and flat-shading normals as (3, F) ``dtype`` (cached per
-        dtype: they do not depend on the eye)."""
-        directions = self.__dict__.setdefault("_directions_cache", {})
-        key = np.dtype(dtype).str
-        if key not in directions:
-            g = self.geometry
-            directions[key] = (tuple(_soa(g.corner_normals[:, i], dtype) for i in range(3)),
-                               _soa(g.face_normal, dtype), _soa(g.face_flat_normal, dtype))
-        return directions[key]
-
     def _corner_ids(self):
         """Distinct corners for Gouraud (geometry.corner_ids), computed once per renderer."""
         if not hasattr(self, "_corner_cache"):
@@ -272,12 +239,9 @@ class Renderer:
                              np.array([m.shininess for m in mats], dtype=dtype))
 
     def _shading_setup(self, scene: Scene, shading: Shading, cam: CameraModel, dtype, plan) -> ShadingSetup:
-        fd = self._face_data(cam, dtype)
-        if shading.mode == "gouraud":
-            ids, n = self._corner_ids()
-            fd = replace(fd, corner_id=ids, n_corner_ids=n)
+        """Lights, materials and options of one render; the faces come per band (``_shade_band``)."""
         return ShadingSetup(
-            dtype=dtype, faces=fd,
+            dtype=dtype, faces=None, corner_ids=self._corner_ids() if shading.mode == "gouraud" else None,
             lights=tuple(prepare_light(scene.lights[p.index], cam.eye, dtype, p) for p in plan.active_lights),
             emission=plan.emission, ambient=plan.global_ambient, int_exponent=plan.integer_exponent,
             global_ambient=np.asarray(scene.ambient, dtype=dtype).reshape(3, 1),
@@ -311,11 +275,15 @@ class Renderer:
             flat_face[sample_all] = face_all
         nsamples = sample_all.size
         mode = MODE_FUNCS[shading.mode]
+        # The band's distinct faces, in the working dtype, indexed by their position among them
+        # (``slot``): per-face work once per band, whatever the chunks, on tables that stay small.
         faces, slot_all = visible_faces(face_all, self.geometry.face_count)
-        band = BandFaces(faces)  # per-face work once per band, whatever the chunks
+        setup = replace(setup, faces=FaceData(self.geometry, faces, cam.eye, setup.dtype, setup.corner_ids))
+        band = BandFaces(np.arange(faces.size))
         for s in range(0, nsamples, SHADE_CHUNK):
             e = min(nsamples, s + SHADE_CHUNK)
-            sample, raster_id, face_id, slot = sample_all[s:e], raster_id_all[s:e], face_all[s:e], slot_all[s:e]
+            sample, raster_id = sample_all[s:e], raster_id_all[s:e]
+            face_id = slot = slot_all[s:e]  # faces by their position in setup.faces
             if shading.mode == "flat" and scene.fog.mode == "off":
                 # one colour per face and no per-pixel distance: nothing to interpolate
                 c = mode(setup, Samples(face=face_id, band=band, slot=slot))
@@ -382,14 +350,6 @@ class _SideThread:
         if self.pool is not None:
             self.pool.shutdown(wait=True)
         return False
-
-
-def _soa(a: np.ndarray, dtype) -> np.ndarray:
-    """(N, 3) rows -> (3, N) contiguous ``dtype`` channels (one strided pass per channel)."""
-    out = np.empty((3, a.shape[0]), dtype=dtype)
-    for k in range(3):
-        out[k] = a[:, k]
-    return out
 
 
 def _fog_distance(fog, p_rel, forward):

@@ -18,6 +18,7 @@ as world, so directions are world directions) and the working dtype, channels-fi
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Callable
 
 import numpy as np
@@ -31,18 +32,67 @@ def take(a: np.ndarray, index: np.ndarray) -> np.ndarray:
     return np.take(a, index, axis=1)
 
 
-@dataclass(frozen=True)
-class FaceData:
-    """Per-face arrays (3, F) in the working dtype: positions camera-relative, directions world."""
+def channels_first(a: np.ndarray, dtype) -> np.ndarray:
+    """(N, 3) rows -> (3, N) contiguous ``dtype`` channels (one strided pass per channel)."""
+    out = np.empty((3, a.shape[0]), dtype=dtype)
+    for k in range(3):
+        out[k] = a[:, k]
+    return out
 
-    p_rel: tuple  # three (3, F) corner positions
-    n_world: tuple  # three (3, F) corner normals (unit)
-    ng_world: np.ndarray  # (3, F) unit geometric normal
-    center_rel: np.ndarray  # (3, F) flat-shading point
-    flat_n_world: np.ndarray  # (3, F) flat-shading normal
-    material: np.ndarray  # (F,) material index
-    corner_id: np.ndarray | None = None  # (3, F) id shared by corners that light identically
-    n_corner_ids: int = 0
+
+class FaceData:
+    """Per-face arrays (3, nf) in the working dtype for the faces ``faces`` of the flattened
+    geometry (the distinct faces of one band of samples, which index them by their position in
+    ``faces``): positions camera-relative (world minus the eye, subtracted in float64, then
+    rounded), directions world. Each is gathered from the float64 geometry on first use, so a
+    stage pays only for what it reads and only for the faces it shows."""
+
+    def __init__(self, geometry, faces: np.ndarray, eye: np.ndarray, dtype, corner_ids=None):
+        self.geometry, self.faces, self.eye, self.dtype = geometry, faces, eye, dtype
+        self.count = int(faces.size)
+        self._corner_ids = corner_ids  # geometry.corner_ids of every face: ((3, F) ids, how many), or None
+
+    @cached_property
+    def p_rel(self) -> tuple:
+        """Three (3, nf) corner positions."""
+        g = self.geometry
+        t = g.triangles.take(self.faces, axis=0)
+        return tuple(channels_first(g.positions.take(t[:, i], axis=0) - self.eye, self.dtype) for i in range(3))
+
+    @cached_property
+    def n_world(self) -> tuple:
+        """Three (3, nf) corner normals (unit)."""
+        n = self.geometry.corner_normals.take(self.faces, axis=0)
+        return tuple(channels_first(n[:, i], self.dtype) for i in range(3))
+
+    @cached_property
+    def ng_world(self) -> np.ndarray:
+        """(3, nf) unit geometric normal."""
+        return channels_first(self.geometry.face_normal.take(self.faces, axis=0), self.dtype)
+
+    @cached_property
+    def center_rel(self) -> np.ndarray:
+        """(3, nf) flat-shading point."""
+        return channels_first(self.geometry.face_center.take(self.faces, axis=0) - self.eye, self.dtype)
+
+    @cached_property
+    def flat_n_world(self) -> np.ndarray:
+        """(3, nf) flat-shading normal."""
+        return channels_first(self.geometry.face_flat_normal.take(self.faces, axis=0), self.dtype)
+
+    @cached_property
+    def material(self) -> np.ndarray:
+        """(nf,) material index."""
+        return self.geometry.material_index.take(self.faces)
+
+    @cached_property
+    def corner_id(self) -> np.ndarray | None:
+        """(3, nf) id shared by corners that light identically (Gouraud), or None."""
+        return None if self._corner_ids is None else self._corner_ids[0].take(self.faces, axis=1)
+
+    @property
+    def n_corner_ids(self) -> int:
+        return 0 if self._corner_ids is None else self._corner_ids[1]
 
 
 @dataclass(frozen=True)
@@ -70,7 +120,7 @@ class ShadingSetup:
     lights in the working dtype, the shading options, and the plan's choices."""
 
     dtype: type
-    faces: FaceData
+    faces: FaceData | None  # the faces of the band being shaded (the renderer sets them per band)
     lights: tuple[PreparedLight, ...]  # the plan's active lights
     global_ambient: np.ndarray  # (3, 1) the scene's ambient light Ia
     materials: MaterialTable
@@ -88,6 +138,7 @@ class ShadingSetup:
     int_exponent: int | None = None  # the materials' integer shininess (plan): repeated squaring
     facing: str = "polygon"  # 'polygon' or 'triangle': the plane of the back-face test (flat, Gouraud)
     zero_shininess: str = "spec"  # 'spec' (0^0 = 1) or 'mesa' (lighting.mesa_attenuated)
+    corner_ids: tuple | None = None  # Gouraud: geometry.corner_ids of every face ((3, F) ids, how many)
 
 
 @dataclass
@@ -204,7 +255,7 @@ def shade_gouraud(setup: ShadingSetup, samples: Samples) -> np.ndarray:
 
     Corners are distinct by (vertex, normal, material) (``FaceData.corner_id``) and by the
     facing of their face (two-sided lighting flips the normal of back faces)."""
-    band, slot = samples.faces_and_slot(setup.faces.ng_world.shape[1])
+    band, slot = samples.faces_and_slot(setup.faces.count)
     where, lit = band.get("gouraud", lambda faces: _gouraud_corners(setup, faces))
     b = samples.bary
     w0, w1, w2 = where[0][slot], where[1][slot], where[2][slot]
@@ -263,7 +314,7 @@ def _flat_colours(setup: ShadingSetup, faces: np.ndarray):
 
 
 def shade_flat(setup: ShadingSetup, samples: Samples) -> np.ndarray:
-    band, slot = samples.faces_and_slot(setup.faces.ng_world.shape[1])
+    band, slot = samples.faces_and_slot(setup.faces.count)
     lit = band.get("flat", lambda faces: _flat_colours(setup, faces))
     if isinstance(lit, tuple):
         return _combine((take(lit[0], slot), take(lit[1], slot)))
