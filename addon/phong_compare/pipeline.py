@@ -228,6 +228,7 @@ def run_task(task: dict) -> dict:
     t0 = time.perf_counter()
     bl_scene = open_blend(task["blend"])
     set_size(bl_scene, task.get("resolution"), task.get("scale"))
+    t_open = time.perf_counter()
     core_scene, skipped = extract(bl_scene)
     if not core_scene.meshes:
         raise ValueError("nothing to render: " + ("; ".join(f"{n}: {r}" for n, r in skipped[:6]) or "no mesh objects"))
@@ -237,18 +238,24 @@ def run_task(task: dict) -> dict:
               "skipped": [list(s) for s in skipped], "extract_seconds": time.perf_counter() - t0,
               "width": core_scene.render.width, "height": core_scene.render.height,
               "triangles": core_scene.triangle_count, "lights": len(core_scene.lights), "runs": []}
+    timings = result["timings"] = {"file_open": t_open - t0, "extraction": time.perf_counter() - t_open}
     against = task.get("against") or ["nodes"]
     if "nodes" in against:
         _node_runs(bl_scene, core_scene, task, out, result)
     if "native" in against:
+        t = time.perf_counter()
         result["native"] = _native_runs(bl_scene, task, out)
+        timings["native"] = time.perf_counter() - t
+    t = time.perf_counter()
     _surface_ids(bl_scene, core_scene, task, out, result)
+    timings["surface_ids"] = time.perf_counter() - t
     result["seconds"] = time.perf_counter() - t0
     return result
 
 
 def _node_runs(bl_scene, core_scene, task, out: Path, result: dict) -> None:
     for shading in task["shadings"]:
+        t = time.perf_counter()
         try:
             build_nodes(bl_scene, core_scene, mode=shading)
         except Exception as e:  # noqa: BLE001 - the run fails, the others go on
@@ -256,10 +263,11 @@ def _node_runs(bl_scene, core_scene, task, out: Path, result: dict) -> None:
                 result["runs"].append({"engine": engine, "shading": shading, "ok": False,
                                        "error": f"building the {shading} node setup failed: {e}"})
             continue
+        build = (time.perf_counter() - t) / len(task["engines"])  # one setup serves every engine
         for engine in task["engines"]:
             run_dir = out / f"{engine}-{shading}"
             run_dir.mkdir(exist_ok=True)
-            entry = {"engine": engine, "shading": shading}
+            entry = {"engine": engine, "shading": shading, "build_seconds": build}
             try:
                 _, seconds = render(bl_scene, engine, run_dir / "blender.exr")
                 if not (run_dir / "blender.exr").exists():

@@ -20,14 +20,22 @@ import argparse
 import concurrent.futures as cf
 import os
 import re
+import math
 import shutil
+import signal
+import stat
 import sys
 import threading
 import time
 from pathlib import Path
 
+from phong_core.cli import EXIT_INTERRUPTED, EXIT_OUTPUT, EXIT_TERMINATED, Terminated, add_limit_options, \
+    limits_from, on_sigterm_raise
+from phong_core.limits import LimitError
+
 from . import report as batch_report
 from .jobs import ENGINES, ROOT, SHADINGS, SceneJob, _usage_error, assign_names, code_version, find_blends
+from .workers import PerFileWorker, PersistentWorker
 
 
 # ----------------------------------------------------------------------------- real Blender
@@ -79,7 +87,15 @@ def parse_args(argv):
                     help="rerun a file's Blender side up to N times when Blender crashes (killed by a signal; "
                          "EEVEE on a software GL driver occasionally does, mostly while starting); default 2")
     ap.add_argument("--blender", default=None, help="a Blender executable for the Blender side (default: the bpy module)")
+    ap.add_argument("--worker-per-file", action="store_true",
+                    help="start a new Blender process for every file (default: --jobs persistent workers, each "
+                         "handling file after file: Blender starts and EEVEE compiles its shaders once per worker)")
+    ap.add_argument("--worker-files", type=int, default=25, metavar="K",
+                    help="retire a persistent worker after K files, a fresh one takes over (default 25)")
+    ap.add_argument("--worker-memory", type=float, default=6.0, metavar="GB",
+                    help="retire a persistent worker whose resident memory passes this after a file (default 6 GB)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_limit_options(ap, memory=False)  # the core side's bounds on each extracted scene (phong_core.limits)
     args = ap.parse_args(argv)
     engines = [e.strip().lower() for e in args.engines.split(",") if e.strip()]
     shadings = [s.strip().lower() for s in args.shading.split(",") if s.strip()]
@@ -104,8 +120,19 @@ def parse_args(argv):
         ap.error(f"--scale {args.scale} must be in (0, 16]")
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
+    if args.worker_files < 1:
+        ap.error("--worker-files must be at least 1")
+    if not (args.worker_memory > 0 and args.worker_memory != float("inf")):
+        ap.error(f"--worker-memory {args.worker_memory} must be a positive number of GB")
     if args.retries < 0:
         ap.error("--retries must be 0 or more")
+    if not (math.isfinite(args.timeout) and args.timeout > 0):
+        ap.error(f"--timeout {args.timeout} must be a positive number of seconds")
+    if os.path.lexists(args.out) and not Path(args.out).is_dir():
+        ap.error(f"--out {args.out!r} exists and is not a folder")
+    args.limits = limits_from(args)
+    if args.res and args.res[0] * args.res[1] > args.limits.samples:
+        ap.error(f"--resolution: {LimitError(f'{args.res[0]}x{args.res[1]} pixels =', args.res[0] * args.res[1], 'samples', args.limits)}")
     args.shard_i, args.shard_n = 1, 1
     if args.shard:
         m = re.fullmatch(r"(\d+)/(\d+)", args.shard.strip())
@@ -126,12 +153,13 @@ def settings_of(args) -> dict:
 
 
 def clean_stale(scenes_dir: Path) -> None:
-    """Remove temporary scene folders left by a batch that was killed (its pid is gone)."""
-    if not scenes_dir.is_dir():
+    """Remove temporary scene folders left by a batch that was killed (its pid is gone).
+    Never through a symbolic link: neither a linked ``scenes`` folder nor a linked entry."""
+    if scenes_dir.is_symlink() or not scenes_dir.is_dir():
         return
     for d in scenes_dir.iterdir():
         m = re.fullmatch(r"\.(.+)\.(\d+)\.[^.]+|\.(.+)\.old-(\d+)-\d+", d.name)
-        if not (m and d.is_dir()):
+        if not (m and stat.S_ISDIR(os.lstat(d).st_mode)):
             continue
         pid = int(m.group(2) or m.group(4))
         try:
@@ -168,10 +196,24 @@ def run_batch(argv) -> int:
 
         bar = tqdm(total=len(jobs), desc="scenes", unit="scene", file=sys.stderr, dynamic_ncols=True)
     lock = threading.Lock()
+    local = threading.local()  # each job slot (thread) has its own worker
+    workers = []
+
+    def worker():
+        w = getattr(local, "worker", None)
+        if w is None:
+            if args.worker_per_file:
+                w = PerFileWorker(args.blender, args.timeout)
+            else:
+                w = PersistentWorker(args.blender, args.timeout, args.worker_files, int(args.worker_memory * 2 ** 30))
+            local.worker = w
+            with lock:
+                workers.append(w)
+        return w
 
     def one(job: SceneJob):
         try:
-            doc = job.run()
+            doc = job.run(worker())
         except Exception as e:  # noqa: BLE001 - a scene never takes the batch down
             doc = job._error(f"{type(e).__name__}: {e}", None, time.perf_counter())
         with lock:
@@ -183,13 +225,29 @@ def run_batch(argv) -> int:
         return doc
 
     t0 = time.perf_counter()
-    with cf.ThreadPoolExecutor(max_workers=args.jobs) as ex:
-        list(ex.map(one, jobs))
+    try:
+        with cf.ThreadPoolExecutor(max_workers=args.jobs) as ex:
+            list(ex.map(one, jobs))
+    finally:
+        for w in workers:
+            w.close()
     if bar is not None:
         bar.close()
     report = batch_report.build_report([results[j.name] for j in jobs], settings, code,
                                        shard=f"{args.shard_i}/{args.shard_n}", seconds=time.perf_counter() - t0)
-    batch_report.write_all(out, report)
+    report["workers"] = {"mode": "per-file" if args.worker_per_file else "persistent", "slots": args.jobs,
+                         "started": sum(w.started for w in workers)}
+    return _write_report(out, report)
+
+
+def _write_report(out: Path, report: dict) -> int:
+    """Write the report files; 1 if a scene failed, 3 (one line) if the files cannot be written."""
+    try:
+        batch_report.write_all(out, report)
+    except OSError as e:  # a full disk (ENOSPC), a read-only folder
+        where = f" {e.filename}" if getattr(e, "filename", None) else ""
+        print(f"error: cannot write the report in {out}:{where} {e.strerror or e}", file=sys.stderr)
+        return EXIT_OUTPUT
     print(batch_report.summary(report, out))
     return 1 if any(s["status"] != "ok" for s in report["scenes"]) else 0
 
@@ -200,13 +258,18 @@ def run_merge(argv) -> int:
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
     out = Path(args.out)
+    if os.path.lexists(out) and not out.is_dir():
+        return _usage_error(f"--out {args.out!r} exists and is not a folder")
+    previous = on_sigterm_raise()  # SIGTERM while copying: the temporary folder is removed
     try:
+        clean_stale(out / "scenes")
         report = batch_report.merge([Path(d) for d in args.dirs], out)
     except (OSError, ValueError) as e:
         return _usage_error(str(e))
-    batch_report.write_all(out, report)
-    print(batch_report.summary(report, out))
-    return 1 if any(s["status"] != "ok" for s in report["scenes"]) else 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    return _write_report(out, report)
 
 
 def main(argv=None) -> int:
@@ -215,9 +278,16 @@ def main(argv=None) -> int:
 
     retain_freed_memory()  # the core renders here: reuse big freed arrays (phong_core/memory.py)
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] == "merge":
-        return run_merge(argv[1:])
-    return run_batch(argv)
+    try:
+        if argv and argv[0] == "merge":
+            return run_merge(argv[1:])
+        return run_batch(argv)
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Terminated:
+        print("error: terminated by SIGTERM", file=sys.stderr)
+        return EXIT_TERMINATED
 
 
 if __name__ == "__main__":

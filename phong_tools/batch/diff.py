@@ -21,7 +21,8 @@ from pathlib import Path
 # keys whose values legitimately differ between two runs of the same comparison
 IGNORED = {"seconds", "core_seconds", "blender_seconds", "extract_seconds", "generated", "machine", "code_version",
            "key", "resumed", "blend", "images", "timings", "worker_crashes_retried", "crashes", "core_stats",
-           "shard", "settings", "blender_version", "time_split"}
+           "shard", "settings", "blender_version", "time_split", "build_seconds", "compare_seconds", "fit_seconds",
+           "floor_seconds", "workers"}
 
 
 def run_key(run: dict) -> tuple:

@@ -169,6 +169,17 @@ def _engine_gap(gap: dict) -> str:
             + '<table class="stats">' + _stats_rows(rows) + "</table></div>")
 
 
+def _split_table(split: dict, wall) -> str:
+    if not any(split.values()):
+        return ""
+    total = sum(split.values())
+    cells = "".join(f"<tr><th>{html.escape(k.replace('_', ' '))}</th><td>{v:.1f} s</td><td>{100 * v / total:.0f}%</td></tr>"
+                    for k, v in split.items() if v)
+    return ('<h2>Where the time went</h2><table class="stats">' + cells
+            + f'<tr><th>sum over files</th><td>{total:.1f} s</td><td></td></tr>'
+            + (f'<tr><th>wall time of the batch</th><td>{wall:.1f} s</td><td></td></tr>' if wall else "") + "</table>")
+
+
 def _vec(v) -> str:
     return "(" + ", ".join(_fmt(float(x)) for x in v) + ")"
 
@@ -236,6 +247,7 @@ def write_html(path: Path, report: dict, plot: bool) -> None:
         "<h1>Phong vs Blender</h1>"
         f'<div class="meta">{len(report["scenes"])} scenes, {n_err} with errors &middot; {esc(report["generated"])} &middot; '
         f'{esc(report["machine"])} &middot; settings {esc(json.dumps(report["settings"]))} &middot; shard {esc(report["shard"])}</div>'
+        + _split_table(report.get("time_split") or {}, report.get("seconds"))
         + ('<h2>Speed against error</h2><img src="speed_error.png" alt="speed against error plot">' if plot else "")
         + "<h2>All runs (click a column to sort; worst first)</h2>" + table
         + "".join(sections) + f"<script>{PAGE_JS}</script></body></html>")

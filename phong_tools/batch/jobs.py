@@ -23,7 +23,6 @@ import json
 import os
 import re
 import shutil
-import subprocess
 import sys
 import tempfile
 import threading
@@ -33,26 +32,15 @@ from pathlib import Path
 from phong_core.files import write_text
 
 from . import native
+from .workers import PerFileWorker
 
 ROOT = Path(__file__).resolve().parents[2]
-SCRIPTS = ROOT / "scripts"
 ENGINES = ("cycles", "eevee")
 SHADINGS = ("flat", "gouraud", "phong")
 CODE_FILES = ("phong_core", "addon/phong_compare", "phong_tools/batch", "scripts/blender_worker.py")
 
 
 # ----------------------------------------------------------------------------- helpers
-def _die_with_parent() -> None:
-    """preexec_fn: the worker gets SIGKILL if this process dies (Linux prctl PR_SET_PDEATHSIG),
-    so a killed batch leaves no orphan still writing into its temporary folder."""
-    try:
-        import ctypes  # noqa: PLC0415
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, 9)  # PR_SET_PDEATHSIG, SIGKILL
-    except (OSError, AttributeError):
-        pass
-
-
 def safe_name(text: str) -> str:
     """A file-system-safe name: letters, digits, '.', '_', '-'; never '.', '..' or hidden."""
     s = re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("._-") or "scene"
@@ -146,23 +134,10 @@ class SceneJob:
             return None
         return doc if doc.get("key") == key and doc.get("status") == "ok" else None
 
-    @staticmethod
-    def worker_env() -> dict:
-        """The environment for a worker: without an OCIO variable pointing into another
-        Blender's data (bpy sets one when imported; a different Blender cannot read it)."""
-        env = dict(os.environ)
-        if "bpy" in env.get("OCIO", "") or "blender" in env.get("OCIO", "").lower():
-            env.pop("OCIO")
-        return env
-
-    def worker_cmd(self, task_path: Path) -> list[str]:
-        worker = str(SCRIPTS / "blender_worker.py")
-        if self.args.blender:
-            return [self.args.blender, "-b", "--factory-startup", "--disable-autoexec", "--python-exit-code", "1",
-                    "-P", worker, "--", str(task_path)]
-        return [sys.executable, worker, str(task_path)]
-
-    def run(self) -> dict:
+    def run(self, worker=None) -> dict:
+        """Take the file through the comparison with ``worker`` (workers.PersistentWorker or
+        PerFileWorker; a new PerFileWorker when None)."""
+        self.worker = worker or PerFileWorker(self.args.blender, self.args.timeout)
         t_start = time.perf_counter()
         try:
             key = self.key()
@@ -208,21 +183,18 @@ class SceneJob:
         task_path = tmp / "task.json"
         task_path.write_text(json.dumps(task))
         wj = tmp / "worker.json"
-        crashes = []
+        crashes, start_seconds = [], 0.0
         for attempt in range(1 + self.args.retries):
-            try:
-                p = subprocess.run(self.worker_cmd(task_path), capture_output=True, text=True,
-                                   timeout=self.args.timeout, cwd=ROOT, env=self.worker_env(),
-                                   preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
-            except subprocess.TimeoutExpired:
+            outcome = self.worker.run(task_path)
+            start_seconds += outcome.start_seconds
+            if outcome.timed_out:
                 return self._error(f"the Blender side took longer than {self.args.timeout} s", key, t_start)
-            if wj.exists():
+            if outcome.written:
                 break
-            tail = (p.stderr or p.stdout or "").strip().splitlines()[-3:]
-            crashes.append(f"Blender exited with status {p.returncode} before finishing"
-                           + (f": {' | '.join(tail)}" if tail else ""))
-            if p.returncode >= 0:  # a clean exit without a result is not a crash worth retrying
-                break
+            crashes.append(f"Blender exited with status {outcome.returncode} before finishing"
+                           + (f": {outcome.tail}" if outcome.tail else ""))
+            if outcome.returncode is not None and outcome.returncode >= 0:
+                break  # a clean exit without a result is not a crash worth retrying
             for d in tmp.iterdir():  # a crash (a signal, e.g. in EEVEE's GL driver): start over
                 if d.is_dir():
                     shutil.rmtree(d, ignore_errors=True)
@@ -230,9 +202,9 @@ class SceneJob:
             return self._error(crashes[-1] + (f" ({len(crashes)} attempts)" if len(crashes) > 1 else ""),
                                key, t_start, {"crashes": crashes})
         worker = json.loads(wj.read_text())
+        worker["start_seconds"] = start_seconds
         if crashes:
             worker["crashes"] = crashes
-        (tmp / "blender.log").write_text((p.stdout or "") + (p.stderr or ""))
         if not worker.get("ok"):
             return self._error(worker.get("error") or "the Blender side failed", key, t_start)
         return self._compare(tmp, worker, key, t_start)
@@ -244,7 +216,7 @@ class SceneJob:
         from phong_core.imageio import read_image, write_exr, write_png  # noqa: PLC0415
         from phong_core.render import Renderer  # noqa: PLC0415
 
-        scene = load_scene(tmp / "scene.json")
+        scene = load_scene(tmp / "scene.json", getattr(self.args, "limits", None))  # the batch's --max-* bounds
         renderer = Renderer(scene)
         core_cache: dict[str, tuple] = {}
         core_surface: dict = {}
@@ -276,6 +248,7 @@ class SceneJob:
                 errors.append(f"{engine}/{shading}: {entry['error']}")
                 runs.append(entry)
                 continue
+            t_compare = time.perf_counter()
             cmp = compare.compare(core, blender, scene.color_space, same_surface=same)
             write_exr(run_dir / "core.exr", core, scene.color_space)
             write_png(run_dir / "core.png", core, scene.color_space)
@@ -293,7 +266,8 @@ class SceneJob:
                 visibility_mismatch=s["visibility_mismatch"], visibility_mismatch_pixels=s["visibility_mismatch_pixels"],
                 delta_e2000_all=s["delta_e2000_all"], above_jnd_all=s["above_jnd_all"],
                 pixels_compared=s["pixels_compared"], oiio=s["oiio"], max_abs_linear=s["max_abs_linear"],
-                heat_scale=vmax, core_stats=stats,
+                heat_scale=vmax, core_stats=stats, build_seconds=w.get("build_seconds", 0.0),
+                compare_seconds=time.perf_counter() - t_compare,
                 images={k: f"scenes/{self.name}/{engine}-{shading}/{k}.png" for k in ("core", "blender", "heat")},
             )
             runs.append(entry)
@@ -309,11 +283,56 @@ class SceneJob:
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),
                "worker_crashes_retried": len(worker.get("crashes", [])),
                "seconds": time.perf_counter() - t_start}
+        doc["time_split"] = time_split(runs, worker)
         if worker.get("native"):
             doc["native_config"] = worker["native"]["config"]
         if gap is not None:
             doc["native_engine_gap"] = gap
         return doc
+
+
+SPLIT = ("blender_start", "file_open", "extraction", "node_build", "blender_render", "surface_ids", "fit",
+         "core_render", "comparison")
+
+
+def time_split(runs: list[dict], worker: dict) -> dict:
+    """Where the time of one file went (seconds), into each run's ``time_split`` and the sum for
+    the scene: Blender's start (charged to the file that waited for it), file open, extraction,
+    node build, Blender render, surface ids, the fit (native), core render (with its set-up) and
+    the comparison (statistics and images). What a file pays once (start, open, extraction,
+    surface ids) and what runs share (a core render or node setup serving several runs) is
+    divided equally among them, so the runs' parts add up to the scene's."""
+    ok = [r for r in runs if r.get("status") == "ok"]
+    t = worker.get("timings") or {}
+    shared = {"blender_start": worker.get("start_seconds", 0.0), "file_open": t.get("file_open", 0.0),
+              "extraction": t.get("extraction", 0.0), "surface_ids": t.get("surface_ids", 0.0)}
+    core_users: dict = {}
+    for r in ok:
+        core_users.setdefault((r.get("against", "nodes"), r["shading"]), []).append(r)
+    native = (worker.get("native") or {}).get("engines", {})
+    native_runs: dict = {}
+    for r in ok:
+        if r.get("against") == "native":
+            native_runs.setdefault(r["engine"], []).append(r)
+    total = dict.fromkeys(SPLIT, 0.0)
+    for r in ok:
+        n_core = len(core_users[(r.get("against", "nodes"), r["shading"])])
+        part = {k: v / len(ok) for k, v in shared.items()}
+        if r.get("against") == "native":
+            e, share = native.get(r["engine"], {}), len(native_runs[r["engine"]])
+            part["blender_render"] = (e.get("blender_seconds", 0.0) + e.get("floor_seconds", 0.0)) / share
+            part["fit"] = e.get("fit_seconds", 0.0) / share
+            part["node_build"] = 0.0
+            fitted = (r.get("fitted") or {}).get("core_seconds", 0.0)
+            part["core_render"] = r.get("core_seconds", 0.0) / n_core + fitted
+        else:
+            part.update(blender_render=r.get("blender_seconds", 0.0), node_build=r.get("build_seconds", 0.0), fit=0.0,
+                        core_render=r.get("core_seconds", 0.0) / n_core)
+        part["comparison"] = r.get("compare_seconds", 0.0)
+        r["time_split"] = {k: part[k] for k in SPLIT}
+        for k in SPLIT:
+            total[k] += part[k]
+    return total
 
 
 def same_surface(tmp: Path, worker: dict, engine: str, core_surface):

@@ -19,6 +19,7 @@ the default mapping's statistics at the top level (``delta_e2000``, ``delta_e_hy
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -156,6 +157,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings) -> tuple[li
             same = same_surface(tmp, worker, engine, surface)
             out_dir = run_dir / shading
             out_dir.mkdir(exist_ok=True)
+            t_compare = time.perf_counter()
             cmp = compare.compare(core, blender, cs, same_surface=same, metrics=METRICS, background=bg)
             write_png(out_dir / "core.png", core, cs)
             scales = _heat_maps(compare, cmp, out_dir)
@@ -181,6 +183,8 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings) -> tuple[li
                 entry["floor_note"] = (f"the noise floor (max ΔE2000 {floor['max']:.3g} between two seeds) is above "
                                        f"{FLOOR_LIMIT}: Blender's own noise explains differences up to it")
             entry["images"] = images
+            fitted_core = (entry.get("fitted") or {}).get("core_seconds", 0.0)
+            entry["compare_seconds"] = time.perf_counter() - t_compare - fitted_core
             runs.append(entry)
     gap = None
     if len(natives) == 2:

@@ -13,12 +13,15 @@ import json
 import os
 import platform
 import shutil
+import stat
+import tempfile
 import time
 from pathlib import Path
 
 from phong_core.files import write_bytes
 
 from .html import scene_badness, worst, write_html
+from .jobs import ENGINES, SHADINGS, inside, safe_name
 
 CSV_FIELDS = ("scene", "status", "engine", "shading", "against", "delta_e2000_mean", "delta_e2000_p95", "delta_e2000_p99",
               "delta_e2000_p999", "delta_e2000_max", "above_jnd", "coverage_mismatch", "visibility_mismatch",
@@ -35,9 +38,19 @@ def _atomic(path: Path, data: bytes | str) -> None:
     write_bytes(path, data.encode() if isinstance(data, str) else data)
 
 
+def total_split(scenes) -> dict:
+    """The time split (jobs.time_split) summed over scenes, in its order."""
+    total: dict = {}
+    for s in scenes:
+        for k, v in (s.get("time_split") or {}).items():
+            total[k] = total.get(k, 0.0) + v
+    return total
+
+
 def build_report(scenes: list[dict], settings: dict, code: str, shard: str = "1/1", seconds: float = 0.0) -> dict:
     clean = [dict(s) for s in scenes]
     return {
+        "time_split": total_split(clean),
         "format": "phong-batch-report", "version": 1,
         "generated": time.strftime("%Y-%m-%d %H:%M:%S"),
         "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()})",
@@ -142,38 +155,159 @@ def summary(report: dict, out: Path) -> str:
         runs = [r for r in s["runs"] if r.get("delta_e2000")]
         r = max(runs, key=worst)
         de = r["delta_e2000"]
-        lines.append(f"{s['scene'][:28]:28s} {s['status']:6s} {r['engine'] + '/' + r['shading']:18s} "
+        label = f"{r['engine']}/{r['shading']}" + ("/native" if r.get("against") == "native" else "")
+        lines.append(f"{s['scene'][:28]:28s} {s['status']:6s} {label:18s} "
                      f"{de['mean']:7.3f} {de['p99']:7.3f} {de['max']:7.3f} {100 * r['above_jnd']:6.2f}% "
                      f"{100 * r['coverage_mismatch']:6.3f}% {100 * r.get('visibility_mismatch', 0.0):6.3f}%")
     if len(scenes) > 20:
         lines.append(f"... and {len(scenes) - 20} more in the report")
     n_err = sum(s["status"] != "ok" for s in scenes)
+    split = report.get("time_split") or {}
+    if any(split.values()):
+        lines.append("time (s, summed over files): " + ", ".join(f"{k.replace('_', ' ')} {v:.1f}"
+                                                                 for k, v in split.items() if v)
+                     + f"; {report.get('seconds', 0.0):.1f} s wall")
     lines.append(f"{len(scenes)} scenes, {n_err} with errors. Report: {out / 'index.html'} "
                  f"(also report.json, report.csv)")
     return "\n".join(lines)
 
 
 def merge(dirs: list[Path], out: Path) -> dict:
-    """One report from several shard folders; scene folders are copied into ``out``."""
-    scenes, settings, code = {}, None, None
+    """One report from several shard folders; scene folders are copied into ``out``.
+
+    A shard's report.json is input like any other file: every scene name must be one the
+    batch could have given (jobs.safe_name), every image path must lie in that scene's
+    folder, the shards must share their settings and code version, and a scene folder is
+    copied only if it holds plain files and folders (no symbolic link, which would read or
+    write outside). Each folder is copied to a temporary name and swapped in whole, as the
+    batch does, so an interrupted merge leaves complete scene folders only."""
+    scenes, seen, first = {}, {}, None
     for d in dirs:
-        p = d / "report.json"
-        if not p.exists():
-            raise ValueError(f"{d} has no report.json (not a batch output folder?)")
-        rep = json.loads(p.read_text())
-        if settings is None:
-            settings, code = rep["settings"], rep["code_version"]
-        elif rep["settings"] != settings:
-            raise ValueError(f"{d} was run with different settings ({rep['settings']} vs {settings})")
+        rep = _shard_report(d)
+        if first is None:
+            first = (d, rep)
+        else:
+            d0, rep0 = first
+            if rep["settings"] != rep0["settings"]:
+                raise ValueError(f"{d} was run with different settings ({rep['settings']} vs {rep0['settings']} "
+                                 f"in {d0})")
+            if rep["code_version"] != rep0["code_version"]:
+                raise ValueError(f"{d} was run with code version {rep['code_version']}, {d0} with "
+                                 f"{rep0['code_version']}: rerun one so that the results compare")
         for s in rep["scenes"]:
-            if s["scene"] in scenes:
-                raise ValueError(f"scene {s['scene']!r} is in more than one shard")
-            scenes[s["scene"]] = (d, s)
+            name = s["scene"]
+            if name.lower() in seen:  # the batch keeps names unique ignoring case (jobs.assign_names)
+                raise ValueError(f"scene {name!r} is in more than one shard ({seen[name.lower()]} and {d})")
+            seen[name.lower()] = d
+            scenes[name] = (d, s)
+    settings, code = first[1]["settings"], first[1]["code_version"]
     out.mkdir(parents=True, exist_ok=True)
+    scenes_out = out / "scenes"
+    if scenes_out.is_symlink():
+        raise ValueError(f"{scenes_out} is a symbolic link: merge writes only inside --out")
+    scenes_out.mkdir(exist_ok=True)
     for name, (d, s) in scenes.items():
-        src, dst = d / "scenes" / name, out / "scenes" / name
-        if src.exists() and src.resolve() != dst.resolve():
-            if dst.exists():
-                shutil.rmtree(dst)
-            shutil.copytree(src, dst)
+        src = d / "scenes" / name
+        if not os.path.lexists(src):
+            continue  # a scene that failed early has no folder
+        _plain_tree(src)
+        dst = inside(out, scenes_out / name)
+        if src.resolve() == dst:
+            continue  # merging into one of the shards: already in place
+        _copy_in(src, dst, name)
     return build_report([s for _, s in scenes.values()], settings, code, shard=f"merged {len(dirs)}")
+
+
+REPORT_KEYS = {"settings": dict, "code_version": str, "scenes": list}
+SCENE_KEYS = {"scene": str, "status": str, "runs": list}
+RUN_KEYS = {"engine": str, "shading": str}
+
+
+def _shard_report(d: Path) -> dict:
+    """A shard's report.json, checked: the keys merge and the report use, with their types."""
+    p = d / "report.json"
+    if not p.is_file():
+        raise ValueError(f"{d} has no report.json (not a batch output folder?)")
+    try:
+        rep = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as e:
+        raise ValueError(f"{p}: not a readable report ({e})") from None
+
+    def need(doc, keys: dict, where: str):
+        if not isinstance(doc, dict):
+            raise ValueError(f"{p}: {where} is not an object")
+        for k, t in keys.items():
+            if not isinstance(doc.get(k), t):
+                problem = "is missing" if k not in doc else f"should be {'an' if t is object else 'a'} {t.__name__}"
+                raise ValueError(f"{p}: {where}{'.' if where else ''}{k} {problem}")
+
+    need(rep, REPORT_KEYS, "")
+    if rep.get("format", "phong-batch-report") != "phong-batch-report":
+        raise ValueError(f"{p}: format {rep.get('format')!r} is not a batch report")
+    for i, s in enumerate(rep["scenes"]):
+        need(s, SCENE_KEYS, f"scenes[{i}]")
+        name = s["scene"]
+        if safe_name(name) != name:
+            raise ValueError(f"{p}: scenes[{i}].scene {name!r} is not a name the batch gives (letters, digits, "
+                             f"'.', '_', '-'; not hidden, at most 80 characters)")
+        if s["status"] not in ("ok", "error"):
+            raise ValueError(f"{p}: scenes[{i}].status {s['status']!r} is not 'ok' or 'error'")
+        for j, r in enumerate(s["runs"]):
+            need(r, RUN_KEYS, f"scenes[{i}].runs[{j}]")
+            if r["engine"] not in ENGINES or r["shading"] not in SHADINGS:
+                raise ValueError(f"{p}: scenes[{i}].runs[{j}]: engine {r['engine']!r} / shading {r['shading']!r} "
+                                 f"is not one the batch runs")
+            _check_images(r.get("images"), name, f"{p}: scenes[{i}].runs[{j}].images")
+        gap = s.get("native_engine_gap")
+        if isinstance(gap, dict):
+            _check_images(gap.get("images"), name, f"{p}: scenes[{i}].native_engine_gap.images")
+    return rep
+
+
+def _check_images(images, name: str, where: str) -> None:
+    """Image paths of a run: relative, inside scenes/NAME/, of safe components, ending .png."""
+    if images is None:
+        return
+    if not isinstance(images, dict):
+        raise ValueError(f"{where} is not an object")
+    for k, v in images.items():
+        parts = v.split("/") if isinstance(v, str) else []
+        if (len(parts) < 3 or parts[:2] != ["scenes", name] or not v.endswith(".png")
+                or any(safe_name(c) != c for c in parts[2:])):
+            raise ValueError(f"{where}.{k}: {v!r} is not an image path inside scenes/{name}/")
+
+
+def _plain_tree(src: Path) -> None:
+    """Refuse a scene folder that is a symbolic link or holds anything but files and folders."""
+    if src.is_symlink() or not src.is_dir():
+        raise ValueError(f"{src} is not a plain folder (a symbolic link?): refused")
+    for root, dirs, files in os.walk(src):
+        for n in dirs + files:
+            p = Path(root) / n
+            mode = os.lstat(p).st_mode
+            if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+                raise ValueError(f"{p} is not a plain file or folder (a symbolic link?): refused")
+
+
+def _copy_in(src: Path, dst: Path, name: str) -> None:
+    """Copy ``src`` to a hidden temporary folder beside ``dst`` and swap it in (the names the
+    batch's stale-temp cleanup knows: .NAME.PID.XXXX, .NAME.old-PID-N)."""
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.{os.getpid()}.", dir=dst.parent))
+    old = None
+    try:
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700; a scene folder is as mkdir makes it
+        shutil.copytree(src, tmp, symlinks=True, dirs_exist_ok=True)
+        if os.path.lexists(dst):
+            old = dst.with_name(f".{name}.old-{os.getpid()}-0")
+            os.replace(dst, old)
+        os.replace(tmp, dst)
+    finally:
+        for t in (tmp, old):
+            if t is not None and os.path.lexists(t):
+                shutil.rmtree(t, ignore_errors=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
