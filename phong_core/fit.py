@@ -58,7 +58,7 @@ from . import ciede2000
 
 SPECULAR_MODELS = ("phong", "blinn")
 N_RANGE = (0.25, 1.0e5)
-GRID_POINTS = 22  # coarse grid in log n over N_RANGE (about 0.27 decades apart)
+GRID_POINTS = 24  # coarse grid in log n over N_RANGE (about 0.25 decades apart)
 LOG_TOLERANCE = 1.0e-3  # golden-section search stops at a bracket this narrow in ln n (0.1 %)
 UNLIT = -0.05  # N.L below this: unlit for the emission estimate (clear of the terminator)
 MIN_LIT = 8
@@ -73,7 +73,7 @@ class FitError(ValueError):
 
 
 def _vec(x, name, n=None):
-    a = np.asarray(x, dtype=np.float64)
+    a = np.ascontiguousarray(x, dtype=np.float64)
     if a.ndim != 1:
         raise FitError(f"{name} must be one value per sample (shape (N,)), got shape {a.shape}")
     if n is not None and a.shape[0] != n:
@@ -87,7 +87,7 @@ def _rgb(x, name, n):
         a = np.broadcast_to(a, (n, 3))
     if a.shape != (n, 3):
         raise FitError(f"{name} must be (N, 3) RGB per sample (N = {n}), got shape {a.shape}")
-    return a
+    return np.ascontiguousarray(a)
 
 
 @dataclass(frozen=True)
@@ -243,15 +243,30 @@ def nnls2(s_aa, s_ab, s_bb, s_ay, s_by, s_yy=None):
 # ----------------------------------------------------------------------------- the fit
 @dataclass
 class _Problem:
-    """What the n search needs, gathered once: lit samples, weights, n-independent sums."""
+    """What the n search needs, gathered once. Channel-major (3, L) arrays of the lit samples,
+    sorted by descending specular base, so that the S samples with base > 0 come first and,
+    for any n, those whose base^n has not underflowed are a prefix."""
 
-    a: np.ndarray  # (L, 3) E_d * N.L
-    es: np.ndarray  # (L, 3) E_s
-    y: np.ndarray  # (L, 3) observed - Ke
-    log_s: np.ndarray  # (S,) ln(base) of the lit samples whose base is > 0
-    spec: np.ndarray  # (S,) indices of those samples among the lit ones
-    w2: np.ndarray = None  # (L, 3) squared weights
+    a: np.ndarray  # (3, L) E_d * N.L
+    es: np.ndarray  # (3, L) E_s
+    y: np.ndarray  # (3, L) observed - Ke
+    observed: np.ndarray  # (3, L)
+    w: np.ndarray  # (L,) the samples' own weights
+    log_s: np.ndarray  # (S,) ln(base), descending
+    order: np.ndarray  # (L,) index of each lit sample among all samples
     sums: dict = None
+    sums_w2: np.ndarray = None  # the squared weights the sums were made with
+
+    def every(self, step: int) -> "_Problem":
+        """Every ``step``-th sample, weighted ``step`` times (the coarse grid's problem)."""
+        if step <= 1:
+            return self
+        pick = slice(0, None, step)
+        sub = _Problem(a=self.a[:, pick], es=self.es[:, pick], y=self.y[:, pick], observed=self.observed[:, pick],
+                       w=self.w[pick] * step, log_s=self.log_s[pick], order=self.order[pick])
+        if self.sums_w2 is not None:
+            _weigh(sub, self.sums_w2[:, pick] * step)
+        return sub
 
 
 def _problem(samples: Samples, specular_model: str, emission):
@@ -259,40 +274,48 @@ def _problem(samples: Samples, specular_model: str, emission):
     if emission is None:
         unlit = samples.n_dot_l < UNLIT
         if unlit.any():
-            w = samples.weight[unlit][:, None]
-            emission = np.maximum((w * samples.observed[unlit]).sum(0) / max(float(w.sum()), 1e-300), 0.0)
+            w = samples.weight[unlit]
+            emission = np.maximum(w @ samples.observed[unlit] / max(float(w.sum()), 1e-300), 0.0)
         else:
             emission = np.zeros(3)
     emission = np.asarray(emission, dtype=np.float64).reshape(3)
-    lit = (samples.n_dot_l > 0.0) & (samples.weight > 0.0) & (samples.irradiance.max(1) > 0.0)
-    n_lit = int(lit.sum())
-    if n_lit < MIN_LIT:
-        raise FitError(f"only {n_lit} of {len(samples)} samples are lit (N.L > 0 with a light): "
+    irr = samples.irradiance
+    lit = (samples.n_dot_l > 0.0) & (samples.weight > 0.0) & (irr[:, 0] + irr[:, 1] + irr[:, 2] > 0.0)
+    idx = np.flatnonzero(lit)
+    if len(idx) < MIN_LIT:
+        raise FitError(f"only {len(idx)} of {len(samples)} samples are lit (N.L > 0 with a light): "
                        f"at least {MIN_LIT} are needed")
-    ndl = samples.n_dot_l[lit]
+    ndl = samples.n_dot_l[idx]
     if float(ndl.max() - ndl.min()) < 1e-3:
         raise FitError("every lit sample has the same N.L: diffuse and specular cannot be told apart")
-    a = samples.irradiance[lit] * ndl[:, None]
-    es = samples.specular_irradiance[lit]
-    y = samples.observed[lit] - emission
-    b = np.clip(base[lit], 0.0, 1.0)
-    spec = np.flatnonzero(b > 0.0)
-    log_s = np.log(b[spec])
-    order = np.argsort(-log_s, kind="stable")  # brightest first: base^n of the tail vanishes
-    prob = _Problem(a=a, es=es, y=y, log_s=log_s[order], spec=spec[order])
-    return prob, emission, lit, samples.weight[lit]
+    b = np.clip(base[idx], 0.0, 1.0)
+    order = np.argsort(-b)  # brightest first: base^n of the tail vanishes first
+    idx, ndl, b = idx[order], ndl[order], b[order]
+    n_spec = int(np.count_nonzero(b > 0.0))
+    def gather(x):  # (N, 3) -> (3, L) of the lit samples, contiguous
+        return np.ascontiguousarray(np.take(x, idx, axis=0).T)
+
+    observed = gather(samples.observed)
+    prob = _Problem(a=gather(samples.irradiance) * ndl, es=gather(samples.specular_irradiance),
+                    y=observed - emission[:, None], observed=observed, w=samples.weight[idx],
+                    log_s=np.log(b[:n_spec]), order=idx)
+    return prob, emission
 
 
 def _set_weights(prob: _Problem, w2):
-    prob.w2 = w2
-    a, y = prob.a, prob.y
-    prob.sums = {"aa": (w2 * a * a).sum(0), "ay": (w2 * a * y).sum(0), "yy": (w2 * y * y).sum(0)}
-    ws = w2[prob.spec]
-    es = prob.es[prob.spec]
-    # (3, S) rows, contiguous: each sum over samples is one matrix-vector product with base^n
-    prob.sums["A_ab"] = np.ascontiguousarray((ws * a[prob.spec] * es).T)  # times q: sum w2 a b
-    prob.sums["A_by"] = np.ascontiguousarray((ws * es * y[prob.spec]).T)  # times q: sum w2 b y
-    prob.sums["A_bb"] = np.ascontiguousarray((ws * es * es).T)  # times q^2: sum w2 b b
+    """Sums of the least-squares problem for squared weights ``w2`` (3, L)."""
+    a, y, es, S = prob.a, prob.y, prob.es, len(prob.log_s)
+    wa, wes = w2 * a, w2[:, :S] * es[:, :S]
+    prob.sums = {"aa": np.einsum("cl,cl->c", wa, a), "ay": np.einsum("cl,cl->c", wa, y),
+                 "yy": np.einsum("cl,cl->c", w2 * y, y),
+                 # (3, S) rows: each sum over samples is one matrix-vector product with base^n
+                 "A_ab": wes * a[:, :S], "A_by": wes * y[:, :S], "A_bb": wes * es[:, :S]}
+
+
+def _perceptual_w2(prob: _Problem, predicted=None):
+    """Squared weights: f' at the observation, or the secant slope to a prediction (3, L)."""
+    slope = perceptual_weight(prob.observed) if predicted is None else _secant_weight(prob.observed, predicted)
+    return prob.w * slope * slope
 
 
 def _solve(prob: _Problem, ns):
@@ -309,28 +332,81 @@ def _solve(prob: _Problem, ns):
     return kd, ks, res.sum(-1)
 
 
+def _objective(prob: _Problem, log_n: float) -> float:
+    return float(_solve(prob, [math.exp(log_n)])[2][0])
+
+
+def _brent(f, a: float, b: float, x: float, fx: float, tol: float, max_iter: int = 60):
+    """Minimum of ``f`` in [a, b] from the point x (f(x) = fx): Brent's method, parabolic
+    steps through the three best points with golden-section steps as the fallback (Brent 1973,
+    Algorithms for Minimization without Derivatives, ch. 5). Returns (x, f(x), evaluations)."""
+    golden = 1.0 - INV_PHI
+    w = v = x
+    fw = fv = fx
+    d = e = 0.0
+    evaluations = 0
+    for _ in range(max_iter):
+        m = 0.5 * (a + b)
+        if abs(x - m) <= 2.0 * tol - 0.5 * (b - a):
+            break
+        parabolic = False
+        if abs(e) > tol:
+            r = (x - w) * (fx - fv)
+            q = (x - v) * (fx - fw)
+            p = (x - v) * q - (x - w) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                p = -p
+            q = abs(q)
+            e_prev, e = e, d
+            if abs(p) < abs(0.5 * q * e_prev) and q * (a - x) < p < q * (b - x):
+                d = p / q
+                if (x + d) - a < 2.0 * tol or b - (x + d) < 2.0 * tol:
+                    d = tol if x < m else -tol
+                parabolic = True
+        if not parabolic:
+            e = (a - x) if x >= m else (b - x)
+            d = golden * e
+        u = x + (d if abs(d) >= tol else math.copysign(tol, d))
+        fu = f(u)
+        evaluations += 1
+        if fu <= fx:
+            if u < x:
+                b = x
+            else:
+                a = x
+            v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
+        else:
+            if u < x:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == x:
+                v, fv, w, fw = w, fw, u, fu
+            elif fu <= fv or v == x or v == w:
+                v, fv = u, fu
+    return x, fx, evaluations
+
+
+GRID_SAMPLES = 4000  # the coarse grid only brackets the minimum: a subsample of this size
+
+
 def _search(prob: _Problem, lo: float, hi: float, grid: int):
-    """The n in [lo, hi] with the least objective: grid in ln n, then golden-section search."""
+    """The n in [lo, hi] with the least objective: a grid in ln n (on a subsample), then Brent's
+    method in the best grid interval on every sample. Returns (n, evaluations)."""
     logs = np.linspace(math.log(lo), math.log(hi), grid)
-    _, _, obj = _solve(prob, np.exp(logs))
-    evaluations = grid
+    coarse = prob.every(max(1, prob.a.shape[1] // GRID_SAMPLES))
+    _, _, obj = _solve(coarse, np.exp(logs))
     k = int(np.argmin(obj))
     a, b = logs[max(k - 1, 0)], logs[min(k + 1, grid - 1)]
-    c, d = b - INV_PHI * (b - a), a + INV_PHI * (b - a)
-    fc, fd = (float(v) for v in _solve(prob, np.exp([c, d]))[2])
-    evaluations += 2
-    while b - a > LOG_TOLERANCE:
-        if fc <= fd:
-            b, d, fd = d, c, fc
-            c = b - INV_PHI * (b - a)
-            fc = float(_solve(prob, [math.exp(c)])[2][0])
-        else:
-            a, c, fc = c, d, fd
-            d = a + INV_PHI * (b - a)
-            fd = float(_solve(prob, [math.exp(d)])[2][0])
-        evaluations += 1
-    candidates = ((float(obj[k]), logs[k]), (fc, c), (fd, d))
-    return math.exp(min(candidates)[1]), evaluations
+    x = logs[k]
+    x, _fx, more = _brent(lambda t: _objective(prob, t), a, b, x, _objective(prob, x), LOG_TOLERANCE)
+    return math.exp(x), grid + 1 + more
+
+
+def _weigh(prob: _Problem, w2):
+    prob.sums_w2 = w2
+    _set_weights(prob, w2)
 
 
 def fit_phong(samples: Samples, specular_model: str = "phong", *, emission=None, n_range=N_RANGE,
@@ -345,42 +421,41 @@ def fit_phong(samples: Samples, specular_model: str = "phong", *, emission=None,
     lo, hi = (float(v) for v in n_range)
     if not (0.0 < lo < hi and math.isfinite(hi)):
         raise FitError(f"n_range {n_range!r} must be 0 < low < high")
-    prob, ke, lit, w_lit = _problem(samples, specular_model, emission)
-    observed = samples.observed[lit]
-    _set_weights(prob, w_lit[:, None] * perceptual_weight(observed) ** 2)
+    prob, ke = _problem(samples, specular_model, emission)
+    _weigh(prob, _perceptual_w2(prob))
     n, evaluations = _search(prob, lo, hi, GRID_POINTS)
     for _ in range(int(reweight)):
         kd, ks, _ = _solve(prob, [n])
-        pred = _predict_lit(prob, kd[0], ks[0], n) + ke
-        _set_weights(prob, w_lit[:, None] * _secant_weight(observed, pred) ** 2)
+        _weigh(prob, _perceptual_w2(prob, _predict_lit(prob, kd[0], ks[0], n) + ke[:, None]))
         span = 0.35  # ln n either side of the current n (a factor of 1.4)
-        n2, more = _search(prob, max(lo, n * math.exp(-span)), min(hi, n * math.exp(span)), 5)
-        n, evaluations = n2, evaluations + more
+        x = math.log(n)
+        x, _fx, more = _brent(lambda t: _objective(prob, t), max(math.log(lo), x - span), min(math.log(hi), x + span),
+                              x, _objective(prob, x), LOG_TOLERANCE)
+        n, evaluations = math.exp(x), evaluations + 1 + more
     kd, ks, obj = _solve(prob, [n])
     return PhongFit(diffuse=tuple(float(v) for v in kd[0]), specular=tuple(float(v) for v in ks[0]),
                     shininess=float(n), emission=tuple(float(v) for v in ke), specular_model=specular_model,
-                    objective=float(obj[0]), lit_samples=int(lit.sum()), evaluations=evaluations)
+                    objective=float(obj[0]), lit_samples=int(prob.a.shape[1]), evaluations=evaluations)
 
 
 def _predict_lit(prob: _Problem, kd, ks, n):
-    spec = np.zeros(prob.a.shape[0])
-    spec[prob.spec] = np.exp(n * prob.log_s)
-    return prob.a * kd + prob.es * spec[:, None] * ks
+    """(3, L) Kd E_d N.L + Ks E_s base^n of the problem's samples."""
+    spec = np.zeros(prob.a.shape[1])
+    spec[:len(prob.log_s)] = np.exp(n * prob.log_s)
+    return prob.a * kd[:, None] + prob.es * spec * ks[:, None]
 
 
 def fit_diffuse_specular(samples: Samples, specular_model: str, shininess: float, *, emission=None,
                          weights="perceptual"):
     """Kd and Ks (per channel) for a given n: (Kd, Ks, objective). ``weights``: 'perceptual'
     (f' at the observed value, then refined once at the fit) or 'linear' (plain least squares)."""
-    prob, ke, lit, w_lit = _problem(samples, specular_model, emission)
-    observed = samples.observed[lit]
+    prob, ke = _problem(samples, specular_model, emission)
     if weights == "linear":
-        _set_weights(prob, np.broadcast_to(w_lit[:, None], observed.shape).copy())
+        _weigh(prob, np.broadcast_to(prob.w, prob.a.shape).copy())
     else:
-        _set_weights(prob, w_lit[:, None] * perceptual_weight(observed) ** 2)
+        _weigh(prob, _perceptual_w2(prob))
         kd, ks, _ = _solve(prob, [shininess])
-        pred = _predict_lit(prob, kd[0], ks[0], shininess) + ke
-        _set_weights(prob, w_lit[:, None] * _secant_weight(observed, pred) ** 2)
+        _weigh(prob, _perceptual_w2(prob, _predict_lit(prob, kd[0], ks[0], shininess) + ke[:, None]))
     kd, ks, obj = _solve(prob, [shininess])
     return tuple(float(v) for v in kd[0]), tuple(float(v) for v in ks[0]), float(obj[0])
 
