@@ -1,8 +1,10 @@
 """Command line: ``python -m phong_core render SCENE -o OUT.exr|OUT.png [options]``.
 
-Exit codes: 0 success, 2 bad input (invalid scene, bad option), 3 output cannot be written,
-1 unexpected internal error. Every failure prints one line starting with "error:" and leaves
-no output file behind (images are written to a temporary name and renamed when complete).
+Exit codes: 0 success, 2 bad input (invalid scene, bad option, a resource limit), 3 output
+cannot be written, 1 unexpected internal error, 130 interrupted (SIGINT, Ctrl-C), 143
+terminated (SIGTERM). Every failure prints one line starting with "error:" and leaves no output
+file behind (images are written to a temporary name and renamed when complete; SIGTERM is
+turned into an exception, so the temporary file is removed then too).
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -20,6 +23,9 @@ from .scene import (FLAT_CONVENTIONS, INTERPOLATIONS, PRECISIONS, SHADING_MODES,
 
 EXIT_BAD_INPUT = 2
 EXIT_OUTPUT = 3
+EXIT_INTERNAL = 1
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
+EXIT_TERMINATED = 143  # 128 + SIGTERM
 
 DESCRIPTION = """\
 Render a phong-scene file (JSON + .npz, see docs/scene-format.md) with the course's Phong
@@ -46,6 +52,46 @@ def _spp(text: str) -> int:
     if n < 1 or r * r != n or n > 256:
         raise argparse.ArgumentTypeError(f"{n} must be a perfect square from 1 to 256 (1, 4, 9, 16, ...)")
     return n
+
+
+def _limit(text: str) -> int:
+    from .limits import parse_count  # noqa: PLC0415
+
+    try:
+        return parse_count(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def add_limit_options(p: argparse.ArgumentParser, memory: bool = True) -> None:
+    """The resource bounds (phong_core.limits) as options; also used by scripts/batch.py."""
+    from .limits import DEFAULTS, OPTIONS, size_text  # noqa: PLC0415
+
+    g = p.add_argument_group("resource limits", "what a scene may ask for; each is refused before allocation "
+                                                "(docs/robustness.md). Counts take 4000000, 1e7 or 2G")
+    helps = {"array_bytes": "decompressed .npz arrays in bytes, an array counted once per mesh that uses it",
+             "triangles": "triangles of all meshes", "vertices": "vertices of all meshes",
+             "meshes": "entries of the scene's 'meshes' list",
+             "samples": "image pixels times samples per pixel",
+             "json_bytes": "size of the scene .json in bytes", "json_depth": "nesting depth of the scene .json"}
+    for name, text in helps.items():
+        default = getattr(DEFAULTS, name)
+        shown = size_text(default) if name.endswith("bytes") else f"{default:,}"
+        g.add_argument(OPTIONS[name], dest=f"max_{name}", type=_limit, default=default, metavar="N",
+                       help=f"{text} (default {shown})")
+    if memory:
+        g.add_argument(OPTIONS["memory"], dest="max_memory", type=_limit, default=None, metavar="BYTES",
+                       help="the render's estimated peak memory (default: the memory available, MemAvailable)")
+
+
+def limits_from(args):
+    """The ``Limits`` the parsed options ask for."""
+    from .limits import Limits  # noqa: PLC0415
+
+    return Limits(**{name: getattr(args, f"max_{name}") for name in ("array_bytes", "triangles", "vertices",
+                                                                    "meshes", "samples", "json_bytes",
+                                                                    "json_depth")},
+                  memory=getattr(args, "max_memory", None))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -108,10 +154,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override the scene's resolution (and resolution percentage)")
     r.add_argument("--threads", type=int, default=0, metavar="N", help="worker threads (default: one per CPU)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary line")
+    add_limit_options(r)
 
     v = sub.add_parser("validate", help="check a scene file and print a summary",
                        description="Load and validate SCENE; print a summary, or the first problem found.")
     v.add_argument("scene", metavar="SCENE", help="S.json, or S")
+    add_limit_options(v, memory=False)
 
     sc = sub.add_parser("schema", help="print the scene file's JSON Schema (docs/scene.schema.json)",
                         description="Print the JSON Schema of the scene file, generated from the scene "
@@ -129,12 +177,19 @@ def _check_output(path: Path) -> str | None:
     if path.suffix.lower() not in (".exr", ".png"):
         return f"output {str(path)!r}: the extension must be .exr or .png"
     parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        return f"output {str(path)!r}: directory {str(parent)!r} does not exist"
-    if not os.access(parent, os.W_OK):
-        return f"output {str(path)!r}: directory {str(parent)!r} is not writable"
-    if path.is_dir():
-        return f"output {str(path)!r} is a directory"
+    try:
+        if not parent.is_dir():
+            return f"output {str(path)!r}: directory {str(parent)!r} does not exist"
+        if not os.access(parent, os.W_OK):
+            return f"output {str(path)!r}: directory {str(parent)!r} is not writable"
+        if path.is_dir():
+            return f"output {str(path)!r} is a directory"
+        # the temporary name beside it is longer still (phong_core.files: .NAME.XXXXXXXX.tmp.EXT)
+        max_name = os.pathconf(parent, "PC_NAME_MAX")
+    except OSError as e:  # a name too long, a loop of links
+        return f"output {str(path)!r}: {e.strerror or e}"
+    if len(os.fsencode(path.name)) + len(path.suffix) + 14 > max_name:
+        return f"output {str(path)!r}: the file name is longer than this file system allows ({max_name} bytes)"
     return None
 
 
@@ -193,21 +248,67 @@ _KEEP_HINT = {"shading.viewer": " (--viewer local keeps it)", "shading.two_sided
               "shading.zero_shininess": " (--zero-shininess spec keeps it)"}
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread like KeyboardInterrupt, so every ``finally`` runs and
+    temporary files are removed (phong_core.files removes its own on any BaseException)."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
+def on_sigterm_raise():
+    """Turn SIGTERM into ``Terminated`` in this (main) thread; returns the previous handler, or
+    None when not in the main thread (where Python cannot set handlers)."""
+    try:
+        return signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:
+        return None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    previous = on_sigterm_raise()
+    try:
+        return _main(args)
+    except KeyboardInterrupt:
+        return _fail("interrupted (nothing written)", EXIT_INTERRUPTED)
+    except Terminated:
+        return _fail("terminated by SIGTERM (nothing written)", EXIT_TERMINATED)
+    except MemoryError:
+        return _fail("out of memory (the limits in docs/robustness.md bound a scene's needs: lower them, "
+                     "or free memory)", EXIT_INTERNAL)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(args) -> int:
     if args.command == "schema":
         return _schema(args.output)
+    from .limits import LimitError, check_render  # noqa: PLC0415
     from .memory import retain_freed_memory  # noqa: PLC0415
     from .scenefile import SceneError, load_scene  # noqa: PLC0415 - keep --help fast
 
+    limits = limits_from(args)
     try:
-        scene = load_scene(args.scene)
+        scene = load_scene(args.scene, limits)
     except SceneError as e:
         return _fail(f"{args.scene}: {e}", EXIT_BAD_INPUT)
+    except OSError as e:  # e.g. an unreadable folder on the way
+        return _fail(f"{args.scene}: cannot read: {e.strerror or e}", EXIT_BAD_INPUT)
     retain_freed_memory()  # our own process: reuse big freed arrays (phong_core/memory.py)
     if args.command == "validate":
         print(_summary(scene))
         return 0
+
+    w, h = args.resolution or (scene.render.width, scene.render.height)
+    try:
+        check_render(scene.triangle_count, sum(m.positions.shape[0] for m in scene.meshes), w, h, args.spp, limits)
+    except LimitError as e:
+        return _fail(f"{args.scene}: {e}", EXIT_BAD_INPUT)
+    except ValueError as e:  # the estimate against the memory available
+        return _fail(f"{args.scene}: {e}", EXIT_BAD_INPUT)
 
     try:
         scene = _apply_model(scene, args)

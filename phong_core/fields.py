@@ -120,8 +120,26 @@ class SceneError(ValueError):
         super().__init__(f"{field}: {problem}" if field else problem)
 
 
+class HugeInt:
+    """An integer literal too long to convert (Python refuses more than 4300 digits): the
+    reader keeps its length, so the field that holds it is named in the error."""
+
+    def __init__(self, digits: int):
+        self.digits = digits
+
+    def __repr__(self) -> str:
+        return f"an integer of {self.digits} digits"
+
+
+def _refuse_huge(v, path: str, limit: float) -> None:
+    if isinstance(v, HugeInt):
+        raise SceneError(path, f"{v!r} is too large (the limit is {fmt(limit)})")
+
+
 def kind_of(v) -> str:
     """How a JSON value reads in an error message."""
+    if isinstance(v, HugeInt):
+        return repr(v)
     if v is None:
         return "null"
     if isinstance(v, bool):
@@ -146,6 +164,7 @@ def _is_number(v) -> bool:
 
 
 def finite_number(v, path: str, limit: float = MAX_MAGNITUDE) -> float:
+    _refuse_huge(v, path, limit)
     if not _is_number(v):
         raise SceneError(path, f"expected a number, got {kind_of(v)}")
     if not math.isfinite(v):
@@ -157,6 +176,7 @@ def finite_number(v, path: str, limit: float = MAX_MAGNITUDE) -> float:
 
 def _number(fs: FieldSpec, v, path: str):
     integer = fs.kind == "integer"
+    _refuse_huge(v, path, fs.hi if fs.hi is not None else MAX_MAGNITUDE)
     if not _is_number(v):
         raise SceneError(path, f"expected a number, got {kind_of(v)}")
     if not math.isfinite(v):
@@ -190,6 +210,7 @@ def _triple(fs: FieldSpec, v, path: str) -> tuple:
     out = []
     for i, x in enumerate(v):
         p = f"{path}[{i}]"
+        _refuse_huge(x, p, limit)
         if not _is_number(x):
             raise SceneError(p, f"expected a number, got {kind_of(x)}")
         if not math.isfinite(x):
