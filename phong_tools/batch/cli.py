@@ -132,7 +132,7 @@ def parse_args(argv):
         ap.error(f"--out {args.out!r} exists and is not a folder")
     args.limits = limits_from(args)
     if args.res and args.res[0] * args.res[1] > args.limits.samples:
-        ap.error(f"--resolution: {LimitError(f'{args.res[0]}x{args.res[1]} pixels =', args.res[0] * args.res[1], 'samples', args.limits)}")
+        ap.error(f"--resolution: {LimitError(f'{args.res[0]}x{args.res[1]} pixels', args.res[0] * args.res[1], 'samples', args.limits)}")
     args.shard_i, args.shard_n = 1, 1
     if args.shard:
         m = re.fullmatch(r"(\d+)/(\d+)", args.shard.strip())
