@@ -288,7 +288,38 @@ def step_no_images(r, a):
     run_op(r, "use_existing_without_images", bpy.ops.phong.compare, use_existing=True)
 
 
-STEPS = {"install": step_install, "no_images": step_no_images, "classes": step_classes, "operators": step_operators,
+def step_fit(r, a):
+    """Fit Phong to Blender on a Principled material: the values before and after, the
+    operator's options, the time of the first fit (probe renders) and of a cached one."""
+    import time
+    os.environ["XDG_CACHE_HOME"] = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "cache")
+    scene = bpy.context.scene
+    sphere, _plane = make_scene(scene)
+    mat = principled("Fit Me", (0.2, 0.5, 0.8), roughness=0.5)
+    sphere.material_slots[0].material = mat
+
+    def state():
+        p = mat.phong
+        return {"use_phong": bool(p.use_phong), "diffuse": [round(v, 6) for v in p.diffuse],
+                "specular": [round(v, 6) for v in p.specular], "shininess": float(p.shininess)}
+
+    out = r["fit"] = {"before": state(),
+                      "bl_options": sorted(bpy.types.PHONG_OT_fit_material.bl_options)}
+    scene.phong.engine = "CYCLES"
+    with bpy.context.temp_override(material=mat, object=sphere):
+        t0 = time.perf_counter()
+        run_op(out, "result", bpy.ops.phong.fit_material)
+        out["seconds"] = time.perf_counter() - t0
+        out["after"] = state()
+        t0 = time.perf_counter()
+        run_op(out, "cached_result", bpy.ops.phong.fit_material)
+        out["cached_seconds"] = time.perf_counter() - t0
+    with bpy.context.temp_override(material=None):
+        run_op(out, "no_material", bpy.ops.phong.fit_material)
+    out["probe_left"] = sorted(s.name for s in bpy.data.scenes if s.name.startswith("Phong Probe"))
+
+
+STEPS = {"install": step_install, "fit": step_fit, "no_images": step_no_images, "classes": step_classes, "operators": step_operators,
          "bad_states": step_bad_states, "disable": step_disable, "enable": step_enable,
          "uninstall": step_uninstall}
 
@@ -352,7 +383,35 @@ def step_gui_panels(r, a):
     r["panel_failures"] = failures
 
 
+def step_gui_fit(r, a):
+    """With a window: Fit Phong to Blender, then Edit > Undo gives the material its values back."""
+    os.environ["XDG_CACHE_HOME"] = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "cache")
+    window = bpy.context.window_manager.windows[0]
+    scene = window.scene
+    sphere, _plane = make_scene(scene)
+    mat = principled("Fit Me", (0.2, 0.5, 0.8), roughness=0.5)
+    sphere.material_slots[0].material = mat
+    bpy.context.view_layer.objects.active = sphere
+    scene.phong.engine = "CYCLES"
+
+    def state():
+        m = bpy.data.materials["Fit Me"]  # undo replaces the datablocks: look the material up again
+        return {"use_phong": bool(m.phong.use_phong), "diffuse": [round(v, 6) for v in m.phong.diffuse],
+                "shininess": float(m.phong.shininess)}
+
+    with bpy.context.temp_override(window=window, screen=window.screen):
+        bpy.ops.ed.undo_push(message="scene made")
+        r["gui_fit_before"] = state()
+        with bpy.context.temp_override(material=mat):
+            # as from a button: EXEC_DEFAULT with an undo push (a script's call pushes none)
+            run_op(r, "gui_fit", lambda: bpy.ops.phong.fit_material("EXEC_DEFAULT", True))
+        r["gui_fit_after"] = state()
+        run_op(r, "gui_undo", bpy.ops.ed.undo)
+    r["gui_fit_undone"] = state()
+
+
 STEPS["gui_show"] = step_gui_show
+STEPS["gui_fit"] = step_gui_fit
 STEPS["gui_panels"] = step_gui_panels
 
 

@@ -27,7 +27,7 @@ def blender():
 
 def test_legacy_zip_in_real_blender(blender, built_zips, tmp_path):
     r = real_blender_child(blender, built_zips["legacy"], "legacy",
-                           "install,operators,bad_states,disable,uninstall", tmp_path)
+                           "install,operators,bad_states,fit,disable,uninstall", tmp_path)
     assert r["errors"] == [], "\n".join(r["errors"]) + r["_log"]
     if tuple(r["blender"][:2]) >= (4, 2):
         pytest.skip(f"$BLENDER is {r['blender']}: this test is for the legacy (3.4-4.1) path")
@@ -55,6 +55,14 @@ def test_legacy_zip_in_real_blender(blender, built_zips, tmp_path):
     # Per-pixel Phong in Cycles 3.4 agrees with the core below one JND on this scene.
     assert res["delta_e_p99"] < 1.0, res
     assert r["no_camera"][0] == "ERROR" and "no active camera" in r["no_camera"][1]
+
+    # Fit Phong to Blender: probe renders in Cycles 3.4, the values written, the probe removed
+    fit = r["fit"]
+    assert fit["result"] == ["FINISHED"], fit
+    assert "UNDO" in fit["bl_options"]
+    assert fit["before"]["use_phong"] is False and fit["after"]["use_phong"] is True
+    assert fit["after"]["shininess"] > 0 and fit["after"]["diffuse"] != fit["before"]["diffuse"]
+    assert fit["cached_result"] == ["FINISHED"] and fit["probe_left"] == []
 
     assert not r["after_disable"]["enabled"] and r["after_disable"]["types"] == []
     assert r["after_disable"]["registered"] == []

@@ -48,3 +48,12 @@ def test_panels_draw_on_their_tabs(blender_with_display, built_zips, tmp_path):
     for panel in ("PHONG_PT_material", "PHONG_PT_light", "PHONG_PT_render", "PHONG_PT_render_model",
                   "PHONG_PT_render_statistics"):
         assert draws.get(panel, 0) > 0, f"{panel} was never drawn: {draws}"
+
+
+def test_fit_phong_to_blender_is_undone_by_undo(blender_with_display, built_zips, tmp_path):
+    r = real_blender_gui_child(blender_with_display, built_zips["legacy"], "legacy", "install,gui_fit", tmp_path)
+    assert r["errors"] == [], "\n".join(r["errors"]) + r["_log"]
+    assert r["gui_fit"] == ["FINISHED"], r["gui_fit"]
+    before, after, undone = r["gui_fit_before"], r["gui_fit_after"], r["gui_fit_undone"]
+    assert not before["use_phong"] and after["use_phong"] and after["diffuse"] != before["diffuse"]
+    assert r["gui_undo"] == ["FINISHED"] and undone == before

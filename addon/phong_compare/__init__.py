@@ -9,6 +9,7 @@ register in the order below, and unregister in reverse:
 - ops_materials: Build Phong Nodes, Restore Original Materials;
 - ops_render: Render Core Image, Render Blender Image;
 - ops_compare: Compare, Show Image;
+- ops_fit: Fit Phong to Blender (the material's Phong values fitted to Blender's own shading);
 - panels: the Properties-editor panels.
 """
 
@@ -24,9 +25,9 @@ bl_info = {
 
 import bpy  # noqa: E402
 
-from . import ops_compare, ops_materials, ops_render, panels, properties  # noqa: E402
+from . import ops_compare, ops_fit, ops_materials, ops_render, panels, properties  # noqa: E402
 
-MODULES = (properties, ops_materials, ops_render, ops_compare, panels)
+MODULES = (properties, ops_materials, ops_render, ops_compare, ops_fit, panels)
 
 
 def _classes(module):

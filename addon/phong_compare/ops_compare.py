@@ -1,7 +1,9 @@
 """Operators that compare the core and Blender images and show the three images.
 
 Compare renders both images (ops_render.py), compares them with phong_core.compare (CIEDE2000
-over pixels covered in both, coverage mismatches apart), stores the images 'Phong Core',
+over pixels covered in both, coverage mismatches apart; with ``native``, "against Blender's own
+shading", the Blender image is the file's own materials and lights, pipeline.render_native, and
+the core renders their default mapping without the world's light), stores the images 'Phong Core',
 'Phong Blender' and 'Phong ΔE2000' (heat map, phong_core.heatmap), keeps the statistics in
 ``scene.phong.result`` for the render panel and shows the heat map in an Image Editor.
 """
@@ -15,7 +17,7 @@ from bpy.props import BoolProperty, EnumProperty
 
 from . import core, images, stats
 from .ops_common import Progress, UserError, execute_safely
-from .ops_render import working_space, render_blender, render_core
+from .ops_render import working_space, render_blender, render_core, render_native
 
 
 def store_result(scene, values: dict) -> None:
@@ -35,6 +37,13 @@ the statistics appear in the Phong panel of the Render properties"""
     use_existing: BoolProperty(
         name="Use Existing Images",
         description="Compare the images 'Phong Core' and 'Phong Blender' already rendered instead of rendering both again",
+        default=False,
+    )
+    native: BoolProperty(
+        name="Against Blender's Own Shading",
+        description="Compare with Blender's rendering of the file's own materials and lights (direct light only, no "
+                    "shadows, no world light) instead of the Phong node setup; the core renders the default mapping "
+                    "of those materials and lights, per pixel, without ambient light",
         default=False,
     )
 
@@ -64,10 +73,13 @@ the statistics appear in the Phong panel of the Render properties"""
                 color_space = working_space(scene)
                 mode = scene.phong.shading.mode.lower()
             else:
-                a, core_scene, skipped, t = render_core(context, progress, (0.0, 0.4))
+                a, core_scene, skipped, t = render_core(context, progress, (0.0, 0.4), native=self.native)
                 timings.update(t)
                 images.store(images.CORE, a, core_scene.color_space)
-                b, timings["blender"] = render_blender(context, progress, (0.4, 0.85), core_scene)
+                if self.native:
+                    b, timings["blender"] = render_native(context, progress, (0.4, 0.85))
+                else:
+                    b, timings["blender"] = render_blender(context, progress, (0.4, 0.85), core_scene)
                 images.store(images.BLENDER, b, core_scene.color_space)
                 color_space = core_scene.color_space
                 mode = core_scene.shading.mode
@@ -86,7 +98,8 @@ the statistics appear in the Phong panel of the Render properties"""
             store_result(scene, values)
             shown = images.show(context, heat_image)
         de = comparison.delta_e2000
-        return (f"ΔE2000 mean {de['mean']:.3g}, p99 {de['p99']:.3g}, max {de['max']:.3g}; "
+        against = "against Blender's own shading: " if self.native and not self.use_existing else ""
+        return (f"{against}ΔE2000 mean {de['mean']:.3g}, p99 {de['p99']:.3g}, max {de['max']:.3g}; "
                 f"{100 * comparison.above_jnd:.3g} % above 1 JND; "
                 f"{comparison.coverage_mismatch_pixels} coverage mismatch px; {shown}")
 

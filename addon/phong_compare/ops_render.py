@@ -27,8 +27,14 @@ def check_scene(scene) -> None:
         raise UserError(problem)
 
 
-def render_core(context, progress: Progress, span=(0.0, 1.0)):
-    """Extract and render with the core. Returns (rgba, core_scene, skipped, timings)."""
+def render_core(context, progress: Progress, span=(0.0, 1.0), native: bool = False):
+    """Extract and render with the core. Returns (rgba, core_scene, skipped, timings).
+
+    ``native``: the scene as the default mapping sees Blender's own materials and lights
+    (Phong properties ignored, per-pixel shading), without the world's light (ambient 0), as
+    the isolating native render (``render_native``) has none."""
+    from dataclasses import replace
+
     from . import pipeline  # loaded on use (the pipeline imports the node builders)
     scene = context.scene
     check_scene(scene)
@@ -36,7 +42,11 @@ def render_core(context, progress: Progress, span=(0.0, 1.0)):
     progress.update(lo, "extracting the scene")
     t0 = time.perf_counter()
     try:  # evaluated as a render evaluates it (render visibility, render levels)
-        core_scene, skipped = pipeline.extract(scene)
+        if native:
+            core_scene, skipped = pipeline.extract(scene, shading="phong", mapping_only=True)
+            core_scene = replace(core_scene, ambient=(0.0, 0.0, 0.0))
+        else:
+            core_scene, skipped = pipeline.extract(scene)
     except pipeline.ExtractionError as e:
         raise UserError(str(e)) from None
     t_extract = time.perf_counter() - t0
@@ -115,6 +125,21 @@ settings) into the image 'Phong Blender'; your render settings and materials are
             h, w = rgba.shape[:2]
             return f"Blender image ({scene.phong.engine.title()}) {w}x{h} in {seconds:.2f} s; {shown}"
         return execute_safely(self, run)
+
+
+def render_native(context, progress: Progress, span=(0.0, 1.0)):
+    """Blender's own rendering of the scene (its materials and lights, isolated to direct light
+    without shadows or world: pipeline.render_native). Returns (rgba, seconds)."""
+    from . import pipeline
+    from .ops_materials import as_user_error
+    scene = context.scene
+    check_scene(scene)
+    engine = scene.phong.engine
+    progress.update(span[0], f"{engine.title()} render of Blender's own shading")
+    with as_user_error(), tempfile.TemporaryDirectory(prefix="phong_compare_") as tmp:
+        rgba, seconds, _passes = pipeline.render_native(scene, engine, os.path.join(tmp, "native.exr"))
+    progress.update(span[1])
+    return rgba, seconds
 
 
 def working_space(scene) -> str:

@@ -44,6 +44,7 @@ class PHONG_PT_material(_Properties, bpy.types.Panel):
         col = layout.column()
         col.active = phong.use_phong
         _fields(col, phong, ("ambient", "diffuse", "specular", "emission", "shininess"))
+        layout.operator("phong.fit_material", icon="SHADING_RENDERED")
 
 
 class PHONG_PT_light(_Properties, bpy.types.Panel):
@@ -99,6 +100,7 @@ class PHONG_PT_render(_Properties, bpy.types.Panel):
         big = layout.row()
         big.scale_y = 1.5
         big.operator("phong.compare", icon="IMAGE_REFERENCE")
+        layout.operator("phong.compare", text="Compare Against Blender's Own Shading", icon="SHADING_RENDERED").native = True
 
 
 class PHONG_PT_render_model(_Properties, bpy.types.Panel):
