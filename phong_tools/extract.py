@@ -66,6 +66,12 @@ def main(argv=None) -> int:
     except (ExtractionError, scenefile.SceneError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
+    except RuntimeError as e:  # an operator Blender refused (bpy raises RuntimeError "Error: ...")
+        reason = " ".join(str(e).split()).removeprefix("Error:").strip()
+        hint = " (its size, resolution x percentage, rounds to 0 pixels)" if "too small" in reason else ""
+        print(f"error: {args.blend or bpy.data.filepath}: Blender cannot render the scene: {reason}{hint}",
+              file=sys.stderr)
+        return 1
     for name, reason in skipped:
         print(f"skipped: {name}: {reason}")
     tris = sum(m.triangle_count for m in scene.meshes)

@@ -2,8 +2,8 @@
 
 The .blend files are made here with the bpy module in a child process: no camera, an empty
 scene, a camera but nothing to render, a camera with focal length 0, an object with a NaN
-vertex, a camera with a NaN location or an infinite one (which RNA stores as 3.4e38), and
-corrupt files (random bytes, empty, a truncated
+vertex, a camera with a NaN location or an infinite one (which RNA stores as 3.4e38), a 4 x 4
+image at 1% (0 x 0 pixels: Blender's "Image too small"), and corrupt files (random bytes, empty, a truncated
 real .blend, a real header followed by garbage, a directory). Blender's RNA clamps a
 camera's lens to >= 1 mm, so the zero focal length is written the way another tool would:
 the saved (uncompressed) file is patched where the Camera block stores its lens, and the
@@ -79,6 +79,8 @@ fresh(); ob = cube(); ob.data.vertices[5].co = (0.0, float("nan"), 1.0); light()
 fresh(); cube(); light(); cam = camera(); cam.location = (0.0, float("nan"), 0.0); save("nan_camera.blend")
 fresh(); cube(); light(); cam = camera(); cam.location = (0.0, float("inf"), 0.0); save("inf_camera.blend")
 report["inf_location_reads"] = cam.location[1]  # RNA clamps inf to the float32 maximum
+fresh(); cube(); light(); camera(); r = bpy.context.scene.render
+r.resolution_x = r.resolution_y = 4; r.resolution_percentage = 1; save("tiny_image.blend")  # 0 x 0 pixels
 
 # focal length 0: RNA clamps to 1 mm, so patch the saved file's Camera block
 fresh(); cube(); light(); cam = camera(lens_mark)
@@ -132,6 +134,9 @@ CASES = [
     ("nan_camera.blend", "camera 'Camera' has a non-finite transform"),
     # RNA stores an infinite location as 3.4e38: the core's magnitude limit names it
     ("inf_camera.blend", "camera.matrix_world[1][3]: 3.40282e+38 is too large"),
+    # issue 16.9: Blender's "Image too small" was a RuntimeError traceback
+    ("tiny_image.blend", "Blender cannot render the scene: Image too small (its size, resolution x percentage, "
+                         "rounds to 0 pixels)"),
     ("random.blend", "cannot open"),
     ("zero_bytes.blend", "cannot open"),
     ("truncated.blend", "cannot open"),
