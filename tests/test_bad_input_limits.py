@@ -121,7 +121,7 @@ def test_npz_of_100m_zeros_is_refused_from_its_header(scene, tmp_path):
 def test_a_shared_array_key_counts_once_per_use(scene, tmp_path):
     """Issue 16.4: 40,000 meshes naming one key passed 8 GB (each mesh is flattened into its
     own copy). Each use counts: the triangle bound stops it at the 134th use, and with the
-    counts raised the array-byte bound at the 318th."""
+    counts raised the array-byte bound at the 309th."""
     path, npz = scene
     grid = builders.grid(cells=(100, 150))  # 30,000 triangles, 15,251 vertices
     write_npz(npz, {f"m0.{k}": getattr(grid, k) for k in ("positions", "triangles", "corner_normals",

@@ -141,3 +141,17 @@ def test_scene_named_as_extraction_names_it(scene_path, tmp_path):
         assert code == 0 and "triangles" in stdout, stderr
     code, _, stderr = run("render", tmp_path / "nothing", "-o", tmp_path / "n.exr")
     assert code == 2 and "does not exist (nor" in stderr and "nothing.json" in stderr
+
+
+def test_help_lists_the_resource_limits_with_their_defaults():
+    """docs/robustness.md: every bound has an option that raises it, its default in the help."""
+    from phong_core.limits import DEFAULTS, OPTIONS
+
+    for command in ("render", "validate"):
+        code, out, _ = run(command, "--help")
+        assert code == 0
+        for name, option in OPTIONS.items():
+            if name == "memory":
+                assert (option in out) == (command == "render")
+                continue
+            assert option in out and f"{getattr(DEFAULTS, name):,}" in out.replace("\n", " ").replace("  ", " ")
