@@ -21,12 +21,12 @@ from .scene import Scene
 class Geometry:
     positions: np.ndarray  # (V, 3) float64 world
     triangles: np.ndarray  # (F, 3) int64
-    corner_normals: np.ndarray  # (F, 3, 3) float64, normalized where possible
     material_index: np.ndarray  # (F,) int64
     face_normal: np.ndarray  # (F, 3) float64 unit geometric normal (zero for degenerate)
     face_center: np.ndarray  # (F, 3) float64 centroid (polygon centre for n-gons)
     face_flat_normal: np.ndarray  # (F, 3) float64 normal used by flat shading
     mesh_of_face: np.ndarray  # (F,) int64
+    source_normals: tuple = ()  # per mesh, its (F_i, 3, 3) float64 corner normals as given
 
     @property
     def triangles_t(self) -> np.ndarray:
@@ -40,6 +40,34 @@ class Geometry:
     @property
     def face_count(self) -> int:
         return int(self.triangles.shape[0])
+
+    @property
+    def corner_normals(self) -> np.ndarray:
+        """(F, 3, 3) float64 unit corner normals (``corner_normals_of`` every face), made on each
+        use: renders read only the faces they show, and 72 bytes a face are not kept."""
+        return self.corner_normals_of(np.arange(self.face_count))
+
+    def corner_normals_of(self, faces: np.ndarray, corner: int | None = None) -> np.ndarray:
+        """(n, 3, 3) float64 unit corner normals of ``faces`` (ascending), or (n, 3) those of
+        one ``corner``: the meshes' own, normalized (``normalize_rows``); a corner without a
+        direction takes its face's geometric normal."""
+        faces = np.asarray(faces, dtype=np.int64)
+        k = 3 if corner is None else 1
+        out = np.empty((faces.size, k, 3))
+        first = np.cumsum([0] + [n.shape[0] for n in self.source_normals])
+        bounds = np.searchsorted(faces, first)
+        for i, src in enumerate(self.source_normals):
+            lo, hi = bounds[i], bounds[i + 1]
+            if hi > lo:
+                part = src if corner is None else src[:, corner:corner + 1]
+                out[lo:hi] = part.take(faces[lo:hi] - first[i], axis=0)
+        rows = out.reshape(-1, 3)
+        for s in range(0, rows.shape[0], 3 * CHUNK_ROWS):
+            ok = _normalize3(rows[s:s + 3 * CHUNK_ROWS], rows[s:s + 3 * CHUNK_ROWS])
+            if not ok.all():
+                bad = s + np.flatnonzero(~ok)
+                rows[bad] = self.face_normal[faces[bad // k]]
+        return out if corner is None else out[:, 0]
 
 
 CHUNK_ROWS = 8192  # rows per step of the per-face passes: their temporaries stay in the L2 cache
@@ -98,20 +126,20 @@ def _normalize3(v: np.ndarray, out: np.ndarray) -> np.ndarray:
 def build(scene: Scene) -> Geometry:
     """The scene's meshes as one soup; linear in the triangle count (one sort for n-gons).
 
-    The per-face passes (geometric normal, corner normals, centroid) run in steps of
-    ``CHUNK_ROWS`` faces, so their temporaries stay in cache; the corner normals are
-    normalized in place in their concatenated copy."""
+    The per-face passes (geometric normal, centroid) run in steps of ``CHUNK_ROWS`` faces, so
+    their temporaries stay in cache. Corner normals stay the meshes' own until a render reads
+    some (``Geometry.corner_normals_of``)."""
     meshes = scene.meshes
     if not meshes:
         z3 = np.zeros((0, 3))
         zi = np.zeros(0, dtype=np.int64)
-        return Geometry(z3, np.zeros((0, 3), np.int64), np.zeros((0, 3, 3)), zi, z3, z3, z3, zi)
+        return Geometry(z3, np.zeros((0, 3), np.int64), zi, z3, z3, z3, zi)
     counts = [m.triangle_count for m in meshes]
     v_off = np.cumsum([0] + [m.positions.shape[0] for m in meshes])
     P = np.concatenate([np.asarray(m.positions, dtype=np.float64) for m in meshes])
     T = np.concatenate([np.asarray(m.triangles, dtype=np.int64) + v_off[i] for i, m in enumerate(meshes)])
     M = np.concatenate([np.asarray(m.material_index, dtype=np.int64) for m in meshes])
-    N = np.concatenate([np.asarray(m.corner_normals, dtype=np.float64) for m in meshes])
+    normals = tuple(np.asarray(m.corner_normals, dtype=np.float64) for m in meshes)  # normalized on use
     owner = np.repeat(np.arange(len(meshes), dtype=np.int64), counts)
     F = T.shape[0]
     polygons = F > 0 and any(m.polygon_index is not None for m in meshes)
@@ -127,30 +155,24 @@ def build(scene: Scene) -> Geometry:
             if area_vec is not None:
                 area_vec[s:e] = a
             _normalize3(a, ng[s:e])
-            corners = N[s:e].reshape(-1, 3)
-            ok = _normalize3(corners, corners).reshape(e - s, 3)
-            if not ok.all():  # a corner without a normal takes its face's geometric normal
-                face, corner = np.nonzero(~ok)
-                N[s + face, corner] = ng[s + face]
             if center is not None:
                 v0 += v1
                 v0 += v2
                 center[s:e] = v0 / 3.0
-    if polygons:
-        poly, p_off = [], 0
+    if polygons:  # mesh by mesh: a polygon never spans two meshes, and the temporaries stay small
+        center, flat_n = np.empty((F, 3)), np.empty((F, 3))
+        f0 = 0
         for m in meshes:
-            f = m.triangle_count
-            if m.polygon_index is not None:
-                pi = np.asarray(m.polygon_index, dtype=np.int64)
-                poly.append(pi + p_off)
-                p_off += int(pi.max()) + 1 if f else 0
-            else:
-                poly.append(np.arange(f, dtype=np.int64) + p_off)
-                p_off += f
-        center, flat_n = _polygon_faces(P, T, np.concatenate(poly), area_vec, ng)
+            f1 = f0 + m.triangle_count
+            if f1 > f0:
+                poly = (np.arange(f1 - f0, dtype=np.int64) if m.polygon_index is None
+                        else np.asarray(m.polygon_index, dtype=np.int64))
+                center[f0:f1], flat_n[f0:f1] = _polygon_faces(P, T[f0:f1], poly, area_vec[f0:f1], ng[f0:f1])
+            f0 = f1
+        del area_vec
     else:
         flat_n = ng
-    return Geometry(P, T, N, M, ng, center, flat_n, owner)
+    return Geometry(P, T, M, ng, center, flat_n, owner, normals)
 
 
 def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -180,7 +202,10 @@ def _polygon_faces(P, T, polygon, area_vec, ng):
         first = np.empty(key.size, dtype=bool)
         first[0] = True
         np.not_equal(key[1:], key[:-1], out=first[1:])
-        poly_of, vertex = np.divmod(key[first], nv)
+        vertex = key[first]
+        del key, first
+        poly_of = vertex // nv
+        vertex -= poly_of * nv
     else:  # keys would overflow int64
         pairs = np.stack([np.repeat(polygon, 3), T.ravel()])
         order = np.lexsort(pairs[::-1])
@@ -194,10 +219,13 @@ def _polygon_faces(P, T, polygon, area_vec, ng):
     for k in range(3):  # bincount adds in input order, as np.add.at did
         center[:, k] = np.bincount(poly_of, weights=P[:, k].take(vertex), minlength=npoly) / count
         nsum[:, k] = np.bincount(polygon, weights=area_vec[:, k], minlength=npoly)
+    del poly_of, vertex
     normal = np.empty_like(nsum)
     has_normal = _normalize3(nsum, normal)
     flat_n = normal.take(polygon, axis=0)
-    flat_n[~has_normal[polygon]] = ng[~has_normal[polygon]]
+    if not has_normal.all():
+        without = ~has_normal[polygon]
+        flat_n[without] = ng[without]
     return center.take(polygon, axis=0), flat_n
 
 
@@ -284,16 +312,24 @@ def corner_ids(triangles: np.ndarray, corner_normals: np.ndarray, material_index
     corners equal to it (exact float equality of the normal) take the vertex's id, the others
     an id of their own. Returns ((3, F) ids, how many ids).
     """
-    f = triangles.shape[0]
-    v = np.ascontiguousarray(triangles.T).ravel()  # corner-major: corner 0 of every face, then 1, 2
-    n = np.ascontiguousarray(np.moveaxis(corner_normals, 1, 0)).reshape(-1, 3)
-    m = np.tile(np.asarray(material_index, dtype=np.int64), 3)
-    nv = int(v.max()) + 1 if v.size else 0
-    first = np.full(nv, v.size, dtype=np.int64)
-    np.minimum.at(first, v, np.arange(v.size))
-    rep = first[v]
-    same = (n == n[rep]).all(axis=1) & (m == m[rep])
-    ids = v.copy()
-    odd = np.flatnonzero(~same)
-    ids[odd] = nv + np.arange(odd.size)
-    return ids.reshape(3, f), nv + odd.size
+    t = np.asarray(triangles, dtype=np.int64)
+    f = t.shape[0]
+    mat = np.asarray(material_index, dtype=np.int64)
+    normals = np.ascontiguousarray(corner_normals, dtype=np.float64)
+    rows = normals.reshape(-1, 3)  # row 3 face + corner
+    nv = int(t.max()) + 1 if t.size else 0
+    # corners numbered corner-major (corner 0 of every face, then 1, 2): each vertex's first
+    first = np.full(nv, 3 * f, dtype=np.int64)
+    for e in range(3):
+        np.minimum.at(first, t[:, e], e * f + np.arange(f))
+    ids = np.empty((3, f), dtype=np.int64)
+    count = nv
+    for e in range(3):  # a corner row at a time: (F, 3) temporaries, not (3 F, 3)
+        rep_corner, rep_face = np.divmod(first.take(t[:, e]), f)
+        same = (normals[:, e] == rows.take(3 * rep_face + rep_corner, axis=0)).all(axis=1)
+        same &= mat == mat.take(rep_face)
+        ids[e] = t[:, e]
+        odd = np.flatnonzero(~same)
+        ids[e, odd] = count + np.arange(odd.size)
+        count += odd.size
+    return ids, count

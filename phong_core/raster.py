@@ -50,10 +50,10 @@ def subpixel_bits(width: int, height: int, guard: float) -> int:
 class RasterTriangles:
     """Triangles in raster space, oriented so that their signed area is positive.
 
-    Per-vertex and per-edge arrays are (3, T): row e is vertex e or the edge opposite it."""
+    Per-vertex and per-edge arrays are (3, T): row e is vertex e or the edge opposite it. The
+    snapped corners themselves are not kept: the edge functions and depth keys are all that
+    coverage and depth need."""
 
-    X: np.ndarray  # (3, T) int64 fixed-point x
-    Y: np.ndarray  # (3, T) int64 fixed-point y
     key: np.ndarray  # (3, T) float64 depth key per vertex (smaller = nearer)
     A: np.ndarray  # (3, T) int64 edge coefficients: E_e = A x + B y + C, edge e opposite vertex e
     B: np.ndarray
@@ -77,11 +77,13 @@ def snap(v: np.ndarray, bits: int) -> np.ndarray:
 
 
 def setup(X: np.ndarray, Y: np.ndarray, key: np.ndarray, index: np.ndarray, width: int, height: int,
-          bits: int, cull: str = "none") -> RasterTriangles:
+          bits: int, cull: str = "none", own: bool = False) -> RasterTriangles:
     """Orient and box snapped triangles: X, Y (3, T) fixed point, key (3, T).
 
     ``cull``: 'none', 'back' (drop clockwise-in-NDC triangles) or 'front'. Degenerate
-    triangles (zero area after snapping) cover no pixel centre and are dropped.
+    triangles (zero area after snapping) cover no pixel centre and are dropped. ``own=True``:
+    X, Y and key are the caller's fresh arrays, dropped triangles are squeezed out and
+    vertices exchanged in place (no (3, T) copies; the records then hold views of them).
     """
     one = 1 << bits
     area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
@@ -92,25 +94,39 @@ def setup(X: np.ndarray, Y: np.ndarray, key: np.ndarray, index: np.ndarray, widt
     elif cull == "front":
         keep &= ~front
     if not keep.all():
-        X, Y, key, index, area, front = X[:, keep], Y[:, keep], key[:, keep], index[keep], area[keep], front[keep]
+        sel = np.flatnonzero(keep)
+        index, area, front = index[sel], area[sel], front[sel]
+        if own:
+            for a in (X, Y, key):
+                for e in range(3):
+                    a[e, :sel.size] = a[e].take(sel)
+            X, Y, key = X[:, :sel.size], Y[:, :sel.size], key[:, :sel.size]
+        else:
+            X, Y, key = X.take(sel, axis=1), Y.take(sel, axis=1), key.take(sel, axis=1)
+            own = True
     swapped = front
     if swapped.any():  # exchange vertices 1 and 2 of negatively oriented triangles
-        X = np.stack([X[0], np.where(swapped, X[2], X[1]), np.where(swapped, X[1], X[2])])
-        Y = np.stack([Y[0], np.where(swapped, Y[2], Y[1]), np.where(swapped, Y[1], Y[2])])
-        key = np.stack([key[0], np.where(swapped, key[2], key[1]), np.where(swapped, key[1], key[2])])
+        if own:
+            for a in (X, Y, key):
+                row1 = a[1].copy()
+                np.copyto(a[1], a[2], where=swapped)
+                np.copyto(a[2], row1, where=swapped)
+        else:
+            X = np.stack([X[0], np.where(swapped, X[2], X[1]), np.where(swapped, X[1], X[2])])
+            Y = np.stack([Y[0], np.where(swapped, Y[2], Y[1]), np.where(swapped, Y[1], Y[2])])
+            key = np.stack([key[0], np.where(swapped, key[2], key[1]), np.where(swapped, key[1], key[2])])
     area = np.abs(area)
-    # Edge e goes from vertex e+1 to vertex e+2; E_e(p) > 0 inside.
-    # (in place where possible: with millions of triangles every fresh (3, T) array costs
-    # page faults; -(A xa + B ya) equals -A xa - B ya exactly in int64)
-    xa, ya = X[[1, 2, 0]], Y[[1, 2, 0]]
-    A = Y[[2, 0, 1]]
-    np.subtract(ya, A, out=A)  # ya - yb
-    B = X[[2, 0, 1]]
-    B -= xa  # xb - xa
-    C = A * xa
-    ya *= B
-    C += ya
-    np.negative(C, out=C)
+    # Edge e goes from vertex a = e+1 to vertex b = e+2; E_e(p) > 0 inside. A row at a time
+    # (with millions of triangles every fresh (3, T) temporary costs page faults); the
+    # integers are exact, so -(A xa + B ya) is the same whatever the order.
+    A, B, C = np.empty_like(X), np.empty_like(X), np.empty_like(X)
+    for e in range(3):
+        a, b = (e + 1) % 3, (e + 2) % 3
+        np.subtract(Y[a], Y[b], out=A[e])  # ya - yb
+        np.subtract(X[b], X[a], out=B[e])  # xb - xa
+        np.multiply(A[e], X[a], out=C[e])
+        C[e] += B[e] * Y[a]
+        np.negative(C[e], out=C[e])
     bias = np.where((A > 0) | ((A == 0) & (B > 0)), 0.5, 0.0)
     half = one >> 1
     # pixel i is a candidate when i + 0.5 lies in [min, max]
@@ -120,7 +136,7 @@ def setup(X: np.ndarray, Y: np.ndarray, key: np.ndarray, index: np.ndarray, widt
         np.maximum(-((half - Y.min(axis=0)) // one), 0),
         np.minimum((Y.max(axis=0) - half) // one, height - 1),
     ])
-    return RasterTriangles(X=X, Y=Y, key=key.astype(np.float64, copy=False), A=A, B=B, C=C, bias=bias,
+    return RasterTriangles(key=key.astype(np.float64, copy=False), A=A, B=B, C=C, bias=bias,
                            area2=area.astype(np.float64), bbox=bbox, index=index, swapped=swapped,
                            front=front, bits=bits)
 

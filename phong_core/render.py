@@ -42,6 +42,7 @@ from .shading import BandFaces, FaceData, MaterialTable, Samples, ShadingSetup, 
 from .visibility import HiddenFaces, VisibleSet, visible_set
 
 BAND_SAMPLES = 1 << 22  # samples per band (bounds the depth buffer and shading arrays)
+BANDS_PER_THREAD = 2
 SHADE_CHUNK = 1 << 14  # samples shaded per vectorized step: the temporaries stay in the L2 cache
 _F32_MAX = float(np.finfo(np.float32).max)
 
@@ -174,7 +175,7 @@ class Renderer:
         nthreads = _threads(settings.threads)
         rows = max(1, BAND_SAMPLES // (W * n * n))
         if nthreads > 1 and H >= 16 * nthreads:
-            rows = min(rows, -(-H // (2 * nthreads)))  # two bands per thread balance the load
+            rows = min(rows, -(-H // (BANDS_PER_THREAD * nthreads)))  # several bands per thread balance the load
         bands = [(r, min(H, r + rows)) for r in range(0, H, rows)]
         done = [0, 0]  # bands finished, samples covered
 

@@ -62,8 +62,7 @@ class FaceData:
     @cached_property
     def n_world(self) -> tuple:
         """Three (3, nf) corner normals (unit)."""
-        n = self.geometry.corner_normals.take(self.faces, axis=0)
-        return tuple(channels_first(n[:, i], self.dtype) for i in range(3))
+        return tuple(channels_first(self.geometry.corner_normals_of(self.faces, i), self.dtype) for i in range(3))
 
     @cached_property
     def ng_world(self) -> np.ndarray:
@@ -245,9 +244,9 @@ def visible_faces(face: np.ndarray, face_count: int):
     seen = np.zeros(face_count, dtype=bool)
     seen[face] = True
     faces = np.flatnonzero(seen)
-    slot = np.empty(face_count, dtype=np.int64)
+    slot = np.empty(face_count, dtype=np.int32 if faces.size < 2**31 else np.int64)
     slot[faces] = np.arange(faces.size)
-    return faces, slot[face]
+    return faces, slot.take(face)
 
 
 def shade_gouraud(setup: ShadingSetup, samples: Samples) -> np.ndarray:

@@ -127,16 +127,19 @@ def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = F
     W, H = cam.width, cam.height
     p_rel = cam.rel_from_world(g.positions)
     x_clip, y_clip, z_view, w_clip = _clip_columns(cam, view_from_rel(cam, p_rel))  # clip space, (V,) each
+    del p_rel
     code = clip_outcodes(cam, x_clip, y_clip, z_view, w_clip)
-    corner_vertex = g.triangles_t  # (3, F): vertex of each corner
-    code0, code1, code2 = code[corner_vertex[0]], code[corner_vertex[1]], code[corner_vertex[2]]
+    corner_vertex = g.triangles.T  # (3, F) view: the vertex of each corner
+    code0, code1, code2 = (code.take(corner_vertex[e]) for e in range(3))
     rejected = (code0 & code1 & code2 & REJECT) != 0
     hidden = None if hidden_faces is None else hidden_faces.mask(cam, -z_view)
     if hidden is not None:
         rejected |= hidden
     needs_clip = ((code0 | code1 | code2) & CLIP != 0) & ~rejected
+    del code0, code1, code2
     accepted = np.flatnonzero(~rejected & ~needs_clip)
     to_clip = np.flatnonzero(needs_clip)
+    del rejected, needs_clip
 
     # Per-vertex raster positions (only vertices inside the guard band and near plane are
     # used directly; the others reach the rasterizer through the clipper).
@@ -147,9 +150,21 @@ def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = F
                                                                  np.where(inside, y_clip, 0.0), w))
     X_vertex, Y_vertex = raster_mod.snap(x_raster, bits), raster_mod.snap(y_raster, bits)
     key_vertex = -1.0 / w if cam.perspective else -np.where(inside, z_view, 1.0)  # depth_key of the inside vertices
-    corners = corner_vertex[:, accepted]  # (3, A)
-    X_parts, Y_parts, key_parts, face_parts = [X_vertex[corners]], [Y_vertex[corners]], [key_vertex[corners]], [accepted]
-    xy_parts = [np.stack([x_raster[corners], y_raster[corners]], axis=-1)] if raster_xy else []  # (3, A, 2) unsnapped
+    del w, inside
+    # (3, A) corners of the accepted faces, a corner row at a time
+    X_a, Y_a = np.empty((3, accepted.size), np.int64), np.empty((3, accepted.size), np.int64)
+    key_a = np.empty((3, accepted.size))
+    xy_parts = [np.empty((3, accepted.size, 2))] if raster_xy else []  # unsnapped
+    for e in range(3):
+        corner = corner_vertex[e].take(accepted)
+        X_vertex.take(corner, out=X_a[e])
+        Y_vertex.take(corner, out=Y_a[e])
+        key_vertex.take(corner, out=key_a[e])
+        if raster_xy:
+            xy_parts[0][e] = np.stack([x_raster.take(corner), y_raster.take(corner)], axis=-1)
+    X_parts, Y_parts, key_parts, face_parts = [X_a], [Y_a], [key_a], [accepted]
+    del X_a, Y_a, key_a
+    del X_vertex, Y_vertex, key_vertex, x_raster, y_raster
     clipped_bary = np.zeros((0, 3, 3))
     if to_clip.size:
         records = np.zeros((to_clip.size, 3, clip_mod.NCH))
@@ -170,8 +185,9 @@ def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = F
         clipped_bary = clipped[..., 4:]
     source_face = _joined(face_parts)
     cull = "back" if backface_culling else "none"
-    raster = raster_mod.setup(_joined(X_parts, 1), _joined(Y_parts, 1), _joined(key_parts, 1),
-                              np.arange(source_face.size), W, H, bits, cull=cull)
+    X, Y, key = _joined(X_parts, 1), _joined(Y_parts, 1), _joined(key_parts, 1)
+    del X_parts, Y_parts, key_parts
+    raster = raster_mod.setup(X, Y, key, np.arange(source_face.size), W, H, bits, cull=cull, own=True)
     return VisibleSet(
         raster=raster,
         far_key=-1.0 / cam.far if cam.perspective else cam.far,

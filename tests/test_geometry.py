@@ -199,3 +199,37 @@ def closed_cases():
 @pytest.mark.parametrize("name,P,T", list(closed_cases()), ids=[c[0] for c in closed_cases()])
 def test_closed_orientation_matches_the_reference(name, P, T):
     assert geometry.closed_orientation(P, T) == reference_closed_orientation(P, T)
+
+
+def reference_corner_ids(triangles, corner_normals, material_index):
+    """All corners at once, corner-major: each vertex's first corner is its representative."""
+    f = triangles.shape[0]
+    v = np.ascontiguousarray(triangles.T).ravel()
+    n = np.ascontiguousarray(np.moveaxis(corner_normals, 1, 0)).reshape(-1, 3)
+    m = np.tile(np.asarray(material_index, dtype=np.int64), 3)
+    nv = int(v.max()) + 1 if v.size else 0
+    first = np.full(nv, v.size, dtype=np.int64)
+    np.minimum.at(first, v, np.arange(v.size))
+    rep = first[v]
+    same = (n == n[rep]).all(axis=1) & (m == m[rep])
+    ids = v.copy()
+    odd = np.flatnonzero(~same)
+    ids[odd] = nv + np.arange(odd.size)
+    return ids.reshape(3, f), nv + odd.size
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_corner_ids_match_the_reference(seed):
+    rng = np.random.default_rng(seed)
+    nv, f = int(rng.integers(3, 60)), int(rng.integers(1, 200))
+    T = rng.integers(0, nv, (f, 3))
+    # normals shared per vertex (smooth), with some corners different (sharp) and signed zeros
+    per_vertex = np.round(rng.standard_normal((nv, 3)), 1)
+    N = per_vertex[T].copy()
+    sharp = rng.random((f, 3)) < 0.3
+    N[sharp] = np.round(rng.standard_normal((int(sharp.sum()), 3)), 1)
+    N[rng.random((f, 3)) < 0.05] = -0.0
+    mat = rng.integers(0, 3, f) if seed % 2 else np.zeros(f, dtype=np.int64)
+    got, n = geometry.corner_ids(T, N, mat)
+    want, n_want = reference_corner_ids(T, N, mat)
+    assert n == n_want and np.array_equal(got, want)
