@@ -256,11 +256,11 @@ class _Arrays:
         try:
             entries = _zip_entries(f)
             if entries is not None and entries > members:  # the zip directory is read whole on opening
-                raise SceneError("arrays", f"{path.name} has {entries} members; the scene's meshes use at most "
-                                           f"{members}")
+                raise SceneError("arrays", f"{path.name} declares {entries} members; the scene's meshes use at "
+                                           f"most {members - 1024} (1024 more are allowed)")
             self.zip = zipfile.ZipFile(f)
             self.infos = {i.filename[:-4]: i for i in self.zip.infolist() if i.filename.endswith(".npy")}
-        except (zipfile.BadZipFile, OSError, ValueError) as e:
+        except Exception as e:  # noqa: BLE001 - any damage to the zip structure is one clear error
             f.close()
             if isinstance(e, SceneError):
                 raise
@@ -314,12 +314,13 @@ class _Arrays:
 def _zip_entries(f) -> int | None:
     """The member count the zip's end record declares (None if it cannot be read here)."""
     end_record = getattr(zipfile, "_EndRecData", None)
-    if end_record is None:
-        return None
-    rec = end_record(f)
-    if rec is None:
-        raise zipfile.BadZipFile("File is not a zip file")
-    return int(rec[zipfile._ECD_ENTRIES_TOTAL])
+    try:
+        rec = end_record(f) if end_record is not None else None
+        entries = int(rec[zipfile._ECD_ENTRIES_TOTAL]) if rec is not None else None
+    except Exception:  # noqa: BLE001 - damaged: zipfile.ZipFile then says how
+        entries = None
+    f.seek(0)
+    return entries
 
 
 class _DictArrays(_Arrays):
@@ -590,7 +591,8 @@ def scene_from_dict(doc: Any, base_dir: str | os.PathLike = ".", arrays_override
             arrays = _DictArrays(arrays_override, budget)
         else:
             arrays_name = _arrays_name(root.field("arrays", FieldSpec("string", "the .npz beside the scene")))
-            arrays = _Arrays(Path(base_dir) / arrays_name, budget, members=len(ARRAY_FIELDS) * len(meshes_raw))
+            arrays = _Arrays(Path(base_dir) / arrays_name, budget,
+                             members=len(ARRAY_FIELDS) * len(meshes_raw) + 1024)
         try:
             if not materials:
                 raise SceneError("materials", "a scene with meshes needs at least one material")
@@ -732,7 +734,7 @@ def json_schema() -> dict:
                                    + ", ".join(f"KEY.{n} {fs.doc}" for n, fs in ARRAY_FIELDS.items())}}}
     top = object_schema(Scene, extra={
         "format": {"const": FORMAT}, "version": {"const": VERSION},
-        "arrays": {"type": "string", "pattern": "^[^/\\\\]+$", "not": {"const": ".."},
+        "arrays": {"type": "string", "pattern": "^[^/\\\\]+$", "not": {"enum": [".", ".."]},
                    "description": "the .npz file beside the scene (no directories); required with meshes"},
         "camera": camera, "render": object_schema(Render), "shading": object_schema(Shading),
         "fog": object_schema(Fog),

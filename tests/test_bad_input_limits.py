@@ -374,3 +374,17 @@ def test_signal_while_writing_leaves_nothing(tmp_path, sig, code, message):
         assert list(out.iterdir()) == []
         return
     pytest.fail("the render finished before the signal three times")
+
+
+def test_npz_with_a_huge_directory_is_refused_before_reading_it(scene):
+    """The zip directory is read whole when the .npz is opened: its declared member count is
+    bounded first (the scene's meshes use 5 arrays each, 1024 more are allowed)."""
+    path, npz = scene
+    arrays = dict(np.load(npz))
+    with zipfile.ZipFile(npz, "a") as z:
+        for i in range(2000):
+            z.writestr(f"pad{i}.npy", b"")
+    code, lines = run_cli("validate", path)
+    assert code == 2
+    one_error(lines, f"arrays: s.npz declares {len(arrays) + 2000} members; the scene's meshes use at most 15 "
+                     f"(1024 more are allowed)")
