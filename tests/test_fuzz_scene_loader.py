@@ -1,7 +1,8 @@
 """Bounded fuzzing of phong_core.scenefile.load_scene (hypothesis).
 
 Mutated JSON documents (values replaced by any JSON value, NaN and Inf included, keys
-dropped or added, lists resized, the text truncated or its bytes flipped) and mutated .npz
+dropped or added, lists resized, the text truncated or its bytes flipped, hostile text
+inserted: deep nesting, integers of thousands of digits, duplicate keys) and mutated .npz
 files (arrays replaced by other dtypes and shapes, pickled objects, huge declared shapes,
 bytes truncated, flipped or inserted). The only allowed outcomes: a Scene, or a SceneError
 whose message is non-empty (and names a field, or the file). Never another exception, never
@@ -187,6 +188,34 @@ def test_mutated_json_text(saved, tmp_path_factory, data):
             raw[i:i] = data.draw(st.binary(min_size=1, max_size=4))
     p = d / "s.json"
     p.write_bytes(bytes(raw))
+    event(check_outcome(p))
+
+
+HOSTILE = st.one_of(  # issue 16: what a stranger's text may hold
+    st.integers(60, 3000).map(lambda n: "[" * n + "]" * n),  # deep nesting (closed)
+    st.integers(60, 3000).map(lambda n: "[" * n),  # deep nesting (unclosed)
+    st.integers(300, 6000).map(lambda n: "9" * n),  # integers past Python's digit limit
+    st.sampled_from(['"lens": 35, ', '"format": "phong-scene", ', '"arrays": "sub/base.npz", ',
+                     '"arrays": ".", ', '"x-a": 1, "x-a": 2, ', '"\\[[[[", ', "[[[[", "]]]]"]),
+)
+
+
+@FUZZ
+@given(data=st.data())
+def test_hostile_json_insertions(saved, tmp_path_factory, data):
+    """Deep nesting, integers of thousands of digits, duplicate keys and arrays paths with a
+    folder, inserted anywhere in the text (inside strings too): a Scene or a SceneError."""
+    path, doc, npz = saved
+    text = path.read_text()
+    d = tmp_path_factory.mktemp("h")
+    (d / "base.npz").write_bytes(npz)
+    (d / "sub").mkdir()
+    (d / "sub" / "base.npz").write_bytes(npz)
+    for _ in range(data.draw(st.integers(1, 3))):
+        i = data.draw(st.integers(0, len(text)))
+        text = text[:i] + data.draw(HOSTILE) + text[i:]
+    p = d / "s.json"
+    p.write_text(text)
     event(check_outcome(p))
 
 
