@@ -7,8 +7,10 @@
 # libosmesa6: legacy OpenGL on the CPU for the Mesa parity tests
 # chromium: the batch report is checked in a real headless browser
 # xvfb: the add-on's panels and Image Editor are checked in Blender 3.4's real UI (xvfb-run)
+# slurm-wlm + munge: the README's Slurm array example runs on a one-node cluster the test starts
+# parallel: the README's GNU parallel example, with local job slots
 set -euo pipefail
-PKGS="blender python3-numpy libosmesa6 chromium xvfb"
+PKGS="blender python3-numpy libosmesa6 chromium xvfb slurm-wlm munge parallel"
 command -v dpkg-query >/dev/null || { echo "note: not a Debian system; install the equivalents of: $PKGS" >&2; exit 0; }
 missing=""
 for p in $PKGS; do

@@ -1,7 +1,16 @@
-"""The batch report as one HTML page (index.html): a sortable table of every run, and per scene
-the core and Blender images (hover or click to flip), the ΔE heat map and the statistics.
+"""The batch report as one HTML page (index.html), usable at any size.
 
-``index.html?scene=NAME`` shows one scene's section alone (a link to share).
+The page carries the report's data (the table of every run and each scene's section, worst
+first) as JSON, and draws from it only what is on screen: the table of runs a page of 100 rows
+at a time (click a column to sort every run by it), the scenes' sections ten at a time, with
+images loaded as they scroll into view. A report of 10,000 runs opens as fast as one of ten
+(phong_tools/bench.py measures it). Everything from the report reaches the page as text
+(textContent), never as markup: file and object names cannot inject anything.
+
+Per scene: the core and Blender images (hover or click to flip), the ΔE heat map and the
+statistics of each parity run; against Blender's own shading, the default mapping and the fitted
+parameters side by side, their CIEDE2000 / HyAB / FLIP heat maps, the noise floor and the
+engines' own gap. ``index.html?scene=NAME`` shows one scene's section alone (a link to share).
 """
 
 from __future__ import annotations
@@ -19,9 +28,11 @@ def worst(run: dict) -> float:
 
 
 def scene_badness(scene: dict) -> float:
+    """Worst p99 ΔE2000 of the scene's parity runs (its native runs when it has no parity run)."""
     if scene["status"] != "ok":
         return float("inf")
-    return max((worst(r) for r in scene["runs"]), default=0.0)
+    runs = [r for r in scene["runs"] if r.get("against", "nodes") == "nodes"] or scene["runs"]
+    return max((worst(r) for r in runs), default=0.0)
 
 
 def _fmt(x, digits=3):
@@ -32,141 +43,194 @@ def _fmt(x, digits=3):
     return str(x)
 
 
+NATIVE_CONFIG = {"isolated": "isolating configuration: direct light only, no shadows, light radius 0, no world light",
+                 "as-is": "the file as saved: shadows, bounces, light radii and world light included"}
+TABLE = ("scene", "engine", "shading", "against", "ΔE mean", "p95", "p99", "p99.9", "max", "> JND",
+         "coverage mismatch", "visibility mismatch", "core s", "Blender s", "error")
+
+
+def _row(s: dict, r: dict) -> list:
+    de = r.get("delta_e2000") or {}
+    err = r.get("status", s["status"]) != "ok"
+    pct = lambda v: None if v is None else 100.0 * v  # noqa: E731
+    return [s["scene"], r.get("engine", ""), r.get("shading", ""), r.get("against", "nodes" if r else ""),
+            *(de.get(k) for k in ("mean", "p95", "p99", "p999", "max")), pct(r.get("above_jnd")),
+            pct(r.get("coverage_mismatch")), pct(r.get("visibility_mismatch")), r.get("core_seconds"),
+            r.get("blender_seconds"), r.get("error") or (s.get("error") if err and not s["runs"] else "") or "",
+            1 if err else 0]
+
+
+def _num(v):
+    return None if v is None else float(v)
+
+
+def _stats_block(r: dict) -> dict:
+    """What a section shows of one run (numbers only: the page formats them)."""
+    keep = ("engine", "shading", "against", "status", "error", "images", "delta_e2000", "above_jnd", "delta_e_itp",
+            "delta_e_hyab", "flip", "coverage_mismatch_pixels", "visibility_mismatch_pixels", "delta_e2000_all",
+            "pixels_compared", "max_abs_linear", "core_seconds", "blender_seconds", "noise_floor", "floor_note",
+            "fit_error", "per_material")
+    out = {k: r[k] for k in keep if k in r}
+    if r.get("oiio"):
+        out["psnr"] = _num(r["oiio"].get("PSNR")) if r["oiio"].get("PSNR") != float("inf") else "inf"
+    if r.get("fitted"):
+        f = r["fitted"]
+        out["fitted"] = {k: f[k] for k in ("delta_e2000", "delta_e_hyab", "flip", "pixels_compared", "materials",
+                                           "per_material") if k in f}
+    return out
+
+
+def page_data(report: dict) -> dict:
+    scenes = sorted(report["scenes"], key=lambda s: -scene_badness(s))
+    rows = []
+    for s in report["scenes"]:
+        for r in (s["runs"] or [{"status": "error", "error": s.get("error")}]):
+            rows.append(_row(s, r))
+    sections = [{"scene": s["scene"], "blend": s.get("blend"), "status": s["status"], "error": s.get("error"),
+                 "width": s.get("width"), "height": s.get("height"), "triangles": s.get("triangles"),
+                 "lights": s.get("lights"), "color_space": s.get("color_space"),
+                 "blender_version": s.get("blender_version"), "skipped": s.get("skipped") or [],
+                 "native_config": s.get("native_config"), "native_engine_gap": s.get("native_engine_gap"),
+                 "runs": [_stats_block(r) for r in s["runs"]]} for s in scenes]
+    return {"columns": TABLE, "rows": rows, "scenes": sections, "native_config": NATIVE_CONFIG}
+
+
 PAGE_CSS = """
 body{font-family:system-ui,sans-serif;margin:1.5em;color:#222;background:#fafafa}
 h1{margin-bottom:.2em} .meta{color:#666;font-size:.9em}
 table{border-collapse:collapse;font-size:.85em;margin:1em 0}
-th,td{border:1px solid #ccc;padding:.25em .5em;text-align:right} th{background:#eee;cursor:pointer;user-select:none}
+th,td{border:1px solid #ccc;padding:.25em .5em;text-align:right} #runs th{background:#eee;cursor:pointer;user-select:none}
 td.l,th.l{text-align:left} tr.err td{background:#fde2e2} th.sorted-desc::after{content:" \\25BC"} th.sorted-asc::after{content:" \\25B2"}
 .scene{background:#fff;border:1px solid #ddd;border-radius:6px;padding:.8em;margin:1em 0}
 .run{display:flex;gap:1em;align-items:flex-start;flex-wrap:wrap;margin:.6em 0}
 .flip{position:relative;cursor:pointer} .flip img{display:block;max-width:480px;image-rendering:pixelated}
 .flip .b{position:absolute;left:0;top:0;opacity:0} .flip:hover .b,.flip.show-b .b{opacity:1}
 .tag{font-size:.75em;color:#555} .heat img{max-width:560px} .stats td,.stats th{font-size:.8em}
-.error{color:#a00}
+.error{color:#a00} .pager{margin:.5em 0} .pager button{margin-right:.5em}
 """
 
-PAGE_JS = """
-(function(){  // index.html?scene=NAME shows that scene's section alone (a link to share)
-  var only=new URLSearchParams(window.location.search).get('scene'); if(!only){return;}
-  document.querySelectorAll('body > h2, body > img, #runs').forEach(function(e){e.style.display='none';});
-  document.querySelectorAll('.scene').forEach(function(e){if(e.id!==only){e.style.display='none';}});
-})();
-window.addEventListener('load',function(){
-  document.querySelectorAll('img').forEach(function(im){
-    if(!im.complete||im.naturalWidth===0){console.error('image failed to load: '+im.getAttribute('src'));}
-  });
-});
-document.querySelectorAll('.flip').forEach(function(f){
-  f.addEventListener('click',function(){f.classList.toggle('show-b');
-    var t=f.parentNode.querySelector('.which'); if(t){t.textContent=f.classList.contains('show-b')?'Blender':'core';}});
-});
+PAGE_JS = r"""
 (function(){
-  var table=document.getElementById('runs'); if(!table){return;}
-  var heads=table.querySelectorAll('th');
-  function key(td){var v=td.getAttribute('data-v'); if(v===null){v=td.textContent;}
-    var n=parseFloat(v); return isNaN(n)?v.toLowerCase():n;}
-  heads.forEach(function(th,i){th.addEventListener('click',function(){
-    var body=table.tBodies[0], rows=Array.prototype.slice.call(body.rows);
-    var desc=!th.classList.contains('sorted-desc');
-    heads.forEach(function(h){h.classList.remove('sorted-desc','sorted-asc');});
-    th.classList.add(desc?'sorted-desc':'sorted-asc');
-    rows.sort(function(a,b){var x=key(a.cells[i]),y=key(b.cells[i]);
-      if(x<y){return desc?1:-1;} if(x>y){return desc?-1:1;} return 0;});
-    rows.forEach(function(r){body.appendChild(r);});
-  });});
+var D = JSON.parse(document.getElementById('report-data').textContent);
+var PAGE = 100, SCENES = 10;
+function el(tag, attrs, kids){ var e = document.createElement(tag);
+  for (var k in (attrs||{})) { if (k === 'text') { e.textContent = attrs[k]; } else { e.setAttribute(k, attrs[k]); } }
+  (kids||[]).forEach(function(c){ if (c) { e.appendChild(typeof c === 'string' ? document.createTextNode(c) : c); } });
+  return e; }
+function fmt(v, d){ if (v === null || v === undefined || v === '') { return ''; }
+  if (typeof v === 'number') { return Number(v.toPrecision(d || 3)).toString(); } return String(v); }
+function pct(v){ return v === null || v === undefined ? '' : fmt(v) + '%'; }
+function img(src, alt, cls){ var i = el('img', {src: src, alt: alt, loading: 'lazy'}); if (cls) { i.className = cls; }
+  i.addEventListener('error', function(){ console.error('image failed to load: ' + src); }); return i; }
+function flip(a, b, label){ var f = el('div', {'class': 'flip', title: 'hover or click: Blender'}, [img(a, label, 'a'), img(b, 'Blender', 'b')]);
+  var which = el('span', {'class': 'which', text: label});
+  f.addEventListener('click', function(){ f.classList.toggle('show-b'); which.textContent = f.classList.contains('show-b') ? 'Blender' : label; });
+  return el('div', {}, [f, el('div', {'class': 'tag'}, ['showing ', which, ' (hover or click for Blender)'])]); }
+function table(rows, cls){ var t = el('table', {'class': cls || 'stats'});
+  rows.forEach(function(r){ t.appendChild(el('tr', {}, r.map(function(c, i){ return el(i === 0 ? 'th' : 'td', {text: c}); }))); });
+  return t; }
+function heat(src, label){ return el('div', {'class': 'heat'}, [el('div', {'class': 'tag', text: label}), img(src, label)]); }
+
+// ------------------------------------------------------------------ the table of runs
+var sortCol = 6, desc = true, page = 0;
+function key(row, c){ var v = row[c]; if (row[row.length - 1] && c >= 4 && c <= 13) { return desc ? Infinity : -Infinity; }
+  return v === null || v === undefined ? (desc ? -Infinity : Infinity) : (typeof v === 'string' ? v.toLowerCase() : v); }
+function sortRows(){ D.rows.sort(function(a, b){ var x = key(a, sortCol), y = key(b, sortCol);
+  if (x < y) { return desc ? 1 : -1; } if (x > y) { return desc ? -1 : 1; } return 0; }); }
+function drawTable(){
+  var box = document.getElementById('runs'); box.textContent = '';
+  var head = el('tr', {}, D.columns.map(function(c, i){
+    var th = el('th', {'class': (i < 4 || i === 14 ? 'l' : '') + (i === sortCol ? (desc ? ' sorted-desc' : ' sorted-asc') : ''), text: c});
+    th.addEventListener('click', function(){ if (sortCol === i) { desc = !desc; } else { sortCol = i; desc = true; } page = 0; sortRows(); drawTable(); });
+    return th; }));
+  var body = el('tbody');
+  D.rows.slice(page * PAGE, (page + 1) * PAGE).forEach(function(r){
+    var tr = el('tr', {'class': r[r.length - 1] ? 'err' : ''});
+    tr.appendChild(el('td', {'class': 'l'}, [el('a', {href: '?scene=' + encodeURIComponent(r[0]), text: r[0]})]));
+    for (var i = 1; i < 4; i++) { tr.appendChild(el('td', {'class': 'l', text: r[i]})); }
+    for (i = 4; i < 9; i++) { tr.appendChild(el('td', {text: fmt(r[i])})); }
+    for (i = 9; i < 12; i++) { tr.appendChild(el('td', {text: pct(r[i])})); }
+    tr.appendChild(el('td', {text: fmt(r[12])})); tr.appendChild(el('td', {text: fmt(r[13])}));
+    tr.appendChild(el('td', {'class': 'l error', text: r[14]}));
+    body.appendChild(tr); });
+  box.appendChild(el('table', {id: 'runs-table'}, [el('thead', {}, [head]), body]));
+  box.appendChild(pager(page, Math.ceil(D.rows.length / PAGE), D.rows.length + ' runs', function(p){ page = p; drawTable(); }));
+}
+function pager(p, pages, what, go){ var box = el('div', {'class': 'pager'});
+  var prev = el('button', {text: 'previous'}), next = el('button', {text: 'next'});
+  prev.disabled = p <= 0; next.disabled = p >= pages - 1;
+  prev.addEventListener('click', function(){ go(p - 1); }); next.addEventListener('click', function(){ go(p + 1); });
+  box.appendChild(prev); box.appendChild(next);
+  box.appendChild(document.createTextNode('page ' + (p + 1) + ' of ' + Math.max(pages, 1) + ' (' + what + ')')); return box; }
+
+// ------------------------------------------------------------------ scene sections
+function parity(r){ var de = r.delta_e2000, im = r.images;
+  var rows = [['ΔE2000 mean', fmt(de.mean)], ['p95', fmt(de.p95)], ['p99', fmt(de.p99)], ['p999', fmt(de.p999)],
+              ['max', fmt(de.max)], ['> JND (1)', pct(100 * r.above_jnd)], ['ΔE ITP max', fmt(r.delta_e_itp.max)],
+              ['coverage mismatch', r.coverage_mismatch_pixels + ' px']];
+  if (r.delta_e2000_all) { rows.push(['visibility mismatch (cyan)', r.visibility_mismatch_pixels + ' px']);
+    rows.push(['max ΔE, all covered', fmt(r.delta_e2000_all.max)]); }
+  rows.push(['pixels compared', String(r.pixels_compared)], ['max |linear diff|', fmt(r.max_abs_linear)],
+            ['PSNR (OIIO)', fmt(r.psnr)], ['core / Blender', fmt(r.core_seconds) + ' s / ' + fmt(r.blender_seconds) + ' s']);
+  return [el('h3', {text: r.engine + ' \u00b7 ' + r.shading}),
+          el('div', {'class': 'run'}, [flip(im.core, im.blender, 'core'), heat(im.heat, 'ΔE2000'), table(rows)])]; }
+function metricRows(a, b){ var out = [['', 'default mapping', b ? 'fitted' : '']];
+  [['ΔE2000', 'delta_e2000'], ['ΔE HyAB', 'delta_e_hyab'], ['FLIP', 'flip']].forEach(function(m){
+    ['mean', 'p95', 'max'].forEach(function(s){ out.push([m[0] + ' ' + s, fmt((a[m[1]] || {})[s]), b ? fmt((b[m[1]] || {})[s]) : '']); }); });
+  return out; }
+function native(r){ var im = r.images, f = r.fitted, floor = r.noise_floor || {};
+  var rows = metricRows(r, f); rows.push(['pixels compared', String(r.pixels_compared), f ? String(f.pixels_compared) : '']);
+  rows.push(['noise floor (max ΔE2000, two seeds)', fmt(floor.max), '']);
+  var out = [el('h4', {text: r.engine + ' native \u00b7 core ' + r.shading}),
+    el('div', {'class': 'run'}, [flip(im.core, im.blender, 'core (default mapping)'), heat(im.heat, 'ΔE2000, default mapping'),
+      heat(im.heat_hyab, 'ΔE HyAB'), heat(im.heat_flip, 'FLIP'), table(rows)])];
+  if (f) { var mats = [['material', 'Kd', 'Ks', 'n', 'model']];
+    Object.keys(f.materials).forEach(function(k){ var m = f.materials[k];
+      mats.push([k, '(' + m.diffuse.map(function(x){ return fmt(x); }).join(', ') + ')',
+                 '(' + m.specular.map(function(x){ return fmt(x); }).join(', ') + ')', fmt(m.shininess), m.specular_model || '']); });
+    out.push(el('div', {'class': 'run'}, [flip(im.core_fitted, im.blender, 'core (fitted)'), heat(im.heat_fitted, 'ΔE2000, fitted'),
+      heat(im.heat_hyab_fitted, 'ΔE HyAB, fitted'), heat(im.heat_flip_fitted, 'FLIP, fitted'), table(mats)])); }
+  else if (r.fit_error) { out.push(el('p', {'class': 'error', text: r.fit_error})); }
+  if (r.floor_note) { out.push(el('p', {'class': 'error', text: r.floor_note})); }
+  return out; }
+function gap(g){ var im = g.images, rows = metricRows(g, null).slice(1).map(function(r){ return [r[0], r[1]]; });
+  return [el('h4', {text: 'The engines\' own gap: EEVEE native against Cycles native'}),
+          el('div', {'class': 'run'}, [heat(im.heat, 'ΔE2000'), heat(im.heat_hyab, 'ΔE HyAB'), heat(im.heat_flip, 'FLIP'), table(rows)])]; }
+function section(s){
+  var box = el('div', {'class': 'scene', id: s.scene}, [el('h2', {text: s.scene}),
+    el('div', {'class': 'meta', text: [s.blend, fmt(s.width) + 'x' + fmt(s.height), fmt(s.triangles) + ' triangles',
+      fmt(s.lights) + ' lights', s.color_space || '', 'Blender ' + (s.blender_version || '')].join(' \u00b7 ')})]);
+  if (s.error) { box.appendChild(el('p', {'class': 'error', text: s.error})); }
+  if (s.skipped.length) { var ul = el('ul'); s.skipped.forEach(function(x){ ul.appendChild(el('li', {text: x[0] + ': ' + x[1]})); });
+    box.appendChild(el('details', {}, [el('summary', {text: 'skipped: ' + s.skipped.length}), ul])); }
+  var nat = [];
+  s.runs.forEach(function(r){
+    if (r.status !== 'ok') { box.appendChild(el('p', {'class': 'error', text: r.engine + ' / ' + r.shading + ' / ' + (r.against || 'nodes') + ': ' + (r.error || '')})); }
+    else if ((r.against || 'nodes') === 'nodes') { parity(r).forEach(function(e){ box.appendChild(e); }); }
+    else { nat.push(r); } });
+  if (nat.length || s.native_engine_gap) {
+    box.appendChild(el('h3', {'class': 'native', text: 'Against Blender\'s own shading (' + D.native_config[s.native_config || 'isolated'] + ')'}));
+    box.appendChild(el('p', {'class': 'tag', text: 'Blender renders the file\'s own materials and lights; the core renders the Phong model with the default mapping from them, and with Phong parameters fitted to each material.'}));
+    nat.forEach(function(r){ native(r).forEach(function(e){ box.appendChild(e); }); });
+    if (s.native_engine_gap) { gap(s.native_engine_gap).forEach(function(e){ box.appendChild(e); }); } }
+  return box; }
+var scenePage = 0;
+function drawScenes(only){
+  var box = document.getElementById('scenes'); box.textContent = '';
+  var list = only ? D.scenes.filter(function(s){ return s.scene === only; }) : D.scenes.slice(scenePage * SCENES, (scenePage + 1) * SCENES);
+  if (only && !list.length) { box.appendChild(el('p', {'class': 'error', text: 'no scene named ' + only + ' in this report'})); }
+  list.forEach(function(s){ box.appendChild(section(s)); });
+  if (!only) { box.appendChild(pager(scenePage, Math.ceil(D.scenes.length / SCENES), D.scenes.length + ' scenes, worst first',
+                                     function(p){ scenePage = p; drawScenes(null); box.scrollIntoView(); })); }
+}
+var only = new URLSearchParams(window.location.search).get('scene');
+if (only) { document.querySelectorAll('.overview').forEach(function(e){ e.style.display = 'none'; }); }
+else { sortRows(); drawTable(); }
+drawScenes(only);
+// when the page was drawn, in ms since navigation started (the bench reads it)
+document.documentElement.setAttribute('data-drawn-ms', String(Math.round(performance.now())));
 })();
 """
-
-
-NATIVE_CONFIG = {"isolated": "isolating configuration: direct light only, no shadows, light radius 0, no world light",
-                 "as-is": "the file as saved: shadows, bounces, light radii and world light included"}
-
-
-def _flip_pair(a_src: str, a_alt: str, b_src: str, label_a: str) -> str:
-    esc = html.escape
-    return (f'<div><div class="flip" title="hover or click: Blender"><img class="a" src="{esc(a_src)}" alt="{esc(a_alt)}">'
-            f'<img class="b" src="{esc(b_src)}" alt="Blender"></div>'
-            f'<div class="tag">showing <span class="which">{esc(label_a)}</span> (hover or click for Blender)</div></div>')
-
-
-def _stats_rows(rows) -> str:
-    return "".join(f"<tr><th>{html.escape(k)}</th>" + "".join(f"<td>{v}</td>" for v in vals) + "</tr>" for k, vals in rows)
-
-
-def _parity_run(r: dict) -> str:
-    esc = html.escape
-    im = r["images"]
-    de = r["delta_e2000"]
-    stats = ('<table class="stats"><tr><th>ΔE2000 mean</th><td>' + _fmt(de["mean"]) + '</td></tr>'
-             + "".join(f"<tr><th>{k}</th><td>{_fmt(de[k])}</td></tr>" for k in ("p95", "p99", "p999", "max"))
-             + f'<tr><th>&gt; JND (1)</th><td>{_fmt(100 * r["above_jnd"], 3)}%</td></tr>'
-             + f'<tr><th>ΔE ITP max</th><td>{_fmt(r["delta_e_itp"]["max"])}</td></tr>'
-             + f'<tr><th>coverage mismatch</th><td>{r["coverage_mismatch_pixels"]} px</td></tr>'
-             + (f'<tr><th>visibility mismatch (cyan)</th><td>{r["visibility_mismatch_pixels"]} px</td></tr>'
-                f'<tr><th>max ΔE, all covered</th><td>{_fmt(r["delta_e2000_all"]["max"])}</td></tr>'
-                if r.get("delta_e2000_all") else "")
-             + f'<tr><th>pixels compared</th><td>{r["pixels_compared"]}</td></tr>'
-             + f'<tr><th>max |linear diff|</th><td>{_fmt(r["max_abs_linear"])}</td></tr>'
-             + f'<tr><th>PSNR (OIIO)</th><td>{_fmt(r["oiio"]["PSNR"])}</td></tr>'
-             + f'<tr><th>core / Blender</th><td>{_fmt(r["core_seconds"])} s / {_fmt(r["blender_seconds"])} s</td></tr>'
-             + "</table>")
-    return (f'<h3>{esc(r["engine"])} &middot; {esc(r["shading"])}</h3><div class="run">'
-            + _flip_pair(im["core"], "core", im["blender"], "core")
-            + f'<div class="heat"><img src="{esc(im["heat"])}" alt="ΔE2000 heat map"></div>{stats}</div>')
-
-
-def _metric_rows(default: dict, fitted: dict | None) -> list:
-    rows = []
-    for label, key in (("ΔE2000", "delta_e2000"), ("ΔE HyAB", "delta_e_hyab"), ("FLIP", "flip")):
-        for stat in ("mean", "p95", "max"):
-            d = (default.get(key) or {}).get(stat)
-            f = ((fitted or {}).get(key) or {}).get(stat)
-            rows.append((f"{label} {stat}", [_fmt(d), _fmt(f) if fitted else ""]))
-    return rows
-
-
-def _native_run(r: dict) -> str:
-    esc = html.escape
-    im, fitted = r["images"], r.get("fitted")
-    floor = r.get("noise_floor") or {}
-    rows = _metric_rows(r, fitted)
-    rows.append(("pixels compared", [str(r.get("pixels_compared", "")), str((fitted or {}).get("pixels_compared", ""))]))
-    rows.append(("noise floor (max ΔE2000, two seeds)", [_fmt(floor.get("max")), ""]))
-    stats = ('<table class="stats"><tr><th></th><th>default mapping</th><th>fitted</th></tr>' + _stats_rows(rows)
-             + "</table>")
-    heats = "".join(f'<div class="heat"><div class="tag">{esc(t)}</div><img src="{esc(im[k])}" alt="{esc(t)}"></div>'
-                    for k, t in (("heat", "ΔE2000, default mapping"), ("heat_hyab", "ΔE HyAB"), ("heat_flip", "FLIP"))
-                    if k in im)
-    out = [f'<h4>{esc(r["engine"])} native &middot; core {esc(r["shading"])}</h4><div class="run">',
-           _flip_pair(im["core"], "core, default mapping", im["blender"], "core (default mapping)"), heats, stats, "</div>"]
-    if fitted:
-        heats_f = "".join(f'<div class="heat"><div class="tag">{esc(t)}</div><img src="{esc(im[k])}" alt="{esc(t)}"></div>'
-                          for k, t in (("heat_fitted", "ΔE2000, fitted"), ("heat_hyab_fitted", "ΔE HyAB, fitted"),
-                                       ("heat_flip_fitted", "FLIP, fitted")) if k in im)
-        mats = "".join(f'<tr><td class="l">{esc(name)}</td><td>{_vec(m["diffuse"])}</td><td>{_vec(m["specular"])}</td>'
-                       f'<td>{_fmt(m["shininess"])}</td><td class="l">{esc(str(m.get("specular_model", "")))}</td></tr>'
-                       for name, m in fitted["materials"].items())
-        out += ['<div class="run">', _flip_pair(im["core_fitted"], "core, fitted", im["blender"], "core (fitted)"),
-                heats_f, '<table class="stats"><tr><th class="l">material</th><th>Kd</th><th>Ks</th><th>n</th>'
-                '<th class="l">model</th></tr>' + mats + "</table></div>"]
-    elif r.get("fit_error"):
-        out.append(f'<p class="error">{esc(r["fit_error"])}</p>')
-    if r.get("floor_note"):
-        out.append(f'<p class="error">{esc(r["floor_note"])}</p>')
-    return "".join(out)
-
-
-def _engine_gap(gap: dict) -> str:
-    esc = html.escape
-    im = gap["images"]
-    rows = [(f"{label} {stat}", [_fmt((gap.get(key) or {}).get(stat))])
-            for label, key in (("ΔE2000", "delta_e2000"), ("ΔE HyAB", "delta_e_hyab"), ("FLIP", "flip"))
-            for stat in ("mean", "p95", "max")]
-    heats = "".join(f'<div class="heat"><div class="tag">{esc(t)}</div><img src="{esc(im[k])}" alt="{esc(t)}"></div>'
-                    for k, t in (("heat", "ΔE2000"), ("heat_hyab", "ΔE HyAB"), ("heat_flip", "FLIP")) if k in im)
-    return ('<h4>The engines\' own gap: EEVEE native against Cycles native</h4><div class="run">' + heats
-            + '<table class="stats">' + _stats_rows(rows) + "</table></div>")
 
 
 def _split_table(split: dict, wall) -> str:
@@ -175,71 +239,32 @@ def _split_table(split: dict, wall) -> str:
     total = sum(split.values())
     cells = "".join(f"<tr><th>{html.escape(k.replace('_', ' '))}</th><td>{v:.1f} s</td><td>{100 * v / total:.0f}%</td></tr>"
                     for k, v in split.items() if v)
-    return ('<h2>Where the time went</h2><table class="stats">' + cells
+    return ('<div class="overview"><h2>Where the time went</h2><table class="stats">' + cells
             + f'<tr><th>sum over files</th><td>{total:.1f} s</td><td></td></tr>'
-            + (f'<tr><th>wall time of the batch</th><td>{wall:.1f} s</td><td></td></tr>' if wall else "") + "</table>")
+            + (f'<tr><th>wall time of the batch</th><td>{wall:.1f} s</td><td></td></tr>' if wall else "")
+            + "</table></div>")
 
 
-def _vec(v) -> str:
-    return "(" + ", ".join(_fmt(float(x)) for x in v) + ")"
+def _finite(v):
+    """``v`` with every NaN or infinite float replaced by None (JSON has neither)."""
+    if isinstance(v, float):
+        return v if v == v and abs(v) != float("inf") else None
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_finite(x) for x in v]
+    return v
+
+
+def _json_for_script(doc) -> str:
+    """JSON that cannot end its <script> element early (nor open a comment): '<', '>' and '&'
+    only occur inside strings, where their \\u escapes mean the same."""
+    text = json.dumps(_finite(doc), ensure_ascii=False, allow_nan=False)
+    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
 def write_html(path: Path, report: dict, plot: bool) -> None:
     esc = html.escape
-    rows = []
-    for s in report["scenes"]:
-        for r in (s["runs"] or [{"engine": "", "shading": "", "status": "error", "error": s.get("error")}]):
-            de = r.get("delta_e2000") or {}
-            err = r.get("status", s["status"]) != "ok"
-            bad = float("inf") if err else worst(r)
-            cells = [f'<td class="l"><a href="#{esc(s["scene"])}">{esc(s["scene"])}</a></td>',
-                     f'<td class="l">{esc(r.get("engine", ""))}</td>', f'<td class="l">{esc(r.get("shading", ""))}</td>',
-                     f'<td class="l">{esc(r.get("against", "nodes"))}</td>']
-            for k in ("mean", "p95", "p99", "p999", "max"):
-                v = de.get(k)
-                cells.append(f'<td data-v="{v if v is not None else (1e9 if err else "")}">{_fmt(v)}</td>')
-            aj = r.get("above_jnd")
-            cells.append(f'<td data-v="{aj if aj is not None else ""}">{_fmt(100 * aj, 3) + "%" if aj is not None else ""}</td>')
-            cm = r.get("coverage_mismatch")
-            cells.append(f'<td data-v="{cm if cm is not None else ""}">{_fmt(100 * cm, 3) + "%" if cm is not None else ""}</td>')
-            vm = r.get("visibility_mismatch")
-            cells.append(f'<td data-v="{vm if vm is not None else ""}">{_fmt(100 * vm, 3) + "%" if vm is not None else ""}</td>')
-            cells.append(f'<td>{_fmt(r.get("core_seconds"))}</td><td>{_fmt(r.get("blender_seconds"))}</td>')
-            cells.append(f'<td class="l error">{esc(r.get("error") or "")}</td>')
-            rows.append((bad, f'<tr class="{"err" if err else ""}">' + "".join(cells) + "</tr>"))
-    rows.sort(key=lambda t: -t[0])
-    table = ('<table id="runs"><thead><tr><th class="l">scene</th><th class="l">engine</th><th class="l">shading</th>'
-             '<th class="l">against</th><th>ΔE mean</th><th>p95</th><th class="sorted-desc">p99</th><th>p99.9</th><th>max</th>'
-             '<th>&gt; JND</th><th>coverage mismatch</th><th>visibility mismatch</th><th>core s</th><th>Blender s</th><th class="l">error</th>'
-             '</tr></thead><tbody>' + "".join(r for _, r in rows) + "</tbody></table>")
-    sections = []
-    for s in sorted(report["scenes"], key=lambda s: -scene_badness(s)):
-        parts = [f'<div class="scene" id="{esc(s["scene"])}"><h2>{esc(s["scene"])}</h2>'
-                 f'<div class="meta">{esc(s["blend"])} &middot; {_fmt(s.get("width"))}x{_fmt(s.get("height"))} &middot; '
-                 f'{_fmt(s.get("triangles"))} triangles &middot; {_fmt(s.get("lights"))} lights &middot; '
-                 f'{esc(str(s.get("color_space") or ""))} &middot; Blender {esc(str(s.get("blender_version") or ""))}</div>']
-        if s.get("error"):
-            parts.append(f'<p class="error">{esc(s["error"])}</p>')
-        if s.get("skipped"):
-            parts.append('<details><summary>skipped: ' + str(len(s["skipped"])) + '</summary><ul>'
-                         + "".join(f"<li>{esc(str(n))}: {esc(str(w))}</li>" for n, w in s["skipped"]) + "</ul></details>")
-        native = [r for r in s["runs"] if r.get("against") == "native"]
-        for r in s["runs"]:
-            if r.get("status") != "ok":
-                parts.append(f'<p class="error">{esc(r["engine"])} / {esc(r["shading"])} / {esc(r.get("against", "nodes"))}: '
-                             f'{esc(r.get("error") or "")}</p>')
-            elif r.get("against", "nodes") == "nodes":
-                parts.append(_parity_run(r))
-        if native:
-            config = s.get("native_config", "isolated")
-            parts.append(f'<h3 class="native">Against Blender\'s own shading ({esc(NATIVE_CONFIG[config])})</h3>'
-                         '<p class="tag">Blender renders the file\'s own materials and lights; the core renders the Phong '
-                         'model with the default mapping from them, and with Phong parameters fitted to each material.</p>')
-            parts += [_native_run(r) for r in native if r.get("status") == "ok"]
-            if s.get("native_engine_gap"):
-                parts.append(_engine_gap(s["native_engine_gap"]))
-        parts.append("</div>")
-        sections.append("".join(parts))
     n_err = sum(s["status"] != "ok" for s in report["scenes"])
     page = (
         "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>Phong vs Blender: batch report</title>"
@@ -248,9 +273,10 @@ def write_html(path: Path, report: dict, plot: bool) -> None:
         f'<div class="meta">{len(report["scenes"])} scenes, {n_err} with errors &middot; {esc(report["generated"])} &middot; '
         f'{esc(report["machine"])} &middot; settings {esc(json.dumps(report["settings"]))} &middot; shard {esc(report["shard"])}</div>'
         + _split_table(report.get("time_split") or {}, report.get("seconds"))
-        + ('<h2>Speed against error</h2><img src="speed_error.png" alt="speed against error plot">' if plot else "")
-        + "<h2>All runs (click a column to sort; worst first)</h2>" + table
-        + "".join(sections) + f"<script>{PAGE_JS}</script></body></html>")
+        + ('<div class="overview"><h2>Speed against error</h2><img src="speed_error.png" alt="speed against error plot"></div>'
+           if plot else "")
+        + '<div class="overview"><h2>All runs (click a column to sort; worst first)</h2><div id="runs"></div></div>'
+        + '<div id="scenes"></div>'
+        + f'<script id="report-data" type="application/json">{_json_for_script(page_data(report))}</script>'
+        + f"<script>{PAGE_JS}</script></body></html>")
     write_text(path, page)
-
-

@@ -109,15 +109,16 @@ def write_plot(path: Path, report: dict) -> bool:
     markers = {"cycles": "o", "eevee": "s"}
     fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=110)
     floor = 1e-4
-    seen = set()
-    for _, r in runs:
-        c, m = colors.get(r["shading"], "k"), markers.get(r["engine"], "^")
-        label = f"{r['shading']} vs {r['engine']}"
-        ax.scatter(r["core_seconds"], max(r["delta_e2000"]["p99"], floor), color=c, marker=m,
-                   label=None if label in seen else label, alpha=0.85)
-        ax.scatter(r["core_seconds"], max(r["delta_e2000"]["mean"], floor), facecolors="none", edgecolors=c,
+    groups: dict = {}
+    for _, r in runs:  # one scatter call per (shading, engine): thousands of runs plot at once
+        groups.setdefault((r["shading"], r["engine"]), []).append(r)
+    for (shading, engine), rs in groups.items():
+        c, m = colors.get(shading, "k"), markers.get(engine, "^")
+        t = [r["core_seconds"] for r in rs]
+        ax.scatter(t, [max(r["delta_e2000"]["p99"], floor) for r in rs], color=c, marker=m,
+                   label=f"{shading} vs {engine}", alpha=0.85)
+        ax.scatter(t, [max(r["delta_e2000"]["mean"], floor) for r in rs], facecolors="none", edgecolors=c,
                    marker=m, alpha=0.6, linewidths=0.8)
-        seen.add(label)
     bt = [r["blender_seconds"] for _, r in runs]
     ax.axvspan(min(bt), max(bt), color="0.85", zorder=0, label="Blender render times")
     ax.axhline(1.0, color="0.4", ls="--", lw=0.8)
