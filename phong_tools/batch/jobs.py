@@ -258,6 +258,7 @@ class SceneJob:
             shown = blender[..., :3] + (1.0 - blender[..., 3:4]) * bg
             write_png(run_dir / "blender.png", shown, scene.color_space)
             vmax = compare.write_heatmap(run_dir / "heat.png", cmp.heat, marks=cmp.visibility)
+            save_heat(run_dir / "heat.npz", cmp)
             s = cmp.summary()
             entry.update(
                 core_seconds=core_s, blender_seconds=w["blender_seconds"],
@@ -289,6 +290,15 @@ class SceneJob:
         if gap is not None:
             doc["native_engine_gap"] = gap
         return doc
+
+
+def save_heat(path: Path, cmp) -> None:
+    """The run's per-pixel ΔE2000 over the pixels its statistics cover (NaN elsewhere: not
+    compared, or a visibility mismatch), float32: what a check counts pixels above a limit in."""
+    import numpy as np  # noqa: PLC0415
+
+    heat = np.where(cmp.visibility, np.nan, cmp.heat).astype(np.float32)
+    np.savez_compressed(path, delta_e2000=heat)
 
 
 SPLIT = ("blender_start", "file_open", "extraction", "node_build", "blender_render", "surface_ids", "fit",

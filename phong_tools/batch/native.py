@@ -119,7 +119,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings) -> tuple[li
     from phong_core.imageio import write_png  # noqa: PLC0415
     from phong_core.render import Renderer  # noqa: PLC0415
 
-    from .jobs import same_surface  # noqa: PLC0415
+    from .jobs import same_surface, save_heat  # noqa: PLC0415
 
     info = worker["native"]
     scene = load_scene(tmp / "native" / "scene.json")
@@ -161,6 +161,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings) -> tuple[li
             cmp = compare.compare(core, blender, cs, same_surface=same, metrics=METRICS, background=bg)
             write_png(out_dir / "core.png", core, cs)
             scales = _heat_maps(compare, cmp, out_dir)
+            save_heat(out_dir / "heat.npz", cmp)
             entry.update(core_seconds=core_s, heat_scale=scales["heat"], **_stats_of(cmp))
             entry["per_material"] = per_material(np.where(cmp.visibility, np.nan, cmp.heat), material, names)
             images = {"core": f"scenes/{scene_name}/{engine}-native/{shading}/core.png",
@@ -171,6 +172,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings) -> tuple[li
                 cmp_f = compare.compare(fitted.rgba, blender, cs, same_surface=same, metrics=METRICS, background=bg)
                 write_png(out_dir / "core_fitted.png", fitted.rgba, cs)
                 scales_f = _heat_maps(compare, cmp_f, out_dir, "_fitted")
+                save_heat(out_dir / "heat_fitted.npz", cmp_f)
                 entry["fitted"] = {**_stats_of(cmp_f), "materials": fits, "core_seconds": fitted.seconds,
                                    "per_material": per_material(np.where(cmp_f.visibility, np.nan, cmp_f.heat),
                                                                 material, names)}
