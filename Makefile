@@ -1,5 +1,7 @@
 # The README's two commands: `make demo` and `make test`. Both create .venv (Python 3.13,
-# locked dependencies from requirements.lock) when it is missing or out of date.
+# locked dependencies from requirements.lock) when it is missing or out of date; `make test`
+# also creates one venv per Blender LTS release (bpy 4.5 and 4.2, Python 3.11, locked from
+# requirements-bpy45.lock and requirements-bpy42.lock) and runs the Blender-facing tests there.
 
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -8,12 +10,37 @@ STAMP  := $(VENV)/.installed
 # else a python3.13 on PATH that actually runs (the pyenv shim fails unless 3.13 is selected).
 PYTHON313 ?= $(shell for p in /root/.pyenv/versions/3.13.*/bin/python3.13 $$(command -v python3.13 2>/dev/null); do \
                  "$$p" -c 'import sys; assert sys.version_info[:2] == (3, 13)' 2>/dev/null && { echo "$$p"; break; }; done)
+# Python 3.11 (bpy 4.2 and 4.5 need exactly 3.11): $PYTHON311 if set, else pyenv's, else PATH's.
+PYTHON311 ?= $(shell for p in /root/.pyenv/versions/3.11.*/bin/python3.11 $$(command -v python3.11 2>/dev/null); do \
+                 "$$p" -c 'import sys; assert sys.version_info[:2] == (3, 11)' 2>/dev/null && { echo "$$p"; break; }; done)
 OUT    ?= out/demo
 JOBS   ?= auto
 
-.PHONY: demo test venv sysdeps lock clean
+# The Blender LTS releases the Blender-facing tests also run on, one venv each (.venv-bpy45, ...).
+LTS    := bpy45 bpy42
+# The Blender-facing tests that run in a bpy module: parity, extraction, node setups, mapping, the
+# bundled-scene cases, the deterministic render and the add-on's install-and-use. The main suite
+# runs them on bpy 5.3, and tests/test_blender_cli.py, test_addon_blender34.py and test_addon_ui.py
+# on Debian's Blender 3.4.1 (`blender -b` and its UI).
+BLENDER_TESTS := tests/test_blender_parity.py tests/test_blender_extract.py tests/test_blender_nodes.py \
+                 tests/test_blender_mapping.py tests/test_blender_library.py tests/test_blender_render_setup.py \
+                 tests/test_addon_install.py
+
+.PHONY: demo test venv venv-lts sysdeps lock clean $(LTS:%=test-%)
 
 venv: $(STAMP)
+
+venv-lts: $(LTS:%=.venv-%/.installed)
+
+# A Blender LTS venv: Python 3.11, its lock, the checkout editable (pyproject.toml names the main
+# venv's Python 3.13; the code runs on 3.11, which Debian's Blender 3.4 uses too).
+.venv-%/.installed: requirements-%.lock pyproject.toml
+	@test -n "$(PYTHON311)" || { echo "error: Python 3.11 not found; set PYTHON311=/path/to/python3.11" >&2; exit 1; }
+	@test -x .venv-$*/bin/python || $(PYTHON311) -m venv .venv-$*
+	.venv-$*/bin/python -m pip install --quiet --disable-pip-version-check --require-hashes -r requirements-$*.lock
+	.venv-$*/bin/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+	    --ignore-requires-python -e .
+	@touch $@
 
 # System packages the tests use (Blender 3.4, OSMesa, Chromium, Xvfb): installed when root.
 sysdeps:
@@ -30,14 +57,23 @@ $(STAMP): requirements.lock pyproject.toml
 demo: $(STAMP)
 	$(PY) scripts/demo.py --out $(OUT)
 
-test: $(STAMP) sysdeps
+test: $(STAMP) sysdeps venv-lts
 	$(PY) -m pytest -n $(JOBS) tests
+	@$(MAKE) --no-print-directory $(LTS:%=test-%)
 
-# Re-resolve requirements.in into requirements.lock (needs the registry; uv comes from the venv).
+# The Blender-facing tests on one LTS release (make test-bpy45, make test-bpy42)
+$(LTS:%=test-%): test-%: .venv-%/.installed
+	@.venv-$*/bin/python -c 'import bpy; print("Blender-facing tests on Blender", bpy.app.version_string)'
+	.venv-$*/bin/python -m pytest -n $(JOBS) $(BLENDER_TESTS)
+
+# Re-resolve requirements.in into requirements.lock, and each requirements-bpyXY.in (Python 3.11)
+# into its lock (needs the registry; uv comes from the venv).
 lock: $(STAMP)
 	$(PY) -m pip install --quiet uv
 	$(VENV)/bin/uv pip compile requirements.in --generate-hashes --python-version 3.13 \
 	    --python-platform x86_64-unknown-linux-gnu -o requirements.lock
+	for v in $(LTS); do $(VENV)/bin/uv pip compile requirements-$$v.in --generate-hashes --python-version 3.11 \
+	    --python-platform x86_64-unknown-linux-gnu -o requirements-$$v.lock || exit 1; done
 
 clean:
 	rm -rf out .pytest_cache

@@ -45,24 +45,36 @@ def run_case(kind: str, fog: bool, mode: str, engine: str, out_dir: Path | None 
     scene = bs.parity_scene(kind, fog, width, height)
     core_scene, _ = pipeline.extract(scene, shading=mode)
     core = phong_core.render(core_scene).rgba
-    explained_scene = precision.emulate(core_scene, engine, mode)
-    explained = phong_core.render(explained_scene).rgba
-    if engine.upper() == "EEVEE":
-        explained = explained.copy()
-        explained[..., :3] = precision.half_truncate(explained[..., :3])
+    explained_scene = precision.emulate(core_scene, engine, mode)  # this Blender's conventions
+    explained = precision.render_target(phong_core.render(explained_scene).rgba, engine)
     path = (out_dir or Path("out/parity")) / f"{engine.lower()}_{mode}_{kind}_{'fog' if fog else 'nofog'}.exr"
     with pipeline.phong_setup(scene, core_scene, mode) as report:
         blender, seconds = pipeline.render(scene, engine, path)
     raw_c, exp_c = compare(core, blender, core_scene.color_space), compare(explained, blender, core_scene.color_space)
     both = (explained[..., 3] > 0.999) & (blender[..., 3] > 0.999)
-    rel = np.abs(explained[..., :3] - blender[..., :3]) / np.maximum(np.abs(explained[..., :3]), 1e-6)
+    diff = np.abs(explained[..., :3] - blender[..., :3])
+    rel = diff / np.maximum(np.abs(explained[..., :3]), 1e-6)
+    # Cycles' float32 hit points are bounded, not reproduced (precision.HIT_POINT_ULPS): the
+    # relative check counts what lies beyond that bound (grazing pixels amplify it)
+    rel_beyond = rel
+    if engine.upper() == "CYCLES" and mode == "phong":
+        bound = precision.hit_point_bound(explained_scene, lambda s: phong_core.render(s).rgba)
+        rel_beyond = np.maximum(diff - bound, 0.0) / np.maximum(np.abs(explained[..., :3]), 1e-6)
     return {
         "engine": engine.lower(), "mode": mode, "light": kind, "fog": fog,
         "raw": _stats(raw_c), "explained": _stats(exp_c),
-        "explained_max_rel": float(rel[both].max()) if both.any() else 0.0,
+        "explained_max_rel": float(rel_beyond[both].max()) if both.any() else 0.0,
+        "explained_max_rel_unbounded": float(rel[both].max()) if both.any() else 0.0,
+        "blender_version": _version(),
         "blender_seconds": seconds, "nodes": sum(report.node_groups.values()),
         "images": {"core": core, "explained": explained, "blender": blender},
     }
+
+
+def _version() -> str:
+    import bpy  # noqa: PLC0415
+
+    return bpy.app.version_string
 
 
 def _stats(c) -> dict:
@@ -91,11 +103,10 @@ def explain_run(scene_dir: Path, worker: dict, scene, run: dict) -> dict:
     from phong_core.render import Renderer  # noqa: PLC0415
 
     engine, mode = run["engine"], run["shading"]
+    version = worker.get("blender_version")  # the batch's Blender, not necessarily this one
     blender = read_image(scene_dir / f"{engine}-{mode}" / "blender.exr")
-    res = Renderer(precision.emulate(scene, engine, mode)).render(shading=mode)
-    rgba = res.rgba.copy()
-    if engine == "eevee":
-        rgba[..., :3] = precision.half_truncate(rgba[..., :3])
+    res = Renderer(precision.emulate(scene, engine, mode, version=version)).render(shading=mode)
+    rgba = precision.render_target(res.rgba, engine, version)
     same = None
     ids_path = scene_dir / f"{engine}-surface.npz"
     numbers = (worker.get("surface_ids") or {}).get("objects")

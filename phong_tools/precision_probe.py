@@ -8,19 +8,23 @@ Measures, on this Blender:
    Position written out), for BOX filter widths 0.01 and 0.1;
 2. the Geometry node's Normal on a smooth 64 x 32 UV sphere against the core's interpolation of
    the extracted corner normals: as they are, and through the 2 x 16-bit octahedral encoding;
-3. per-pixel Phong on that sphere (the core issue's material and light): core against Cycles as
-   is, with the sample offset reproduced, with the packed normals reproduced, and with both;
+3. Cycles' hit points on that sphere and on a parity scene (Geometry Position) against the
+   exact ones: the float32 error as a plane offset in float32 spacings (precision.HIT_POINT_ULPS);
+   per-pixel Phong on that sphere (the core issue's material and light): core against Cycles as
+   is, with the sample offset reproduced, with the packed normals reproduced, with both, and with
+   this version's conventions (precision.conventions);
 4. EEVEE: its Normal against float, 10-bit rounded and 10-bit truncated corner normals; the
    precision of its render target (a constant emission) and of a FLOAT_COLOR attribute;
 5. where each engine puts a polygon's edge relative to a pixel centre: cards whose left or right
    edge lies k/2048 px right of the centres of one column, k = -16..16 (which pixels they cover).
-Differences are amplified in the shader (0.5 + k (value - reference)) where EEVEE's half-float
+At the end, the conventions these measurements imply, against precision.conventions(this
+version) ("conventions": "agrees" per field). Differences are amplified in the shader (0.5 + k (value - reference)) where EEVEE's half-float
 render target would otherwise hide them.
 
 Runs inside Blender (the bpy module, or a Blender executable through scripts/
 blender_precision_probe.py, whose bootstrap makes the checkout importable). Defines one function
-per measurement (``sample_offset``, ``normals``, ``phong_sphere``, ``eevee_storage``,
-``edge_placement``) and ``main``.
+per measurement (``sample_offset``, ``normals``, ``hit_points``, ``phong_sphere``,
+``eevee_storage``, ``edge_placement``), ``implied_conventions`` and ``main``.
 """
 
 from __future__ import annotations
@@ -181,6 +185,74 @@ def _normalized(tree, socket):
     return n.outputs[0]
 
 
+def hit_points():
+    """Cycles' hit points against the exact ones (the core's, at Cycles' sample position): the
+    Geometry node's Position written out (Cycles writes float32 exactly), on the smooth 64 x 32
+    sphere and on the point-light parity scene. The error is float32 rounding of the world-space
+    intersection; at grazing incidence it grows as 1 / cos, as if the triangle's plane were moved
+    along its normal: reported as |dP| cos in float32 spacings of the largest world coordinate
+    (camera or hit point), whose worst precision.HIT_POINT_ULPS holds."""
+    from phong_core.lighting import normalize  # noqa: PLC0415
+
+    from . import blender_scenes as bs  # noqa: PLC0415
+
+    extract, nodes, render_setup, precision = _pipeline()
+    out = {}
+    for name in ("sphere", "parity"):
+        if name == "sphere":
+            sc, mat = _sphere_scene()
+        else:
+            sc = bs.parity_scene("point", False)
+            mat = bpy.data.materials.new("P")
+            for ob in sc.objects:
+                for slot in ob.material_slots if ob.type == "MESH" else ():
+                    slot.material = mat
+        _emission_tree(mat, lambda t, g: g.outputs["Position"])
+        core_scene, _ = extract.extract_scene(sc)
+        shifted = precision.emulate(core_scene, "CYCLES", "phong")
+        with render_setup.deterministic_settings(sc, "CYCLES"):
+            img, _ = render_setup.render_blender(sc, "CYCLES", ROOT / "out" / "precision" / f"hit_points_{name}.exr")
+        eye = np.asarray(shifted.camera.eye, dtype=np.float64).reshape(3, 1)
+
+        def cosine(setup, samples):
+            c = np.abs(np.sum(setup.faces.ng_world[:, samples.face] * normalize(-samples.p_rel), axis=0, keepdims=True))
+            return np.repeat(c, 3, axis=0)
+
+        ref = _core_field(shifted, lambda setup, samples: samples.p_rel + eye)
+        cos = _core_field(shifted, cosine)[..., 0]
+        both = (img[..., 3] > 0.999) & (ref[..., 3] > 0.999)
+        err = np.linalg.norm(img[..., :3].astype(np.float64) - ref[..., :3], axis=-1)
+        big = np.maximum(np.abs(ref[..., :3]).max(-1), np.abs(eye).max())
+        ulps = err * cos / np.spacing(big.astype(np.float32)).astype(np.float64)
+        out[name] = {"pixels": int(both.sum()), "max_error": float(err[both].max()),
+                     "error_cos_ulps": {"max": float(ulps[both].max()), "p99": float(np.percentile(ulps[both], 99)),
+                                        "median": float(np.median(ulps[both]))},
+                     "spacing_at_camera": float(np.spacing(np.float32(np.abs(eye).max())))}
+    out["worst_ulps"] = max(out[n]["error_cos_ulps"]["max"] for n in ("sphere", "parity"))
+    out["HIT_POINT_ULPS"] = precision.HIT_POINT_ULPS
+    return out
+
+
+def implied_conventions(doc: dict) -> dict:
+    """What this run measured, in the terms of precision.Conventions, and whether
+    precision.conventions(this version) says the same."""
+    _, _, _, precision = _pipeline()
+    off = doc["sample_offset"]["width_0.01"]
+    n = doc["normals"]["cycles"]
+    got = {"cycles_sample_offset_px": [off["dx_px"], off["dy_up_px"]],
+           "cycles_packed_normals": n["octahedral 2x16"]["max"] < n["float"]["max"]}
+    if "eevee" in doc["normals"]:
+        e = doc["normals"]["eevee"]
+        got["eevee_snorm10_normals"] = min(e, key=lambda k: e[k]["max"]) == "10-bit truncated"
+    if "eevee_storage" in doc:
+        t = doc["eevee_storage"]["render_target"]
+        got["eevee_half_target"] = t["read"] == t["float16_toward_zero"]
+    c = precision.conventions(bpy.app.version)
+    agree = {k: (bool(np.allclose(v, getattr(c, k), rtol=0, atol=2e-7)) if isinstance(v, list) else v == getattr(c, k))
+             for k, v in got.items()}
+    return {"measured": got, "precision_py": c.measured_on, "agrees": agree}
+
+
 def phong_sphere():
     """The prototype's measurement: per-pixel Phong on a ~4k-triangle sphere, Cycles."""
     import phong_core  # noqa: PLC0415
@@ -201,7 +273,8 @@ def phong_sphere():
         "as is": core_scene,
         "sample offset": precision.cycles_sample_shift(core_scene),
         "packed normals": precision.with_normals(core_scene, precision.octahedral_smooth_faces),
-        "both": precision.emulate(core_scene, "CYCLES", "phong"),
+        "both": precision.emulate(core_scene, "CYCLES", "phong", packed_normals=True),
+        "this version's conventions": precision.emulate(core_scene, "CYCLES", "phong"),
     }
     out = {"triangles": core_scene.triangle_count}
     for name, s in variants.items():
@@ -316,9 +389,10 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     engines = ["CYCLES"] + ([] if args.no_eevee else ["EEVEE"])
     doc = {"blender": bpy.app.version_string, "sample_offset": sample_offset(), "normals": normals(engines),
-           "phong_sphere": phong_sphere(), "edge_placement": edge_placement(engines)}
+           "hit_points": hit_points(), "phong_sphere": phong_sphere(), "edge_placement": edge_placement(engines)}
     if not args.no_eevee:
         doc["eevee_storage"] = eevee_storage()
+    doc["conventions"] = implied_conventions(doc)
     write_text(out / "precision.json", json.dumps(doc, indent=1))
     print(json.dumps(doc, indent=1))
     return 0

@@ -5,6 +5,9 @@ by tests/test_blender_cli.py. Prints one JSON line prefixed 'RESULT ' and exits 
     make BLEND MARKER_DIR      the parity scene (point light, fog) plus a registered text block and
                                a Python driver that would write files into MARKER_DIR if run; saved
     render BLEND MODE OUT.exr  open BLEND with scripts disabled, build the Phong nodes, render Cycles
+    parity OUT_DIR             the per-pixel Phong parity cases (tests/test_blender_parity.py's
+                               scenes, every light type, fog off and on): for each, the extracted
+                               core scene (OUT_DIR/<case>.json) and Cycles' render (<case>.exr)
 """
 
 import os, runpy  # noqa: E401 - the project's bootstrap (scripts/blender_bootstrap.py)
@@ -43,11 +46,31 @@ def render(blend, mode, out):
             "groups": report.node_groups, "lights_live": report.lights_live}
 
 
+def parity(out_dir):
+    import bpy
+
+    from phong_compare import pipeline
+    from phong_core.scenefile import save_scene
+    from phong_tools import blender_scenes as bs
+
+    cases = []
+    for kind in bs.LIGHT_TYPES:
+        for fog in (False, True):
+            name = f"{kind}_{'fog' if fog else 'nofog'}"
+            scene = bs.parity_scene(kind, fog)
+            core_scene, _ = pipeline.extract(scene, shading="phong")
+            save_scene(core_scene, os.path.join(out_dir, name))
+            with pipeline.phong_setup(scene, core_scene, "phong"):
+                pipeline.render(scene, "CYCLES", os.path.join(out_dir, name + ".exr"))
+            cases.append(name)
+    return {"blender": bpy.app.version_string, "cases": cases}
+
+
 def main():
     args = sys.argv[sys.argv.index("--") + 1:]
     cmd, rest = args[0], args[1:]
     try:
-        result = {"make": make, "render": render}[cmd](*rest)
+        result = {"make": make, "render": render, "parity": parity}[cmd](*rest)
     except Exception as e:  # noqa: BLE001 - one line for the test to read
         print(f"error: {e}", file=sys.stderr, flush=True)
         return 1

@@ -114,8 +114,8 @@ def test_real_blender_renders_per_pixel_phong_like_the_core(blend34, tmp_path):
     rr = run([sys.executable, EXTRACT, path, "-o", tmp_path / "s", "--shading", "phong"])
     assert rr.returncode == 0, rr.stderr[-2000:]
     core_scene = phong_core.load_scene(tmp_path / "s.json")
-    # Blender 3.4 keeps float normals: only its 2^-11 px sample offset is reproduced
-    core = phong_core.render(precision.cycles_sample_shift(core_scene)).rgba
+    # this Blender's conventions (3.4: float normals, the sample offset 2^-11 - 2^-22 px right)
+    core = phong_core.render(precision.emulate(core_scene, "CYCLES", "phong", version=version)).rgba
     both = (core[..., 3] > 0.999) & (blender_img[..., 3] > 0.999)
     err = float(np.abs(core[..., :3] - blender_img[..., :3])[both].max())
     mismatch = int(((core[..., 3] > 0.5) != (blender_img[..., 3] > 0.5)).sum())
@@ -124,6 +124,90 @@ def test_real_blender_renders_per_pixel_phong_like_the_core(blend34, tmp_path):
     if err > 6e-5 or mismatch:
         d = save_failure("blender34_phong", core, blender_img, both)
         pytest.fail(f"Blender {version}: max |diff| {err:.3g}, coverage mismatch {mismatch}; images {d}")
+
+
+@pytest.fixture(scope="module")
+def parity_cases(tmp_path_factory):
+    """tests/test_blender_parity.py's per-pixel Phong cases rendered by the real Blender (one
+    process): the extracted core scene and Cycles' image of each."""
+    if BLENDER is None:
+        pytest.skip(bs.HOW_TO_GET_BLENDER)
+    d = tmp_path_factory.mktemp("parity_real")
+    r, res = child("parity", d)
+    assert r.returncode == 0 and res, r.stderr[-3000:]
+    return d, res
+
+
+@needs_blender
+@pytest.mark.parametrize("light,fog", [(k, f) for k in bs.LIGHT_TYPES for f in (False, True)])
+def test_real_blender_parity_cases(parity_cases, light, fog):
+    """The parity cases in the real Blender hold test_blender_parity's thresholds, as is and with
+    this version's rounding reproduced (precision.emulate with its version)."""
+    import phong_core
+    from phong_core.compare import compare
+
+    from phong_compare import precision
+    from tests.test_blender_parity import CYCLES_AS_IS, CYCLES_EXPLAINED, CYCLES_EXPLAINED_REL
+
+    d, res = parity_cases
+    name = f"{light}_{'fog' if fog else 'nofog'}"
+    scene = phong_core.load_scene(d / f"{name}.json")
+    blender_img = phong_core.read_image(d / f"{name}.exr")
+    explained_scene = precision.emulate(scene, "CYCLES", "phong", version=res["blender"])
+    core, explained = phong_core.render(scene).rgba, phong_core.render(explained_scene).rgba
+    got = {}
+    for key, img in (("as is", core), ("explained", explained)):
+        c = compare(img, blender_img, scene.color_space)
+        got[key] = {"max_abs": c.max_abs_linear, "de_max": c.delta_e2000["max"], "de_p99": c.delta_e2000["p99"],
+                    "coverage_mismatch": c.coverage_mismatch_pixels}
+    both = (explained[..., 3] > 0.999) & (blender_img[..., 3] > 0.999)
+    bound = precision.hit_point_bound(explained_scene, lambda s: phong_core.render(s).rgba)
+    beyond = np.maximum(np.abs(explained[..., :3] - blender_img[..., :3]) - bound, 0.0)
+    rel = float((beyond / np.maximum(np.abs(explained[..., :3]), 1e-6))[both].max())
+    print(f"\nBlender {res['blender']} {name}: {got}, relative beyond the hit-point bound {rel:.3g}")
+    problems = [f"{key} {k} {got[key][k]:.3g} > {v}" for key, limits in (("as is", CYCLES_AS_IS), ("explained", CYCLES_EXPLAINED))
+                for k, v in limits.items() if got[key][k] > v]
+    if rel > CYCLES_EXPLAINED_REL:
+        problems.append(f"explained relative difference {rel:.3g} > {CYCLES_EXPLAINED_REL}")
+    if problems:
+        out = save_failure(f"real_blender_parity_{name}", explained, blender_img, both)
+        pytest.fail(f"Blender {res['blender']} {name}: {'; '.join(problems)}; images {out}")
+
+
+@needs_blender
+def test_real_blender_34_shades_generated_spheres_like_the_core(tmp_path):
+    """07_shading_spheres in the real Blender, per-pixel Phong: its low-poly sphere comes from a
+    Geometry Nodes UV Sphere, which sets exact sphere normals. Blender 3.4's ``to_mesh()`` copy
+    recomputes them (angle-weighted, up to 0.037 away) while Cycles shades the evaluated mesh's;
+    the extraction now reads those (extract._renderer_vertex_normals_3x). Before: max ΔE2000 4.26,
+    4.3% of the pixels above 1, all on the low-poly sphere; the bpy module (5.3) 0.034."""
+    import phong_core
+    from phong_core.compare import compare
+
+    from phong_compare import precision
+    from tests.test_blender_parity import CYCLES_AS_IS
+
+    blend = ROOT / "blend_scenes" / "07_shading_spheres.blend"
+    out = tmp_path / "b.exr"
+    r, res = child("render", blend, "phong", out)
+    assert r.returncode == 0 and res, r.stderr[-3000:]
+    e = blender("--disable-autoexec", blend, "-P", EXTRACT, "--", "-o", tmp_path / "s", "--shading", "phong")
+    assert e.returncode == 0, e.stderr[-2000:]
+    scene = phong_core.load_scene(tmp_path / "s.json")
+    low = next(m for m in scene.meshes if m.name == "LowPoly")
+    centre = np.asarray(low.positions, float).mean(axis=0)  # a closed UV sphere's vertices: its centre
+    exact = np.asarray(low.positions, float)[np.asarray(low.triangles)] - centre
+    exact /= np.linalg.norm(exact, axis=-1, keepdims=True)
+    normal_error = float(np.abs(np.asarray(low.corner_normals) - exact).max())
+    blender_img = phong_core.read_image(out)
+    as_is = compare(phong_core.render(scene).rgba, blender_img, scene.color_space).delta_e2000
+    explained = phong_core.render(precision.emulate(scene, "CYCLES", "phong", version=res["blender"])).rgba
+    ex = compare(explained, blender_img, scene.color_space).delta_e2000
+    print(f"\nBlender {res['blender']} 07_shading_spheres phong: corner normals vs the exact sphere's {normal_error:.2g}; "
+          f"as is max ΔE {as_is['max']:.3g} p99 {as_is['p99']:.3g}; explained max {ex['max']:.3g} p99 {ex['p99']:.3g}")
+    assert normal_error < 1e-5, "the extracted normals are not the ones Cycles shades with"
+    assert as_is["max"] < CYCLES_AS_IS["de_max"] and as_is["p99"] < CYCLES_AS_IS["de_p99"], as_is
+    assert ex["max"] < 0.01, ex  # the bundled scenes' explained Cycles bound (docs/blender-parity.md)
 
 
 @needs_blender

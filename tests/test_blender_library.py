@@ -126,6 +126,12 @@ def test_flat_and_gouraud_with_custom_normals():
     assert np.abs(stored - custom).max() < 1e-4
     for mode, expected in (("flat", _lambert((0.0, 0.0, 1.0), to_light)), ("gouraud", _lambert(stored, to_light))):
         core_scene, _ = extract.extract_scene(scene, shading=mode)
+        if mode == "gouraud" and "legacy_corner_normals" not in bpy.types.GeometryNodeInputNormal.bl_rna.properties:
+            # 4.2: the Normal node gives face normals on corners; split normals are refused in one line
+            with pytest.raises(RuntimeError, match="needs Blender 4.3"):
+                nodes.build_phong_nodes(scene, core_scene, mode=mode)
+            nodes.restore_original_materials(scene)
+            continue
         nodes.build_phong_nodes(scene, core_scene, mode=mode)
         colour, domain, _, _ = _attribute(ob)
         assert domain == ("FACE" if mode == "flat" else "CORNER")

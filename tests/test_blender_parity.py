@@ -7,9 +7,10 @@ apart) twice:
 - as is: the core's own render, against the thresholds below (set ~2-3x above the measured
   worst case);
 - explained: the core scene with the rounding Blender applies reproduced (precision.emulate:
-  Cycles' 2^-11 px sample offset and packed normals; EEVEE's 10-bit normals and half-float
-  render target). Cycles then agrees to float32 rounding, EEVEE to one half-float ulp, which
-  shows that nothing else differs.
+  this Blender version's sample offset and normal packing for Cycles, EEVEE's 10-bit normals and
+  half-float render target: precision.conventions). Cycles then agrees to float32 rounding, EEVEE
+  to one half-float ulp, which shows that nothing else differs. The same thresholds hold on every
+  Blender of the matrix (`make test`: bpy 5.3, 4.5 LTS, 4.2 LTS; 3.4.1 in test_blender_cli.py).
 """
 
 from __future__ import annotations
@@ -29,7 +30,10 @@ CASES = [(k, f) for k in bs.LIGHT_TYPES for f in (False, True)]
 # Thresholds (linear max |diff|, CIEDE2000 max and 99th percentile, coverage mismatch pixels)
 CYCLES_AS_IS = {"max_abs": 1e-3, "de_max": 0.15, "de_p99": 0.02, "coverage_mismatch": 3}
 CYCLES_EXPLAINED = {"max_abs": 6e-5, "de_max": 0.005, "de_p99": 0.001, "coverage_mismatch": 0}
-CYCLES_EXPLAINED_REL = 2.5e-4  # |diff| / value, the specular exponent amplifies float32 rounding
+# |diff| / value beyond Cycles' float32 hit point (precision.hit_point_bound, per-pixel Phong): the
+# specular exponent amplifies float32 rounding, and grazing incidence the hit point's (Blender
+# 4.2.23: 4.6e-4 at one pixel of the point-light scene without the bound, 5.7e-6 beyond it)
+CYCLES_EXPLAINED_REL = 2.5e-4
 EEVEE_AS_IS = {"max_abs": 6e-3, "de_max": 0.3, "de_p99": 0.1, "coverage_mismatch": 3}
 
 

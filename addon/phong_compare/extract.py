@@ -417,6 +417,7 @@ def _mesh(ob, M, label):
             me.corner_normals.foreach_get("vector", cn)
         else:
             me.loops.foreach_get("normal", cn)
+            _renderer_vertex_normals_3x(ob, me, cn)
         slot_mats = [_user_material(s.material) for s in ob.material_slots] or \
             [_user_material(m) for m in me.materials]
     finally:
@@ -447,6 +448,41 @@ def _mesh(ob, M, label):
     rec = pc.Mesh(name=label, positions=positions, triangles=tri_v, corner_normals=cn[tri_l],
                   material_index=mi, polygon_index=poly.astype(np.int64))
     return rec, slot_mats, ""
+
+
+def _renderer_vertex_normals_3x(ob, me, cn):
+    """Blender < 4.1: smooth corners get the vertex normals of the evaluated mesh itself, as
+    Cycles reads them. ``to_mesh()`` copies that mesh and recomputes its vertex normals
+    (angle-weighted), dropping the ones a modifier set: Geometry Nodes' UV Sphere sets exact
+    sphere normals, 0.037 away from the recomputed ones on a 10 x 5 sphere
+    (docs/blender-parity.md, "Blender 3.4"). Cycles 3.x copies a mesh only for auto smooth (split
+    normals, which ``calc_normals_split`` gives) or edit mode; so do we."""
+    src = getattr(ob, "data", None)
+    if (src is None or not hasattr(src, "vertices") or getattr(src, "use_auto_smooth", False)
+            or getattr(src, "is_editmode", False) or len(src.vertices) != len(me.vertices)
+            or len(src.loops) != len(me.loops)):
+        return
+    nv, nl = len(me.vertices), len(me.loops)
+    vn = np.empty(nv * 3, dtype=np.float32)
+    src.vertices.foreach_get("normal", vn)
+    corner_vertex = np.empty(nl, dtype=np.int32)
+    me.loops.foreach_get("vertex_index", corner_vertex)
+    smooth = np.empty(len(me.polygons), dtype=bool)
+    me.polygons.foreach_get("use_smooth", smooth)
+    loop_start = np.empty(len(me.polygons), dtype=np.int32)
+    me.polygons.foreach_get("loop_start", loop_start)
+    loop_total = np.empty(len(me.polygons), dtype=np.int32)
+    me.polygons.foreach_get("loop_total", loop_total)
+    smooth_corner = np.zeros(nl, dtype=bool)
+    smooth_corner[np.repeat(loop_start, loop_total) + _ranks(loop_total)] = np.repeat(smooth, loop_total)
+    out = cn.reshape(nl, 3)
+    out[smooth_corner] = vn.reshape(nv, 3)[corner_vertex[smooth_corner]]
+
+
+def _ranks(counts):
+    """0, 1, ..., c - 1 for each count in ``counts``, concatenated."""
+    starts = np.repeat(np.cumsum(counts) - counts, counts)
+    return np.arange(int(counts.sum())) - starts
 
 
 def _user_material(mat):

@@ -244,7 +244,8 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None) -> Bui
                 continue
             slots = [s or filler for s in slot_materials] or [filler]
             group = nodes_geometry.build_geometry_group(f"{GROUP_PREFIX} {mode.title()} {ob.name}", core_scene, plan,
-                                                        mode, slots, light_objects, camera_ob)
+                                                        mode, slots, light_objects, camera_ob,
+                                                        nodes_geometry.evaluated_normals_domain(ob))
             mod = ob.modifiers.new(MODIFIER, "NODES")
             mod.node_group = group
             report.node_groups[group.name] = len(group.nodes)

@@ -8,7 +8,8 @@ One node group per object, run by a Geometry Nodes modifier at the end of its st
     value: [Phong equation](P, N, V, Ka..n)  evaluated in the store's domain:
     # [Self Object -> Object Info Transform]=M;  P = [Transform Point](Position, M)
     # N = [Normalize]([Transform Direction](n, [Transpose]([Invert](M))))   (normals: inverse transpose)
-    #     n: Gouraud [Normal] on the corner domain (Blender's corner normals, custom ones included);
+    #     n: Gouraud [Normal] on the corner domain (Blender's corner normals, custom ones included;
+    #        4.2: corner_normal);
     #        flat the polygon's Newell normal (below)
     # Newell normal: [Evaluate on CORNER]((p - c) x (p_next - c)) summed per face, c = the face centre,
     #     p_next = [Position at [Vertex of Corner]([Offset Corner in Face](Index, 1))]
@@ -77,6 +78,32 @@ def _switch(g: Graph, index, values, data_type):
     return node.outputs[0]
 
 
+def corner_normal(g: Graph, normals_domain: str = "CORNER"):
+    """Blender's corner normals as a field on the corner domain. The Normal node gives them there
+    from 4.3 on (it has ``legacy_corner_normals``); 4.2's gives the face normal on corners, so it
+    reads the vertex normal (Normal on points) of a mesh whose normals live on points (smooth,
+    no sharp edges, no custom normals), the face normal of one whose normals live on faces, and
+    refuses a mesh whose normals live on corners (``normals_domain``: Mesh.normals_domain)."""
+    node = g.new("GeometryNodeInputNormal")
+    if "legacy_corner_normals" in node.bl_rna.properties or normals_domain == "FACE":
+        return node.outputs["Normal"]
+    if normals_domain != "POINT":
+        raise RuntimeError(f"Gouraud shading of a mesh with split normals (sharp edges, flat and smooth faces "
+                           f"mixed, custom normals) needs Blender 4.3+: {bpy.app.version_string}'s Normal node gives "
+                           f"face normals on corners. Per-pixel Phong and flat work here.")
+    on_points = g.new("GeometryNodeFieldOnDomain")
+    on_points.domain = "POINT"
+    on_points.data_type = "FLOAT_VECTOR"
+    g.feed(on_points.inputs[0], node.outputs["Normal"])
+    return on_points.outputs[0]
+
+
+def evaluated_normals_domain(ob) -> str:
+    """Where the normals of ``ob``'s evaluated mesh live: 'POINT', 'FACE' or 'CORNER' (4.1+)."""
+    data = ob.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    return getattr(data, "normals_domain", "CORNER")
+
+
 def newell_normal(g: Graph):
     """The polygon's Newell normal (object space, unnormalized) as a field for the face domain:
     the sum over its corners of (p - c) x (p_next - c), c the face centre (M. Newell; the vector
@@ -114,8 +141,10 @@ def _modifier_group(name: str):
     return tree, g, g.new("NodeGroupInput"), g.new("NodeGroupOutput")
 
 
-def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials, light_objects, camera_ob):
-    """The per-object geometry node group. ``slot_materials``: per slot, (core Material, has_specular)."""
+def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials, light_objects, camera_ob,
+                         normals_domain: str = "CORNER"):
+    """The per-object geometry node group. ``slot_materials``: per slot, (core Material, has_specular);
+    ``normals_domain``: the object's (``evaluated_normals_domain``), for ``corner_normal``."""
     if not supported():
         raise RuntimeError(f"{mode} shading in Blender needs Blender {'.'.join(map(str, MIN_VERSION))}+ "
                            f"(geometry nodes with matrices); this is {bpy.app.version_string}. Per-pixel Phong works here.")
@@ -147,7 +176,7 @@ def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials,
     P = world_point(g.new("GeometryNodeInputPosition").outputs["Position"])
     sh = core_scene.shading
     N_face = world_normal(newell_normal(g)) if mode == "flat" or sh.two_sided else None
-    N = world_normal(g.new("GeometryNodeInputNormal").outputs["Normal"]) if mode == "gouraud" else N_face
+    N = world_normal(corner_normal(g, normals_domain)) if mode == "gouraud" else N_face
     cam = core_scene.camera
     perspective = cam.type == "perspective"
     if camera_ob is not None:

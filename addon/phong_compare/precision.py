@@ -1,14 +1,16 @@
 """Where Blender's renderers round what the core computes exactly (measured; no bpy here).
 
-docs/blender-parity.md gives the evidence (scripts/blender_precision_probe.py reruns it).
-Each effect is reproduced here on the core's side, so a parity test can show that, once it is
-applied, core and Blender agree at float32 precision, i.e. that nothing else differs:
+docs/blender-parity.md gives the evidence (scripts/blender_precision_probe.py reruns it on any
+Blender). Each effect is reproduced here on the core's side, so a parity test can show that,
+once it is applied, core and Blender agree at float32 precision, i.e. that nothing else differs.
+What each Blender version does is a ``Conventions`` record in ``MEASURED`` (``conventions``
+picks one for a version; ``emulate`` and ``render_target`` apply it):
 
 - Cycles' one sample per pixel (BOX filter, width <= 0.1) does not go through the pixel centre
-  but 2^-11 pixel to the right of it and 2^-11 pixel above it (Blender's image y points up),
-  in Blender 3.4.1 and 5.3.0 alike. ``cycles_sample_shift`` moves the core's camera (its shift)
-  so that its pixel centres land there.
-- Cycles (5.3.0; not 5.0.1, not 3.4.1) stores vertex and corner normals octahedrally encoded in
+  but 2^-11 pixel to the right of it and 2^-11 pixel above it (Blender's image y points up):
+  exactly 2^-11 in 5.3.0, 2^-11 - 2^-22 right and 2^-11 - 2^-21 up in 3.4.1, 4.2.23 and 4.5.18.
+  ``cycles_sample_shift`` moves the core's camera (its shift) so that its pixel centres land there.
+- Cycles 5.3.0 (not 5.0.1, 4.5.18, 4.2.23 or 3.4.1) stores vertex and corner normals octahedrally encoded in
   2 x 16-bit integers (Cigolle et al. 2014, "A Survey of Efficient Representations for
   Independent Unit Vectors", JCGT 3(2), the 'oct' encoding; Cycles' ``packed_normal``), so the
   Geometry node's Normal is the barycentric blend of *quantized* corner normals: up to ~5e-5
@@ -22,15 +24,60 @@ applied, core and Blender agree at float32 precision, i.e. that nothing else dif
   are shaded with their exact normal, in Cycles too); its render target is
   half float with truncation toward zero (``half_truncate``): a relative error below 2^-10.
   EEVEE's float attributes are float32 (measured), and it samples the exact pixel centres.
+  The same in 4.2.23, 4.5.18 and 5.3.0 (EEVEE Next and its successor; 3.4's legacy EEVEE is
+  not measured: Debian's Blender has no EGL, so no EEVEE in ``blender -b``).
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+import sys
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-CYCLES_SAMPLE_OFFSET_PX = 2.0 ** -11  # right and up of the pixel centre
+CYCLES_SAMPLE_OFFSET_PX = 2.0 ** -11  # right and up of the pixel centre (5.3)
+
+
+@dataclass(frozen=True)
+class Conventions:
+    """How one Blender version rounds, as phong_tools/precision_probe.py measured it."""
+
+    measured_on: str                 # the release the probe ran on
+    cycles_sample_offset_px: tuple   # (right, up) of the pixel centre
+    cycles_packed_normals: bool      # Cycles' 2 x 16-bit octahedral normals
+    eevee_snorm10_normals: bool      # EEVEE's 10-bit truncated smooth normals
+    eevee_half_target: bool          # EEVEE's half-float render target, toward zero
+
+
+# Keyed by (major, minor): the first version the record holds for. Between two keys a version
+# takes the older one's record (5.0 and 5.1 take 4.5's: 5.0.1 kept float normals, 5.1 and 5.2
+# are unmeasured).
+MEASURED = {
+    # 3.4's EEVEE is unmeasured (no EEVEE without a display in Debian's build): taken as 4.2's
+    (3, 4): Conventions("3.4.1", (2.0 ** -11 - 2.0 ** -22, 2.0 ** -11 - 2.0 ** -21), False, True, True),
+    (4, 2): Conventions("4.2.23", (2.0 ** -11 - 2.0 ** -22, 2.0 ** -11 - 2.0 ** -21), False, True, True),
+    (4, 5): Conventions("4.5.18", (2.0 ** -11 - 2.0 ** -22, 2.0 ** -11 - 2.0 ** -21), False, True, True),
+    (5, 3): Conventions("5.3.0", (2.0 ** -11, 2.0 ** -11), True, True, True),
+}
+
+
+def blender_version(version=None) -> tuple:
+    """``version`` as a tuple of ints ((3, 4, 1), "3.4.1", "4.5.18 LTS"), or the running
+    Blender's (bpy.app.version) when None; the newest measured one outside Blender."""
+    if version is None:
+        bpy = sys.modules.get("bpy")  # never imported here: only read when Blender runs us
+        app = getattr(bpy, "app", None)
+        version = tuple(app.version) if app is not None else max(MEASURED)
+    if isinstance(version, str):
+        version = tuple(int(x) for x in version.split()[0].split(".") if x.isdigit())
+    return tuple(int(x) for x in version)
+
+
+def conventions(version=None) -> Conventions:
+    """The conventions of Blender ``version`` (see ``blender_version``)."""
+    key = blender_version(version)[:2]
+    older = [k for k in MEASURED if k <= key]
+    return MEASURED[max(older)] if older else MEASURED[min(MEASURED)]
 
 
 def octahedral_roundtrip(n: np.ndarray) -> np.ndarray:
@@ -140,18 +187,82 @@ def with_normals(scene, fn):
     return replace(scene, meshes=tuple(replace(m, corner_normals=fn(m.corner_normals)) for m in scene.meshes))
 
 
-def emulate(scene, engine: str, mode: str, packed_normals: bool = True):
-    """The core scene as ``engine`` sees it in shading ``mode`` (see the module docstring).
+# Cycles' hit point is its float32 world-space intersection: off the exact one by up to this many
+# float32 spacings of the largest world coordinate (camera or hit point) over the cosine of the
+# incidence angle, as if the triangle's plane were moved that far along its normal
+# (precision_probe.hit_points, worst of a unit sphere and a parity scene: 1.98 in 3.4.1, 1.94 in
+# 4.2.23, 2.33 in 4.5.18 and 5.3.0). Not reproduced (it is rounding inside Embree), only bounded:
+# ``hit_point_bound``.
+HIT_POINT_ULPS = 2.5
+
+
+def planes_moved(scene, ulps: float):
+    """A copy of ``scene`` whose triangles are each moved along their geometric normal by ``ulps``
+    float32 spacings of their largest world coordinate (or the camera's, if larger). The triangles
+    no longer share vertices (each has its own three); corner normals are kept."""
+    eye = float(np.abs(np.asarray(scene.camera.eye, dtype=np.float64)).max())
+    meshes = []
+    for m in scene.meshes:
+        tri = np.asarray(m.triangles)
+        p = np.asarray(m.positions, dtype=np.float64)[tri]  # (F, 3, 3)
+        ng = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        length = np.linalg.norm(ng, axis=1, keepdims=True)
+        ng = np.divide(ng, length, out=np.zeros_like(ng), where=length > 0)
+        big = np.maximum(np.abs(p).max(axis=(1, 2)), eye)
+        step = ulps * np.spacing(big.astype(np.float32)).astype(np.float64)
+        moved = (p + (step[:, None] * ng)[:, None, :]).reshape(-1, 3)
+        meshes.append(replace(m, positions=moved, triangles=np.arange(len(moved)).reshape(-1, 3)))
+    return replace(scene, meshes=tuple(meshes))
+
+
+def hit_point_bound(scene, render, ulps: float = HIT_POINT_ULPS) -> np.ndarray:
+    """How far each pixel's colour (H, W, 3) may move while Cycles' float32 hit point stays within
+    ``ulps`` spacings of the exact plane (``HIT_POINT_ULPS``): the largest change of the core's
+    render with every triangle's plane moved by +ulps or -ulps. ``render(scene) -> (H, W, 4)``
+    is the core's render (this module does not import the core)."""
+    base = np.asarray(render(scene), dtype=np.float64)
+    bound = np.zeros(base.shape[:2] + (3,))
+    for sign in (1.0, -1.0):
+        moved = np.asarray(render(planes_moved(scene, sign * ulps)), dtype=np.float64)
+        both = (base[..., 3] > 0.999) & (moved[..., 3] > 0.999)
+        bound = np.where(both[..., None], np.maximum(bound, np.abs(moved[..., :3] - base[..., :3])), bound)
+    return bound
+
+
+def toward(blender: np.ndarray, core: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """``blender`` with each colour channel moved toward ``core`` by at most ``bound``: what is left
+    of a difference once the float32 hit point has been allowed for."""
+    out = np.array(blender, dtype=np.float32, copy=True)
+    d = out[..., :3] - core[..., :3]
+    out[..., :3] = core[..., :3] + np.sign(d) * np.maximum(np.abs(d) - bound, 0.0)
+    return out
+
+
+def emulate(scene, engine: str, mode: str, packed_normals: bool | None = None, version=None):
+    """The core scene as ``engine`` of Blender ``version`` sees it in shading ``mode`` (see the
+    module docstring; ``version`` as for ``blender_version``: None is the running Blender).
 
     Normals only matter in per-pixel mode: Gouraud and flat read colours that geometry nodes
-    computed from Blender's float corner normals."""
+    computed from Blender's float corner normals. ``packed_normals`` overrides the version's
+    Cycles normal packing (the probes compare both)."""
+    c = conventions(version)
     if engine.upper() == "CYCLES":
-        scene = cycles_sample_shift(scene)
+        scene = cycles_sample_shift(scene, *c.cycles_sample_offset_px)
         if mode == "phong":
             scene = cycles_flat_triangles(scene)
-        if mode == "phong" and packed_normals:
+        if mode == "phong" and (c.cycles_packed_normals if packed_normals is None else packed_normals):
             scene = with_normals(scene, octahedral_smooth_faces)
         return scene
-    if mode == "phong":
+    if mode == "phong" and c.eevee_snorm10_normals:
         scene = with_normals(scene, snorm10_smooth_faces)
     return scene
+
+
+def render_target(rgba: np.ndarray, engine: str, version=None) -> np.ndarray:
+    """The core's image (H, W, 4) as ``engine``'s render target stores it: EEVEE's half floats
+    (colour channels, toward zero); Cycles writes float32 (unchanged)."""
+    if engine.upper() == "CYCLES" or not conventions(version).eevee_half_target:
+        return rgba
+    out = np.array(rgba, dtype=np.float32, copy=True)
+    out[..., :3] = half_truncate(out[..., :3])
+    return out

@@ -109,7 +109,6 @@ def _settings(bl_scene, engine: str, spp: int = 1):
             (e, "taa_render_samples", 1),
             (r, "filter_size", 0.0),
             (e, "use_gtao", False),
-            (e, "use_bloom", False),
             (e, "use_ssr", False),
             (e, "use_motion_blur", False),
             (e, "use_volumetric_lights", False),
@@ -119,6 +118,8 @@ def _settings(bl_scene, engine: str, spp: int = 1):
             (e, "use_fast_gi", False),
             (e, "use_overscan", False),
         ]
+        if bpy.app.version < (4, 2, 0):  # 4.2's EEVEE has no bloom, and writing its leftover
+            out.append((e, "use_bloom", False))  # use_bloom clears 8 other EEVEE flags
     return out
 
 
