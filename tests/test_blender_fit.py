@@ -66,11 +66,12 @@ def test_diffuse_bsdf_fits_its_colour_and_no_specular():
     mat = _diffuse("Lambert", colour)
     got = probes.fit_materials([mat], "CYCLES", ("phong", "blinn"), cache_dir=False)["Lambert"]
     for model, entry in got.items():
-        np.testing.assert_allclose(entry["diffuse"], colour, rtol=3e-3, err_msg=model)
-        assert max(entry["specular"]) < 2e-3, (model, entry["specular"])
-        assert max(entry["emission"]) < 1e-4
-        # the default mapping is exact here: below a JND everywhere, as the fit
-        assert entry["error"]["default"]["max"] < 0.1 and entry["error"]["fitted"]["max"] < 0.1, entry["error"]
+        np.testing.assert_allclose(entry["diffuse"], colour, rtol=1e-3, err_msg=model)
+        assert max(entry["specular"]) < 1e-3, (model, entry["specular"])
+        assert max(entry["emission"]) < 1e-5
+        # the default mapping is exact here, and the probe's pixel geometry is Cycles' own (its
+        # sample offset and packed normals reproduced): far below a JND everywhere, as the fit
+        assert entry["error"]["default"]["max"] < 0.01 and entry["error"]["fitted"]["max"] < 0.01, entry["error"]
         assert entry["cached"] is False
 
 

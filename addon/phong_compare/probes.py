@@ -16,7 +16,8 @@ radiance Blender rendered.
         with ProbeScene([...]) as probe:          context manager; removes everything on exit
             probe.scene                           the temporary bpy Scene
             probe.render(light, engine, out_dir) -> rgba
-            probe.samples(rgba, light, index=0) -> [fit.Samples per sphere]
+            probe.samples(rgba, light, index=0, engine) -> [fit.Samples per sphere]
+            probe.covered(rgba, engine) -> (sphere index, flat pixel index) of those samples
             probe.probe(lights, engine) -> [fit.Samples per sphere, all lights]
     fit_materials(materials, engine, models=('phong', 'blinn'), *, defaults=None, cache_dir=None)
         -> {material key: {model: entry}}
@@ -162,13 +163,30 @@ def _mesh_arrays(me):
     return co.reshape(-1, 3).astype(np.float64), tri_v.reshape(nt, 3), cn[tri_l.reshape(nt, 3)]
 
 
-def cell_geometry(me, radius_px: int, cell_px: int):
+def engine_rounding(engine):
+    """(sample offset (right, down) in pixels, corner-normal rounding) of ``engine`` in this
+    Blender, as precision.py measured them: Cycles' one sample sits 2^-11 px off the pixel
+    centre and 5.3 packs normals into 2 x 16 bits; EEVEE sends 10-bit normals."""
+    from . import precision  # noqa: PLC0415
+
+    c = precision.conventions()
+    if pipeline.render_setup.engine_id(engine) == "CYCLES":
+        dx, dy_up = c.cycles_sample_offset_px
+        return (dx, -dy_up), (precision.octahedral_smooth_faces if c.cycles_packed_normals else None)
+    return (0.0, 0.0), (precision.snorm10_smooth_faces if c.eevee_snorm10_normals else None)
+
+
+def cell_geometry(me, radius_px: int, cell_px: int, offset=(0.0, 0.0), normals=None):
     """Which pixels of a cell the probe sphere covers, and its shading normal and surface point
     there, as the renderers see the mesh: each pixel centre's ray (along -Z) meets a front-facing
     triangle; N is the normalized barycentric blend of its corner normals (Blender's smooth
-    shading), P the point on the flat triangle. Returns (row, column, N (M, 3), P (M, 3)) with
-    P relative to the sphere's centre (the cell's centre, a pixel corner)."""
+    shading), P the point on the flat triangle. ``offset``: the sample's shift from the pixel
+    centre (right, down, pixels); ``normals``: the engine's rounding of the corner normals
+    ((T, 3, 3) -> (T, 3, 3)). Returns (row, column, N (M, 3), P (M, 3)) with P relative to the
+    sphere's centre (the cell's centre, a pixel corner)."""
     positions, tris, corner_normals = _mesh_arrays(me)
+    if normals is not None:
+        corner_normals = normals(corner_normals)
     half = cell_px / 2.0
     # raster coordinates of the vertices within the cell (x right, y down; pixel centres at +0.5)
     xy = np.stack([half + positions[:, 0] * radius_px, half - positions[:, 1] * radius_px], axis=-1)
@@ -184,7 +202,7 @@ def cell_geometry(me, radius_px: int, cell_px: int):
     shape = (len(lo), size, size)
     px = np.broadcast_to(lo[:, 0, None, None] + off[None, None, :], shape)
     py = np.broadcast_to(lo[:, 1, None, None] + off[None, :, None], shape)
-    cx, cy = px + 0.5, py + 0.5
+    cx, cy = px + (0.5 + offset[0]), py + (0.5 + offset[1])
 
     def edge(a, b):  # twice the signed area of (a, b, pixel centre)
         return ((b[:, 0] - a[:, 0])[:, None, None] * (cy - a[:, 1, None, None])
@@ -225,6 +243,7 @@ class ProbeScene:
         self._made = {"objects": [], "meshes": [], "lights": [], "cameras": []}
         self._images_before = {im.name for im in bpy.data.images}
         self._lights = {}
+        self._geometry = {}
         self._tmp = None
         self.scene = None
         try:
@@ -345,24 +364,35 @@ class ProbeScene:
             factor = factor * ((-L @ S) >= math.cos(cutoff))[:, None]  # exponent 0: blend 0, a hard edge
         return L, factor
 
-    def pixel_geometry(self):
-        """Per covered pixel of every sphere: (sphere index, flat pixel index, N (M, 3), P (M, 3)).
+    def pixel_geometry(self, engine="CYCLES"):
+        """Per covered pixel of every sphere: (sphere index, flat pixel index, N (M, 3), P (M, 3))
+        as ``engine`` samples and rounds them (``engine_rounding``).
 
         Every sphere is the same mesh at the same place in its cell, so the geometry of one cell
-        is found once (``cell_geometry``) and repeated."""
-        if getattr(self, "_geometry", None) is None:
-            cj, ci, N, P_rel = cell_geometry(self._made["meshes"][0], self.radius_px, self.cell_px)
+        is found once per engine (``cell_geometry``) and repeated."""
+        key = pipeline.render_setup.engine_id(engine)
+        if key not in self._geometry:
+            offset, normals = engine_rounding(key)
+            cj, ci, N, P_rel = cell_geometry(self._made["meshes"][0], self.radius_px, self.cell_px, offset, normals)
             count = len(self.materials)
             k = np.repeat(np.arange(count), len(ci))
             col, row = k % self.columns, k // self.columns
             flat = (row * self.cell_px + np.tile(cj, count)) * self.width + col * self.cell_px + np.tile(ci, count)
             centres = np.array([(*self.centre(m), 0.0) for m in range(count)])
-            self._geometry = (k, flat, np.tile(N, (count, 1)), centres[k] + np.tile(P_rel, (count, 1)))
-        return self._geometry
+            self._geometry[key] = (k, flat, np.tile(N, (count, 1)), centres[k] + np.tile(P_rel, (count, 1)))
+        return self._geometry[key]
 
-    def samples(self, rgba, light: ProbeLight, index: int = 0) -> list:
-        """[fit.Samples] per sphere from one render ``rgba`` lit by ``light`` (tagged ``index``)."""
-        k, flat, N, P = self.pixel_geometry()
+    def covered(self, rgba, engine="CYCLES"):
+        """(sphere index, flat pixel index) of the samples ``samples(rgba, ...)`` returns, in
+        their order: the probe pixels the render covers (alpha >= 0.999)."""
+        k, flat, _N, _P = self.pixel_geometry(engine)
+        keep = np.asarray(rgba, dtype=np.float64).reshape(-1, 4)[flat, 3] >= 0.999
+        return k[keep], flat[keep]
+
+    def samples(self, rgba, light: ProbeLight, index: int = 0, engine="CYCLES") -> list:
+        """[fit.Samples] per sphere from one ``engine`` render ``rgba`` lit by ``light`` (tagged
+        ``index``)."""
+        k, flat, N, P = self.pixel_geometry(engine)
         rgba = np.asarray(rgba, dtype=np.float64).reshape(-1, 4)
         covered = rgba[flat, 3] >= 0.999
         k, N, P, observed = k[covered], N[covered], P[covered], rgba[flat[covered], :3]
@@ -383,7 +413,7 @@ class ProbeScene:
 
     def probe(self, lights, engine, out_dir=None) -> list:
         """[fit.Samples] per sphere over every light of ``lights`` (one render each)."""
-        per_light = [self.samples(self.render(light, engine, out_dir), light, index)
+        per_light = [self.samples(self.render(light, engine, out_dir), light, index, engine)
                      for index, light in enumerate(lights)]
         return [fit.Samples.concatenate(parts) for parts in zip(*per_light)]
 
