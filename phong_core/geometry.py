@@ -19,13 +19,18 @@ from .scene import Scene
 
 @dataclass(frozen=True)
 class Geometry:
+    """The flattened scene. Per-face arrays are (F, ...); the flat-shading point and normal are
+    kept per polygon when the meshes have n-gons (``face_polygon`` maps faces to them), and the
+    corner normals stay the meshes' own: ``*_of(faces)`` gives them for the faces a render shows,
+    the full (F, ...) properties for all of them."""
+
     positions: np.ndarray  # (V, 3) float64 world
     triangles: np.ndarray  # (F, 3) int64
     material_index: np.ndarray  # (F,) int64
     face_normal: np.ndarray  # (F, 3) float64 unit geometric normal (zero for degenerate)
-    face_center: np.ndarray  # (F, 3) float64 centroid (polygon centre for n-gons)
-    face_flat_normal: np.ndarray  # (F, 3) float64 normal used by flat shading
-    mesh_of_face: np.ndarray  # (F,) int64
+    flat_center: np.ndarray  # (F or P, 3) float64 centroid, or polygon centre (per polygon)
+    flat_normal: np.ndarray  # (F or P, 3) float64 normal of flat shading (per polygon: zero where none)
+    face_polygon: np.ndarray | None = None  # (F,) int64 polygon of each face, or None: the above are per face
     source_normals: tuple = ()  # per mesh, its (F_i, 3, 3) float64 corner normals as given
 
     @property
@@ -41,6 +46,69 @@ class Geometry:
     def face_count(self) -> int:
         return int(self.triangles.shape[0])
 
+    def corner_ids(self) -> tuple[np.ndarray, int]:
+        """``corner_ids(triangles, corner_normals, material_index)``, a corner row at a time:
+        each vertex's first corner (corner-major) is its representative, and only the
+        representatives' normals and one corner row of normals are held at once."""
+        t, f = self.triangles, self.face_count
+        mat = self.material_index
+        nv = int(t.max()) + 1 if t.size else 0
+        first = np.full(nv, 3 * f, dtype=np.int64)
+        for e in range(3):
+            np.minimum.at(first, t[:, e], e * f + np.arange(f))
+        used = np.flatnonzero(first < 3 * f)
+        rep_corner, rep_face = np.divmod(first.take(used), f)
+        rep_normal = np.empty((nv, 3))  # the representative corner's normal of each used vertex
+        for e in range(3):
+            sel = np.flatnonzero(rep_corner == e)
+            rep_normal[used.take(sel)] = self.corner_normals_of(rep_face.take(sel), e)
+        rep_material = np.empty(nv, dtype=mat.dtype)
+        rep_material[used] = mat.take(rep_face)
+        ids = np.empty((3, f), dtype=np.int32 if nv + 3 * f < 2**30 else np.int64)  # (Gouraud doubles them)
+        count = nv
+        for e in range(3):
+            v = t[:, e]
+            same = (self.corner_normals_of(np.arange(f), e) == rep_normal.take(v, axis=0)).all(axis=1)
+            same &= mat == rep_material.take(v)
+            ids[e] = v
+            odd = np.flatnonzero(~same)
+            ids[e, odd] = count + np.arange(odd.size)
+            count += odd.size
+        return ids, count
+
+    @property
+    def mesh_of_face(self) -> np.ndarray:
+        """(F,) int64 mesh index of each face."""
+        counts = [n.shape[0] for n in self.source_normals]
+        return np.repeat(np.arange(len(counts), dtype=np.int64), counts)
+
+    @property
+    def face_center(self) -> np.ndarray:
+        """(F, 3) float64 flat-shading point of every face (``face_center_of``)."""
+        return self.face_center_of(np.arange(self.face_count))
+
+    @property
+    def face_flat_normal(self) -> np.ndarray:
+        """(F, 3) float64 flat-shading normal of every face (``face_flat_normal_of``)."""
+        return self.face_flat_normal_of(np.arange(self.face_count))
+
+    def face_center_of(self, faces: np.ndarray) -> np.ndarray:
+        """(n, 3) flat-shading point of ``faces``: the centroid, or for an n-gon's triangles the
+        polygon's centre (the mean of its distinct vertices)."""
+        at = faces if self.face_polygon is None else self.face_polygon.take(faces)
+        return self.flat_center.take(at, axis=0)
+
+    def face_flat_normal_of(self, faces: np.ndarray) -> np.ndarray:
+        """(n, 3) flat-shading normal of ``faces``: the geometric normal, or for an n-gon's
+        triangles the polygon's Newell normal (the face's own where the polygon has none)."""
+        if self.face_polygon is None:
+            return self.flat_normal.take(faces, axis=0)
+        n = self.flat_normal.take(self.face_polygon.take(faces), axis=0)
+        none = ~n.any(axis=1)
+        if none.any():
+            n[none] = self.face_normal.take(np.asarray(faces)[none], axis=0)
+        return n
+
     @property
     def corner_normals(self) -> np.ndarray:
         """(F, 3, 3) float64 unit corner normals (``corner_normals_of`` every face), made on each
@@ -48,10 +116,15 @@ class Geometry:
         return self.corner_normals_of(np.arange(self.face_count))
 
     def corner_normals_of(self, faces: np.ndarray, corner: int | None = None) -> np.ndarray:
-        """(n, 3, 3) float64 unit corner normals of ``faces`` (ascending), or (n, 3) those of
-        one ``corner``: the meshes' own, normalized (``normalize_rows``); a corner without a
+        """(n, 3, 3) float64 unit corner normals of ``faces``, or (n, 3) those of one
+        ``corner``: the meshes' own, normalized (``normalize_rows``); a corner without a
         direction takes its face's geometric normal."""
         faces = np.asarray(faces, dtype=np.int64)
+        if faces.size > 1 and (faces[1:] < faces[:-1]).any():  # in any order: through the sorted ones
+            order = np.argsort(faces, kind="stable")
+            out = np.empty((faces.size,) + ((3, 3) if corner is None else (3,)))
+            out[order] = self.corner_normals_of(faces[order], corner)
+            return out
         k = 3 if corner is None else 1
         out = np.empty((faces.size, k, 3))
         first = np.cumsum([0] + [n.shape[0] for n in self.source_normals])
@@ -133,14 +206,13 @@ def build(scene: Scene) -> Geometry:
     if not meshes:
         z3 = np.zeros((0, 3))
         zi = np.zeros(0, dtype=np.int64)
-        return Geometry(z3, np.zeros((0, 3), np.int64), zi, z3, z3, z3, zi)
+        return Geometry(z3, np.zeros((0, 3), np.int64), zi, z3, z3, z3)
     counts = [m.triangle_count for m in meshes]
     v_off = np.cumsum([0] + [m.positions.shape[0] for m in meshes])
     P = np.concatenate([np.asarray(m.positions, dtype=np.float64) for m in meshes])
     T = np.concatenate([np.asarray(m.triangles, dtype=np.int64) + v_off[i] for i, m in enumerate(meshes)])
     M = np.concatenate([np.asarray(m.material_index, dtype=np.int64) for m in meshes])
     normals = tuple(np.asarray(m.corner_normals, dtype=np.float64) for m in meshes)  # normalized on use
-    owner = np.repeat(np.arange(len(meshes), dtype=np.int64), counts)
     F = T.shape[0]
     polygons = F > 0 and any(m.polygon_index is not None for m in meshes)
     ng = np.empty((F, 3))
@@ -159,20 +231,26 @@ def build(scene: Scene) -> Geometry:
                 v0 += v1
                 v0 += v2
                 center[s:e] = v0 / 3.0
+    face_polygon = None
     if polygons:  # mesh by mesh: a polygon never spans two meshes, and the temporaries stay small
-        center, flat_n = np.empty((F, 3)), np.empty((F, 3))
-        f0 = 0
+        centers, flat_ns, face_polygon = [], [], np.empty(F, dtype=np.int64)
+        f0 = p0 = 0
         for m in meshes:
             f1 = f0 + m.triangle_count
             if f1 > f0:
                 poly = (np.arange(f1 - f0, dtype=np.int64) if m.polygon_index is None
                         else np.asarray(m.polygon_index, dtype=np.int64))
-                center[f0:f1], flat_n[f0:f1] = _polygon_faces(P, T[f0:f1], poly, area_vec[f0:f1], ng[f0:f1])
+                c, n, face_polygon[f0:f1] = _polygon_faces(P, T[f0:f1], poly, area_vec[f0:f1])
+                face_polygon[f0:f1] += p0
+                centers.append(c)
+                flat_ns.append(n)
+                p0 += c.shape[0]
             f0 = f1
         del area_vec
+        center, flat_n = np.concatenate(centers), np.concatenate(flat_ns)
     else:
         flat_n = ng
-    return Geometry(P, T, M, ng, center, flat_n, owner, normals)
+    return Geometry(P, T, M, ng, center, flat_n, face_polygon, normals)
 
 
 def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -184,8 +262,10 @@ def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _polygon_faces(P, T, polygon, area_vec, ng):
-    """Polygon centre (mean of its distinct vertices) and Newell normal, spread to triangles.
+def _polygon_faces(P, T, polygon, area_vec):
+    """Per polygon, its centre (mean of its distinct vertices) and Newell normal (zero where the
+    area vectors cancel), and each triangle's polygon in that numbering (compact: ``polygon``,
+    renumbered in order when sparse).
 
     The distinct (polygon, vertex) pairs come from one sort of the corners' keys
     polygon * V + vertex (lexicographic order, as np.unique over the pairs gives them), and
@@ -221,12 +301,8 @@ def _polygon_faces(P, T, polygon, area_vec, ng):
         nsum[:, k] = np.bincount(polygon, weights=area_vec[:, k], minlength=npoly)
     del poly_of, vertex
     normal = np.empty_like(nsum)
-    has_normal = _normalize3(nsum, normal)
-    flat_n = normal.take(polygon, axis=0)
-    if not has_normal.all():
-        without = ~has_normal[polygon]
-        flat_n[without] = ng[without]
-    return center.take(polygon, axis=0), flat_n
+    _normalize3(nsum, normal)
+    return center, normal, polygon
 
 
 def closed_orientation(positions: np.ndarray, triangles: np.ndarray) -> int:

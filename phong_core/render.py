@@ -42,7 +42,7 @@ from .shading import BandFaces, FaceData, MaterialTable, Samples, ShadingSetup, 
 from .visibility import HiddenFaces, VisibleSet, visible_set
 
 BAND_SAMPLES = 1 << 22  # samples per band (bounds the depth buffer and shading arrays)
-BANDS_PER_THREAD = 2
+BANDS_PER_THREAD = 4  # bands of 1/8 of a 2-thread image: a quarter of its per-band memory at a time, few per-band costs
 SHADE_CHUNK = 1 << 14  # samples shaded per vectorized step: the temporaries stay in the L2 cache
 _F32_MAX = float(np.finfo(np.float32).max)
 
@@ -161,6 +161,9 @@ class Renderer:
         dtype = np.dtype(precision).type
         stats: dict = {"triangles": self.geometry.face_count, "spp": settings.spp, "precision": precision,
                        "lights": len(scene.lights), "lights_evaluated": len(plan.active_lights)}
+        # the image first: it outlives the stages' temporaries, which then reuse one another's memory
+        out = np.empty((H, W, 4), dtype=np.float32)
+        face = np.empty((H, W), dtype=np.int64) if n == 1 else None  # visible face per pixel (bands fill it)
         with _SideThread(settings.threads) as side:  # the faces in the working dtype, beside the visibility stage
             shading_setup = side.submit(self._shading_setup, scene, shading, cam, dtype, plan)
             visible = visible_set(self.geometry, cam, shading.backface_culling, self.hidden_faces,
@@ -170,8 +173,6 @@ class Renderer:
             stats["hidden_faces_skipped"] = visible.hidden_count
         stats["clipped"] = visible.clipped_count
         stats["raster_triangles"] = visible.raster.count
-        out = np.empty((H, W, 4), dtype=np.float32)
-        face = np.empty((H, W), dtype=np.int64) if n == 1 else None  # visible face per pixel (bands fill it)
         nthreads = _threads(settings.threads)
         rows = max(1, BAND_SAMPLES // (W * n * n))
         if nthreads > 1 and H >= 16 * nthreads:
@@ -230,7 +231,7 @@ class Renderer:
         """Distinct corners for Gouraud (geometry.corner_ids), computed once per renderer."""
         if not hasattr(self, "_corner_cache"):
             g = self.geometry
-            self._corner_cache = geometry_mod.corner_ids(g.triangles, g.corner_normals, g.material_index)
+            self._corner_cache = g.corner_ids()
         return self._corner_cache
 
     def _materials(self, dtype) -> MaterialTable:

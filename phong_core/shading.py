@@ -72,12 +72,12 @@ class FaceData:
     @cached_property
     def center_rel(self) -> np.ndarray:
         """(3, nf) flat-shading point."""
-        return channels_first(self.geometry.face_center.take(self.faces, axis=0) - self.eye, self.dtype)
+        return channels_first(self.geometry.face_center_of(self.faces) - self.eye, self.dtype)
 
     @cached_property
     def flat_n_world(self) -> np.ndarray:
         """(3, nf) flat-shading normal."""
-        return channels_first(self.geometry.face_flat_normal.take(self.faces, axis=0), self.dtype)
+        return channels_first(self.geometry.face_flat_normal_of(self.faces), self.dtype)
 
     @cached_property
     def material(self) -> np.ndarray:
@@ -278,7 +278,7 @@ def _gouraud_corners(setup: ShadingSetup, faces: np.ndarray):
         seen = np.zeros(2 * fd.n_corner_ids, dtype=bool)
         seen[key.ravel()] = True
         keys = np.flatnonzero(seen)
-        lut = np.empty(seen.size, dtype=np.int64)
+        lut = np.empty(seen.size, dtype=np.int32 if seen.size < 2**31 else np.int64)
         lut[keys] = np.arange(keys.size)
         # a representative corner (face, corner) for each distinct key
         rep = np.empty(keys.size, dtype=np.int64)
