@@ -70,7 +70,15 @@ def step_install(r, a):
         r["install"] = sorted(bpy.ops.extensions.package_install_files(
             filepath=a["zip"], repo="user_default", enable_on_install=True))
     else:
-        r["install"] = sorted(bpy.ops.preferences.addon_install(filepath=a["zip"]))
+        try:
+            r["install"] = sorted(bpy.ops.preferences.addon_install(filepath=a["zip"]))
+        except RuntimeError as e:
+            # Blender 4.2's addon_install ends with context.area.tag_redraw(), after installing
+            # the files (like 3.x's addon_remove below); in background mode there is no area
+            if "tag_redraw" not in str(e) or not os.path.isdir(addon_dir(a["kind"])):
+                raise
+            r["install"] = ["FINISHED"]
+            r["install_note"] = "addon_install raised on context.area.tag_redraw() (no area in background)"
         r["enable_op"] = sorted(bpy.ops.preferences.addon_enable(module=PKG))
     r["installed_files"] = files_under(addon_dir(a["kind"]))
     r["wheel_files"] = len(wheel_site_packages())
@@ -430,6 +438,14 @@ def run_all(a):
     # addon_utils.disable_all() then segfaults on quit. Not the add-on's doing: drop the alias.
     if bpy.app.version < (4, 0, 0):
         sys.modules.pop("__mp_main__", None)
+    # The bpy module 4.2 segfaults at process exit once an add-on with panels has been enabled,
+    # even after disabling it: a static SpaceType destructor frees Python class data after the
+    # interpreter is gone (PyGILState_Ensure with no interpreter, in bpy_class_free). The report
+    # is written: leave without the exit handlers.
+    if bpy.app.background and bpy.app.version[:2] == (4, 2) and not bpy.app.binary_path:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
 
 
 def main():
