@@ -128,6 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--flat", choices=FLAT_CONVENTIONS,
                    help="flat shading lit at the face centroid with the face normal (default), or at the "
                         "provoking (last) vertex like glShadeModel(GL_FLAT)")
+    r.add_argument("--toon", action=argparse.BooleanOptionalAction, default=None,
+                   help="toon (cel) shading: N.L and the specular factor quantized into each material's "
+                        "toon_bands at its toon_edges; default: the scene's")
     r.add_argument("--two-sided", action=argparse.BooleanOptionalAction, default=None,
                    help="light back faces with the normal flipped toward the viewer (GL_LIGHT_MODEL_TWO_SIDE); "
                         "default: the scene's, off under --model opengl")
@@ -312,6 +315,8 @@ def _main(args) -> int:
 
     try:
         scene = _apply_model(scene, args)
+        if args.toon is not None:
+            scene = scene.with_shading(toon=args.toon)
     except ValueError as e:
         return _fail(str(e), EXIT_BAD_INPUT)
 

@@ -36,7 +36,7 @@ MAX_MAGNITUDE = 1e15
 MAX_INTENSITY = 1e9
 MIN_POSITIVE = 1e-12
 
-KINDS = ("number", "integer", "rgb", "vector", "choice", "bool", "string", "matrix", "array")
+KINDS = ("number", "integer", "rgb", "vector", "numbers", "choice", "bool", "string", "matrix", "array")
 
 
 @dataclass(frozen=True)
@@ -44,14 +44,16 @@ class FieldSpec:
     """How one scene parameter is stored, checked, documented and shown.
 
     kind     'number' (float), 'integer', 'rgb' (3 floats >= 0, <= MAX_INTENSITY), 'vector'
-             (3 floats within MAX_MAGNITUDE), 'choice' (one of ``choices``), 'bool', 'string',
-             'matrix' (4x4), 'array' (an .npz array of a mesh)
+             (3 floats within MAX_MAGNITUDE), 'numbers' (``size`` floats in [lo, hi]; a file may
+             give fewer, the rest are the default's), 'choice' (one of ``choices``), 'bool',
+             'string', 'matrix' (4x4), 'array' (an .npz array of a mesh)
     lo, hi   the closed range of a number; ``positive``: > 0 and >= MIN_POSITIVE (sizes)
     also     values allowed outside [lo, hi] (GL_SPOT_CUTOFF: [0, 90] or 180)
     kinds    the light types that have this field (empty: every record has it)
     key      the name in the JSON file when it differs from the field's name
     ui       shown by the Blender add-on (a property of the same name)
     array    (dtype kind 'f' or 'i', trailing shape, per triangle) for 'array' fields
+    size     how many values a 'numbers' field holds
     """
 
     kind: str
@@ -71,6 +73,7 @@ class FieldSpec:
     soft_max: float | None = None  # the add-on's slider range
     array: tuple = ()
     required_if: tuple = ()  # light types for which the field must be given
+    size: int = 0  # 'numbers': the length of the tuple
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -225,12 +228,25 @@ def _triple(fs: FieldSpec, v, path: str) -> tuple:
     return tuple(out)
 
 
+def _numbers(fs: FieldSpec, v, path: str) -> tuple:
+    """1 to ``fs.size`` numbers in [lo, hi]; the missing trailing ones are the default's."""
+    if not isinstance(v, (list, tuple)):
+        raise SceneError(path, f"expected a list of up to {fs.size} numbers, got {kind_of(v)}")
+    if not 1 <= len(v) <= fs.size:
+        raise SceneError(path, f"expected 1 to {fs.size} numbers, got {len(v)}")
+    item = FieldSpec("number", fs.doc, lo=fs.lo, hi=fs.hi)
+    given = tuple(_number(item, x, f"{path}[{i}]") for i, x in enumerate(v))
+    return given + tuple(fs.default_for("course"))[len(given):]
+
+
 def check(fs: FieldSpec, v, path: str):
     """``v`` converted to the field's Python type (float, int, tuple, str, bool), or a SceneError."""
     if fs.kind in ("number", "integer"):
         return _number(fs, v, path)
     if fs.kind in ("rgb", "vector"):
         return _triple(fs, v, path)
+    if fs.kind == "numbers":
+        return _numbers(fs, v, path)
     if fs.kind == "choice":
         if v not in fs.choices:
             hint = difflib.get_close_matches(str(v), [str(c) for c in fs.choices], n=1)
@@ -282,6 +298,9 @@ def value_schema(fs: FieldSpec) -> dict:
         s = {"type": "array", "items": item, "minItems": 3, "maxItems": 3}
         if fs.nonzero:
             s["not"] = {"items": {"const": 0}}
+    elif fs.kind == "numbers":
+        item = {"type": "number", "minimum": fs.lo, "maximum": fs.hi}
+        s = {"type": "array", "items": item, "minItems": 1, "maxItems": fs.size}
     elif fs.kind == "choice":
         s = {"enum": list(fs.choices)}
     elif fs.kind == "bool":

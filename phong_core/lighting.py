@@ -158,6 +158,25 @@ class MaterialArrays:
     specular: np.ndarray
     emission: np.ndarray
     shininess: np.ndarray
+    toon_edges: np.ndarray | None = None  # (E, N) or (E, 1) band edges (toon shading), +inf past K - 1
+    toon_step: np.ndarray | float | None = None  # (N,) or scalar 1 / (K - 1)
+
+
+def toon_levels(x, edges, step):
+    """Toon (cel) shading's quantization of x in [0, 1] into K bands (docs/addon.md, "Toon"):
+
+        q(x) = b(x) / (K - 1),   b(x) = sum_i [x > e_i]   (i = 1 .. K - 1)
+
+    the number of band edges below x, a sum of step functions (the Blender node setup builds
+    the same sum with Math nodes: comparisons and additions, no Color Ramp table). x is
+    clamped to [0, 1] first; ``edges`` (E, N) or (E, 1) hold +inf past a material's K - 1, so
+    one loop serves materials with different K. The edges need not be sorted: the count of
+    edges below x is the band index of the sorted ones."""
+    x = np.clip(x, 0.0, 1.0)
+    b = np.zeros(np.shape(x), dtype=x.dtype)
+    for e in edges:
+        b += x > e
+    return b * step
 
 
 def int_power(x, n: int):
@@ -176,7 +195,7 @@ def int_power(x, n: int):
 
 def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_model="phong",
                attenuation_cutoff=0.0, split=False, emission=True, ambient=True, int_exponent=None,
-               zero_shininess="spec"):
+               zero_shininess="spec", toon=False):
     """Evaluate the equation at points P (3, N) with unit normals N and unit view vectors V.
 
     ``emission`` / ``ambient`` (global) and each light's ``use_*`` flags say which terms to
@@ -185,6 +204,9 @@ def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_mo
     (3, N); with ``split=True`` returns (primary, secondary) where the secondary colour is the
     specular sum (GL_SEPARATE_SPECULAR_COLOR). ``zero_shininess``: 'spec' (0^0 = 1) or 'mesa'
     ((N.L)^(N.L) for lights that are ``mesa_attenuated``, where the shininess is 0).
+    ``toon``: max(N.L, 0) and the specular factor max(R.V, 0)^n [N.L > 0] are quantized into
+    the material's bands (``toon_levels``; ``mat.toon_edges``, ``mat.toon_step``) before the
+    colours, attenuation and spot factor multiply them.
     """
     dtype = P.dtype
     npts = P.shape[1]
@@ -205,7 +227,8 @@ def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_mo
         ndl = dot(N, L)
         term = None
         if lt.use_diffuse:
-            term = lt.diffuse * mat.diffuse * np.maximum(ndl, 0.0)
+            lambert = toon_levels(ndl, mat.toon_edges, mat.toon_step) if toon else np.maximum(ndl, 0.0)
+            term = lt.diffuse * mat.diffuse * lambert
         if lt.use_ambient:
             term = lt.ambient * mat.ambient + (0.0 if term is None else term)
         if term is not None:
@@ -224,6 +247,8 @@ def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_mo
                 x = np.clip(ndl, 0.0, 1.0)
                 powered = np.where(n_exp == 0, np.power(x, x), powered)
             s = np.where(lit, powered, 0.0).astype(dtype, copy=False)
+            if toon:
+                s = toon_levels(s, mat.toon_edges, mat.toon_step).astype(dtype, copy=False)
             if factor is not None:
                 s *= factor
             secondary += (lt.specular * mat.specular) * s

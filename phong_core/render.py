@@ -234,11 +234,17 @@ class Renderer:
             self._corner_cache = g.corner_ids()
         return self._corner_cache
 
-    def _materials(self, dtype) -> MaterialTable:
+    def _materials(self, dtype, toon: bool = False) -> MaterialTable:
         mats = self.scene.materials or (Material(),)  # no materials: the default material
         col = lambda attr: np.array([getattr(m, attr) for m in mats], dtype=np.float64).T.astype(dtype)
+        edges = step = None
+        if toon:  # (K - 1, M) edges, +inf past each material's own K - 1 (shading.MaterialTable)
+            k_max = max(m.toon_bands for m in mats)
+            edges = np.array([[m.toon_edges[i] if i < m.toon_bands - 1 else np.inf for m in mats]
+                              for i in range(k_max - 1)], dtype=dtype)
+            step = np.array([1.0 / (m.toon_bands - 1) for m in mats], dtype=dtype)
         return MaterialTable(col("ambient"), col("diffuse"), col("specular"), col("emission"),
-                             np.array([m.shininess for m in mats], dtype=dtype))
+                             np.array([m.shininess for m in mats], dtype=dtype), edges, step)
 
     def _shading_setup(self, scene: Scene, shading: Shading, cam: CameraModel, dtype, plan) -> ShadingSetup:
         """Lights, materials and options of one render; the faces come per band (``_shade_band``)."""
@@ -247,7 +253,8 @@ class Renderer:
             lights=tuple(prepare_light(scene.lights[p.index], cam.eye, dtype, p) for p in plan.active_lights),
             emission=plan.emission, ambient=plan.global_ambient, int_exponent=plan.integer_exponent,
             global_ambient=np.asarray(scene.ambient, dtype=dtype).reshape(3, 1),
-            materials=self._materials(dtype), specular=shading.specular, viewer=shading.viewer,
+            materials=self._materials(dtype, shading.toon), toon=shading.toon,
+            specular=shading.specular, viewer=shading.viewer,
             two_sided=shading.two_sided, flat=shading.flat, clamp=shading.clamp_vertex_colors,
             separate_specular=shading.separate_specular, attenuation_cutoff=shading.attenuation_cutoff,
             facing=shading.facing, zero_shininess=shading.zero_shininess,

@@ -53,6 +53,10 @@ def _gl(course, opengl, other=None):
 
 _BLACK, _WHITE, _GREY = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0), (0.2, 0.2, 0.2)
 
+MAX_TOON_BANDS = 8
+# K = 3 bands at 1/3 and 2/3; the edges past K - 1 are at 1, which no clamped value passes
+TOON_EDGES = (1.0 / 3.0, 2.0 / 3.0) + (1.0,) * (MAX_TOON_BANDS - 3)
+
 
 @dataclass(frozen=True)
 class Camera:
@@ -129,6 +133,13 @@ class Material:
     emission: RGB = spec("rgb", "Ke, emitted colour", _BLACK, ui=True, label="Emission (Ke)")
     shininess: float = spec("number", "n in (cos alpha)^n (GL_SHININESS; OpenGL allows 0 to 128)", 0.0, lo=0.0,
                             ui=True, label="Shininess (n)", soft_max=1000.0)
+    # toon (cel) shading, used when Shading.toon is on (lighting.toon_levels)
+    toon_bands: int = spec("integer", "K, the bands of toon shading: N.L and the specular factor take the levels "
+                                      "0, 1/(K-1), ..., 1", 3, lo=2, hi=MAX_TOON_BANDS, ui=True, label="Toon Bands (K)")
+    toon_edges: tuple[float, ...] = spec(
+        "numbers", "band edges of toon shading: a value x in [0, 1] (N.L, the specular factor) is in band b, the "
+                   "number of the first K - 1 edges below x (x > edge), and becomes b / (K - 1); later edges are "
+                   "ignored", TOON_EDGES, lo=0.0, hi=1.0, size=MAX_TOON_BANDS - 1, ui=True, label="Toon Edges")
 
 
 _POSITIONAL = ("point", "spot")
@@ -205,6 +216,8 @@ class Shading:
         "choice", "flat shading lit at the face centre with the face normal, or at the provoking (last) vertex",
         "centroid", choices=FLAT_CONVENTIONS, ui=True, labels=("Face Centre", "Provoking Vertex"))
     two_sided: bool = spec("bool", "back faces lit with the normal flipped toward the viewer", True, ui=True)
+    toon: bool = spec("bool", "toon (cel) shading, the course's NPR remark: N.L and the specular factor quantized "
+                              "into each material's bands (toon_bands, toon_edges)", False, ui=True)
     facing: Literal["polygon", "triangle"] = spec(
         "choice", "which plane decides that a face is seen from behind (two-sided flat and Gouraud): the source "
                   "polygon's (Blender's face domain) or each triangle's own (OpenGL's window winding)", "polygon",

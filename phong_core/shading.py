@@ -103,14 +103,19 @@ class MaterialTable:
     specular: np.ndarray
     emission: np.ndarray
     shininess: np.ndarray
+    toon_edges: np.ndarray | None = None  # (E, M) toon band edges, +inf past each material's K - 1
+    toon_step: np.ndarray | None = None  # (M,) 1 / (K - 1)
 
     def at(self, index: np.ndarray | None) -> MaterialArrays:
         """Coefficients per point; with one material, (3, 1) columns that broadcast."""
+        toon = self.toon_edges is not None
         if index is None or self.shininess.shape[0] == 1:
             return MaterialArrays(self.ambient[:, :1], self.diffuse[:, :1], self.specular[:, :1],
-                                  self.emission[:, :1], self.shininess[0])
+                                  self.emission[:, :1], self.shininess[0],
+                                  self.toon_edges[:, :1] if toon else None, self.toon_step[0] if toon else None)
         return MaterialArrays(take(self.ambient, index), take(self.diffuse, index), take(self.specular, index),
-                              take(self.emission, index), self.shininess[index])
+                              take(self.emission, index), self.shininess[index],
+                              take(self.toon_edges, index) if toon else None, self.toon_step[index] if toon else None)
 
 
 @dataclass(frozen=True)
@@ -138,6 +143,7 @@ class ShadingSetup:
     facing: str = "polygon"  # 'polygon' or 'triangle': the plane of the back-face test (flat, Gouraud)
     zero_shininess: str = "spec"  # 'spec' (0^0 = 1) or 'mesa' (lighting.mesa_attenuated)
     corner_ids: tuple | None = None  # Gouraud: geometry.corner_ids of every face ((3, F) ids, how many)
+    toon: bool = False  # quantize N.L and the specular factor into the materials' bands (lighting.toon_levels)
 
 
 @dataclass
@@ -205,11 +211,11 @@ def _light(setup: ShadingSetup, P, N, mat_index):
         prim, sec = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular,
                                setup.attenuation_cutoff, split=True, emission=setup.emission,
                                ambient=setup.ambient, int_exponent=setup.int_exponent,
-                               zero_shininess=setup.zero_shininess)
+                               zero_shininess=setup.zero_shininess, toon=setup.toon)
         return np.clip(prim, 0.0, 1.0), np.clip(sec, 0.0, 1.0)
     c = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular, setup.attenuation_cutoff,
                    emission=setup.emission, ambient=setup.ambient, int_exponent=setup.int_exponent,
-                   zero_shininess=setup.zero_shininess)
+                   zero_shininess=setup.zero_shininess, toon=setup.toon)
     return np.clip(c, 0.0, 1.0) if setup.clamp else c
 
 

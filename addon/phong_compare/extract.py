@@ -544,11 +544,12 @@ def _material(mat, specular_model, mapping_only=False):
     if mat is None:
         return pc.Material(name=NO_MATERIAL, **mapping.default_surface()), []
     p = schema.read_id(mat, "material")
+    toon = {"toon_bands": p["toon_bands"], "toon_edges": p["toon_edges"]}  # bands are no coefficient: always the group's
     if p["use_phong"] and not mapping_only:
         return pc.Material(name=material_key(mat), ambient=p["ambient"], diffuse=p["diffuse"], specular=p["specular"],
-                           emission=p["emission"], shininess=p["shininess"]), []
+                           emission=p["emission"], shininess=p["shininess"], **toon), []
     values, notes = _mapped_material(mat, specular_model)
-    return pc.Material(name=material_key(mat), **values), notes
+    return pc.Material(name=material_key(mat), **values, **toon), notes
 
 
 def material_key(mat) -> str:

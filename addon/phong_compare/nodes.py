@@ -205,7 +205,8 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None) -> Bui
         nodes_shader.tag(mat)
         if mode == "phong":
             group = phong_group(plan.material_specular[i])
-            source = ("group", group, {k: getattr(values, k) for k in ("ambient", "diffuse", "specular", "emission", "shininess")})
+            source = ("group", group, {k: getattr(values, k) for k in ("ambient", "diffuse", "specular", "emission",
+                                                                        "shininess", "toon_bands", "toon_edges")})
         elif core_scene.shading.clamp_vertex_colors and core_scene.shading.separate_specular:
             source = ("attribute", "split")
         else:

@@ -2,6 +2,8 @@
 
     I = Ke + Ia Ka + sum_l att_l spot_l (Ia_l Ka + Id_l Kd max(N.L, 0) + Is_l Ks clamp(R.V, 0, 1)^n [N.L > 0])
 
+(toon shading: max(N.L, 0) and the specular factor replaced by their bands, ``toon_levels``)
+
 (phong_core/lighting.py; course slides 3.1-3.2 and 4.2; glspec21 section 2.14.1). The same
 builder writes a shader node tree (per-pixel Phong: P, N, V from the Geometry node) and a
 geometry node tree (Gouraud per corner, flat per face: P, N, V fields in world space), because
@@ -140,6 +142,8 @@ class MaterialInputs:
     emission: Value
     shininess: Value
     has_specular: bool = True  # False: no specular nodes at all for this material
+    toon_edges: tuple = ()  # toon shading: the band edges (Values; 2.0 past the material's K - 1)
+    toon_step: Value = 1.0  # toon shading: 1 / (K - 1)
 
 
 @dataclass
@@ -172,6 +176,33 @@ class EquationOptions:
     clamp: bool = False  # clamp_vertex_colors
     separate_specular: bool = False
     attenuation_cutoff: float = 0.0
+    toon: bool = False  # quantize N.L and the specular factor into the material's bands (toon_levels)
+
+
+# Toon: an edge past a material's K - 1 bands; the clamped value never exceeds it
+TOON_UNUSED_EDGE = 2.0
+
+
+def toon_edge_values(bands: int, edges, count: int) -> tuple:
+    """The ``count`` edges of a material with ``bands`` (K) and ``edges`` as the node setup takes
+    them: its first K - 1 edges, then TOON_UNUSED_EDGE."""
+    return tuple(float(edges[i]) if i < bands - 1 else TOON_UNUSED_EDGE for i in range(count))
+
+
+def toon_levels(g: Graph, x, edges, step, label: str):
+    """Toon shading's bands (phong_core/lighting.py toon_levels), floor-free:
+
+        q(x) = step * sum_i [clamp(x, 0, 1) > e_i]        step = 1 / (K - 1)
+
+    Comparisons and additions only, so Cycles and EEVEE evaluate the same float32 arithmetic
+    as the core (a Color Ramp would be baked into a 256-entry table by Cycles)."""
+    # [x] => [clamp 0..1] => [> e_1] + [> e_2] + ... => [x step]
+    xc = g.math("MULTIPLY", x, 1.0, clamp=True, label=f"{label} clamped")
+    count = None
+    for i, e in enumerate(edges):
+        above = g.math("GREATER_THAN", xc, e, label=f"{label} > edge {i + 1}")
+        count = above if count is None else g.math("ADD", count, above)
+    return g.fmul(count, step)
 
 
 def attenuation(g: Graph, lt: LightInputs, Lv, label: str):
@@ -240,7 +271,9 @@ def phong_equation(g: Graph, P, N, V, mat: MaterialInputs, lights, opts: Equatio
         ndl = g.dot(N, L)
         term = None
         if lt.use_diffuse and any(lt.diffuse):
-            term = g.scale(g.mul(lt.diffuse, mat.diffuse), g.math("MAXIMUM", ndl, 0.0, label=f"{label} N.L"))
+            lambert = (toon_levels(g, ndl, mat.toon_edges, mat.toon_step, f"{label} N.L") if opts.toon
+                       else g.math("MAXIMUM", ndl, 0.0, label=f"{label} N.L"))
+            term = g.scale(g.mul(lt.diffuse, mat.diffuse), lambert)
         if lt.use_ambient:
             term = g.add(term, g.mul(lt.ambient, mat.ambient))
         if factor is not None and term is not None:
@@ -257,6 +290,8 @@ def phong_equation(g: Graph, P, N, V, mat: MaterialInputs, lights, opts: Equatio
                 base = g.math("MULTIPLY", g.dot(N, H), 1.0, clamp=True, label=f"{label} N.H")
             s = g.math("POWER", base, mat.shininess, label=f"{label} ^n")
             s = g.math("MULTIPLY", s, g.math("GREATER_THAN", ndl, 0.0))
+            if opts.toon:
+                s = toon_levels(g, s, mat.toon_edges, mat.toon_step, f"{label} specular")
             if factor is not None:
                 s = g.fmul(s, factor)
             spec = g.scale(g.mul(lt.specular, mat.specular), s)

@@ -213,6 +213,11 @@ def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials,
         shininess=_switch(g, index, [float(m.shininess) for m in mats], "FLOAT"),
         has_specular=has_spec,
     )
+    if core_scene.shading.toon:  # the slots' band edges and steps (eq.toon_levels)
+        count = max(m.toon_bands for m in mats) - 1
+        edges = [eq.toon_edge_values(m.toon_bands, m.toon_edges, count) for m in mats]
+        mat.toon_edges = tuple(_switch(g, index, [e[i] for e in edges], "FLOAT") for i in range(count))
+        mat.toon_step = _switch(g, index, [1.0 / (m.toon_bands - 1) for m in mats], "FLOAT")
     lights = []
     for i, light in enumerate(core_scene.lights):
         entry = plan.lights[i]
@@ -228,7 +233,7 @@ def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials,
         lights.append(eq.light_inputs(light, entry, pos, z))
     opts = eq.EquationOptions(global_ambient=tuple(core_scene.ambient), specular_model=sh.specular,
                               clamp=sh.clamp_vertex_colors, separate_specular=sh.separate_specular,
-                              attenuation_cutoff=sh.attenuation_cutoff)
+                              attenuation_cutoff=sh.attenuation_cutoff, toon=sh.toon)
     split = sh.clamp_vertex_colors and sh.separate_specular
     colour = eq.phong_equation(g, P, N, V, mat, lights, opts, split=split)
     stores = [(ATTRIBUTE, colour[0] if split else colour)] + ([(SPECULAR_ATTRIBUTE, colour[1])] if split else [])

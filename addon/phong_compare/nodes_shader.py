@@ -93,6 +93,9 @@ def build_phong_group(name: str, core_scene, plan, light_objects, camera_ob, *, 
     for sock in ("Ka", "Kd", "Ks", "Ke"):
         set_interface_range(new_interface_socket(tree, sock, "INPUT", "NodeSocketVector"))
     set_interface_range(new_interface_socket(tree, "n", "INPUT", "NodeSocketFloat"), 0.0)
+    toon_count = toon_edge_count(core_scene)
+    for sock in toon_sockets(toon_count):
+        set_interface_range(new_interface_socket(tree, sock, "INPUT", "NodeSocketFloat"))
     new_interface_socket(tree, "Color", "OUTPUT", "NodeSocketVector")
     gin, gout = group_io(g)
     geo = g.new("ShaderNodeNewGeometry")
@@ -107,7 +110,9 @@ def build_phong_group(name: str, core_scene, plan, light_objects, camera_ob, *, 
     else:
         V = geo.outputs["Incoming"]  # toward the eye; the camera's +Z for orthographic cameras
     mat = eq.MaterialInputs(ambient=gin.outputs["Ka"], diffuse=gin.outputs["Kd"], specular=gin.outputs["Ks"],
-                            emission=gin.outputs["Ke"], shininess=gin.outputs["n"], has_specular=specular)
+                            emission=gin.outputs["Ke"], shininess=gin.outputs["n"], has_specular=specular,
+                            toon_edges=tuple(gin.outputs[k] for k in toon_sockets(toon_count)[:-1]),
+                            toon_step=gin.outputs[TOON_STEP] if toon_count else 1.0)
     lights = []
     for i, light in enumerate(core_scene.lights):
         entry = plan.lights[i]
@@ -117,12 +122,41 @@ def build_phong_group(name: str, core_scene, plan, light_objects, camera_ob, *, 
         lights.append(eq.light_inputs(light, entry, pos, z))
     opts = eq.EquationOptions(global_ambient=tuple(core_scene.ambient), specular_model=sh.specular,
                               clamp=sh.clamp_vertex_colors, separate_specular=sh.separate_specular,
-                              attenuation_cutoff=sh.attenuation_cutoff)
+                              attenuation_cutoff=sh.attenuation_cutoff, toon=sh.toon)
     colour = eq.phong_equation(g, P, N, V, mat, lights, opts)
     g.feed(gout.inputs["Color"], colour)
     tag(tree)
     layout(tree)
     return tree
+
+
+TOON_STEP = "Toon Step"
+
+
+def toon_edge_count(core_scene) -> int:
+    """Band edges the setup evaluates: the largest K - 1 of the scene's materials (0 without toon)."""
+    if not core_scene.shading.toon:
+        return 0
+    return max((m.toon_bands for m in core_scene.materials), default=2) - 1
+
+
+def toon_sockets(count: int) -> tuple:
+    """The toon inputs of the per-pixel group: its ``count`` edges, then the step 1 / (K - 1)."""
+    return tuple(f"Toon Edge {i + 1}" for i in range(count)) + ((TOON_STEP,) if count else ())
+
+
+def _write_toon_inputs(node, get) -> None:
+    """The toon inputs of a Phong group node (when it has them) from a material's values."""
+    if TOON_STEP not in node.inputs:
+        return
+    try:
+        bands, edges = int(get("toon_bands")), get("toon_edges")
+    except (KeyError, AttributeError):
+        return
+    count = sum(1 for s in node.inputs if s.name.startswith("Toon Edge "))
+    for i, e in enumerate(eq.toon_edge_values(bands, edges, count)):
+        node.inputs[f"Toon Edge {i + 1}"].default_value = e
+    node.inputs[TOON_STEP].default_value = 1.0 / (bands - 1)
 
 
 # ----------------------------------------------------------------------------- fog group
@@ -173,6 +207,7 @@ def build_material_tree(mat, source, fog_group):
         for sock, key in (("Ka", "ambient"), ("Kd", "diffuse"), ("Ks", "specular"), ("Ke", "emission")):
             node.inputs[sock].default_value = tuple(float(x) for x in values[key])
         node.inputs["n"].default_value = float(values["shininess"])
+        _write_toon_inputs(node, values.__getitem__)
         colour = node.outputs["Color"]
     else:
         # [Attribute 'phong_color'] (interpolated by Blender: corners for Gouraud, faces for flat)

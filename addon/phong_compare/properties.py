@@ -65,7 +65,15 @@ def _enum(name, fs):
     return EnumProperty(items=items, default=schema.default(fs).upper(), **_common(name, fs))
 
 
-MAKERS = {"bool": _bool, "number": _float, "rgb": _color, "choice": _enum}
+def _int(name, fs, **kw):
+    return IntProperty(default=schema.default(fs), **_limits(fs), **_common(name, fs), **kw)
+
+
+def _numbers(name, fs, **kw):
+    return FloatVectorProperty(default=schema.default(fs), size=fs.size, **_limits(fs), **_common(name, fs), **kw)
+
+
+MAKERS = {"bool": _bool, "number": _float, "integer": _int, "numbers": _numbers, "rgb": _color, "choice": _enum}
 
 
 def schema_annotations(kind: str) -> dict:

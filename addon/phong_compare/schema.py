@@ -118,8 +118,15 @@ def _value(fs: FieldSpec, v, where: str):
         if len(v) != 3:
             raise ValueError(f"{where}: expected 3 components, got {len(v)}")
         return v
+    if fs.kind == "numbers":
+        v = tuple(float(x) for x in v)
+        if not 1 <= len(v) <= fs.size:
+            raise ValueError(f"{where}: expected 1 to {fs.size} values, got {len(v)}")
+        return v + tuple(default(fs))[len(v):]
     if fs.kind == "number":
         return float(v)
+    if fs.kind == "integer":
+        return int(v)
     if fs.kind == "bool":
         return bool(v)
     return v
