@@ -187,11 +187,12 @@ def _check_output(path: Path) -> str | None:
             return f"output {str(path)!r}: directory {str(parent)!r} is not writable"
         if path.is_dir():
             return f"output {str(path)!r} is a directory"
-        # the temporary name beside it is longer still (phong_core.files: .NAME.XXXXXXXX.tmp.EXT)
         max_name = os.pathconf(parent, "PC_NAME_MAX")
     except OSError as e:  # a name too long, a loop of links
         return f"output {str(path)!r}: {e.strerror or e}"
-    if len(os.fsencode(path.name)) + len(path.suffix) + 14 > max_name:
+    from .files import _temporary  # noqa: PLC0415 - the temporary name beside it is longer still
+
+    if len(os.fsencode(Path(_temporary(path)).name)) > max_name:
         return f"output {str(path)!r}: the file name is longer than this file system allows ({max_name} bytes)"
     return None
 
@@ -272,12 +273,13 @@ def on_sigterm_raise():
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     previous = on_sigterm_raise()
+    written: list[Path] = []  # the output, once it is complete
     try:
-        return _main(args)
+        return _main(args, written)
     except KeyboardInterrupt:
-        return _fail("interrupted (nothing written)", EXIT_INTERRUPTED)
+        return _fail(f"interrupted ({_what_was_written(written)})", EXIT_INTERRUPTED)
     except Terminated:
-        return _fail("terminated by SIGTERM (nothing written)", EXIT_TERMINATED)
+        return _fail(f"terminated by SIGTERM ({_what_was_written(written)})", EXIT_TERMINATED)
     except MemoryError:
         return _fail("out of memory (the limits in docs/robustness.md bound a scene's needs: lower them, "
                      "or free memory)", EXIT_INTERNAL)
@@ -286,7 +288,11 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
-def _main(args) -> int:
+def _what_was_written(written: list[Path]) -> str:
+    return f"{written[0]} was written whole before" if written else "nothing written"
+
+
+def _main(args, written: list[Path]) -> int:
     if args.command == "schema":
         return _schema(args.output)
     from .limits import LimitError, check_render  # noqa: PLC0415
@@ -362,6 +368,7 @@ def _main(args) -> int:
         write_image(out, result.rgba, scene.color_space)
     except (ImageWriteError, OSError) as e:
         return _fail(str(e), EXIT_OUTPUT)
+    written.append(out)
     if not args.quiet:
         h, w = result.rgba.shape[:2]
         print(f"wrote {out} ({w}x{h}, {scene.shading.mode if args.shading is None else args.shading}, "

@@ -4,7 +4,9 @@ Everything the project writes (scene files, images, reports, .blend files, plots
 temporary name in the target's own folder and is renamed over the target once complete
 (``os.replace`` is atomic within one file system), so a reader sees the old file or the whole
 new one. The temporary name is hidden (``.NAME.XXXX.tmp``) and removed on any failure,
-including KeyboardInterrupt.
+including KeyboardInterrupt and SIGTERM turned into an exception (phong_core.cli): the name is
+chosen first and the file created inside the ``try`` that removes it, so no moment exists at
+which a signal's exception leaves it behind.
 
     atomic_write(path, lambda f: f.write(data))   # a writer that takes an open binary file
     with atomic_path(path) as tmp:                 # a writer that takes a file name
@@ -15,8 +17,9 @@ including KeyboardInterrupt.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
-import tempfile
+import secrets
 from pathlib import Path
 
 
@@ -26,8 +29,9 @@ def _current_umask() -> int:
     return mask
 
 
-# mkstemp creates 0600 files; a finished file gets the permissions open() would have given it
+# the temporary file is created 0600; a finished file gets the permissions open() would have given it
 _FILE_MODE = 0o666 & ~_current_umask()
+_COUNTER = itertools.count()
 
 
 class WriteError(OSError):
@@ -35,15 +39,20 @@ class WriteError(OSError):
 
 
 def _temporary(path: Path) -> str:
+    """A fresh temporary name beside ``path`` (not created yet): unpredictable, and unique to this
+    process (pid, counter) so that no other writer can hold it. Keeps the suffix: writers that
+    pick a format from the name (OpenImageIO, matplotlib) need it."""
     if not path.parent.is_dir():
         raise WriteError(f"cannot write {str(path)!r}: directory {str(path.parent)!r} does not exist")
+    return str(path.with_name(f".{path.name}.{os.getpid()}-{next(_COUNTER)}-{secrets.token_hex(4)}.tmp{path.suffix}"))
+
+
+def _create(tmp: str, path: Path) -> None:
     try:
-        # keep the suffix: writers that pick a format from the name (OpenImageIO, matplotlib) need it
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o600)
     except OSError as e:
         raise WriteError(f"cannot write {str(path)!r}: {e.strerror or e}") from None
     os.close(fd)
-    return tmp
 
 
 @contextlib.contextmanager
@@ -53,6 +62,7 @@ def atomic_path(path):
     path = Path(path)
     tmp = _temporary(path)
     try:
+        _create(tmp, path)  # inside the try: whenever an exception comes, the file is removed
         yield tmp
         os.chmod(tmp, _FILE_MODE)
         os.replace(tmp, path)

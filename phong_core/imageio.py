@@ -10,14 +10,13 @@ so an interrupted write never leaves a partial image under the final name.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
 
 from . import colour as colour_mod
+from .files import WriteError, atomic_path
 
 FORMATS = (".exr", ".png")
 
@@ -27,20 +26,14 @@ class ImageWriteError(OSError):
 
 
 def _atomic(path: Path, write) -> None:
+    """``write(tmp)`` to a temporary file beside ``path``, renamed over it when complete
+    (phong_core.files: removed on any exception, signals included; the umask's permissions)."""
     path = Path(path)
-    if not path.parent.exists():
-        raise ImageWriteError(f"cannot write {str(path)!r}: directory {str(path.parent)!r} does not exist")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    except OSError as e:
-        raise ImageWriteError(f"cannot write {str(path)!r}: {e.strerror or e}") from None
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        with atomic_path(path) as tmp:
+            write(tmp)
+    except WriteError as e:
+        raise ImageWriteError(str(e)) from None
 
 
 def _write(tmp: str, spec: oiio.ImageSpec, pixels: np.ndarray) -> None:

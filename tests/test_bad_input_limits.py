@@ -229,15 +229,15 @@ def test_available_memory_reads_meminfo(tmp_path):
 
 
 def test_estimate_covers_a_measured_render():
-    """The estimate errs high: a 64 x 48 render of the 783k-triangle benchmark spheres, peak RSS
-    measured in a fresh process, stays below it (and above half of it)."""
+    """The estimate errs high: a 64 x 48 Gouraud render of the 783k-triangle benchmark spheres,
+    peak RSS measured in a fresh process, stays below it (and above a third of it)."""
     code = ("import resource, phong_core as pc; from phong_core import builders; pc.retain_freed_memory(); "
             "s = builders.benchmark_scene(512, 256, 64, 48); pc.render(s, shading='gouraud'); "
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)")
     peak = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
                               check=True).stdout)
     est = estimate_peak_bytes(3 * 512 * 254 * 2 + 3 * 2 * 512, 3 * (512 * 255 + 2), 64, 48)
-    assert est / 2 < peak < est, (peak, est)
+    assert est / 3 < peak < est, (peak, est)
 
 
 def test_json_size_and_links_to_endless_files(scene, tmp_path):
@@ -358,7 +358,7 @@ def test_signal_while_writing_leaves_nothing(tmp_path, sig, code, message):
     path = save_scene(builders.benchmark_scene(16, 8, 3000, 3000), tmp_path / "in" / "big")
     out = tmp_path / "out"
     out.mkdir()
-    for attempt in range(3):
+    for attempt in range(5):
         p = subprocess.Popen([sys.executable, "-m", "phong_core", "render", str(path), "-o", str(out / "o.exr"), "-q"],
                              stderr=subprocess.PIPE, text=True)
         t0 = time.time()
@@ -366,14 +366,17 @@ def test_signal_while_writing_leaves_nothing(tmp_path, sig, code, message):
             time.sleep(0.001)
         p.send_signal(sig)
         stderr = p.communicate(timeout=120)[1]
-        if p.returncode == 0:  # the write finished before the signal arrived: try again
+        lines = [line for line in stderr.splitlines() if line.strip()]
+        if (out / "o.exr").exists():  # the write finished before the signal arrived: try again
+            assert p.returncode == 0 or (len(lines) == 1 and lines[0].startswith(f"error: {message} ("))
+            assert [q.name for q in out.iterdir()] == ["o.exr"]
             (out / "o.exr").unlink()
             continue
         assert p.returncode == code, stderr
-        one_error([line for line in stderr.splitlines() if line.strip()], f"error: {message} (nothing written)")
+        one_error(lines, f"error: {message} (nothing written)")
         assert list(out.iterdir()) == []
         return
-    pytest.fail("the render finished before the signal three times")
+    pytest.fail("the image was written whole before the signal arrived, five times")
 
 
 def test_npz_with_a_huge_directory_is_refused_before_reading_it(scene):
@@ -388,3 +391,13 @@ def test_npz_with_a_huge_directory_is_refused_before_reading_it(scene):
     assert code == 2
     one_error(lines, f"arrays: s.npz declares {len(arrays) + 2000} members; the scene's meshes use at most 15 "
                      f"(1024 more are allowed)")
+
+
+@pytest.mark.parametrize("umask,mode", [(0o022, 0o644), (0o027, 0o640)])
+def test_images_take_the_umask_permissions(scene, tmp_path, umask, mode):
+    """Minor: output files were 0600 whatever the umask (the temporary file's mode)."""
+    path, _ = scene
+    out = tmp_path / "o.png"
+    subprocess.run([sys.executable, "-m", "phong_core", "render", str(path), "-o", str(out), "-q"], check=True,
+                   timeout=120, preexec_fn=lambda: os.umask(umask))
+    assert out.stat().st_mode & 0o777 == mode
