@@ -42,6 +42,7 @@ from pathlib import Path
 
 import bpy
 
+from . import external
 from . import extract as extract_mod
 from . import nodes as nodes_mod
 from . import render_setup
@@ -51,17 +52,30 @@ ExtractionError = extract_mod.ExtractionError
 
 
 # ----------------------------------------------------------------------------- open and size
-def open_blend(path, scene: str | None = None):
+def open_blend(path, scene: str | None = None, *, allowed=None):
     """Open ``path`` with Python scripts disabled and return its scene (the active one, or the
-    one named ``scene``). The current session's data is replaced; the file is never saved."""
+    one named ``scene``). The current session's data is replaced; the file is never saved.
+
+    ``allowed``: folders the file may read from (external.py: libraries, images, caches, import
+    nodes ...), checked before Blender evaluates anything (a pre-scan that links the file's
+    datablocks) and again on Blender's own list after opening; a path elsewhere, a non-regular
+    file or a path from a link is an ExternalFileError naming it. None: no check (the user's
+    own files, in the add-on)."""
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise ExtractionError(f"{path}: no such .blend file")
+    if allowed is not None:
+        try:
+            external.check(external.prescan(path), allowed, path)
+        except RuntimeError as e:  # Blender cannot read it as a library: the open below says why
+            if "cannot open" not in str(e).lower() and "not a blend" not in str(e).lower():
+                raise ExtractionError(f"{path}: cannot open: {_blender_message(e)}") from None
     try:
         bpy.ops.wm.open_mainfile(filepath=os.path.abspath(path), load_ui=False, use_scripts=False)
     except RuntimeError as e:
-        msg = str(e).strip().splitlines()[-1] if str(e).strip() else "unreadable"
-        raise ExtractionError(f"{path}: cannot open: {msg.removeprefix('Error: ').strip()}") from None
+        raise ExtractionError(f"{path}: cannot open: {_blender_message(e)}") from None
+    if allowed is not None:
+        external.check(external.after_open(path), allowed, path)
     if scene is None:
         bl_scene = bpy.context.scene
         if bl_scene is None:
@@ -71,6 +85,24 @@ def open_blend(path, scene: str | None = None):
     if bl_scene is None:
         raise ExtractionError(f"{path}: no scene named '{scene}' (scenes: {', '.join(s.name for s in bpy.data.scenes)})")
     return bl_scene
+
+
+def _blender_message(e: Exception) -> str:
+    msg = str(e).strip().splitlines()[-1] if str(e).strip() else "unreadable"
+    return msg.removeprefix("Error: ").strip()
+
+
+def localize(bl_scene) -> list[str]:
+    """Make the scene's linked objects, their data and materials local to this session (a batch
+    worker never saves the file), so the node setups can be built on them; returns their names.
+    Blender refuses to edit linked data: without this, building (or restoring) fails."""
+    made = []
+    for ob in list(bl_scene.objects):
+        for block in (ob, getattr(ob, "data", None), *(s.material for s in ob.material_slots)):
+            if block is not None and getattr(block, "library", None) is not None:
+                block.make_local()
+                made.append(block.name)
+    return made
 
 
 def scaled_size(resolution_x: int, resolution_y: int, percentage: int, scale: float) -> tuple[int, int]:
@@ -101,10 +133,10 @@ def extract(bl_scene, *, shading=None, depsgraph=None, mapping_only=False):
     return extract_mod.extract_scene(bl_scene, depsgraph, shading=shading, mapping_only=mapping_only)
 
 
-def extract_file(path, *, scene=None, shading=None):
-    """Open ``path`` (scripts disabled) and extract a scene; the core scene is named after the
-    file ('file' or 'file:scene' when the file has several scenes)."""
-    bl_scene = open_blend(path, scene)
+def extract_file(path, *, scene=None, shading=None, allowed=None):
+    """Open ``path`` (scripts disabled; ``allowed``: see open_blend) and extract a scene; the core
+    scene is named after the file ('file' or 'file:scene' when the file has several scenes)."""
+    bl_scene = open_blend(path, scene, allowed=allowed)
     core_scene, skipped = extract(bl_scene, shading=shading)
     stem = os.path.splitext(os.path.basename(os.fspath(path)))[0]
     name = stem if len(bpy.data.scenes) == 1 else f"{stem}:{bl_scene.name}"
@@ -226,7 +258,13 @@ def run_task(task: dict) -> dict:
     save_scene = core_module("scenefile").save_scene
     out = Path(task["out"])
     t0 = time.perf_counter()
-    bl_scene = open_blend(task["blend"])
+    allowed = None
+    if task.get("guard", True):
+        allowed = [os.path.dirname(os.path.abspath(task["blend"])), *task.get("allow_dirs", [])]
+    bl_scene = open_blend(task["blend"], allowed=allowed)
+    # the files it reads (checked by open_blend when guarded): their hashes join the --resume key
+    reads = external.check(external.after_open(task["blend"]), allowed or [os.sep], task["blend"])
+    local = localize(bl_scene)
     set_size(bl_scene, task.get("resolution"), task.get("scale"))
     t_open = time.perf_counter()
     core_scene, skipped = extract(bl_scene)
@@ -237,7 +275,8 @@ def run_task(task: dict) -> dict:
               "color_space": core_scene.color_space, "scene_name": bl_scene.name,
               "skipped": [list(s) for s in skipped], "extract_seconds": time.perf_counter() - t0,
               "width": core_scene.render.width, "height": core_scene.render.height,
-              "triangles": core_scene.triangle_count, "lights": len(core_scene.lights), "runs": []}
+              "triangles": core_scene.triangle_count, "lights": len(core_scene.lights), "runs": [],
+              "dependencies": external.dependencies(reads), "localized": local}
     timings = result["timings"] = {"file_open": t_open - t0, "extraction": time.perf_counter() - t_open}
     against = task.get("against") or ["nodes"]
     if "nodes" in against:

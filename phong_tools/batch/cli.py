@@ -34,6 +34,7 @@ from phong_core.cli import EXIT_INTERRUPTED, EXIT_OUTPUT, EXIT_TERMINATED, Termi
 from phong_core.limits import LimitError
 
 from . import report as batch_report
+from . import sandbox
 from .jobs import ENGINES, ROOT, SHADINGS, SceneJob, _usage_error, assign_names, code_version, find_blends
 from .workers import PerFileWorker, PersistentWorker
 
@@ -87,6 +88,15 @@ def parse_args(argv):
                     help="rerun a file's Blender side up to N times when Blender crashes (killed by a signal; "
                          "EEVEE on a software GL driver occasionally does, mostly while starting); default 2")
     ap.add_argument("--blender", default=None, help="a Blender executable for the Blender side (default: the bpy module)")
+    ap.add_argument("--allow-dir", action="append", default=[], metavar="DIR",
+                    help="a folder the .blend files may read from besides their own (libraries, images, caches, "
+                         "Geometry Nodes import nodes); repeatable. Anything else a file reads is refused")
+    ap.add_argument("--sandbox", choices=("auto", "on", "off"), default="auto",
+                    help="run the Blender workers in a bubblewrap sandbox (read-only system and inputs, only --out "
+                         "writable, no network): auto (default) when bubblewrap runs here, on (an error if not), off")
+    ap.add_argument("--no-file-guard", action="store_true",
+                    help="let files read outside their folder (the sandbox still hides everything else): for testing "
+                         "the sandbox alone")
     ap.add_argument("--worker-per-file", action="store_true",
                     help="start a new Blender process for every file (default: --jobs persistent workers, each "
                          "handling file after file: Blender starts and EEVEE compiles its shaders once per worker)")
@@ -120,6 +130,10 @@ def parse_args(argv):
         ap.error(f"--scale {args.scale} must be in (0, 16]")
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
+    for d in args.allow_dir:
+        if not Path(d).is_dir():
+            ap.error(f"--allow-dir {d}: not a folder")
+    args.allow_dir = [str(Path(d).resolve()) for d in args.allow_dir]
     if args.worker_files < 1:
         ap.error("--worker-files must be at least 1")
     if not (args.worker_memory > 0 and args.worker_memory != float("inf")):
@@ -198,14 +212,20 @@ def run_batch(argv) -> int:
     lock = threading.Lock()
     local = threading.local()  # each job slot (thread) has its own worker
     workers = []
+    try:
+        prefix = sandbox.prefix(args.sandbox, {b.resolve().parent for b in mine} | set(map(Path, args.allow_dir)),
+                                out, out / ".worker-cache", ROOT)
+    except RuntimeError as e:
+        return _usage_error(str(e))
 
     def worker():
         w = getattr(local, "worker", None)
         if w is None:
             if args.worker_per_file:
-                w = PerFileWorker(args.blender, args.timeout)
+                w = PerFileWorker(args.blender, args.timeout, prefix)
             else:
-                w = PersistentWorker(args.blender, args.timeout, args.worker_files, int(args.worker_memory * 2 ** 30))
+                w = PersistentWorker(args.blender, args.timeout, args.worker_files, int(args.worker_memory * 2 ** 30),
+                                     prefix)
             local.worker = w
             with lock:
                 workers.append(w)
@@ -236,7 +256,9 @@ def run_batch(argv) -> int:
     report = batch_report.build_report([results[j.name] for j in jobs], settings, code,
                                        shard=f"{args.shard_i}/{args.shard_n}", seconds=time.perf_counter() - t0)
     report["workers"] = {"mode": "per-file" if args.worker_per_file else "persistent", "slots": args.jobs,
-                         "started": sum(w.started for w in workers)}
+                         "started": sum(w.started for w in workers),
+                         "sandbox": sandbox.status(args.sandbox),
+                         "file_guard": "off (--no-file-guard)" if args.no_file_guard else "on"}
     return _write_report(out, report)
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 IGNORED = {"seconds", "core_seconds", "blender_seconds", "extract_seconds", "generated", "machine", "code_version",
            "key", "resumed", "blend", "images", "timings", "worker_crashes_retried", "crashes", "core_stats",
            "shard", "settings", "blender_version", "time_split", "build_seconds", "compare_seconds", "fit_seconds",
-           "floor_seconds", "workers"}
+           "floor_seconds", "workers", "dependencies", "localized"}
 
 
 def run_key(run: dict) -> tuple:

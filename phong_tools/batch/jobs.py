@@ -132,7 +132,16 @@ class SceneJob:
             doc = json.loads(p.read_text())
         except (OSError, json.JSONDecodeError):
             return None
-        return doc if doc.get("key") == key and doc.get("status") == "ok" else None
+        if doc.get("key") != key or doc.get("status") != "ok":
+            return None
+        # the files the scene reads (libraries, images, imported files) must be unchanged too
+        for path, digest in (doc.get("dependencies") or {}).items():
+            try:
+                if sha256_file(Path(path)) != digest:
+                    return None
+            except OSError:
+                return None
+        return doc
 
     def run(self, worker=None) -> dict:
         """Take the file through the comparison with ``worker`` (workers.PersistentWorker or
@@ -179,7 +188,9 @@ class SceneJob:
                 "shadings": self.settings["shadings"], "resolution": self.settings["resolution"],
                 "scale": self.settings["scale"], "against": self.settings.get("against", ["nodes"]),
                 "native_as_is": self.settings.get("native_as_is", False),
-                "fit_cache": str((self.out / "fit-cache").resolve())}
+                "fit_cache": str((self.out / "fit-cache").resolve()),
+                "guard": not getattr(self.args, "no_file_guard", False),
+                "allow_dirs": list(getattr(self.args, "allow_dir", []))}
         task_path = tmp / "task.json"
         task_path.write_text(json.dumps(task))
         wj = tmp / "worker.json"
@@ -283,6 +294,8 @@ class SceneJob:
                "skipped": worker.get("skipped", []), "width": worker.get("width"), "height": worker.get("height"),
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),
                "worker_crashes_retried": len(worker.get("crashes", [])),
+               "far_from_origin": _far_from_origin(scene),
+               "dependencies": worker.get("dependencies") or {}, "localized": worker.get("localized") or [],
                "seconds": time.perf_counter() - t_start}
         doc["time_split"] = time_split(runs, worker)
         if worker.get("native"):
@@ -290,6 +303,15 @@ class SceneJob:
         if gap is not None:
             doc["native_engine_gap"] = gap
         return doc
+
+
+def _far_from_origin(scene) -> dict:
+    """The scene's float32 spacing in pixels and whether it is far from the origin, where Blender's
+    float32 world coordinates move its hit points (parity.far_from_origin; the parity study's
+    ``--library`` re-renders such scenes at the camera)."""
+    from ..parity import far_from_origin  # noqa: PLC0415
+
+    return far_from_origin(scene)
 
 
 def save_heat(path: Path, cmp) -> None:

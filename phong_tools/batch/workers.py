@@ -47,11 +47,14 @@ def worker_env() -> dict:
     return env
 
 
-def worker_command(blender: str | None, *args: str) -> list[str]:
+def worker_command(blender: str | None, *args: str, prefix=None) -> list[str]:
+    """The worker's command line; ``prefix``: a sandbox's (sandbox.prefix) in front of it."""
     if blender:
-        return [blender, "-b", "--factory-startup", "--disable-autoexec", "--python-exit-code", "1",
-                "-P", str(WORKER), "--", *args]
-    return [sys.executable, str(WORKER), *args]
+        cmd = [blender, "-b", "--factory-startup", "--disable-autoexec", "--python-exit-code", "1",
+               "-P", str(WORKER), "--", *args]
+    else:
+        cmd = [sys.executable, str(WORKER), *args]
+    return [*(prefix or ()), *cmd]
 
 
 def _die_with_parent() -> None:
@@ -80,8 +83,8 @@ def _tail(path: Path, lines: int = 3) -> str:
 class PerFileWorker:
     """A new Blender process for each task."""
 
-    def __init__(self, blender: str | None, timeout: float):
-        self.blender, self.timeout = blender, timeout
+    def __init__(self, blender: str | None, timeout: float, prefix=None):
+        self.blender, self.timeout, self.prefix = blender, timeout, prefix
         self.started = 0  # processes started
 
     def run(self, task_path: Path) -> Outcome:
@@ -90,7 +93,8 @@ class PerFileWorker:
         t0 = time.perf_counter()
         with open(log, "ab") as out:
             try:
-                p = subprocess.run(worker_command(self.blender, str(task_path)), stdout=out, stderr=subprocess.STDOUT,
+                p = subprocess.run(worker_command(self.blender, str(task_path), prefix=self.prefix), stdout=out,
+                                   stderr=subprocess.STDOUT,
                                    timeout=self.timeout, cwd=ROOT, env=worker_env(), preexec_fn=_preexec())
             except subprocess.TimeoutExpired:
                 return Outcome(False, None, _tail(log), timed_out=True)
@@ -112,8 +116,10 @@ class PerFileWorker:
 class PersistentWorker:
     """One long-lived Blender process handling task after task."""
 
-    def __init__(self, blender: str | None, timeout: float, max_files: int = 25, max_rss: int = 6 << 30):
+    def __init__(self, blender: str | None, timeout: float, max_files: int = 25, max_rss: int = 6 << 30,
+                 prefix=None):
         self.blender, self.timeout, self.max_files, self.max_rss = blender, timeout, max_files, max_rss
+        self.prefix = prefix
         self.proc: subprocess.Popen | None = None
         self.channel = None
         self.files = 0
@@ -127,7 +133,8 @@ class PersistentWorker:
         env["PHONG_WORKER_FD"] = str(w)
         self.log = open(log, "ab")
         t0 = time.perf_counter()
-        self.proc = subprocess.Popen(worker_command(self.blender, "--serve"), stdin=subprocess.PIPE, stdout=self.log,
+        self.proc = subprocess.Popen(worker_command(self.blender, "--serve", prefix=self.prefix), stdin=subprocess.PIPE,
+                                     stdout=self.log,
                                      stderr=subprocess.STDOUT, cwd=ROOT, env=env, pass_fds=(w,),
                                      preexec_fn=_preexec())
         os.close(w)
