@@ -82,14 +82,14 @@ def size_text(n: int) -> str:
 
 # ----------------------------------------------------------------------------- the render
 # Peak memory of a render, from peak RSS measured on the benchmark spheres (builders.benchmark_scene,
-# retain_freed_memory on): 3.1M triangles with 1.6M vertices took 2.0 GB (Phong, flat) and 2.6 GB
-# (Gouraud, its corner tables) including the loaded scene; 4000 x 4000 pixels at 1 spp 0.72 GB
-# (16M pixels); 1000 x 1000 at 16 spp 0.39 GB (one band of 4M samples). The constants round each
-# up, so the estimate errs high (by 10-40% on those cases).
-BYTES_PER_TRIANGLE = 900     # the scene's arrays (112) and the renderer's face tables
+# retain_freed_memory on, the renderer of commit 7156110): 3.1M triangles with 1.6M vertices took
+# 1.12 GB (Phong) and 1.53 GB (Gouraud, its corner tables) including the loaded scene; 4000 x 4000
+# pixels at 1 spp 0.66 GB (16M pixels); 1000 x 1000 at 16 spp 0.43 GB (one band of 4M samples).
+# The constants round each up, so the estimate errs high (by 2-50% on those cases).
+BYTES_PER_TRIANGLE = 500     # the scene's arrays (112) and the renderer's face tables
 BYTES_PER_VERTEX = 64        # positions, camera-relative copies
 BYTES_PER_PIXEL = 32         # the RGBA float32 image and the visible face per pixel
-BYTES_PER_BAND_SAMPLE = 80   # depth, ids and shading temporaries of one band of samples
+BYTES_PER_BAND_SAMPLE = 96   # depth, ids and shading temporaries of one band of samples
 BAND_SAMPLES = 1 << 22       # render.BAND_SAMPLES: samples processed at a time
 BASE_BYTES = 96 << 20        # Python, numpy and the libraries
 
