@@ -11,12 +11,17 @@ core scene with the rounding Blender applies reproduced: precision.emulate; for 
 half-float render target). Writes parity.json and parity.md into --out and prints the table.
 
     python scripts/blender_parity.py --library out/lib     (a batch output: scripts/batch.py)
+    blender -b -P scripts/blender_parity.py -- --library out/lib34   (a batch run with --blender)
 
 explains a batch over the bundled scenes instead: for every run it renders the core again with
-Blender's rounding reproduced (precision.emulate; EEVEE: its half-float target too) and compares
-with the batch's Blender image over the pixels where both show the same surface (the batch's
-surface-id render against the emulated core's visible polygons). Writes library.json and
-library.md into the batch folder: per run, the batch's own numbers (as is) next to these.
+the batch's Blender version's rounding reproduced (precision.emulate; EEVEE: its half-float target
+too) and compares with the batch's Blender image over the pixels where both show the same surface
+(the batch's surface-id render against the emulated core's visible polygons). A scene far from
+the origin (``far_from_origin``: float32 spacing above 2^-11 px) is labelled, and re-rendered by
+this Blender with the scene moved to the camera (``explain_at_camera``; only when this is the
+batch's Blender version): what is left there is what float32 world coordinates did not cause.
+Writes library.json and library.md into the batch folder: per run, the batch's own numbers
+(as is) next to these.
 """
 
 from __future__ import annotations
@@ -32,6 +37,39 @@ import numpy as np
 from phong_core.files import write_text
 
 MODES = ("phong", "gouraud", "flat")
+# A scene is "far from the origin" when the spacing of float32 at its largest world coordinate
+# exceeds this fraction of a pixel at its nearest geometry: Blender's float32 world-space hit
+# points then move by more than Cycles' sample offset (2^-11 px), which the emulation reproduces.
+FAR_SPACING_PX = 2.0 ** -11
+
+
+def far_from_origin(scene) -> dict:
+    """How far float32 world coordinates are from exact for ``scene`` (a core scene; numpy only).
+    For every vertex in view depth (between the clip distances): the spacing of float32 at its
+    world coordinates or the camera's, whichever are larger, in pixels at its depth; the largest
+    of these (``spacing_px``, with the largest world coordinate and its spacing), and ``far`` when
+    it exceeds ``FAR_SPACING_PX``. The core works relative to the camera and does not see it;
+    Blender's renderers do."""
+    from phong_core.camera import view_plane  # noqa: PLC0415
+
+    cam, r = scene.camera, scene.render
+    eye = np.asarray(cam.eye, dtype=np.float64)
+    rot = np.asarray(cam.world_from_camera, dtype=np.float64)[:3, :3]
+    plane = view_plane(cam, r.width, r.height, r.pixel_aspect_x, r.pixel_aspect_y)
+    unit_pixel = (plane.right - plane.left) / r.width  # at depth 1, or absolute (orthographic)
+    largest, worst = float(np.abs(eye).max()), 0.0
+    for m in scene.meshes:
+        p = np.asarray(m.positions, dtype=np.float64)
+        depth = -((p - eye) @ rot)[:, 2]  # the camera looks down its -Z
+        seen = (depth >= cam.clip_start) & (depth <= cam.clip_end)
+        if not seen.any():
+            continue
+        big = np.maximum(np.abs(p[seen]).max(axis=1), np.abs(eye).max())
+        largest = max(largest, float(big.max()))
+        pixel = unit_pixel * (1.0 if cam.type == "orthographic" else depth[seen])
+        worst = max(worst, float((np.spacing(big.astype(np.float32)) / pixel).max()))
+    return {"largest_coordinate": largest, "float32_spacing": float(np.spacing(np.float32(largest))),
+            "spacing_px": worst, "far": bool(worst > FAR_SPACING_PX)}
 
 
 def run_case(kind: str, fog: bool, mode: str, engine: str, out_dir: Path | None = None, width=96, height=72) -> dict:
@@ -97,26 +135,90 @@ def table(rows) -> str:
 
 def explain_run(scene_dir: Path, worker: dict, scene, run: dict) -> dict:
     """One batch run explained: the core with Blender's rounding against the batch's Blender image."""
-    from phong_compare import precision  # noqa: PLC0415
-    from phong_core.compare import compare, same_surface  # noqa: PLC0415
     from phong_core.imageio import read_image  # noqa: PLC0415
-    from phong_core.render import Renderer  # noqa: PLC0415
 
-    engine, mode = run["engine"], run["shading"]
-    version = worker.get("blender_version")  # the batch's Blender, not necessarily this one
-    blender = read_image(scene_dir / f"{engine}-{mode}" / "blender.exr")
-    res = Renderer(precision.emulate(scene, engine, mode, version=version)).render(shading=mode)
-    rgba = precision.render_target(res.rgba, engine, version)
-    same = None
+    engine = run["engine"]
+    blender = read_image(scene_dir / f"{engine}-{run['shading']}" / "blender.exr")
+    ids = None
     ids_path = scene_dir / f"{engine}-surface.npz"
     numbers = (worker.get("surface_ids") or {}).get("objects")
     if ids_path.exists() and numbers is not None:
         with np.load(ids_path) as f:
-            same = same_surface(f["ids"], numbers, res.surface)
+            ids = (f["ids"], numbers)
+    return _explained(scene, engine, run["shading"], worker.get("blender_version"), blender, ids)
+
+
+def _explained(scene, engine: str, mode: str, version, blender, ids=None) -> dict:
+    """The core with Blender ``version``'s rounding (precision.emulate) against ``blender``, over
+    the pixels showing the same surface when ``ids`` = (surface ids, object numbers) is given."""
+    from phong_compare import precision  # noqa: PLC0415
+    from phong_core.compare import compare, same_surface  # noqa: PLC0415
+    from phong_core.render import Renderer  # noqa: PLC0415
+
+    res = Renderer(precision.emulate(scene, engine, mode, version=version)).render(shading=mode)
+    rgba = precision.render_target(res.rgba, engine, version)
+    same = same_surface(ids[0], ids[1], res.surface) if ids is not None else None
     c = compare(rgba, blender, scene.color_space, same_surface=same)
     return {"max": c.delta_e2000["max"], "p99": c.delta_e2000["p99"], "max_abs": c.max_abs_linear,
             "visibility_mismatch_pixels": c.visibility_mismatch_pixels,
             "coverage_mismatch_pixels": c.coverage_mismatch_pixels}
+
+
+def recentre(bl_scene) -> tuple:
+    """Move the whole Blender scene so that its camera sits at the world origin: every object
+    without a parent by minus the camera's world position (exact in float32 for objects near the
+    camera). The core scene extracted afterwards is the same up to float64 rounding (the core
+    works relative to the camera); Blender's float32 world coordinates become small. Returns the
+    offset."""
+    import bpy  # noqa: PLC0415
+
+    offset = bl_scene.camera.matrix_world.translation.copy()
+    for ob in bl_scene.objects:
+        if ob.parent is None:
+            ob.location = ob.location - offset
+    bpy.context.view_layer.update()
+    return tuple(float(x) for x in offset)
+
+
+def explain_at_camera(blend, engines, modes, version, out_dir: Path, resolution=None, scale=None) -> dict:
+    """The far-from-origin explanation: ``blend`` re-rendered by this Blender with its scene moved
+    to the camera (``recentre``), per engine and mode, against the core with ``version``'s rounding
+    (over the pixels showing the same surface, 4.2+). {"engine/mode": statistics, ..., "offset":
+    the translation, "core_shift": the core's largest change from the move (its own check)}."""
+    import bpy  # noqa: PLC0415
+
+    import phong_core  # noqa: PLC0415
+    from phong_compare import pipeline  # noqa: PLC0415
+
+    bl_scene = pipeline.open_blend(blend)
+    pipeline.set_size(bl_scene, resolution, scale)
+    before, _ = pipeline.extract(bl_scene)
+    offset = recentre(bl_scene)
+    scene, _ = pipeline.extract(bl_scene)
+    a, b = phong_core.render(before).rgba, phong_core.render(scene).rgba
+    both = (a[..., 3] > 0.999) & (b[..., 3] > 0.999)
+    out = {"offset": offset, "core_shift": float(np.abs(a - b)[..., :3][both].max()) if both.any() else 0.0,
+           "blender": bpy.app.version_string}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for engine in engines:
+        ids = None
+        if bpy.app.version >= (4, 2, 0):
+            ids = pipeline.surface_ids(bl_scene, scene, engine, out_dir / f"{engine}-surface.exr")
+        for mode in modes:
+            try:
+                with pipeline.phong_setup(bl_scene, scene, mode):
+                    img, _ = pipeline.render(bl_scene, engine, out_dir / f"{engine}-{mode}.exr")
+            except Exception as e:  # noqa: BLE001 - e.g. Gouraud in 3.4: the other runs go on
+                out[f"{engine}/{mode}"] = {"error": f"{type(e).__name__}: {e}"}
+                continue
+            out[f"{engine}/{mode}"] = _explained(scene, engine, mode, version, img, ids)
+    return out
+
+
+def _same_blender(version) -> bool:
+    import bpy  # noqa: PLC0415
+
+    return str(version).split()[0] == bpy.app.version_string.split()[0]
 
 
 def explain_library(folder: Path) -> list[dict]:
@@ -130,30 +232,58 @@ def explain_library(folder: Path) -> list[dict]:
             continue
         scene = load_scene(d / "scene.json")
         worker = json.loads((d / "worker.json").read_text())
-        for run in sc["runs"]:
-            if run.get("status") != "ok":
-                continue
+        far = far_from_origin(scene)
+        at_camera = None
+        runs = [r for r in sc["runs"] if r.get("status") == "ok" and r.get("against", "nodes") == "nodes"]
+        if far["far"] and runs:
+            version = worker.get("blender_version")
+            if _same_blender(version):
+                task = json.loads((d / "task.json").read_text()) if (d / "task.json").exists() else {}
+                at_camera = explain_at_camera(task.get("blend") or sc["blend"], sorted({r["engine"] for r in runs}),
+                                              [m for m in MODES if any(r["shading"] == m for r in runs)], version,
+                                              folder / "at_camera" / sc["scene"], task.get("resolution"), task.get("scale"))
+            else:
+                at_camera = {"skipped": f"the batch ran Blender {version}: run blender_parity --library in it"}
+        for run in runs:
             de, de_all = run["delta_e2000"], run.get("delta_e2000_all") or run["delta_e2000"]
             row = {"scene": sc["scene"], "engine": run["engine"], "shading": run["shading"],
+                   "blender_version": worker.get("blender_version"),
                    "as_is": {"max": de["max"], "p99": de["p99"], "max_all": de_all["max"],
                              "visibility_mismatch_pixels": run.get("visibility_mismatch_pixels"),
                              "coverage_mismatch_pixels": run["coverage_mismatch_pixels"],
                              "pixels_compared": run["pixels_compared"]},
                    "explained": explain_run(d, worker, scene, run)}
+            if far["far"]:
+                row["far_from_origin"] = far
+                if "skipped" in at_camera:
+                    row["explained_at_camera"] = at_camera
+                else:
+                    row["explained_at_camera"] = at_camera.get(f"{run['engine']}/{run['shading']}", {"error": "not re-rendered"})
+                    row["explained_at_camera"] = {**row["explained_at_camera"], "core_shift": at_camera["core_shift"],
+                                                  "offset": at_camera["offset"]}
             rows.append(row)
             print(library_table([row]).splitlines()[-1], flush=True)
     return rows
 
 
 def library_table(rows) -> str:
+    """Markdown: per run, the batch's numbers (as is), the explained ones and, for a scene far from
+    the origin (``far_from_origin``, labelled in the last column), those of its re-render at the
+    camera (``explain_at_camera``)."""
     lines = ["| scene | engine | mode | compared px | visibility px | coverage px | max ΔE all covered | "
-             "max ΔE same surface | p99 | explained: max ΔE | p99 | max abs |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "max ΔE same surface | p99 | explained: max ΔE | p99 | max abs | far from the origin: at the camera, explained max ΔE, p99 |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         a, e = r["as_is"], r["explained"]
+        far = ""
+        if r.get("far_from_origin"):
+            c = r.get("explained_at_camera") or {}
+            spacing = f"float32 spacing {r['far_from_origin']['spacing_px']:.2g} px"
+            far = (f"{spacing}: {c['max']:.3g}, {c['p99']:.2g}" if "max" in c
+                   else f"{spacing}: {c.get('skipped') or c.get('error') or 'not re-rendered'}")
         lines.append(f"| {r['scene']} | {r['engine']} | {r['shading']} | {a['pixels_compared']} | "
                      f"{a['visibility_mismatch_pixels']} | {a['coverage_mismatch_pixels']} | {a['max_all']:.3g} | "
-                     f"{a['max']:.3g} | {a['p99']:.2g} | {e['max']:.3g} | {e['p99']:.2g} | {e['max_abs']:.2g} |")
+                     f"{a['max']:.3g} | {a['p99']:.2g} | {e['max']:.3g} | {e['p99']:.2g} | {e['max_abs']:.2g} | {far} |")
     return "\n".join(lines)
 
 
@@ -163,6 +293,8 @@ def main(argv=None) -> int:
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--out", default="out/parity")
     ap.add_argument("--library", metavar="DIR", help="explain a batch output folder (scripts/batch.py --out DIR)")
+    if argv is None:  # a Blender executable passes the script's arguments after "--"
+        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
     args = ap.parse_args(argv)
     import bpy  # noqa: PLC0415
 

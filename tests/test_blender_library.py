@@ -436,6 +436,67 @@ def test_far_from_origin_is_cycles_float32(mode, tmp_path):
     assert core_vs_far["p99"] < 2.0 * blender_shift["p99"] and core_vs_far["max"] < 2.0 * blender_shift["max"] + 0.2
 
 
+@pytest.mark.slow
+def test_far_from_origin_explained_at_the_camera(tmp_path):
+    """A plain Blender scene (subdivided Suzanne, Principled roughness 0.3, one point light: the
+    default mapping) 5000 units from the origin, Cycles, per-pixel Phong. The batch labels it far
+    from the origin (parity.far_from_origin: the float32 spacing there is 2^-11 px or more), and
+    the emulation of Blender's rounding leaves its residual as it is (p99 0.34, max 4.45 on the
+    issue's 5000-unit scene); re-rendered by Blender with the whole scene moved to the camera
+    (parity.explain_at_camera, exact for the core), the residual vanishes to the parity level."""
+    import phong_core
+    from phong_core.compare import compare
+
+    from phong_tools import parity
+
+    scene = bs.reset()
+    scene.render.resolution_x, scene.render.resolution_y = 160, 120
+    o = np.array([3000.0, 4000.0, 0.0])
+    bpy.ops.mesh.primitive_monkey_add(location=tuple(o))
+    suzanne = bpy.context.object
+    suzanne.modifiers.new("Subdivision", "SUBSURF").levels = 2
+    suzanne.modifiers["Subdivision"].render_levels = 2
+    for poly in suzanne.data.polygons:
+        poly.use_smooth = True
+    mat = bpy.data.materials.new("Plastic")
+    if mat.node_tree is None:
+        mat.use_nodes = True
+    principled = next(n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    principled.inputs["Base Color"].default_value = (0.8, 0.25, 0.1, 1.0)
+    principled.inputs["Roughness"].default_value = 0.3
+    suzanne.data.materials.append(mat)
+    bs.camera(scene, location=tuple(o + (0.4, -4.0, 0.8)), target=tuple(o))
+    lamp = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "POINT"))
+    scene.collection.objects.link(lamp)
+    lamp.location = tuple(o + (2.0, -3.0, 3.0))
+    lamp.data.energy = 1000.0
+    blend = tmp_path / "suzanne_far.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+
+    version = bpy.app.version_string
+    core_scene, _ = extract.extract_scene(scene, shading="phong")
+    label = parity.far_from_origin(core_scene)
+    nodes.build_phong_nodes(scene, core_scene, mode="phong")
+    far, _ = render_setup.render_blender(scene, "CYCLES", tmp_path / "far.exr")
+    nodes.restore_original_materials(scene)
+    explained = phong_core.render(precision.emulate(core_scene, "CYCLES", "phong")).rgba
+    as_is = compare(explained, far, core_scene.color_space).delta_e2000
+    at_camera = parity.explain_at_camera(blend, ["cycles"], ["phong"], version, tmp_path / "at_camera")
+    moved = at_camera["cycles/phong"]
+    print(f"\nfar from the origin: spacing {label['spacing_px']:.3g} px; explained as is max ΔE {as_is['max']:.3g} "
+          f"p99 {as_is['p99']:.3g}; at the camera max {moved['max']:.3g} p99 {moved['p99']:.3g} "
+          f"(core shift {at_camera['core_shift']:.2g}, visibility {moved['visibility_mismatch_pixels']} px)")
+    assert label["far"] and label["spacing_px"] > parity.FAR_SPACING_PX
+    cam = core_scene.camera
+    at_origin = replace(core_scene, meshes=tuple(replace(m, positions=np.asarray(m.positions) - cam.eye) for m in core_scene.meshes),
+                        camera=replace(cam, world_from_camera=np.vstack([np.hstack([cam.world_from_camera_rotation, np.zeros((3, 1))]),
+                                                                         [[0.0, 0.0, 0.0, 1.0]]])))
+    assert not parity.far_from_origin(at_origin)["far"], "the same scene at the camera is not far from the origin"
+    assert as_is["p99"] > 0.05, "premise: the emulation does not reproduce the far-from-origin residual"
+    assert at_camera["core_shift"] < 2e-5, "the core is translation invariant"
+    assert moved["max"] < 0.01 and moved["p99"] < 0.001, moved  # the bundled scenes' explained Cycles bound
+
+
 # ----------------------------------------------------------------------------- EEVEE
 @pytest.mark.slow
 def test_eevee_surface_ids_and_flat_polygons(tmp_path):

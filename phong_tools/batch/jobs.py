@@ -295,6 +295,7 @@ class SceneJob:
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),
                "worker_crashes_retried": len(worker.get("crashes", [])),
                "far_from_origin": _far_from_origin(scene),
+               "far_from_origin": _far_from_origin(scene),
                "dependencies": worker.get("dependencies") or {}, "localized": worker.get("localized") or [],
                "seconds": time.perf_counter() - t_start}
         doc["time_split"] = time_split(runs, worker)
@@ -303,6 +304,15 @@ class SceneJob:
         if gap is not None:
             doc["native_engine_gap"] = gap
         return doc
+
+
+def _far_from_origin(scene) -> dict:
+    """The scene's float32 spacing in pixels and whether it is far from the origin, where Blender's
+    float32 world coordinates move its hit points (parity.far_from_origin; the parity study's
+    ``--library`` re-renders such scenes at the camera)."""
+    from ..parity import far_from_origin  # noqa: PLC0415
+
+    return far_from_origin(scene)
 
 
 def _far_from_origin(scene) -> dict:
