@@ -11,15 +11,16 @@ core scene with the rounding Blender applies reproduced: precision.emulate; for 
 half-float render target). Writes parity.json and parity.md into --out and prints the table.
 
     python scripts/blender_parity.py --library out/lib     (a batch output: scripts/batch.py)
-    blender -b -P scripts/blender_parity.py -- --library out/lib34   (a batch run with --blender)
 
 explains a batch over the bundled scenes instead: for every run it renders the core again with
 the batch's Blender version's rounding reproduced (precision.emulate; EEVEE: its half-float target
 too) and compares with the batch's Blender image over the pixels where both show the same surface
 (the batch's surface-id render against the emulated core's visible polygons). A scene far from
 the origin (``far_from_origin``: float32 spacing above 2^-11 px) is labelled, and re-rendered by
-this Blender with the scene moved to the camera (``explain_at_camera``; only when this is the
-batch's Blender version): what is left there is what float32 world coordinates did not cause.
+the batch's Blender (this one, or the batch's --blender executable) with the scene moved to the
+camera (``explain_at_camera``): what is left there is what float32 world coordinates did not
+cause. Run it with the project's Python (.venv): the comparison needs colour-science, which
+Debian's Blender 3.4 lacks; a 3.4 batch is explained from .venv, 3.4 re-rendering at the camera.
 Writes library.json and library.md into the batch folder: per run, the batch's own numbers
 (as is) next to these.
 """
@@ -180,45 +181,112 @@ def recentre(bl_scene) -> tuple:
     return tuple(float(x) for x in offset)
 
 
-def explain_at_camera(blend, engines, modes, version, out_dir: Path, resolution=None, scale=None) -> dict:
-    """The far-from-origin explanation: ``blend`` re-rendered by this Blender with its scene moved
-    to the camera (``recentre``), per engine and mode, against the core with ``version``'s rounding
-    (over the pixels showing the same surface, 4.2+). {"engine/mode": statistics, ..., "offset":
-    the translation, "core_shift": the core's largest change from the move (its own check)}."""
+def render_at_camera(blend, engines, modes, out_dir: Path, resolution=None, scale=None) -> dict:
+    """Blender's half of the far-from-origin explanation, in this Blender (needs numpy only, so
+    Debian's 3.4 runs it too: ``--render-at-camera``): ``blend`` extracted (before.json), moved to
+    the camera (``recentre``), extracted again (scene.json) and rendered per engine and mode
+    (<engine>-<mode>.exr), with surface ids (<engine>-surface.npz, 4.2+). Writes and returns
+    at_camera.json's content."""
     import bpy  # noqa: PLC0415
 
-    import phong_core  # noqa: PLC0415
     from phong_compare import pipeline  # noqa: PLC0415
+    from phong_core.scenefile import save_scene  # noqa: PLC0415
 
+    out_dir.mkdir(parents=True, exist_ok=True)
     bl_scene = pipeline.open_blend(blend)
     pipeline.set_size(bl_scene, resolution, scale)
     before, _ = pipeline.extract(bl_scene)
+    save_scene(before, out_dir / "before")
     offset = recentre(bl_scene)
     scene, _ = pipeline.extract(bl_scene)
-    a, b = phong_core.render(before).rgba, phong_core.render(scene).rgba
-    both = (a[..., 3] > 0.999) & (b[..., 3] > 0.999)
-    out = {"offset": offset, "core_shift": float(np.abs(a - b)[..., :3][both].max()) if both.any() else 0.0,
-           "blender": bpy.app.version_string}
-    out_dir.mkdir(parents=True, exist_ok=True)
+    save_scene(scene, out_dir / "scene")
+    doc = {"blender": bpy.app.version_string, "offset": offset, "objects": None, "runs": {}}
     for engine in engines:
-        ids = None
         if bpy.app.version >= (4, 2, 0):
-            ids = pipeline.surface_ids(bl_scene, scene, engine, out_dir / f"{engine}-surface.exr")
+            ids, doc["objects"] = pipeline.surface_ids(bl_scene, scene, engine, out_dir / f"{engine}-surface.exr")
+            np.savez_compressed(out_dir / f"{engine}-surface.npz", ids=ids)
         for mode in modes:
             try:
                 with pipeline.phong_setup(bl_scene, scene, mode):
-                    img, _ = pipeline.render(bl_scene, engine, out_dir / f"{engine}-{mode}.exr")
+                    pipeline.render(bl_scene, engine, out_dir / f"{engine}-{mode}.exr")
+                doc["runs"][f"{engine}/{mode}"] = {"ok": True}
             except Exception as e:  # noqa: BLE001 - e.g. Gouraud in 3.4: the other runs go on
-                out[f"{engine}/{mode}"] = {"error": f"{type(e).__name__}: {e}"}
-                continue
-            out[f"{engine}/{mode}"] = _explained(scene, engine, mode, version, img, ids)
+                doc["runs"][f"{engine}/{mode}"] = {"ok": False, "error": f"{type(e).__name__}: {e}"}
+    write_text(out_dir / "at_camera.json", json.dumps(doc, indent=1))
+    return doc
+
+
+def compare_at_camera(out_dir: Path, version) -> dict:
+    """The core's half: each re-render at the camera against the core with ``version``'s rounding
+    (over the pixels showing the same surface where ids exist). {"engine/mode": statistics or
+    {"error"}, "offset", "blender", "core_shift": the core's own largest change from the move}."""
+    import phong_core  # noqa: PLC0415
+    from phong_core.imageio import read_image  # noqa: PLC0415
+
+    doc = json.loads((out_dir / "at_camera.json").read_text())
+    scene = phong_core.load_scene(out_dir / "scene.json")
+    a, b = phong_core.render(phong_core.load_scene(out_dir / "before.json")).rgba, phong_core.render(scene).rgba
+    both = (a[..., 3] > 0.999) & (b[..., 3] > 0.999)
+    out = {"offset": doc["offset"], "blender": doc["blender"],
+           "core_shift": float(np.abs(a - b)[..., :3][both].max()) if both.any() else 0.0}
+    for key, run in doc["runs"].items():
+        if not run["ok"]:
+            out[key] = {"error": run["error"]}
+            continue
+        engine, mode = key.split("/")
+        ids = None
+        if (out_dir / f"{engine}-surface.npz").exists() and doc["objects"] is not None:
+            with np.load(out_dir / f"{engine}-surface.npz") as f:
+                ids = (f["ids"], doc["objects"])
+        out[key] = _explained(scene, engine, mode, version, read_image(out_dir / f"{engine}-{mode}.exr"), ids)
     return out
 
 
-def _same_blender(version) -> bool:
+def explain_at_camera(blend, engines, modes, version, out_dir: Path, resolution=None, scale=None,
+                      blender_exe=None) -> dict:
+    """The far-from-origin explanation: ``blend`` re-rendered with its scene moved to the camera,
+    by this Blender or by ``blender_exe`` (a Blender executable, ``-b -P``), then compared with
+    the core (``render_at_camera``, ``compare_at_camera``)."""
+    if blender_exe is None:
+        render_at_camera(blend, engines, modes, out_dir, resolution, scale)
+    else:
+        import subprocess  # noqa: PLC0415
+
+        script = Path(__file__).resolve().parents[1] / "scripts" / "blender_parity.py"
+        cmd = [blender_exe, "-b", "--factory-startup", "-P", str(script), "--", "--render-at-camera", str(blend),
+               "--out", str(out_dir), "--engines", ",".join(engines), "--modes", ",".join(modes)]
+        if resolution:
+            cmd += ["--resolution", f"{resolution[0]}x{resolution[1]}"]
+        if scale:
+            cmd += ["--scale", str(scale)]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+        if r.returncode != 0 or not (out_dir / "at_camera.json").exists():
+            return {"skipped": f"{blender_exe} failed ({r.returncode}): {(r.stderr or r.stdout).strip()[-300:]}"}
+    return compare_at_camera(out_dir, version)
+
+
+def _blender_for(version, report: dict):
+    """How to run Blender ``version`` (the batch's): None for this process's Blender, the batch's
+    --blender executable when that is the version, else False."""
     import bpy  # noqa: PLC0415
 
-    return str(version).split()[0] == bpy.app.version_string.split()[0]
+    wanted = str(version).split()[0]
+    if wanted == bpy.app.version_string.split()[0]:
+        return None
+    exe = (report.get("settings") or {}).get("blender")  # the batch records the executable's name
+    if exe and exe != "module":
+        import shutil  # noqa: PLC0415
+        import subprocess  # noqa: PLC0415
+
+        exe = shutil.which(exe) or exe
+
+        try:
+            r = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=60)
+        except OSError:
+            return False
+        if r.stdout.split()[1:2] == [wanted]:
+            return exe
+    return False
 
 
 def explain_library(folder: Path) -> list[dict]:
@@ -237,13 +305,15 @@ def explain_library(folder: Path) -> list[dict]:
         runs = [r for r in sc["runs"] if r.get("status") == "ok" and r.get("against", "nodes") == "nodes"]
         if far["far"] and runs:
             version = worker.get("blender_version")
-            if _same_blender(version):
+            exe = _blender_for(version, report)
+            if exe is False:
+                at_camera = {"skipped": f"the batch ran Blender {version}: run blender_parity --library with it"}
+            else:
                 task = json.loads((d / "task.json").read_text()) if (d / "task.json").exists() else {}
                 at_camera = explain_at_camera(task.get("blend") or sc["blend"], sorted({r["engine"] for r in runs}),
                                               [m for m in MODES if any(r["shading"] == m for r in runs)], version,
-                                              folder / "at_camera" / sc["scene"], task.get("resolution"), task.get("scale"))
-            else:
-                at_camera = {"skipped": f"the batch ran Blender {version}: run blender_parity --library in it"}
+                                              folder / "at_camera" / sc["scene"], task.get("resolution"),
+                                              task.get("scale"), blender_exe=exe)
         for run in runs:
             de, de_all = run["delta_e2000"], run.get("delta_e2000_all") or run["delta_e2000"]
             row = {"scene": sc["scene"], "engine": run["engine"], "shading": run["shading"],
@@ -293,11 +363,20 @@ def main(argv=None) -> int:
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--out", default="out/parity")
     ap.add_argument("--library", metavar="DIR", help="explain a batch output folder (scripts/batch.py --out DIR)")
+    ap.add_argument("--render-at-camera", metavar="BLEND", help="render BLEND moved to the camera into --out "
+                    "(the Blender half of the far-from-origin explanation; --library calls it)")
+    ap.add_argument("--resolution", help="WxH for --render-at-camera (the batch's)")
+    ap.add_argument("--scale", type=float, help="scale for --render-at-camera (the batch's)")
     if argv is None:  # a Blender executable passes the script's arguments after "--"
         argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
     args = ap.parse_args(argv)
     import bpy  # noqa: PLC0415
 
+    if args.render_at_camera:
+        size = tuple(int(x) for x in args.resolution.split("x")) if args.resolution else None
+        render_at_camera(args.render_at_camera, args.engines.split(","), args.modes.split(","), Path(args.out),
+                         size, args.scale)
+        return 0
     if args.library:
         folder = Path(args.library)
         if not (folder / "report.json").exists():

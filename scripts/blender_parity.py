@@ -6,7 +6,7 @@ runpy.run_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), "blender
 #
 #     python scripts/blender_parity.py [--engines cycles,eevee] [--out out/parity]
 #     python scripts/blender_parity.py --library out/lib
-#     blender -b -P scripts/blender_parity.py -- --library out/lib34   (a batch run with --blender)
+#     blender -b -P scripts/blender_parity.py -- --render-at-camera X.blend --out DIR   (parity --library runs it)
 #
 # A real Blender runs this file with -P, so it starts with the project's bootstrap
 # (blender_bootstrap.py) and holds nothing else.
