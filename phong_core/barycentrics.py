@@ -84,8 +84,8 @@ def ray_barycentrics(o_rel, d_rel, faces: FaceData, face, arithmetic=np.float64)
 def eye_ray_barycentrics(d_rel, faces: FaceData, face, band: BandFaces | None = None, slot=None):
     """Barycentrics and hit points of rays from the eye (perspective), in float64.
 
-    Per visible face, once (``eye_ray_table``; per band when ``band`` and each sample's
-    ``slot`` in it are given): the normal n = e1 x e2, the dual basis g1 = (e2 x n) / |n|^2 and
+    Per visible face, once (``eye_ray_table``; with ``band``, whose faces are all of
+    ``faces``, and each sample's ``slot`` in it, once per band, kept on ``faces``): the normal n = e1 x e2, the dual basis g1 = (e2 x n) / |n|^2 and
     g2 = (n x e1) / |n|^2 of the face's plane (X - v0 = b1 e1 + b2 e2 gives b1 = (X - v0).g1,
     b2 = (X - v0).g2), and v0.n, v0.g1, v0.g2. Per pixel the ray X = t d meets the plane at
     t = v0.n / d.n, so b1 = t d.g1 - v0.g1 and b2 = t d.g2 - v0.g2: three dot products instead
@@ -97,7 +97,7 @@ def eye_ray_barycentrics(d_rel, faces: FaceData, face, band: BandFaces | None = 
         visible, slot = visible_faces(face, faces.count)
         table = eye_ray_table(faces, visible)
     else:
-        table = band.get("eye_ray", lambda visible: eye_ray_table(faces, visible))
+        table = faces.derived("eye_ray", lambda: eye_ray_table(faces, band.faces))
     d = d_rel.astype(np.float64, copy=False)
     # one gather of the 12 per-face values per pixel (np.take along axis 1 is ~4x faster than a[:, idx])
     per_face = np.take(table, slot, axis=1)
@@ -125,8 +125,12 @@ def _face_edges(faces: FaceData, face):
 
 def eye_ray_table(faces: FaceData, visible) -> np.ndarray:
     """(12, nf) float64 rows n, g1, g2 and (v0.n, v0.g1, v0.g2) of the faces ``visible``
-    (``eye_ray_barycentrics``); each column depends on its face alone."""
-    v0, e1, e2 = _face_edges(faces, visible)
+    (distinct, ascending; ``eye_ray_barycentrics``); each column depends on its face alone."""
+    if visible.size == faces.count:  # every face of the table, in order: no gather
+        v0 = faces.p_rel[0].astype(np.float64)
+        v0, e1, e2 = v0, faces.p_rel[1] - v0, faces.p_rel[2] - v0
+    else:
+        v0, e1, e2 = _face_edges(faces, visible)
     n = np.stack(cross(e1, e2))
     nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):

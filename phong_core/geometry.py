@@ -132,8 +132,11 @@ class Geometry:
         for i, src in enumerate(self.source_normals):
             lo, hi = bounds[i], bounds[i + 1]
             if hi > lo:
-                part = src if corner is None else src[:, corner:corner + 1]
-                out[lo:hi] = part.take(faces[lo:hi] - first[i], axis=0)
+                local = faces[lo:hi] - first[i]
+                if corner is None:
+                    out[lo:hi] = src.take(local, axis=0)
+                else:  # rows of the (3 F_i, 3) view (np.take copies a strided source whole)
+                    out[lo:hi, 0] = src.reshape(-1, 3).take(3 * local + corner, axis=0)
         rows = out.reshape(-1, 3)
         for s in range(0, rows.shape[0], 3 * CHUNK_ROWS):
             ok = _normalize3(rows[s:s + 3 * CHUNK_ROWS], rows[s:s + 3 * CHUNK_ROWS])
@@ -212,7 +215,7 @@ def build(scene: Scene) -> Geometry:
     P = np.concatenate([np.asarray(m.positions, dtype=np.float64) for m in meshes])
     T = np.concatenate([np.asarray(m.triangles, dtype=np.int64) + v_off[i] for i, m in enumerate(meshes)])
     M = np.concatenate([np.asarray(m.material_index, dtype=np.int64) for m in meshes])
-    normals = tuple(np.asarray(m.corner_normals, dtype=np.float64) for m in meshes)  # normalized on use
+    normals = tuple(np.ascontiguousarray(m.corner_normals, dtype=np.float64) for m in meshes)  # normalized on use
     F = T.shape[0]
     polygons = F > 0 and any(m.polygon_index is not None for m in meshes)
     ng = np.empty((F, 3))

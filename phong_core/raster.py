@@ -96,11 +96,11 @@ def setup(X: np.ndarray, Y: np.ndarray, key: np.ndarray, index: np.ndarray, widt
     if not keep.all():
         sel = np.flatnonzero(keep)
         index, area, front = index[sel], area[sel], front[sel]
-        if own:
-            for a in (X, Y, key):
+        if own:  # the corners only serve the set-up below: squeezed in place (views); the keys, kept, compact
+            for a in (X, Y):
                 for e in range(3):
                     a[e, :sel.size] = a[e].take(sel)
-            X, Y, key = X[:, :sel.size], Y[:, :sel.size], key[:, :sel.size]
+            X, Y, key = X[:, :sel.size], Y[:, :sel.size], key.take(sel, axis=1)
         else:
             X, Y, key = X.take(sel, axis=1), Y.take(sel, axis=1), key.take(sel, axis=1)
             own = True

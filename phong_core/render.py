@@ -62,6 +62,7 @@ class RenderSettings:
     resolution: tuple[int, int] | None = None
     threads: int = 0  # 0 = one per CPU (at most 8)
     progress: object = None  # callable(done_fraction) or None
+    cancel: object = None  # callable() -> bool, asked before each band: True stops the render (RenderCancelled)
 
     def validate(self) -> None:
         if self.shading is not None and self.shading not in SHADING_MODES:
@@ -77,6 +78,10 @@ class RenderSettings:
             w, h = self.resolution
             if not (1 <= w <= 65536 and 1 <= h <= 65536):
                 raise ValueError(f"resolution {w}x{h} must be between 1x1 and 65536x65536")
+
+
+class RenderCancelled(Exception):
+    """``RenderSettings.cancel`` answered True: the render stopped before its remaining bands."""
 
 
 @dataclass
@@ -131,6 +136,26 @@ class Renderer:
         self.hidden_faces.geometry = self.geometry
         self.setup_seconds = time.perf_counter() - t0  # what a first render adds to its own seconds
 
+    def with_scene(self, scene: Scene) -> "Renderer":
+        """A renderer of ``scene`` sharing this one's set-up (the flattened geometry, the closed
+        meshes, the Gouraud corners, the band tables) when ``scene`` has the same geometry: the
+        same meshes in the same order, each with the same position, triangle and normal arrays
+        (the same objects, as ``dataclasses.replace`` keeps them) and equal material indices.
+        Between two frames of a viewport where only the camera, a light, a material or a setting
+        changed, that is all of the set-up; otherwise this is ``Renderer(scene)``."""
+        old = self.scene.meshes
+        same = len(scene.meshes) == len(old) and all(
+            a.positions is b.positions and a.triangles is b.triangles and a.corner_normals is b.corner_normals
+            and (a.polygon_index is b.polygon_index) and np.array_equal(a.material_index, b.material_index)
+            for a, b in zip(scene.meshes, old))
+        if not same:
+            return Renderer(scene)
+        other = object.__new__(Renderer)
+        other.__dict__.update({k: v for k, v in self.__dict__.items() if k != "_plan_cache"})
+        other.scene = scene
+        other.setup_seconds = 0.0
+        return other
+
     def _prepare_topology(self) -> None:
         self.hidden_faces.closed_meshes()
         self._plan(self.scene, RenderSettings())
@@ -178,9 +203,15 @@ class Renderer:
         if nthreads > 1 and H >= 16 * nthreads:
             rows = min(rows, -(-H // (BANDS_PER_THREAD * nthreads)))  # several bands per thread balance the load
         bands = [(r, min(H, r + rows)) for r in range(0, H, rows)]
+        self._forget_other_views(cam.eye, dtype)
         done = [0, 0]  # bands finished, samples covered
 
+        cancelled = []
+
         def band(b):
+            if cancelled or (settings.cancel is not None and settings.cancel()):
+                cancelled.append(b)
+                return
             r0, r1 = b
             ids = raster_mod.rasterize(visible.raster, W * n, H * n, visible.far_key, r0 * n, r1 * n)
             if n > 1:
@@ -200,6 +231,8 @@ class Renderer:
         else:
             for b in bands:
                 band(b)
+        if cancelled:
+            raise RenderCancelled(f"render cancelled with {len(bands) - done[0]} of {len(bands)} bands to go")
         stats["samples_covered"] = done[1]
         stats["bands"] = len(bands)
         return RenderResult(rgba=out, seconds=time.perf_counter() - t0, stats=stats, plan=plan, face=face,
@@ -208,11 +241,11 @@ class Renderer:
     def _plan(self, scene: Scene, settings: RenderSettings):
         """The shading plan of ``scene`` (this renderer's, at ``settings.resolution``), cached:
         it looks at every vertex for the bounding boxes."""
-        key = (settings.plan, settings.resolution)
+        key = (settings.plan, settings.resolution, id(self.scene))
         plans = self.__dict__.setdefault("_plan_cache", {})
-        if key not in plans:
-            plans[key] = make_plan(scene, full=settings.plan == "full")
-        return plans[key]
+        if key not in plans:  # (the entry holds the scene, so its id stays its own)
+            plans[key] = (self.scene, make_plan(scene, full=settings.plan == "full"))
+        return plans[key][1]
 
     def _face_surfaces(self) -> np.ndarray:
         """(F, 2) int64: each face's mesh index and polygon index in that mesh (its
@@ -261,6 +294,27 @@ class Renderer:
             perspective=cam.perspective, forward=cam.forward.reshape(3, 1).astype(dtype),
         )
 
+    def _band_faces(self, key: tuple, faces: np.ndarray, cam: CameraModel, setup: ShadingSetup) -> FaceData:
+        """The face tables of one band (``FaceData``: the faces in the working dtype, and what is
+        derived from them alone, such as the ray-plane table). They depend on the geometry, the
+        eye and the dtype only, so a view rendered again can reuse them; they are kept from a
+        view's second render on, so a single render (the CLI's) keeps none and its peak memory
+        does not grow. ``key``: (eye, dtype, the band's place, Gouraud); the faces must match."""
+        tables = self.__dict__.setdefault("_band_table_cache", {})
+        seen = tables.get(key)
+        if seen is not None and np.array_equal(seen[0], faces):
+            if seen[1] is None:  # a second render of this view: keep its tables from now on
+                seen[1] = FaceData(self.geometry, faces, cam.eye, setup.dtype, setup.corner_ids)
+            return seen[1]
+        tables[key] = [faces, None]  # first sighting: remember which faces, keep no table
+        return FaceData(self.geometry, faces, cam.eye, setup.dtype, setup.corner_ids)
+
+    def _forget_other_views(self, eye, dtype) -> None:
+        """Drop the kept band tables of another eye or dtype (before the bands start)."""
+        tables = self.__dict__.get("_band_table_cache", {})
+        for k in [k for k in tables if k[:2] != (tuple(eye), np.dtype(dtype).str)]:
+            del tables[k]
+
     # ------------------------------------------------------------------ interpolate -> light -> fog -> encode
     def _shade_band(self, scene: Scene, shading: Shading, cam: CameraModel, visible: VisibleSet, ids: np.ndarray,
                     row0: int, setup: ShadingSetup, out: np.ndarray, face: np.ndarray | None = None) -> int:
@@ -287,7 +341,8 @@ class Renderer:
         # The band's distinct faces, in the working dtype, indexed by their position among them
         # (``slot``): per-face work once per band, whatever the chunks, on tables that stay small.
         faces, slot_all = visible_faces(face_all, self.geometry.face_count)
-        setup = replace(setup, faces=FaceData(self.geometry, faces, cam.eye, setup.dtype, setup.corner_ids))
+        key = (tuple(cam.eye), np.dtype(setup.dtype).str, row0, rows, W, setup.corner_ids is not None)
+        setup = replace(setup, faces=self._band_faces(key, faces, cam, setup))
         band = BandFaces(np.arange(faces.size))
         for s in range(0, nsamples, SHADE_CHUNK):
             e = min(nsamples, s + SHADE_CHUNK)

@@ -51,6 +51,13 @@ class FaceData:
         self.geometry, self.faces, self.eye, self.dtype = geometry, faces, eye, dtype
         self.count = int(faces.size)
         self._corner_ids = corner_ids  # geometry.corner_ids of every face: ((3, F) ids, how many), or None
+        self._derived: dict = {}
+
+    def derived(self, name: str, make: Callable):
+        """A table made from these faces alone (the ray-plane table), by ``make()`` on first use."""
+        if name not in self._derived:
+            self._derived[name] = make()
+        return self._derived[name]
 
     @cached_property
     def p_rel(self) -> tuple:

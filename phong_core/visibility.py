@@ -129,7 +129,7 @@ def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = F
     x_clip, y_clip, z_view, w_clip = _clip_columns(cam, view_from_rel(cam, p_rel))  # clip space, (V,) each
     del p_rel
     code = clip_outcodes(cam, x_clip, y_clip, z_view, w_clip)
-    corner_vertex = g.triangles.T  # (3, F) view: the vertex of each corner
+    corner_vertex = [np.ascontiguousarray(g.triangles[:, e]) for e in range(3)]  # the vertex of each corner
     code0, code1, code2 = (code.take(corner_vertex[e]) for e in range(3))
     rejected = (code0 & code1 & code2 & REJECT) != 0
     hidden = None if hidden_faces is None else hidden_faces.mask(cam, -z_view)
@@ -163,7 +163,7 @@ def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = F
         if raster_xy:
             xy_parts[0][e] = np.stack([x_raster.take(corner), y_raster.take(corner)], axis=-1)
     X_parts, Y_parts, key_parts, face_parts = [X_a], [Y_a], [key_a], [accepted]
-    del X_a, Y_a, key_a
+    del X_a, Y_a, key_a, corner_vertex
     del X_vertex, Y_vertex, key_vertex, x_raster, y_raster
     clipped_bary = np.zeros((0, 3, 3))
     if to_clip.size:

@@ -60,3 +60,20 @@ def test_the_plan_cache_follows_the_settings(scenes):
 def test_setup_seconds_are_recorded(scenes):
     r = Renderer(scenes["spheres"])
     assert 0 < r.setup_seconds < 60
+
+
+def test_kept_band_tables_follow_the_view(scenes):
+    """A view rendered again reuses its band tables; another precision or camera does not."""
+    from dataclasses import replace
+
+    scene = scenes["spheres"]
+    r = Renderer(scene)
+    fresh = lambda sc, **kw: Renderer(sc).render(threads=2, **kw).rgba
+    for kw in ({}, {}, {}, {"precision": "float64"}, {"precision": "float64"}, {}, {"shading": "gouraud"},
+               {"shading": "gouraud"}, {"shading": "flat"}):
+        assert np.array_equal(r.render(threads=2, **kw).rgba, fresh(scene, **kw)), kw
+    moved = replace(scene, camera=replace(scene.camera, world_from_camera=scene.camera.world_from_camera.copy()))
+    moved.camera.world_from_camera[0, 3] += 0.05
+    r.scene = moved  # the same geometry seen from elsewhere
+    for _ in range(3):
+        assert np.array_equal(r.render(threads=2).rgba, fresh(moved))
