@@ -4,10 +4,17 @@
 
 (this module is what scripts/bench.py runs)
 
-Everything in one process (bpy module as Blender), so all timings compare as ratios measured
-in the same run on the same machine:
+All timings of one run compare as ratios measured on the same machine at the same time:
 
-1. Target: the benchmark scene (issue 2: three 512x256 UV spheres, 1920x1080, one point
+0. Whole processes, the headline (issue 18: what a user meets): the benchmark scene extracted
+   once to a scene file, then ``python -m phong_core render S -o core.exr --shading MODE`` as
+   fresh processes (flat, Gouraud, Phong at 1920x1080, Phong at 3840x2160), and a fresh
+   process that imports bpy, opens the .blend, builds the Phong node setup through
+   phong_compare.pipeline, renders with Cycles and writes the EXR; each one warm-up (the file
+   cache), then --runs rounds of every command, medians; wall time (perf_counter around the
+   process) and peak RSS (wait4). Beside them, fresh processes that time each phase of the
+   core (import, load, renderer set-up, first render, warm renders, EXR) from inside.
+1. Target, in one process: the benchmark scene (three 512x256 UV spheres, 1920x1080, one point
    light): per-pixel Phong, Gouraud and flat, median of --runs after a warm-up, and peak memory
    (tracemalloc, a separate untimed run); Cycles (1 spp, the emission Phong node tree) and
    EEVEE renders of the same scene, median of 3.
@@ -32,14 +39,16 @@ import math
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 import tracemalloc
 from pathlib import Path
 
 import numpy as np
 
-from phong_core import Renderer
+from phong_core import Renderer, save_scene
 from phong_core.builders import benchmark_scene, many_lights_scene
 from phong_core.compare import compare
 from phong_core.files import write_text
@@ -118,6 +127,165 @@ class BlenderSide:
                 rgba, seconds = self.pipeline.render(self.scene, engine, out, spp=spp)
                 times.append(seconds)
         return rgba, statistics.median(times), times
+
+
+# ----------------------------------------------------------------------------- whole processes
+# A small launcher starts each measured process: a child's peak RSS (wait4's ru_maxrss) counts
+# the memory of the process it was spawned from, so it must not be spawned from this one.
+_LAUNCHER = ("import os, subprocess, sys, time\n"
+             "t = time.perf_counter()\n"
+             "p = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL)\n"
+             "_, status, usage = os.wait4(p.pid, 0)\n"
+             "print(time.perf_counter() - t, usage.ru_maxrss, usage.ru_utime + usage.ru_stime, "
+             "os.waitstatus_to_exitcode(status))\n")
+
+
+def run_process(cmd: list[str]) -> tuple[float, int, float]:
+    """Wall seconds, peak resident memory (bytes) and CPU seconds (user + system) of one fresh
+    process running ``cmd``."""
+    p = subprocess.run([sys.executable, "-c", _LAUNCHER, *cmd], capture_output=True, text=True, cwd=ROOT)
+    try:
+        wall, rss_kb, cpu, code = p.stdout.split()[-4:]
+    except ValueError:
+        code = "launcher failed"
+    if code != "0":
+        tail = p.stderr.strip().splitlines()[-3:]
+        raise RuntimeError(f"{' '.join(cmd[:4])} ... exited {code}: {' | '.join(tail)}")
+    return float(wall), int(rss_kb) * 1024, float(cpu)  # Linux reports kilobytes
+
+
+def process_output(cmd: list[str]) -> str:
+    return subprocess.run(cmd, capture_output=True, text=True, check=True, cwd=ROOT).stdout
+
+
+CORE_PROCESSES = (("flat", None), ("gouraud", None), ("phong", None), ("phong", (3840, 2160)))
+
+
+def core_command(scene_file: Path, out: Path, shading: str, resolution=None) -> list[str]:
+    cmd = [sys.executable, "-m", "phong_core", "render", str(scene_file), "-o", str(out), "--shading", shading, "-q"]
+    return cmd + (["--resolution", f"{resolution[0]}x{resolution[1]}"] if resolution else [])
+
+
+def cycles_command(blend: Path, out: Path) -> list[str]:
+    return [sys.executable, "-m", "phong_tools.bench", "--cycles-process", str(blend), str(out)]
+
+
+def cycles_process(blend: str, out: str) -> None:
+    """The Cycles side of a user's run, as one process: import bpy, open the .blend, build the
+    Phong node setup (phong_compare.pipeline, which extracts the scene for it), render one
+    sample per pixel, write the EXR."""
+    from phong_compare import pipeline  # noqa: PLC0415 - imports bpy
+
+    bl_scene = pipeline.open_blend(blend)
+    with pipeline.phong_setup(bl_scene, None, "phong"):
+        pipeline.render(bl_scene, "cycles", out)
+
+
+def phases_process(scene_file: str, shading: str, out: str) -> None:
+    """Print, as JSON, the seconds of each phase of a core process seen from inside: imports,
+    scene load, renderer set-up, first render, warm renders (median of 3), EXR write."""
+    t = [time.perf_counter()]
+    import phong_core as pc  # noqa: PLC0415 - timed
+    from phong_core.imageio import write_image  # noqa: PLC0415
+
+    t.append(time.perf_counter())
+    scene = pc.load_scene(scene_file)
+    pc.retain_freed_memory()  # where the CLI calls it
+    t.append(time.perf_counter())
+    r = pc.Renderer(scene)
+    t.append(time.perf_counter())
+    res = r.render(shading=shading)
+    t.append(time.perf_counter())
+    write_image(out, res.rgba, scene.color_space)
+    t.append(time.perf_counter())
+    warm = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        r.render(shading=shading)
+        warm.append(time.perf_counter() - t0)
+    d = {k: t[i + 1] - t[i] for i, k in enumerate(("import", "load", "setup", "first_render", "write"))}
+    d["warm_render"] = statistics.median(warm)
+    d["renderer_setup_seconds"] = r.setup_seconds
+    print(json.dumps(d))
+
+
+def whole_processes(args, blender: BlenderSide | None) -> dict:
+    """Section 0 of the module docstring."""
+    found = sorted(Path(args.scenes).glob("*benchmark*.blend"))
+    blend = found[0] if found else None
+    work = Path(args.out) / "processes"
+    work.mkdir(parents=True, exist_ok=True)
+    if blender is not None and blend is not None:
+        core_scene, source = blender.open(blend), str(blend.relative_to(ROOT) if blend.is_relative_to(ROOT) else blend)
+    else:
+        core_scene, source = benchmark_scene(), "phong_core.builders.benchmark_scene()"
+    save_scene(core_scene, work / "benchmark")
+    scene_file = work / "benchmark"  # as extraction names it: S for S.json and S.npz
+    commands = {f"core_{s}" + (f"_{r[0]}x{r[1]}" if r else ""): core_command(scene_file, work / "core.exr", s, r)
+                for s, r in CORE_PROCESSES}
+    if blend is not None and blender is not None:
+        commands["cycles"] = cycles_command(blend, work / "cycles.exr")
+    phase_cmd = {s: [sys.executable, "-m", "phong_tools.bench", "--phases", str(scene_file), s, str(work / "p.exr")]
+                 for s in SHADINGS}
+    runs: dict[str, list] = {k: [] for k in commands}
+    phases: dict[str, list] = {s: [] for s in SHADINGS}
+    errors = {}
+    for round_ in range(1 + args.runs):  # round 0 warms the file cache and is not counted
+        for name, cmd in commands.items():
+            if name in errors:
+                continue
+            try:
+                measured = run_process(cmd)
+            except (RuntimeError, OSError) as e:
+                errors[name] = str(e)
+                continue
+            if round_:
+                runs[name].append(measured)
+        if round_:
+            for s, cmd in phase_cmd.items():
+                phases[s].append(json.loads(process_output(cmd).strip().splitlines()[-1]))
+    out = {"source": source, "triangles": core_scene.triangle_count,
+           "resolution": [core_scene.render.width, core_scene.render.height], "errors": errors}
+    for name, rr in runs.items():
+        if rr:
+            out[name] = {"seconds": statistics.median(r[0] for r in rr), "peak_bytes": statistics.median(r[1] for r in rr),
+                         "cpu_seconds": statistics.median(r[2] for r in rr), "runs": [r[0] for r in rr]}
+            print(f"  whole process {name:22s} {out[name]['seconds']:6.2f} s  peak {out[name]['peak_bytes'] / 2**20:6.0f} MiB"
+                  f"  CPU {out[name]['cpu_seconds']:6.2f} s", flush=True)
+    out["phases"] = {s: {k: statistics.median(p[k] for p in ph) for k in ph[0]} for s, ph in phases.items() if ph}
+    for s, ph in out["phases"].items():
+        print(f"  phases {s:8s} " + "  ".join(f"{k} {v:.3f}" for k, v in ph.items()), flush=True)
+    return out
+
+
+def targets(doc: dict) -> list[dict]:
+    """Issue 18's targets against this run's figures (the bench holds the speed goals)."""
+    w, t, sc = doc.get("processes", {}), doc.get("target", {}), doc.get("scaling", {})
+    cyc = w.get("cycles", {}).get("seconds")
+    rows = []
+
+    def add(what, value, limit, unit="s"):
+        if value is not None:
+            rows.append({"target": what, "measured": value, "limit": limit, "unit": unit, "met": value <= limit})
+
+    for s in SHADINGS:
+        sec = w.get(f"core_{s}", {}).get("seconds")
+        add(f"CLI {s}, whole process", sec, 1.5)
+        if cyc and sec:
+            add(f"CLI {s} / Cycles whole process", sec / cyc, 0.2, "x")
+        mem = w.get(f"core_{s}", {}).get("peak_bytes")
+        add(f"CLI {s}, peak memory", mem / 2**20 if mem else None, 400, "MiB")
+    for s, ph in w.get("phases", {}).items():
+        add(f"renderer set-up ({s}, fresh process)", ph["setup"], 0.3)
+        add(f"first render / warm render ({s}, fresh process)", ph["first_render"] / ph["warm_render"], 1.3, "x")
+    add("warm Phong, in process", t.get("core_phong_seconds"), 0.3)
+    add("CLI Phong 3840x2160, whole process", w.get("core_phong_3840x2160", {}).get("seconds"), 3.0)
+    for key in ("pixels", "triangles"):
+        e = sc.get(f"{key}_exponent_upper")
+        if e is not None:
+            rows.append({"target": f"time ~ {key}^k over the upper half of the range (k <= 1.1: no worse than linear)",
+                         "measured": e, "limit": 1.1, "unit": "exponent", "met": e <= 1.1})
+    return rows
 
 
 # ----------------------------------------------------------------------------- parts
@@ -312,23 +480,61 @@ def plot_scaling(path: Path, sc: dict) -> None:
     plt.close(fig)
 
 
+def _faster(other: float | None, sec: float | None) -> str:
+    if not other or not sec:
+        return ""
+    return f"{other / sec:.1f}x faster" if other >= sec else f"{sec / other:.1f}x slower"
+
+
 def markdown(doc: dict) -> str:
     t = doc["target"]
     lines = [f"Measured by `python scripts/bench.py` on {doc['machine']}, {doc['date']}.", ""]
-    lines += ["**Benchmark scene** (three 512x256 UV spheres, "
-              f"{t['triangles']:,} triangles, {t['resolution'][0]}x{t['resolution'][1]}, one point light; "
-              f"median of {doc['runs']} after a warm-up, in one process):", "",
-              "| renderer | time (s) | peak memory (MiB) | vs Cycles |", "|---|---:|---:|---:|"]
+    w = doc.get("processes")
+    if w:
+        cyc = w.get("cycles", {}).get("seconds")
+        lines += ["**Whole process**, what a user meets (benchmark scene: three 512x256 UV spheres, "
+                  f"{w['triangles']:,} triangles, {w['resolution'][0]}x{w['resolution'][1]}, one point light, "
+                  f"extracted once from `{w['source']}`): `python -m phong_core render S -o core.exr --shading MODE` "
+                  "as a fresh process, against a fresh process that imports bpy, opens the .blend, builds the "
+                  "Phong node setup (which extracts the scene), renders one Cycles sample per pixel and writes the "
+                  f"EXR; median of {doc['runs']} processes each after one warm-up, all in the same run:", "",
+                  "| renderer (whole process) | time (s) | peak memory (MiB) | vs Cycles (whole process) |",
+                  "|---|---:|---:|---:|"]
+        for s, r in CORE_PROCESSES:
+            name = f"core_{s}" + (f"_{r[0]}x{r[1]}" if r else "")
+            if name in w:
+                label = f"core {s}" + (f" {r[0]}x{r[1]}" if r else "")
+                lines.append(f"| {label} | {w[name]['seconds']:.2f} | {w[name]['peak_bytes'] / 2**20:.0f} | "
+                             f"{_faster(cyc, w[name]['seconds']) if not r else ''} |")
+        if cyc:
+            lines.append(f"| Blender Cycles (bpy: open, Phong node setup, 1 sample, EXR) | {cyc:.2f} | "
+                         f"{w['cycles']['peak_bytes'] / 2**20:.0f} | |")
+        for name, err in w.get("errors", {}).items():
+            lines.append(f"| {name} | failed: {err[:60]} | | |")
+        ph = w.get("phases", {}).get("phong")
+        if ph:
+            lines += ["", "Inside a fresh core process (Phong, median of as many processes): imports "
+                      f"{ph['import']:.2f} s, scene load {ph['load']:.2f} s, renderer set-up {ph['setup']:.2f} s, "
+                      f"first render {ph['first_render']:.2f} s (then warm renders {ph['warm_render']:.2f} s), "
+                      f"EXR {ph['write']:.2f} s; the rest of the whole-process time is the interpreter's start and exit."]
+    lines += ["", "**In one process**, warm (median of "
+              f"{doc['runs']} renders after a warm-up; peak = the largest traced allocation of one render):", "",
+              "| renderer (in process, warm) | time (s) | peak traced memory (MiB) | vs the Cycles render |",
+              "|---|---:|---:|---:|"]
     cyc = t.get("cycles_seconds")
     for s in SHADINGS:
         sec = t[f"core_{s}_seconds"]
-        ratio = f"{cyc / sec:.1f}x faster" if cyc else ""
-        lines.append(f"| core {s} | {sec:.3f} | {t[f'core_{s}_peak_bytes'] / 2**20:.0f} | {ratio} |")
+        lines.append(f"| core {s} | {sec:.3f} | {t[f'core_{s}_peak_bytes'] / 2**20:.0f} | {_faster(cyc, sec)} |")
     for e in ("cycles", "eevee"):
         if f"{e}_seconds" in t:
-            lines.append(f"| Blender {e.upper() if e == 'eevee' else 'Cycles'} (1 sample, Phong node tree) | {t[f'{e}_seconds']:.3f} | | |")
+            lines.append(f"| Blender {e.upper() if e == 'eevee' else 'Cycles'} render (1 sample, Phong node tree) | {t[f'{e}_seconds']:.3f} | | |")
         elif f"{e}_error" in t:
             lines.append(f"| Blender {e} | failed: {t[f'{e}_error'][:60]} | | |")
+    if doc.get("targets"):
+        lines += ["", "**Speed goals** (issue 18) in this run:", "", "| goal | measured | limit | |", "|---|---:|---:|:-:|"]
+        for row in doc["targets"]:
+            lines.append(f"| {row['target']} | {row['measured']:.3g} {row['unit']} | {row['limit']:g} | "
+                         f"{'met' if row['met'] else '**not met**'} |")
     if doc.get("study"):
         lines += ["", "**Speed against error**, every configuration, averaged over the bundled scenes "
                   "(time relative to Phong 1 spp float32 minimal, geometric mean over scenes; ΔE2000 p99 "
@@ -386,6 +592,13 @@ def aggregate(study):
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--cycles-process"]:  # one of section 0's processes (internal)
+        cycles_process(*argv[1:3])
+        return 0
+    if argv[:1] == ["--phases"]:
+        phases_process(*argv[1:4])
+        return 0
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", default=str(ROOT / "blend_scenes"), help="folder of .blend files")
     ap.add_argument("--out", default=str(ROOT / "out" / "bench"))
@@ -395,6 +608,7 @@ def main(argv=None) -> int:
     ap.add_argument("--skip", default="benchmark", help="comma list of name parts: scenes left out of the study")
     ap.add_argument("--no-eevee", dest="eevee", action="store_false", help="no EEVEE renders in the study")
     ap.add_argument("--no-study", action="store_true")
+    ap.add_argument("--no-processes", action="store_true", help="no whole-process timings (section 0)")
     ap.add_argument("--no-scaling", action="store_true")
     ap.add_argument("--quick", action="store_true", help="1 run, 2 scenes at quarter size, no scaling (a smoke test)")
     ap.add_argument("--publish", action="store_true",
@@ -413,7 +627,10 @@ def main(argv=None) -> int:
         print(f"error: the Blender side is not available ({e}); run with the project's .venv", file=sys.stderr)
         return 2
     doc = {"machine": machine(), "date": time.strftime("%Y-%m-%d"), "runs": args.runs}
-    print("target (benchmark scene):", flush=True)
+    if not args.no_processes:
+        print("whole processes (benchmark scene):", flush=True)
+        doc["processes"] = whole_processes(args, blender)
+    print("target (benchmark scene, in process):", flush=True)
     doc["target"] = target(args, blender)
     doc["plan"] = plan_speedup(args)
     if not args.no_study:
@@ -439,6 +656,10 @@ def main(argv=None) -> int:
         print("scaling:", flush=True)
         doc["scaling"] = scaling(args)
         plot_scaling(out / "scaling.png", doc["scaling"])
+    doc["targets"] = targets(doc)
+    for row in doc["targets"]:
+        print(f"  {'met' if row['met'] else 'NOT met'}: {row['target']}: {row['measured']:.3g} {row['unit']} "
+              f"(limit {row['limit']:g})", flush=True)
     write_text(out / "bench.json", json.dumps(doc, indent=1))
     write_text(out / "bench.md", markdown(doc))
     print(f"wrote {out / 'bench.json'}, {out / 'bench.md'}" + (", speed_error.png" if doc.get("study") else ""))
@@ -473,3 +694,7 @@ def run() -> None:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
+
+
+if __name__ == "__main__":  # python -m phong_tools.bench: the bench, or one of its processes
+    run()
