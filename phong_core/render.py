@@ -326,8 +326,7 @@ class Renderer:
         scatters: several times cheaper than 2-D ones)."""
         rows, W = ids.shape
         flat_out = out.reshape(rows * W, 4)
-        flat_out[:, :3] = np.asarray(scene.background, dtype=np.float32)
-        flat_out[:, 3] = 0.0
+        flat_out[:] = np.append(np.asarray(scene.background, dtype=np.float32), np.float32(0.0))  # one pass
         flat_ids = ids.reshape(-1)
         sample_all = np.flatnonzero(flat_ids >= 0)
         raster_id_all = visible.raster.index[flat_ids[sample_all]]
@@ -369,15 +368,18 @@ class Renderer:
                 c = apply_fog(scene.fog, c, _fog_distance(scene.fog, p_rel, setup.forward))
             c = np.clip(c, 0.0, 1.0) if shading.clamp_vertex_colors else c  # GL: fixed-point pixel write
             self._write(flat_out, sample, c)
-        flat_out[sample_all, 3] = 1.0
         return nsamples
 
     @classmethod
     def _write(cls, flat_out, sample, c):
-        """Scatter colours (3, N) to the samples ``sample`` of a (S, 4) output, after the check."""
+        """Scatter colours (3, N) to the samples ``sample`` of a (S, 4) output, after the check,
+        with alpha 1 (covered): whole 16-byte rows, one scatter."""
         cls._checked(c)
+        rgba = np.empty((c.shape[1], 4), dtype=np.float32)
         for k in range(3):
-            flat_out[sample, k] = c[k]
+            rgba[:, k] = c[k]
+        rgba[:, 3] = 1.0
+        flat_out[sample] = rgba
 
     @staticmethod
     def _checked(c: np.ndarray) -> np.ndarray:
