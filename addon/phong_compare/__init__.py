@@ -25,9 +25,9 @@ bl_info = {
 
 import bpy  # noqa: E402
 
-from . import ops_compare, ops_fit, ops_materials, ops_render, panels, properties  # noqa: E402
+from . import engine, ops_compare, ops_fit, ops_materials, ops_render, panels, properties  # noqa: E402
 
-MODULES = (properties, ops_materials, ops_render, ops_compare, ops_fit, panels)
+MODULES = (properties, ops_materials, ops_render, ops_compare, ops_fit, panels, engine)
 
 
 def _classes(module):

@@ -2,8 +2,11 @@
 
 API (pipeline.py calls it: ``pipeline.extract`` and ``pipeline.extract_file``):
 
-    extract_scene(bl_scene, depsgraph=None, *, shading=None) -> (Scene, skipped)
+    extract_scene(bl_scene, depsgraph=None, *, shading=None, mesh_cache=None, viewport=False) -> (Scene, skipped)
     ExtractionError                       one-line message naming the problem (a ValueError)
+    MeshCache                             mesh records kept between extractions (the render
+                                          engine's viewport: an object is read again only when
+                                          it changed)
 
 ``skipped`` is a list of (name, reason) for everything left out of the core scene or only
 approximated: objects hidden or disabled in renders, not meshes, without faces, outside the
@@ -58,7 +61,8 @@ class ExtractionError(ValueError):
 
 
 # ----------------------------------------------------------------------------- public API
-def extract_scene(bl_scene, depsgraph=None, *, shading=None, mapping_only=False):
+def extract_scene(bl_scene, depsgraph=None, *, shading=None, mapping_only=False, mesh_cache=None,
+                  viewport=False):
     """Extract ``bl_scene`` into a core Scene. Returns (scene, skipped).
 
     ``mapping_only``: ignore the Phong properties of materials and lights (``use_phong``) and
@@ -66,17 +70,56 @@ def extract_scene(bl_scene, depsgraph=None, *, shading=None, mapping_only=False)
     for what Blender itself renders (the native comparison).
     ``shading``: None (the scene's ``phong.shading.mode``), a mode name ('flat', 'gouraud',
     'phong'), a dict of ``phong_core.Shading`` fields, or a ``Shading``.
+    ``mesh_cache``: a ``MeshCache``; object instances whose world matrix it has seen and that
+    were not ``forget``-ed since are not read from Blender again.
+    ``viewport``: for a 3D View's own view (``depsgraph`` required): no mesh is left out for
+    lying outside the scene camera's view, and a scene without a camera gets a placeholder
+    one (the caller puts the view's camera in its place).
     """
     if bl_scene is None:
         raise ExtractionError("no scene to extract")
+    if viewport:
+        if depsgraph is None:
+            raise ExtractionError("a viewport extraction needs the viewport's depsgraph")
+        return _extract(bl_scene, depsgraph, shading, mapping_only, mesh_cache, viewport=True)
     cam_ob = bl_scene.camera
     if cam_ob is None:
         raise ExtractionError(f"scene '{bl_scene.name}' has no active camera: add one and make it active")
     if cam_ob.type != "CAMERA":
         raise ExtractionError(f"scene '{bl_scene.name}': the active camera '{cam_ob.name}' is a {cam_ob.type}, not a camera")
     if depsgraph is not None:
-        return _extract(bl_scene, depsgraph, shading, mapping_only)
-    return _with_render_depsgraph(bl_scene, lambda dg: _extract(bl_scene, dg, shading, mapping_only))
+        return _extract(bl_scene, depsgraph, shading, mapping_only, mesh_cache)
+    return _with_render_depsgraph(bl_scene, lambda dg: _extract(bl_scene, dg, shading, mapping_only, mesh_cache))
+
+
+class MeshCache:
+    """Mesh records of the object instances of successive extractions, by (object, instance
+    label, world matrix): an instance is read from Blender (``Object.to_mesh``) only when its
+    matrix is new or its object was ``forget``-ed (its geometry changed). The records keep their
+    arrays, so a renderer can tell unchanged meshes by identity (phong_core Renderer.with_scene).
+    Records not used by the last extraction are dropped at the start of the next one."""
+
+    def __init__(self):
+        self.records: dict = {}
+        self.used: set = set()
+        self.reads = 0  # instances read from Blender, in all
+
+    def begin(self) -> None:
+        self.records = {k: v for k, v in self.records.items() if k in self.used}
+        self.used = set()
+
+    def get(self, ob, M, label):
+        key = (ob.original.name, label, M.tobytes())
+        self.used.add(key)
+        if key not in self.records:
+            self.records[key] = _mesh(ob, M, label)
+            self.reads += 1
+        return self.records[key]
+
+    def forget(self, names) -> None:
+        """Read the instances of the objects ``names`` again next time."""
+        names = set(names)
+        self.records = {k: v for k, v in self.records.items() if k[0] not in names}
 
 
 # ----------------------------------------------------------------------------- render depsgraph
@@ -140,10 +183,13 @@ def _with_render_depsgraph(bl_scene, fn):
 
 
 # ----------------------------------------------------------------------------- the extraction
-def _extract(bl_scene, depsgraph, shading, mapping_only=False):
+def _extract(bl_scene, depsgraph, shading, mapping_only=False, mesh_cache=None, viewport=False):
     skipped: list[tuple[str, str]] = []
     settings = schema.read_id(bl_scene, "scene")
-    camera = _camera(bl_scene.camera, bl_scene.camera.evaluated_get(depsgraph))
+    if viewport and (bl_scene.camera is None or bl_scene.camera.type != "CAMERA"):
+        camera = pc.Camera(world_from_camera=np.eye(4))  # a placeholder: the view gives the camera
+    else:
+        camera = _camera(bl_scene.camera, bl_scene.camera.evaluated_get(depsgraph))
     render = _render(bl_scene.render)
     cam_model = camera_mod.CameraModel.from_scene(camera, render)
     shading_rec = _shading(settings, shading)
@@ -155,6 +201,8 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False):
     seen_names = set()
     any_geometry = False
     render_mode = getattr(depsgraph, "mode", "RENDER") == "RENDER"
+    if mesh_cache is not None:
+        mesh_cache.begin()
     for k, inst in enumerate(depsgraph.object_instances):
         ob = inst.object
         orig = ob.original
@@ -181,7 +229,7 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False):
             skipped.append((label, "invisible to camera rays (Object Properties > Visibility > Camera)"))
             continue
         M = np.array(inst.matrix_world, dtype=np.float64)
-        got = _mesh(ob, M, label)
+        got = _mesh(ob, M, label) if mesh_cache is None else mesh_cache.get(ob, M, label)
         if got is None:
             skipped.append((label, "no faces"))
             continue
@@ -190,7 +238,7 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False):
         if mesh_rec is None:
             skipped.append((label, why))
             continue
-        if _outside_view(cam_model, mesh_rec.positions):
+        if not viewport and _outside_view(cam_model, mesh_rec.positions):
             skipped.append((label, "outside the camera view"))
             continue
         # Material slots -> scene material indices (only those used by some face).

@@ -8,7 +8,7 @@ and given back in one way everywhere:
                                                   no driver expressions); one-line errors
     set_size(bl_scene, resolution=None, scale=None)
                                                   the render size (one rounding rule)
-    extract(bl_scene, *, shading=None, depsgraph=None) -> (core_scene, skipped)
+    extract(bl_scene, *, shading=None, depsgraph=None, mesh_cache=None, viewport=False) -> (core_scene, skipped)
                                                   the core scene as a render evaluates it (extract.py)
     extract_file(path, *, scene=None, shading=None) -> (core_scene, skipped)
                                                   open_blend, then extract; named after the file
@@ -127,10 +127,13 @@ def set_size(bl_scene, resolution=None, scale=None) -> tuple[int, int]:
 
 
 # ----------------------------------------------------------------------------- extract
-def extract(bl_scene, *, shading=None, depsgraph=None, mapping_only=False):
+def extract(bl_scene, *, shading=None, depsgraph=None, mapping_only=False, mesh_cache=None, viewport=False):
     """(core scene, skipped) of ``bl_scene`` (extract.extract_scene; ``mapping_only``: the
-    default mapping from Blender's own materials and lights, Phong properties ignored)."""
-    return extract_mod.extract_scene(bl_scene, depsgraph, shading=shading, mapping_only=mapping_only)
+    default mapping from Blender's own materials and lights, Phong properties ignored;
+    ``mesh_cache``, ``viewport``: the render engine's viewport, which re-reads only the objects
+    that changed and renders the 3D View's own view)."""
+    return extract_mod.extract_scene(bl_scene, depsgraph, shading=shading, mapping_only=mapping_only,
+                                     mesh_cache=mesh_cache, viewport=viewport)
 
 
 def extract_file(path, *, scene=None, shading=None, allowed=None):

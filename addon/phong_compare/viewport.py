@@ -1,0 +1,102 @@
+"""The render engine's viewport, the parts that need no Blender: the 3D View's camera as a core
+camera, the image as the view draws it, and the frame times (engine.py uses them; plain pytest
+tests them, tests/test_engine_pure.py).
+
+    camera_from_view(view_matrix, window_matrix, width, height) -> phong_core.Camera
+    display_pixels(rgba, transparent) -> (H, W, 4) float32, bottom row first, premultiplied
+    FrameTimes                           update / render / draw seconds of each frame; median, p95
+
+A 3D View has no camera object: it has a view matrix (world -> view, Blender's
+``RegionView3D.view_matrix``) and an OpenGL projection (``window_matrix``: the frustum at the
+near plane for a perspective view, a box for an orthographic one). The core camera with the
+same frustum fits its sensor horizontally: the frustum's width at unit distance is
+sensor / lens (perspective) and its width is ortho_scale (orthographic), and its centre is the
+lens shift in units of that width (phong_core/camera.py ``view_plane``, Cycles' convention).
+The region's aspect gives the height, so the frustum's top and bottom come out right as long as
+the projection has the region's aspect, which Blender's does.
+"""
+
+from __future__ import annotations
+
+import statistics
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .core import pc
+
+SENSOR = 36.0  # any width: the lens is chosen to match it
+ORTHO_MARGIN = 1e-3  # an orthographic view's near plane moved to this fraction of its depth range
+
+
+def camera_from_view(view_matrix, window_matrix, width: int, height: int):
+    """The core camera (``phong_core.Camera``) seeing what a 3D View with these matrices shows
+    in a ``width`` x ``height`` region.
+
+    Perspective (P[3][2] = -1): r - l = 2 / P00 and (r + l) / 2 = P02 / P00 at unit distance,
+    likewise t, b from P11, P12; near = P23 / (P22 - 1), far = P23 / (P22 + 1).
+    Orthographic: r - l = 2 / P00, (r + l) / 2 = -P03 / P00, near = (P23 + 1) / P22,
+    far = (P23 - 1) / P22. A viewport's orthographic near plane lies behind the eye (Blender
+    centres the depth range on the view); the camera then moves back along its axis until the
+    near plane is in front (the image of a parallel projection does not change)."""
+    P = np.asarray(window_matrix, dtype=np.float64).reshape(4, 4)
+    world_from_view = np.linalg.inv(np.asarray(view_matrix, dtype=np.float64).reshape(4, 4))
+    perspective = P[3, 3] == 0.0
+    width_1 = 2.0 / P[0, 0]  # the frustum's width (at unit distance when perspective)
+    if perspective:
+        cx, cy = P[0, 2] / P[0, 0], P[1, 2] / P[1, 1]
+        near, far = P[2, 3] / (P[2, 2] - 1.0), P[2, 3] / (P[2, 2] + 1.0)
+    else:
+        cx, cy = -P[0, 3] / P[0, 0], -P[1, 3] / P[1, 1]
+        near, far = (P[2, 3] + 1.0) / P[2, 2], (P[2, 3] - 1.0) / P[2, 2]
+        if near <= 0.0:  # move the eye back along +Z (view space) until the near plane is ahead
+            back = ORTHO_MARGIN * (far - near) - near
+            world_from_view = world_from_view.copy()
+            world_from_view[:3, 3] += world_from_view[:3, 2] * back
+            near, far = near + back, far + back
+    common = dict(world_from_camera=world_from_view, sensor_width=SENSOR, sensor_fit="HORIZONTAL",
+                  shift_x=float(cx / width_1), shift_y=float(cy / width_1), clip_start=float(near),
+                  clip_end=float(far))
+    if perspective:
+        return pc.Camera(type="perspective", lens=float(SENSOR / width_1), **common)
+    return pc.Camera(type="orthographic", ortho_scale=width_1, **common)
+
+
+def display_pixels(rgba: np.ndarray, transparent: bool) -> np.ndarray:
+    """The core's image (row 0 at the top, alpha = coverage, background colour where uncovered)
+    as a texture holds it: row 0 at the bottom (OpenGL), premultiplied alpha. Opaque unless
+    ``transparent`` (Render > Film > Transparent): then uncovered pixels are (0, 0, 0, 0)."""
+    out = np.array(rgba[::-1], dtype=np.float32, order="C")
+    if transparent:
+        out[..., :3] *= out[..., 3:4]
+    else:
+        out[..., 3] = 1.0
+    return out
+
+
+@dataclass
+class FrameTimes:
+    """Seconds per viewport frame: update (depsgraph changes read since the last frame, the view's
+    camera, the scene for it), render (the core) and draw (texture and quad)."""
+
+    frames: list = field(default_factory=list)  # (update, render, draw) per frame
+
+    def add(self, update: float, render: float, draw: float) -> None:
+        self.frames.append((update, render, draw))
+
+    def totals(self) -> list[float]:
+        return [sum(f) for f in self.frames]
+
+    def summary(self) -> dict:
+        """Median and 95th percentile of each part and of the whole frame, in milliseconds."""
+        if not self.frames:
+            return {}
+        parts = {"update": [f[0] for f in self.frames], "render": [f[1] for f in self.frames],
+                 "draw": [f[2] for f in self.frames], "frame": self.totals()}
+        return {k: {"median_ms": 1000 * statistics.median(v), "p95_ms": 1000 * percentile(v, 95)}
+                for k, v in parts.items()} | {"frames": len(self.frames)}
+
+
+def percentile(values, q: float) -> float:
+    """The q-th percentile, linear between order statistics (numpy's default)."""
+    return float(np.percentile(np.asarray(values, dtype=np.float64), q))
