@@ -27,8 +27,10 @@ API:
     Samples(n_dot_l, r_dot_v, n_dot_h, irradiance, observed, weight=None,
             specular_irradiance=None, n_dot_v=None, light=None)      one record of many samples
     Samples.concatenate(list) / Samples.subset(mask)
-    fit_phong(samples, specular_model='phong', *, emission=None, n_range=(0.25, 1e5)) -> PhongFit
-    fit_diffuse_specular(samples, specular_model, shininess, *, emission=None) -> (Kd, Ks, objective)
+    fit_phong(samples, specular_model='phong', *, emission=None, n_range=(0.25, 1e5), terminator=0)
+        -> PhongFit
+    fit_diffuse_specular(samples, specular_model, shininess, *, emission=None, terminator=0)
+        -> (Kd, Ks, objective)
     nnls2(s_aa, s_ab, s_bb, s_ay, s_by) -> (x_a, x_b)           the 2-unknown non-negative LS
     predict(samples, diffuse, specular, shininess, specular_model='phong', emission=0) -> (N, 3)
     error_stats(samples, predicted, color_space='Linear Rec.709', lit_only=True) -> dict
@@ -269,7 +271,7 @@ class _Problem:
         return sub
 
 
-def _problem(samples: Samples, specular_model: str, emission):
+def _problem(samples: Samples, specular_model: str, emission, terminator: float = 0.0):
     base = samples.base(specular_model)
     if emission is None:
         unlit = samples.n_dot_l < UNLIT
@@ -280,7 +282,7 @@ def _problem(samples: Samples, specular_model: str, emission):
             emission = np.zeros(3)
     emission = np.asarray(emission, dtype=np.float64).reshape(3)
     irr = samples.irradiance
-    lit = (samples.n_dot_l > 0.0) & (samples.weight > 0.0) & (irr[:, 0] + irr[:, 1] + irr[:, 2] > 0.0)
+    lit = (samples.n_dot_l > terminator) & (samples.weight > 0.0) & (irr[:, 0] + irr[:, 1] + irr[:, 2] > 0.0)
     idx = np.flatnonzero(lit)
     if len(idx) < MIN_LIT:
         raise FitError(f"only {len(idx)} of {len(samples)} samples are lit (N.L > 0 with a light): "
@@ -410,18 +412,20 @@ def _weigh(prob: _Problem, w2):
 
 
 def fit_phong(samples: Samples, specular_model: str = "phong", *, emission=None, n_range=N_RANGE,
-              reweight: int = 1) -> PhongFit:
+              reweight: int = 1, terminator: float = 0.0) -> PhongFit:
     """The Kd, Ks (per channel), n and Ke that best reproduce ``samples`` (module docstring).
 
     ``emission``: Ke if known (e.g. 0); None estimates it from the unlit samples (N.L < -0.05),
     0 when there are none. ``n_range``: where n is searched. ``reweight``: refinements of the
-    perceptual weights at the fit (secant slopes of f between observation and fit)."""
+    perceptual weights at the fit (secant slopes of f between observation and fit).
+    ``terminator``: samples with N.L at or below it are left out of the fit (a renderer that
+    softens the terminator, like EEVEE, would otherwise pull the fit toward it)."""
     if specular_model not in SPECULAR_MODELS:
         raise FitError(f"specular model {specular_model!r} is not one of {', '.join(SPECULAR_MODELS)}")
     lo, hi = (float(v) for v in n_range)
     if not (0.0 < lo < hi and math.isfinite(hi)):
         raise FitError(f"n_range {n_range!r} must be 0 < low < high")
-    prob, ke = _problem(samples, specular_model, emission)
+    prob, ke = _problem(samples, specular_model, emission, terminator)
     _weigh(prob, _perceptual_w2(prob))
     n, evaluations = _search(prob, lo, hi, GRID_POINTS)
     for _ in range(int(reweight)):
@@ -446,10 +450,10 @@ def _predict_lit(prob: _Problem, kd, ks, n):
 
 
 def fit_diffuse_specular(samples: Samples, specular_model: str, shininess: float, *, emission=None,
-                         weights="perceptual"):
+                         weights="perceptual", terminator: float = 0.0):
     """Kd and Ks (per channel) for a given n: (Kd, Ks, objective). ``weights``: 'perceptual'
     (f' at the observed value, then refined once at the fit) or 'linear' (plain least squares)."""
-    prob, ke = _problem(samples, specular_model, emission)
+    prob, ke = _problem(samples, specular_model, emission, terminator)
     if weights == "linear":
         _weigh(prob, np.broadcast_to(prob.w, prob.a.shape).copy())
     else:

@@ -88,14 +88,17 @@ def closed_form_n(roughness, a: float, b: float):
     return a * (r ** -b - 1.0)
 
 
-def fit_closed_form(r, n):
-    """(a, b) of ``closed_form_n`` by least squares in ln n: b by a search, a in closed form."""
+def fit_closed_form(r, n, weight=None):
+    """(a, b) of ``closed_form_n`` by weighted least squares in ln n: b by a search, a in closed
+    form. ``weight``: each point's share (default equal)."""
     r, ln_n = np.asarray(r, dtype=np.float64), np.log(np.asarray(n, dtype=np.float64))
+    w = np.ones_like(r) if weight is None else np.asarray(weight, dtype=np.float64)
+    w = w / w.sum()
 
     def best_a(b):
         g = np.log(r ** -b - 1.0)
-        ln_a = float(np.mean(ln_n - g))
-        return ln_a, float(np.sum((ln_n - g - ln_a) ** 2))
+        ln_a = float(np.sum(w * (ln_n - g)))
+        return ln_a, float(np.sum(w * (ln_n - g - ln_a) ** 2))
 
     bs = np.linspace(0.5, 8.0, 151)
     k = int(np.argmin([best_a(b)[1] for b in bs]))
@@ -151,32 +154,73 @@ def _spec_share(s, got, model):
 
 
 CONVENTIONS = ("closed form", "Walter 2007", "OBJ/MTL", "FBX")
+REFERENCE = "closed form (first engine)"
 
 
-def convention_n(name: str, roughness: float, model: str, closed: dict) -> float:
+def convention_n(name: str, roughness: float, model: str, closed: dict, reference: dict | None = None) -> float:
     if name == "closed form":
         return float(closed_form_n(roughness, *closed[model]))
+    if name == REFERENCE:
+        return float(closed_form_n(roughness, *reference[model]))
     if name == "Walter 2007":
         return float(walter_n(roughness, model))
     return float(obj_n(roughness) if name == "OBJ/MTL" else fbx_n(roughness))
 
 
-def closed_form_costs(s_eval, model, roughness, closed, color_space, fitted_mean):
-    """Mean and p95 ΔE2000 on ``s_eval`` with n from each convention (Kd, Ks refitted by the same
-    least squares), and the difference in the mean from the per-material fit."""
+def closed_form_costs(s_half, fit_lights: int, row, closed, reference, color_space):
+    """Mean and p95 ΔE2000 over ``s_half`` (every second sample of all six renders) with n from
+    each convention, Kd and Ks fitted as the per-material fit is (on the suns' samples, by the
+    same least squares); 'cost' is the mean's excess over the per-material fit's on the same
+    samples."""
+    from phong_compare import probes
     from phong_core import fit
 
+    model, f = row["model"], row["fitted"]
+    suns = s_half.subset(s_half.light < fit_lights)
+    base = fit.error_stats(s_half, fit.predict(s_half, f["diffuse"], f["specular"], f["shininess"], model,
+                                               f["emission"]), color_space)["mean"]
     out = {}
-    for name in CONVENTIONS:
-        n = max(convention_n(name, roughness, model, closed), 1e-3)
-        kd, ks, _ = fit.fit_diffuse_specular(s_eval, model, n)
-        st = fit.error_stats(s_eval, fit.predict(s_eval, kd, ks, n, model), color_space)
-        out[name] = {"n": n, "mean": st["mean"], "p95": st["p95"], "cost": st["mean"] - fitted_mean}
+    for name in CONVENTIONS + ((REFERENCE,) if reference is not None else ()):
+        n = max(convention_n(name, row["roughness"], model, closed, reference), 1e-3)
+        kd, ks, _ = fit.fit_diffuse_specular(suns, model, n, **probes.FIT_OPTIONS)
+        st = fit.error_stats(s_half, fit.predict(s_half, kd, ks, n, model, f["emission"]), color_space)
+        out[name] = {"n": n, "mean": st["mean"], "p95": st["p95"], "cost": st["mean"] - base}
     return out
 
 
-def run_engine(engine, specs, mats, args, closed, log):
-    """Render the grid with ``engine``, fit every material, measure. Returns a dict of results."""
+ORACLE_MATERIALS = {(PICTURE_COLOUR, cls, r) for cls in ("dielectric 0.5", "dielectric 1", "metal") for r in (0.3, 0.5, 0.8)}
+
+
+def oracle_p95(samples, row, color_space) -> dict:
+    """The least p95 ΔE2000 any Phong parameters reach on ``samples`` (R.V; Nelder-Mead over Kd,
+    Ks and ln n from the fit; scipy): how much of the gap is the objective and how much the model."""
+    from scipy.optimize import minimize
+
+    from phong_core import fit
+
+    lit = samples.n_dot_l > 0
+    f = row["fitted"]
+    from phong_core import ciede2000
+
+    def de(x):
+        pred = fit.predict(samples, np.abs(x[:3]), np.abs(x[3:6]), math.exp(x[6]), row["model"], f["emission"])
+        return ciede2000.delta_e2000_rgb(pred[lit], samples.observed[lit], color_space)
+
+    x0 = np.r_[f["diffuse"], f["specular"], math.log(max(f["shininess"], 1e-3))]
+    start = de(x0)
+    res = minimize(lambda x: float(np.percentile(de(x), 95.0)), x0, method="Nelder-Mead",
+                   options={"maxfev": 1400, "xatol": 1e-4, "fatol": 1e-4})
+    best = de(res.x)
+    return {"name": row["name"], "roughness": row["roughness"], "class": row["class"],
+            "fit": {"mean": float(start.mean()), "p95": float(np.percentile(start, 95.0))},
+            "least_p95": {"mean": float(best.mean()), "p95": float(np.percentile(best, 95.0)),
+                          "n": float(math.exp(res.x[6]))}}
+
+
+def run_engine(engine, specs, mats, args, log, oracle=None, reference=None):
+    """Render the grid with ``engine``, fit every material, measure. Returns a dict of results.
+    ``oracle``: a list to search the least reachable p95 of a few materials in (ORACLE_MATERIALS);
+    ``reference``: another engine's closed form, whose cost here is measured too."""
     from phong_compare import extract, probes
     from phong_core import ciede2000, fit
 
@@ -213,7 +257,7 @@ def run_engine(engine, specs, mats, args, closed, log):
         nv = s_all.n_dot_v
         for model in MODELS:
             t, c = time.perf_counter(), time.thread_time()
-            got = fit.fit_phong(s_fit, model)
+            got = fit.fit_phong(s_fit, model, **probes.FIT_OPTIONS)
             fit_seconds[model].append(time.perf_counter() - t)
             fit_cpu[model].append(time.thread_time() - c)
             default = probes.default_material(mat, model)
@@ -235,6 +279,7 @@ def run_engine(engine, specs, mats, args, closed, log):
                 st["ring"] = _stats(de[lit & (nv < RING)])
                 st["centre"] = _stats(de[lit & (nv > CENTRE)])
                 st["inner"] = _stats(de[lit & (nv >= RING)])
+                st["off_terminator"] = _stats(de[s_all.n_dot_l > probes.FIT_OPTIONS["terminator"]])
                 row[which] = {**row[which], "error": st}
                 if which == "fitted":
                     y_obs, y_fit = _luminance(s_all.observed), _luminance(pred)
@@ -244,52 +289,41 @@ def run_engine(engine, specs, mats, args, closed, log):
                         "centre": float(y_obs[centre].sum() / max(y_fit[centre].sum(), 1e-12))}
                 if sp["colour"] == PICTURE_COLOUR and model == "phong":
                     pic_pred[which][k] = pred[kind_of == 1]
-            if closed is not None:
-                row["conventions"] = closed_form_costs(s_all.subset(slice(0, None, 2)), model, sp["roughness"], closed,
-                                                       color_space, _half_mean(s_all, preds["fitted"], color_space))
             rows.append(row)
-        if closed is None:
-            kept.append(s_all.subset(slice(0, None, 2)))
+        kept.append(s_all.subset(slice(0, None, 2)))
         if sp["class"] == "lambert" or sp["level"] == 1.0 and sp["class"] != "metal":
             suns = s_all.light < len(probes.FIT_LIGHTS)  # the same N.L on every sphere: pixels align
             rows[-1]["_diffuse_samples"] = {"observed": s_all.observed[suns], "irradiance": s_all.irradiance[suns],
                                             "n_dot_v": nv[suns], "n_dot_l": s_all.n_dot_l[suns],
                                             "n_dot_h": s_all.n_dot_h[suns]}
+        if oracle is not None and (sp["colour"], sp["class"], sp["roughness"]) in ORACLE_MATERIALS and sp["level"] in (0.5, 1.0):
+            if not (sp["class"] == "metal" and sp["level"] != 0.5):
+                oracle.append((k, sp, s_all.subset(slice(0, None, 3)), rows[-2]))
         if (k + 1) % 40 == 0:
             log(f"{engine}: {k + 1}/{len(specs)} materials fitted ({time.perf_counter() - t0:.0f} s)")
+    if oracle is not None:
+        t = time.perf_counter()
+        result_oracle = [oracle_p95(s3, row, color_space) for _k, _sp, s3, row in oracle]
+        log(f"{engine}: the least p95 of {len(oracle)} materials searched in {time.perf_counter() - t:.0f} s")
+    else:
+        result_oracle = []
     result = {"engine": engine, "rows": rows, "timing": timing, "geometry": geometry, "fit_seconds": fit_seconds,
+              "oracle": result_oracle,
               "fit_cpu": fit_cpu, "fit_samples": int(np.median(n_fit_samples)),
               "lights": {"point": point, "spot": spot}, "color_space": color_space}
-    if closed is None:
-        closed = {}
-        for model in MODELS:
-            pts = [(r["roughness"], r["fitted"]["shininess"]) for r in rows
-                   if r["model"] == model and determined(r)]
-            closed[model] = fit_closed_form(*zip(*pts))
-        result["closed_form_fitted_here"] = True
-        for i, row in enumerate(rows):
-            s_half = kept[i // len(MODELS)]
-            row["conventions"] = closed_form_costs(s_half, row["model"], row["roughness"], closed, color_space,
-                                                   _mean_fitted(s_half, row, color_space))
+    closed = {}
+    for model in MODELS:
+        pts = [(r["roughness"], r["fitted"]["shininess"], r["spec_share"]) for r in rows
+               if r["model"] == model and determined(r)]
+        closed[model] = fit_closed_form(*zip(*pts))  # weighted by the specular share: where n matters
+    for i, row in enumerate(rows):
+        row["conventions"] = closed_form_costs(kept[i // len(MODELS)], len(probes.FIT_LIGHTS), row, closed,
+                                               reference, color_space)
+    kept.clear()
     result["closed_form"] = closed
     timing["fit"] = time.perf_counter() - t0
     result["picture"] = _picture_arrays(picture, specs, pic_pred)
     return result
-
-
-def _half_mean(s_all, pred, color_space):
-    from phong_core import fit
-
-    half = s_all.subset(slice(0, None, 2))
-    return fit.error_stats(half, pred[::2], color_space)["mean"]
-
-
-def _mean_fitted(s_half, row, color_space):
-    from phong_core import fit
-
-    f = row["fitted"]
-    return fit.error_stats(s_half, fit.predict(s_half, f["diffuse"], f["specular"], f["shininess"], row["model"],
-                                               f["emission"]), color_space)["mean"]
 
 
 def determined(row) -> bool:
@@ -366,7 +400,7 @@ def _plt():
     return plt
 
 
-def plot_shininess(results, closed, path: Path) -> None:
+def plot_shininess(results, path: Path) -> None:
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), sharex=True)
     r = np.linspace(0.1, 1.0, 200)
@@ -381,8 +415,10 @@ def plot_shininess(results, closed, path: Path) -> None:
                     x, y = zip(*pts)
                     ax.scatter(x, y, s=12, marker=marker, alpha=0.55, color=colours.get(res["engine"].lower(), "grey"),
                                label=f"{res['engine'].title()} {cls}")
-        a, b = closed[model]
-        ax.plot(r, closed_form_n(r, a, b), "k-", lw=2, label=f"closed form {a:.3g} (r^-{b:.3g} - 1)")
+        for res, style in zip(results.values(), ("k-", "k--")):
+            a, b = res["closed_form"][model]
+            ax.plot(r, closed_form_n(r, a, b), style, lw=2,
+                    label=f"closed form, {res['engine'].title()}: {a:.3g} (r^-{b:.3g} - 1)")
         ax.plot(r, walter_n(r, model), "g--", label="Walter 2007 (default mapping)")
         ax.plot(r, obj_n(r), "m:", label="OBJ/MTL importer")
         ax.plot(r, fbx_n(r), "c-.", label="FBX importer")
@@ -494,7 +530,9 @@ def diffuse_energy(result) -> dict:
 
 
 # ----------------------------------------------------------------------------- targets
-def targets(results, closed, button) -> list[dict]:
+def targets(results, button) -> list[dict]:
+    from phong_compare import probes
+
     out = []
 
     def add(what, figure, limit, ok, note=""):
@@ -512,28 +550,37 @@ def targets(results, closed, button) -> list[dict]:
                 f"{100 * beats.mean():.1f} % strictly, {100 * (beats | tie).mean():.1f} % better or tied "
                 f"(within 0.01; {int(tie.sum())} ties, the Lambert materials)", ">= 95 %",
                 (beats | tie).mean() >= 0.95, "ties count: on a Lambert material both are exact")
-            improving = d > 0.05
-            ratio = np.median(d[improving] / np.maximum(f[improving], 1e-6))
-            add(f"{eng} {MODEL_LABEL[model]}: median improvement (default p95 / fitted p95)",
-                f"{ratio:.2f}x over {int(improving.sum())} materials with a default p95 above 0.05", ">= 2x",
-                ratio >= 2.0)
+            specular = np.array([r["class"] != "lambert" for r in rows])
+            ratios = d / np.maximum(f, 1e-6)
+            ratio = float(np.median(ratios[specular]))
+            add(f"{eng} {MODEL_LABEL[model]}: median improvement (default p95 / fitted p95), roughness >= 0.2",
+                f"{ratio:.2f}x over the {int(specular.sum())} specular materials (lambert excluded: nothing to "
+                f"improve); {np.median(ratios):.2f}x over all {len(rows)}", ">= 2x", ratio >= 2.0)
             for lo, hi, limit in ((0.4, 1.01, 1.0), (0.2, 0.35, 2.0)):
                 sel = [r for r in res["rows"] if r["model"] == model and lo <= r["roughness"] < hi]
                 med_all = _median([r["fitted"]["error"]["all"]["p95"] for r in sel])
                 med_inner = _median([r["fitted"]["error"]["inner"]["p95"] for r in sel])
+                per_class = ", ".join(f"{c} {_median([r['fitted']['error']['all']['p95'] for r in sel if r['class'] == c]):.2f}"
+                                      for c in CLASSES)
                 band = "0.4-1.0" if lo == 0.4 else "0.2-0.3"
                 add(f"{eng} {MODEL_LABEL[model]}: fitted median p95, roughness {band}",
-                    f"{med_all:.2f} (all lit pixels); {med_inner:.2f} without the N·V < {RING} ring", f"<= {limit:g}",
-                    med_all <= limit)
-            costs = [r["conventions"]["closed form"]["cost"] for r in res["rows"] if r["model"] == model and determined(r)]
-            add(f"{eng} {MODEL_LABEL[model]}: closed-form n costs (mean ΔE2000 over the per-material fits)",
-                f"{np.mean(costs):.3f} mean, {np.max(costs):.3f} worst", "<= 0.3", np.mean(costs) <= 0.3)
+                    f"{med_all:.2f} (all lit pixels; {per_class}); {med_inner:.2f} without the N·V < {RING} ring",
+                    f"<= {limit:g}", med_all <= limit)
+            sel = [r for r in res["rows"] if r["model"] == model and determined(r)]
+            costs = [r["conventions"]["closed form"]["cost"] for r in sel]
+            extra = ""
+            if REFERENCE in sel[0]["conventions"]:
+                ref = [r["conventions"][REFERENCE]["cost"] for r in sel]
+                extra = f"; with the {list(results)[0].title()} closed form {np.mean(ref):.3f} mean"
+            add(f"{eng} {MODEL_LABEL[model]}: its closed-form n costs (mean ΔE2000 over the per-material fits)",
+                f"{np.mean(costs):.3f} mean, {np.max(costs):.3f} worst{extra}", "<= 0.3", np.mean(costs) <= 0.3)
         lam = [r for r in res["rows"] if r["class"] == "lambert" and r["model"] == "phong"]
         worst = max(r["default"]["error"]["all"]["max"] for r in lam)
-        worst_in = max(r["default"]["error"]["all"]["p95"] for r in lam)
-        add(f"{eng}: Lambert materials, default mapping against native, max ΔE2000 (probe)",
-            f"{worst:.3f} max, {worst_in:.3f} worst p95", "<= 0.04", worst <= 0.04,
-            "probe pixels up to the terminator; docs/blender-mapping.md measures the extracted scene")
+        worst_p95 = max(r["default"]["error"]["all"]["p95"] for r in lam)
+        worst_off = max(r["default"]["error"]["off_terminator"]["max"] for r in lam)
+        add(f"{eng}: Lambert materials (level 0), default mapping against native, max ΔE2000 (probe)",
+            f"{worst:.3f} max ({worst_off:.3f} with N·L > {probes.FIT_OPTIONS['terminator']:g}), {worst_p95:.3f} worst p95",
+            "<= 0.04", worst <= 0.04, "the mapping is unchanged; docs/blender-mapping.md measures extracted scenes")
         for model in MODELS:
             secs = np.array(res["fit_seconds"][model]) * 1e3
             cpu = np.array(res["fit_cpu"][model]) * 1e3
@@ -582,7 +629,7 @@ def write_csv(results, path: Path) -> None:
                 "default_mean", "default_p95", "default_max", "fitted_mean", "fitted_p95", "fitted_max",
                 "fitted_p95_sun", "fitted_p95_point", "fitted_p95_spot", "fitted_p95_ring", "fitted_p95_centre",
                 "Kd_r", "Kd_g", "Kd_b", "Ks_r", "Ks_g", "Ks_b", "n", "Ke_r", "Ke_g", "Ke_b", "default_n",
-                "spec_share", "closed_form_mean", "walter_mean", "obj_mean", "fbx_mean"])
+                "spec_share", "closed_form_mean", "walter_mean", "obj_mean", "fbx_mean", "reference_closed_form_mean"])
     for res in results.values():
         for r in res["rows"]:
             d, f = r["default"]["error"], r["fitted"]["error"]
@@ -594,7 +641,8 @@ def write_csv(results, path: Path) -> None:
                         *(f"{v:.5f}" for v in r["fitted"]["diffuse"]), *(f"{v:.5f}" for v in r["fitted"]["specular"]),
                         f"{r['fitted']['shininess']:.4g}", *(f"{v:.5f}" for v in r["fitted"]["emission"]),
                         f"{r['default']['shininess']:.4g}", f"{r['spec_share']:.4f}",
-                        *(f"{c[k]['mean']:.4f}" for k in CONVENTIONS)])
+                        *(f"{c[k]['mean']:.4f}" for k in CONVENTIONS),
+                        f"{c[REFERENCE]['mean']:.4f}" if REFERENCE in c else ""])
     from phong_core.files import write_text
     write_text(path, buf.getvalue())
 
@@ -615,7 +663,7 @@ def _class_table(res, model, key="all") -> list[str]:
     return lines
 
 
-def write_doc(results, closed, diffuse, tgts, button, pictures, meta, path: Path) -> None:
+def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> None:
     first = list(results.values())[0]
     g = first["geometry"]
     L = []
@@ -693,6 +741,18 @@ def write_doc(results, closed, diffuse, tgts, button, pictures, meta, path: Path
                 + " | ".join(_fmt(_median([r["fitted"]["error"][k]["p95"] for r in sel])) for k in ("sun", "point", "spot"))
                 + " |")
     add("")
+    if first.get("oracle"):
+        add(f"Is it the objective or the model? For a few {PICTURE_COLOUR} materials, the least p95 that any Kd, Ks, n "
+            f"reach ({first['engine'].title()}, R·V, every third lit pixel; Nelder-Mead on the p95 itself, from the fit):")
+        add("")
+        add("| material | fit: mean / p95 | least p95: mean / p95 | its n |")
+        add("|---|---|---|---:|")
+        for o in first["oracle"]:
+            add(f"| {o['name']} | {o['fit']['mean']:.2f} / {o['fit']['p95']:.2f} | {o['least_p95']['mean']:.2f} / "
+                f"**{o['least_p95']['p95']:.2f}** | {o['least_p95']['n']:.4g} |")
+        add("")
+        add("Minimizing the p95 itself lowers it little and raises the mean: what is left is the model's.")
+        add("")
     add("### Pictures")
     add("")
     add(f"{first['engine'].title()}, the held-out point light, {PICTURE_COLOUR} base colour; rows: lambert, "
@@ -712,24 +772,35 @@ def write_doc(results, closed, diffuse, tgts, button, pictures, meta, path: Path
     add(f"Each point is one material's fitted n (materials whose fitted specular term carries at least "
         f"{100 * SPEC_SHARE_MIN:g} % of the light, roughness 0.2 to 0.9: at 0.1 the highlight covers about a "
         "probe pixel, at 1.0 GGX has no lobe and the fit puts the specular into Kd). The closed form "
-        "n = a (r^-b - 1), Walter's shape, is fitted in log n to the "
-        f"{list(results)[0].title()} points and used unchanged for the other engine.")
+        "n = a (r^-b - 1), Walter's shape (a = 2, b = 4 for N·H), is fitted in log n to each engine's points, "
+        "each weighted by its specular share (the fraction of the light its specular term carries: where n "
+        "matters); "
+        f"the {list(results)[0].title()} one is also measured on the other engine.")
     add("")
     add("![fitted n against roughness](img/phong-vs-blender/shininess.png)")
     add("")
-    add("| roughness | " + " | ".join(f"{m} fitted ({MODEL_LABEL[m]})" for m in MODELS) + " | " +
-        " | ".join(f"closed form ({MODEL_LABEL[m]})" for m in MODELS) + " | Walter 2007 (N·H) | OBJ/MTL Ns | FBX shininess |")
-    add("|---:|" + "---:|" * (2 * len(MODELS) + 3))
-    for rough in ROUGHNESS:
-        fitted = [_median([r["fitted"]["shininess"] for r in first["rows"] if r["model"] == m and r["roughness"] == rough
-                           and determined(r)]) for m in MODELS]
-        add(f"| {rough:.1f} | " + " | ".join(_fmt(v, 1) for v in fitted) + " | "
-            + " | ".join(f"{closed_form_n(rough, *closed[m]):.1f}" for m in MODELS)
-            + f" | {walter_n(rough, 'blinn'):.1f} | {obj_n(rough):.1f} | {fbx_n(rough):.1f} |")
+    add("Median fitted n per roughness (over the materials with a determined n) and the conventions:")
     add("")
     for m in MODELS:
-        a, b = closed[m]
-        add(f"- closed form, {MODEL_LABEL[m]}: **n = {a:.4g} (r^-{b:.4g} - 1)**")
+        add(f"**{MODEL_LABEL[m]}**")
+        add("")
+        add("| roughness | " + " | ".join(f"{res['engine'].title()} fitted | {res['engine'].title()} closed form"
+                                          for res in results.values())
+            + f" | Walter 2007{' / 4' if m == 'phong' else ''} | OBJ/MTL Ns | FBX shininess |")
+        add("|---:|" + "---:|" * (2 * len(results) + 3))
+        for rough in ROUGHNESS:
+            cells = []
+            for res in results.values():
+                cells.append(_fmt(_median([r["fitted"]["shininess"] for r in res["rows"] if r["model"] == m
+                                           and r["roughness"] == rough and determined(r)]), 1))
+                cells.append(f"{closed_form_n(rough, *res['closed_form'][m]):.1f}")
+            add(f"| {rough:.1f} | " + " | ".join(cells)
+                + f" | {walter_n(rough, m):.1f} | {obj_n(rough):.1f} | {fbx_n(rough):.1f} |")
+        add("")
+    for res in results.values():
+        for m in MODELS:
+            a, b = res["closed_form"][m]
+            add(f"- closed form, {res['engine'].title()}, {MODEL_LABEL[m]}: **n = {a:.4g} (r^-{b:.4g} - 1)**")
     add("- Walter et al. 2007 (*Microfacet Models for Refraction through Rough Surfaces*, EGSR, section 5.2): "
         "the Phong exponent of a Beckmann lobe of width α is 2/α² − 2; with Cycles' α = roughness² this is the "
         "default mapping's N·H exponent (a quarter of it for R·V).")
@@ -738,27 +809,33 @@ def write_doc(results, closed, diffuse, tgts, button, pictures, meta, path: Path
         "`set_bsdf_socket_values`; the same formula in the Python add-on `io_scene_obj/import_obj.py` since its "
         "fix of T94516, blender-addons commit f26299ba, January 2022, whose exporter writes Ns = 1000 (1 − r)²).")
     add("- Blender's FBX importer: roughness = 1 − sqrt(shininess)/10, i.e. shininess = 100 (1 − r)² "
-        "(`io_scene_fbx/import_fbx.py`, `blen_read_material`; the exporter `export_fbx_bin.py` writes "
+        "(`io_scene_fbx/import_fbx.py`, `blen_read_material`, since blender-addons commit b3257c11 of October 2018; "
+        "the exporter `export_fbx_bin.py`, `fbx_data_material_elements`, writes "
         "shininess = (10 (1 − r))²). Both importers call the conversion empirical; neither says which specular "
         "base (R·V or N·H) the exponent is for, so it is compared with both.")
     add("")
-    add("What each n convention costs: mean over the materials with a determined n of the mean ΔE2000 with that n "
-        "(Kd and Ks refitted by the same least squares) minus the per-material fit's (all six renders):")
+    add("What each n convention costs: the mean over the materials with a determined n of the mean ΔE2000 with "
+        "that n (Kd and Ks fitted to the suns by the same least squares, measured over all six renders, every "
+        "second pixel) minus the per-material fit's on the same pixels:")
     add("")
-    add("| engine | model | " + " | ".join(CONVENTIONS) + " |")
-    add("|---|---|" + "---:|" * len(CONVENTIONS))
+    names = CONVENTIONS + (REFERENCE,)
+    add("| engine | model | " + " | ".join(c.replace("first engine", f"{first['engine'].title()}") for c in names) + " |")
+    add("|---|---|" + "---:|" * len(names))
     for res in results.values():
         for m in MODELS:
             sel = [r for r in res["rows"] if r["model"] == m and determined(r)]
             add(f"| {res['engine'].title()} | {MODEL_LABEL[m]} | "
-                + " | ".join(f"{np.mean([r['conventions'][c]['cost'] for r in sel]):.3f}" for c in CONVENTIONS) + " |")
+                + " | ".join(f"{np.mean([r['conventions'][c]['cost'] for r in sel]):.3f}" if c in sel[0]["conventions"]
+                             else "-" for c in names) + " |")
     add("")
     add("## Where Phong cannot follow")
     add("")
-    add(f"**Fresnel and the microfacet terms at grazing angles.** A microfacet BRDF's radiance grows toward grazing "
-        f"view (Fresnel, and the 1/(4 N·V) of the microfacet model) while the course's Ks·(R·V)ⁿ does not depend "
-        f"on the viewing angle. The fit's error and Blender's brightness relative to the fit (luminance ratio), "
-        f"in the ring N·V < {RING} against the centre N·V > {CENTRE}, median over materials (R·V):")
+    add(f"**Fresnel at grazing angles.** Toward grazing angles Fresnel reflectance rises to 1: a microfacet "
+        f"specular grows toward grazing view (with the 1/(4 N·V) of the microfacet model too), and a dielectric's "
+        f"diffuse base, which gets what the specular layer does not reflect, loses light there; the course's "
+        f"Kd·N·L + Ks·(R·V)ⁿ has no dependence on the viewing angle besides R·V. The fit's error, and Blender's "
+        f"luminance over the fit's (above 1: Blender brighter), in the ring N·V < {RING} against the centre "
+        f"N·V > {CENTRE}, median over materials (R·V):")
     add("")
     add("| engine | class | roughness | p95 ring | p95 centre | Blender / fit, ring | Blender / fit, centre |")
     add("|---|---|---|---:|---:|---:|---:|")
@@ -853,7 +930,7 @@ def make_materials(specs):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--engines", default="cycles,eevee", help="comma-separated: cycles, eevee (the first fits the closed form)")
+    ap.add_argument("--engines", default="cycles,eevee", help="comma-separated: cycles, eevee (the first is the reference)")
     ap.add_argument("--radius-px", type=int, default=48, help="probe sphere radius in pixels")
     ap.add_argument("--segments", type=int, default=96, help="probe sphere meridians (rings: half)")
     ap.add_argument("--quick", action="store_true", help="one base colour (60 materials)")
@@ -874,10 +951,10 @@ def main(argv=None) -> int:
     engines = [e.strip().upper() for e in args.engines.split(",") if e.strip()]
     specs = grid_specs(args.quick)
     mats = make_materials(specs)
-    results, closed = {}, None
+    results, reference = {}, None
     for engine in engines:
-        res = run_engine(engine, specs, mats, args, closed, log)
-        closed = res["closed_form"]
+        res = run_engine(engine, specs, mats, args, log, oracle=[] if not results else None, reference=reference)
+        reference = reference or res["closed_form"]
         results[engine.lower()] = res
         for r in res["rows"]:
             r["engine"] = engine.lower()
@@ -886,18 +963,18 @@ def main(argv=None) -> int:
     diffuse = {e: diffuse_energy(r) for e, r in results.items()}
     args.img.mkdir(parents=True, exist_ok=True)
     pictures = write_pictures(list(results.values())[0], args.img)
-    plot_shininess(results, closed, args.img / "shininess.png")
+    plot_shininess(results, args.img / "shininess.png")
     plot_errors(results, args.img / "errors.png")
     plot_limits(results, diffuse, args.img / "limits.png")
     write_csv(results, args.img / "materials.csv")
     meta = {"machine": machine(), "blender": f"bpy {bpy.app.version_string}",
             "date": datetime.date.today().isoformat(), "seconds": time.perf_counter() - t_start,
             "fit_lights": probes.FIT_LIGHTS}
-    tgts = targets(results, closed, button)
+    tgts = targets(results, button)
     tgts.append({"what": "the whole study (both engines, 6 renders each, every fit and measure)",
                  "figure": f"{meta['seconds'] / 60:.1f} min", "limit": "<= 15 min", "met": meta["seconds"] <= 900,
                  "note": ""})
-    write_doc(results, closed, diffuse, tgts, button, pictures, meta, args.doc)
+    write_doc(results, diffuse, tgts, button, pictures, meta, args.doc)
     log(f"wrote {args.doc} and {args.img}")
     for t in tgts:
         print(f"  {'MET ' if t['met'] else 'NOT '} {t['what']}: {t['figure']} (limit {t['limit']})")

@@ -60,10 +60,13 @@ from .core import module as core_module
 
 fit = core_module("fit")
 
-PROBE_VERSION = 1  # bump when the probe's geometry, lights or sampling change (invalidates caches)
+PROBE_VERSION = 2  # bump when the probe's geometry, lights or sampling change (invalidates caches)
 NAME = "Phong Probe"
 SUN_STRENGTH = 0.8 * math.pi  # irradiance (W/m^2) giving a white Lambert surface facing the sun radiance 0.8
 CACHE_FILE = "fits.json"
+# the fit leaves out the terminator band N.L <= 0.02: EEVEE softens the terminator (its lights
+# reach slightly past N.L = 0), which the course's max(N.L, 0) cannot follow
+FIT_OPTIONS = {"terminator": 0.02}
 
 
 def default_cache_dir() -> Path:
@@ -574,7 +577,7 @@ def _predicted(samples, values, specular_model):
 
 def fit_samples(samples, specular_model, default_values, color_space):
     """One cache entry from a material's probe samples: the fit and both errors."""
-    got = fit.fit_phong(samples, specular_model)
+    got = fit.fit_phong(samples, specular_model, **FIT_OPTIONS)
     fitted = got.material()
     return {**{k: (list(v) if isinstance(v, tuple) else v) for k, v in fitted.items()},
             "specular_model": specular_model,
