@@ -175,37 +175,44 @@ def test_real_blender_parity_cases(parity_cases, light, fog):
 
 
 @needs_blender
-def test_real_blender_34_shades_generated_spheres_like_the_core(tmp_path):
-    """07_shading_spheres in the real Blender, per-pixel Phong: its low-poly sphere comes from a
-    Geometry Nodes UV Sphere, which sets exact sphere normals. Blender 3.4's ``to_mesh()`` copy
-    recomputes them (angle-weighted, up to 0.037 away) while Cycles shades the evaluated mesh's;
-    the extraction now reads those (extract._renderer_vertex_normals_3x). Before: max ΔE2000 4.26,
-    4.3% of the pixels above 1, all on the low-poly sphere; the bpy module (5.3) 0.034."""
+@pytest.mark.parametrize("name", ["07_shading_spheres", "08_shading_suzanne"])
+def test_real_blender_34_renders_the_evaluated_mesh(name, tmp_path):
+    """Bundled scenes in the real Blender, per-pixel Phong. Blender 3.4's ``to_mesh()`` copy, which
+    extraction reads, recomputes what the evaluated mesh had cached, and Cycles renders the
+    evaluated mesh: 07's low-poly sphere comes from Geometry Nodes' UV Sphere, which sets exact
+    sphere normals (the copy's angle-weighted ones are up to 0.037 away), and two non-planar quads
+    of 08's Suzanne (its chin) are split along the other diagonal in the copy. The extraction now
+    reads both from the evaluated mesh (extract._renderer_mesh_3x). Before: 07 max ΔE2000 4.26,
+    4.3% of the pixels above 1, all on the low-poly sphere; 08 max 11.6 on 40 pixels; the bpy
+    module (5.3) 0.034 and 0.17."""
     import phong_core
     from phong_core.compare import compare
 
     from phong_compare import precision
     from tests.test_blender_parity import CYCLES_AS_IS
 
-    blend = ROOT / "blend_scenes" / "07_shading_spheres.blend"
+    blend = ROOT / "blend_scenes" / f"{name}.blend"
     out = tmp_path / "b.exr"
     r, res = child("render", blend, "phong", out)
     assert r.returncode == 0 and res, r.stderr[-3000:]
     e = blender("--disable-autoexec", blend, "-P", EXTRACT, "--", "-o", tmp_path / "s", "--shading", "phong")
     assert e.returncode == 0, e.stderr[-2000:]
     scene = phong_core.load_scene(tmp_path / "s.json")
-    low = next(m for m in scene.meshes if m.name == "LowPoly")
-    centre = np.asarray(low.positions, float).mean(axis=0)  # a closed UV sphere's vertices: its centre
-    exact = np.asarray(low.positions, float)[np.asarray(low.triangles)] - centre
-    exact /= np.linalg.norm(exact, axis=-1, keepdims=True)
-    normal_error = float(np.abs(np.asarray(low.corner_normals) - exact).max())
     blender_img = phong_core.read_image(out)
     as_is = compare(phong_core.render(scene).rgba, blender_img, scene.color_space).delta_e2000
     explained = phong_core.render(precision.emulate(scene, "CYCLES", "phong", version=res["blender"])).rgba
     ex = compare(explained, blender_img, scene.color_space).delta_e2000
-    print(f"\nBlender {res['blender']} 07_shading_spheres phong: corner normals vs the exact sphere's {normal_error:.2g}; "
-          f"as is max ΔE {as_is['max']:.3g} p99 {as_is['p99']:.3g}; explained max {ex['max']:.3g} p99 {ex['p99']:.3g}")
-    assert normal_error < 1e-5, "the extracted normals are not the ones Cycles shades with"
+    note = ""
+    if name == "07_shading_spheres":
+        low = next(m for m in scene.meshes if m.name == "LowPoly")
+        centre = np.asarray(low.positions, float).mean(axis=0)  # a closed UV sphere's vertices: its centre
+        exact = np.asarray(low.positions, float)[np.asarray(low.triangles)] - centre
+        exact /= np.linalg.norm(exact, axis=-1, keepdims=True)
+        normal_error = float(np.abs(np.asarray(low.corner_normals) - exact).max())
+        note = f"corner normals vs the exact sphere's {normal_error:.2g}; "
+        assert normal_error < 1e-5, "the extracted normals are not the ones Cycles shades with"
+    print(f"\nBlender {res['blender']} {name} phong: {note}as is max ΔE {as_is['max']:.3g} p99 {as_is['p99']:.3g}; "
+          f"explained max {ex['max']:.3g} p99 {ex['p99']:.3g}")
     assert as_is["max"] < CYCLES_AS_IS["de_max"] and as_is["p99"] < CYCLES_AS_IS["de_p99"], as_is
     assert ex["max"] < 0.01, ex  # the bundled scenes' explained Cycles bound (docs/blender-parity.md)
 
@@ -240,3 +247,21 @@ def test_bpy_module_cli_errors(tmp_path):
     assert r.returncode == 1 and r.stderr.strip().splitlines()[-1].startswith("error: ")
     assert "no such .blend file" in r.stderr
     assert not list(tmp_path.glob("x.*"))
+
+
+def test_a_file_from_a_newer_blender_says_so(tmp_path):
+    """Blender 3.4 reads no file saved by 5.x: the error says which Blender saved it."""
+    import bpy  # noqa: F401 - the bpy module (5.3) saves the file
+
+    if BLENDER is None:
+        pytest.fail("no `blender` on PATH: apt-get install blender python3-numpy (make test does, as root)")
+    blend = tmp_path / "new.blend"
+    p = subprocess.run([sys.executable, "-c", "import bpy; bpy.ops.wm.read_factory_settings(use_empty=True); "
+                        f"bpy.ops.wm.save_as_mainfile(filepath={str(blend)!r}, compress=False)"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and blend.exists(), p.stderr[-1000:]
+    r = run([BLENDER, "-b", "--factory-startup", "--python-exit-code", "1", "-P", EXTRACT, "--", blend, "-o",
+             tmp_path / "s"])
+    errors = [line for line in r.stderr.splitlines() if line.startswith("error:")]
+    assert r.returncode == 1 and len(errors) == 1, r.stderr[-2000:]
+    assert "saved by Blender 5." in errors[0] and "newer than this Blender 3.4" in errors[0], errors[0]

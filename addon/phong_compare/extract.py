@@ -465,7 +465,13 @@ def _mesh(ob, M, label):
             me.corner_normals.foreach_get("vector", cn)
         else:
             me.loops.foreach_get("normal", cn)
-            _renderer_vertex_normals_3x(ob, me, cn)
+            src = _renderer_mesh_3x(ob, me)
+            if src is not None:
+                _renderer_vertex_normals_3x(src, me, cn)
+                if len(src.loop_triangles) == nt:  # the renderer's split of each polygon
+                    for rec, name in ((tri_v, "vertices"), (tri_l, "loops"), (poly, "polygon_index"),
+                                      (mi, "material_index")):
+                        src.loop_triangles.foreach_get(name, rec)
         slot_mats = [_user_material(s.material) for s in ob.material_slots] or \
             [_user_material(m) for m in me.materials]
     finally:
@@ -498,18 +504,24 @@ def _mesh(ob, M, label):
     return rec, slot_mats, ""
 
 
-def _renderer_vertex_normals_3x(ob, me, cn):
-    """Blender < 4.1: smooth corners get the vertex normals of the evaluated mesh itself, as
-    Cycles reads them. ``to_mesh()`` copies that mesh and recomputes its vertex normals
-    (angle-weighted), dropping the ones a modifier set: Geometry Nodes' UV Sphere sets exact
-    sphere normals, 0.037 away from the recomputed ones on a 10 x 5 sphere
-    (docs/blender-parity.md, "Blender 3.4"). Cycles 3.x copies a mesh only for auto smooth (split
-    normals, which ``calc_normals_split`` gives) or edit mode; so do we."""
+def _renderer_mesh_3x(ob, me):
+    """Blender < 4.1: the evaluated mesh itself, which Cycles 3.x renders, when ``me`` (its
+    ``to_mesh()`` copy) has its topology; None where Cycles renders a copy too (auto smooth, edit
+    mode) or ``ob`` has no mesh data. The copy recomputes what the evaluated mesh had cached
+    (docs/blender-parity.md, "Blender 3.4"): vertex normals (angle-weighted, dropping the exact
+    ones Geometry Nodes' UV Sphere sets: 0.037 apart on a 10 x 5 sphere) and the split of
+    non-planar quads (two quads of Suzanne's chin split along the other diagonal)."""
     src = getattr(ob, "data", None)
-    if (src is None or not hasattr(src, "vertices") or getattr(src, "use_auto_smooth", False)
+    if (src is None or not hasattr(src, "loop_triangles") or getattr(src, "use_auto_smooth", False)
             or getattr(src, "is_editmode", False) or len(src.vertices) != len(me.vertices)
-            or len(src.loops) != len(me.loops)):
-        return
+            or len(src.loops) != len(me.loops) or len(src.polygons) != len(me.polygons)):
+        return None
+    return src
+
+
+def _renderer_vertex_normals_3x(src, me, cn):
+    """Smooth corners get ``src``'s vertex normals (``_renderer_mesh_3x``), as Cycles 3.x reads
+    them; flat corners keep their polygon's normal."""
     nv, nl = len(me.vertices), len(me.loops)
     vn = np.empty(nv * 3, dtype=np.float32)
     src.vertices.foreach_get("normal", vn)
