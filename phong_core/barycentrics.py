@@ -123,22 +123,31 @@ def _face_edges(faces: FaceData, face):
     return v0, faces.p_rel[1][:, face] - v0, faces.p_rel[2][:, face] - v0
 
 
+TABLE_CHUNK = 8192  # faces per step of eye_ray_table: its float64 temporaries stay in the L2 cache
+
+
 def eye_ray_table(faces: FaceData, visible) -> np.ndarray:
     """(12, nf) float64 rows n, g1, g2 and (v0.n, v0.g1, v0.g2) of the faces ``visible``
-    (distinct, ascending; ``eye_ray_barycentrics``); each column depends on its face alone."""
-    if visible.size == faces.count:  # every face of the table, in order: no gather
-        v0 = faces.p_rel[0].astype(np.float64)
-        v0, e1, e2 = v0, faces.p_rel[1] - v0, faces.p_rel[2] - v0
-    else:
-        v0, e1, e2 = _face_edges(faces, visible)
-    n = np.stack(cross(e1, e2))
-    nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        inv = np.where(nn > 0, 1.0 / nn, np.nan)  # a degenerate face: NaN, then the centroid
-        g1 = np.stack(cross(e2, n)) * inv
-        g2 = np.stack(cross(n, e1)) * inv
-    s0, k1, k2 = dot(v0, n), dot(v0, g1), dot(v0, g2)
-    return np.concatenate([n, g1, g2, np.stack([s0, k1, k2])])
+    (distinct, ascending; ``eye_ray_barycentrics``); each column depends on its face alone,
+    so the table is made in cache-sized steps of faces."""
+    every = visible.size == faces.count  # every face of the table, in order: no gather
+    out = np.empty((12, visible.size))
+    for s in range(0, visible.size, TABLE_CHUNK):
+        e = min(visible.size, s + TABLE_CHUNK)
+        if every:
+            v0 = faces.p_rel[0][:, s:e].astype(np.float64)
+            v0, e1, e2 = v0, faces.p_rel[1][:, s:e] - v0, faces.p_rel[2][:, s:e] - v0
+        else:
+            v0, e1, e2 = _face_edges(faces, visible[s:e])
+        n = np.stack(cross(e1, e2))
+        nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2]
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            inv = np.where(nn > 0, 1.0 / nn, np.nan)  # a degenerate face: NaN, then the centroid
+            g1 = np.stack(cross(e2, n)) * inv
+            g2 = np.stack(cross(n, e1)) * inv
+        out[0:3, s:e], out[3:6, s:e], out[6:9, s:e] = n, g1, g2
+        out[9, s:e], out[10, s:e], out[11, s:e] = dot(v0, n), dot(v0, g1), dot(v0, g2)
+    return out
 
 
 def screen_barycentrics(visible: "VisibleSet", raster_id, x, y, dtype):

@@ -59,17 +59,29 @@ class FaceData:
             self._derived[name] = make()
         return self._derived[name]
 
+    CHUNK = 8192  # faces per step of the corner tables: the float64 rows they come from stay in cache
+
+    def _corner_tables(self, rows_of) -> tuple:
+        """Three (3, nf) tables, one per corner, from ``rows_of(faces) -> (n, 3, 3)`` float64
+        rows (face, corner, xyz), in cache-sized steps of faces."""
+        out = tuple(np.empty((3, self.count), dtype=self.dtype) for _ in range(3))
+        for s in range(0, self.count, self.CHUNK):
+            rows = rows_of(self.faces[s:s + self.CHUNK])
+            for i in range(3):
+                for k in range(3):
+                    out[i][k, s:s + self.CHUNK] = rows[:, i, k]
+        return out
+
     @cached_property
     def p_rel(self) -> tuple:
         """Three (3, nf) corner positions."""
         g = self.geometry
-        t = g.triangles.take(self.faces, axis=0)
-        return tuple(channels_first(g.positions.take(t[:, i], axis=0) - self.eye, self.dtype) for i in range(3))
+        return self._corner_tables(lambda f: g.positions.take(g.triangles.take(f, axis=0), axis=0) - self.eye)
 
     @cached_property
     def n_world(self) -> tuple:
         """Three (3, nf) corner normals (unit)."""
-        return tuple(channels_first(self.geometry.corner_normals_of(self.faces, i), self.dtype) for i in range(3))
+        return self._corner_tables(self.geometry.corner_normals_of)
 
     @cached_property
     def ng_world(self) -> np.ndarray:
