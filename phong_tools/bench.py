@@ -62,6 +62,19 @@ PRECISIONS = ("float32", "float64")
 PLANS = ("full", "minimal")
 
 
+def cpu_pressure() -> str:
+    """The machine's CPU contention now: load average and (Linux PSI) the share of the last
+    minute some task waited for a CPU; '' where not available."""
+    parts = []
+    try:
+        parts.append("load average " + " ".join(Path("/proc/loadavg").read_text().split()[:3]))
+        some = Path("/proc/pressure/cpu").read_text().splitlines()[0].split()
+        parts.append(f"CPU pressure {dict(kv.split('=') for kv in some[1:])['avg60']}% (some, 60 s)")
+    except (OSError, KeyError, IndexError, ValueError):
+        pass
+    return ", ".join(parts)
+
+
 def machine() -> str:
     cpu = "unknown CPU"
     try:
@@ -181,32 +194,33 @@ def cycles_process(blend: str, out: str) -> None:
         pipeline.render(bl_scene, "cycles", out)
 
 
-def phases_process(scene_file: str, shading: str, out: str) -> None:
-    """Print, as JSON, the seconds of each phase of a core process seen from inside: imports,
-    scene load, renderer set-up, first render, warm renders (median of 3), EXR write."""
-    t = [time.perf_counter()]
-    import phong_core as pc  # noqa: PLC0415 - timed
-    from phong_core.imageio import write_image  # noqa: PLC0415
-
-    t.append(time.perf_counter())
-    scene = pc.load_scene(scene_file)
-    pc.retain_freed_memory()  # where the CLI calls it
-    t.append(time.perf_counter())
-    r = pc.Renderer(scene)
-    t.append(time.perf_counter())
-    res = r.render(shading=shading)
-    t.append(time.perf_counter())
-    write_image(out, res.rgba, scene.color_space)
-    t.append(time.perf_counter())
-    warm = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        r.render(shading=shading)
-        warm.append(time.perf_counter() - t0)
-    d = {k: t[i + 1] - t[i] for i, k in enumerate(("import", "load", "setup", "first_render", "write"))}
-    d["warm_render"] = statistics.median(warm)
-    d["renderer_setup_seconds"] = r.setup_seconds
-    print(json.dumps(d))
+# Each phase of a core process timed from inside a fresh interpreter (run with ``python -c``, so
+# the imports are the CLI's own): imports, scene load, renderer set-up, first render, EXR write,
+# then three more renders (the warm ones, median), printed as JSON.
+_PHASES = """
+import json, statistics, sys, time
+t = [time.perf_counter()]
+import phong_core as pc
+from phong_core.imageio import write_image
+t.append(time.perf_counter())
+scene = pc.load_scene(sys.argv[1])
+pc.retain_freed_memory()  # where the CLI calls it
+t.append(time.perf_counter())
+r = pc.Renderer(scene)
+t.append(time.perf_counter())
+res = r.render(shading=sys.argv[2])
+t.append(time.perf_counter())
+write_image(sys.argv[3], res.rgba, scene.color_space)
+t.append(time.perf_counter())
+warm = []
+for _ in range(3):
+    t0 = time.perf_counter()
+    r.render(shading=sys.argv[2])
+    warm.append(time.perf_counter() - t0)
+d = {k: t[i + 1] - t[i] for i, k in enumerate(("import", "load", "setup", "first_render", "write"))}
+d["warm_render"] = statistics.median(warm)
+print(json.dumps(d))
+"""
 
 
 def whole_processes(args, blender: BlenderSide | None) -> dict:
@@ -225,8 +239,8 @@ def whole_processes(args, blender: BlenderSide | None) -> dict:
                 for s, r in CORE_PROCESSES}
     if blend is not None and blender is not None:
         commands["cycles"] = cycles_command(blend, work / "cycles.exr")
-    phase_cmd = {s: [sys.executable, "-m", "phong_tools.bench", "--phases", str(scene_file), s, str(work / "p.exr")]
-                 for s in SHADINGS}
+    phase_cmd = {s: [sys.executable, "-c", _PHASES, str(scene_file), s, str(work / "p.exr")] for s in SHADINGS}
+    pressure = [cpu_pressure()]
     runs: dict[str, list] = {k: [] for k in commands}
     phases: dict[str, list] = {s: [] for s in SHADINGS}
     errors = {}
@@ -244,8 +258,10 @@ def whole_processes(args, blender: BlenderSide | None) -> dict:
         if round_:
             for s, cmd in phase_cmd.items():
                 phases[s].append(json.loads(process_output(cmd).strip().splitlines()[-1]))
+    pressure.append(cpu_pressure())
     out = {"source": source, "triangles": core_scene.triangle_count,
-           "resolution": [core_scene.render.width, core_scene.render.height], "errors": errors}
+           "resolution": [core_scene.render.width, core_scene.render.height], "errors": errors,
+           "cpu_pressure": pressure}
     for name, rr in runs.items():
         if rr:
             out[name] = {"seconds": statistics.median(r[0] for r in rr), "peak_bytes": statistics.median(r[1] for r in rr),
@@ -497,18 +513,20 @@ def markdown(doc: dict) -> str:
                   f"extracted once from `{w['source']}`): `python -m phong_core render S -o core.exr --shading MODE` "
                   "as a fresh process, against a fresh process that imports bpy, opens the .blend, builds the "
                   "Phong node setup (which extracts the scene), renders one Cycles sample per pixel and writes the "
-                  f"EXR; median of {doc['runs']} processes each after one warm-up, all in the same run:", "",
-                  "| renderer (whole process) | time (s) | peak memory (MiB) | vs Cycles (whole process) |",
-                  "|---|---:|---:|---:|"]
+                  f"EXR; median of {doc['runs']} processes each after one warm-up, all in the same run"
+                  + (f" (machine at the start and end: {w['cpu_pressure'][0]}; {w['cpu_pressure'][1]})"
+                     if any(w.get("cpu_pressure", [])) else "") + ":", "",
+                  "| renderer (whole process) | time (s) | CPU time (s) | peak memory (MiB) | vs Cycles (whole process) |",
+                  "|---|---:|---:|---:|---:|"]
         for s, r in CORE_PROCESSES:
             name = f"core_{s}" + (f"_{r[0]}x{r[1]}" if r else "")
             if name in w:
                 label = f"core {s}" + (f" {r[0]}x{r[1]}" if r else "")
-                lines.append(f"| {label} | {w[name]['seconds']:.2f} | {w[name]['peak_bytes'] / 2**20:.0f} | "
-                             f"{_faster(cyc, w[name]['seconds']) if not r else ''} |")
+                lines.append(f"| {label} | {w[name]['seconds']:.2f} | {w[name]['cpu_seconds']:.2f} | "
+                             f"{w[name]['peak_bytes'] / 2**20:.0f} | {_faster(cyc, w[name]['seconds']) if not r else ''} |")
         if cyc:
             lines.append(f"| Blender Cycles (bpy: open, Phong node setup, 1 sample, EXR) | {cyc:.2f} | "
-                         f"{w['cycles']['peak_bytes'] / 2**20:.0f} | |")
+                         f"{w['cycles']['cpu_seconds']:.2f} | {w['cycles']['peak_bytes'] / 2**20:.0f} | |")
         for name, err in w.get("errors", {}).items():
             lines.append(f"| {name} | failed: {err[:60]} | | |")
         ph = w.get("phases", {}).get("phong")
@@ -595,9 +613,6 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["--cycles-process"]:  # one of section 0's processes (internal)
         cycles_process(*argv[1:3])
-        return 0
-    if argv[:1] == ["--phases"]:
-        phases_process(*argv[1:4])
         return 0
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", default=str(ROOT / "blend_scenes"), help="folder of .blend files")
