@@ -1,11 +1,16 @@
 """Scene geometry flattened into one triangle soup, plus per-face quantities.
 
 All meshes are concatenated (vertex indices offset), so the pipeline sees one (V, 3) vertex
-array and one (F, 3) triangle array. Per-face data computed once per scene: the geometric
+array and one (F, 3) triangle array. Per-face data computed once per scene, in time linear in
+the triangles (cache-sized passes, one sort of integer keys for the n-gons): the geometric
 normal (from the winding, as Cycles' Ng), and for flat shading the lighting point and normal
 of each face, which for an n-gon (``polygon_index``) is the polygon's centre (mean of its
 vertices) and its Newell normal (the normalized sum of its triangles' area vectors), as
-Blender's face domain gives them.
+Blender's face domain gives them, kept per polygon. The corner normals stay the meshes' own
+and are normalized for the faces a render shows (``Geometry.corner_normals_of``).
+
+Also here: the topology of closed meshes (``closed_orientation``, ``winding_number``) and the
+corners Gouraud can light once (``corner_ids``).
 """
 
 from __future__ import annotations
@@ -32,15 +37,6 @@ class Geometry:
     flat_normal: np.ndarray  # (F or P, 3) float64 normal of flat shading (per polygon: zero where none)
     face_polygon: np.ndarray | None = None  # (F,) int64 polygon of each face, or None: the above are per face
     source_normals: tuple = ()  # per mesh, its (F_i, 3, 3) float64 corner normals as given
-
-    @property
-    def triangles_t(self) -> np.ndarray:
-        """(3, F) contiguous vertex indices: gathers by corner give contiguous arrays."""
-        t = self.__dict__.get("_tt")
-        if t is None:
-            t = np.ascontiguousarray(self.triangles.T)
-            object.__setattr__(self, "_tt", t)
-        return t
 
     @property
     def face_count(self) -> int:

@@ -16,7 +16,11 @@ barycentrics of the (clipped) raster triangle, the course's scanline interpolati
 
 Supersampling with ``spp = n*n`` renders an (n W) x (n H) grid of sample centres (a regular
 stratified pattern) and averages each n x n block (box filter). Large sample grids are
-processed in bands of rows so memory stays bounded.
+processed in bands of rows so memory stays bounded: each band rasterizes its rows, gathers
+its distinct faces into small tables in the working dtype (``shading.FaceData``) and shades
+its samples in cache-sized chunks; bands run on all cores, and the set-up (``Renderer``) and
+a render's start overlap two stages on a second thread. How the work is split never changes
+a bit of the image (tests/test_render.py).
 """
 
 from __future__ import annotations
