@@ -296,8 +296,8 @@ def explain_library(folder: Path) -> list[dict]:
     rows = []
     for sc in report["scenes"]:
         d = folder / "scenes" / sc["scene"]
-        if sc["status"] != "ok" or not (d / "scene.json").exists():
-            continue
+        if not (d / "scene.json").exists() or not (d / "worker.json").exists():
+            continue  # the Blender side failed: nothing to explain (a failed run alone is skipped below)
         scene = load_scene(d / "scene.json")
         worker = json.loads((d / "worker.json").read_text())
         far = far_from_origin(scene)
