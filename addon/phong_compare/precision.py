@@ -10,9 +10,10 @@ picks one for a version; ``emulate`` and ``render_target`` apply it):
   but 2^-11 pixel to the right of it and 2^-11 pixel above it (Blender's image y points up):
   exactly 2^-11 in 5.3.0, 2^-11 - 2^-22 right and 2^-11 - 2^-21 up in 3.4.1, 4.2.23 and 4.5.18.
   ``cycles_sample_shift`` moves the core's camera (its shift) so that its pixel centres land there.
-- Cycles 5.3.0 (not 5.0.1, 4.5.18, 4.2.23 or 3.4.1) stores vertex and corner normals octahedrally encoded in
-  2 x 16-bit integers (Cigolle et al. 2014, "A Survey of Efficient Representations for
-  Independent Unit Vectors", JCGT 3(2), the 'oct' encoding; Cycles' ``packed_normal``), so the
+- Cycles 5.3.0 (not 5.0.1, 4.5.18, 4.2.23 or 3.4.1) stores vertex and corner normals
+  octahedrally encoded in 2 x 16-bit integers (Cigolle et al. 2014, "A Survey of Efficient
+  Representations for Independent Unit Vectors", JCGT 3(2), the 'oct' encoding; Cycles'
+  ``packed_normal``), so the
   Geometry node's Normal is the barycentric blend of *quantized* corner normals: up to ~5e-5
   per component. ``octahedral_roundtrip`` is that encoding and decoding.
 - Cycles shades a flat (not smooth) face with each triangle's geometric normal, not with the
@@ -26,6 +27,10 @@ picks one for a version; ``emulate`` and ``render_target`` apply it):
   EEVEE's float attributes are float32 (measured), and it samples the exact pixel centres.
   The same in 4.2.23, 4.5.18 and 5.3.0 (EEVEE Next and its successor; 3.4's legacy EEVEE is
   not measured: Debian's Blender has no EGL, so no EEVEE in ``blender -b``).
+- Cycles' hit point is a float32 world-space intersection, off the exact one by a few float32
+  spacings, which at grazing incidence grow as 1 / cos: bounded (``hit_point_bound``), not
+  reproduced. Far from the origin the spacing itself is large; phong_tools.parity shows that
+  part by re-rendering Blender with the scene moved to the camera.
 """
 
 from __future__ import annotations
