@@ -37,6 +37,9 @@ def main(argv=None) -> int:
     ap.add_argument("-o", "--output", required=True, help="output scene path (writes OUTPUT.json and OUTPUT.npz)")
     ap.add_argument("--scene", help="scene name (default: the file's active scene)")
     ap.add_argument("--shading", choices=("flat", "gouraud", "phong"), help="override the scene's shading mode")
+    ap.add_argument("--allow-dir", action="append", default=[], metavar="DIR",
+                    help="a folder IN.blend may read from besides its own (libraries, images, import nodes); "
+                         "anything else it reads is refused before Blender evaluates it")
     args = ap.parse_args(argv)
 
     from phong_compare import pipeline
@@ -46,7 +49,8 @@ def main(argv=None) -> int:
     scenefile = module("scenefile")
     try:
         if args.blend:
-            scene, skipped = pipeline.extract_file(args.blend, scene=args.scene, shading=args.shading)
+            allowed = [os.path.dirname(os.path.abspath(args.blend)), *args.allow_dir]
+            scene, skipped = pipeline.extract_file(args.blend, scene=args.scene, shading=args.shading, allowed=allowed)
         else:
             if not inside:
                 raise ExtractionError("give the .blend file to extract")
@@ -63,7 +67,7 @@ def main(argv=None) -> int:
             from dataclasses import replace
             scene = replace(scene, name=os.path.splitext(os.path.basename(bpy.data.filepath))[0])
         path = scenefile.save_scene(scene, args.output)
-    except (ExtractionError, scenefile.SceneError, OSError) as e:
+    except (ExtractionError, pipeline.external.ExternalFileError, scenefile.SceneError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     except RuntimeError as e:  # an operator Blender refused (bpy raises RuntimeError "Error: ...")

@@ -120,9 +120,12 @@ def test_large_difference_metrics_and_the_engines_gap(isolated):
     rows = list(csv.DictReader((out / "report.csv").open()))
     assert {row["against"] for row in rows} == {"nodes", "native"}
     assert all(row["flip_p95"] for row in rows if row["against"] == "native")
-    page = (out / "index.html").read_text()
-    assert "Against Blender&#x27;s own shading" in page or "Against Blender's own shading" in page
-    assert "EEVEE native against Cycles native" in page
+    page = (out / "index.html").read_text()  # the page draws its sections from the data it carries
+    data = json.loads(page.split('<script id="report-data" type="application/json">')[1].split("</script>")[0])
+    (section,) = data["scenes"]
+    assert section["native_engine_gap"]["delta_e2000"] == gap["delta_e2000"]
+    assert {r["against"] for r in section["runs"]} == {"nodes", "native"}
+    assert "Against Blender\\'s own shading" in page and "EEVEE native against Cycles native" in page
 
 
 @pytest.mark.slow

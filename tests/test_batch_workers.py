@@ -98,3 +98,29 @@ def test_a_worker_killed_mid_file_is_replaced(per_file, tmp_path):
     assert report["workers"]["started"] == 2
     assert sum(s["worker_crashes_retried"] for s in report["scenes"]) == 1
     assert compare_reports(per_file, report) == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig, code", [(2, 130), (15, 143)])
+def test_an_interrupted_batch_stops_at_once_and_leaves_no_temporary(tmp_path, sig, code):
+    """SIGINT or SIGTERM while the first file renders: the batch ends within seconds (not after
+    the queued files), with one error line, no temporary scene folder, and --resume finishes."""
+    p = subprocess.Popen([sys.executable, str(BATCH), *map(str, SCENES), "--out", str(tmp_path), *ARGS],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    deadline = time.monotonic() + 300
+    scenes = tmp_path / "scenes"
+    while time.monotonic() < deadline and p.poll() is None:
+        if scenes.is_dir() and any(d.name.startswith(".") and (d / "task.json").exists() for d in scenes.iterdir()):
+            break
+        time.sleep(0.2)
+    time.sleep(1.0)
+    t = time.monotonic()
+    p.send_signal(sig)
+    out, err = p.communicate(timeout=120)
+    assert time.monotonic() - t < 30, "the batch went on after the signal"
+    assert p.returncode == code, (p.returncode, err[-2000:])
+    assert err.strip().splitlines()[-1].startswith("error: "), err[-2000:]
+    assert not [d for d in scenes.iterdir() if d.name.startswith(".")], "a temporary folder was left"
+    assert not _serving_workers(p.pid)
+    again = _batch(tmp_path, "--resume")
+    assert len(again["scenes"]) == 3 and all(s["status"] == "ok" for s in again["scenes"])

@@ -66,14 +66,15 @@ def open_blend(path, scene: str | None = None, *, allowed=None):
         raise ExtractionError(f"{path}: no such .blend file")
     if allowed is not None:
         try:
-            external.check(external.prescan(path), allowed, path)
-        except RuntimeError as e:  # Blender cannot read it as a library: the open below says why
-            if "cannot open" not in str(e).lower() and "not a blend" not in str(e).lower():
-                raise ExtractionError(f"{path}: cannot open: {_blender_message(e)}") from None
+            paths = external.prescan(path)
+        except (OSError, RuntimeError):
+            paths = None  # Blender cannot read it as a library: the open below says why, in its words
+        if paths is not None:
+            external.check(paths, allowed, path)
     try:
         bpy.ops.wm.open_mainfile(filepath=os.path.abspath(path), load_ui=False, use_scripts=False)
     except RuntimeError as e:
-        raise ExtractionError(f"{path}: cannot open: {_blender_message(e)}") from None
+        raise ExtractionError(f"{path}: cannot open: {_blender_message(e, path)}") from None
     if allowed is not None:
         external.check(external.after_open(path), allowed, path)
     if scene is None:
@@ -87,9 +88,47 @@ def open_blend(path, scene: str | None = None, *, allowed=None):
     return bl_scene
 
 
-def _blender_message(e: Exception) -> str:
+def _blender_message(e: Exception, path: str | None = None) -> str:
     msg = str(e).strip().splitlines()[-1] if str(e).strip() else "unreadable"
-    return msg.removeprefix("Error: ").strip()
+    msg = msg.removeprefix("Error: ").strip()
+    saved = blend_version(path) if path else None
+    if saved is not None and saved > tuple(bpy.app.version[:2]):
+        mine = ".".join(map(str, bpy.app.version[:2]))
+        return (f"saved by Blender {saved[0]}.{saved[1]}, newer than this Blender {mine}, which cannot read it: "
+                f"open it with Blender {saved[0]}.{saved[1]} or newer")
+    if saved is None and "not a blend file" in msg and path and Path(path).read_bytes()[:4] == b"\x28\xb5\x2f\xfd":
+        mine = ".".join(map(str, bpy.app.version[:2]))
+        return msg + f" (or a compressed file saved by a Blender newer than this one, {mine}, which cannot read it)"
+    return msg
+
+
+def blend_version(path) -> tuple[int, int] | None:
+    """(major, minor) of the Blender that saved ``path``, from its header ('BLENDER-v304' before
+    Blender 5, 'BLENDER17-01v0503' after; zstd- or gzip-compressed files decompressed as far as
+    the header when this Python can), or None."""
+    import gzip  # noqa: PLC0415
+    import re  # noqa: PLC0415
+
+    try:
+        with open(path, "rb") as f:
+            head = f.read(64)
+            if head[:4] == b"\x28\xb5\x2f\xfd":
+                try:
+                    import zstandard  # noqa: PLC0415 - absent from Blender 3.4's Python: header unknown
+                except ImportError:
+                    return None
+                f.seek(0)
+                head = zstandard.ZstdDecompressor().stream_reader(f).read(64)
+            elif head[:2] == b"\x1f\x8b":
+                f.seek(0)
+                head = gzip.GzipFile(fileobj=f).read(64)
+    except (OSError, EOFError, ValueError):
+        return None
+    m = re.match(rb"BLENDER(?:[_-][vV](\d)(\d\d)|\d\d-\d\d[vV](\d\d)(\d\d))", head)
+    if m is None:
+        return None
+    major, minor = (m.group(1), m.group(2)) if m.group(1) else (m.group(3), m.group(4))
+    return int(major), int(minor)
 
 
 def localize(bl_scene) -> list[str]:

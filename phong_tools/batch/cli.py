@@ -145,6 +145,7 @@ def parse_args(argv):
     if os.path.lexists(args.out) and not Path(args.out).is_dir():
         ap.error(f"--out {args.out!r} exists and is not a folder")
     args.limits = limits_from(args)
+    args.stop = threading.Event()  # set when the batch is interrupted: jobs retry no more
     if args.res and args.res[0] * args.res[1] > args.limits.samples:
         ap.error(f"--resolution: {LimitError(f'{args.res[0]}x{args.res[1]} pixels', args.res[0] * args.res[1], 'samples', args.limits)}")
     args.shard_i, args.shard_n = 1, 1
@@ -214,7 +215,7 @@ def run_batch(argv) -> int:
     workers = []
     try:
         prefix = sandbox.prefix(args.sandbox, {b.resolve().parent for b in mine} | set(map(Path, args.allow_dir)),
-                                out, out / ".worker-cache", ROOT)
+                                out, out / "worker-cache", ROOT)
     except RuntimeError as e:
         return _usage_error(str(e))
 
@@ -245,12 +246,30 @@ def run_batch(argv) -> int:
         return doc
 
     t0 = time.perf_counter()
+    previous = on_sigterm_raise()
+    ex = cf.ThreadPoolExecutor(max_workers=args.jobs)
     try:
-        with cf.ThreadPoolExecutor(max_workers=args.jobs) as ex:
-            list(ex.map(one, jobs))
+        for f in cf.as_completed([ex.submit(one, job) for job in jobs]):
+            f.result()
+    except (KeyboardInterrupt, Terminated):
+        # stop at once: no new file, the running ones' workers killed (their jobs then remove their
+        # temporary folders); what finished is kept (--resume reuses it)
+        args.stop.set()
+        ex.shutdown(wait=False, cancel_futures=True)
+        for w in list(workers):
+            w.kill()
+        ex.shutdown(wait=True)
+        if bar is not None:
+            bar.close()
+        print(f"note: {sum(1 for d in results.values() if d.get('status') == 'ok')} of {len(jobs)} files were done "
+              "and are kept: rerun with --resume to finish", file=sys.stderr)
+        raise
     finally:
+        ex.shutdown(wait=True)
         for w in workers:
             w.close()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     if bar is not None:
         bar.close()
     report = batch_report.build_report([results[j.name] for j in jobs], settings, code,

@@ -41,6 +41,15 @@ CODE_FILES = ("phong_core", "addon/phong_compare", "phong_tools/batch", "scripts
 
 
 # ----------------------------------------------------------------------------- helpers
+def _current_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _current_umask()
+
+
 def safe_name(text: str) -> str:
     """A file-system-safe name: letters, digits, '.', '_', '-'; never '.', '..' or hidden."""
     s = re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("._-") or "scene"
@@ -159,6 +168,7 @@ class SceneJob:
                 return hit
         (self.out / "scenes").mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{self.name}.{os.getpid()}.", dir=self.out / "scenes"))
+        tmp.chmod(0o777 & ~_UMASK)  # mkdtemp makes 0700: a finished scene folder gets the umask's mode
         try:
             doc = self._run_in(tmp, key, t_start)
             write_text(tmp / "result.json", json.dumps(doc, indent=1))
@@ -195,7 +205,10 @@ class SceneJob:
         task_path.write_text(json.dumps(task))
         wj = tmp / "worker.json"
         crashes, start_seconds = [], 0.0
+        stop = getattr(self.args, "stop", None)
         for attempt in range(1 + self.args.retries):
+            if stop is not None and stop.is_set():
+                return self._error("the batch was interrupted", key, t_start)
             outcome = self.worker.run(task_path)
             start_seconds += outcome.start_seconds
             if outcome.timed_out:
@@ -218,7 +231,13 @@ class SceneJob:
             worker["crashes"] = crashes
         if not worker.get("ok"):
             return self._error(worker.get("error") or "the Blender side failed", key, t_start)
-        return self._compare(tmp, worker, key, t_start)
+        from phong_core.fields import SceneError  # noqa: PLC0415
+        from phong_core.limits import LimitError  # noqa: PLC0415
+
+        try:
+            return self._compare(tmp, worker, key, t_start)
+        except (SceneError, LimitError) as e:  # a bound of the core side (phong_core.limits): the file's error
+            return self._error(str(e), key, t_start)
 
     def _compare(self, tmp: Path, worker: dict, key: str, t_start: float) -> dict:
         import numpy as np  # noqa: PLC0415
@@ -227,7 +246,13 @@ class SceneJob:
         from phong_core.imageio import read_image, write_exr, write_png  # noqa: PLC0415
         from phong_core.render import Renderer  # noqa: PLC0415
 
-        scene = load_scene(tmp / "scene.json", getattr(self.args, "limits", None))  # the batch's --max-* bounds
+        from phong_core import limits as limits_mod  # noqa: PLC0415
+
+        bounds = getattr(self.args, "limits", None) or limits_mod.DEFAULTS
+        scene = load_scene(tmp / "scene.json", bounds)  # the batch's --max-* bounds
+        # the render's estimated peak memory against what the machine has, before allocating it
+        limits_mod.check_render(scene.triangle_count, sum(m.positions.shape[0] for m in scene.meshes),
+                                scene.render.width, scene.render.height, 1, bounds)
         renderer = Renderer(scene)
         core_cache: dict[str, tuple] = {}
         core_surface: dict = {}
@@ -285,7 +310,7 @@ class SceneJob:
             runs.append(entry)
         gap = None
         if worker.get("native"):
-            native_runs, gap = native.compare_runs(tmp, worker, self.name, self.settings["shadings"])
+            native_runs, gap = native.compare_runs(tmp, worker, self.name, self.settings["shadings"], bounds)
             runs += native_runs
             errors += [f"{r['engine']}/{r['shading']}/native: {r['error']}" for r in native_runs if r["status"] != "ok"]
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
@@ -295,7 +320,6 @@ class SceneJob:
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),
                "worker_crashes_retried": len(worker.get("crashes", [])),
                "far_from_origin": _far_from_origin(scene),
-               "far_from_origin": _far_from_origin(scene),
                "dependencies": worker.get("dependencies") or {}, "localized": worker.get("localized") or [],
                "seconds": time.perf_counter() - t_start}
         doc["time_split"] = time_split(runs, worker)
@@ -304,15 +328,6 @@ class SceneJob:
         if gap is not None:
             doc["native_engine_gap"] = gap
         return doc
-
-
-def _far_from_origin(scene) -> dict:
-    """The scene's float32 spacing in pixels and whether it is far from the origin, where Blender's
-    float32 world coordinates move its hit points (parity.far_from_origin; the parity study's
-    ``--library`` re-renders such scenes at the camera)."""
-    from ..parity import far_from_origin  # noqa: PLC0415
-
-    return far_from_origin(scene)
 
 
 def _far_from_origin(scene) -> dict:

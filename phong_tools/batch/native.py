@@ -113,7 +113,7 @@ def _heat_maps(compare, cmp, run_dir: Path, suffix: str = "") -> dict:
     return scales
 
 
-def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings) -> tuple[list[dict], dict | None]:
+def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None) -> tuple[list[dict], dict | None]:
     """The native runs of one scene (engine x shading) and the engines' gap (None with one engine)."""
     from phong_core import compare, load_scene  # noqa: PLC0415
     from phong_core.imageio import write_png  # noqa: PLC0415
@@ -122,7 +122,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings) -> tuple[li
     from .jobs import same_surface, save_heat  # noqa: PLC0415
 
     info = worker["native"]
-    scene = load_scene(tmp / "native" / "scene.json")
+    scene = load_scene(tmp / "native" / "scene.json", limits)
     cs, bg = scene.color_space, scene.background
     default = Renderer(scene)
     core_default: dict = {}

@@ -47,7 +47,9 @@ def _system() -> list[str]:
             args += ["--symlink", os.readlink(host), f"/{top}"]
         elif host.is_dir():
             args += ["--ro-bind", str(host), f"/{top}"]
-    args += ["--ro-bind-try", "/etc/ld.so.cache", "/etc/ld.so.cache", "--proc", "/proc", "--dev", "/dev",
+    # /etc: only the dynamic linker's cache and the alternatives links (Debian points some libraries there)
+    args += ["--ro-bind-try", "/etc/ld.so.cache", "/etc/ld.so.cache", "--ro-bind-try", "/etc/alternatives",
+             "/etc/alternatives", "--proc", "/proc", "--dev", "/dev",
              "--tmpfs", "/tmp", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--die-with-parent",
              "--setenv", "HOME", "/tmp"]
     return args

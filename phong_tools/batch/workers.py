@@ -86,18 +86,24 @@ class PerFileWorker:
     def __init__(self, blender: str | None, timeout: float, prefix=None):
         self.blender, self.timeout, self.prefix = blender, timeout, prefix
         self.started = 0  # processes started
+        self.proc: subprocess.Popen | None = None
 
     def run(self, task_path: Path) -> Outcome:
         log = task_path.with_name("blender.log")
         self.started += 1
         t0 = time.perf_counter()
         with open(log, "ab") as out:
+            self.proc = subprocess.Popen(worker_command(self.blender, str(task_path), prefix=self.prefix), stdout=out,
+                                         stderr=subprocess.STDOUT, cwd=ROOT, env=worker_env(), preexec_fn=_preexec())
             try:
-                p = subprocess.run(worker_command(self.blender, str(task_path), prefix=self.prefix), stdout=out,
-                                   stderr=subprocess.STDOUT,
-                                   timeout=self.timeout, cwd=ROOT, env=worker_env(), preexec_fn=_preexec())
+                returncode = self.proc.wait(timeout=self.timeout)
             except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
                 return Outcome(False, None, _tail(log), timed_out=True)
+            finally:
+                if self.proc.poll() is not None:
+                    self.proc = None
         wall = time.perf_counter() - t0
         written = task_path.with_name("worker.json").exists()
         start = 0.0
@@ -107,10 +113,16 @@ class PerFileWorker:
                 start = max(0.0, wall - float(inner))
             except (OSError, ValueError):
                 pass
-        return Outcome(written, p.returncode, _tail(log), start_seconds=start)
+        return Outcome(written, returncode, _tail(log), start_seconds=start)
 
     def close(self) -> None:
         pass
+
+    def kill(self) -> None:
+        """Kill the running process, if any (the batch is interrupted)."""
+        proc = self.proc
+        if proc is not None and proc.poll() is None:
+            proc.kill()
 
 
 class PersistentWorker:
@@ -175,6 +187,11 @@ class PersistentWorker:
                 f.close()
         self.proc = self.channel = self.log = None
         return code
+
+    def kill(self) -> None:
+        """Kill the process now (the batch is interrupted); the task it was on ends as a crash."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
 
     def close(self) -> None:
         """Let the worker leave (end of its stdin), or kill it."""
