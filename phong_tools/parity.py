@@ -259,10 +259,18 @@ def explain_at_camera(blend, engines, modes, version, out_dir: Path, resolution=
             cmd += ["--resolution", f"{resolution[0]}x{resolution[1]}"]
         if scale:
             cmd += ["--scale", str(scale)]
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=1800, env=_foreign_blender_env())
         if r.returncode != 0 or not (out_dir / "at_camera.json").exists():
             return {"skipped": f"{blender_exe} failed ({r.returncode}): {(r.stderr or r.stdout).strip()[-300:]}"}
     return compare_at_camera(out_dir, version)
+
+
+def _foreign_blender_env() -> dict:
+    """This process's environment without what the imported bpy module put there (OCIO names
+    bpy's colour configuration, which another Blender cannot read: Debian's 3.4 aborts)."""
+    import os  # noqa: PLC0415
+
+    return {k: v for k, v in os.environ.items() if not (k == "OCIO" and ("bpy" in v or "blender" in v.lower()))}
 
 
 def _blender_for(version, report: dict):
@@ -281,7 +289,7 @@ def _blender_for(version, report: dict):
         exe = shutil.which(exe) or exe
 
         try:
-            r = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=60)
+            r = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=60, env=_foreign_blender_env())
         except OSError:
             return False
         if r.stdout.split()[1:2] == [wanted]:
