@@ -13,21 +13,30 @@ phong_compare/phong_core/ (see addon/phong_compare/core.py):
 
 The wheels (pure Python: colour-science and typing-extensions, which Blender does not ship)
 are downloaded with pip at the versions and sha256 hashes of requirements.lock; the manifest
-names them, and a mismatch between manifest, lock, bl_info and pyproject is an error.
+names them, and a mismatch between manifest, lock, bl_info and pyproject is an error. Only what
+runs is shipped: colour-science 0.4.7's wheel carries a 78 MB coverage report (colour/htmlcov)
+and its test suites, which Blender would unpack into the extensions' site-packages (97 MB in
+all); ``trim_wheel`` rewrites each verified wheel without them (every other file byte for byte,
+RECORD regenerated), so the extension unpacks to 7.5 MB, and the legacy zip vendors the
+same files.
 Exit status 0 on success, 1 with one 'build_addon: error: ...' line otherwise; nothing is
 left in dist/ from a failed build (each zip is built under a temporary name beside its target:
 phong_core.files.atomic_path).
 
 Defines ``build`` (the whole build), its steps (``read_manifest``, ``wheel_pins``,
-``lock_hashes``, ``check_versions``, ``fetch_wheels``, ``stage_package``, ``build_extension``,
-``build_legacy``), ``BuildError`` and ``main`` (the command line of scripts/build_addon.py).
+``lock_hashes``, ``check_versions``, ``fetch_wheels``, ``trim_wheel``, ``stage_package``,
+``build_extension``, ``build_legacy``), ``unpacked_size``, ``BuildError`` and ``main`` (the
+command line of scripts/build_addon.py).
 """
 
 from __future__ import annotations
 
 import argparse
 import ast
+import base64
+import csv
 import hashlib
+import io
 import importlib.util
 import os
 import re
@@ -46,8 +55,8 @@ ADDON = ROOT / "addon" / "phong_compare"
 CORE = ROOT / "phong_core"
 PACKAGE = "phong_compare"
 SKIP_DIRS = {"__pycache__", ".pytest_cache", "_vendor", "wheels", "phong_core"}
-# Never unpacked into the legacy _vendor folder: colour-science 0.4.7's wheel carries a 76 MB
-# coverage report, and test suites are not needed at run time.
+# Never shipped (trim_wheel; the legacy _vendor folder): colour-science 0.4.7's wheel carries a
+# 78 MB coverage report, and test suites are not needed at run time.
 VENDOR_SKIP = re.compile(r"^[^/]+/(htmlcov|tests?)/|/tests?/")
 EXIT_ERROR = 1
 
@@ -150,6 +159,52 @@ def fetch_wheels(pins, lock: dict, dest: Path, wheel_dir: Path | None) -> None:
             raise BuildError(f"{path.name}: sha256 does not match requirements.lock")
 
 
+def _record_hash(data: bytes) -> str:
+    """A RECORD entry's hash (PEP 376/427: urlsafe base64 of the sha256, no padding)."""
+    return "sha256=" + base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode("ascii")
+
+
+def trim_wheel(path: Path, skip=VENDOR_SKIP) -> tuple[int, int]:
+    """Rewrite the wheel ``path`` without the files ``skip`` matches, the others byte for byte in
+    their order, and a RECORD listing exactly those (hash and size). Returns (files dropped,
+    bytes dropped, uncompressed)."""
+    with zipfile.ZipFile(path) as src:
+        infos = src.infolist()
+        record = next((i.filename for i in infos if i.filename.endswith(".dist-info/RECORD")), None)
+        if record is None:
+            raise BuildError(f"{path.name}: no .dist-info/RECORD (not a wheel?)")
+        kept = [i for i in infos if not i.is_dir() and i.filename != record and not skip.search(i.filename)]
+        dropped = [i for i in infos if not i.is_dir() and i.filename != record and skip.search(i.filename)]
+        if not dropped:
+            return 0, 0
+        rows = io.StringIO()
+        writer = csv.writer(rows, lineterminator="\n")
+        partial = path.with_name(path.name + ".part")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
+            for info in kept:
+                data = src.read(info.filename)
+                dst.writestr(info, data, zipfile.ZIP_DEFLATED)
+                writer.writerow([info.filename, _record_hash(data), len(data)])
+            writer.writerow([record, "", ""])
+            dst.writestr(record, rows.getvalue(), zipfile.ZIP_DEFLATED)
+    os.replace(partial, path)
+    return len(dropped), sum(i.file_size for i in dropped)
+
+
+def unpacked_size(zip_path: Path) -> int:
+    """Bytes on disk once Blender has installed ``zip_path``: its files, with each wheel it
+    carries counted as its unpacked contents (what lands in the extensions' site-packages)."""
+    total = 0
+    with zipfile.ZipFile(zip_path) as z:
+        for info in z.infolist():
+            if info.filename.endswith(".whl"):
+                with zipfile.ZipFile(io.BytesIO(z.read(info.filename))) as w:
+                    total += sum(i.file_size for i in w.infolist())
+            else:
+                total += info.file_size
+    return total
+
+
 def copy_tree(src: Path, dst: Path, skip_dirs=SKIP_DIRS) -> None:
     for path in sorted(src.rglob("*")):
         rel = path.relative_to(src)
@@ -226,6 +281,8 @@ def build(out_dir: Path, wheel_dir: Path | None, blender_ext: str | None, legacy
         stage = Path(tmp) / PACKAGE
         stage_package(stage)
         fetch_wheels(pins, lock, stage / "wheels", wheel_dir)
+        for rel, _dist, _ver in pins:  # verified against the lock above; now only what runs
+            trim_wheel(stage / "wheels" / Path(rel).name)
         targets = []
         if extension:
             targets.append((out_dir / f"{PACKAGE}-{version}.zip", lambda p: build_extension(stage, tool, p)))
@@ -256,6 +313,6 @@ def main(argv=None) -> int:
         return EXIT_ERROR
     for path in outputs:
         kind = "legacy add-on (Blender 3.4-4.1)" if path.name.endswith("-legacy.zip") else "extension (Blender 4.2+)"
-        print(f"{path}  [{kind}, {path.stat().st_size / 1e6:.1f} MB]")
+        print(f"{path}  [{kind}, {path.stat().st_size / 1e6:.1f} MB, {unpacked_size(path) / 1e6:.1f} MB installed]")
     return 0
 

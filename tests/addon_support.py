@@ -41,12 +41,19 @@ def load_pure(name: str):
 
 def expected_classes() -> dict[str, set[str]]:
     """Class names defined in the add-on's sources, read with ast (not from its ``classes``):
-    {'types': operators and panels (they appear in bpy.types), 'groups': PropertyGroups}."""
-    out = {"types": set(), "groups": set()}
+    {'types': operators, panels and lists (they appear in bpy.types), 'groups': PropertyGroups,
+    'engines': render engines (registered, not in bpy.types under their class name)}."""
+    out = {"types": set(), "groups": set(), "engines": set()}
     for path in ADDON.glob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.ClassDef) and node.name.startswith(("PHONG_OT_", "PHONG_PT_")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        listed = {e.id for n in tree.body if isinstance(n, ast.Assign) and isinstance(n.value, ast.Tuple)
+                  and any(getattr(t, "id", None) == "classes" for t in n.targets)
+                  for e in n.value.elts if isinstance(e, ast.Name)}  # the module's ``classes``
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ClassDef) and node.name.startswith(("PHONG_OT_", "PHONG_PT_", "PHONG_UL_")):
                 out["types"].add(node.name)
+            elif isinstance(node, ast.ClassDef) and node.name.startswith("PHONG_RE_") and node.name in listed:
+                out["engines"].add(node.name)  # extract.py's one-shot engine is registered only while it runs
             elif (isinstance(node, ast.Call) and getattr(node.func, "id", None) == "type" and node.args
                   and isinstance(node.args[0], ast.Constant) and str(node.args[0].value).startswith("PHONG_PG_")):
                 out["groups"].add(node.args[0].value)
@@ -78,14 +85,14 @@ def foreign_blender_env() -> dict[str, str]:
 
 
 def run_child(cmd_prefix: list[str], env_dirs: dict[str, Path], args: dict[str, str], tmp: Path,
-              timeout: float = 150.0) -> dict:
+              timeout: float = 150.0, exit_codes=(0,)) -> dict:
     """Run the child script with the given Blender command; return its JSON report."""
     out = tmp / "result.json"
     env = {**foreign_blender_env(), **{k: str(v) for k, v in env_dirs.items()}}
     flat = [x for k, v in args.items() for x in (f"--{k}", str(v))]
     r = subprocess.run([*cmd_prefix, *flat, "--out", str(out)], capture_output=True, text=True,
                        timeout=timeout, env=env, cwd=tmp)
-    if r.returncode != 0 or not out.is_file():
+    if r.returncode not in exit_codes or not out.is_file():
         raise AssertionError(f"child Blender exited with {r.returncode}:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
     report = json.loads(out.read_text(encoding="utf-8"))
     report["_log"] = r.stdout[-4000:] + r.stderr[-4000:]
@@ -125,8 +132,11 @@ def save_failure_images(name: str, images: dict) -> Path:
     return d
 
 
-def real_blender_gui_child(exe: str, built: Path, kind: str, steps: str, tmp: Path, size=(1280, 800)) -> dict:
-    """A real Blender with its UI on a virtual display (xvfb-run), user folders under ``tmp``."""
+def real_blender_gui_child(exe: str, built: Path, kind: str, steps: str, tmp: Path, size=(1280, 800),
+                           timeout: float = 300.0, exit_codes=(0,)) -> dict:
+    """A real Blender with its UI on a virtual display (xvfb-run), user folders under ``tmp``.
+    ``exit_codes``: Blender's UI exits with status 1 once Esc was pressed in the session (its
+    exit status is the break flag G.is_break, which any Esc key press sets)."""
     user = tmp / "user"
     env = {"BLENDER_USER_SCRIPTS": user / "scripts", "BLENDER_USER_CONFIG": user / "config",
            "BLENDER_USER_DATAFILES": user / "datafiles", "BLENDER_USER_RESOURCES": user}
@@ -140,4 +150,4 @@ def real_blender_gui_child(exe: str, built: Path, kind: str, steps: str, tmp: Pa
         raise AssertionError(f"{exe} could not save an empty .blend ({made.returncode}): {made.stderr[-2000:]}")
     return run_child(["xvfb-run", "-a", "-s", f"-screen 0 {w}x{h}x24", exe, str(blend), "--factory-startup",
                       "--window-geometry", "0", "0", w, h, "--python-exit-code", "1", "-P", str(CHILD), "--"],
-                     env, {"zip": built, "kind": kind, "steps": steps}, tmp, timeout=240)
+                     env, {"zip": built, "kind": kind, "steps": steps}, tmp, timeout=timeout, exit_codes=exit_codes)

@@ -62,16 +62,62 @@ def test_extension_zip_holds_addon_core_and_manifest_wheels(built_zips):
     assert not any("__pycache__" in n or n.endswith(".pyc") or n.startswith("_vendor/") for n in names)
 
 
-def test_extension_wheels_are_the_locked_files(built_zips):
-    lock = (ROOT / "requirements.lock").read_text(encoding="utf-8")
+def _locked_wheels(dest: Path) -> dict[str, Path]:
+    """The manifest's wheels as requirements.lock pins them (pip download --require-hashes)."""
+    from phong_tools import addon_build
+
+    pins = addon_build.wheel_pins(MANIFEST)
+    addon_build.fetch_wheels(pins, addon_build.lock_hashes(ROOT / "requirements.lock"), dest, None)
+    return {rel.removeprefix("./"): dest / Path(rel).name for rel, _d, _v in pins}
+
+
+def _record(w: zipfile.ZipFile) -> dict[str, str]:
+    import csv
+
+    name = next(n for n in w.namelist() if n.endswith(".dist-info/RECORD"))
+    return {row[0]: row[1] for row in csv.reader(w.read(name).decode("utf-8").splitlines()) if row}
+
+
+def test_extension_wheels_are_the_locked_files_minus_what_never_runs(built_zips, tmp_path):
+    """Each shipped wheel holds exactly the locked wheel's files but its coverage report and tests,
+    byte for byte, and a RECORD whose hashes are those files'."""
+    import base64
+
     z = zipfile.ZipFile(built_zips["extension"])
-    for wheel in MANIFEST["wheels"]:
-        dist, version = Path(wheel).name.split("-")[:2]
-        block = re.search(rf"^{re.escape(dist).replace('_', '[-_]')}=={re.escape(version)}((?:\s*\\\s*\n\s*--hash=sha256:\w+)+)",
-                          lock, re.M | re.I)
-        assert block, f"{dist}=={version} (manifest) is not pinned in requirements.lock"
-        digest = hashlib.sha256(z.read(wheel.removeprefix("./"))).hexdigest()
-        assert digest in block.group(1), f"{wheel}: sha256 {digest} not among the lock's hashes"
+    for rel, locked_path in _locked_wheels(tmp_path).items():
+        import io
+
+        shipped = zipfile.ZipFile(io.BytesIO(z.read(rel)))
+        locked = zipfile.ZipFile(locked_path)
+        dropped = set(locked.namelist()) - set(shipped.namelist())
+        assert set(shipped.namelist()) <= set(locked.namelist()), f"{rel}: files the locked wheel has not"
+        assert all(re.search(r"/(htmlcov|tests?)/", n) for n in dropped), sorted(dropped)[:5]
+        record = _record(shipped)
+        for name in shipped.namelist():
+            data = shipped.read(name)
+            if name.endswith(".dist-info/RECORD"):
+                continue
+            assert data == locked.read(name), f"{rel}: {name} differs from the locked wheel's"
+            digest = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode()
+            assert record[name] == f"sha256={digest}", f"{rel}: RECORD is wrong for {name}"
+        assert set(record) == set(shipped.namelist())
+        if "colour_science" in rel:
+            assert any("/htmlcov/" in n for n in dropped), "the coverage report was expected in the locked wheel"
+
+
+def test_extension_unpacks_to_at_most_20_mb(built_zips):
+    """Issue 14: the 9.2 MB extension unpacked to 97 MB, most of it colour-science's coverage report."""
+    total = 0
+    z = zipfile.ZipFile(built_zips["extension"])
+    import io
+
+    for info in z.infolist():
+        if info.filename.endswith(".whl"):
+            total += sum(i.file_size for i in zipfile.ZipFile(io.BytesIO(z.read(info.filename))).infolist())
+        else:
+            total += info.file_size
+    assert total <= 20e6, f"the extension unpacks to {total / 1e6:.1f} MB"
+    assert sum(i.file_size for i in zipfile.ZipFile(built_zips["legacy"]).infolist()) <= 20e6
 
 
 def test_legacy_zip_layout(built_zips):

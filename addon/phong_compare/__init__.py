@@ -8,9 +8,9 @@ register in the order below, and unregister in reverse:
 - properties: Material/Light/Scene ``phong`` PropertyGroups (from schema.py);
 - ops_materials: Build Phong Nodes, Restore Original Materials;
 - ops_render: Render Core Image, Render Blender Image;
-- ops_compare: Compare, Show Image;
+- ops_compare: Compare (modal, Esc cancels), Show Image, Flip Core / Blender;
 - ops_fit: Fit Phong to Blender (the material's Phong values fitted to Blender's own shading);
-- panels: the Properties-editor panels.
+- panels: the 3D View sidebar's Phong tab, the Properties-editor panels, the Image Editor header.
 """
 
 bl_info = {
@@ -18,7 +18,7 @@ bl_info = {
     "author": "phong-compare contributors",
     "version": (0, 1, 0),
     "blender": (3, 4, 0),
-    "location": "Properties > Render > Phong Comparison; Material and Light tabs > Phong",
+    "location": "3D View > Sidebar > Phong; Properties > Render, Material and Light tabs > Phong",
     "description": "Render with the textbook Phong model and with Blender, compare in CIEDE2000",
     "category": "Render",
 }

@@ -5,6 +5,15 @@ Blender 3.4). The core's arrays have row 0 at the top; Blender images have row 0
 so rows are flipped both ways. The images are float, scene-linear in the scene's working colour
 space, and shown with the display transform only (``use_view_as_render`` off), i.e. the sRGB
 'Standard' encoding whatever view transform the scene uses for its renders.
+
+The images are packed into the .blend (as 32-bit float OpenEXR, alpha 'Channel Packed' so the
+colour of uncovered pixels survives: exact, tested) and kept with a fake user: a generated
+image's pixels live only in memory, so Undo (which reloads data blocks from its memory file)
+and reopening the file used to bring them back black. Packed, both keep them.
+
+``show`` puts an image in an Image Editor (splitting one off the largest 3D View when the
+screen has none) and fits it to the editor (View > Frame All Fit), ``flip`` toggles the editor
+between the core and the Blender image.
 """
 
 from __future__ import annotations
@@ -14,6 +23,7 @@ import numpy as np
 
 CORE, BLENDER, HEAT = "Phong Core", "Phong Blender", "Phong ΔE2000"
 NAMES = {"CORE": CORE, "BLENDER": BLENDER, "HEAT": HEAT}
+KEYS = {v: k for k, v in NAMES.items()}
 LINEAR_FALLBACKS = ("Linear Rec.709", "Linear")  # 4.0+ name, then 3.x name
 
 
@@ -34,16 +44,19 @@ def store(name: str, rgba: np.ndarray, color_space: str = "Linear Rec.709"):
         raise ValueError(f"expected (H, W, 4) RGBA pixels, got shape {rgba.shape}")
     h, w = rgba.shape[:2]
     image = bpy.data.images.get(name)
-    if image is not None and (tuple(image.size) != (w, h) or not image.is_float or image.source != "GENERATED"):
+    if image is not None and (tuple(image.size) != (w, h) or not image.is_float
+                              or image.source not in {"GENERATED", "FILE"} or image.filepath_raw):
         bpy.data.images.remove(image)
         image = None
     if image is None:
         image = bpy.data.images.new(name, w, h, alpha=True, float_buffer=True)
     _set_colorspace(image, (color_space, *LINEAR_FALLBACKS))
     image.use_view_as_render = False
-    image.alpha_mode = "STRAIGHT"
+    image.alpha_mode = "CHANNEL_PACKED"  # RGB and alpha apart: the EXR keeps uncovered pixels' colour
     image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1]).ravel())
     image.update()
+    image.pack()  # 32-bit float OpenEXR inside the .blend: survives Undo and reopening
+    image.use_fake_user = True
     return image
 
 
@@ -77,7 +90,45 @@ def _split_off_image_editor(context):
     return new[0]
 
 
-def show(context, image) -> str:
+def fit(window, area) -> bool:
+    """Fit the image to the Image Editor ``area`` (View > Frame All Fit). False when the
+    editor's region is not laid out yet (a new area has no size until it is drawn)."""
+    region = next((r for r in area.regions if r.type == "WINDOW"), None)
+    if region is None or region.width < 8 or region.height < 8 or area.spaces.active.image is None:
+        return False
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        bpy.ops.image.view_all(fit_view=True)
+    area.tag_redraw()
+    return True
+
+
+def _fit_later(window, area, tries: int = 20) -> None:
+    """Fit once the new editor has drawn (a timer: the split area gets its size on redraw)."""
+    left = [tries]
+
+    def attempt():
+        try:
+            if fit(window, area):
+                return None
+        except (ReferenceError, RuntimeError):  # the area or window went away
+            return None
+        left[0] -= 1
+        return 0.05 if left[0] > 0 else None
+
+    bpy.app.timers.register(attempt, first_interval=0.05)
+
+
+def image_editors(screen):
+    return [a for a in screen.areas if a.type == "IMAGE_EDITOR"]
+
+
+def shown(area) -> str | None:
+    """'CORE', 'BLENDER' or 'HEAT' for the comparison image ``area`` shows, else None."""
+    image = area.spaces.active.image
+    return KEYS.get(image.name) if image is not None else None
+
+
+def show(context, image, fit_view: bool = True) -> str:
     """Show ``image`` in an Image Editor of the current screen (splitting one off if needed).
 
     Returns what happened, for the operator's report. In background mode (no screen) the
@@ -96,4 +147,31 @@ def show(context, image) -> str:
                 "open one (Shading or Rendering workspace, or change an area's type) and pick the image")
     area.spaces.active.image = image
     area.tag_redraw()
+    if fit_view and not fit(context.window, area):
+        _fit_later(context.window, area)
     return f"'{image.name}' shown in {'a new' if made else 'the'} Image Editor"
+
+
+def target_editor(context):
+    """The Image Editor an image button acts on: the one the button is in, else the largest."""
+    space = getattr(context, "space_data", None)
+    if space is not None and space.type == "IMAGE_EDITOR":
+        return context.area
+    screen = getattr(context, "screen", None)
+    return _largest(image_editors(screen)) if screen is not None else None
+
+
+def flip(context) -> str:
+    """Show the Blender image where the core image is shown, and the core image otherwise
+    (the report page's flip), keeping the editor's zoom and position."""
+    area = target_editor(context)
+    now = shown(area) if area is not None else None
+    key = "BLENDER" if now == "CORE" else "CORE"
+    image = bpy.data.images.get(NAMES[key])
+    if image is None:
+        raise LookupError(f"no image '{NAMES[key]}' yet: run Compare first")
+    if area is None:
+        return show(context, image)
+    area.spaces.active.image = image
+    area.tag_redraw()
+    return f"'{image.name}' shown"

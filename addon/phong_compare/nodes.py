@@ -2,7 +2,7 @@
 
 API (pipeline.py calls it; operators, the batch and the tests go through the pipeline):
 
-    build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None) -> BuildReport
+    build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=False) -> BuildReport
     build_surface_id_nodes(bl_scene, core_scene) -> SurfaceIdReport
     restore_original_materials(bl_scene) -> RestoreReport
     NodePlan.from_scene(core_scene)       which nodes the scene needs
@@ -38,6 +38,15 @@ the same terms: no fog nodes without fog, no specular nodes where Ks or the ligh
 zero, no ambient or diffuse nodes where they are zero, no nodes for a culled light. A
 ``NodePlan``, or any plan whose ``lights[i]`` has active (or include), ambient, diffuse and
 specular (the core's ``ShadingPlan``, e.g. ``make_plan(scene, full=True)``), is also accepted.
+
+``live=True`` (the add-on's Build button, live.py): a setup that follows later edits of the
+materials' Phong values without a rebuild. The plan is ``NodePlan.for_editing`` (every term of
+every light, no culling: no later value can need a node that is missing), the generated
+materials carry ``LIVE``, and the geometry groups keep each material value in a named node
+(``nodes_geometry.write_slot_values``); per-pixel materials hold theirs as inputs of the
+Phong group node already (``nodes_shader.write_material_values``). Zero terms then cost nodes
+that add exact zeros, and culled lights add at most the plan's culling bound: the Compare
+renders build the core's own plan, as the batch does.
 """
 
 from __future__ import annotations
@@ -54,6 +63,7 @@ ORIGINAL = "phong_compare_original"
 ADDED_SLOT = "phong_compare_added_slot"
 MODIFIER = "PhongCompare"
 SUFFIX = " [Phong]"
+LIVE = "phong_compare_live"  # on generated materials of a live setup
 MODES = ("phong", "gouraud", "flat")
 
 
@@ -77,6 +87,12 @@ class NodePlan:
         """The core's shading plan (phong_core/plan.py: zero terms skipped, negligible lights
         culled), so Blender models exactly the terms the core renders."""
         return cls.from_core_plan(core_module("plan").make_plan(scene), scene)
+
+    @classmethod
+    def for_editing(cls, scene) -> "NodePlan":
+        """Every term of every light (the core's full plan): the setup stays right whatever
+        values the materials get later (a zero Ks made non-zero, a dim light moved close)."""
+        return cls.from_core_plan(core_module("plan").make_plan(scene, full=True), scene)
 
     @classmethod
     def from_core_plan(cls, plan, scene) -> "NodePlan":
@@ -152,7 +168,7 @@ def _check_supported(core_scene, mode):
                          "per-pixel Phong works here")
 
 
-def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None) -> BuildReport:
+def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=False) -> BuildReport:
     """Build the Phong node setup for ``bl_scene`` (see the module docstring)."""
     restore_original_materials(bl_scene)
     report = BuildReport(mode="")
@@ -163,7 +179,7 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None) -> Bui
     mode = mode or core_scene.shading.mode
     report.mode = mode
     _check_supported(core_scene, mode)
-    plan = as_plan(plan, core_scene)
+    plan = NodePlan.for_editing(core_scene) if live and plan is None else as_plan(plan, core_scene)
     from .extract import NO_MATERIAL, material_key  # noqa: PLC0415
 
     core_index = {m.name: i for i, m in enumerate(core_scene.materials)}
@@ -203,6 +219,8 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None) -> Bui
         if orig is not None:
             mat[ORIGINAL] = orig
         nodes_shader.tag(mat)
+        if live:
+            mat[LIVE] = 1
         if mode == "phong":
             group = phong_group(plan.material_specular[i])
             source = ("group", group, {k: getattr(values, k) for k in ("ambient", "diffuse", "specular", "emission",
@@ -246,7 +264,7 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None) -> Bui
             slots = [s or filler for s in slot_materials] or [filler]
             group = nodes_geometry.build_geometry_group(f"{GROUP_PREFIX} {mode.title()} {ob.name}", core_scene, plan,
                                                         mode, slots, light_objects, camera_ob,
-                                                        nodes_geometry.evaluated_normals_domain(ob))
+                                                        nodes_geometry.evaluated_normals_domain(ob), live=live)
             mod = ob.modifiers.new(MODIFIER, "NODES")
             mod.node_group = group
             report.node_groups[group.name] = len(group.nodes)

@@ -61,11 +61,17 @@ def _z_axis(g: Graph, transform):
     return g.normalize(td.outputs["Direction"])
 
 
-def _switch(g: Graph, index, values, data_type):
-    """[Index Switch](material index) over per-slot constants (folded when all equal)."""
-    if all(v == values[0] for v in values):
+SLOTS = "phong_compare_slots"  # on a live group: the core material name of each slot
+
+
+def _switch(g: Graph, index, values, data_type, name: str | None = None):
+    """[Index Switch](material index) over per-slot constants (folded when all equal, unless
+    ``name``: a live setup keeps the switch, named so ``write_slot_values`` finds it)."""
+    if name is None and all(v == values[0] for v in values):
         return values[0]
     node = g.new("GeometryNodeIndexSwitch")
+    if name is not None:
+        node.name = name
     node.data_type = data_type
     items = node.index_switch_items
     while len(items) < len(values):
@@ -142,9 +148,11 @@ def _modifier_group(name: str):
 
 
 def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials, light_objects, camera_ob,
-                         normals_domain: str = "CORNER"):
+                         normals_domain: str = "CORNER", live: bool = False):
     """The per-object geometry node group. ``slot_materials``: per slot, (core Material, has_specular);
-    ``normals_domain``: the object's (``evaluated_normals_domain``), for ``corner_normal``."""
+    ``normals_domain``: the object's (``evaluated_normals_domain``), for ``corner_normal``;
+    ``live``: the material values stay in named Index Switch nodes (never folded into the
+    equation's constants), so ``write_slot_values`` can change them without a rebuild."""
     if not supported():
         raise RuntimeError(f"{mode} shading in Blender needs Blender {'.'.join(map(str, MIN_VERSION))}+ "
                            f"(geometry nodes with matrices); this is {bpy.app.version_string}. Per-pixel Phong works here.")
@@ -205,12 +213,14 @@ def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials,
     index = g.new("GeometryNodeInputMaterialIndex").outputs[0]
     mats = [m for m, _ in slot_materials]
     has_spec = any(s for _, s in slot_materials)
+    label = (lambda key: f"Phong {key}") if live else (lambda key: None)
     mat = eq.MaterialInputs(
-        ambient=_switch(g, index, [tuple(m.ambient) for m in mats], "VECTOR"),
-        diffuse=_switch(g, index, [tuple(m.diffuse) for m in mats], "VECTOR"),
-        specular=_switch(g, index, [tuple(m.specular) if s else (0.0, 0.0, 0.0) for m, s in slot_materials], "VECTOR"),
-        emission=_switch(g, index, [tuple(m.emission) for m in mats], "VECTOR"),
-        shininess=_switch(g, index, [float(m.shininess) for m in mats], "FLOAT"),
+        ambient=_switch(g, index, [tuple(m.ambient) for m in mats], "VECTOR", label("ambient")),
+        diffuse=_switch(g, index, [tuple(m.diffuse) for m in mats], "VECTOR", label("diffuse")),
+        specular=_switch(g, index, [tuple(m.specular) if s else (0.0, 0.0, 0.0) for m, s in slot_materials], "VECTOR",
+                         label("specular")),
+        emission=_switch(g, index, [tuple(m.emission) for m in mats], "VECTOR", label("emission")),
+        shininess=_switch(g, index, [float(m.shininess) for m in mats], "FLOAT", label("shininess")),
         has_specular=has_spec,
     )
     if core_scene.shading.toon:  # the slots' band edges and steps (eq.toon_levels)
@@ -218,6 +228,8 @@ def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials,
         edges = [eq.toon_edge_values(m.toon_bands, m.toon_edges, count) for m in mats]
         mat.toon_edges = tuple(_switch(g, index, [e[i] for e in edges], "FLOAT") for i in range(count))
         mat.toon_step = _switch(g, index, [1.0 / (m.toon_bands - 1) for m in mats], "FLOAT")
+    if live:
+        tree[SLOTS] = [m.name for m in mats]
     lights = []
     for i, light in enumerate(core_scene.lights):
         entry = plan.lights[i]
@@ -250,6 +262,24 @@ def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials,
     tag(tree)
     layout(tree)
     return tree
+
+
+def write_slot_values(tree, key: str, values) -> int:
+    """Write the Phong values of core material ``key`` into a live geometry group's Index Switch
+    inputs (every slot holding it). ``values``: a core Material. Returns the slots written."""
+    slots = list(tree.get(SLOTS, ()))
+    written = 0
+    for i, slot_key in enumerate(slots):
+        if slot_key != key:
+            continue
+        for field in ("ambient", "diffuse", "specular", "emission", "shininess"):
+            node = tree.nodes.get(f"Phong {field}")
+            if node is None:
+                continue
+            v = getattr(values, field)
+            node.inputs[str(i)].default_value = float(v) if field == "shininess" else tuple(float(x) for x in v)
+        written += 1
+    return written
 
 
 # ----------------------------------------------------------------------------- surface ids

@@ -204,10 +204,8 @@ def build_material_tree(mat, source, fog_group):
         _, group, values = source
         node = g.new("ShaderNodeGroup")
         node.node_tree = group
-        for sock, key in (("Ka", "ambient"), ("Kd", "diffuse"), ("Ks", "specular"), ("Ke", "emission")):
-            node.inputs[sock].default_value = tuple(float(x) for x in values[key])
-        node.inputs["n"].default_value = float(values["shininess"])
-        _write_toon_inputs(node, values.__getitem__)
+        node.name = MATERIAL_NODE  # write_material_values finds it by name
+        _write_group_inputs(node, values)
         colour = node.outputs["Color"]
     else:
         # [Attribute 'phong_color'] (interpolated by Blender: corners for Gouraud, faces for flat)
@@ -227,6 +225,30 @@ def build_material_tree(mat, source, fog_group):
         g.feed(fog.inputs["Color"], colour)
         colour = fog.outputs["Color"]
     _emission_output(tree, g, colour)
+
+
+MATERIAL_NODE = "Phong"  # the material's Phong group node (per-pixel setups)
+INPUTS = (("Ka", "ambient"), ("Kd", "diffuse"), ("Ks", "specular"), ("Ke", "emission"), ("n", "shininess"))
+
+
+def _write_group_inputs(node, values) -> None:
+    """Ka, Kd, Ks, Ke, n of a Phong group node from ``values`` (a mapping or a core Material)."""
+    get = values.__getitem__ if isinstance(values, dict) else lambda k: getattr(values, k)
+    for sock, key in INPUTS:
+        v = get(key)
+        node.inputs[sock].default_value = float(v) if key == "shininess" else tuple(float(x) for x in v)
+    _write_toon_inputs(node, get)
+
+
+def write_material_values(mat, values) -> int:
+    """Write a material's Phong values into its generated per-pixel material ``mat`` (the live
+    setup follows its original's properties, live.py). Returns 1 if written, 0 if ``mat`` has no
+    Phong group node (Gouraud / flat: the values are in the object's geometry nodes)."""
+    node = mat.node_tree.nodes.get(MATERIAL_NODE) if mat.node_tree is not None else None
+    if node is None or node.type != "GROUP":
+        return 0
+    _write_group_inputs(node, values)
+    return 1
 
 
 def _emission_output(tree, g, colour) -> None:

@@ -3,9 +3,17 @@
 ``UserError`` carries a one-line message for ``Operator.report`` (a bad state the artist can
 fix: no camera, nothing to render); any other exception is a bug and is reported with its
 type, the traceback going to the system console. ``Progress`` drives the cursor progress
-counter (window_manager.progress_begin/update/end) and the status-bar text; ``Progress.run``
-runs pure numpy work (the core render) in a worker thread while the main thread keeps the
-counter moving, so Blender data is only ever touched from the main thread.
+counter (window_manager.progress_begin/update/end) and the status-bar text, and is what the
+panels show while a job runs (``Progress.current``); ``Progress.run`` runs pure numpy work (the
+core render) in a worker thread while the main thread keeps the counter moving, so Blender data
+is only ever touched from the main thread.
+
+``Steps`` drives a job written as a generator of steps (``Checkpoint``: "the UI may redraw and
+the user cancel here"; ``Work``: numpy work for a worker thread, whose result is sent back into
+the generator): a modal operator calls ``tick()`` on each timer event and ``cancel()`` on Esc;
+``run()`` does everything at once (scripts, background mode). A job cancelled while its work
+runs stops at the work's next progress report (``Cancelled``); the thread touches no Blender
+data, so the operator ends at once and the thread's result is dropped.
 """
 
 from __future__ import annotations
@@ -52,37 +60,66 @@ def execute_safely(op, fn) -> set:
     return {"FINISHED"}
 
 
+class Cancelled(Exception):
+    """The user cancelled the running job (Esc)."""
+
+
 class Progress:
-    """Cursor progress counter (0..100 %) and status-bar text for one operator run."""
+    """Cursor progress counter (0..100 %) and status-bar text for one operator run.
+
+    The status bar reads '<title>: <text> <percent> %' (plus ``hint``, e.g. 'Esc cancels');
+    ``Progress.current`` is the running one (None when idle), for panels to draw."""
 
     STEPS = 1000
+    current = None  # the Progress of the job running now
 
-    def __init__(self, context, title: str):
+    def __init__(self, context, title: str, hint: str = ""):
         self.wm = context.window_manager
         self.workspace = getattr(context, "workspace", None)
         self.title = title
+        self.hint = hint
         self.fraction = 0.0
+        self.text = "starting"
+        self.texts = []  # every status text shown, in order (what a user saw go by)
 
-    def __enter__(self):
+    def begin(self):
         self.wm.progress_begin(0, self.STEPS)
+        Progress.current = self
         self.status("starting")
         return self
 
-    def __exit__(self, *exc):
+    def end(self) -> None:
         self.wm.progress_end()
+        if Progress.current is self:
+            Progress.current = None
         if self.workspace is not None:
             self.workspace.status_text_set(None)
+
+    def __enter__(self):
+        return self.begin()
+
+    def __exit__(self, *exc):
+        self.end()
         return False
 
+    def line(self) -> str:
+        hint = f" ({self.hint})" if self.hint else ""
+        return f"{self.title}: {self.text} {100.0 * self.fraction:.0f} %{hint}"
+
     def status(self, text: str) -> None:
+        self.text = text
+        line = self.line()
+        if not self.texts or self.texts[-1] != line:
+            self.texts.append(line)
         if self.workspace is not None:
-            self.workspace.status_text_set(f"{self.title}: {text}")
+            self.workspace.status_text_set(line)
 
     def update(self, fraction: float, text: str | None = None) -> None:
+        before = int(100 * self.fraction)
         self.fraction = min(1.0, max(0.0, float(fraction)))
         self.wm.progress_update(int(round(self.fraction * self.STEPS)))
-        if text is not None:
-            self.status(text)
+        if text is not None or int(100 * self.fraction) != before:
+            self.status(self.text if text is None else text)
 
     def run(self, work, span: tuple[float, float], text: str):
         """``work(report)`` in a worker thread; ``report(f)`` (f in [0, 1]) maps into ``span``.
@@ -109,3 +146,110 @@ class Progress:
             raise box["error"]
         self.update(hi)
         return box["result"]
+
+
+class Checkpoint:
+    """A step boundary: progress ``fraction`` with ``text``; the UI redraws, Esc is seen here."""
+
+    def __init__(self, fraction: float, text: str):
+        self.fraction, self.text = fraction, text
+
+
+class Work:
+    """``fn(report)`` for a worker thread (numpy only, no Blender data); ``report(f)``, f in
+    [0, 1], maps into ``span`` of the job's progress and raises ``Cancelled`` once cancelled."""
+
+    def __init__(self, fn, span: tuple[float, float], text: str):
+        self.fn, self.span, self.text = fn, span, text
+
+
+class Steps:
+    """Runs a generator of ``Checkpoint`` / ``Work`` steps; its return value is ``result``.
+
+    ``tick()`` advances by at most one step and returns False once the job ended (``result`` or
+    ``error`` set); ``cancel()`` stops it (the generator's ``finally`` blocks run); ``run()``
+    does every step in the calling thread's loop and returns the result (or raises)."""
+
+    def __init__(self, steps, progress: Progress):
+        self.steps = steps
+        self.progress = progress
+        self.result = None
+        self.error = None
+        self.done = False
+        self.cancelled = threading.Event()
+        self._thread = None
+        self._box = {}
+        self._work = None
+        self._latest = [0.0]
+        self._send = None
+
+    def _report(self, f: float) -> None:
+        if self.cancelled.is_set():
+            raise Cancelled()
+        self._latest[0] = min(1.0, max(0.0, float(f)))
+
+    def _start(self, work: Work) -> None:
+        self._work, self._box, self._latest = work, {}, [0.0]
+        box = self._box
+
+        def target():
+            try:
+                box["result"] = work.fn(self._report)
+            except BaseException as e:  # handed back to the main thread
+                box["error"] = e
+
+        self.progress.update(work.span[0], work.text)
+        self._thread = threading.Thread(target=target, name="phong-compare", daemon=True)
+        self._thread.start()
+
+    def _advance(self, value=None, error=None) -> None:
+        try:
+            step = self.steps.throw(error) if error is not None else self.steps.send(value)
+        except StopIteration as stop:
+            self.result, self.done = stop.value, True
+            return
+        except BaseException as e:
+            self.error, self.done = e, True
+            return
+        if isinstance(step, Work):
+            self._start(step)
+        elif isinstance(step, Checkpoint):
+            self.progress.update(step.fraction, step.text)
+        else:
+            self.error, self.done = TypeError(f"a job step must be a Checkpoint or a Work, not {step!r}"), True
+
+    def tick(self) -> bool:
+        if self.done:
+            return False
+        if self._thread is not None:
+            lo, hi = self._work.span
+            if self._thread.is_alive():
+                self.progress.update(lo + (hi - lo) * self._latest[0])
+                return True
+            self._thread = None
+            box = self._box
+            if "error" in box:
+                self._advance(error=box["error"])
+            else:
+                self.progress.update(hi)
+                self._advance(box.get("result"))
+        else:
+            self._advance(None)
+        return not self.done
+
+    def cancel(self) -> None:
+        """Stop the job: the running work stops at its next report, its result is dropped."""
+        self.cancelled.set()
+        self._thread = None
+        if not self.done:
+            self.steps.close()
+            self.done = True
+            self.error = Cancelled()
+
+    def run(self):
+        while self.tick():
+            if self._thread is not None:
+                self._thread.join(0.05)
+        if self.error is not None:
+            raise self.error
+        return self.result

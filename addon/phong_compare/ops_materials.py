@@ -1,9 +1,10 @@
 """Operators that switch the scene's materials to the Phong node setup and back.
 
-The node builders live in nodes.py, reached through pipeline.py; these operators only call
-the pipeline from the UI. Building is non-destructive: each used material is replaced in its slots by a
-generated copy '<name> [Phong]' that remembers the original, and
-``restore_original_materials(scene)`` puts the originals back and deletes the generated data.
+Build extracts the scene (pipeline.extract), builds the live setup (live.py: the node setup
+then follows the original materials' Phong values as they are edited) and lists how each
+object is rendered (notes.py, scene.phong.notes). Building is non-destructive: each used
+material is replaced in its slots by a generated copy '<name> [Phong]' that remembers the
+original, and Restore (pipeline.restore) puts the originals back and deletes the generated data.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import contextlib
 
 import bpy
 
-from .ops_common import UserError, execute_safely, scene_error
+from .ops_common import UserError, execute_safely
 
 
 def phong_nodes_active(scene) -> bool:
@@ -30,21 +31,23 @@ def as_user_error():
         raise UserError(str(e)) from None
 
 
-def build(scene, core_scene=None):
-    """Build the Phong node setup (pipeline.build_nodes) for the operators."""
-    from . import pipeline  # loaded on use
-    problem = scene_error(scene)
-    if problem:
-        raise UserError(problem)
+def build(scene):
+    """Extract, build the live Phong node setup and store the notes; returns (report, notes)."""
+    from . import comparison, live  # loaded on use (the node builders)
+    core_scene, skipped, _seconds = comparison.extract_scene(scene)
     with as_user_error():
-        return pipeline.build_nodes(scene, core_scene)
+        report = live.build(scene, core_scene)
+    found = comparison._notes(scene, core_scene, skipped, report)
+    comparison.store_notes(scene, found, "Build")
+    return report, found
 
 
-def describe_build(report) -> str:
+def describe_build(report, found) -> str:
+    from . import notes
     lights = len(report.lights_live) + len(report.lights_fixed)
-    text = (f"Phong nodes built ({report.mode} shading): {len(report.materials)} material(s) on {len(report.objects)} object(s), "
-            f"{lights} light(s) ({len(report.lights_live)} following their object)")
-    return text + (f"; {len(report.notes)} note(s) in the console" if report.notes else "")
+    text = (f"Phong nodes built ({report.mode} shading): {len(report.materials)} material(s) on "
+            f"{len(report.objects)} object(s), {lights} light(s); objects: {notes.summary(found)}")
+    return text + (" (see the Objects list)" if any(n.status in (notes.SKIPPED, notes.APPROXIMATED) for n in found) else "")
 
 
 def describe_restore(report) -> str:
@@ -53,8 +56,9 @@ def describe_restore(report) -> str:
 
 
 class PHONG_OT_build_nodes(bpy.types.Operator):
-    """Replace the node tree of each material the scene uses by the Phong equation (an Emission \
-shader); the original trees are kept and can be restored"""
+    """Replace each material the scene uses by a copy computing the Phong equation (an Emission \
+shader, or Geometry Nodes for Gouraud and flat); the viewport then shows the Phong model and \
+follows the materials' Phong values as you edit them. The originals are kept"""
 
     bl_idname = "phong.build_nodes"
     bl_label = "Build Phong Nodes"
@@ -66,18 +70,17 @@ shader); the original trees are kept and can be restored"""
 
     def execute(self, context):
         def run():
-            report = build(context.scene)
-            for note in report.notes:
-                print(f"Phong Compare: {note}")
-            return describe_build(report)
+            report, found = build(context.scene)
+            return describe_build(report, found)
         return execute_safely(self, run)
 
 
 class PHONG_OT_restore_materials(bpy.types.Operator):
-    """Give every material back the node tree it had before 'Build Phong Nodes'"""
+    """Give every slot back its original material and delete the generated Phong materials and \
+node groups"""
 
     bl_idname = "phong.restore_materials"
-    bl_label = "Restore Original Materials"
+    bl_label = "Restore Originals"
     bl_options = {"REGISTER", "UNDO"}
 
     @classmethod

@@ -9,7 +9,11 @@ loaded). Beyond the schema, only fields nobody extracts:
 - ``Light.phong.spot_cutoff``: read-only, derived (GL_SPOT_CUTOFF = spot_size / 2; 180 degrees
   for point lights), never stored;
 - ``Scene.phong.engine``: which engine 'Render Blender Image' and 'Compare' use;
-- ``Scene.phong.result``: the last comparison's statistics (stats.RESULT_FIELDS).
+- ``Scene.phong.result``: the last comparison's statistics (stats.RESULT_FIELDS);
+- ``Scene.phong.notes``: how Build / Compare rendered each object (notes.py), for the list.
+
+Every material field has an update callback (``live.material_changed``): an edit is written
+into the Phong node setup built from that material at once, so the viewport follows.
 """
 
 from __future__ import annotations
@@ -17,10 +21,10 @@ from __future__ import annotations
 import math
 
 import bpy
-from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
-                       PointerProperty, StringProperty)
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty,
+                       IntProperty, PointerProperty, StringProperty)
 
-from . import schema, stats
+from . import notes, schema, stats
 from .core import module
 
 _fields = module("fields")
@@ -47,22 +51,22 @@ def _limits(fs):
     return out
 
 
-def _bool(name, fs):
-    return BoolProperty(default=schema.default(fs), **_common(name, fs))
+def _bool(name, fs, **kw):
+    return BoolProperty(default=schema.default(fs), **_common(name, fs), **kw)
 
 
-def _float(name, fs):
-    return FloatProperty(default=schema.default(fs), **_limits(fs), **_common(name, fs))
+def _float(name, fs, **kw):
+    return FloatProperty(default=schema.default(fs), **_limits(fs), **_common(name, fs), **kw)
 
 
-def _color(name, fs):
+def _color(name, fs, **kw):
     limits = {"min": 0.0, "soft_max": 1.0, **_limits(fs)}
-    return FloatVectorProperty(default=schema.default(fs), size=3, subtype="COLOR", **limits, **_common(name, fs))
+    return FloatVectorProperty(default=schema.default(fs), size=3, subtype="COLOR", **limits, **_common(name, fs), **kw)
 
 
-def _enum(name, fs):
+def _enum(name, fs, **kw):
     items = [(v.upper(), lab, "") for v, lab in zip(fs.choices, schema.enum_labels(fs))]
-    return EnumProperty(items=items, default=schema.default(fs).upper(), **_common(name, fs))
+    return EnumProperty(items=items, default=schema.default(fs).upper(), **_common(name, fs), **kw)
 
 
 def _int(name, fs, **kw):
@@ -76,8 +80,15 @@ def _numbers(name, fs, **kw):
 MAKERS = {"bool": _bool, "number": _float, "integer": _int, "numbers": _numbers, "rgb": _color, "choice": _enum}
 
 
-def schema_annotations(kind: str) -> dict:
-    return {name: MAKERS[fs.kind](name, fs) for name, fs in schema.fields(kind)}
+def schema_annotations(kind: str, **kw) -> dict:
+    """The group's fields; ``kw`` (e.g. ``update=``) goes to every property."""
+    return {name: MAKERS[fs.kind](name, fs, **kw) for name, fs in schema.fields(kind)}
+
+
+def _material_update(self, context):
+    """A Phong value of a material changed: write it into its node setup (live.py)."""
+    from . import live  # loaded on use: it reaches the node builders
+    live.material_changed(self.id_data, context)
 
 
 RESULT_MAKERS = {
@@ -100,7 +111,16 @@ PHONG_PG_result = type("PHONG_PG_result", (bpy.types.PropertyGroup,), {
 
 PHONG_PG_material = type("PHONG_PG_material", (bpy.types.PropertyGroup,), {
     "__doc__": "Phong material coefficients (the course's Ka, Kd, Ks, Ke, n)",
-    "__annotations__": schema_annotations("material"),
+    "__annotations__": schema_annotations("material", update=_material_update),
+})
+
+PHONG_PG_note = type("PHONG_PG_note", (bpy.types.PropertyGroup,), {
+    "__doc__": "How one object was rendered by the last Build or Compare (notes.py)",
+    "__annotations__": {
+        "status": EnumProperty(name="Status", items=[(s, notes.LABELS[s], "") for s in notes.STATUSES],
+                               default=notes.EXACT),
+        "text": StringProperty(name="How", description="How it is rendered, or why not"),
+    },
 })
 
 PHONG_PG_light = type("PHONG_PG_light", (bpy.types.PropertyGroup,), {
@@ -133,11 +153,15 @@ PHONG_PG_scene = type("PHONG_PG_scene", (bpy.types.PropertyGroup,), {
         "engine": EnumProperty(name="Engine", items=ENGINES, default="CYCLES",
                                description="Engine for the Blender image of the comparison"),
         "result": PointerProperty(type=PHONG_PG_result),
+        "notes": CollectionProperty(type=PHONG_PG_note, name="Objects"),
+        "notes_index": IntProperty(name="Active Object Note", default=0, min=0),
+        "notes_source": StringProperty(name="Notes From", description="The step that made the notes"),
     },
 })
 
 # Registered in this order (a group before the groups that point to it).
-classes = (PHONG_PG_result, PHONG_PG_material, PHONG_PG_light, PHONG_PG_shading, PHONG_PG_fog, PHONG_PG_scene)
+classes = (PHONG_PG_result, PHONG_PG_material, PHONG_PG_note, PHONG_PG_light, PHONG_PG_shading, PHONG_PG_fog,
+           PHONG_PG_scene)
 # (ID type, property name, group)
 POINTERS = ((bpy.types.Material, "phong", PHONG_PG_material),
             (bpy.types.Light, "phong", PHONG_PG_light),
