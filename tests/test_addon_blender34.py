@@ -35,7 +35,7 @@ def test_legacy_zip_in_real_blender(blender, built_zips, tmp_path):
     state = r["after_install"]
     assert r["install"] == ["FINISHED"] and r["enable_op"] == ["FINISHED"]
     assert state["enabled"] and set(state["types"]) == expected["types"]
-    assert set(state["registered"]) == expected["types"] | expected["groups"]
+    assert set(state["registered"]) == expected["types"] | expected["groups"] | expected["engines"]
     assert state["layout"] == "vendored" and state["core_module"] == "phong_compare.phong_core"
 
     # the core render operator, and the rest of the buttons

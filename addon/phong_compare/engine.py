@@ -26,6 +26,7 @@ materials (slots, surface), lights and the world are shown for this engine (``PA
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import replace
 
 import bpy
@@ -45,6 +46,7 @@ BACKGROUND_DEPTH = 1.0e10  # the Depth pass where no surface is seen (Cycles' va
 # rule): the material slots and surface, the world's surface, the light's settings
 PANELS = ("EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface", "EEVEE_WORLD_PT_surface")
 EXCLUDED_PANELS = ("VIEWLAYER_PT_filter", "VIEWLAYER_PT_layer_passes")
+SESSIONS: "weakref.WeakSet[ViewportSession]" = weakref.WeakSet()  # the viewports' sessions (benchmarks read their times)
 
 
 class PHONG_RE_course(bpy.types.RenderEngine):
@@ -76,22 +78,23 @@ class PHONG_RE_course(bpy.types.RenderEngine):
             result = renderer.render(render_mod.RenderSettings(progress=self.update_progress, cancel=self.test_break))
         except render_mod.RenderCancelled:
             return
-        self.write_result(result.rgba, view_depth(core_scene, renderer, result.face), scene.render.film_transparent)
+        self.write_result(result.rgba, lambda: view_depth(core_scene, renderer, result.face),
+                          scene.render.film_transparent)
 
-    def write_result(self, rgba: np.ndarray, depth: np.ndarray | None, transparent: bool) -> None:
-        """The Render Result's passes (rows from the bottom, as Blender stores them)."""
+    def write_result(self, rgba: np.ndarray, depth, transparent: bool) -> None:
+        """The Render Result's passes (rows from the bottom, as Blender stores them); ``depth()``
+        gives the Depth pass, computed only when the view layer has one (Passes > Data > Z)."""
         h, w = rgba.shape[:2]
         result = self.begin_result(0, 0, w, h)
         layer = result.layers[0]
         combined = np.array(rgba[::-1], dtype=np.float32, order="C")
         if not transparent:
             combined[..., 3] = 1.0  # the background colour is the world's, as Cycles renders it
-        layer.passes["Combined"].rect = combined.reshape(-1, 4)
-        depth_pass = layer.passes.find_by_name("Depth", "") if hasattr(layer.passes, "find_by_name") else None
-        if depth_pass is None:
-            depth_pass = next((p for p in layer.passes if p.name == "Depth"), None)
-        if depth_pass is not None and depth is not None:
-            depth_pass.rect = np.array(depth[::-1], dtype=np.float32, order="C").reshape(-1, 1)
+        set_pass(layer.passes["Combined"], combined.reshape(-1, 4))
+        depth_pass = next((p for p in layer.passes if p.name == "Depth"), None)
+        z = depth() if depth_pass is not None else None
+        if z is not None:
+            set_pass(depth_pass, np.array(z[::-1], dtype=np.float32, order="C").reshape(-1, 1))
         self.end_result(result)
 
     def update_render_passes(self, scene=None, renderlayer=None):
@@ -125,6 +128,16 @@ class PHONG_RE_course(bpy.types.RenderEngine):
             self.update_stats("", f"Phong (course): {self.session.error}")
 
 
+def set_pass(render_pass, pixels: np.ndarray) -> None:
+    """A Render Result pass from (W * H, channels) float32 rows, through the buffer protocol
+    (``foreach_set``: 0.05 s for 1920 x 1080 RGBA, where assigning ``rect`` converts every pixel
+    as a Python sequence: 16 s). Blender 4+ takes the flat floats, 3.x the rows."""
+    try:
+        render_pass.rect.foreach_set(pixels.reshape(-1))
+    except (TypeError, ValueError):
+        render_pass.rect.foreach_set(pixels)
+
+
 class ViewportSession:
     """What the viewport keeps between frames: the extracted scene (meshes cached per object
     instance), the renderer (its set-up shared from frame to frame), the last image and its
@@ -135,7 +148,10 @@ class ViewportSession:
     the bound framebuffer (pixel space of the region); ``drawn(seconds)`` closes the frame's
     times."""
 
-    def __init__(self, threads: int = 0):
+    def __init__(self, threads: int = 1):
+        """``threads``: the core's (RenderSettings.threads). One: a 640 x 360 frame is one band,
+        and a second thread doubled its CPU time here (71 against 32 ms, 2 cores) for no gain."""
+        SESSIONS.add(self)
         self.cache = extract_mod.MeshCache()
         self.threads = threads
         self.base = None  # the core scene of the last sync (its camera is replaced per frame)
@@ -201,7 +217,8 @@ class ViewportSession:
         if self.texture is None or self.texture_key != (self.key, transparent):
             pixels = viewport.display_pixels(self.rgba, transparent)
             buffer = gpu.types.Buffer("FLOAT", pixels.size, pixels.reshape(-1))
-            self.texture = gpu.types.GPUTexture((w, h), format="RGBA16F", data=buffer)
+            # float32 as the core's image: no conversion on upload (1 ms less than RGBA16F at 640 x 360)
+            self.texture = gpu.types.GPUTexture((w, h), format="RGBA32F", data=buffer)
             self.texture_key = (self.key, transparent)
         draw_texture_2d(self.texture, (0, 0), w, h)
 
@@ -248,12 +265,12 @@ def view_depth(core_scene, renderer, face: np.ndarray | None) -> np.ndarray | No
     if seen.size == 0:
         return depth
     cam = camera_mod.CameraModel.from_scene(core_scene.camera, core_scene.render, w, h)
-    f = face.reshape(-1)[seen]
+    f = face.reshape(-1).take(seen)
     py, px = np.divmod(seen, w)
     o_rel, d_rel = cam.rays_from_raster(px + 0.5, py + 0.5, np.float64)
     g = renderer.geometry
-    n = g.face_normal[f].T  # (3, N)
-    v0 = (g.positions[g.triangles[f, 0]] - cam.eye).T
+    n = g.face_normal.take(f, axis=0).T  # (3, N)
+    v0 = (g.positions.take(g.triangles[:, 0].take(f), axis=0) - cam.eye).T
     origin = np.zeros_like(v0) if o_rel is None else o_rel
     denom = (n * d_rel).sum(0)
     t = np.divide((n * (v0 - origin)).sum(0), denom, out=np.zeros_like(denom), where=denom != 0)

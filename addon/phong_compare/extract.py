@@ -243,7 +243,7 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False, mesh_cache=None, 
             continue
         # Material slots -> scene material indices (only those used by some face).
         local = mesh_rec.material_index
-        used = np.unique(local)
+        used = np.flatnonzero(np.bincount(local))  # np.unique's sort, for indices >= 0: O(F)
         remap = np.zeros(max(int(used.max()) + 1, 1), dtype=np.int64)
         for s in used:
             mat = slot_mats[s] if s < len(slot_mats) else None
@@ -320,12 +320,27 @@ def _why_not_evaluated(ob, render_mode) -> str:
 
 
 def _outside_view(cam, positions) -> bool:
-    """True when every vertex lies beyond one of the six frustum planes (conservative)."""
+    """True when every vertex lies beyond one of the six frustum planes (conservative).
+
+    Each plane's outside is a half-space, convex, so the corners of the vertices' bounding box
+    decide first: all eight beyond one plane puts every vertex there; all eight inside every
+    plane puts every vertex inside. Only a box across a plane needs the vertices themselves."""
+    lo, hi = positions.min(axis=0), positions.max(axis=0)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    beyond = _beyond_planes(cam, corners)
+    if any(b.all() for b in beyond):
+        return True
+    if not any(b.any() for b in beyond):
+        return False
+    return any(b.all() for b in _beyond_planes(cam, positions))
+
+
+def _beyond_planes(cam, positions):
+    """Per frustum plane, which of ``positions`` lie beyond it."""
     clip = cam.clip_from_view(cam.view_from_rel(cam.rel_from_world(positions)))
     x, y, z, w = clip[:, 0], clip[:, 1], clip[:, 2], clip[:, 3]
     depth = -z
-    return bool((x < -w).all() or (x > w).all() or (y < -w).all() or (y > w).all()
-                or (depth < cam.near).all() or (depth > cam.far).all())
+    return (x < -w, x > w, y < -w, y > w, depth < cam.near, depth > cam.far)
 
 
 # ----------------------------------------------------------------------------- camera, render
