@@ -6,7 +6,8 @@
 docs/img/shading_*.png: three UV spheres of increasing tessellation (12x6, 24x12, 64x32) under one
 point light, rendered by phong_core with each shading mode at 4 spp (sRGB, 'Standard' view).
 docs/img/heat_*_vs_phong.png: CIEDE2000 of flat and Gouraud against per-pixel Phong at 16 spp
-(what each approximation costs on this scene). docs/img/report.png and report_scene.png: a batch
+(what each approximation costs on this scene). docs/img/shading_toon.png: the same spheres with toon
+shading (K = 3 bands at 0.2 and 0.6, `--toon` renders only it). docs/img/report.png and report_scene.png: a batch
 report (its top, and one scene's section) in headless Chromium (needs `chromium`).
 """
 
@@ -17,6 +18,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 from phong_core import render
@@ -24,7 +26,7 @@ from phong_core.builders import camera_look_at, uv_sphere
 from phong_core.compare import compare, write_heatmap
 from phong_core.files import atomic_path
 from phong_core.imageio import write_png
-from phong_core.scene import Light, Material, Render, Scene, Shading
+from phong_core.scene import TOON_EDGES, Light, Material, Render, Scene, Shading
 
 ROOT = Path(__file__).resolve().parents[1]
 IMG = ROOT / "docs" / "img"
@@ -41,6 +43,22 @@ def course_scene(mode: str, width=480, height=200) -> Scene:
     light = Light(type="point", name="Key", position=(-3.0, -5.0, 5.0))
     return Scene(camera=cam, render=Render(width, height), meshes=spheres, materials=(mat,), lights=(light,),
                  ambient=(1.0, 1.0, 1.0), background=(0.02, 0.02, 0.03), shading=Shading(mode=mode), name="course")
+
+
+def toon_scene(width=480, height=200) -> Scene:
+    """The README's scene with toon shading: three bands at N.L (and specular factor) 0.2 and 0.6,
+    and Ka = 0.3 Kd, so the unlit band keeps the material's hue."""
+    sc = course_scene("phong", width, height)
+    m = sc.materials[0]
+    mat = replace(m, ambient=tuple(0.3 * c for c in m.diffuse), toon_bands=3, toon_edges=(0.2, 0.6) + TOON_EDGES[2:])
+    return replace(sc, materials=(mat,)).with_shading(toon=True)
+
+
+def toon_figure() -> None:
+    IMG.mkdir(parents=True, exist_ok=True)
+    r = render(toon_scene(), spp=4)
+    write_png(IMG / "shading_toon.png", r.rgba)
+    print(f"wrote {IMG / 'shading_toon.png'} ({r.seconds:.2f} s)")
 
 
 def renders_and_heatmaps() -> None:
@@ -82,9 +100,14 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--report", type=Path, help="a batch output folder to screenshot")
     ap.add_argument("--only-report", action="store_true", help="only the report screenshot")
+    ap.add_argument("--toon", action="store_true", help="only the toon figure")
     args = ap.parse_args()
+    if args.toon:
+        toon_figure()
+        return 0
     if not args.only_report:
         renders_and_heatmaps()
+        toon_figure()
     if args.report:
         return (report_screenshot(args.report)
                 or report_screenshot(args.report, "07_shading_spheres", "report_scene.png", "1280,1000"))

@@ -197,13 +197,13 @@ def test_make_scenes_rejects_bad_arguments(tmp_path):
 def test_registry_holds_each_scenes_settings():
     """Per-scene settings are arguments of the decorator: the spot sweeps are top views, the
     benchmark is full HD, every other scene has the row resolution."""
-    assert NAMES == sorted(NAMES) and len(set(NAMES)) == len(NAMES) == 32
+    assert NAMES == sorted(NAMES) and len(set(NAMES)) == len(NAMES) == 33
     other = {n: s.resolution for n, s in SPECS.items() if s.resolution != ROW_RES}
     assert other == {"14_spot_cutoff_sweep": TOP_RES, "15_spot_exponent_sweep": TOP_RES, "32_benchmark": (1920, 1080)}
     assert [n for n, s in SPECS.items() if s.modes] == ["07_shading_spheres", "08_shading_suzanne",
                                                          "09_gouraud_missed_highlight", "26_hard_ngons_concave"]
     groups = [s.group for s in SCENES]
-    assert groups == ["course"] * 20 + ["hard"] * 8 + ["plain"] * 3 + ["benchmark"]
+    assert groups == ["course"] * 20 + ["hard"] * 8 + ["plain"] * 3 + ["benchmark"] + ["npr"]
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@
     hard.py        hard cases 21-28
     plain.py       plain Blender scenes 29-31 (no Phong property: the default mapping)
     benchmark.py   the speed benchmark scene 32
+    npr.py         course figure 33: toon (cel) shading, the course's non-photorealistic remark
     publish.py     content_hash, thumbnails, blend_scenes/README.md and thumbs/facts.json
     cli.py         the command line of scripts/make_scenes.py (``main(argv)``)
 
@@ -20,6 +21,6 @@ needed only to build a scene (builder.py) or extract a saved one (publish.py).
 
 from .registry import SCENES, SceneSpec, scene
 
-from . import benchmark, course, fog, hard, lights, plain  # noqa: F401 - importing registers their scenes
+from . import benchmark, course, fog, hard, lights, npr, plain  # noqa: F401 - importing registers their scenes
 
 __all__ = ["SCENES", "SceneSpec", "scene"]

@@ -88,9 +88,9 @@ def _compare(got, values, where, kind, schema):
             _compare(got[name], want, f"{where}.{name}", nested[name], schema)
             continue
         g, k = got[name], fields[name].kind
-        if k == "rgb":
+        if k in ("rgb", "numbers"):
             want = tuple(float(c) for c in want)
-            same = all(abs(a - b) <= 1e-6 * max(1.0, abs(b)) for a, b in zip(g, want))
+            same = len(g) == len(want) and all(abs(a - b) <= 1e-6 * max(1.0, abs(b)) for a, b in zip(g, want))
         elif k == "number":
             same = abs(g - want) <= 1e-6 * max(1.0, abs(want))
         else:
@@ -224,6 +224,10 @@ class Stage:
         _set_phong(mat, "material", {"use_phong": True, "ambient": grey(ka), "diffuse": grey(kd),
                                      "specular": grey(ks), "emission": grey(ke), "shininess": float(n)})
         return mat
+
+    def toon(self, mat, bands: int, edges) -> None:
+        """Toon bands of a material (used where the scene's shading has toon on)."""
+        _set_phong(mat, "material", {"toon_bands": int(bands), "toon_edges": tuple(float(e) for e in edges)})
 
     def _new_material(self, name, base):
         mat = self.bpy.data.materials.new(name)

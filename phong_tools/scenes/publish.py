@@ -78,6 +78,9 @@ def phong_summary(spec: SceneSpec, scene) -> str:
     sh = scene.shading
     parts.append(f"{sh.mode} shading, {'R.V' if sh.specular == 'phong' else 'N.H'}, {sh.viewer} viewer"
                  + ("" if sh.two_sided else ", one-sided"))
+    if sh.toon and mats:
+        parts.append("toon: " + _field_summary("K", [m.toon_bands for m in mats]) + ", edges "
+                     + " / ".join("(" + ", ".join(_fmt(e) for e in m.toon_edges[:m.toon_bands - 1]) + ")" for m in mats))
     f = scene.fog
     if f.mode != "off":
         how = f"start {_fmt(f.start)}, end {_fmt(f.end)}" if f.mode == "linear" else f"density {_fmt(f.density)}"

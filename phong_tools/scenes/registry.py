@@ -17,7 +17,7 @@ from .layout import ROW_RES
 
 # group -> its section title in blend_scenes/README.md
 GROUPS = {"course": "Course figures", "hard": "Hard cases", "plain": "Plain Blender scenes (default mapping)",
-          "benchmark": "Benchmark"}
+          "benchmark": "Benchmark", "npr": "Non-photorealistic rendering (the course's introduction)"}
 
 
 @dataclass(frozen=True)
