@@ -200,7 +200,7 @@ def draw_model(layout, context) -> None:
     layout.prop(shading, "mode")
     if shading.mode == "FLAT":
         layout.prop(shading, "flat")
-    _fields(layout, shading, ("specular", "viewer", "two_sided"))
+    _fields(layout, shading, ("specular", "viewer", "two_sided", "toon"))
     layout.prop(phong, "use_world_ambient")
     row = layout.row()
     row.active = not phong.use_world_ambient
@@ -263,6 +263,11 @@ class PHONG_PT_material(_Properties, bpy.types.Panel):
         col = layout.column()
         col.active = phong.use_phong
         _fields(col, phong, ("ambient", "diffuse", "specular", "emission", "shininess"))
+        if context.scene.phong.shading.toon:  # the bands apply with or without these coefficients
+            toon = layout.column(align=True)
+            toon.prop(phong, "toon_bands")
+            for i in range(phong.toon_bands - 1):
+                toon.prop(phong, "toon_edges", index=i, text=f"Edge {i + 1}")
         layout.operator("phong.fit_material", icon="SHADING_RENDERED")
 
     @staticmethod
