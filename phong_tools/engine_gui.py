@@ -4,7 +4,9 @@ under xvfb-run): the viewport's Rendered mode orbiting a scene, F12, and screens
     xvfb-run -a -s "-screen 0 1280x800x24" blender --factory-startup -p 0 0 W H \\
         -P scripts/engine_gui.py -- OUT_DIR [--blend FILE] [--frames 100] [--size 640x360]
 
-(``phong_tools.engine_bench --gui`` starts it that way.) Steps, one per timer tick so Blender's
+(``phong_tools.engine_bench --gui`` starts it that way; ``--screenshot PNG`` instead takes one
+screenshot of the default layout with the 3D View in Rendered shading from the scene camera and
+the Render tab showing the engine: the README's picture.) Steps, one per timer tick so Blender's
 event loop draws in between: open FILE (scripts disabled, the UI kept), the engine chosen, the
 largest 3D View maximized (no header, no side regions: its window region is the whole Blender
 window, W x H) in Rendered shading; then ``--frames`` redraws orbiting the view around the
@@ -33,6 +35,7 @@ def main(argv: list[str]) -> None:
     blend = os.path.abspath(opts["--blend"]) if "--blend" in opts else None
     frames = int(opts.get("--frames", 100))
     size = tuple(int(v) for v in opts.get("--size", "640x360").split("x"))
+    shot = opts.get("--screenshot")  # only a screenshot of the window as laid out by default, into this PNG
     os.makedirs(out, exist_ok=True)
     state = {"errors": [], "blender": bpy.app.version_string, "frames": frames, "redraw_s": []}
     import phong_compare  # noqa: PLC0415
@@ -174,7 +177,37 @@ def main(argv: list[str]) -> None:
 
         save_scene(pipeline.extract(scene)[0], os.path.join(out, "scene"))  # what F12 rendered, for the test
 
-    steps += [open_scene, hide_regions, close_others, fit_region, rendered, orbit_step, collect, screenshot, f12]
+    def scene_view():
+        """The 3D View seen from the scene camera (a user view, so the overlays and the whole
+        region show), the Properties editor on the Render tab (the engine's name), one redraw."""
+        win, area, region = view3d()
+        space = area.spaces.active
+        space.shading.type = "RENDERED"
+        space.overlay.show_floor = False
+        space.overlay.show_axis_x = space.overlay.show_axis_y = False
+        space.overlay.show_extras = False  # the camera and the light objects
+        for ob in bpy.context.scene.objects:
+            ob.select_set(False)
+        rv3d = space.region_3d
+        rv3d.view_perspective = "PERSP"
+        rv3d.view_matrix = bpy.context.scene.camera.matrix_world.inverted()
+        for a in win.screen.areas:
+            if a.type == "PROPERTIES":
+                a.spaces.active.context = "RENDER"
+        state["region"] = [region.width, region.height]
+
+    def window_shot():
+        win, area, region = view3d()
+        with bpy.context.temp_override(window=win, area=area, region=region):
+            bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=2)
+            bpy.ops.screen.screenshot(filepath=shot)
+        state["screenshot"] = shot
+        collect()
+
+    if shot:
+        steps += [open_scene, scene_view, window_shot]
+    else:
+        steps += [open_scene, hide_regions, close_others, fit_region, rendered, orbit_step, collect, screenshot, f12]
     bpy.app.timers.register(tick, first_interval=1.0, persistent=True)  # survives the file load
 
 

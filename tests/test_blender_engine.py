@@ -188,8 +188,24 @@ def test_viewport_rereads_only_the_objects_that_changed(addon):
         assert step(edit) == 1
         session.frame(64, 48, view, window)
         assert session.renderer.geometry is not renderer.geometry
+        ground = bpy.data.objects["Ground"]
+        assert step(lambda: ground.modifiers.new("Subdivide", "SUBSURF")) == 1  # a modifier: that object again
+        assert session.base.triangle_count > 2 + 2 * 32 * 15
+        assert step(lambda: bpy.data.objects.remove(bpy.data.objects["Sphere"])) == 0
+        assert [m.name for m in session.base.meshes] == ["Ground"]
     finally:
         bpy.app.handlers.depsgraph_update_post.remove(handler)
+
+
+def test_viewport_without_anything_to_render_draws_nothing(addon):
+    scene = _scene(32, 24)
+    for name in ("Sphere", "Ground"):
+        bpy.data.objects.remove(bpy.data.objects[name])
+    session = addon.ViewportSession()
+    session.sync(bpy.context.evaluated_depsgraph_get())
+    assert session.base is None and "nothing to render" in session.error
+    view, window = _camera_view(scene, 32, 24)
+    assert session.frame(32, 24, view, window) and session.rgba is None
 
 
 def test_blender_panels_are_shown_for_the_engine(addon):

@@ -190,8 +190,8 @@ class ViewportSession:
             self._frame = None
             return False
         self.key = key
-        if self.base is None:
-            self.rgba = np.zeros((height, width, 4), dtype=np.float32)
+        if self.base is None:  # nothing to render (the error is in the status bar): draw nothing
+            self.rgba = None
             self._frame = (self._update + time.perf_counter() - t0, 0.0)
             self._update = 0.0
             return True
