@@ -7,11 +7,12 @@
 # libosmesa6: legacy OpenGL on the CPU for the Mesa parity tests
 # chromium: the batch report is checked in a real headless browser
 # xvfb: the add-on's panels and Image Editor are checked in Blender 3.4's real UI (xvfb-run)
+# xdotool: clicks and key presses on that display (the sidebar's tab, Esc during a Compare)
 # slurm-wlm + munge: the README's Slurm array example runs on a one-node cluster the test starts
 # parallel: the README's GNU parallel example, with local job slots
 # bubblewrap: the batch's Blender workers run sandboxed (and tests check the sandbox holds)
 set -euo pipefail
-PKGS="blender python3-numpy libosmesa6 chromium xvfb slurm-wlm munge parallel bubblewrap"
+PKGS="blender python3-numpy libosmesa6 chromium xvfb xdotool slurm-wlm munge parallel bubblewrap"
 command -v dpkg-query >/dev/null || { echo "note: not a Debian system; install the equivalents of: $PKGS" >&2; exit 0; }
 missing=""
 for p in $PKGS; do

@@ -6,10 +6,12 @@ so rows are flipped both ways. The images are float, scene-linear in the scene's
 space, and shown with the display transform only (``use_view_as_render`` off), i.e. the sRGB
 'Standard' encoding whatever view transform the scene uses for its renders.
 
-The images are packed into the .blend (as 32-bit float OpenEXR, alpha 'Channel Packed' so the
-colour of uncovered pixels survives: exact, tested) and kept with a fake user: a generated
-image's pixels live only in memory, so Undo (which reloads data blocks from its memory file)
-and reopening the file used to bring them back black. Packed, both keep them.
+The images are packed into the .blend (``pack``: 32-bit float OpenEXR with ZIP compression,
+alpha 'Channel Packed' so the colour of uncovered pixels survives: exact, tested) and kept with
+a fake user: a generated image's pixels live only in memory, so Undo (which reloads data
+blocks from its memory file) and reopening the file used to bring them back black. Packed,
+both keep them. A 1920x1080 comparison of the default cube adds 1 MB per image to the file
+(0.3 s each to compress); uncompressed it would be 33 MB.
 
 ``show`` puts an image in an Image Editor (splitting one off the largest 3D View when the
 screen has none) and fits it to the editor (View > Frame All Fit), ``flip`` toggles the editor
@@ -17,6 +19,9 @@ between the core and the Blender image.
 """
 
 from __future__ import annotations
+
+import os
+import tempfile
 
 import bpy
 import numpy as np
@@ -55,9 +60,37 @@ def store(name: str, rgba: np.ndarray, color_space: str = "Linear Rec.709"):
     image.alpha_mode = "CHANNEL_PACKED"  # RGB and alpha apart: the EXR keeps uncovered pixels' colour
     image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1]).ravel())
     image.update()
-    image.pack()  # 32-bit float OpenEXR inside the .blend: survives Undo and reopening
+    pack(image)  # inside the .blend: survives Undo and reopening
     image.use_fake_user = True
     return image
+
+
+def pack(image) -> None:
+    """Pack ``image``'s float pixels into the .blend as a ZIP-compressed 32-bit OpenEXR.
+
+    Written by ``Image.save_render`` with the settings of a temporary scene (the user's output
+    settings stay as they are), read back as bytes and packed; the image then reads its pixels
+    from the packed file (source 'FILE'), so Undo and reopening find them. Where that fails,
+    Blender's own packing (uncompressed EXR) is used."""
+    settings_scene = bpy.data.scenes.new("Phong Compare EXR settings")
+    try:
+        s = settings_scene.render.image_settings
+        s.file_format, s.color_depth, s.color_mode, s.exr_codec = "OPEN_EXR", "32", "RGBA", "ZIP"
+        with tempfile.TemporaryDirectory(prefix="phong_compare_") as tmp:
+            path = os.path.join(tmp, "image.exr")
+            image.save_render(path, scene=settings_scene)
+            with open(path, "rb") as f:
+                data = f.read()
+    except (RuntimeError, OSError):
+        data = None
+    finally:
+        bpy.data.scenes.remove(settings_scene)
+    if data is None:
+        image.pack()  # uncompressed, still exact
+        return
+    image.pack(data=data, data_len=len(data))
+    if image.source != "FILE":
+        image.source = "FILE"  # read from the packed file from now on (a generated image would be blank)
 
 
 def pixels(image) -> np.ndarray:

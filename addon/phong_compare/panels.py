@@ -82,7 +82,7 @@ def usable_width(context) -> float:
 def wrapped(layout, context, text: str, icon: str = "NONE", inset: float = 0.0) -> None:
     """``text`` as labels broken to the region's width (Blender's labels are clipped);
     ``inset``: pixels the enclosing box takes off (about 20 for a box)."""
-    width = usable_width(context) - ((20 if icon != "NONE" else 0) + 8 + inset) * _scale(context)
+    width = usable_width(context) - ((28 if icon != "NONE" else 0) + 12 + inset) * _scale(context)
     col = layout.column(align=True)
     for i, line in enumerate(help_text.wrap(text, width, lambda t: text_width(context, t))):
         col.label(text=line, icon=icon if i == 0 else "BLANK1" if icon != "NONE" else "NONE")
@@ -226,7 +226,12 @@ class PHONG_UL_notes(bpy.types.UIList):
     active row's whole text."""
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
-        split = layout.split(factor=0.55, align=True)
+        if usable_width(context) < 260 * _scale(context):  # narrow: the icon says the status
+            row = layout.row(align=True)
+            row.active = item.status != notes.IGNORED
+            row.label(text=item.name, icon=notes.ICONS[item.status])
+            return
+        split = layout.split(factor=0.6, align=True)
         split.active = item.status != notes.IGNORED
         split.label(text=item.name, icon=notes.ICONS[item.status])
         split.label(text=notes.SHORT[item.status])
