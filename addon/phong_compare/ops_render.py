@@ -38,13 +38,17 @@ class PHONG_OT_render_core(bpy.types.Operator):
 
     def execute(self, context):
         def run():
+            from . import comparison, notes  # noqa: PLC0415
+            scene = context.scene
             with Progress(context, "Phong core render") as progress:
-                result, core_scene, skipped, t_extract = Steps(_core_steps(context.scene), progress).run()
+                result, core_scene, skipped, t_extract = Steps(_core_steps(scene), progress).run()
                 image = images.store(images.CORE, result.rgba, core_scene.color_space)
+                found = comparison._notes(scene, core_scene, skipped)
+                comparison.store_notes(scene, found, "Render Core Image")
                 shown = images.show(context, image)
             h, w = result.rgba.shape[:2]
-            note = f"; {len(skipped)} object(s) not rendered exactly (see the Objects list after Build)" if skipped else ""
-            return f"Core image {w}x{h} in {result.seconds:.2f} s (extraction {t_extract:.2f} s){note}; {shown}"
+            return (f"Core image {w}x{h} in {result.seconds:.2f} s (extraction {t_extract:.2f} s); "
+                    f"objects: {notes.summary(found)}; {shown}")
         return execute_safely(self, run)
 
 
