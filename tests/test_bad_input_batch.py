@@ -6,6 +6,7 @@ No Blender here: shard folders are written by the tests as a batch would leave t
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import os
@@ -179,7 +180,7 @@ def test_merge_of_a_report_missing_keys(tmp_path, drop, expected):
 
 
 @pytest.mark.parametrize("content,expected", [
-    ("[1, 2]", "report.json:  is not an object"),
+    ("[1, 2]", "report.json: the report is not an object"),
     ('{"settings": {}, "code_version": "a", "scenes": [{"scene": "a", "status": "ok", "runs": [{"engine": "x", '
      '"shading": "phong"}]}]}', "scenes[0].runs[0]: engine 'x' / shading 'phong' is not one the batch runs"),
     ('{"settings": {}, "code_version": "a", "scenes": [{"scene": "a", "status": "maybe", "runs": []}]}',
@@ -210,18 +211,27 @@ def test_out_that_is_a_file(tmp_path):
 
 
 def test_full_disk_while_writing_the_report(tmp_path, monkeypatch, capsys):
-    """Issue 16.9: ENOSPC while writing the report was a traceback. One line, exit 3."""
+    """Issue 16.9: ENOSPC while writing the report was a traceback. One line, exit 3, and no
+    report file left (the others, already complete under their temporary names, are removed).
+    The report is written to /dev/full, where the kernel answers every write with ENOSPC."""
     a = shard(tmp_path / "s1", [scene_doc("a")])
     out = tmp_path / "out"
+    real = batch_report.atomic_path
 
-    def full(path, data):
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+    @contextlib.contextmanager
+    def full(path):
+        if Path(path).name != "report.json":
+            with real(path) as tmp:
+                yield tmp
+        else:
+            yield "/dev/full"
 
-    monkeypatch.setattr(batch_report, "write_bytes", full)
+    monkeypatch.setattr(batch_report, "atomic_path", full)
     code = batch_cli.run_merge([str(a), "--out", str(out)])
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert code == 3
     one_error(err, f"cannot write the report in {out}: {out / 'report.json'} No space left on device")
+    assert sorted(p.name for p in out.iterdir()) == ["scenes"]
 
 
 def test_an_interrupted_copy_leaves_no_temporary_folder(tmp_path, monkeypatch):

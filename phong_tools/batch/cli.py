@@ -282,15 +282,24 @@ def run_batch(argv) -> int:
 
 
 def _write_report(out: Path, report: dict) -> int:
-    """Write the report files; 1 if a scene failed, 3 (one line) if the files cannot be written."""
+    """Write the report files of a report held in memory (scenes and all)."""
+    header = {k: v for k, v in report.items() if k != "scenes"}
+    return _stream_report(out, header, lambda: iter(sorted(report["scenes"], key=lambda sc: sc["scene"])))
+
+
+def _stream_report(out: Path, header: dict, scenes) -> int:
+    """Write the report files scene by scene (report.ReportWriter); 1 if a scene failed, 3 (one
+    line) if the files cannot be written."""
     try:
-        batch_report.write_all(out, report)
+        with batch_report.ReportWriter(out, header) as writer:
+            for scene in scenes():
+                writer.add(scene)
     except OSError as e:  # a full disk (ENOSPC), a read-only folder
         where = f" {e.filename}" if getattr(e, "filename", None) else ""
         print(f"error: cannot write the report in {out}:{where} {e.strerror or e}", file=sys.stderr)
         return EXIT_OUTPUT
-    print(batch_report.summary(report, out))
-    return 1 if any(s["status"] != "ok" for s in report["scenes"]) else 0
+    print(batch_report.summary(writer, out))
+    return 1 if writer.errors else 0
 
 
 def run_merge(argv) -> int:
@@ -304,24 +313,26 @@ def run_merge(argv) -> int:
     previous = on_sigterm_raise()  # SIGTERM while copying: the temporary folder is removed
     try:
         clean_stale(out / "scenes")
-        report = batch_report.merge([Path(d) for d in args.dirs], out)
-    except (OSError, ValueError) as e:
+        header, scenes = batch_report.merge([Path(d) for d in args.dirs], out)
+        return _stream_report(out, header, scenes)
+    except ValueError as e:
+        return _usage_error(str(e))
+    except OSError as e:
         return _usage_error(str(e))
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
-    return _write_report(out, report)
 
 
 def main(argv=None) -> int:
     _reexec_outside_blender()
     from phong_core.memory import retain_freed_memory  # noqa: PLC0415
 
-    retain_freed_memory()  # the core renders here: reuse big freed arrays (phong_core/memory.py)
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        if argv and argv[0] == "merge":
-            return run_merge(argv[1:])
+        if argv and argv[0] == "merge":  # no render: glibc's default heap, which a merge of many
+            return run_merge(argv[1:])  # shards' scenes would fragment otherwise (tests/test_merge_memory.py)
+        retain_freed_memory()  # the core renders here: reuse big freed arrays (phong_core/memory.py)
         return run_batch(argv)
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import html
 import json
+import shutil
 from pathlib import Path
 
-from phong_core.files import write_text
+from phong_core.files import atomic_path
 
 
 def worst(run: dict) -> float:
@@ -80,19 +81,19 @@ def _stats_block(r: dict) -> dict:
     return out
 
 
-def page_data(report: dict) -> dict:
-    scenes = sorted(report["scenes"], key=lambda s: -scene_badness(s))
-    rows = []
-    for s in report["scenes"]:
-        for r in (s["runs"] or [{"status": "error", "error": s.get("error")}]):
-            rows.append(_row(s, r))
-    sections = [{"scene": s["scene"], "blend": s.get("blend"), "status": s["status"], "error": s.get("error"),
-                 "width": s.get("width"), "height": s.get("height"), "triangles": s.get("triangles"),
-                 "lights": s.get("lights"), "color_space": s.get("color_space"),
-                 "blender_version": s.get("blender_version"), "skipped": s.get("skipped") or [],
-                 "native_config": s.get("native_config"), "native_engine_gap": s.get("native_engine_gap"),
-                 "runs": [_stats_block(r) for r in s["runs"]]} for s in scenes]
-    return {"columns": TABLE, "rows": rows, "scenes": sections, "native_config": NATIVE_CONFIG}
+def page_rows(s: dict) -> list:
+    """The table rows of one scene (a failed file is one row)."""
+    return [_row(s, r) for r in (s["runs"] or [{"status": "error", "error": s.get("error")}])]
+
+
+def page_section(s: dict) -> dict:
+    """What the page shows of one scene in its section."""
+    return {"scene": s["scene"], "blend": s.get("blend"), "status": s["status"], "error": s.get("error"),
+            "badness": min(scene_badness(s), 1e300), "width": s.get("width"), "height": s.get("height"),
+            "triangles": s.get("triangles"), "lights": s.get("lights"), "color_space": s.get("color_space"),
+            "blender_version": s.get("blender_version"), "skipped": s.get("skipped") or [],
+            "native_config": s.get("native_config"), "native_engine_gap": s.get("native_engine_gap"),
+            "runs": [_stats_block(r) for r in s["runs"]]}
 
 
 PAGE_CSS = """
@@ -223,6 +224,7 @@ function drawScenes(only){
   if (!only) { box.appendChild(pager(scenePage, Math.ceil(D.scenes.length / SCENES), D.scenes.length + ' scenes, worst first',
                                      function(p){ scenePage = p; drawScenes(null); box.scrollIntoView(); })); }
 }
+D.scenes.sort(function(a, b){ return b.badness - a.badness; });  // worst first
 var only = new URLSearchParams(window.location.search).get('scene');
 if (only) { document.querySelectorAll('.overview').forEach(function(e){ e.style.display = 'none'; }); }
 else { sortRows(); drawTable(); }
@@ -256,27 +258,49 @@ def _finite(v):
     return v
 
 
+def row_json(doc) -> str:
+    """One value of the page's data as script-safe JSON."""
+    return _json_for_script(doc)
+
+
 def _json_for_script(doc) -> str:
     """JSON that cannot end its <script> element early (nor open a comment): '<', '>' and '&'
     only occur inside strings, where their \\u escapes mean the same."""
-    text = json.dumps(_finite(doc), ensure_ascii=False, allow_nan=False)
+    try:
+        text = json.dumps(doc, ensure_ascii=False, allow_nan=False)
+    except ValueError:  # a NaN or an infinity somewhere: only then is the document walked
+        text = json.dumps(_finite(doc), ensure_ascii=False, allow_nan=False)
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
-def write_html(path: Path, report: dict, plot: bool) -> None:
+def write_html_page(path: Path, header: dict, count: int, errors: int, rows, sections, plot: bool) -> None:
+    """index.html from the report's header and the page data written so far (``rows`` and
+    ``sections``: files holding comma-separated JSON values, copied into the page in blocks)."""
     esc = html.escape
-    n_err = sum(s["status"] != "ok" for s in report["scenes"])
-    page = (
-        "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>Phong vs Blender: batch report</title>"
-        f"<style>{PAGE_CSS}</style></head><body>"
-        "<h1>Phong vs Blender</h1>"
-        f'<div class="meta">{len(report["scenes"])} scenes, {n_err} with errors &middot; {esc(report["generated"])} &middot; '
-        f'{esc(report["machine"])} &middot; settings {esc(json.dumps(report["settings"]))} &middot; shard {esc(report["shard"])}</div>'
-        + _split_table(report.get("time_split") or {}, report.get("seconds"))
-        + ('<div class="overview"><h2>Speed against error</h2><img src="speed_error.png" alt="speed against error plot"></div>'
-           if plot else "")
-        + '<div class="overview"><h2>All runs (click a column to sort; worst first)</h2><div id="runs"></div></div>'
-        + '<div id="scenes"></div>'
-        + f'<script id="report-data" type="application/json">{_json_for_script(page_data(report))}</script>'
-        + f"<script>{PAGE_JS}</script></body></html>")
-    write_text(path, page)
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as f:
+        f.write("<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>Phong vs Blender: batch report"
+                f"</title><style>{PAGE_CSS}</style></head><body><h1>Phong vs Blender</h1>"
+                f'<div class="meta">{count} scenes, {errors} with errors &middot; {esc(str(header.get("generated")))} &middot; '
+                f'{esc(str(header.get("machine")))} &middot; settings {esc(json.dumps(header.get("settings")))} &middot; '
+                f'shard {esc(str(header.get("shard")))}</div>'
+                + _split_table(header.get("time_split") or {}, header.get("seconds"))
+                + ('<div class="overview"><h2>Speed against error</h2><img src="speed_error.png" '
+                   'alt="speed against error plot"></div>' if plot else "")
+                + '<div class="overview"><h2>All runs (click a column to sort; worst first)</h2><div id="runs"></div></div>'
+                + '<div id="scenes"></div><script id="report-data" type="application/json">'
+                + '{"columns": ' + row_json(TABLE) + ', "native_config": ' + row_json(NATIVE_CONFIG) + ', "rows": [')
+        for part, close in ((rows, '], "scenes": ['), (sections, "]}")):
+            part.seek(0)
+            shutil.copyfileobj(part, f, 1 << 20)
+            f.write(close)
+        f.write(f"</script><script>{PAGE_JS}</script></body></html>")
+
+
+def write_html(path: Path, report: dict, plot: bool) -> None:
+    """index.html of a report held in memory."""
+    import io  # noqa: PLC0415
+
+    rows = io.StringIO(",".join(row_json(r) for sc in report["scenes"] for r in page_rows(sc)))
+    sections = io.StringIO(",".join(row_json(page_section(sc)) for sc in report["scenes"]))
+    write_html_page(path, report, len(report["scenes"]), sum(sc["status"] != "ok" for sc in report["scenes"]),
+                    rows, sections, plot)

@@ -1,26 +1,31 @@
 """The batch report: report.json, report.csv, index.html (html.py) and the speed-against-error plot.
 
-``build_report`` turns per-scene results (jobs.py) into the report document; ``write_all``
-writes every file atomically; ``summary`` is the one-screen text printed at the end (worst
+``build_report`` turns per-scene results (jobs.py) into the report document; ``ReportWriter``
+writes every file scene by scene, each swapped in whole when the last scene is in (``write_all``
+for a document in memory); ``summary`` is the one-screen text printed at the end (worst
 scenes first); ``merge`` combines the outputs of several shards.
 """
 
 from __future__ import annotations
 
+import array
+import contextlib
 import csv
+import heapq
 import io
 import json
 import os
 import platform
 import shutil
 import stat
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-from phong_core.files import write_bytes
+from phong_core.files import atomic_path, write_bytes
 
-from .html import scene_badness, worst, write_html
+from .html import page_rows, page_section, row_json, scene_badness, worst, write_html_page
 from .jobs import ENGINES, SHADINGS, inside, safe_name
 
 CSV_FIELDS = ("scene", "status", "engine", "shading", "against", "delta_e2000_mean", "delta_e2000_p95", "delta_e2000_p99",
@@ -61,28 +66,33 @@ def build_report(scenes: list[dict], settings: dict, code: str, shard: str = "1/
 
 def csv_rows(report: dict):
     for s in report["scenes"]:
-        runs = s["runs"] or [{}]
-        for r in runs:
-            de = r.get("delta_e2000") or {}
-            yield {
-                "scene": s["scene"], "status": r.get("status", s["status"]), "engine": r.get("engine", ""),
-                "shading": r.get("shading", ""), "against": r.get("against", "nodes" if s["runs"] else ""),
-                **{f"delta_e2000_{k}": de.get(k, "") for k in ("mean", "p95", "p99", "p999", "max")},
-                "above_jnd": r.get("above_jnd", ""), "coverage_mismatch": r.get("coverage_mismatch", ""),
-                "visibility_mismatch": r.get("visibility_mismatch", ""),
-                "delta_e2000_max_all": (r.get("delta_e2000_all") or {}).get("max", ""),
-                "pixels_compared": r.get("pixels_compared", ""),
-                "delta_e_itp_max": (r.get("delta_e_itp") or {}).get("max", ""),
-                "max_abs_linear": r.get("max_abs_linear", ""), "psnr": (r.get("oiio") or {}).get("PSNR", ""),
-                "delta_e_hyab_mean": (r.get("delta_e_hyab") or {}).get("mean", ""),
-                "delta_e_hyab_p95": (r.get("delta_e_hyab") or {}).get("p95", ""),
-                "flip_mean": (r.get("flip") or {}).get("mean", ""), "flip_p95": (r.get("flip") or {}).get("p95", ""),
-                **{f"fitted_{k}_{q}": ((r.get("fitted") or {}).get(k) or {}).get(q, "")
-                   for k, q in (("delta_e2000", "mean"), ("delta_e2000", "p95"), ("delta_e_hyab", "p95"), ("flip", "p95"))},
-                "noise_floor_max": (r.get("noise_floor") or {}).get("max", ""),
-                "core_seconds": r.get("core_seconds", ""), "blender_seconds": r.get("blender_seconds", ""),
-                "error": r.get("error") or (s.get("error") if not s["runs"] else "") or "", "blend": s["blend"],
-            }
+        yield from scene_csv_rows(s)
+
+
+def scene_csv_rows(s: dict):
+    """The report.csv rows of one scene (one per run; a failed file is one row)."""
+    runs = s["runs"] or [{}]
+    for r in runs:
+        de = r.get("delta_e2000") or {}
+        yield {
+            "scene": s["scene"], "status": r.get("status", s["status"]), "engine": r.get("engine", ""),
+            "shading": r.get("shading", ""), "against": r.get("against", "nodes" if s["runs"] else ""),
+            **{f"delta_e2000_{k}": de.get(k, "") for k in ("mean", "p95", "p99", "p999", "max")},
+            "above_jnd": r.get("above_jnd", ""), "coverage_mismatch": r.get("coverage_mismatch", ""),
+            "visibility_mismatch": r.get("visibility_mismatch", ""),
+            "delta_e2000_max_all": (r.get("delta_e2000_all") or {}).get("max", ""),
+            "pixels_compared": r.get("pixels_compared", ""),
+            "delta_e_itp_max": (r.get("delta_e_itp") or {}).get("max", ""),
+            "max_abs_linear": r.get("max_abs_linear", ""), "psnr": (r.get("oiio") or {}).get("PSNR", ""),
+            "delta_e_hyab_mean": (r.get("delta_e_hyab") or {}).get("mean", ""),
+            "delta_e_hyab_p95": (r.get("delta_e_hyab") or {}).get("p95", ""),
+            "flip_mean": (r.get("flip") or {}).get("mean", ""), "flip_p95": (r.get("flip") or {}).get("p95", ""),
+            **{f"fitted_{k}_{q}": ((r.get("fitted") or {}).get(k) or {}).get(q, "")
+               for k, q in (("delta_e2000", "mean"), ("delta_e2000", "p95"), ("delta_e_hyab", "p95"), ("flip", "p95"))},
+            "noise_floor_max": (r.get("noise_floor") or {}).get("max", ""),
+            "core_seconds": r.get("core_seconds", ""), "blender_seconds": r.get("blender_seconds", ""),
+            "error": r.get("error") or (s.get("error") if not s["runs"] else "") or "", "blend": s["blend"],
+        }
 
 
 def write_csv(path: Path, report: dict) -> None:
@@ -94,13 +104,24 @@ def write_csv(path: Path, report: dict) -> None:
     _atomic(path, buf.getvalue())
 
 
-def write_plot(path: Path, report: dict) -> bool:
-    """Core time against ΔE2000 (p99 filled, mean hollow) per run; Blender times for reference."""
-    runs = [(s["scene"], r) for s in report["scenes"] for r in s["runs"]
-            if r.get("delta_e2000") and r.get("against", "nodes") == "nodes"]
-    if not runs:
+def write_plot(path: Path, points) -> bool:
+    """Core time against ΔE2000 (p99 filled, mean hollow) per run; Blender times for reference.
+    ``points``: a PlotPoints, (shading, engine, core seconds, p99, mean, Blender seconds) per
+    parity run, or a report (its parity runs). The points stay in one numpy array per group:
+    thousands of runs plot in memory of a few dozen bytes each."""
+    if isinstance(points, dict):
+        points = [(r["shading"], r["engine"], r["core_seconds"], r["delta_e2000"]["p99"], r["delta_e2000"]["mean"],
+                   r.get("blender_seconds") or 0.0) for s in points["scenes"] for r in s["runs"]
+                  if r.get("delta_e2000") and r.get("against", "nodes") == "nodes"]
+    if not isinstance(points, PlotPoints):
+        pp = PlotPoints()
+        for p in points:
+            pp.add(*p)
+        points = pp
+    if not points:
         return False
     import matplotlib  # noqa: PLC0415
+    import numpy as np  # noqa: PLC0415
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # noqa: PLC0415
@@ -109,20 +130,19 @@ def write_plot(path: Path, report: dict) -> bool:
     markers = {"cycles": "o", "eevee": "s"}
     fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=110)
     floor = 1e-4
-    groups: dict = {}
-    for _, r in runs:  # one scatter call per (shading, engine): thousands of runs plot at once
-        groups.setdefault((r["shading"], r["engine"]), []).append(r)
-    for (shading, engine), rs in groups.items():
+    t_min, b_min, b_max = np.inf, np.inf, -np.inf
+    for (shading, engine), a in points.groups.items():  # one scatter call per (shading, engine)
+        v = np.frombuffer(a, dtype=np.float64).reshape(-1, 4)  # core s, p99, mean, Blender s
         c, m = colors.get(shading, "k"), markers.get(engine, "^")
-        t = [r["core_seconds"] for r in rs]
-        ax.scatter(t, [max(r["delta_e2000"]["p99"], floor) for r in rs], color=c, marker=m,
-                   label=f"{shading} vs {engine}", alpha=0.85)
-        ax.scatter(t, [max(r["delta_e2000"]["mean"], floor) for r in rs], facecolors="none", edgecolors=c,
-                   marker=m, alpha=0.6, linewidths=0.8)
-    bt = [r["blender_seconds"] for _, r in runs]
-    ax.axvspan(min(bt), max(bt), color="0.85", zorder=0, label="Blender render times")
+        # markers of a Line2D (drawn as one path), not scatter's collection: a few bytes a point
+        ax.plot(v[:, 0], np.maximum(v[:, 1], floor), linestyle="none", color=c, marker=m, markersize=6,
+                label=f"{shading} vs {engine}", alpha=0.85)
+        ax.plot(v[:, 0], np.maximum(v[:, 2], floor), linestyle="none", color=c, marker=m, markersize=6,
+                markerfacecolor="none", markeredgewidth=0.8, alpha=0.6)
+        t_min, b_min, b_max = min(t_min, v[:, 0].min()), min(b_min, v[:, 3].min()), max(b_max, v[:, 3].max())
+    ax.axvspan(b_min, b_max, color="0.85", zorder=0, label="Blender render times")
     ax.axhline(1.0, color="0.4", ls="--", lw=0.8)
-    ax.text(ax.get_xlim()[0] if ax.get_xlim()[0] > 0 else min(r["core_seconds"] for _, r in runs), 1.05,
+    ax.text(ax.get_xlim()[0] if ax.get_xlim()[0] > 0 else t_min, 1.05,
             " just-noticeable difference (ΔE = 1)", fontsize=7, color="0.3")
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -139,130 +159,312 @@ def write_plot(path: Path, report: dict) -> bool:
 
 
 def write_all(out: Path, report: dict) -> None:
-    _atomic(out / "report.json", json.dumps(report, indent=1))
-    write_csv(out / "report.csv", report)
-    plot = write_plot(out / "speed_error.png", report)
-    write_html(out / "index.html", report, plot)
+    """Every report file of ``report`` (a document with all its scenes in memory)."""
+    header = {k: v for k, v in report.items() if k != "scenes"}
+    with ReportWriter(out, header) as w:
+        for scene in sorted(report["scenes"], key=lambda sc: sc["scene"]):
+            w.add(scene)
 
 
-def summary(report: dict, out: Path) -> str:
-    scenes = sorted(report["scenes"], key=lambda s: -scene_badness(s))
+class PlotPoints:
+    """The speed plot's points, four doubles per parity run in one array per (shading, engine):
+    32 bytes a run where a tuple of Python floats takes some 200."""
+
+    def __init__(self):
+        self.groups: dict = {}
+
+    def add(self, shading, engine, *values) -> None:
+        self.groups.setdefault((shading, engine), array.array("d")).extend(values)
+
+    def __bool__(self) -> bool:
+        return bool(self.groups)
+
+    def __iter__(self):
+        for (shading, engine), a in self.groups.items():
+            for i in range(0, len(a), 4):
+                yield (shading, engine, *a[i:i + 4])
+
+
+class ReportWriter:
+    """report.json, report.jsonl, report.csv, index.html and the speed plot, written one scene at
+    a time in memory bounded by one scene (plus 32 bytes per run for the plot), so that a
+    merge of many shards never holds every scene. Use as a context manager; ``add`` scenes in
+    name order; ``header`` holds the report's keys but the scenes (``time_split`` is summed here).
+
+    report.jsonl is the same report one JSON object per line: the header, one line per scene,
+    and a last line ``{"end": {...}}`` with what is known only at the end (the time split)."""
+
+    def __init__(self, out: Path, header: dict):
+        self.out, self.header = Path(out), dict(header)
+        self.split: dict = {}
+        self.count = self.errors = 0
+        self.points = PlotPoints()
+        self.worst: list = []  # (badness, name, one-line summary) of the 20 worst scenes
+        self._stack = contextlib.ExitStack()
+
+    def __enter__(self):
+        out, st = self.out, self._stack
+        out.mkdir(parents=True, exist_ok=True)
+        def opened(name):
+            f = _Named(open(st.enter_context(atomic_path(out / name)), "w", encoding="utf-8"), out / name)
+            st.callback(f.close)  # closed (its last write flushed) before the rename above
+            return f
+
+        self.json = opened("report.json")
+        self.jsonl = opened("report.jsonl")
+        self.csv_file = opened("report.csv")
+        self.csv = csv.DictWriter(self.csv_file, fieldnames=CSV_FIELDS)
+        self.csv.writeheader()
+        self.rows = st.enter_context(tempfile.TemporaryFile("w+", encoding="utf-8", dir=out))
+        self.sections = st.enter_context(tempfile.TemporaryFile("w+", encoding="utf-8", dir=out))
+        head = {k: v for k, v in self.header.items() if k not in ("time_split",)}
+        self.json.write("{\n" + "".join(f" {json.dumps(k)}: {json.dumps(v)},\n" for k, v in head.items()) + ' "scenes": [')
+        self.jsonl.write(json.dumps(head) + "\n")
+        return self
+
+    def add(self, scene: dict) -> None:
+        self.json.write(("," if self.count else "") + "\n" + json.dumps(scene))  # one line per scene: indent
+        # would take Python's pure-Python encoder, several times slower
+        self.jsonl.write(json.dumps(scene) + "\n")
+        for row in scene_csv_rows(scene):
+            self.csv.writerow(row)
+        for row in page_rows(scene):
+            self.rows.write(("," if self.rows.tell() else "") + row_json(row))
+        self.sections.write(("," if self.sections.tell() else "") + row_json(page_section(scene)))
+        for k, v in (scene.get("time_split") or {}).items():
+            self.split[k] = self.split.get(k, 0.0) + v
+        for r in scene["runs"]:
+            if r.get("delta_e2000") and r.get("against", "nodes") == "nodes":
+                self.points.add(r["shading"], r["engine"], r["core_seconds"], r["delta_e2000"]["p99"],
+                                r["delta_e2000"]["mean"], r.get("blender_seconds") or 0.0)
+        self.count += 1
+        self.errors += scene["status"] != "ok"
+        heapq.heappush(self.worst, (scene_badness(scene), scene["scene"], summary_line(scene)))
+        if len(self.worst) > 20:
+            heapq.heappop(self.worst)
+
+    def __exit__(self, kind, exc, tb):
+        if kind is not None:  # every temporary file removed, nothing renamed
+            return self._stack.__exit__(kind, exc, tb)
+        try:
+            self.header["time_split"] = self.split
+            tail = {k: v for k, v in self.header.items() if k == "time_split"}
+            self.json.write("\n ],\n" + ",\n".join(f" {json.dumps(k)}: {json.dumps(v)}" for k, v in tail.items())
+                            + "\n}\n")
+            self.jsonl.write(json.dumps({"end": tail}) + "\n")
+            for f in (self.json, self.jsonl, self.csv_file):  # a full disk is found here, before
+                f.flush()  # the page is written and any file renamed into place
+            st, out = self._stack, self.out
+            plot = bool(self.points) and write_plot(Path(st.enter_context(atomic_path(out / "speed_error.png"))),
+                                                    self.points)
+            write_html_page(Path(st.enter_context(atomic_path(out / "index.html"))), self.header, self.count,
+                            self.errors, self.rows, self.sections, plot)
+        except BaseException:
+            if not self._stack.__exit__(*sys.exc_info()):
+                raise
+            return False
+        return self._stack.__exit__(None, None, None)
+
+
+class _Named:
+    """A text file being written under a temporary name whose write errors (a full disk: ENOSPC,
+    often raised only when the buffer is flushed) name the file it will become."""
+
+    def __init__(self, f, name: Path):
+        self.f, self.name = f, name
+
+    def _call(self, fn, *a):
+        try:
+            return fn(*a)
+        except OSError as e:
+            if e.filename is None:
+                raise OSError(e.errno, e.strerror or str(e), str(self.name)) from e
+            raise
+
+    def write(self, text: str) -> int:
+        return self._call(self.f.write, text)
+
+    def close(self) -> None:
+        self._call(self.f.close)
+
+    def flush(self) -> None:
+        self._call(self.f.flush)
+        self._call(os.fsync, self.f.fileno())
+
+    def __getattr__(self, attr):  # what csv.DictWriter needs beside write
+        return getattr(self.f, attr)
+
+
+def read_jsonl(path: Path):
+    """(header, scenes iterator, end) of a report.jsonl; the scenes are read as they are iterated."""
+    f = open(path, encoding="utf-8")
+    header = json.loads(f.readline())
+
+    def scenes():
+        with f:
+            for line in f:
+                doc = json.loads(line)
+                if "end" in doc and "scene" not in doc:
+                    return
+                yield doc
+
+    return header, scenes()
+
+
+def summary_line(s: dict) -> str:
+    if s["status"] != "ok" and not any(r.get("delta_e2000") for r in s["runs"]):
+        return f"{s['scene'][:28]:28s} ERROR  {(s.get('error') or '')[:70]}"
+    runs = [r for r in s["runs"] if r.get("delta_e2000")]
+    r = max(runs, key=worst)
+    de = r["delta_e2000"]
+    label = f"{r['engine']}/{r['shading']}" + ("/native" if r.get("against") == "native" else "")
+    return (f"{s['scene'][:28]:28s} {s['status']:6s} {label:18s} "
+            f"{de['mean']:7.3f} {de['p99']:7.3f} {de['max']:7.3f} {100 * r['above_jnd']:6.2f}% "
+            f"{100 * r['coverage_mismatch']:6.3f}% {100 * r.get('visibility_mismatch', 0.0):6.3f}%")
+
+
+def summary(report, out: Path) -> str:
+    """The one-screen text printed at the end: the 20 worst scenes, the time split, where the report is.
+    ``report``: the report document, or the ReportWriter that wrote it."""
+    if isinstance(report, ReportWriter):
+        worst_lines = [line for _, _, line in sorted(report.worst, reverse=True)]
+        count, n_err, split, seconds = report.count, report.errors, report.split, report.header.get("seconds", 0.0)
+    else:
+        scenes = sorted(report["scenes"], key=lambda s: -scene_badness(s))
+        worst_lines = [summary_line(s) for s in scenes[:20]]
+        count, n_err = len(scenes), sum(s["status"] != "ok" for s in scenes)
+        split, seconds = report.get("time_split") or {}, report.get("seconds", 0.0)
     lines = [f"{'scene':28s} {'status':6s} {'worst run':18s} {'mean':>7s} {'p99':>7s} {'max':>7s} {'>JND':>7s} {'cover':>7s} "
-             f"{'visib':>7s}"]
-    for s in scenes[:20]:
-        if s["status"] != "ok" and not any(r.get("delta_e2000") for r in s["runs"]):
-            lines.append(f"{s['scene'][:28]:28s} ERROR  {(s.get('error') or '')[:70]}")
-            continue
-        runs = [r for r in s["runs"] if r.get("delta_e2000")]
-        r = max(runs, key=worst)
-        de = r["delta_e2000"]
-        label = f"{r['engine']}/{r['shading']}" + ("/native" if r.get("against") == "native" else "")
-        lines.append(f"{s['scene'][:28]:28s} {s['status']:6s} {label:18s} "
-                     f"{de['mean']:7.3f} {de['p99']:7.3f} {de['max']:7.3f} {100 * r['above_jnd']:6.2f}% "
-                     f"{100 * r['coverage_mismatch']:6.3f}% {100 * r.get('visibility_mismatch', 0.0):6.3f}%")
-    if len(scenes) > 20:
-        lines.append(f"... and {len(scenes) - 20} more in the report")
-    n_err = sum(s["status"] != "ok" for s in scenes)
-    split = report.get("time_split") or {}
+             f"{'visib':>7s}"] + worst_lines
+    if count > 20:
+        lines.append(f"... and {count - 20} more in the report")
     if any(split.values()):
         lines.append("time (s, summed over files): " + ", ".join(f"{k.replace('_', ' ')} {v:.1f}"
                                                                  for k, v in split.items() if v)
-                     + f"; {report.get('seconds', 0.0):.1f} s wall")
-    lines.append(f"{len(scenes)} scenes, {n_err} with errors. Report: {out / 'index.html'} "
+                     + f"; {seconds:.1f} s wall")
+    lines.append(f"{count} scenes, {n_err} with errors. Report: {out / 'index.html'} "
                  f"(also report.json, report.csv)")
     return "\n".join(lines)
 
 
-def merge(dirs: list[Path], out: Path) -> dict:
-    """One report from several shard folders; scene folders are copied into ``out``.
+def merge(dirs: list[Path], out: Path):
+    """Check the shard folders and copy their scene folders into ``out``; returns (header, scenes):
+    the merged report's header and a function giving its scenes in name order, read from the
+    shards again as they are consumed (a shard's report.jsonl line by line), so that merging
+    many shards holds one scene at a time.
 
-    A shard's report.json is input like any other file: every scene name must be one the
-    batch could have given (jobs.safe_name), every image path must lie in that scene's
-    folder, the shards must share their settings and code version, and a scene folder is
-    copied only if it holds plain files and folders (no symbolic link, which would read or
-    write outside). Each folder is copied to a temporary name and swapped in whole, as the
-    batch does, so an interrupted merge leaves complete scene folders only."""
-    scenes, seen, first = {}, {}, None
-    for d in dirs:
-        rep = _shard_report(d)
-        if first is None:
-            first = (d, rep)
-        else:
-            d0, rep0 = first
-            if rep["settings"] != rep0["settings"]:
-                raise ValueError(f"{d} was run with different settings ({rep['settings']} vs {rep0['settings']} "
-                                 f"in {d0})")
-            if rep["code_version"] != rep0["code_version"]:
-                raise ValueError(f"{d} was run with code version {rep['code_version']}, {d0} with "
-                                 f"{rep0['code_version']}: rerun one so that the results compare")
-        for s in rep["scenes"]:
-            name = s["scene"]
-            if name.lower() in seen:  # the batch keeps names unique ignoring case (jobs.assign_names)
-                raise ValueError(f"scene {name!r} is in more than one shard ({seen[name.lower()]} and {d})")
-            seen[name.lower()] = d
-            scenes[name] = (d, s)
-    settings, code = first[1]["settings"], first[1]["code_version"]
-    out.mkdir(parents=True, exist_ok=True)
+    A shard's report is input like any other file: every scene name must be one the batch could
+    have given (jobs.safe_name), every image path must lie in that scene's folder, the shards must
+    share their settings and code version, and a scene folder is copied only if it holds plain
+    files and folders (no symbolic link, which would read or write outside). Each folder is copied
+    to a temporary name and swapped in whole, as the batch does, so an interrupted merge leaves
+    complete scene folders only."""
+    seen, first = {}, None
     scenes_out = out / "scenes"
     if scenes_out.is_symlink():
         raise ValueError(f"{scenes_out} is a symbolic link: merge writes only inside --out")
+    for d in dirs:  # first every shard is checked whole, one scene at a time; nothing is written yet
+        header, scenes, where = _shard(d)
+        if first is None:
+            first = (d, header)
+        else:
+            d0, rep0 = first
+            if header["settings"] != rep0["settings"]:
+                raise ValueError(f"{d} was run with different settings ({header['settings']} vs {rep0['settings']} "
+                                 f"in {d0})")
+            if header["code_version"] != rep0["code_version"]:
+                raise ValueError(f"{d} was run with code version {header['code_version']}, {d0} with "
+                                 f"{rep0['code_version']}: rerun one so that the results compare")
+        for i, sc in scenes:
+            _check_scene(sc, i, where)
+            name = sc["scene"]
+            if name.lower() in seen:  # the batch keeps names unique ignoring case (jobs.assign_names)
+                raise ValueError(f"scene {name!r} is in more than one shard ({seen[name.lower()][0]} and {d})")
+            src = d / "scenes" / name
+            if os.path.lexists(src):  # a scene that failed early has no folder
+                _plain_tree(src)
+            seen[name.lower()] = (d, name)
+    out.mkdir(parents=True, exist_ok=True)
     scenes_out.mkdir(exist_ok=True)
-    for name, (d, s) in scenes.items():
+    for d, name in seen.values():  # then the scene folders are copied in, each swapped in whole
         src = d / "scenes" / name
         if not os.path.lexists(src):
-            continue  # a scene that failed early has no folder
-        _plain_tree(src)
+            continue
         dst = inside(out, scenes_out / name)
-        if src.resolve() == dst:
-            continue  # merging into one of the shards: already in place
-        _copy_in(src, dst, name)
-    return build_report([s for _, s in scenes.values()], settings, code, shard=f"merged {len(dirs)}")
+        if src.resolve() != dst:  # merging into one of the shards: already in place
+            _copy_in(src, dst, name)
+    header = {k: v for k, v in first[1].items() if k not in ("scenes", "time_split", "workers", "seconds")}
+    header.update(generated=time.strftime("%Y-%m-%d %H:%M:%S"), shard=f"merged {len(dirs)}", seconds=0.0)
+
+    def merged():
+        return heapq.merge(*((sc for _, sc in _shard(d)[1]) for d in dirs), key=lambda sc: sc["scene"])
+
+    return header, merged
 
 
-REPORT_KEYS = {"settings": dict, "code_version": str, "scenes": list}
+REPORT_KEYS = {"settings": dict, "code_version": str}
 SCENE_KEYS = {"scene": str, "status": str, "runs": list}
 RUN_KEYS = {"engine": str, "shading": str}
 
 
-def _shard_report(d: Path) -> dict:
-    """A shard's report.json, checked: the keys merge and the report use, with their types."""
-    p = d / "report.json"
-    if not p.is_file():
-        raise ValueError(f"{d} has no report.json (not a batch output folder?)")
+def _shard(d: Path):
+    """(header, (index, scene) pairs in name order, path for messages) of a shard folder: its
+    report.jsonl read as it goes, or its report.json (a report written before report.jsonl). The
+    index is the scene's place in the file, for messages."""
+    lines, whole = d / "report.jsonl", d / "report.json"
     try:
-        rep = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as e:
-        raise ValueError(f"{p}: not a readable report ({e})") from None
+        if lines.is_file():
+            header, scenes = read_jsonl(lines)
+            scenes, where = enumerate(scenes), lines
+        elif whole.is_file():
+            doc = json.loads(whole.read_text(encoding="utf-8"))
+            _need(doc, {"scenes": list}, "", whole)
+            header, where = doc, whole
+            scenes = iter(sorted(enumerate(doc["scenes"]),
+                                 key=lambda p: str(p[1].get("scene")) if isinstance(p[1], dict) else ""))
+        else:
+            raise ValueError(f"{d} has no report.json (not a batch output folder?)")
+    except (OSError, UnicodeDecodeError, RecursionError, json.JSONDecodeError) as e:
+        raise ValueError(f"{d}: not a readable report ({e})") from None
+    _need(header, REPORT_KEYS, "", where)
+    if header.get("format", "phong-batch-report") != "phong-batch-report":
+        raise ValueError(f"{where}: format {header.get('format')!r} is not a batch report")
 
-    def need(doc, keys: dict, where: str):
-        if not isinstance(doc, dict):
-            raise ValueError(f"{p}: {where} is not an object")
-        for k, t in keys.items():
-            if not isinstance(doc.get(k), t):
-                problem = "is missing" if k not in doc else f"should be {'an' if t is object else 'a'} {t.__name__}"
-                raise ValueError(f"{p}: {where}{'.' if where else ''}{k} {problem}")
+    def checked():
+        try:
+            yield from scenes
+        except (OSError, UnicodeDecodeError, RecursionError, json.JSONDecodeError) as e:
+            raise ValueError(f"{where}: not a readable report ({e})") from None
 
-    need(rep, REPORT_KEYS, "")
-    if rep.get("format", "phong-batch-report") != "phong-batch-report":
-        raise ValueError(f"{p}: format {rep.get('format')!r} is not a batch report")
-    for i, s in enumerate(rep["scenes"]):
-        need(s, SCENE_KEYS, f"scenes[{i}]")
-        name = s["scene"]
-        if safe_name(name) != name:
-            raise ValueError(f"{p}: scenes[{i}].scene {name!r} is not a name the batch gives (letters, digits, "
-                             f"'.', '_', '-'; not hidden, at most 80 characters)")
-        if s["status"] not in ("ok", "error"):
-            raise ValueError(f"{p}: scenes[{i}].status {s['status']!r} is not 'ok' or 'error'")
-        for j, r in enumerate(s["runs"]):
-            need(r, RUN_KEYS, f"scenes[{i}].runs[{j}]")
-            if r["engine"] not in ENGINES or r["shading"] not in SHADINGS:
-                raise ValueError(f"{p}: scenes[{i}].runs[{j}]: engine {r['engine']!r} / shading {r['shading']!r} "
-                                 f"is not one the batch runs")
-            _check_images(r.get("images"), name, f"{p}: scenes[{i}].runs[{j}].images")
-        gap = s.get("native_engine_gap")
-        if isinstance(gap, dict):
-            _check_images(gap.get("images"), name, f"{p}: scenes[{i}].native_engine_gap.images")
-    return rep
+    return header, checked(), where
+
+
+def _need(doc, keys: dict, where: str, p) -> None:
+    if not isinstance(doc, dict):
+        raise ValueError(f"{p}: {where or 'the report'} is not an object")
+    for k, t in keys.items():
+        if not isinstance(doc.get(k), t):
+            problem = "is missing" if k not in doc else f"should be {'an' if t is object else 'a'} {t.__name__}"
+            raise ValueError(f"{p}: {where}{'.' if where else ''}{k} {problem}")
+
+
+def _check_scene(s, i: int, p) -> None:
+    _need(s, SCENE_KEYS, f"scenes[{i}]", p)
+    name = s["scene"]
+    if safe_name(name) != name:
+        raise ValueError(f"{p}: scenes[{i}].scene {name!r} is not a name the batch gives (letters, digits, "
+                         f"'.', '_', '-'; not hidden, at most 80 characters)")
+    if s["status"] not in ("ok", "error"):
+        raise ValueError(f"{p}: scenes[{i}].status {s['status']!r} is not 'ok' or 'error'")
+    for j, r in enumerate(s["runs"]):
+        _need(r, RUN_KEYS, f"scenes[{i}].runs[{j}]", p)
+        if r["engine"] not in ENGINES or r["shading"] not in SHADINGS:
+            raise ValueError(f"{p}: scenes[{i}].runs[{j}]: engine {r['engine']!r} / shading {r['shading']!r} "
+                             f"is not one the batch runs")
+        _check_images(r.get("images"), name, f"{p}: scenes[{i}].runs[{j}].images")
+    gap = s.get("native_engine_gap")
+    if isinstance(gap, dict):
+        _check_images(gap.get("images"), name, f"{p}: scenes[{i}].native_engine_gap.images")
 
 
 def _check_images(images, name: str, where: str) -> None:
