@@ -1,0 +1,113 @@
+"""The batch-throughput bench (phong_tools/bench_batch.py) in a tiny configuration: its output's
+structure, the cross-configuration check that finds a differing ΔE, and its bad input. No timing
+is asserted."""
+
+from __future__ import annotations
+
+import copy
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from phong_tools.bench_batch import CONFIGS, compare_numbers, split_check
+from phong_tools.batch.jobs import SPLIT
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "scripts" / "bench_batch.py"
+
+
+def _bench(*args, timeout=600):
+    return subprocess.run([sys.executable, str(BENCH), *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT)
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench_batch")
+    p = _bench("--only", "small", "--small-count", 3, "--jobs", 1, "--repeat", 1, "--out", out)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    return out, json.loads((out / "bench_batch.json").read_text()), p.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.blender
+def test_tiny_bench_output(tiny):
+    out, doc, stdout = tiny
+    assert "demo" not in doc and doc["only"] == "small" and doc["jobs"] == 1
+    assert doc["machine"]["cores"] >= 1 and doc["machine"]["cpu"] and doc["blender_version"] != "unknown"
+    assert len(doc["load_before"]) == 3 and len(doc["load_after"]) == 3
+    small = doc["small"]
+    assert small["small_count"] == 3 and small["repeat"] == 1 and len(sorted(out.glob("small_scenes/*.blend"))) == 3
+    # alternated: persistent, then per-file
+    assert [r["config"] for r in small["runs"]] == list(CONFIGS)
+    for r in small["runs"]:
+        assert r["exit_code"] == 0 and r["scenes"] == r["scenes_ok"] == 3 and r["runs"] == r["runs_ok"] == 9
+        assert r["wall_seconds"] > 0 and r["cpu_seconds"] > 0 and r["peak_rss_bytes"] > 0
+        assert list(r["time_split"]) == list(SPLIT) and r["split_problems"] == []
+        assert r["workers"]["mode"] == r["config"]
+        assert (out / "small" / f"{r['config']}-1" / "batch" / "report.json").exists()
+    assert [r["workers"]["started"] for r in small["runs"]] == [1, 3]
+    assert small["same_numbers"] is True and small["checks"][0]["differences"] == 0 and small["compared_runs"] == 9
+    s = small["summary"]
+    for key in ("time_ratio", "throughput_ratio", "cpu_ratio", "target", "target_met", "split_saved"):
+        assert key in s
+    assert s["time_ratio"] == pytest.approx(1.0 / s["throughput_ratio"])
+    for config in CONFIGS:
+        assert list(s["configs"][config]["time_split_mean"]) == list(SPLIT)
+    md = (out / "results.md").read_text()
+    assert "| small generated scenes | 3 (9) | 1 |" in md and "Blender start" in md and "the same numbers" in md
+    assert md.strip() in stdout
+
+
+@pytest.mark.slow
+@pytest.mark.blender
+def test_the_check_finds_one_differing_delta_e(tiny):
+    out, doc, _ = tiny
+    a = json.loads((out / "small" / "persistent-1" / "batch" / "report.json").read_text())
+    b = json.loads((out / "small" / "per-file-1" / "batch" / "report.json").read_text())
+    assert compare_numbers(a, b) == []
+    changed = copy.deepcopy(b)
+    run = changed["scenes"][1]["runs"][2]
+    run["delta_e2000"]["mean"] += 1e-6
+    diffs = compare_numbers(a, changed)
+    assert len(diffs) == 1 and "small_001" in diffs[0] and "delta_e2000.mean" in diffs[0], diffs
+    # within the tolerance, and timings, are not differences
+    close = copy.deepcopy(b)
+    close["scenes"][0]["runs"][0]["delta_e2000"]["mean"] += 1e-12
+    close["scenes"][0]["runs"][0]["core_seconds"] += 5.0
+    close["scenes"][0]["time_split"]["blender_start"] += 5.0
+    assert compare_numbers(a, close) == []
+    # a run missing from one report
+    fewer = copy.deepcopy(b)
+    del fewer["scenes"][0]["runs"][0]
+    assert any("only in the first" in d for d in compare_numbers(a, fewer))
+    assert compare_numbers({"scenes": []}, {"scenes": []}) != []  # nothing to compare is not "the same"
+    broken = copy.deepcopy(b)
+    del broken["scenes"][0]["time_split"]
+    assert split_check(b) == [] and split_check(broken) != []
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--scenes", "/nonexistent/scenes"], "scenes folder /nonexistent/scenes does not exist"),
+    (["--only", "small", "--small-count", "0"], "--small-count 0"),
+    (["--only", "small", "--repeat", "0"], "--repeat 0"),
+    (["--only", "small", "--jobs", "0"], "--jobs 0"),
+    (["--only", "small", "--small-count", "many"], "invalid int value"),
+    (["--only", "everything"], "invalid choice"),
+])
+def test_bad_input_is_one_error_line(args, message, tmp_path):
+    p = _bench(*args, "--out", tmp_path / "out", timeout=60)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], p.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_out_that_is_a_file(tmp_path):
+    f = tmp_path / "f"
+    f.write_text("x")
+    p = _bench("--only", "small", "--out", f, timeout=60)
+    assert p.returncode == 2 and p.stderr.strip().splitlines() == [f"error: --out {f} exists and is not a folder"]
