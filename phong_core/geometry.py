@@ -54,17 +54,30 @@ class Geometry:
             np.minimum.at(first, t[:, e], e * f + np.arange(f))
         used = np.flatnonzero(first < 3 * f)
         rep_corner, rep_face = np.divmod(first.take(used), f)
-        rep_normal = np.empty((nv, 3))  # the representative corner's normal of each used vertex
+        # the representative corner's normal of each used vertex, as given and normalized
+        rep_given, rep_normal = np.empty((nv, 3)), np.empty((nv, 3))
         for e in range(3):
             sel = np.flatnonzero(rep_corner == e)
-            rep_normal[used.take(sel)] = self.corner_normals_of(rep_face.take(sel), e)
+            faces_e = rep_face.take(sel)
+            at = used.take(sel)
+            rep_normal[at] = self.corner_normals_of(faces_e, e)
+            order = np.argsort(faces_e, kind="stable")
+            rep_given[at.take(order)] = self._given_normals(faces_e.take(order), e)
         rep_material = np.empty(nv, dtype=mat.dtype)
         rep_material[used] = mat.take(rep_face)
         ids = np.empty((3, f), dtype=np.int32 if nv + 3 * f < 2**30 else np.int64)  # (Gouraud doubles them)
         count = nv
+        every = np.arange(f)
         for e in range(3):
             v = t[:, e]
-            same = (self.corner_normals_of(np.arange(f), e) == rep_normal.take(v, axis=0)).all(axis=1)
+            # A corner whose given normal equals its representative's, and has a direction,
+            # normalizes to the same vector: only the others are normalized to be compared.
+            given = self._given_normals(every, e)
+            same = _rows_equal(given, rep_given.take(v, axis=0))
+            x, y, z = given[:, 0], given[:, 1], given[:, 2]
+            same &= np.isfinite(x + y + z) & ((x != 0) | (y != 0) | (z != 0))  # (inf - inf is NaN too)
+            rest = np.flatnonzero(~same)
+            same[rest] = _rows_equal(self.corner_normals_of(rest, e), rep_normal.take(v.take(rest), axis=0))
             same &= mat == rep_material.take(v)
             ids[e] = v
             odd = np.flatnonzero(~same)
@@ -111,6 +124,22 @@ class Geometry:
         use: renders read only the faces they show, and 72 bytes a face are not kept."""
         return self.corner_normals_of(np.arange(self.face_count))
 
+    def _given_normals(self, faces: np.ndarray, corner: int | None = None) -> np.ndarray:
+        """The meshes' own corner normals of ``faces`` (ascending), not normalized: (n, 3, 3),
+        or (n, 3) for one ``corner``."""
+        out = np.empty((faces.size, 3, 3) if corner is None else (faces.size, 3))
+        first = np.cumsum([0] + [n.shape[0] for n in self.source_normals])
+        bounds = np.searchsorted(faces, first)
+        for i, src in enumerate(self.source_normals):
+            lo, hi = bounds[i], bounds[i + 1]
+            if hi > lo:
+                local = faces[lo:hi] - first[i]
+                if corner is None:
+                    out[lo:hi] = src.take(local, axis=0)
+                else:  # rows of the (3 F_i, 3) view (np.take copies a strided source whole)
+                    out[lo:hi] = src.reshape(-1, 3).take(3 * local + corner, axis=0)
+        return out
+
     def corner_normals_of(self, faces: np.ndarray, corner: int | None = None) -> np.ndarray:
         """(n, 3, 3) float64 unit corner normals of ``faces``, or (n, 3) those of one
         ``corner``: the meshes' own, normalized (``normalize_rows``); a corner without a
@@ -122,17 +151,7 @@ class Geometry:
             out[order] = self.corner_normals_of(faces[order], corner)
             return out
         k = 3 if corner is None else 1
-        out = np.empty((faces.size, k, 3))
-        first = np.cumsum([0] + [n.shape[0] for n in self.source_normals])
-        bounds = np.searchsorted(faces, first)
-        for i, src in enumerate(self.source_normals):
-            lo, hi = bounds[i], bounds[i + 1]
-            if hi > lo:
-                local = faces[lo:hi] - first[i]
-                if corner is None:
-                    out[lo:hi] = src.take(local, axis=0)
-                else:  # rows of the (3 F_i, 3) view (np.take copies a strided source whole)
-                    out[lo:hi, 0] = src.reshape(-1, 3).take(3 * local + corner, axis=0)
+        out = self._given_normals(faces, corner).reshape(faces.size, k, 3)
         rows = out.reshape(-1, 3)
         for s in range(0, rows.shape[0], 3 * CHUNK_ROWS):
             ok = _normalize3(rows[s:s + 3 * CHUNK_ROWS], rows[s:s + 3 * CHUNK_ROWS])
@@ -143,6 +162,15 @@ class Geometry:
 
 
 CHUNK_ROWS = 8192  # rows per step of the per-face passes: their temporaries stay in the L2 cache
+
+
+def _rows_equal(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(a == b).all(axis=1) for (n, 3) rows, column by column (a reduction over an axis of 3
+    is several times slower)."""
+    eq = a[:, 0] == b[:, 0]
+    eq &= a[:, 1] == b[:, 1]
+    eq &= a[:, 2] == b[:, 2]
+    return eq
 
 
 def normalize_rows(v: np.ndarray, fallback: np.ndarray | None = None) -> np.ndarray:
