@@ -65,10 +65,13 @@ class RenderSettings:
     plan: str = "minimal"  # 'minimal': model only what the scene needs (plan.py); 'full': every term
     resolution: tuple[int, int] | None = None
     threads: int = 0  # 0 = one per CPU (at most 8)
+    bands_per_thread: int = 0  # 0 = BANDS_PER_THREAD; 1: one band per thread (each band costs its set-up: small images)
     progress: object = None  # callable(done_fraction) or None
     cancel: object = None  # callable() -> bool, asked before each band: True stops the render (RenderCancelled)
 
     def validate(self) -> None:
+        if not (isinstance(self.bands_per_thread, int) and self.bands_per_thread >= 0):
+            raise ValueError(f"bands_per_thread {self.bands_per_thread!r} must be an integer >= 0")
         if self.shading is not None and self.shading not in SHADING_MODES:
             raise ValueError(f"shading {self.shading!r} is not one of {list(SHADING_MODES)}")
         n = math.isqrt(self.spp) if isinstance(self.spp, int) and self.spp > 0 else 0
@@ -205,7 +208,8 @@ class Renderer:
         nthreads = _threads(settings.threads)
         rows = max(1, BAND_SAMPLES // (W * n * n))
         if nthreads > 1 and H >= 16 * nthreads:
-            rows = min(rows, -(-H // (BANDS_PER_THREAD * nthreads)))  # several bands per thread balance the load
+            per_thread = settings.bands_per_thread or BANDS_PER_THREAD
+            rows = min(rows, -(-H // (per_thread * nthreads)))  # several bands per thread balance the load
         bands = [(r, min(H, r + rows)) for r in range(0, H, rows)]
         self._forget_other_views(cam.eye, dtype)
         done = [0, 0]  # bands finished, samples covered

@@ -67,7 +67,7 @@ def orbit_views(scene, depsgraph, frames: int, width: int, height: int):
         yield (Matrix.Translation(eye) @ rotation).inverted(), window
 
 
-def viewport(blend: Path, frames: int, width: int, height: int, warmup: int = 5) -> dict:
+def viewport(blend: Path, frames: int, width: int, height: int, warmup: int = 5, threads: int = 1) -> dict:
     """The orbit in the bpy module with an offscreen GPU context (see the module docstring)."""
     import bpy  # noqa: PLC0415
     import gpu  # noqa: PLC0415
@@ -82,7 +82,7 @@ def viewport(blend: Path, frames: int, width: int, height: int, warmup: int = 5)
     scene = pipeline.open_blend(blend)
     scene.render.engine = engine.ENGINE_ID
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    session = engine.ViewportSession()
+    session = engine.ViewportSession(threads=threads)
     t = time.perf_counter()
     session.sync(depsgraph)
     first_sync = time.perf_counter() - t
@@ -111,7 +111,8 @@ def viewport(blend: Path, frames: int, width: int, height: int, warmup: int = 5)
             session.times.frames.clear()
             cpu.clear()
     summary = session.times.summary()
-    return {"how": "bpy module, gpu.init() offscreen (Mesa llvmpipe)", "blender": bpy.app.version_string,
+    return {"how": f"bpy module, gpu.init() offscreen (Mesa llvmpipe), {threads} thread{'s' if threads > 1 else ''}",
+            "threads": threads, "blender": bpy.app.version_string,
             "scene": blend.name, "size": [width, height], "triangles": session.base.triangle_count,
             "first_sync_ms": 1000 * first_sync, "mesh_reads": session.cache.reads, **summary,
             "cpu_ms": {"median_ms": 1000 * statistics.median(cpu), "p95_ms": 1000 * _p95(cpu)},
@@ -191,12 +192,13 @@ def table(result: dict) -> str:
              "while it ran: wall-clock times on a shared machine).", ""]
     v = result["viewport"]
     lines += [f"**Viewport** ({v['scene']}, {v['triangles']:,} triangles, {v['size'][0]}x{v['size'][1]}, "
-              f"{v['frames']} frames orbiting the scene; frame = update + render + draw):", "",
-              "| where | frame median (ms) | frame p95 (ms) | update | render | draw | CPU per frame (ms) |",
-              "|---|---:|---:|---:|---:|---:|---:|",
-              f"| {v['how']} | {v['frame']['median_ms']:.1f} | {v['frame']['p95_ms']:.1f} | "
-              f"{v['update']['median_ms']:.2f} | {v['render']['median_ms']:.1f} | {v['draw']['median_ms']:.1f} | "
-              f"{v['cpu_ms']['median_ms']:.1f} |"]
+              f"{v['frames']} frames orbiting the scene; frame = update + render + draw, medians of each part):", "",
+              "| where | frame median (ms) | frame p95 (ms) | update | render | draw | CPU per frame, median / p95 (ms) |",
+              "|---|---:|---:|---:|---:|---:|---:|"]
+    for v in [result["viewport"]] + result.get("viewport_more", []):
+        lines.append(f"| {v['how']} | {v['frame']['median_ms']:.1f} | {v['frame']['p95_ms']:.1f} | "
+                     f"{v['update']['median_ms']:.2f} | {v['render']['median_ms']:.1f} | {v['draw']['median_ms']:.1f} | "
+                     f"{v['cpu_ms']['median_ms']:.1f} / {v['cpu_ms']['p95_ms']:.1f} |")
     g = result.get("gui")
     if g and "summary" in g:
         s = g["summary"]
@@ -217,6 +219,7 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=100)
     ap.add_argument("--size", default="640x360")
     ap.add_argument("--scene", type=Path, default=DEFAULT_SCENE)
+    ap.add_argument("--threads", default="1", help="comma list of the viewport's core threads to measure (first: the engine's)")
     ap.add_argument("--gui", action="store_true", help="also the orbit in Blender's UI (blender, xvfb-run)")
     ap.add_argument("--f12", action="store_true", help="also F12 on the benchmark scene against the CLI")
     ap.add_argument("--runs", type=int, default=3)
@@ -224,8 +227,10 @@ def main(argv=None) -> int:
     ap.add_argument("--publish", action="store_true", help="write the tables into README.md")
     args = ap.parse_args(argv)
     w, h = (int(x) for x in args.size.split("x"))
-    result = {"viewport": viewport(args.scene, args.frames, w, h)}
+    threads = [int(t) for t in args.threads.split(",")]
+    result = {"viewport": viewport(args.scene, args.frames, w, h, threads=threads[0])}
     print(json.dumps(result["viewport"], indent=1), flush=True)
+    result["viewport_more"] = [viewport(args.scene, args.frames, w, h, threads=t) for t in threads[1:]]
     if args.gui:
         result["gui"] = gui(args.scene, args.frames, w, h, args.out / "gui")
         print(json.dumps(result["gui"], indent=1), flush=True)

@@ -120,11 +120,12 @@ def main(argv: list[str]) -> None:
         space = area.spaces.active
         space.shading.type = "RENDERED"
         space.overlay.show_overlays = True
-        space.lens = 50.0
+        space.lens = 100.0  # a 3D View's lens is zoomed by 2 (Blender's viewport convention): the camera's 50 mm view
         rv3d = space.region_3d
         rv3d.view_perspective = "PERSP"
         rv3d.view_location = (0.0, 0.0, 0.0)
-        rv3d.view_distance = 7.2
+        cam = bpy.context.scene.camera
+        rv3d.view_distance = cam.matrix_world.translation.length if cam is not None else 7.2
         state["region"] = [region.width, region.height]
 
     orbit = {"i": 0}

@@ -94,3 +94,14 @@ def test_cancel_before_the_first_band():
     with pytest.raises(RenderCancelled, match="1 of 1 bands to go"):
         r.render(RenderSettings(threads=1, cancel=lambda: True, progress=seen.append))
     assert seen == []
+
+
+def test_bands_per_thread_changes_the_bands_not_the_image():
+    scene = replace(_scene(), render=Render(200, 160))
+    r = Renderer(scene)
+    default = r.render(threads=2)
+    one = r.render(threads=2, bands_per_thread=1)
+    assert one.stats["bands"] == 2 and default.stats["bands"] > 2
+    np.testing.assert_array_equal(one.rgba, default.rgba)
+    with pytest.raises(ValueError, match="bands_per_thread"):
+        r.render(bands_per_thread=-1)

@@ -149,8 +149,10 @@ class ViewportSession:
     times."""
 
     def __init__(self, threads: int = 1):
-        """``threads``: the core's (RenderSettings.threads). One: a 640 x 360 frame is one band,
-        and a second thread doubled its CPU time here (71 against 32 ms, 2 cores) for no gain."""
+        """``threads``: the core's (RenderSettings.threads), each rendering one band of the frame
+        (every band costs its own set-up: 640 x 360 in 8 bands took 78 ms of CPU, in 2 bands 47,
+        in one 39, here). One by default: on this shared 2-core machine two threads gave no
+        shorter frames (scripts/engine_bench.py --threads 1,2 measures both)."""
         SESSIONS.add(self)
         self.cache = extract_mod.MeshCache()
         self.threads = threads
@@ -200,7 +202,7 @@ class ViewportSession:
                         render=pc.Render(resolution_x=width, resolution_y=height, resolution_percentage=100))
         self.renderer = render_mod.Renderer(scene) if self.renderer is None else self.renderer.with_scene(scene)
         t1 = time.perf_counter()
-        self.rgba = self.renderer.render(render_mod.RenderSettings(threads=self.threads)).rgba
+        self.rgba = self.renderer.render(render_mod.RenderSettings(threads=self.threads, bands_per_thread=1)).rgba
         t2 = time.perf_counter()
         self._frame = (self._update + (t1 - t0), t2 - t1)
         self._update = 0.0
