@@ -186,7 +186,10 @@ def f12(runs: int, out: Path) -> dict:
 
 def table(result: dict) -> str:
     """The README's tables."""
-    lines = [f"Measured by `python scripts/engine_bench.py{' --gui' if 'gui' in result else ''}"
+    more = result.get("viewport_more", [])
+    threads = ",".join(str(v["threads"]) for v in [result["viewport"]] + more)
+    lines = [f"Measured by `python scripts/engine_bench.py{f' --threads {threads}' if more else ''}"
+             f"{' --gui' if 'gui' in result else ''}"
              f"{' --f12' if 'f12' in result else ''}` on {platform.processor() or platform.machine()}, "
              f"{os.cpu_count()} cores, {time.strftime('%Y-%m-%d')} (load average {result['viewport']['load']} "
              "while it ran: wall-clock times on a shared machine).", ""]
