@@ -24,6 +24,7 @@ import csv
 import datetime
 import io
 import math
+import os
 import time
 from pathlib import Path
 
@@ -32,6 +33,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "phong-vs-blender.md"
 IMG = ROOT / "docs" / "img" / "phong-vs-blender"
+RESULTS = ROOT / "out" / "phong-vs-blender" / "results.pkl"  # the last run, for --replot
 
 ROUGHNESS = tuple(round(0.1 * i, 1) for i in range(1, 11))
 LEVELS = (0.0, 0.5, 1.0)
@@ -39,6 +41,11 @@ METALLIC = (0.0, 1.0)
 COLOURS = {"grey": (0.8, 0.8, 0.8), "red": (0.8, 0.15, 0.1), "green": (0.2, 0.6, 0.15), "blue": (0.1, 0.2, 0.8)}
 MODELS = ("phong", "blinn")
 MODEL_LABEL = {"phong": "R·V", "blinn": "N·H"}
+ENGINE_LABEL = {"cycles": "Cycles", "eevee": "EEVEE"}
+
+
+def label(engine: str) -> str:
+    return ENGINE_LABEL.get(str(engine).lower(), str(engine))
 CLASSES = ("lambert", "dielectric 0.5", "dielectric 1", "metal")
 RING, CENTRE = 0.3, 0.7  # N.V below: the near-silhouette ring; above: the centre
 SPEC_SHARE_MIN = 0.02  # a fit's n counts for the closed form when its specular term carries this much
@@ -209,7 +216,7 @@ def oracle_p95(samples, row, color_space) -> dict:
     x0 = np.r_[f["diffuse"], f["specular"], math.log(max(f["shininess"], 1e-3))]
     start = de(x0)
     res = minimize(lambda x: float(np.percentile(de(x), 95.0)), x0, method="Nelder-Mead",
-                   options={"maxfev": 1400, "xatol": 1e-4, "fatol": 1e-4})
+                   options={"maxfev": 1000, "xatol": 1e-4, "fatol": 1e-4})
     best = de(res.x)
     return {"name": row["name"], "roughness": row["roughness"], "class": row["class"],
             "fit": {"mean": float(start.mean()), "p95": float(np.percentile(start, 95.0))},
@@ -414,11 +421,11 @@ def plot_shininess(results, path: Path) -> None:
                 if pts:
                     x, y = zip(*pts)
                     ax.scatter(x, y, s=12, marker=marker, alpha=0.55, color=colours.get(res["engine"].lower(), "grey"),
-                               label=f"{res['engine'].title()} {cls}")
+                               label=f"{label(res['engine'])} {cls}")
         for res, style in zip(results.values(), ("k-", "k--")):
             a, b = res["closed_form"][model]
             ax.plot(r, closed_form_n(r, a, b), style, lw=2,
-                    label=f"closed form, {res['engine'].title()}: {a:.3g} (r^-{b:.3g} - 1)")
+                    label=f"closed form, {label(res['engine'])}: {a:.3g} (r^-{b:.3g} - 1)")
         ax.plot(r, walter_n(r, model), "g--", label="Walter 2007 (default mapping)")
         ax.plot(r, obj_n(r), "m:", label="OBJ/MTL importer")
         ax.plot(r, fbx_n(r), "c-.", label="FBX importer")
@@ -444,12 +451,12 @@ def plot_errors(results, path: Path) -> None:
                 y = [_median([row[which]["error"]["all"]["p95"] for row in res["rows"]
                               if row["model"] == "phong" and row["class"] == cls and row["roughness"] == r])
                      for r in ROUGHNESS]
-                ax.plot(ROUGHNESS, y, style, color=col, marker="o", ms=3,
+                ax.plot(ROUGHNESS, np.maximum(y, 0.006), style, color=col, marker="o", ms=3,
                         label=f"{cls} ({which})" if res is list(results.values())[0] else None)
         ax.axhline(1.0, color="k", lw=0.8, alpha=0.5)
         ax.set_yscale("log")
-        ax.set_ylim(0.01, 60)
-        ax.set_title(f"{res['engine'].title()}: median p95 ΔE2000 (R·V)")
+        ax.set_ylim(0.005, 60)  # values below 0.006 drawn at 0.006
+        ax.set_title(f"{label(res['engine'])}: median p95 ΔE2000 (R·V)")
         ax.set_xlabel("Principled roughness")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("p95 ΔE2000 over lit probe pixels")
@@ -471,7 +478,7 @@ def plot_limits(results, diffuse, path: Path) -> None:
                  for r in ROUGHNESS]
             axes[0].plot(ROUGHNESS, y, style, color=col, marker="o", ms=3, label=f"{cls}, {region}")
     axes[0].set_yscale("log")
-    axes[0].set_title(f"{res['engine'].title()}, fitted R·V: p95 ΔE2000, N·V < {RING} vs > {CENTRE}")
+    axes[0].set_title(f"{label(res['engine'])}, fitted R·V: p95 ΔE2000, N·V < {RING} vs > {CENTRE}")
     axes[0].set_xlabel("Principled roughness")
     axes[0].legend(fontsize=7)
     axes[0].grid(alpha=0.3)
@@ -539,7 +546,7 @@ def targets(results, button) -> list[dict]:
         out.append({"what": what, "figure": figure, "limit": limit, "met": bool(ok), "note": note})
 
     for res in results.values():
-        eng = res["engine"].title()
+        eng = label(res["engine"])
         for model in MODELS:
             rows = [r for r in res["rows"] if r["model"] == model and r["roughness"] >= 0.2]
             d = np.array([r["default"]["error"]["all"]["p95"] for r in rows])
@@ -571,7 +578,7 @@ def targets(results, button) -> list[dict]:
             extra = ""
             if REFERENCE in sel[0]["conventions"]:
                 ref = [r["conventions"][REFERENCE]["cost"] for r in sel]
-                extra = f"; with the {list(results)[0].title()} closed form {np.mean(ref):.3f} mean"
+                extra = f"; with the {label(list(results)[0])} closed form {np.mean(ref):.3f} mean"
             add(f"{eng} {MODEL_LABEL[model]}: its closed-form n costs (mean ΔE2000 over the per-material fits)",
                 f"{np.mean(costs):.3f} mean, {np.max(costs):.3f} worst{extra}", "<= 0.3", np.mean(costs) <= 0.3)
         lam = [r for r in res["rows"] if r["class"] == "lambert" and r["model"] == "phong"]
@@ -588,7 +595,7 @@ def targets(results, button) -> list[dict]:
                 f"{np.median(cpu):.1f} ms CPU median ({np.max(cpu):.1f} max); wall {np.median(secs):.1f} ms median",
                 "<= 20 ms", np.median(cpu) <= 20.0, "CPU time of the fitting thread: other jobs shared the 2 cores")
     for eng, secs in button.items():
-        add(f"Fit Phong to Blender, one material, {eng.title()} (probe renders included, no cache)",
+        add(f"Fit Phong to Blender, one material, {label(eng)} (probe renders included, no cache)",
             f"{secs['first']:.2f} s first, {secs['again']:.2f} s for a second material", "<= 2 s",
             secs["again"] <= 2.0, "first: Blender's kernels or shaders load")
     return out
@@ -673,8 +680,10 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
     add("<!-- generated by scripts/phong_vs_blender.py (phong_tools/fit_study.py): edit the script, not this page -->")
     add("")
     add(f"Measured by `python scripts/phong_vs_blender.py` on {meta['machine']}, {meta['blender']}, "
-        f"{meta['date']}; the whole study took {meta['seconds'] / 60:.1f} min "
-        f"({', '.join(f'{e.title()}: renders {r['timing']['render']:.0f} s, fits and measures {r['timing']['fit']:.0f} s' for e, r in results.items())}).")
+        f"{meta['date']}; the whole study took {meta['seconds'] / 60:.1f} min of wall time and "
+        f"{meta['cpu_seconds'] / 60:.1f} min of CPU time on a machine other jobs shared (load average "
+        f"{meta['load'][0]:.1f} at the start, {meta['load'][1]:.1f} at the end) "
+        f"({', '.join(f'{label(e)}: renders {r['timing']['render']:.0f} s, fits and measures {r['timing']['fit']:.0f} s' for e, r in results.items())}).")
     add("")
     add("How close can the course's Phong model (Kd, Ks, n per material, Ke) get to what Blender renders with its "
         "own Principled BSDF, and what does the default mapping ([blender-mapping.md](blender-mapping.md)) cost "
@@ -688,9 +697,10 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
     add(f"- **Materials**: {n_mat} Principled BSDF materials: roughness {ROUGHNESS[0]} to {ROUGHNESS[-1]} in steps of "
         f"0.1, Specular IOR Level 0 / 0.5 / 1, metallic 0 / 1, base colours "
         + ", ".join(f"{k} {v}" for k, v in COLOURS.items() if any(r['colour'] == k for r in first['rows']))
-        + "; other inputs at Blender's defaults (IOR 1.5, Specular Tint white, GGX multiscatter). "
+        + f"; other inputs at Blender's defaults ({meta['principled']}). "
         "Classes below: *lambert* (metallic 0, level 0), *dielectric 0.5*, *dielectric 1* (metallic 0), "
-        "*metal* (metallic 1; the level does not change a metal in Blender 4+, so each metal appears three times).")
+        "*metal* (metallic 1, the three levels together: Specular IOR Level changes a metal little: the largest "
+        f"difference between a metal's three levels in fitted p95 is {_metal_level_spread(first):.3f}).")
     add(f"- **Probe**: one smooth UV sphere ({g['segments']} x {g['segments'] // 2}) per material, radius "
         f"{g['radius_px']} px, in a {g['width']} x {g['height']} image; an orthographic camera along -Z (V = +Z "
         "everywhere); each pixel's normal is the barycentric blend of the mesh's own corner normals at the pixel "
@@ -723,7 +733,7 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
     for res in results.values():
         for model in MODELS:
             add("")
-            add(f"**{res['engine'].title()}, {MODEL_LABEL[model]}** (roughness across):")
+            add(f"**{label(res['engine'])}, {MODEL_LABEL[model]}** (roughness across):")
             add("")
             L.extend(_class_table(res, model))
     add("")
@@ -737,13 +747,13 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
     for res in results.values():
         for cls in CLASSES:
             sel = [r for r in res["rows"] if r["model"] == "phong" and r["class"] == cls and r["roughness"] >= 0.4]
-            add(f"| {res['engine'].title()} | {cls} | "
+            add(f"| {label(res['engine'])} | {cls} | "
                 + " | ".join(_fmt(_median([r["fitted"]["error"][k]["p95"] for r in sel])) for k in ("sun", "point", "spot"))
                 + " |")
     add("")
     if first.get("oracle"):
         add(f"Is it the objective or the model? For a few {PICTURE_COLOUR} materials, the least p95 that any Kd, Ks, n "
-            f"reach ({first['engine'].title()}, R·V, every third lit pixel; Nelder-Mead on the p95 itself, from the fit):")
+            f"reach ({label(first['engine'])}, R·V, every third lit pixel; Nelder-Mead on the p95 itself, from the fit):")
         add("")
         add("| material | fit: mean / p95 | least p95: mean / p95 | its n |")
         add("|---|---|---|---:|")
@@ -755,7 +765,7 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
         add("")
     add("### Pictures")
     add("")
-    add(f"{first['engine'].title()}, the held-out point light, {PICTURE_COLOUR} base colour; rows: lambert, "
+    add(f"{label(first['engine'])}, the held-out point light, {PICTURE_COLOUR} base colour; rows: lambert, "
         "dielectric 0.5, dielectric 1, metal; roughness 0.1 to 1.0 across (half size, 'Standard' view). Heat maps: "
         f"ΔE2000 from 0 to {HEAT_SCALE:g} (inferno), R·V.")
     add("")
@@ -775,7 +785,7 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
         "n = a (r^-b - 1), Walter's shape (a = 2, b = 4 for N·H), is fitted in log n to each engine's points, "
         "each weighted by its specular share (the fraction of the light its specular term carries: where n "
         "matters); "
-        f"the {list(results)[0].title()} one is also measured on the other engine.")
+        f"the {label(list(results)[0])} one is also measured on the other engine.")
     add("")
     add("![fitted n against roughness](img/phong-vs-blender/shininess.png)")
     add("")
@@ -784,7 +794,7 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
     for m in MODELS:
         add(f"**{MODEL_LABEL[m]}**")
         add("")
-        add("| roughness | " + " | ".join(f"{res['engine'].title()} fitted | {res['engine'].title()} closed form"
+        add("| roughness | " + " | ".join(f"{label(res['engine'])} fitted | {label(res['engine'])} closed form"
                                           for res in results.values())
             + f" | Walter 2007{' / 4' if m == 'phong' else ''} | OBJ/MTL Ns | FBX shininess |")
         add("|---:|" + "---:|" * (2 * len(results) + 3))
@@ -800,7 +810,7 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
     for res in results.values():
         for m in MODELS:
             a, b = res["closed_form"][m]
-            add(f"- closed form, {res['engine'].title()}, {MODEL_LABEL[m]}: **n = {a:.4g} (r^-{b:.4g} - 1)**")
+            add(f"- closed form, {label(res['engine'])}, {MODEL_LABEL[m]}: **n = {a:.4g} (r^-{b:.4g} - 1)**")
     add("- Walter et al. 2007 (*Microfacet Models for Refraction through Rough Surfaces*, EGSR, section 5.2): "
         "the Phong exponent of a Beckmann lobe of width α is 2/α² − 2; with Cycles' α = roughness² this is the "
         "default mapping's N·H exponent (a quarter of it for R·V).")
@@ -819,12 +829,12 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
         "second pixel) minus the per-material fit's on the same pixels:")
     add("")
     names = CONVENTIONS + (REFERENCE,)
-    add("| engine | model | " + " | ".join(c.replace("first engine", f"{first['engine'].title()}") for c in names) + " |")
+    add("| engine | model | " + " | ".join(c.replace("first engine", f"{label(first['engine'])}") for c in names) + " |")
     add("|---|---|" + "---:|" * len(names))
     for res in results.values():
         for m in MODELS:
             sel = [r for r in res["rows"] if r["model"] == m and determined(r)]
-            add(f"| {res['engine'].title()} | {MODEL_LABEL[m]} | "
+            add(f"| {label(res['engine'])} | {MODEL_LABEL[m]} | "
                 + " | ".join(f"{np.mean([r['conventions'][c]['cost'] for r in sel]):.3f}" if c in sel[0]["conventions"]
                              else "-" for c in names) + " |")
     add("")
@@ -843,7 +853,7 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
         for cls in CLASSES[1:]:
             for band, (lo, hi) in (("0.2-0.3", (0.2, 0.35)), ("0.4-0.6", (0.35, 0.65)), ("0.7-1.0", (0.65, 1.01))):
                 sel = [r for r in res["rows"] if r["model"] == "phong" and r["class"] == cls and lo <= r["roughness"] < hi]
-                add(f"| {res['engine'].title()} | {cls} | {band} | "
+                add(f"| {label(res['engine'])} | {cls} | {band} | "
                     f"{_fmt(_median([r['fitted']['error']['ring']['p95'] for r in sel]))} | "
                     f"{_fmt(_median([r['fitted']['error']['centre']['p95'] for r in sel]))} | "
                     f"{_fmt(_median([r['brightness_ratio']['ring'] for r in sel]), 3)} | "
@@ -851,7 +861,7 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
     add("")
     add(f"The ring holds {_fmt(100 * _ring_share(first), 1)} % of the lit probe pixels. Without it (N·V ≥ {RING}), "
         "the fitted median p95 over materials with roughness ≥ 0.4 is "
-        + "; ".join(f"{res['engine'].title()} {MODEL_LABEL[m]} {_median([r['fitted']['error']['inner']['p95'] for r in res['rows'] if r['model'] == m and r['roughness'] >= 0.4]):.2f}"
+        + "; ".join(f"{label(res['engine'])} {MODEL_LABEL[m]} {_median([r['fitted']['error']['inner']['p95'] for r in res['rows'] if r['model'] == m and r['roughness'] >= 0.4]):.2f}"
                     for res in results.values() for m in MODELS) + ".")
     add("")
     add("**The energy the specular layer takes from the diffuse.** Blender's Principled BSDF scales its diffuse base "
@@ -862,14 +872,14 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
     add("|---|" + "---:|" * len(ROUGHNESS))
     for res in results.values():
         kd = diffuse[res["engine"]]["kd_ratio"]
-        add(f"| {res['engine'].title()}: fitted Kd, level 1 / level 0 | " + " | ".join(_fmt(kd.get(r, float('nan')), 3) for r in ROUGHNESS) + " |")
+        add(f"| {label(res['engine'])}: fitted Kd, level 1 / level 0 | " + " | ".join(_fmt(kd.get(r, float('nan')), 3) for r in ROUGHNESS) + " |")
     add("")
     add("Blender's radiance ratio level 1 / level 0 over pixels outside the highlight (the level-1 fit's specular "
         "term below 1 % of its diffuse term, N·L > 0.05), median by N·V (Phong predicts one constant, the Kd ratio):")
     add("")
     for res in results.values():
         for rough, prof in sorted(diffuse[res["engine"]]["profiles"].items()):
-            add(f"- {res['engine'].title()}, roughness {rough}: "
+            add(f"- {label(res['engine'])}, roughness {rough}: "
                 + ", ".join(f"N·V {x:.1f}: {y:.3f}" for x, y in zip(prof["n_dot_v"], prof["ratio"])))
     add("")
     add("![ring against centre, and the diffuse ratio](img/phong-vs-blender/limits.png)")
@@ -880,7 +890,7 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
         "course's R·V model:")
     for res in results.values():
         add("")
-        add(f"<details><summary>{res['engine'].title()}, R·V: {len(res['rows']) // len(MODELS)} materials</summary>")
+        add(f"<details><summary>{label(res['engine'])}, R·V: {len(res['rows']) // len(MODELS)} materials</summary>")
         add("")
         add("| material | default mean / p95 / max | fitted mean / p95 / max | Kd | Ks | n |")
         add("|---|---|---|---|---|---:|")
@@ -898,9 +908,18 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
     add("")
     add("    .venv/bin/python scripts/phong_vs_blender.py            # this page, its pictures and materials.csv")
     add("    .venv/bin/python scripts/phong_vs_blender.py --quick    # one base colour, for a quick look")
+    add("    .venv/bin/python scripts/phong_vs_blender.py --replot   # the page again from the last run's results")
     add("")
     from phong_core.files import write_text
     write_text(path, "\n".join(L) + "\n")
+
+
+def _metal_level_spread(res) -> float:
+    groups = {}
+    for r in res["rows"]:
+        if r["class"] == "metal" and r["model"] == "phong":
+            groups.setdefault((r["colour"], r["roughness"]), []).append(r["fitted"]["error"]["all"]["p95"])
+    return max((max(v) - min(v) for v in groups.values()), default=float("nan"))
 
 
 def _ring_share(res) -> float:
@@ -936,11 +955,22 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="one base colour (60 materials)")
     ap.add_argument("--doc", type=Path, default=DOC, help="the Markdown page to write")
     ap.add_argument("--img", type=Path, default=IMG, help="the folder of its pictures and materials.csv")
+    ap.add_argument("--replot", action="store_true",
+                    help=f"write the page and pictures again from the last run ({RESULTS.relative_to(ROOT)})")
     args = ap.parse_args(argv)
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), time.process_time()
+    load_start = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
     def log(msg):
         print(f"[{time.perf_counter() - t_start:6.1f} s] {msg}", flush=True)
+
+    if args.replot:
+        import pickle
+
+        with open(RESULTS, "rb") as fh:
+            saved = pickle.load(fh)
+        write_outputs(saved["results"], saved["diffuse"], saved["button"], saved["meta"], args, log)
+        return 0
 
     import bpy
 
@@ -961,21 +991,40 @@ def main(argv=None) -> int:
         res["engine"] = engine.lower()
     button = button_timing(engines, log)
     diffuse = {e: diffuse_energy(r) for e, r in results.items()}
+    for res in results.values():
+        for row in res["rows"]:
+            row.pop("_diffuse_samples", None)
+    bsdf = mats[0].node_tree.nodes["Principled BSDF"]
+    meta = {"machine": machine(), "blender": f"bpy {bpy.app.version_string}",
+            "date": datetime.date.today().isoformat(), "seconds": time.perf_counter() - t_start,
+            "cpu_seconds": time.process_time() - cpu_start,
+            "load": (load_start, os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")),
+            "fit_lights": probes.FIT_LIGHTS,
+            "principled": f"IOR {bsdf.inputs['IOR'].default_value:g}, Specular Tint white, distribution "
+                          f"{bsdf.distribution}, coat, sheen, subsurface and transmission 0"}
+    import pickle
+
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    with open(RESULTS, "wb") as fh:  # for --replot (the page's text without the renders)
+        pickle.dump({"results": results, "diffuse": diffuse, "button": button, "meta": meta}, fh)
+    write_outputs(results, diffuse, button, meta, args, log)
+    return 0
+
+
+def write_outputs(results, diffuse, button, meta, args, log) -> None:
+    """The page, its pictures, plots and materials.csv from a run's results."""
     args.img.mkdir(parents=True, exist_ok=True)
     pictures = write_pictures(list(results.values())[0], args.img)
     plot_shininess(results, args.img / "shininess.png")
     plot_errors(results, args.img / "errors.png")
     plot_limits(results, diffuse, args.img / "limits.png")
     write_csv(results, args.img / "materials.csv")
-    meta = {"machine": machine(), "blender": f"bpy {bpy.app.version_string}",
-            "date": datetime.date.today().isoformat(), "seconds": time.perf_counter() - t_start,
-            "fit_lights": probes.FIT_LIGHTS}
     tgts = targets(results, button)
     tgts.append({"what": "the whole study (both engines, 6 renders each, every fit and measure)",
-                 "figure": f"{meta['seconds'] / 60:.1f} min", "limit": "<= 15 min", "met": meta["seconds"] <= 900,
-                 "note": ""})
+                 "figure": f"{meta['seconds'] / 60:.1f} min wall ({meta['cpu_seconds'] / 60:.1f} min CPU)",
+                 "limit": "<= 15 min", "met": meta["seconds"] <= 900,
+                 "note": f"load average {meta['load'][0]:.1f} at the start: other jobs shared the 2 cores"})
     write_doc(results, diffuse, tgts, button, pictures, meta, args.doc)
     log(f"wrote {args.doc} and {args.img}")
     for t in tgts:
         print(f"  {'MET ' if t['met'] else 'NOT '} {t['what']}: {t['figure']} (limit {t['limit']})")
-    return 0

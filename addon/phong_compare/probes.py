@@ -2,29 +2,37 @@
 
 A probe is a temporary scene of the current file (the user's scenes and data are left as they
 were; everything made here is removed afterwards): one smooth UV sphere of radius 1 per
-material in a grid, seen by an orthographic camera along -Z, so that at every pixel the
-normal N and the view vector V = +Z are known in closed form; one light per render, through
-``pipeline.render_native`` (the isolating configuration: direct light only, no shadows, no
-world). Each covered pixel of sphere k in a render lit by light l gives one sample for
-``phong_core.fit``: N.L, R.V, N.H, the light's factor in the core's units (the default
-mapping, mapping.py: Id = E / pi for a sun, P / (4 pi^2 d^2) for a point light) and the
+material in a grid (one mesh, the materials linked per object), seen by an orthographic camera
+along -Z, so V = +Z everywhere; one light per render, through ``pipeline.render_native`` (the
+isolating configuration: direct light only, no shadows, no world). Each pixel's normal and
+surface point are those of the mesh triangle its sample ray meets (the corner normals blended
+barycentrically, as Blender shades smooth faces), with the engine's own rounding reproduced
+(``engine_rounding``: Cycles' 2^-11 px sample offset and packed normals, EEVEE's 10-bit
+normals; precision.py). Each covered pixel of sphere k in a render lit by light l gives one
+sample for ``phong_core.fit``: N.L, R.V, N.H, the light's factor in the core's units (the
+default mapping, mapping.py: Id = E / pi for a sun, P / (4 pi^2 d^2) for a point light) and the
 radiance Blender rendered.
 
     ProbeLight(kind, direction=..., location=..., strength=..., colour=..., spot_size=..., target=...)
     FIT_LIGHTS                    the four suns a fit renders
-    ProbeScene(materials, *, radius_px=48, segments=256, columns=None)
+    ProbeScene(materials, *, radius_px=48, segments=256, columns=None)   (None: no material)
         with ProbeScene([...]) as probe:          context manager; removes everything on exit
             probe.scene                           the temporary bpy Scene
             probe.render(light, engine, out_dir) -> rgba
             probe.samples(rgba, light, index=0, engine) -> [fit.Samples per sphere]
             probe.covered(rgba, engine) -> (sphere index, flat pixel index) of those samples
             probe.probe(lights, engine) -> [fit.Samples per sphere, all lights]
-    fit_materials(materials, engine, models=('phong', 'blinn'), *, defaults=None, cache_dir=None)
-        -> {material key: {model: entry}}
+    fit_materials(materials, engine, models=('phong', 'blinn'), *, cache_dir=None, radius_px=48,
+                  timings=None) -> {material key: {model: entry}}
     fit_scene_materials(bl_scene, core_scene, engine, specular_model, cache_dir=None)
-        -> {core material name: entry}
+        -> {core material name: entry}      core_scene: an extraction of bl_scene (its materials
+                                            are looked up by name_full; '(no material)': None)
     entry = {"ambient", "diffuse", "specular", "emission", "shininess", "specular_model",
-             "error": {"default": {mean, p95, max, samples}, "fitted": {...}}, "cached": bool}
+             "error": {"default": {mean, p95, max, samples}, "fitted": {...}},
+             "lit_samples": int, "cached": bool}
+             ΔE2000 over the probe's lit pixels: "default" the default mapping, "fitted" the fit
+    default_material(mat, model) -> dict    the default mapping's values (extract.py)
+    fit_samples(samples, model, default_values, color_space) -> entry (uncached)
     material_signature(mat) -> dict     what the cache key hashes: the material's node inputs
     cache_key(mat, engine, model) -> str
     default_cache_dir()                 $XDG_CACHE_HOME/phong_compare or ~/.cache/phong_compare
@@ -60,7 +68,7 @@ from .core import module as core_module
 
 fit = core_module("fit")
 
-PROBE_VERSION = 2  # bump when the probe's geometry, lights or sampling change (invalidates caches)
+PROBE_VERSION = 3  # bump when the probe's geometry, lights or sampling change (invalidates caches)
 NAME = "Phong Probe"
 SUN_STRENGTH = 0.8 * math.pi  # irradiance (W/m^2) giving a white Lambert surface facing the sun radiance 0.8
 CACHE_FILE = "fits.json"
@@ -127,6 +135,20 @@ def uv_sphere(name: str, segments: int, rings: int):
     fan_bottom = np.stack([np.full(segments, bottom), idx[-1], nxt[-1]], axis=-1).reshape(-1)
     loops = np.concatenate([fan_top, quads, fan_bottom]).astype(np.int32)
     sizes = np.concatenate([np.full(segments, 3), np.full(segments * (rings - 2), 4), np.full(segments, 3)])
+    # UVs (longitude, latitude), so textured materials show their texture: u per loop from its
+    # segment column (the column after the last one is u = 1, not 0: no seam across a face)
+    col = np.arange(segments)
+    v_ring = 1.0 - np.arange(1, rings) / rings
+    u_top = np.stack([col + 0.5, col + 1.0, col], axis=-1) / segments
+    v_top = np.stack([np.ones(segments), np.full(segments, v_ring[0]), np.full(segments, v_ring[0])], axis=-1)
+    cq = np.broadcast_to(col, (rings - 2, segments))
+    u_quad = np.stack([cq, cq + 1.0, cq + 1.0, cq], axis=-1) / segments
+    vq0, vq1 = np.broadcast_to(v_ring[:-1, None], cq.shape), np.broadcast_to(v_ring[1:, None], cq.shape)
+    v_quad = np.stack([vq0, vq0, vq1, vq1], axis=-1)
+    u_bot = np.stack([col + 0.5, col, col + 1.0], axis=-1) / segments
+    v_bot = np.stack([np.zeros(segments), np.full(segments, v_ring[-1]), np.full(segments, v_ring[-1])], axis=-1)
+    uv = np.stack([np.concatenate([u_top.ravel(), u_quad.ravel(), u_bot.ravel()]),
+                   np.concatenate([v_top.ravel(), v_quad.ravel(), v_bot.ravel()])], axis=-1)
     me = bpy.data.meshes.new(name)
     me.vertices.add(len(verts))
     me.vertices.foreach_set("co", verts.astype(np.float32).ravel())
@@ -136,6 +158,7 @@ def uv_sphere(name: str, segments: int, rings: int):
     me.polygons.foreach_set("loop_start", np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int32))
     if bpy.app.version < (4, 0, 0):
         me.polygons.foreach_set("loop_total", sizes.astype(np.int32))
+    me.uv_layers.new(name="UVMap").data.foreach_set("uv", uv.astype(np.float32).ravel())
     me.update()
     if hasattr(me, "shade_smooth"):
         me.shade_smooth()
