@@ -1,6 +1,7 @@
 """Toon shading: the core against Blender through the Phong node setup, bands pixel by pixel.
 
     python scripts/toon_parity.py [--engines cycles,eevee] [--modes phong,gouraud,flat]
+    blender -b --factory-startup -P scripts/toon_parity.py -- --engines cycles --modes phong --save-only --out DIR
 
 The scene (``toon_scene``) lights two spheres and a ground plane with one light whose colour
 channels keep the terms apart: every material's Kd is red only, its Ks green only and its Ka
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -73,27 +75,47 @@ def band_indices(rgba: np.ndarray, material: np.ndarray, core_scene) -> tuple[np
 def run_case(kind: str, mode: str, engine: str, out_dir: Path, width: int = 128, height: int = 96) -> dict:
     """Render the toon scene with the core and with ``engine``; ΔE2000 statistics (as is, and
     with Blender's rounding reproduced: precision.emulate) and band mismatches per term."""
-    from phong_compare import pipeline, precision  # noqa: PLC0415
-    from phong_core.compare import compare  # noqa: PLC0415
-    from phong_core.render import Renderer  # noqa: PLC0415
+    core_scene, blender, seconds = render_blender(kind, mode, engine, out_dir, width, height)
+    out = compare_case(core_scene, blender, engine, mode)
+    out.update(light=kind, blender_seconds=seconds)
+    return out
+
+
+def render_blender(kind: str, mode: str, engine: str, out_dir: Path, width: int = 128, height: int = 96):
+    """The toon scene extracted and rendered by ``engine`` in the running Blender: (core scene,
+    Blender's RGBA, seconds); both are also saved as ``toon_<engine>_<mode>_<kind>.json / .exr``
+    in ``out_dir`` (a Blender without the project's Python, 3.4, compares them elsewhere)."""
+    from phong_compare import pipeline  # noqa: PLC0415
+    from phong_core.scenefile import save_scene  # noqa: PLC0415
 
     scene = toon_scene(kind, width, height)
     core_scene, _ = pipeline.extract(scene, shading=mode)
-    result = Renderer(core_scene).render()
-    core = result.rgba
-    explained_scene = precision.emulate(core_scene, engine, mode)
-    explained = precision.render_target(Renderer(explained_scene).render().rgba, engine)
     out_dir.mkdir(parents=True, exist_ok=True)
+    stem = out_dir / f"toon_{engine.lower()}_{mode}_{kind}"
+    save_scene(core_scene, stem)
     with pipeline.phong_setup(scene, core_scene, mode):
-        blender, seconds = pipeline.render(scene, engine, out_dir / f"toon_{engine.lower()}_{mode}_{kind}.exr")
+        blender, seconds = pipeline.render(scene, engine, stem.with_suffix(".exr"))
+    return core_scene, blender, seconds
+
+
+def compare_case(core_scene, blender: np.ndarray, engine: str, mode: str, version=None) -> dict:
+    """The core's render of ``core_scene`` (and with the rounding of Blender ``version`` reproduced)
+    against Blender's image: ΔE2000 statistics and the pixels in another band, per term."""
+    from phong_compare import precision  # noqa: PLC0415
+    from phong_core.compare import compare  # noqa: PLC0415
+    from phong_core.render import Renderer  # noqa: PLC0415
+
+    renderer = Renderer(core_scene)
+    result = renderer.render()
+    core = result.rgba
+    explained_scene = precision.emulate(core_scene, engine, mode, version=version)
+    explained = precision.render_target(Renderer(explained_scene).render().rgba, engine, version)
     covered = (core[..., 3] > 0.999) & (blender[..., 3] > 0.999)
-    material = np.where(result.face >= 0, Renderer(core_scene).geometry.material_index[np.maximum(result.face, 0)], -1)
+    material = np.where(result.face >= 0, renderer.geometry.material_index[np.maximum(result.face, 0)], -1)
     material = np.where(covered, material, -1)
-    bands = {}
-    for name, image in (("core", core), ("explained", explained), ("blender", blender)):
-        bands[name] = band_indices(image, material, core_scene)
-    out = {"engine": engine.lower(), "mode": mode, "light": kind, "blender_seconds": seconds,
-           "pixels": int(covered.sum())}
+    bands = {name: band_indices(image, material, core_scene)
+             for name, image in (("core", core), ("explained", explained), ("blender", blender))}
+    out = {"engine": engine.lower(), "mode": mode, "pixels": int(covered.sum())}
     for key, image in (("raw", core), ("explained", explained)):
         c = compare(image, blender, core_scene.color_space)
         d, s = bands["core" if key == "raw" else "explained"]
@@ -116,11 +138,16 @@ def main(argv=None) -> int:
     ap.add_argument("--modes", default="phong,gouraud,flat")
     ap.add_argument("--lights", default="point,directional,spot")
     ap.add_argument("--out", default="out/toon_parity")
-    args = ap.parse_args(argv)
+    ap.add_argument("--save-only", action="store_true",
+                    help="only the extracted scenes and Blender's images (a Blender whose Python has no colour-science)")
+    args = ap.parse_args(sys.argv[sys.argv.index("--") + 1:] if argv is None and "--" in sys.argv else argv)
     rows = []
     for engine in args.engines.split(","):
         for mode in args.modes.split(","):
             for kind in args.lights.split(","):
+                if args.save_only:
+                    render_blender(kind, mode, engine.upper(), Path(args.out))
+                    continue
                 r = run_case(kind, mode, engine.upper(), Path(args.out))
                 r.pop("images")
                 rows.append(r)
@@ -130,5 +157,6 @@ def main(argv=None) -> int:
                       f"explained max ΔE {e['de_max']:.3g}, band mismatch {e['diffuse_band_mismatch']} / "
                       f"{e['specular_band_mismatch']}", flush=True)
     Path(args.out).mkdir(parents=True, exist_ok=True)
-    (Path(args.out) / "toon_parity.json").write_text(json.dumps(rows, indent=1))
+    if not args.save_only:
+        (Path(args.out) / "toon_parity.json").write_text(json.dumps(rows, indent=1))
     return 0

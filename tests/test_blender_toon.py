@@ -8,13 +8,22 @@ Cycles as is p99 ΔE2000 0 (Phong, flat) to 0.013 (Gouraud: quantized corners in
 0 to 2 pixels in another band (values on an edge to within Cycles' rounding); with Blender's
 rounding reproduced (precision.emulate) 0 pixels. EEVEE: p99 0.012 to 0.014 (its half-float
 target), at most 5 band pixels as is, 1 reproduced (a flat edge pixel showing the neighbour face).
+Debian's Blender 3.4 (Cycles, per-pixel: 3.4 builds no geometry nodes setup) renders the same
+scene in a child process and agrees exactly: ΔE2000 0, no pixel in another band.
 """
 
 from __future__ import annotations
 
+import subprocess
+from pathlib import Path
+
 import pytest
 
-from phong_tools.toon_parity import run_case
+from phong_core import load_scene
+from phong_core.imageio import read_image
+from phong_tools.blender_scenes import HOW_TO_GET_BLENDER, blender_executable
+from phong_tools.toon_parity import compare_case, run_case
+from tests.addon_support import foreign_blender_env
 from tests.helpers import save_failure
 
 pytestmark = pytest.mark.blender
@@ -67,3 +76,26 @@ def test_eevee_toon_bands(mode, tmp_path):
     """Every light of one mode in one test: EEVEE's shader compilation is paid once."""
     problems = [p for light in LIGHTS if (p := _check(run_case(light, mode, "EEVEE", tmp_path), "EEVEE"))]
     assert not problems, "\n".join(problems)
+
+
+def test_blender_34_cycles_toon_bands(tmp_path):
+    """Debian's Blender 3.4 renders the toon scene (its Python has no colour-science: the
+    comparison runs here, with 3.4's rounding for the reproduced variant)."""
+    exe = blender_executable()
+    if exe is None:
+        pytest.skip(f"no Blender executable on PATH or in $BLENDER: {HOW_TO_GET_BLENDER}")
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run([exe, "-b", "--factory-startup", "--python-exit-code", "1", "-P",
+                           str(root / "scripts" / "toon_parity.py"), "--", "--engines", "cycles", "--modes", "phong",
+                           "--save-only", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600,
+                          env=foreign_blender_env())
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    version = next(line.split()[1] for line in proc.stdout.splitlines() if line.startswith("Blender "))
+    problems = []
+    for light in LIGHTS:
+        stem = tmp_path / f"toon_cycles_phong_{light}"
+        case = compare_case(load_scene(stem.with_suffix(".json")), read_image(stem.with_suffix(".exr")), "CYCLES",
+                            "phong", version=version)
+        case["light"] = light
+        problems.append(_check(case, "CYCLES"))
+    assert problems == [None] * len(LIGHTS), "\n".join(p for p in problems if p)
