@@ -37,7 +37,9 @@ def per_file(tmp_path_factory):
 @pytest.mark.slow
 def test_persistent_workers_give_the_per_file_report(per_file, tmp_path):
     persistent = _batch(tmp_path)
-    assert persistent["workers"] == {"mode": "persistent", "slots": 1, "started": 1}
+    # make test installs bubblewrap (scripts/system_deps.sh): the workers run in its sandbox
+    assert persistent["workers"] == {"mode": "persistent", "slots": 1, "started": 1, "file_guard": "on",
+                                     "sandbox": "bubblewrap"}
     assert per_file["workers"]["mode"] == "per-file" and per_file["workers"]["started"] == 3
     assert compare_reports(per_file, persistent) == []
     for scene in persistent["scenes"]:
