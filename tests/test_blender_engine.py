@@ -114,6 +114,40 @@ def test_f12_transparent_film_keeps_the_coverage(addon, tmp_path):
     assert (depth[rgba[..., 3] == 0] == 1e10).all()
 
 
+def test_f12_reports_progress_and_stops_on_cancel(addon, tmp_path, monkeypatch):
+    """Esc during F12 makes RenderEngine.test_break answer True: the engine hands the core
+    test_break as RenderSettings.cancel (asked before every band; the core's own test is
+    tests/test_render_reuse.py) and update_progress as its progress callback; a cancelled render
+    leaves the Render Result empty. The core's render is wrapped here to see what it is given."""
+    render_module = sys.modules["phong_core.render"]  # the module the engine calls (phong_core.render is a function)
+    real = render_module.Renderer.render
+    seen = {}
+
+    def spy(self, settings=None, **overrides):
+        seen["cancel"] = settings.cancel()  # Blender's test_break: False, nobody pressed Esc
+        settings.progress(0.5)  # Blender's update_progress accepts the fraction
+        seen["calls"] = seen.get("calls", 0) + 1
+        if seen.get("cancel_now"):
+            raise render_module.RenderCancelled("cancelled by the test")
+        return real(self, settings, **overrides)
+
+    monkeypatch.setattr(render_module.Renderer, "render", spy)
+    scene = _scene()
+    rgba, _ = _f12(scene, tmp_path / "f12.exr")
+    assert seen == {"cancel": False, "calls": 1} and rgba[..., :3].max() > 0.1
+    seen["cancel_now"] = True
+    rgba, _ = _f12(scene, tmp_path / "cancelled.exr")
+    assert seen["calls"] == 2 and rgba.max() == 0.0  # nothing written into the Render Result
+
+
+def test_f12_with_nothing_to_render_reports_it(addon, tmp_path):
+    scene = _scene()
+    for name in ("Sphere", "Ground"):
+        bpy.data.objects.remove(bpy.data.objects[name])
+    with pytest.raises(RuntimeError, match="nothing to render"):  # the engine's report, one line
+        _f12(scene, tmp_path / "empty.exr")  # Blender 5.3 crashed here when the engine left no Render Result
+
+
 def _camera_view(scene, w, h):
     """(view, window) matrices of a 3D View in camera view of ``scene``'s camera at w x h."""
     depsgraph = bpy.context.evaluated_depsgraph_get()

@@ -70,6 +70,7 @@ class PHONG_RE_course(bpy.types.RenderEngine):
             core_scene, _ = pipeline.extract(scene, depsgraph=depsgraph)
         except extract_mod.ExtractionError as e:
             self.report({"ERROR"}, str(e))
+            self.empty_result(scene)
             return
         self.update_stats("", f"Phong (course): {core_scene.triangle_count:,} triangles, setting up")
         renderer = render_mod.Renderer(core_scene)
@@ -77,9 +78,17 @@ class PHONG_RE_course(bpy.types.RenderEngine):
         try:
             result = renderer.render(render_mod.RenderSettings(progress=self.update_progress, cancel=self.test_break))
         except render_mod.RenderCancelled:
+            self.empty_result(scene)
             return
         self.write_result(result.rgba, lambda: view_depth(core_scene, renderer, result.face),
                           scene.render.film_transparent)
+
+    def empty_result(self, scene) -> None:
+        """A Render Result with no pixels written, for a render that stopped (cancelled, or nothing
+        to render): Blender 5.3 crashes saving a still (write_still) of a render without one."""
+        r = scene.render
+        w, h = max(1, r.resolution_x * r.resolution_percentage // 100), max(1, r.resolution_y * r.resolution_percentage // 100)
+        self.end_result(self.begin_result(0, 0, w, h))
 
     def write_result(self, rgba: np.ndarray, depth, transparent: bool) -> None:
         """The Render Result's passes (rows from the bottom, as Blender stores them); ``depth()``
