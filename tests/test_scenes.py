@@ -327,15 +327,25 @@ def test_every_file_opens_and_extracts_in_blender_34(library, tmp_path):
         assert old.triangle_count == new.triangle_count, name
         for ma, mb in zip(old.meshes, new.meshes):
             assert ma.name == mb.name and np.allclose(ma.positions, mb.positions, atol=1e-4), (name, ma.name)
-            assert np.array_equal(ma.triangles, mb.triangles), (name, ma.name)
+            # Blender 3.4 splits two non-planar quads of Suzanne's chin along the other diagonal (the
+            # split Cycles 3.4 renders, which extraction reads: docs/blender-parity.md section 8);
+            # every polygon still covers the same vertices
+            split = ~(ma.triangles == mb.triangles).all(axis=1)
+            allowed = {162, 163} if ma.name.startswith("Suzanne") else set()
+            assert set(np.unique(ma.polygon_index[split]).tolist()) <= allowed, (name, ma.name)
+            for poly in np.unique(ma.polygon_index[split]):
+                assert set(ma.triangles[ma.polygon_index == poly].ravel()) == set(mb.triangles[mb.polygon_index == poly].ravel())
+            if split.any():
+                continue  # corner normals follow the split
             groups = library[name][1]["objects"].get(ma.name, {}).get("node_groups", [])
             if any(g.startswith("UVSphere") for g in groups):
-                # The UV Sphere node of 5.x gives its mesh the exact sphere normals; 3.4's mesh has
-                # Blender's angle-weighted ones (2.7 degrees off on the 10x5 sphere).
+                # The UV Sphere node gives its mesh the exact sphere normals, in 3.4 too (Cycles 3.4
+                # renders them; extraction reads them from the evaluated mesh, not its copy's
+                # recomputed angle-weighted ones, 2.7 degrees off on the 10x5 sphere).
                 radial = mb.positions - mb.positions.mean(axis=0)
                 radial /= np.linalg.norm(radial, axis=1, keepdims=True)
                 assert _angle(mb.corner_normals, radial[mb.triangles]).max() < 0.05, (name, ma.name)
-                assert _angle(ma.corner_normals, radial[ma.triangles]).max() < 3.0, (name, ma.name)
+                assert _angle(ma.corner_normals, radial[ma.triangles]).max() < 0.05, (name, ma.name)
                 continue
             normal_err[f"{name}/{ma.name}"] = float(_angle(ma.corner_normals, mb.corner_normals).max())
         assert [lt.type for lt in old.lights] == [lt.type for lt in new.lights], name
