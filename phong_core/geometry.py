@@ -42,49 +42,6 @@ class Geometry:
     def face_count(self) -> int:
         return int(self.triangles.shape[0])
 
-    def corner_ids(self) -> tuple[np.ndarray, int]:
-        """``corner_ids(triangles, corner_normals, material_index)``, a corner row at a time:
-        each vertex's first corner (corner-major) is its representative, and only the
-        representatives' normals and one corner row of normals are held at once."""
-        t, f = self.triangles, self.face_count
-        mat = self.material_index
-        nv = int(t.max()) + 1 if t.size else 0
-        first = np.full(nv, 3 * f, dtype=np.int64)
-        for e in range(3):
-            np.minimum.at(first, t[:, e], e * f + np.arange(f))
-        used = np.flatnonzero(first < 3 * f)
-        rep_corner, rep_face = np.divmod(first.take(used), f)
-        # the representative corner's normal of each used vertex, as given and normalized
-        rep_given, rep_normal = np.empty((nv, 3)), np.empty((nv, 3))
-        for e in range(3):
-            sel = np.flatnonzero(rep_corner == e)
-            faces_e = rep_face.take(sel)
-            at = used.take(sel)
-            rep_normal[at] = self.corner_normals_of(faces_e, e)
-            order = np.argsort(faces_e, kind="stable")
-            rep_given[at.take(order)] = self._given_normals(faces_e.take(order), e)
-        rep_material = np.empty(nv, dtype=mat.dtype)
-        rep_material[used] = mat.take(rep_face)
-        ids = np.empty((3, f), dtype=np.int32 if nv + 3 * f < 2**30 else np.int64)  # (Gouraud doubles them)
-        count = nv
-        every = np.arange(f)
-        for e in range(3):
-            v = t[:, e]
-            # A corner whose given normal equals its representative's, and has a direction,
-            # normalizes to the same vector: only the others are normalized to be compared.
-            given = self._given_normals(every, e)
-            same = _rows_equal(given, rep_given.take(v, axis=0))
-            x, y, z = given[:, 0], given[:, 1], given[:, 2]
-            same &= np.isfinite(x + y + z) & ((x != 0) | (y != 0) | (z != 0))  # (inf - inf is NaN too)
-            rest = np.flatnonzero(~same)
-            same[rest] = _rows_equal(self.corner_normals_of(rest, e), rep_normal.take(v.take(rest), axis=0))
-            same &= mat == rep_material.take(v)
-            ids[e] = v
-            odd = np.flatnonzero(~same)
-            ids[e, odd] = count + np.arange(odd.size)
-            count += odd.size
-        return ids, count
-
     @property
     def mesh_of_face(self) -> np.ndarray:
         """(F,) int64 mesh index of each face."""
@@ -162,15 +119,6 @@ class Geometry:
 
 
 CHUNK_ROWS = 8192  # rows per step of the per-face passes: their temporaries stay in the L2 cache
-
-
-def _rows_equal(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(a == b).all(axis=1) for (n, 3) rows, column by column (a reduction over an axis of 3
-    is several times slower)."""
-    eq = a[:, 0] == b[:, 0]
-    eq &= a[:, 1] == b[:, 1]
-    eq &= a[:, 2] == b[:, 2]
-    return eq
 
 
 def normalize_rows(v: np.ndarray, fallback: np.ndarray | None = None) -> np.ndarray:

@@ -47,10 +47,9 @@ class FaceData:
     rounded), directions world. Each is gathered from the float64 geometry on first use, so a
     stage pays only for what it reads and only for the faces it shows."""
 
-    def __init__(self, geometry, faces: np.ndarray, eye: np.ndarray, dtype, corner_ids=None):
+    def __init__(self, geometry, faces: np.ndarray, eye: np.ndarray, dtype):
         self.geometry, self.faces, self.eye, self.dtype = geometry, faces, eye, dtype
         self.count = int(faces.size)
-        self._corner_ids = corner_ids  # geometry.corner_ids of every face: ((3, F) ids, how many), or None
         self._derived: dict = {}
 
     def derived(self, name: str, make: Callable):
@@ -104,13 +103,9 @@ class FaceData:
         return self.geometry.material_index.take(self.faces)
 
     @cached_property
-    def corner_id(self) -> np.ndarray | None:
-        """(3, nf) id shared by corners that light identically (Gouraud), or None."""
-        return None if self._corner_ids is None else self._corner_ids[0].take(self.faces, axis=1)
-
-    @property
-    def n_corner_ids(self) -> int:
-        return 0 if self._corner_ids is None else self._corner_ids[1]
+    def vertex(self) -> np.ndarray:
+        """(3, nf) vertex (flattened geometry) of each corner."""
+        return np.ascontiguousarray(self.geometry.triangles.take(self.faces, axis=0).T)
 
 
 @dataclass(frozen=True)
@@ -161,7 +156,6 @@ class ShadingSetup:
     int_exponent: int | None = None  # the materials' integer shininess (plan): repeated squaring
     facing: str = "polygon"  # 'polygon' or 'triangle': the plane of the back-face test (flat, Gouraud)
     zero_shininess: str = "spec"  # 'spec' (0^0 = 1) or 'mesa' (lighting.mesa_attenuated)
-    corner_ids: tuple | None = None  # Gouraud: geometry.corner_ids of every face ((3, F) ids, how many)
     toon: bool = False  # quantize N.L and the specular factor into the materials' bands (lighting.toon_levels)
 
 
@@ -277,8 +271,8 @@ def visible_faces(face: np.ndarray, face_count: int):
 def shade_gouraud(setup: ShadingSetup, samples: Samples) -> np.ndarray:
     """Light each distinct corner of the visible faces once, interpolate per pixel.
 
-    Corners are distinct by (vertex, normal, material) (``FaceData.corner_id``) and by the
-    facing of their face (two-sided lighting flips the normal of back faces)."""
+    Corners are distinct by vertex, normal, material and the facing of their face (two-sided
+    lighting flips the normal of back faces): ``_gouraud_corners``."""
     band, slot = samples.faces_and_slot(setup.faces.count)
     where, lit = band.get("gouraud", lambda faces: _gouraud_corners(setup, faces))
     b = samples.bary
@@ -294,26 +288,40 @@ def shade_gouraud(setup: ShadingSetup, samples: Samples) -> np.ndarray:
 
 def _gouraud_corners(setup: ShadingSetup, faces: np.ndarray):
     """The lit colours of the distinct corners of ``faces``, and (3, nf) where each face's
-    corners are in that list."""
+    corners are in that list.
+
+    Corners light identically when they have the same vertex (so the same position), the
+    same normal and material in the working dtype, and the same facing: each corner is
+    compared with its vertex's first corner among these faces (corner-major order), those
+    equal to it form one group, the others one each, and a group is lit once, at its last
+    corner. Only the values the lighting reads decide, so the colours are those of lighting
+    every corner."""
     fd = setup.faces
     nf = faces.size
+    c = 3 * nf
     back = _backfacing_faces(setup, faces) if setup.two_sided else np.zeros(nf, dtype=bool)
-    if fd.corner_id is not None:
-        key = take(fd.corner_id, faces) * 2 + back  # (3, nf)
-        seen = np.zeros(2 * fd.n_corner_ids, dtype=bool)
-        seen[key.ravel()] = True
-        keys = np.flatnonzero(seen)
-        lut = np.empty(seen.size, dtype=np.int32 if seen.size < 2**31 else np.int64)
-        lut[keys] = np.arange(keys.size)
-        # a representative corner (face, corner) for each distinct key
-        rep = np.empty(keys.size, dtype=np.int64)
-        rep[lut[key.ravel()]] = np.arange(3 * nf)
-        corner, face_slot = np.divmod(rep, nf)
-        where = lut[key]  # (3, nf) -> index into the lit list
-    else:
-        corner = np.repeat(np.arange(3), nf)
-        face_slot = np.tile(np.arange(nf), 3)
-        where = np.arange(3 * nf).reshape(3, nf)
+    vertex = take(fd.vertex, faces).ravel()  # corner-major: corner i of face j at i nf + j
+    normal = [np.concatenate([take(fd.n_world[i], faces)[k] for i in range(3)]) for k in range(3)]
+    order = np.arange(c)
+    first = np.full(int(vertex.max()) + 1 if c else 0, c, dtype=np.int64)
+    np.minimum.at(first, vertex, order)
+    rep = first.take(vertex)
+    same = np.tile(back, 3)
+    same = same == same.take(rep)
+    for k in range(3):
+        same &= normal[k] == normal[k].take(rep)
+    material = _mat_index(setup, faces)
+    if material is not None:
+        m = np.tile(material, 3)
+        same &= m == m.take(rep)
+    owner = np.where(same, rep, order)  # the group of each corner, by its first corner
+    lead = np.flatnonzero(owner == order)
+    last = np.zeros(c, dtype=np.int64)
+    np.maximum.at(last, owner, order)  # each group's last corner lights it
+    lut = np.empty(c, dtype=np.int64)
+    lut[lead] = np.arange(lead.size)
+    where = lut.take(owner).reshape(3, nf)
+    corner, face_slot = np.divmod(last.take(lead), nf)
     f = faces[face_slot]
     P = np.empty((3, f.size), dtype=setup.dtype)
     N = np.empty((3, f.size), dtype=setup.dtype)

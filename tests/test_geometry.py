@@ -96,10 +96,6 @@ def test_build_matches_the_reference_bit_for_bit(seed):
         assert got.shape == want.shape and got.dtype == want.dtype, name
         assert np.array_equal(got, want), f"{name}: max difference {np.abs(got - want).max()} ({list(kinds)})"
     assert np.array_equal(g.mesh_of_face, np.repeat(np.arange(len(meshes)), [m.triangle_count for m in meshes]))
-    # the renderer's corner ids (a corner row at a time) are the all-at-once ones
-    ids, n = g.corner_ids()
-    want_ids, want_n = reference_corner_ids(T, N, g.material_index)
-    assert n == want_n and np.array_equal(ids, want_ids)
     some = np.sort(np.random.default_rng(seed).choice(T.shape[0], size=min(5, T.shape[0]), replace=False))[::-1]
     assert np.array_equal(g.corner_normals_of(some), N[some])  # in any order
 

@@ -77,3 +77,43 @@ def test_kept_band_tables_follow_the_view(scenes):
     r.scene = moved  # the same geometry seen from elsewhere
     for _ in range(3):
         assert np.array_equal(r.render(threads=2).rgba, fresh(moved))
+
+
+def test_gouraud_lights_each_distinct_corner_once_with_the_colours_of_every_corner(monkeypatch):
+    """Gouraud groups the corners that light identically (same vertex, normal, material,
+    facing) and lights each group once: the image is bit for bit that of lighting every corner,
+    on a mesh with sharp and smooth corners, two materials and faces seen from behind."""
+    from dataclasses import replace
+
+    import phong_core.shading as shading_mod
+    from phong_core.builders import uv_sphere
+    from phong_core.scene import Light, Material, Scene
+
+    def every_corner(setup, faces):  # the plain form: each corner of each face lit on its own
+        fd, nf = setup.faces, faces.size
+        back = shading_mod._backfacing_faces(setup, faces) if setup.two_sided else np.zeros(nf, dtype=bool)
+        P = np.concatenate([shading_mod.take(fd.p_rel[i], faces) for i in range(3)], axis=1)
+        N = np.concatenate([shading_mod.take(fd.n_world[i], faces) for i in range(3)], axis=1)
+        N = np.where(np.tile(back, 3), -N, N)
+        mat = shading_mod._mat_index(setup, faces)
+        lit = shading_mod._light(setup, P, N, None if mat is None else np.tile(mat, 3))
+        return np.arange(3 * nf).reshape(3, nf), lit
+
+    sphere = uv_sphere(1.0, 24, 12, smooth=True)
+    n = sphere.corner_normals.copy()
+    n[::3] = sphere.positions[sphere.triangles[::3]] * np.array([1.0, 1.0, 0.5])  # sharp, unnormalized corners
+    half = sphere.triangle_count // 2 + 7  # an open half sphere: some faces are seen from behind
+    mesh = replace(sphere, triangles=sphere.triangles[:half], corner_normals=n[:half],
+                   material_index=np.arange(half) % 2)
+    base = benchmark_scene(8, 4, 96, 72)
+    scene = Scene(camera=base.camera, render=base.render, meshes=(mesh,),
+                  materials=(Material(diffuse=(0.8, 0.3, 0.2), specular=(0.5, 0.5, 0.5), shininess=12.0),
+                             Material(diffuse=(0.2, 0.6, 0.8), specular=(0.2, 0.2, 0.2), shininess=40.0)),
+                  lights=(Light(type="point", position=(2.0, -5.0, 3.0)),), ambient=(0.1, 0.1, 0.1))
+    for precision in ("float32", "float64"):
+        got = Renderer(scene).render(shading="gouraud", precision=precision, threads=1)
+        with monkeypatch.context() as m:
+            m.setattr(shading_mod, "_gouraud_corners", every_corner)
+            want = Renderer(scene).render(shading="gouraud", precision=precision, threads=1)
+        assert got.rgba.tobytes() == want.rgba.tobytes(), precision
+        assert (got.rgba[..., 3] > 0).sum() > 300
