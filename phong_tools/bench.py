@@ -504,7 +504,10 @@ def _faster(other: float | None, sec: float | None) -> str:
 
 def markdown(doc: dict) -> str:
     t = doc["target"]
-    lines = [f"Measured by `python scripts/bench.py` on {doc['machine']}, {doc['date']}.", ""]
+    lines = [f"Measured by `python scripts/bench.py` on {doc['machine']}, {doc['date']}."
+             + (f" The machine was shared while it ran (at the start: {doc['load'][0]}; at the end: "
+                f"{doc['load'][-1]}): absolute times are those of a busy machine, ratios measured in the run "
+                "are what compares." if any(doc.get("load", [])) else ""), ""]
     w = doc.get("processes")
     if w:
         cyc = w.get("cycles", {}).get("seconds")
@@ -641,7 +644,7 @@ def main(argv=None) -> int:
     except ImportError as e:
         print(f"error: the Blender side is not available ({e}); run with the project's .venv", file=sys.stderr)
         return 2
-    doc = {"machine": machine(), "date": time.strftime("%Y-%m-%d"), "runs": args.runs}
+    doc = {"machine": machine(), "date": time.strftime("%Y-%m-%d"), "runs": args.runs, "load": [cpu_pressure()]}
     if not args.no_processes:
         print("whole processes (benchmark scene):", flush=True)
         doc["processes"] = whole_processes(args, blender)
@@ -671,6 +674,7 @@ def main(argv=None) -> int:
         print("scaling:", flush=True)
         doc["scaling"] = scaling(args)
         plot_scaling(out / "scaling.png", doc["scaling"])
+    doc["load"].append(cpu_pressure())
     doc["targets"] = targets(doc)
     for row in doc["targets"]:
         print(f"  {'met' if row['met'] else 'NOT met'}: {row['target']}: {row['measured']:.3g} {row['unit']} "
