@@ -2,7 +2,8 @@
 
 A small file is made here: a Lambert sphere (Diffuse BSDF), for which the default mapping is the
 closed form of what Cycles computes, and a Principled sphere, for which Phong is only an
-approximation, under a point light and a sun, with a grey world.
+approximation, under a point light and a sun, with a grey world. The file's Phong settings turn
+fog and toon shading on, which only the Phong node setups have.
 """
 
 from __future__ import annotations
@@ -42,6 +43,11 @@ p.node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value = 0.4
 bpy.context.object.data.materials.append(p)
 w = bpy.data.worlds.new("W"); sc.world = w; w.use_nodes = True
 w.node_tree.nodes["Background"].inputs["Color"].default_value = (0.1, 0.1, 0.1, 1)
+# the scene's Phong fog and toon bands (the add-on's settings): Blender's own materials have
+# neither, so the native comparison must leave both out (the Lambert check below sees them)
+import phong_compare; phong_compare.register()
+sc.phong.fog.mode = "LINEAR"; sc.phong.fog.start = 3.0; sc.phong.fog.end = 9.0
+sc.phong.fog.color = (0.3, 0.5, 0.7); sc.phong.shading.toon = True
 bpy.ops.wm.save_as_mainfile(filepath=f"{out}/spheres.blend", compress=True)
 '''
 

@@ -361,10 +361,13 @@ def _node_runs(bl_scene, core_scene, task, out: Path, result: dict) -> None:
 
 
 def native_core_scene(bl_scene, as_is: bool = False):
-    """The core scene standing for Blender's own rendering: the default mapping everywhere;
-    in the isolating configuration without the world's light (Blender renders none), so no
-    global ambient term either."""
+    """The core scene standing for Blender's own rendering: the default mapping everywhere,
+    and neither the scene's Phong fog nor its toon bands (Blender's own materials have
+    neither: they exist only in the Phong node setups); in the isolating configuration without
+    the world's light (Blender renders none), so no global ambient term either."""
     core_scene, skipped = extract(bl_scene, mapping_only=True)
+    core_scene = replace(core_scene, fog=replace(core_scene.fog, mode="off"),
+                         shading=replace(core_scene.shading, toon=False))
     if not as_is:
         core_scene = replace(core_scene, ambient=(0.0, 0.0, 0.0))
     return core_scene, skipped
