@@ -231,9 +231,11 @@ def test_available_memory_reads_meminfo(tmp_path):
 def test_estimate_covers_a_measured_render():
     """The estimate errs high: a 64 x 48 Gouraud render of the 783k-triangle benchmark spheres,
     peak RSS measured in a fresh process, stays below it (and above a third of it)."""
-    code = ("import resource, phong_core as pc; from phong_core import builders; pc.retain_freed_memory(); "
+    # VmHWM is this process's own peak: getrusage's ru_maxrss can carry the parent's (a large
+    # pytest worker) across the exec that starts the child.
+    code = ("import phong_core as pc; from phong_core import builders; pc.retain_freed_memory(); "
             "s = builders.benchmark_scene(512, 256, 64, 48); pc.render(s, shading='gouraud'); "
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)")
+            "print(next(int(l.split()[1]) * 1024 for l in open('/proc/self/status') if l.startswith('VmHWM')))")
     peak = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
                               check=True).stdout)
     est = estimate_peak_bytes(3 * 512 * 254 * 2 + 3 * 2 * 512, 3 * (512 * 255 + 2), 64, 48)
