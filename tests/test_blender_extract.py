@@ -262,11 +262,16 @@ def test_only_used_materials_lights_world_and_colour_space():
     assert core_scene.color_space == (cs.working_space if cs is not None else "Linear Rec.709")
 
 
-@pytest.mark.skipif(not hasattr(bpy.data, "colorspace"), reason="per-file working spaces are Blender 5 only")
 def test_working_colour_space_of_the_file():
+    """Blender 5 stores a working colour space per file, which extraction reads; before 5 there
+    is none (no operator to set it) and the scene is Linear Rec.709, Blender's fixed space."""
     scene = bs.reset()
     bs.camera(scene)
     bs.uv_sphere("S", 8, 4)
+    if not hasattr(bpy.data, "colorspace"):
+        assert bpy.app.version < (5, 0, 0)
+        assert extract.extract_scene(scene)[0].color_space == "Linear Rec.709"
+        return
     target = "Linear Rec.2020"
     bpy.ops.wm.set_working_color_space(working_space=target, convert_colors=False)
     core_scene, _ = extract.extract_scene(scene)
