@@ -151,8 +151,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="minimal (default): model only what the scene needs (skip zero terms, cull lights "
                         "that cannot change a pixel by half an 8-bit code value, choose the precision); full: no plan, every "
                         "term of every light (and float64 under --precision auto)")
+    r.add_argument("--fog-cull", action=argparse.BooleanOptionalAction, default=True,
+                   help="fog culling (default on, minimal plan only): meshes so deep in the fog that they cannot "
+                        "change a pixel by half an 8-bit code value are not shaded, their pixels take the fog "
+                        "colour (docs/fog-culling.md); --no-fog-cull shades every mesh")
     r.add_argument("--explain", action="store_true",
-                   help="print the shading plan (terms, culled lights and the error they allow, precision) before rendering")
+                   help="print the shading plan (terms, culled lights and the error they allow, fog-culled meshes, "
+                        "precision) before rendering")
     r.add_argument("--resolution", type=_resolution, metavar="WxH",
                    help="override the scene's resolution (and resolution percentage)")
     r.add_argument("--threads", type=int, default=0, metavar="N", help="worker threads (default: one per CPU)")
@@ -349,12 +354,12 @@ def _main(args, written: list[Path]) -> int:
 
     settings = RenderSettings(shading=args.shading, specular=args.specular, viewer=args.viewer,
                               interpolation=args.interpolation, flat=args.flat, spp=args.spp,
-                              precision=args.precision, plan=args.plan, resolution=args.resolution,
-                              threads=args.threads, progress=progress)
+                              precision=args.precision, plan=args.plan, fog_cull=args.fog_cull,
+                              resolution=args.resolution, threads=args.threads, progress=progress)
     if args.explain:
         from .plan import explain, make_plan  # noqa: PLC0415
 
-        print(explain(make_plan(scene, full=args.plan == "full"), scene))
+        print(explain(make_plan(scene, full=args.plan == "full", fog_culling=args.fog_cull), scene))
     try:
         with warnings.catch_warnings():  # an overflow is reported once, as an error, by the renderer
             warnings.simplefilter("ignore", RuntimeWarning)

@@ -239,14 +239,18 @@ def same_surface(blender_ids: np.ndarray, objects, core_surface: np.ndarray) -> 
     ``blender_ids`` (H, W, 2): object number and polygon index per pixel from Blender's
     surface-id render (-1 where empty, object 0 where Blender could not tell); ``objects``: the
     object number of each core mesh (0: none); ``core_surface`` (H, W, 2): the core's mesh
-    index and polygon index per pixel (RenderResult.surface; -1 where empty). Pixels of objects
-    that either side cannot identify count as the same surface. None when the sizes differ."""
+    index and polygon index per pixel (RenderResult.surface; -1 where empty, -2 where fog-culled).
+    Pixels of objects that either side cannot identify count as the same surface; so do the
+    core's fog-culled pixels (fogcull.FOGGED: a culled mesh covers them, which polygon is not
+    known) where Blender shows a surface: they are compared as the pixels they are (Blender's
+    background there is a visibility mismatch). None when the sizes differ."""
     ids = np.asarray(blender_ids)
     if ids.shape != core_surface.shape:
         return None
     number = np.asarray(list(objects) + [0], dtype=np.int64)  # per core mesh; index -1: none
     core_obj = np.where(core_surface[..., 0] >= 0, number[core_surface[..., 0]], -1)
-    unknown = (ids[..., 0] == 0) | (core_obj == 0)
+    fogged = (core_surface[..., 0] == -2) & (ids[..., 0] != -1)  # -2: fogcull.FOGGED
+    unknown = (ids[..., 0] == 0) | (core_obj == 0) | fogged
     return unknown | ((ids[..., 0] == core_obj) & (ids[..., 1] == core_surface[..., 1]))
 
 

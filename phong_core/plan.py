@@ -24,8 +24,12 @@ and the Blender node builder), so both model the same terms:
 - the precision: float32 when the visible geometry's camera-relative coordinates are small
   enough that float32 rounding stays far below the errors above (see ``choose_precision``).
 
-Without a plan (``full=True``, ``--plan full``) every term of every light is evaluated and
-the precision is float64.
+- fog culling (slide 4.3: fog limits the view distance, so fewer objects to draw): a visible
+  mesh whose every point is so deep in the fog that it cannot change a pixel by the bound is
+  not shaded; the samples it covers take the fog colour (``fog_cull``, fogcull.py).
+
+Without a plan (``full=True``, ``--plan full``) every term of every light is evaluated, the
+precision is float64 and nothing is fog-culled.
 
 ``explain(plan)`` renders the plan as text (``python -m phong_core render --explain``).
 """
@@ -65,6 +69,29 @@ class LightPlan:
 
 
 @dataclass(frozen=True)
+class FogCulledMesh:
+    index: int
+    name: str
+    nearest: float  # the fog distance of the nearest point of its bounding box
+    factor: float  # the largest fog factor f over its box (at ``nearest``)
+    error: float  # factor * scale: the most its pixels can change when they take the fog colour
+    depth_max: float  # the view depth of its box's farthest corner (whether it can reach the far plane)
+
+
+@dataclass(frozen=True)
+class FogCull:
+    """Fog culling (``fog_cull``): which meshes, from what distance, within what error."""
+
+    meshes: tuple[FogCulledMesh, ...]
+    scale: float  # max over channels of max(largest lit colour, fog colour): W below
+    distance: float  # the cull distance: f(d) * scale <= bound from here on (closed form, ``cull_distance``)
+    near: float  # the nearest fog distance of any culled mesh (inf: none culled)
+    error: float  # the largest error of a culled mesh's pixel (max of ``meshes[i].error``)
+    bound: float
+    reason: str  # why nothing is culled, or what is
+
+
+@dataclass(frozen=True)
 class ShadingPlan:
     lights: tuple[LightPlan, ...]
     emission: bool
@@ -78,9 +105,16 @@ class ShadingPlan:
     full: bool = False
     integer_exponent: int | None = None  # every visible material's shininess, when one integer <= MAX_INT_EXPONENT
 
+    fog_cull: FogCull | None = None  # the fog culling (None: fog off, full plan, or not asked for)
+
     @property
     def active_lights(self) -> tuple[LightPlan, ...]:
         return tuple(l for l in self.lights if l.active)
+
+    @property
+    def fog_culled(self) -> tuple[int, ...]:
+        """Indices of the fog-culled meshes (empty without fog culling)."""
+        return () if self.fog_cull is None else tuple(m.index for m in self.fog_cull.meshes)
 
 
 def _bounds(scene: Scene):
@@ -160,10 +194,94 @@ def choose_precision(scene: Scene, cam=None, visible=None, boxes=None) -> tuple[
     return ("float32" if rel < 1e-5 else "float64"), why
 
 
-def make_plan(scene: Scene, cull_bound: float = LINEAR_BOUND, full: bool = False) -> ShadingPlan:
+FOG_DISTANCE_MARGIN = 2.0 ** -20  # relative: the renderer's fog distance of a point rounds by ~2^-24 in float32
+
+
+def fog_fades(fog) -> bool:
+    """Whether the fog factor f decreases with distance from 1 (fog culling needs a fog that fades:
+    linear with start <= end, exp and exp2 with a density > 0)."""
+    if fog.mode == "linear":
+        return fog.start <= fog.end
+    return fog.mode in ("exp", "exp2") and fog.density > 0.0
+
+
+def cull_distance(fog, scale: float, bound: float = LINEAR_BOUND) -> float:
+    """The fog distance d from which f(d) * scale <= bound (f non-increasing: ``fog_fades``),
+    in closed form: linear end - (end - start) bound / scale (the end itself for start == end);
+    exp ln(scale / bound) / density; exp2 sqrt(ln(scale / bound)) / density. 0 when scale <= bound
+    (any f <= 1 will do); inf when the fog does not fade."""
+    if not fog_fades(fog):
+        return math.inf
+    if scale <= bound:
+        return 0.0
+    if fog.mode == "linear":
+        return fog.end if fog.end == fog.start else fog.end - (fog.end - fog.start) * bound / scale
+    arg = math.log(scale / bound)  # density d = arg (exp) or (d d)^2 = arg (exp2)
+    return (arg if fog.mode == "exp" else math.sqrt(arg)) / fog.density
+
+
+def _fog_span(fog, cam, lo, hi) -> tuple[float, float]:
+    """The nearest fog distance over the box [lo, hi] (eye-space |z| for fog.distance 'depth',
+    the distance to the eye for 'euclidean'), and the view depth of its farthest corner."""
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    rel = corners - cam.eye
+    z = rel @ cam.forward
+    a, b = float(z.min()), float(z.max())
+    if fog.distance == "depth":
+        return (0.0 if a <= 0.0 <= b else min(abs(a), abs(b))), b
+    return _box_distance(cam.eye, lo, hi), b
+
+
+def fog_cull(scene: Scene, cam, boxes, visible, lights, mats, bound: float = LINEAR_BOUND) -> FogCull | None:
+    """The visible meshes the fog hides to within ``bound``; None when the fog is off.
+
+    A pixel shows C' = f C + (1 - f) C_fog with the lit colour C in [0, C_max] per channel
+    (C_max: the largest emission plus global ambient term over the visible materials plus the
+    sum of every light's bound, culled ones included: what the unculled model can reach). With
+    f <= F every such C', and the fog colour itself (f = 0), lie in one interval of width
+    F * W per channel, W = max(C_max, C_fog) (C_fog >= 0 is inside it). A mesh is culled when
+    F * W < bound for F the largest f over its bounding box (f is monotonic: at the box's
+    nearest point); then each of its pixels, given the fog colour, is within F * W of the
+    unculled image. Where an unculled surface lies behind a culled mesh (further along the
+    ray, so at least as far in the fog: F bounds its f too) the renderer shades that surface
+    instead (fogcull.py): also within F * W. This is a bound of its own, not added to the
+    culled lights' (``culled_error``): a fog-culled pixel either takes the fog colour (no light
+    is evaluated there) or is the interval case above, where C already includes the culled
+    lights; every other pixel is shaded as without fog culling. So each pixel errs by at most
+    the larger of the two, both below ``bound``."""
+    fog = scene.fog
+    if fog.mode == "off":
+        return None
+    c_fog = max(float(c) for c in fog.color)
+    base = max((float(np.max(np.asarray(m.emission, float) + np.asarray(m.ambient, float)
+                             * np.asarray(scene.ambient, float))) for m in mats), default=0.0)
+    c_max = base + sum(l["bound"] for l in lights)
+    scale = max(c_max, c_fog)
+    dist = cull_distance(fog, scale, bound)
+    if not fog_fades(fog):
+        why = ("the linear fog grows toward far surfaces (end < start)" if fog.mode == "linear"
+               else "density 0: the fog factor is 1 everywhere")
+        return FogCull((), scale, dist, math.inf, 0.0, bound, f"nothing culled: {why}")
+    from .fog import fog_factor  # noqa: PLC0415
+
+    out = []
+    for i in visible:
+        near, depth_max = _fog_span(fog, cam, *boxes[i])
+        f = float(fog_factor(fog, np.array([near * (1.0 - FOG_DISTANCE_MARGIN)]))[0])
+        if f < 1.0 and f * scale < bound:
+            out.append(FogCulledMesh(i, scene.meshes[i].name, near, f, f * scale, depth_max))
+    near = min((m.nearest for m in out), default=math.inf)
+    err = max((m.error for m in out), default=0.0)
+    why = (f"{len(out)} of {len(visible)} visible meshes lie beyond the cull distance" if out
+           else "no visible mesh lies wholly beyond the cull distance")
+    return FogCull(tuple(out), scale, dist, near, err, bound, why)
+
+
+def make_plan(scene: Scene, cull_bound: float = LINEAR_BOUND, full: bool = False,
+              fog_culling: bool = True) -> ShadingPlan:
     """The plan for ``scene``; ``full=True`` is the baseline without a plan: every term of every
     light, no culling, and float64 (the precision a renderer must take when it does not look
-    at the scene's extent)."""
+    at the scene's extent). ``fog_culling=False``: the minimal plan without fog culling."""
     cam, boxes, visible = _bounds(scene)
     used_mats = sorted({int(k) for i in visible
                         for k in np.flatnonzero(np.bincount(scene.meshes[i].material_index, minlength=1))})
@@ -204,6 +322,7 @@ def make_plan(scene: Scene, cull_bound: float = LINEAR_BOUND, full: bool = False
             if culled_error + d["bound"] < cull_bound:
                 culled_error += d["bound"]
                 d["culled"] = True
+    fogc = fog_cull(scene, cam, boxes, visible, lights, mats, cull_bound) if fog_culling and not full else None
     plans = tuple(LightPlan(culled=d.pop("culled", False), **d) for d in lights)
     if full:
         plans = tuple(LightPlan(index=p.index, name=p.name, kind=p.kind, ambient=True, diffuse=True, specular=True,
@@ -231,6 +350,7 @@ def make_plan(scene: Scene, cull_bound: float = LINEAR_BOUND, full: bool = False
         culled_error=culled_error,
         visible_meshes=tuple(visible),
         full=full,
+        fog_cull=fogc,
     )
 
 
@@ -250,6 +370,18 @@ def explain(plan: ShadingPlan, scene: Scene) -> str:
                      f" (the visible materials' shininess is not one integer <= {MAX_INT_EXPONENT})"))
     lines.append(f"  light culling bound: {plan.cull_bound:.3g} linear (half an 8-bit sRGB code value / 12.92); "
                  f"culled lights may change a pixel by at most {plan.culled_error:.3g}")
+    fc = plan.fog_cull
+    if fc is not None:
+        lines.append(f"  fog culling: {fc.reason}; cull distance {fc.distance:.4g} ({scene.fog.distance}), where "
+                     f"f * {fc.scale:.3g} (the largest lit or fog colour) reaches the bound {fc.bound:.3g}")
+        if fc.meshes:
+            lines.append(f"  fog-culled pixels take the fog colour and may change by at most {fc.error:.3g} "
+                         "(a bound of its own: a pixel has either this error or the culled lights')")
+        for m in fc.meshes:
+            lines.append(f"  mesh {m.index} {m.name!r}: fog-culled, nearest point at {m.nearest:.4g}, "
+                         f"f <= {m.factor:.3g}, changes a pixel by at most {m.error:.3g}")
+    elif scene.fog.mode != "off" and not plan.full:
+        lines.append("  fog culling: off")
     for l in plan.lights:
         if l.culled:
             lines.append(f"  light {l.index} {l.name!r} ({l.kind}): culled, contributes at most {l.bound:.3g}"

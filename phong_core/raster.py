@@ -76,6 +76,29 @@ def snap(v: np.ndarray, bits: int) -> np.ndarray:
     return np.rint(v * float(1 << bits)).astype(np.int64)
 
 
+def _area(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Twice the signed area of snapped triangles X, Y (3, T), exact in int64."""
+    return (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+
+
+def _kept(area: np.ndarray, front: np.ndarray, cull: str) -> np.ndarray:
+    keep = area != 0
+    if cull == "back":
+        keep &= front
+    elif cull == "front":
+        keep &= ~front
+    return keep
+
+
+def orientation(X: np.ndarray, Y: np.ndarray, cull: str = "none") -> tuple[np.ndarray, np.ndarray]:
+    """(keep, swapped) (T,) bool of snapped triangles X, Y (3, T), as ``setup`` decides them:
+    which it keeps (not degenerate, not culled) and which it orients by exchanging vertices 1
+    and 2 (fog culling's outline, which needs no edge functions)."""
+    area = _area(X, Y)
+    front = area < 0
+    return _kept(area, front, cull), front
+
+
 def setup(X: np.ndarray, Y: np.ndarray, key: np.ndarray, index: np.ndarray, width: int, height: int,
           bits: int, cull: str = "none", own: bool = False) -> RasterTriangles:
     """Orient and box snapped triangles: X, Y (3, T) fixed point, key (3, T).
@@ -86,13 +109,9 @@ def setup(X: np.ndarray, Y: np.ndarray, key: np.ndarray, index: np.ndarray, widt
     vertices exchanged in place (no (3, T) copies; the records then hold views of them).
     """
     one = 1 << bits
-    area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    area = _area(X, Y)
     front = area < 0  # raster y points down, so CCW in NDC is negative here
-    keep = area != 0
-    if cull == "back":
-        keep &= front
-    elif cull == "front":
-        keep &= ~front
+    keep = _kept(area, front, cull)
     if not keep.all():
         sel = np.flatnonzero(keep)
         index, area, front = index[sel], area[sel], front[sel]

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import barycentrics as bary_mod
+from . import fogcull as fogcull_mod
 from . import geometry as geometry_mod
 from . import raster as raster_mod
 from .camera import CameraModel
@@ -63,6 +64,7 @@ class RenderSettings:
     spp: int = 1
     precision: str = "auto"  # 'auto': the shading plan's choice (plan.choose_precision)
     plan: str = "minimal"  # 'minimal': model only what the scene needs (plan.py); 'full': every term
+    fog_cull: bool = True  # the minimal plan's fog culling (plan.fog_cull); False: shade every mesh (its reference)
     resolution: tuple[int, int] | None = None
     threads: int = 0  # 0 = one per CPU (at most 8)
     bands_per_thread: int = 0  # 0 = BANDS_PER_THREAD; 1: one band per thread (each band costs its set-up: small images)
@@ -97,19 +99,21 @@ class RenderResult:
     seconds: float
     stats: dict = field(default_factory=dict)
     plan: object = None  # the plan.ShadingPlan used
-    face: np.ndarray | None = None  # (H, W) int64 visible face (flattened geometry) per pixel; -1 empty; None if spp > 1
+    face: np.ndarray | None = None  # (H, W) int64 visible face (flattened geometry) per pixel; -1 empty;
+    # -2 (fogcull.FOGGED) fog-culled, face not known; None if spp > 1
     face_surfaces: np.ndarray | None = None  # (F, 2) int64 mesh index and polygon index of each face
 
     @property
     def surface(self) -> np.ndarray | None:
-        """(H, W, 2) int64 (mesh index, polygon index) each pixel shows; -1 where empty; None
-        if spp > 1. Built on first use (the batch's visibility mask), not on every render."""
+        """(H, W, 2) int64 (mesh index, polygon index) each pixel shows; -1 where empty, -2 where
+        fog-culled (not known); None if spp > 1. Built on first use (the batch's visibility mask),
+        not on every render."""
         if self.face is None or self.face_surfaces is None:
             return None
         cached = self.__dict__.get("_surface")
         if cached is None:
             fs = self.face_surfaces
-            cached = np.where((self.face >= 0)[..., None], fs[np.maximum(self.face, 0)], -1)
+            cached = np.where((self.face >= 0)[..., None], fs[np.maximum(self.face, 0)], np.minimum(self.face, -1)[..., None])
             self.__dict__["_surface"] = cached
         return cached
 
@@ -199,8 +203,15 @@ class Renderer:
         with _SideThread(settings.threads) as side:  # the faces in the working dtype, beside the visibility stage
             shading_setup = side.submit(self._shading_setup, scene, shading, cam, dtype, plan)
             visible = visible_set(self.geometry, cam, shading.backface_culling, self.hidden_faces,
-                                  raster_xy=shading.interpolation == "screen")
+                                  raster_xy=shading.interpolation == "screen",
+                                  outline=fogcull_mod.outline_mask(self.geometry, plan, cam))
             setup = shading_setup.result()
+        fogged = None  # fog culling: the culled meshes leave the depth test and the shading (fogcull.py)
+        if plan.fog_culled:
+            visible, fogged = fogcull_mod.split(visible, self.geometry, scene, plan, cam, shading.clamp_vertex_colors,
+                                                  self._fog_topology())
+            stats["fog_culled_meshes"] = len(plan.fog_culled)
+            stats["fog_culled_triangles"] = 0 if fogged is None else fogged.triangles
         if visible.hidden_count is not None:
             stats["hidden_faces_skipped"] = visible.hidden_count
         stats["clipped"] = visible.clipped_count
@@ -225,9 +236,13 @@ class Renderer:
             if n > 1:
                 rgba = np.empty(((r1 - r0) * n, W * n, 4), dtype=np.float32)
                 ncov = self._shade_band(scene, shading, cam, visible, ids, r0 * n, setup, rgba)
+                if fogged is not None:
+                    ncov += fogged.fill(rgba, ids, r0 * n)
                 out[r0:r1] = rgba.reshape(r1 - r0, n, W, n, 4).mean(axis=(1, 3), dtype=np.float64)
             else:  # shade straight into the output, and record each pixel's face
                 ncov = self._shade_band(scene, shading, cam, visible, ids, r0, setup, out[r0:r1], face[r0:r1])
+                if fogged is not None:
+                    ncov += fogged.fill(out[r0:r1], ids, r0, face[r0:r1])
             done[0] += 1
             done[1] += ncov
             if settings.progress is not None:
@@ -249,11 +264,17 @@ class Renderer:
     def _plan(self, scene: Scene, settings: RenderSettings):
         """The shading plan of ``scene`` (this renderer's, at ``settings.resolution``), cached:
         it looks at every vertex for the bounding boxes."""
-        key = (settings.plan, settings.resolution, id(self.scene))
+        key = (settings.plan, settings.resolution, id(self.scene), settings.fog_cull)
         plans = self.__dict__.setdefault("_plan_cache", {})
         if key not in plans:  # (the entry holds the scene, so its id stays its own)
-            plans[key] = (self.scene, make_plan(scene, full=settings.plan == "full"))
+            plans[key] = (self.scene, make_plan(scene, full=settings.plan == "full", fog_culling=settings.fog_cull))
         return plans[key][1]
+
+    def _fog_topology(self) -> "fogcull_mod.Topology":
+        """The fog-culled meshes' edges (fogcull.Topology), kept with the geometry."""
+        if "_fog_topology_cache" not in self.__dict__:
+            self._fog_topology_cache = fogcull_mod.Topology(self.geometry)
+        return self._fog_topology_cache
 
     def _face_surfaces(self) -> np.ndarray:
         """(F, 2) int64: each face's mesh index and polygon index in that mesh (its

@@ -57,6 +57,10 @@ class VisibleSet:
     accepted_count: int  # raster triangles taken whole from a source face
     clipped_count: int  # source faces that went through the clipper
     hidden_count: int | None  # faces skipped as hidden (None: no closed mesh looked at)
+    vertex_xy: tuple | None = None  # (X, Y) (V,) int64 snapped raster position of each vertex (``outline`` given);
+    # valid for the vertices of the accepted faces (the others reach the rasterizer through the clipper)
+    outline_faces: np.ndarray | None = None  # (K,) int64 faces of ``outline`` accepted whole: not in ``raster``
+    outline_swapped: np.ndarray | None = None  # (K,) bool: raster set-up would exchange their vertices 1 and 2
 
 
 def depth_key(cam: CameraModel, p_clip: np.ndarray) -> np.ndarray:
@@ -119,10 +123,14 @@ def view_from_rel(cam: CameraModel, p_rel: np.ndarray) -> np.ndarray:
 
 
 def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = False,
-                hidden_faces: "HiddenFaces | None" = None, raster_xy: bool = True) -> VisibleSet:
+                hidden_faces: "HiddenFaces | None" = None, raster_xy: bool = True,
+                outline: np.ndarray | None = None) -> VisibleSet:
     """Transform, classify, clip and snap every face of ``geometry``; see the module docstring.
     ``raster_xy=False`` leaves out the unsnapped raster corners (only 'screen' interpolation
-    reads them)."""
+    reads them). ``outline`` (F,) bool: faces whose coverage fog culling takes from their
+    outline (fogcull.py): those accepted whole skip the raster set-up and come back as
+    ``outline_faces`` (the ones raster set-up would keep: not degenerate, not culled), with the
+    snapped vertex positions; those the clipper takes stay in ``raster``."""
     g = geometry
     W, H = cam.width, cam.height
     p_rel = cam.rel_from_world(g.positions)
@@ -139,6 +147,10 @@ def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = F
     del code0, code1, code2
     accepted = np.flatnonzero(~rejected & ~needs_clip)
     to_clip = np.flatnonzero(needs_clip)
+    outline_faces = None
+    if outline is not None:
+        on = outline.take(accepted)
+        outline_faces, accepted = accepted[on], accepted[~on]
     del rejected, needs_clip
 
     # Per-vertex raster positions (only vertices inside the guard band and near plane are
@@ -163,6 +175,14 @@ def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = F
         if raster_xy:
             xy_parts[0][e] = np.stack([x_raster.take(corner), y_raster.take(corner)], axis=-1)
     X_parts, Y_parts, key_parts, face_parts = [X_a], [Y_a], [key_a], [accepted]
+    kept_xy = outline_swapped = None
+    if outline_faces is not None:
+        kept_xy = (X_vertex, Y_vertex)
+        Xo = np.stack([X_vertex.take(corner_vertex[e].take(outline_faces)) for e in range(3)])
+        Yo = np.stack([Y_vertex.take(corner_vertex[e].take(outline_faces)) for e in range(3)])
+        keep, outline_swapped = raster_mod.orientation(Xo, Yo, "back" if backface_culling else "none")
+        outline_faces, outline_swapped = outline_faces[keep], outline_swapped[keep]
+        del Xo, Yo
     del X_a, Y_a, key_a, corner_vertex
     del X_vertex, Y_vertex, key_vertex, x_raster, y_raster
     clipped_bary = np.zeros((0, 3, 3))
@@ -197,6 +217,9 @@ def visible_set(geometry: Geometry, cam: CameraModel, backface_culling: bool = F
         accepted_count=int(accepted.size),
         clipped_count=int(to_clip.size),
         hidden_count=None if hidden is None else int(hidden.sum()),
+        vertex_xy=kept_xy,
+        outline_faces=outline_faces,
+        outline_swapped=outline_swapped,
     )
 
 
