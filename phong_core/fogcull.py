@@ -43,6 +43,7 @@ import numpy as np
 from . import raster as raster_mod
 
 FOGGED = -2  # RenderResult.face where a fog-culled mesh covers the sample and its face is not known
+NEAR_MARGIN = 1e-6  # relative: a surface nearer than the nearest culled point by this keeps its face id
 FAR_MARGIN = 1e-9  # relative: a mesh whose view depth stays below far (1 - this) cannot reach past the far plane
 
 
@@ -80,6 +81,7 @@ class FogCulled:
     cam: object
     geometry: object
     triangles: int  # culled raster triangles
+    nearer: np.ndarray | None = None  # (F,) bool: the face lies wholly nearer than ``near`` (``_nearer_faces``)
 
     def coverage(self, row0: int, row1: int) -> np.ndarray:
         """(rows, width) bool: samples of rows [row0, row1) that a culled triangle covers."""
@@ -122,16 +124,19 @@ class FogCulled:
         where the drawn surface may lie behind a culled mesh. Returns the samples it covered."""
         rows = ids.shape[0]
         cover = self.coverage(row0, row0 + rows)
-        new = cover & (ids < 0)
-        out.reshape(-1, 4)[np.flatnonzero(new)] = self.colour
+        new = np.flatnonzero(cover & (ids < 0))
+        pixel = np.dtype((np.void, 16))  # an RGBA float32 sample as one item: one 16-byte scatter
+        out.reshape(-1, 4).view(pixel).reshape(-1)[new] = self.colour.view(pixel)[0]
         if face is not None:
-            face[new] = FOGGED
+            face.reshape(-1)[new] = FOGGED
             both = np.flatnonzero(cover & (ids >= 0))
+            flat = face.reshape(-1)
+            if both.size and self.nearer is not None:  # faces wholly nearer than every culled point keep their id
+                both = both[~self.nearer.take(flat.take(both))]
             if both.size:
-                flat = face.reshape(-1)
-                deep = ~(self._fog_distance(flat.take(both), both, row0) < self.near * (1.0 - 1e-6))  # NaN: deep
+                deep = ~(self._fog_distance(flat.take(both), both, row0) < self.near * (1.0 - NEAR_MARGIN))  # NaN: deep
                 flat[both[deep]] = FOGGED
-        return int(np.count_nonzero(new))
+        return int(new.size)
 
     def _fog_distance(self, f: np.ndarray, sample: np.ndarray, row0: int) -> np.ndarray:
         """Fog distance (float64) of each sample's hit on the plane of its face ``f``."""
@@ -147,6 +152,16 @@ class FogCulled:
         if self.fog.distance == "depth":
             return np.abs(cam.forward @ hit)
         return np.sqrt((hit * hit).sum(0))
+
+
+def _nearer_faces(geometry, fog, cam, near: float) -> np.ndarray:
+    """(F,) bool: faces whose three corners lie nearer than ``near`` in the fog's distance. The
+    distance (|z| or the distance to the eye) is convex, so every point of such a face is nearer
+    too, and no culled point can lie in front of it: its samples keep their face id."""
+    p = geometry.positions - cam.eye
+    d = np.abs(p @ cam.forward) if fog.distance == "depth" else np.sqrt((p * p).sum(1))
+    far = d.take(geometry.triangles).max(axis=1)
+    return far < near * (1.0 - NEAR_MARGIN)
 
 
 class Topology:
@@ -247,3 +262,10 @@ def split(visible, geometry, scene, plan, cam, clamp: bool, topology: Topology |
                        near=fc.near, fog=scene.fog, cam=cam, geometry=geometry,
                        triangles=int(faces.size + loose.size))
     return kept, fogged
+
+
+def with_face_ids(fogged: FogCulled | None) -> FogCulled | None:
+    """``fogged`` ready to mark face ids (spp 1): the table of faces nearer than every culled point."""
+    if fogged is not None and fogged.nearer is None:
+        fogged.nearer = _nearer_faces(fogged.geometry, fogged.fog, fogged.cam, fogged.near)
+    return fogged

@@ -210,6 +210,8 @@ class Renderer:
         if plan.fog_culled:
             visible, fogged = fogcull_mod.split(visible, self.geometry, scene, plan, cam, shading.clamp_vertex_colors,
                                                   self._fog_topology())
+            if n == 1:
+                fogged = fogcull_mod.with_face_ids(fogged)
             stats["fog_culled_meshes"] = len(plan.fog_culled)
             stats["fog_culled_triangles"] = 0 if fogged is None else fogged.triangles
         if visible.hidden_count is not None:
