@@ -22,6 +22,7 @@ is included as a second, independent opinion.
 
 from __future__ import annotations
 
+import threading
 import warnings
 from dataclasses import asdict, dataclass
 
@@ -256,29 +257,57 @@ def same_surface(blender_ids: np.ndarray, objects, core_surface: np.ndarray) -> 
 
 def write_heatmap(path, heat: np.ndarray, vmax: float | None = None, title: str = "ΔE2000",
                   marks: np.ndarray | None = None) -> float:
-    """A ΔE heat-map PNG with a colour bar: heatmap.heat_srgb's colours (grey: not compared,
-    cyan: ``marks``, the visibility mismatches), framed by matplotlib. Returns the scale's top."""
-    import matplotlib  # noqa: PLC0415
+    """A ΔE heat-map PNG: heatmap.heat_srgb's colours (grey: not compared, cyan: ``marks``, the
+    visibility mismatches) one image pixel per PNG pixel, and to its right a colour bar from 0 to
+    the scale's top with its ticks and ``title``, drawn by matplotlib. Returns the scale's top.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
-    from matplotlib.colors import ListedColormap, Normalize  # noqa: PLC0415
-
-    from .files import atomic_path  # noqa: PLC0415
-    from .heatmap import heat_srgb, inferno_srgb  # noqa: PLC0415
+    Only the colour bar goes through matplotlib (its figure kept per thread and image height, the
+    ticks redrawn for each scale), the heat map's pixels are placed by numpy: a 96x72 map costs a
+    few ms instead of ~0.1 s for a whole framed figure, a 1920x1080 one ~0.2 s instead of ~5 s."""
+    from .heatmap import heat_srgb  # noqa: PLC0415
+    from .imageio import write_png8  # noqa: PLC0415
 
     srgb, vmax = heat_srgb(heat, vmax, marks)
     h, w = heat.shape
-    dpi = 100
-    fig = plt.figure(figsize=(w / dpi + 1.4, h / dpi + 0.4), dpi=dpi)
-    ax = fig.add_axes([0.0, 0.0, w / (w + 140), 1.0])
-    ax.imshow(srgb, interpolation="nearest")
-    ax.set_axis_off()
-    cax = fig.add_axes([w / (w + 140) + 0.02, 0.08, 0.03, 0.84])
-    bar = plt.cm.ScalarMappable(norm=Normalize(0.0, vmax), cmap=ListedColormap(inferno_srgb(np.linspace(0, 1, 256))))
-    cb = fig.colorbar(bar, cax=cax)
-    cb.set_label(title)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", pad_inches=0.05, format="png")
-    plt.close(fig)
+    bar = _colour_bar(h, title, vmax)  # (max(h, 60), bw, 4) uint8 RGBA on white
+    pad, bh, bw = 6, bar.shape[0], bar.shape[1]
+    out = np.full((max(h, bh) + 2 * pad, pad + w + bw + pad, 3), 255, dtype=np.uint8)
+    y = pad + (max(h, bh) - h) // 2
+    out[y:y + h, pad:pad + w] = np.clip(np.rint(srgb * 255.0), 0, 255).astype(np.uint8)
+    y = pad + (max(h, bh) - bh) // 2
+    out[y:y + bh, pad + w:pad + w + bw] = bar[..., :3]
+    write_png8(path, out)
     return vmax
+
+
+_BARS = threading.local()  # per thread (the batch compares in threads): matplotlib figures are not shared
+
+
+def _colour_bar(h: int, title: str, vmax: float) -> np.ndarray:
+    """(max(h, 60), bw, 4) uint8: a colour bar beside a heat map h pixels tall, 0 to ``vmax``,
+    labelled ``title`` (matplotlib's object API, no pyplot: no global figure state across threads)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
+    from matplotlib.cm import ScalarMappable  # noqa: PLC0415
+    from matplotlib.colors import ListedColormap, Normalize  # noqa: PLC0415
+    from matplotlib.figure import Figure  # noqa: PLC0415
+
+    from .heatmap import inferno_srgb  # noqa: PLC0415
+
+    cache = _BARS.__dict__.setdefault("bars", {})
+    key = (max(h, 60), title)
+    if key not in cache:
+        if len(cache) >= 8:
+            cache.clear()
+        dpi, bh = 100, key[0]
+        fig = Figure(figsize=(90 / dpi, bh / dpi), dpi=dpi, facecolor="white")
+        FigureCanvasAgg(fig)
+        margin = min(0.08, 10.0 / bh)
+        cax = fig.add_axes([0.06, margin, 0.16, 1.0 - 2 * margin])
+        mappable = ScalarMappable(norm=Normalize(0.0, 1.0),
+                                  cmap=ListedColormap(inferno_srgb(np.linspace(0, 1, 256))))
+        fig.colorbar(mappable, cax=cax).set_label(title)
+        cache[key] = (fig, mappable)
+    fig, mappable = cache[key]
+    mappable.set_clim(0.0, vmax)
+    fig.canvas.draw()
+    return np.array(fig.canvas.buffer_rgba())

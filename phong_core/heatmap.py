@@ -39,9 +39,11 @@ def scale_max(heat: np.ndarray, marks: np.ndarray | None = None) -> float:
 
 def inferno_srgb(t: np.ndarray) -> np.ndarray:
     """(...,) values in [0, 1] (clamped) -> (..., 3) sRGB-encoded colours."""
-    t = np.clip(np.asarray(t, dtype=np.float64), 0.0, 1.0)
-    xs = np.linspace(0.0, 1.0, len(INFERNO_SRGB))
-    return np.stack([np.interp(t, xs, INFERNO_SRGB[:, c]) for c in range(3)], axis=-1)
+    # piecewise linear between the table's 17 points (np.interp's values), all channels at once
+    u = np.clip(np.asarray(t, dtype=np.float64), 0.0, 1.0) * (len(INFERNO_SRGB) - 1)
+    i = np.minimum(u.astype(np.intp), len(INFERNO_SRGB) - 2)
+    frac = (u - i)[..., None]
+    return INFERNO_SRGB[i] * (1.0 - frac) + INFERNO_SRGB[i + 1] * frac
 
 
 def heat_srgb(heat: np.ndarray, vmax: float | None = None, marks: np.ndarray | None = None):
@@ -55,7 +57,8 @@ def heat_srgb(heat: np.ndarray, vmax: float | None = None, marks: np.ndarray | N
     if not vmax > 0.0:
         raise ValueError(f"heat-map scale must be positive, got {vmax!r}")
     ok = np.isfinite(heat)
-    srgb = np.where(ok[..., None], inferno_srgb(np.where(ok, heat, 0.0) / vmax), NOT_COMPARED_SRGB)
+    srgb = inferno_srgb(np.where(ok, heat, 0.0) / vmax)
+    srgb[~ok] = NOT_COMPARED_SRGB
     if marks is not None:
         srgb[np.asarray(marks, dtype=bool)] = MARKED_SRGB
     return srgb, vmax

@@ -57,3 +57,33 @@ def test_marked_pixels_are_cyan_and_left_out_of_the_scale():
     assert vmax == pytest.approx(np.percentile([0.5, 2.0], 99.9))  # 50 (a visibility mismatch) is not in it
     np.testing.assert_allclose(srgb[0, 1], heatmap.MARKED_SRGB)
     np.testing.assert_allclose(srgb[1, 1], heatmap.NOT_COMPARED_SRGB)
+
+
+def test_written_heat_map_holds_the_pixels_and_a_colour_bar(tmp_path):
+    """heat.png: the map's pixels one for one (8-bit rounding of heat_srgb: inferno's table,
+    grey where not compared, cyan where marked) inside a white border, a colour bar at its right
+    whose colours run from inferno(0) at the bottom to inferno(1) at the top."""
+    from phong_core.compare import write_heatmap
+    from phong_core.imageio import read_image
+
+    y, x = np.mgrid[0:90, 0:120]
+    heat = x / 40.0
+    heat[:5, :5] = np.nan
+    marks = (x == 100)
+    vmax = write_heatmap(tmp_path / "heat.png", heat, marks=marks)
+    assert vmax == pytest.approx(max(1.0, np.percentile(heat[np.isfinite(heat) & ~marks], 99.9)))
+    png = np.rint(read_image(tmp_path / "heat.png")[..., :3] * 255.0).astype(int)
+    pad = 6
+    block = png[pad:pad + 90, pad:pad + 120]
+    t = np.clip(np.where(np.isfinite(heat), heat, 0.0) / vmax, 0.0, 1.0)
+    want = np.rint(np.stack([np.interp(t, np.linspace(0, 1, 17), heatmap.INFERNO_SRGB[:, c]) for c in range(3)], -1) * 255)
+    want[:5, :5] = np.rint(np.array(heatmap.NOT_COMPARED_SRGB) * 255)
+    want[marks] = np.rint(np.array(heatmap.MARKED_SRGB) * 255)
+    assert np.abs(block - want).max() <= 1
+    assert (png[:pad] == 255).all() and (png[:, :pad] == 255).all()  # the border
+    bar = png[pad:pad + 90, pad + 120:].astype(float)
+    # inferno's ends: near-black purple (0, 0, 4) at 0 and pale yellow (252, 255, 164) at 1
+    dark = (bar.sum(-1) < 40) & (bar[..., 2] > bar[..., 0])  # purple-black, not the black outline
+    yellow = (bar[..., 0] > 200) & (bar[..., 1] > 200) & (bar[..., 2] < 180)
+    rows_dark, rows_yellow = np.flatnonzero(dark.any(1)), np.flatnonzero(yellow.any(1))
+    assert rows_dark.size and rows_yellow.size and rows_yellow.max() < rows_dark.min()  # 1 at the top
