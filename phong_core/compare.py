@@ -307,7 +307,13 @@ def _colour_bar(h: int, title: str, vmax: float) -> np.ndarray:
                                   cmap=ListedColormap(inferno_srgb(np.linspace(0, 1, 256))))
         fig.colorbar(mappable, cax=cax).set_label(title)
         cache[key] = (fig, mappable)
-    fig, mappable = cache[key]
-    mappable.set_clim(0.0, vmax)
-    fig.canvas.draw()
-    return np.array(fig.canvas.buffer_rgba())
+    drawn = _BARS.__dict__.setdefault("drawn", {})  # (key, vmax) -> image: most maps of a parity
+    hit = drawn.get((key, vmax))                    # batch share the 1-JND floor of the scale
+    if hit is None:
+        fig, mappable = cache[key]
+        mappable.set_clim(0.0, vmax)
+        fig.canvas.draw()
+        if len(drawn) >= 32:
+            drawn.clear()
+        hit = drawn[(key, vmax)] = np.array(fig.canvas.buffer_rgba())
+    return hit
