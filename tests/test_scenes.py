@@ -33,8 +33,8 @@ from phong_core.render import Renderer
 from phong_tools.scenes import SCENES  # registers every scene; no bpy at import time
 from phong_tools.scenes.benchmark import BENCH_CENTRES, BENCH_TRIANGLES
 from phong_tools.scenes.course import MISSED_EYE, MISSED_POINT, MISSED_TRIANGLE
-from phong_tools.scenes.fog import (FOG_AMBIENT, FOG_COLOUR, FOG_CUBE_X, FOG_DEPTHS, FOG_EYE, FOG_KD, FOG_LIGHT,
-                                    FOG_SETTINGS)
+from phong_tools.scenes.fog import (CULL_FAR, CULL_FOG, FOG_AMBIENT, FOG_COLOUR, FOG_CUBE_X, FOG_DEPTHS, FOG_EYE,
+                                    FOG_KD, FOG_LIGHT, FOG_SETTINGS)
 from phong_tools.scenes.hard import (FAR_OFFSET, GRAZING_DEG, GRAZING_KA, GRAZING_KD, GRAZING_WARM, NEAR_CLIP,
                                      NEAR_EYE_HEIGHT, NEAR_LENS, NEAR_PITCH_DEG, TINY, ngon_shapes)
 from phong_tools.scenes.layout import ROW4_X, ROW5_X, ROW_RES, ROW_SCALE
@@ -197,13 +197,13 @@ def test_make_scenes_rejects_bad_arguments(tmp_path):
 def test_registry_holds_each_scenes_settings():
     """Per-scene settings are arguments of the decorator: the spot sweeps are top views, the
     benchmark is full HD, every other scene has the row resolution."""
-    assert NAMES == sorted(NAMES) and len(set(NAMES)) == len(NAMES) == 33
+    assert NAMES == sorted(NAMES) and len(set(NAMES)) == len(NAMES) == 34
     other = {n: s.resolution for n, s in SPECS.items() if s.resolution != ROW_RES}
     assert other == {"14_spot_cutoff_sweep": TOP_RES, "15_spot_exponent_sweep": TOP_RES, "32_benchmark": (1920, 1080)}
     assert [n for n, s in SPECS.items() if s.modes] == ["07_shading_spheres", "08_shading_suzanne",
                                                          "09_gouraud_missed_highlight", "26_hard_ngons_concave"]
     groups = [s.group for s in SCENES]
-    assert groups == ["course"] * 20 + ["hard"] * 8 + ["plain"] * 3 + ["benchmark"] + ["npr"]
+    assert groups == ["course"] * 20 + ["hard"] * 8 + ["plain"] * 3 + ["benchmark"] + ["npr"] + ["fog_culling"]
 
 
 @pytest.mark.slow
@@ -657,6 +657,24 @@ def test_fog_row_fades_toward_the_fog_colour(library, mode):
         dists.append(np.linalg.norm(got - fog))
     assert all(a > b for a, b in zip(dists, dists[1:])), f"{mode}: distance to the fog colour by depth: {dists}"
     assert not np.allclose(fog, library[name][0].background), "fog colour differs from the background"
+
+
+def test_fog_many_objects_culls_the_domes_within_half_a_code_value(library):
+    """34: the plan culls the 16 domes and nothing else, from the exp2 cull distance computed here
+    (f(d) W = half an 8-bit code value); the culled render stays within that of the unculled one."""
+    sc = library["34_fog_many_objects"][0]
+    half = 0.5 / 255.0 / 12.92
+    res = Renderer(sc).render()
+    fc = res.plan.fog_cull
+    assert sorted(m.name for m in fc.meshes) == [f"Dome{k:02d}" for k in range(len(CULL_FAR))]
+    assert len(fc.meshes) == len(sc.meshes) // 2
+    assert sc.fog.mode == CULL_FOG["mode"] and sc.fog.density == pytest.approx(CULL_FOG["density"], rel=1e-6)
+    assert fc.distance == pytest.approx(math.sqrt(math.log(fc.scale / half)) / sc.fog.density, rel=1e-12)
+    assert all(m.nearest > fc.distance for m in fc.meshes)
+    full = Renderer(sc).render(fog_cull=False)
+    assert np.abs(res.rgba - full.rgba).max() <= half
+    assert (res.face == -2).mean() > 0.4, "the culled domes cover much of the image"
+    np.testing.assert_array_equal(res.rgba[res.face != -2], full.rgba[res.face != -2])
 
 
 # ----------------------------------------------------------------------------- hard cases

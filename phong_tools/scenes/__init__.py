@@ -7,7 +7,7 @@
                    Phong properties on Blender data (``_set_phong``)
     course.py      course figures 01-10: reflection terms, their sum, the GL example, shading modes
     lights.py      course figures 11-17: point, directional, spot lights, coloured and many lights
-    fog.py         course figures 18-20: linear, exp and exp2 fog
+    fog.py         course figures 18-20: linear, exp and exp2 fog; 34: fog culling, many objects
     hard.py        hard cases 21-28
     plain.py       plain Blender scenes 29-31 (no Phong property: the default mapping)
     benchmark.py   the speed benchmark scene 32

@@ -1,7 +1,8 @@
 """Course figures of fog (slide 4.3): one row of cubes receding in depth under linear, exponential
-and squared exponential fog.
+and squared exponential fog; and fog culling (fog limits the view distance, so fewer objects to
+draw): many objects, half of them wholly in the fog.
 
-    18_fog_linear  19_fog_exp  20_fog_exp2
+    18_fog_linear  19_fog_exp  20_fog_exp2  34_fog_many_objects
 """
 
 from __future__ import annotations
@@ -54,3 +55,43 @@ def _fog_exp(st: Stage):
        "f = exp(-(d z)^2), density 0.06: clear near the camera, then a faster fade.")
 def _fog_exp2(st: Stage):
     fog_stage(st, "exp2")
+
+
+# 34_fog_many_objects: 16 small spheres near the eye and 16 large domes beyond
+# the exp2 fog's cull distance (about 20 here: f * W falls below half a code value, plan.py),
+# which cover most of the image behind the spheres. Plain numbers, so the benchmark's core twin
+# of the scene (phong_tools.bench_fog.fog_many_objects) is built from the same layout.
+CULL_EYE = (0.0, -2.0, 1.2)
+CULL_TARGET = (0.0, 10.0, 2.0)
+CULL_LENS = 30.0
+CULL_FOG = {"mode": "exp2", "density": 0.15, "color": FOG_COLOUR, "distance": "depth"}
+CULL_SEGMENTS, CULL_RINGS = 32, 16
+CULL_NEAR_RADIUS = 0.3
+CULL_NEAR = tuple((u * 0.6 * d, CULL_EYE[1] + d, CULL_EYE[2] + v * 0.3375 * d)  # u, v: where in the view
+                  for k in range(16)
+                  for d, u, v in [(3.5 + 0.4 * k, -0.75 + 0.5 * (k % 4) + 0.12 * (k // 4 % 2) - 0.06,
+                                   -0.62 + 0.36 * (k // 4) + 0.08 * (k % 2))])  # depth d from 3.5 to 9.5
+CULL_FAR_RADIUS = 3.8  # domes: large spheres filling the view behind the near ones
+CULL_FAR = tuple((-14.7 + 4.2 * (k % 8) + 2.1 * (k // 8), 25.0 + 4.0 * (k // 8), -0.5 + 8.0 * (k // 8))
+                 for k in range(16))  # two rows of 8, centres 27 and 31 ahead (nearest points from 22.8)
+CULL_KD = ((0.85, 0.45, 0.2), (0.2, 0.4, 0.85))  # the near spheres, alternating
+CULL_DOME_KD = 0.6
+
+
+@scene("34_fog_many_objects", "Fog culling: many objects, half of them wholly in the fog",
+       "4.3 Brouillard: le brouillard limite la distance de vue, moins d'objets à afficher",
+       "16 small spheres near the eye and 16 large domes 23 to 35 units away under exp2 fog (density 0.15): "
+       "the domes lie beyond the distance where the fog factor times the brightest colour falls below "
+       "half an 8-bit code value, so the core's plan culls them and gives their pixels the fog colour "
+       "(docs/fog-culling.md); they cover most of the image.", group="fog_culling")
+def _fog_many_objects(st: Stage):
+    st.perspective(CULL_EYE, CULL_TARGET, lens=CULL_LENS)
+    st.world(FOG_BACKGROUND)
+    st.phong(ambient=FOG_AMBIENT, fog=dict(CULL_FOG))
+    near = [st.material(f"Near{i}", ka=kd, kd=kd, ks=0.4, n=30) for i, kd in enumerate(CULL_KD)]
+    dome = st.material("Dome", ka=CULL_DOME_KD, kd=CULL_DOME_KD, ks=0.2, n=10)
+    for k, c in enumerate(CULL_NEAR):
+        st.sphere(f"Near{k:02d}", near[k % 2], c, CULL_SEGMENTS, CULL_RINGS, CULL_NEAR_RADIUS)
+    for k, c in enumerate(CULL_FAR):
+        st.sphere(f"Dome{k:02d}", dome, c, CULL_SEGMENTS, CULL_RINGS, CULL_FAR_RADIUS)
+    st.light("directional", "Sun", (0.0, 0.0, 6.0), direction=FOG_LIGHT, phong=white_light())

@@ -17,7 +17,8 @@ from .layout import ROW_RES
 
 # group -> its section title in blend_scenes/README.md
 GROUPS = {"course": "Course figures", "hard": "Hard cases", "plain": "Plain Blender scenes (default mapping)",
-          "benchmark": "Benchmark", "npr": "Non-photorealistic rendering (the course's introduction)"}
+          "benchmark": "Benchmark", "npr": "Non-photorealistic rendering (the course's introduction)",
+          "fog_culling": "Fog culling (the course: fog limits the view distance, fewer objects to draw)"}
 
 
 @dataclass(frozen=True)
