@@ -286,6 +286,9 @@ def tag(id_block):
 def layout(tree, dx=220.0, dy=170.0):
     """Columns by distance from the outputs (layout kept apart from the graph logic)."""
     depth = {}
+    feeding = {}  # node name -> the nodes linked into its inputs (from tree.links once: a socket's
+    for link in tree.links:  # .links property scans every link of the tree on each call)
+        feeding.setdefault(link.to_node.name, []).append(link.from_node)
     outputs = [n for n in tree.nodes if not n.outputs or n.type in ("GROUP_OUTPUT", "OUTPUT_MATERIAL")]
     stack = [(n, 0) for n in outputs]
     while stack:
@@ -293,9 +296,8 @@ def layout(tree, dx=220.0, dy=170.0):
         if depth.get(n.name, -1) >= d:
             continue
         depth[n.name] = d
-        for s in n.inputs:
-            for link in s.links:
-                stack.append((link.from_node, d + 1))
+        for m in feeding.get(n.name, ()):
+            stack.append((m, d + 1))
     rows = {}
     for n in tree.nodes:
         d = depth.get(n.name, 0)
