@@ -13,14 +13,16 @@ triangle positively (the rasterizer's ``swapped``): its boundary then winds once
 points inside it and not at all around the others, so the number of drawn triangles covering
 q is the winding number of q about the sum of their boundaries. In that sum an edge shared by
 two triangles cancels when they run it in opposite directions (neighbours facing the same
-way); what is left is the outline: for a closed mesh its silhouette, run twice, for an open
-one its border and silhouette. The winding number at the samples of a row is a running sum
+way); what is left is the outline: for a closed mesh its silhouette (run twice where both of
+its sides are drawn), for an open one its border and silhouette. The winding number at the samples of a row is a running sum
 over the outline's crossings of that row (a crossing counts for the samples left of it), all
 in the snapped integer coordinates the rasterizer uses, so with q's infinitesimal offsets a
 crossing at height y_c counts when lo <= y_c < hi and for the centres x_c < x_cross: exactly
 the rasterizer's coverage, at a cost in the outline's edges and the image's rows instead of
-the triangles' pixels. Triangles that came out of the clipper (no shared vertices) or that
-may reach past the far plane are covered by the rasterizer's own fragments instead.
+the triangles' pixels. The faces it covers skip the raster set-up too (``visible_set(outline=
+outline_mask(...))``: only their orientation is decided, as raster set-up would). Triangles that
+came out of the clipper (no shared vertices) or that may reach past the far plane are covered by
+the rasterizer's own fragments instead.
 
 Surface ids: a sample given the fog colour has face ``FOGGED`` (-2): the core knows that a
 fog-culled mesh covers it, not which face. So has a sample whose unculled surface lies at
