@@ -126,3 +126,19 @@ def test_an_interrupted_batch_stops_at_once_and_leaves_no_temporary(tmp_path, si
     assert not _serving_workers(p.pid)
     again = _batch(tmp_path, "--resume")
     assert len(again["scenes"]) == 3 and all(s["status"] == "ok" for s in again["scenes"])
+
+
+def test_a_crash_inside_the_sandbox_counts_as_a_crash():
+    """bubblewrap reports a child killed by a signal as 128 + the signal (SIGABRT: 134, as EEVEE's
+    GL driver aborts): retried like a negative status; the worker's own failure (exit 1) is not."""
+    from phong_tools.batch.sandbox import available
+    from phong_tools.batch.workers import crashed
+
+    assert available(), "bubblewrap is missing: make test installs it (scripts/system_deps.sh)"
+    box = ["bwrap", "--ro-bind", "/", "/", "--dev", "/dev", "--proc", "/proc", "sh", "-c"]
+    aborted = subprocess.run([*box, "kill -ABRT $$"]).returncode
+    failed = subprocess.run([*box, "exit 1"]).returncode
+    killed = subprocess.run(["sh", "-c", "kill -KILL $$"]).returncode
+    assert (aborted, failed, killed) == (134, 1, -9)
+    assert crashed(aborted) and crashed(killed) and not crashed(failed) and not crashed(0)
+    assert not crashed(None)  # still alive (a persistent worker between files)

@@ -32,6 +32,7 @@ from pathlib import Path
 from phong_core.files import write_text
 
 from . import native
+from . import workers as workers_mod
 from .workers import PerFileWorker
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -217,7 +218,7 @@ class SceneJob:
                 break
             crashes.append(f"Blender exited with status {outcome.returncode} before finishing"
                            + (f": {outcome.tail}" if outcome.tail else ""))
-            if outcome.returncode is not None and outcome.returncode >= 0:
+            if not workers_mod.crashed(outcome.returncode):
                 break  # a clean exit without a result is not a crash worth retrying
             for d in tmp.iterdir():  # a crash (a signal, e.g. in EEVEE's GL driver): start over
                 if d.is_dir():

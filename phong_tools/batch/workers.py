@@ -38,6 +38,14 @@ class Outcome:
     timed_out: bool = False
 
 
+def crashed(returncode: int | None) -> bool:
+    """Whether a worker's exit status means it died of a signal (a crash worth retrying, e.g. in
+    EEVEE's GL driver): negative from subprocess, or 128 + the signal's number where a sandbox
+    (bubblewrap) or a shell stands between the batch and Blender. The worker's own failures exit
+    with 1."""
+    return returncode is not None and (returncode < 0 or returncode > 128)
+
+
 def worker_env() -> dict:
     """The environment for a worker: without an OCIO variable pointing into another Blender's data
     (bpy sets one when imported; a different Blender cannot read it)."""
