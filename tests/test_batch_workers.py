@@ -134,7 +134,8 @@ def test_a_crash_inside_the_sandbox_counts_as_a_crash():
     from phong_tools.batch.sandbox import available
     from phong_tools.batch.workers import crashed
 
-    assert available(), "bubblewrap is missing: make test installs it (scripts/system_deps.sh)"
+    why = available()  # None: bubblewrap runs here
+    assert why is None, why
     box = ["bwrap", "--ro-bind", "/", "/", "--dev", "/dev", "--proc", "/proc", "sh", "-c"]
     aborted = subprocess.run([*box, "kill -ABRT $$"]).returncode
     failed = subprocess.run([*box, "exit 1"]).returncode
