@@ -26,6 +26,8 @@ All timings of one run compare as ratios measured on the same machine at the sam
    mean and p99 CIEDE2000 over pixels covered in both.
 3. Scaling: core time against pixel count and against triangle count (4 sizes each), with
    the fitted exponent of time ~ size^k.
+4. With --batch: the batch's throughput, persistent Blender workers against --worker-per-file
+   (phong_tools.bench_batch, also scripts/bench_batch.py), its tables appended to bench.md.
 
 Outputs in --out: bench.json, speed_error.png (log-log, one marker per configuration, the
 Pareto front drawn), scaling.png, bench.md (the tables the README includes).
@@ -629,6 +631,9 @@ def main(argv=None) -> int:
     ap.add_argument("--no-processes", action="store_true", help="no whole-process timings (section 0)")
     ap.add_argument("--no-scaling", action="store_true")
     ap.add_argument("--quick", action="store_true", help="1 run, 2 scenes at quarter size, no scaling (a smoke test)")
+    ap.add_argument("--batch", choices=("small", "demo", "all"), default=None,
+                    help="also the batch-throughput section (phong_tools.bench_batch, as scripts/bench_batch.py: "
+                         "persistent workers against --worker-per-file; 'all': the small scenes and the demo)")
     ap.add_argument("--publish", action="store_true",
                     help="copy the plots to docs/img/ and the tables into README.md between its bench markers")
     args = ap.parse_args(argv)
@@ -674,13 +679,25 @@ def main(argv=None) -> int:
         print("scaling:", flush=True)
         doc["scaling"] = scaling(args)
         plot_scaling(out / "scaling.png", doc["scaling"])
+    if args.batch:
+        from . import bench_batch  # noqa: PLC0415
+
+        print("batch throughput:", flush=True)
+        batch_out = out / "batch"
+        code = bench_batch.main(["--out", str(batch_out), *(["--only", args.batch] if args.batch != "all" else [])])
+        doc["batch"] = {"exit_code": code, "results": str(batch_out / "results.md")}
+        if code != 0:
+            print(f"  the batch bench failed (exit {code}): see {batch_out}", flush=True)
     doc["load"].append(cpu_pressure())
     doc["targets"] = targets(doc)
     for row in doc["targets"]:
         print(f"  {'met' if row['met'] else 'NOT met'}: {row['target']}: {row['measured']:.3g} {row['unit']} "
               f"(limit {row['limit']:g})", flush=True)
     write_text(out / "bench.json", json.dumps(doc, indent=1))
-    write_text(out / "bench.md", markdown(doc))
+    md = markdown(doc)
+    if doc.get("batch") and Path(doc["batch"]["results"]).exists():
+        md += "\n**Batch throughput** (`--batch`, phong_tools.bench_batch):\n\n" + Path(doc["batch"]["results"]).read_text()
+    write_text(out / "bench.md", md)
     print(f"wrote {out / 'bench.json'}, {out / 'bench.md'}" + (", speed_error.png" if doc.get("study") else ""))
     if args.publish:
         publish(out, doc)

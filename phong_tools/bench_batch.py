@@ -394,6 +394,8 @@ def parse_args(argv):
     ap.add_argument("--scenes", type=Path, default=ROOT / "blend_scenes",
                     help="the demo's scenes (default blend_scenes/)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the small scenes (default 0)")
+    ap.add_argument("--publish", action="store_true",
+                    help="write the tables into README.md between its batch-bench markers")
     args = ap.parse_args(argv)
     if args.repeat is not None and args.repeat < 1:
         raise UsageError(f"--repeat {args.repeat}: must be at least 1")
@@ -410,6 +412,20 @@ def parse_args(argv):
         raise UsageError(f"--out {args.out} exists and is not a folder")
     args.jobs = args.jobs or demo_jobs()
     return args
+
+
+START, END = "<!-- batch-bench:start -->", "<!-- batch-bench:end -->"
+
+
+def publish(md: str, readme: Path | None = None) -> None:
+    """The tables into README.md between START and END (the one section they own)."""
+    readme = readme or ROOT / "README.md"
+    text = readme.read_text()
+    if text.count(START) != 1 or text.count(END) != 1 or text.index(START) > text.index(END):
+        raise SystemExit(f"error: {readme} has no {START} ... {END} section")
+    head, rest = text.split(START, 1)
+    write_text(readme, head + START + "\n" + md.strip() + "\n" + END + rest.split(END, 1)[1])
+    print(f"published the tables to {readme}")
 
 
 def main(argv=None) -> int:
@@ -458,6 +474,8 @@ def main(argv=None) -> int:
     print()
     print(md)
     print(f"written: {out / 'bench_batch.json'}, {out / 'results.md'}")
+    if args.publish:
+        publish(md)
     failed = 0
     for kind in kinds:
         b = doc[kind]

@@ -111,3 +111,19 @@ def test_out_that_is_a_file(tmp_path):
     f.write_text("x")
     p = _bench("--only", "small", "--out", f, timeout=60)
     assert p.returncode == 2 and p.stderr.strip().splitlines() == [f"error: --out {f} exists and is not a folder"]
+
+
+def test_publish_replaces_only_its_section(tmp_path):
+    """--publish writes the tables between the README's batch-bench markers, keeps the rest
+    byte for byte, and refuses a README without exactly one pair (nothing written)."""
+    from phong_tools.bench_batch import END, START, publish
+
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# t\nbefore\n{START}\nold table\n{END}\nafter\n")
+    publish("| new | table |\n", readme)
+    assert readme.read_text() == f"# t\nbefore\n{START}\n| new | table |\n{END}\nafter\n"
+    broken = f"# t\n{START}\nno end\n"
+    readme.write_text(broken)
+    with pytest.raises(SystemExit, match="batch-bench"):
+        publish("x", readme)
+    assert readme.read_text() == broken
