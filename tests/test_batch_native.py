@@ -41,6 +41,14 @@ bpy.ops.mesh.primitive_uv_sphere_add(segments=64, ring_count=32, location=(1.1, 
 p = bpy.data.materials.new("Glossy"); p.use_nodes = True
 p.node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value = 0.4
 bpy.context.object.data.materials.append(p)
+# an emissive cube beside the Lambert sphere: the course's Ke is its own colour only, so in the
+# isolating configuration it must light nothing (Cycles would, and sample it as a light: noise)
+bpy.ops.mesh.primitive_cube_add(size=0.6, location=(-2.4, 0.3, 0.2))
+e = bpy.data.materials.new("Glow"); e.use_nodes = True
+nt = e.node_tree; nt.nodes.remove(nt.nodes["Principled BSDF"]); g = nt.nodes.new("ShaderNodeEmission")
+g.inputs["Color"].default_value = (1.0, 0.9, 0.7, 1); g.inputs["Strength"].default_value = 4.0
+nt.links.new(g.outputs[0], nt.nodes["Material Output"].inputs["Surface"])
+bpy.context.object.data.materials.append(e)
 w = bpy.data.worlds.new("W"); sc.world = w; w.use_nodes = True
 w.node_tree.nodes["Background"].inputs["Color"].default_value = (0.1, 0.1, 0.1, 1)
 # the scene's Phong fog and toon bands (the add-on's settings): Blender's own materials have
@@ -103,7 +111,8 @@ def test_the_isolated_reference_is_deterministic(isolated):
 def test_lambert_default_mapping_is_what_cycles_renders(isolated):
     """A Diffuse BSDF lit by a point light and a sun (no world light in the isolating
     configuration): the default mapping against Cycles' own image, max ΔE2000 <= 0.04 (the
-    issue's no-regression bound); the Principled sphere differs visibly (Phong approximates it)."""
+    issue's no-regression bound), with an emissive cube beside it that lights nothing there
+    (Ke is the surface's own colour); the Principled sphere differs visibly (Phong approximates it)."""
     (cycles,) = [r for r in isolated[1]["scenes"][0]["runs"] if r["against"] == "native" and r["engine"] == "cycles"]
     lam, glossy = cycles["per_material"]["Lambert"], cycles["per_material"]["Glossy"]
     assert lam["pixels"] > 1000 and lam["max"] <= 0.04, lam

@@ -149,7 +149,8 @@ def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int =
 
     Isolating (the default): the deterministic configuration, plus what takes a render down to
     the course's model: no shadows (every object invisible to shadow rays, every light casting
-    none), point and spot radius 0, sun angle 0, no world light on surfaces (a black world; the
+    none), emissive surfaces lighting nothing else (objects invisible to diffuse, glossy and
+    transmission rays, materials' emission not sampled as a light), point and spot radius 0, sun angle 0, no world light on surfaces (a black world; the
     world stays out of the comparison, which covers surfaces only: film transparent), direct
     light only (Cycles max_bounces 0), EEVEE's light threshold at its smallest (lights are not
     cut off at an influence distance) and no soft shadows. ``as_is``: the file's own settings
@@ -164,6 +165,9 @@ def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int =
         for ob in bl_scene.objects:
             if hasattr(ob, "visible_shadow"):
                 out.append((ob, "visible_shadow", False))
+            if ob.type != "LIGHT":  # an emissive surface lights nothing else (the course's Ke is
+                # its own colour only): unseen by the rays that would carry its light to others
+                out += [(ob, a, False) for a in ("visible_diffuse", "visible_glossy", "visible_transmission")]
             if ob.type == "LIGHT":
                 light = ob.data
                 out += [(light, "use_shadow", False), (light, "shadow_soft_size", 0.0)]
@@ -172,6 +176,11 @@ def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int =
                 cycles = getattr(light, "cycles", None)
                 if cycles is not None:
                     out.append((cycles, "cast_shadow", False))  # Blender 3.x's Cycles switch
+        for mat in {slot.material for ob in bl_scene.objects for slot in getattr(ob, "material_slots", ())
+                    if slot.material is not None}:
+            cycles = getattr(mat, "cycles", None)  # and no light sampling of emissive meshes:
+            if cycles is not None:  # Cycles would sample them as lights (noisy at 1 sample)
+                out += [(cycles, "emission_sampling", "NONE"), (cycles, "sample_as_light", False)]  # 3.5+ / 3.4
         if engine != "CYCLES":
             out += [(bl_scene.eevee, "light_threshold", 1e-6), (bl_scene.eevee, "use_soft_shadows", False)]
     if engine == "CYCLES":
