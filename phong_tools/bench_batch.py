@@ -341,11 +341,8 @@ def markdown(doc: dict) -> str:
     titles = {"demo": "`make demo`'s batch", "small": "small generated scenes"}
     lines += ["| batch | scenes (runs) | jobs | persistent: wall s | per-file: wall s | time ratio | "
               "throughput ratio | CPU ratio | target | met |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for kind in ("demo", "small"):
-        b = doc.get(kind)
-        if not b:
-            continue
-        s = b["summary"]
+    batches = [(kind, doc[kind], doc[kind]["summary"]) for kind in ("demo", "small") if doc.get(kind)]
+    for kind, b, s in batches:
         a, p = s["configs"]["persistent"], s["configs"]["per-file"]
         lines.append(f"| {titles[kind]} | {a['scenes']} ({a['runs']}) | {b['jobs']} | "
                      f"{' / '.join(f'{w:.1f}' for w in a['wall_seconds'])} | "
@@ -353,11 +350,7 @@ def markdown(doc: dict) -> str:
                      f"{s['throughput_ratio']:.2f}x | {s['cpu_ratio']:.2f} | {s['target']} | "
                      f"{'yes' if s['target_met'] else 'no'} |")
     lines.append("")
-    for kind in ("demo", "small"):
-        b = doc.get(kind)
-        if not b:
-            continue
-        s = b["summary"]
+    for kind, b, s in batches:
         a, p = s["configs"]["persistent"], s["configs"]["per-file"]
         lines += [f"Where the time went, {titles[kind]} (`time_split` of report.json summed over scenes: "
                   f"worker-seconds over {b['jobs']} slots, mean of {b['repeat']} round(s)); Blender processes started: "

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from . import schema
+
 EXACT, APPROXIMATED, SKIPPED, IGNORED = "EXACT", "APPROXIMATED", "SKIPPED", "IGNORED"
 STATUSES = (SKIPPED, APPROXIMATED, EXACT, IGNORED)  # display order: worst first
 LABELS = {EXACT: "Rendered exactly", APPROXIMATED: "Approximated", SKIPPED: "Skipped", IGNORED: "Nothing to render"}
@@ -180,25 +182,15 @@ def gather(bl_scene, core_scene) -> SceneFacts:
                 seen[mat.name] = mat
     for name in names:
         mat = seen.get(name)
-        group = _stored(mat) if mat is not None else None
+        group = schema.stored(mat) if mat is not None else None
         if mat is not None and not (group is not None and group.get("use_phong")):
             mapped_materials.add(name)
     mapped_lights = set()
     for light in core_scene.lights:
         ob = bl_scene.objects.get(source_name(light.name)[0]) if hasattr(bl_scene.objects, "get") else None
         data = getattr(ob, "data", None)
-        group = _stored(data) if data is not None else None
+        group = schema.stored(data) if data is not None else None
         if not (group is not None and group.get("use_phong")):
             mapped_lights.add(light.name)
     return SceneFacts(instancers=instancers, mesh_materials=mesh_materials, mapped_materials=mapped_materials,
                       mapped_lights=mapped_lights)
-
-
-def _stored(id_block):
-    """The ``phong`` ID-property group of a block (schema.stored, without importing the core)."""
-    system = getattr(id_block, "bl_system_properties_get", None)
-    if system is not None:
-        group = system()
-        if group is not None and "phong" in group:
-            return group["phong"]
-    return id_block.get("phong")
