@@ -8,6 +8,10 @@ by tests/test_blender_cli.py. Prints one JSON line prefixed 'RESULT ' and exits 
     parity OUT_DIR             the per-pixel Phong parity cases (tests/test_blender_parity.py's
                                scenes, every light type, fog off and on): for each, the extracted
                                core scene (OUT_DIR/<case>.json) and Cycles' render (<case>.exr)
+    eevee OUT_DIR              EEVEE's parity cases for a point and a spot light (per-pixel Phong,
+                               no fog; phong_tools.parity.run_case): their statistics, the largest
+                               difference from the explained core in half-float ulps, the GPU
+                               backend and renderer this process ran on; images in OUT_DIR
 """
 
 import os, runpy  # noqa: E401 - the project's bootstrap (scripts/blender_bootstrap.py)
@@ -16,6 +20,7 @@ runpy.run_path(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__fi
 
 import json  # noqa: E402
 import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 
 def make(blend, marker_dir):
@@ -66,11 +71,32 @@ def parity(out_dir):
     return {"blender": bpy.app.version_string, "cases": cases}
 
 
+def eevee(out_dir):
+    import bpy
+    import gpu
+    import numpy as np
+
+    from phong_tools.parity import run_case
+
+    cases = {}
+    for kind in ("point", "spot"):
+        case = run_case(kind, False, "phong", "EEVEE", Path(out_dir))
+        im = case["images"]
+        both = (im["explained"][..., 3] > 0.999) & (im["blender"][..., 3] > 0.999)
+        e, b = im["explained"][..., :3], im["blender"][..., :3]
+        ulp = np.spacing(np.abs(e).astype(np.float16)).astype(np.float32)
+        np.save(os.path.join(out_dir, f"{kind}_blender.npy"), im["blender"])
+        cases[kind] = {"raw": case["raw"], "pixels_both": int(both.sum()),
+                       "max_half_ulps": float((np.abs(e - b) / (ulp + 1e-12))[both].max())}
+    return {"blender": bpy.app.version_string, "backend": gpu.platform.backend_type_get(),
+            "renderer": gpu.platform.renderer_get(), "cases": cases}
+
+
 def main():
     args = sys.argv[sys.argv.index("--") + 1:]
     cmd, rest = args[0], args[1:]
     try:
-        result = {"make": make, "render": render, "parity": parity}[cmd](*rest)
+        result = {"make": make, "render": render, "parity": parity, "eevee": eevee}[cmd](*rest)
     except Exception as e:  # noqa: BLE001 - one line for the test to read
         print(f"error: {e}", file=sys.stderr, flush=True)
         return 1

@@ -1,0 +1,43 @@
+"""Which GPU backend the test processes give Blender (imported first by tests/conftest.py).
+
+Blender 5.x chooses Vulkan where a Vulkan driver exists; here that is Mesa's lavapipe. On it,
+bpy 5.3's parallel shader compiler corrupts its heap now and then (a SIGSEGV in a shader
+compilation thread, malloc_consolidate under gpu::Preprocessor's destructor, while EEVEE waits
+for its shaders: 2 crashed processes of 38 running one EEVEE test, 0 of 40 on OpenGL; the crash
+failed CI twice). The test processes therefore hide the Vulkan driver, so Blender picks its
+OpenGL backend (llvmpipe as well); ``PHONG_TEST_GPU_BACKEND=vulkan`` keeps the machine's
+default. tests/test_gpu_backends.py renders EEVEE on both backends and checks that they agree,
+so the results the suite proves on OpenGL hold for Vulkan too.
+"""
+
+from __future__ import annotations
+
+import os
+
+NO_VULKAN = "/nonexistent/phong-tests-no-vulkan-driver.json"
+VULKAN_VARS = ("VK_ICD_FILENAMES", "VK_DRIVER_FILES")  # the Vulkan loader's driver lists (old, new)
+ORIGINAL = {v: os.environ.get(v) for v in VULKAN_VARS}
+
+
+def use_opengl_unless_asked() -> str:
+    """Hide the Vulkan driver from this process and its children (unless
+    PHONG_TEST_GPU_BACKEND=vulkan); returns the backend asked for."""
+    wanted = os.environ.get("PHONG_TEST_GPU_BACKEND", "opengl").lower()
+    if wanted not in ("opengl", "vulkan"):
+        raise ValueError(f"PHONG_TEST_GPU_BACKEND={wanted!r}: opengl or vulkan")
+    if wanted == "opengl":
+        os.environ.update({v: NO_VULKAN for v in VULKAN_VARS})
+    return wanted
+
+
+def env_for(backend: str) -> dict[str, str]:
+    """This process's environment for a child Blender on ``backend`` ('OPENGL' or 'VULKAN')."""
+    env = dict(os.environ)
+    for v in VULKAN_VARS:
+        if backend.upper() == "OPENGL":
+            env[v] = NO_VULKAN
+        elif ORIGINAL[v] is None:
+            env.pop(v, None)
+        else:
+            env[v] = ORIGINAL[v]
+    return env
