@@ -140,9 +140,17 @@ def test_scene_materials_fit_and_cache(tmp_path):
     phong = probes.fit_scene_materials(scene, core_scene, "CYCLES", "phong", cache_dir=tmp_path)
     assert all(e["cached"] for e in phong.values())
     # a changed input is a new key; a corrupt cache file is an empty cache
+    def keys():
+        names = [m.name for m in core_scene.materials]
+        mats_now = [bpy.data.materials.get(n) for n in names]
+        sigs = {probes.extract_mod.material_key(m): probes.material_signature(m) for m in mats_now}
+        digests = [probes.signature_digest(sigs[probes.extract_mod.material_key(m)])
+                   for m in probes.probe_order(mats_now, sigs)]
+        return {probes.cache_key(m, "CYCLES", "blinn", probe_set=digests) for m in mats_now}
+    stored = set(json.loads((tmp_path / probes.CACHE_FILE).read_text())["fits"])
+    assert keys() <= stored
     mats[0].node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value = 0.6
-    assert probes.cache_key(mats[0], "CYCLES", "blinn") not in json.loads(
-        (tmp_path / probes.CACHE_FILE).read_text())["fits"]
+    assert not keys() & stored  # every material's key names the probe's set, so all are new
     (tmp_path / probes.CACHE_FILE).write_text("{not json")
     fresh = probes.fit_scene_materials(scene, core_scene, "CYCLES", "blinn", cache_dir=tmp_path)
     assert not any(e["cached"] for e in fresh.values())
@@ -179,3 +187,31 @@ def test_fit_report_names_both_errors():
              "error": {"default": {"mean": 1.2, "p95": 2.5, "max": 4.0}, "fitted": {"mean": 0.4, "p95": 0.9, "max": 2.0}}}
     text = ops_fit.describe_fit(mat, entry, "CYCLES")
     assert "p95 2.5 -> 0.9" in text and "mean 1.2 -> 0.4" in text and "n 12.3 (phong)" in text
+
+
+def test_fits_do_not_depend_on_what_was_fitted_before(tmp_path):
+    """A material's samples depend slightly on its place in the probe image (EEVEE dithers its
+    radiance per pixel; Cycles' sample positions differ by a few ulps): the same set of
+    materials must give the same fits, number for number, whether the cache was empty, held
+    one of them fitted alone before, or was filled with the materials given in another order
+    (as scenes finishing in another order of a batch fill it)."""
+    bs.reset()
+    x = _principled("X", (0.8, 0.2, 0.1), 0.35)
+    y = _principled("Y", (0.1, 0.5, 0.8), 0.6)
+
+    def plain(fits):
+        return {name: {m: {k: v for k, v in e.items() if k != "cached"} for m, e in entry.items()}
+                for name, entry in fits.items()}
+
+    fresh = probes.fit_materials([x, y], "CYCLES", ("phong",), cache_dir=tmp_path / "a")
+    probes.fit_materials([x], "CYCLES", ("phong",), cache_dir=tmp_path / "b")  # X alone first
+    after_x = probes.fit_materials([y, x], "CYCLES", ("phong",), cache_dir=tmp_path / "b")
+    assert not any(e["cached"] for entry in after_x.values() for e in entry.values())
+    assert plain(after_x) == plain(fresh)
+    again = probes.fit_materials([y, x], "CYCLES", ("phong",), cache_dir=tmp_path / "b")
+    assert all(e["cached"] for entry in again.values() for e in entry.values())
+    assert plain(again) == plain(fresh)
+    # the fit of X alone is another probe (X's own place): a measurable difference, which is why
+    # the probe's set is part of the key
+    alone = probes.fit_materials([x], "CYCLES", ("phong",), cache_dir=False)
+    assert alone["X"]["phong"]["shininess"] != fresh["X"]["phong"]["shininess"]

@@ -34,14 +34,17 @@ radiance Blender rendered.
     default_material(mat, model) -> dict    the default mapping's values (extract.py)
     fit_samples(samples, model, default_values, color_space) -> entry (uncached)
     material_signature(mat) -> dict     what the cache key hashes: the material's node inputs
-    cache_key(mat, engine, model) -> str
+    signature_digest(signature) -> str
+    probe_order(materials, signatures) -> list     the probe's canonical order (by digest)
+    cache_key(mat, engine, model, signature=None, probe_set=None) -> str
     default_cache_dir()                 $XDG_CACHE_HOME/phong_compare or ~/.cache/phong_compare
 
 Cache: one JSON file (``fits.json`` in the cache folder) keyed by a SHA-256 of the material's
 node inputs (every node's type, settings and unlinked input values, the links, node groups
-recursively), the Blender version, the working colour space, the engine, the model and the
-probe's version; a missing or corrupt file is an empty cache (never an error), written
-atomically. ``cache_dir=False``: no cache.
+recursively), the Blender version, the working colour space, the engine, the model, the
+probe's version and the digests of every material the probe held (``fit_materials`` says why:
+the same set of materials gives the same fits whatever was fitted before); a missing or corrupt
+file is an empty cache (never an error), written atomically. ``cache_dir=False``: no cache.
 
 Runs in Blender 3.4 to 5.x (numpy only).
 """
@@ -68,7 +71,7 @@ from .core import module as core_module
 
 fit = core_module("fit")
 
-PROBE_VERSION = 3  # bump when the probe's geometry, lights or sampling change (invalidates caches)
+PROBE_VERSION = 4  # bump when the probe's geometry, lights or sampling change (invalidates caches)
 NAME = "Phong Probe"
 SUN_STRENGTH = 0.8 * math.pi  # irradiance (W/m^2) giving a white Lambert surface facing the sun radiance 0.8
 CACHE_FILE = "fits.json"
@@ -536,12 +539,28 @@ def material_signature(mat) -> dict:
             "specular_intensity": float(getattr(mat, "specular_intensity", 0.0))}
 
 
-def cache_key(mat, engine, specular_model, signature=None) -> str:
-    data = {"signature": material_signature(mat) if signature is None else signature,
+def signature_digest(signature) -> str:
+    """A SHA-256 of a material signature (``material_signature``)."""
+    return hashlib.sha256(json.dumps(signature, sort_keys=True).encode("utf-8")).hexdigest()
+
+
+def cache_key(mat, engine, specular_model, signature=None, probe_set=None) -> str:
+    """The cache key of ``mat``'s fit: its signature, Blender, the engine, the model, the probe's
+    version, lights and colour space, and ``probe_set``: the signature digests of every material
+    of the probe it was fitted on, in the probe's order (``probe_order``; None: ``mat`` alone)."""
+    signature = material_signature(mat) if signature is None else signature
+    data = {"signature": signature,
             "blender": bpy.app.version_string, "engine": pipeline.render_setup.engine_id(engine),
             "model": specular_model, "probe": PROBE_VERSION, "lights": [repr(li) for li in FIT_LIGHTS],
-            "color_space": extract_mod.working_space()}
+            "color_space": extract_mod.working_space(),
+            "probe_set": list(probe_set) if probe_set is not None else [signature_digest(signature)]}
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode("utf-8")).hexdigest()
+
+
+def probe_order(materials, signatures: dict) -> list:
+    """``materials`` in the probe's canonical order: by signature digest (what each material
+    renders, not its name), then by name; ``signatures``: {material key: signature}."""
+    return sorted(materials, key=lambda m: (signature_digest(signatures[_key_name(m)]), _key_name(m)))
 
 
 class FitCache:
@@ -618,42 +637,45 @@ def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=Non
                   timings: dict | None = None) -> dict:
     """Fit every material of ``materials`` (None: faces without one) for each specular model.
 
-    Probes only the materials the cache lacks, in one probe scene (one render per light of
-    FIT_LIGHTS); the 'default' error is that of the default mapping (``default_material``).
-    Returns {material key: {model: entry}}. ``timings`` (a dict) receives 'render', 'fit' and
-    'total' seconds."""
+    The materials share one probe scene (one render per light of FIT_LIGHTS), in a canonical
+    order (``probe_order``), and a fit is cached with the whole probe in its key: EEVEE dithers
+    its radiance per pixel (up to 0.02 at radiance 1, zero mean), so a sphere's samples depend
+    on its place in the probe image, and a cache filled probe by probe in whatever order scenes
+    come would make the fits depend on that order. With the key, the same materials give the same
+    fits in any batch, whatever ran before. Probes again, all together, unless every material's
+    fit is in the cache; the 'default' error is that of the default mapping
+    (``default_material``). Returns {material key: {model: entry}}. ``timings`` (a dict) receives
+    'render', 'fit' and 'total' seconds."""
     t_start = time.perf_counter()
     models = tuple(models)
     materials = list(dict.fromkeys(materials))  # one probe per material
     cache = FitCache(cache_dir)
     color_space = extract_mod.working_space()
-    out, missing = {}, []
-    signatures = {}
-    for mat in materials:
-        name = _key_name(mat)
-        signatures[name] = material_signature(mat)
-        entries = {}
-        for model in models:
-            hit = cache.get(cache_key(mat, engine, model, signatures[name]))
-            if hit is not None:
-                entries[model] = {**hit, "cached": True}
-        out[name] = entries
-        if len(entries) < len(models):
-            missing.append(mat)
+    signatures = {_key_name(mat): material_signature(mat) for mat in materials}
+    order = probe_order(materials, signatures)
+    probe_set = [signature_digest(signatures[_key_name(mat)]) for mat in order]
+
+    def key(mat, model):
+        return cache_key(mat, engine, model, signatures[_key_name(mat)], probe_set)
+
+    out = {_key_name(mat): {} for mat in materials}
+    hits = {(_key_name(mat), model): cache.get(key(mat, model)) for mat in order for model in models}
     t_render = t_fit = 0.0
-    if missing:
+    if all(hit is not None for hit in hits.values()):
+        for (name, model), hit in hits.items():
+            out[name][model] = {**hit, "cached": True}
+    else:
         t0 = time.perf_counter()
-        with ProbeScene(missing, radius_px=radius_px) as probe:
+        with ProbeScene(order, radius_px=radius_px) as probe:
             per_material = probe.probe(FIT_LIGHTS, engine)
         t_render = time.perf_counter() - t0
         t0 = time.perf_counter()
-        for mat, samples in zip(missing, per_material):
-            name = _key_name(mat)
+        for mat, samples in zip(order, per_material):
             for model in ("phong", "blinn"):  # one probe serves both models: cache both
                 entry = fit_samples(samples, model, default_material(mat, model), color_space)
-                cache.put(cache_key(mat, engine, model, signatures[name]), entry)
+                cache.put(key(mat, model), entry)
                 if model in models:
-                    out[name][model] = {**entry, "cached": False}
+                    out[_key_name(mat)][model] = {**entry, "cached": False}
         t_fit = time.perf_counter() - t0
         cache.save()
     if timings is not None:
