@@ -16,7 +16,8 @@ import os
 
 NO_VULKAN = "/nonexistent/phong-tests-no-vulkan-driver.json"
 VULKAN_VARS = ("VK_ICD_FILENAMES", "VK_DRIVER_FILES")  # the Vulkan loader's driver lists (old, new)
-ORIGINAL = {v: os.environ.get(v) for v in VULKAN_VARS}
+SAVED = "PHONG_TESTS_SAVED_"  # + a variable's name: its value before the tests hid the driver
+# (kept in the environment: pytest-xdist's workers inherit the hidden one)
 
 
 def use_opengl_unless_asked() -> str:
@@ -26,7 +27,10 @@ def use_opengl_unless_asked() -> str:
     if wanted not in ("opengl", "vulkan"):
         raise ValueError(f"PHONG_TEST_GPU_BACKEND={wanted!r}: opengl or vulkan")
     if wanted == "opengl":
-        os.environ.update({v: NO_VULKAN for v in VULKAN_VARS})
+        for v in VULKAN_VARS:
+            if os.environ.get(v) != NO_VULKAN:
+                os.environ[SAVED + v] = os.environ.get(v, "")
+            os.environ[v] = NO_VULKAN
     return wanted
 
 
@@ -36,8 +40,8 @@ def env_for(backend: str) -> dict[str, str]:
     for v in VULKAN_VARS:
         if backend.upper() == "OPENGL":
             env[v] = NO_VULKAN
-        elif ORIGINAL[v] is None:
+        elif env.get(SAVED + v):
+            env[v] = env[SAVED + v]
+        elif env.get(v) == NO_VULKAN or SAVED + v in env:
             env.pop(v, None)
-        else:
-            env[v] = ORIGINAL[v]
     return env

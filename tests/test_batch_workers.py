@@ -88,11 +88,10 @@ def test_a_worker_killed_mid_file_is_replaced(per_file, tmp_path):
         scenes = tmp_path / "scenes"
         busy = scenes.is_dir() and any(d.name.startswith(".") and (d / "task.json").exists() for d in scenes.iterdir())
         workers = _serving_workers(p.pid)
-        if busy and workers:
-            time.sleep(1.0)  # let it get into the file
+        if busy and workers:  # at once: a small file takes about a second in a warm worker
             os.kill(workers[0], 9)
             killed = workers[0]
-        time.sleep(0.2)
+        time.sleep(0.05)
     out, err = p.communicate(timeout=900)
     assert killed is not None, "no worker was seen working"
     assert p.returncode == 0, out[-2000:] + err[-2000:]
