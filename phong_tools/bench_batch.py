@@ -410,14 +410,35 @@ def parse_args(argv):
 START, END = "<!-- batch-bench:start -->", "<!-- batch-bench:end -->"
 
 
-def publish(md: str, readme: Path | None = None) -> None:
-    """The tables into README.md between START and END (the one section they own)."""
+KINDS = ("small", "demo")  # the order of the blocks in the README's section
+
+
+def block_marker(kind: str) -> str:
+    return f"<!-- batch-bench:{kind} -->"
+
+
+def publish(md, readme: Path | None = None) -> None:
+    """The tables into README.md between START and END (the one section they own).
+
+    ``md``: one text for the whole section, or {kind: text}: each batch's block replaces that
+    block only (marked by ``block_marker(kind)``), so publishing one batch keeps the other's."""
     readme = readme or ROOT / "README.md"
     text = readme.read_text()
     if text.count(START) != 1 or text.count(END) != 1 or text.index(START) > text.index(END):
         raise SystemExit(f"error: {readme} has no {START} ... {END} section")
     head, rest = text.split(START, 1)
-    write_text(readme, head + START + "\n" + md.strip() + "\n" + END + rest.split(END, 1)[1])
+    body, tail = rest.split(END, 1)
+    if isinstance(md, dict):
+        blocks = {}
+        for kind in KINDS:  # the blocks there are, each up to the next marker
+            marker = block_marker(kind)
+            if marker in body:
+                after = body.split(marker, 1)[1]
+                ends = [after.index(block_marker(k)) for k in KINDS if block_marker(k) in after]
+                blocks[kind] = after[:min(ends)] if ends else after
+        blocks.update(md)
+        md = "\n\n".join(f"{block_marker(k)}\n{blocks[k].strip()}" for k in KINDS if k in blocks)
+    write_text(readme, head + START + "\n" + md.strip() + "\n" + END + tail)
     print(f"published the tables to {readme}")
 
 
@@ -467,8 +488,8 @@ def main(argv=None) -> int:
     print()
     print(md)
     print(f"written: {out / 'bench_batch.json'}, {out / 'results.md'}")
-    if args.publish:
-        publish(md)
+    if args.publish:  # one block per batch: publishing one keeps the README's other
+        publish({kind: markdown({k: v for k, v in doc.items() if k not in KINDS or k == kind}) for kind in kinds})
     failed = 0
     for kind in kinds:
         b = doc[kind]

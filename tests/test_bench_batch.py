@@ -122,6 +122,15 @@ def test_publish_replaces_only_its_section(tmp_path):
     readme.write_text(f"# t\nbefore\n{START}\nold table\n{END}\nafter\n")
     publish("| new | table |\n", readme)
     assert readme.read_text() == f"# t\nbefore\n{START}\n| new | table |\n{END}\nafter\n"
+    # one batch's block replaces that block only
+    from phong_tools.bench_batch import block_marker
+
+    publish({"small": "small 1", "demo": "demo 1"}, readme)
+    publish({"demo": "demo 2"}, readme)
+    assert readme.read_text() == (f"# t\nbefore\n{START}\n{block_marker('small')}\nsmall 1\n\n"
+                                  f"{block_marker('demo')}\ndemo 2\n{END}\nafter\n")
+    publish({"small": "small 2"}, readme)
+    assert "small 2" in readme.read_text() and "demo 2" in readme.read_text() and "small 1" not in readme.read_text()
     broken = f"# t\n{START}\nno end\n"
     readme.write_text(broken)
     with pytest.raises(SystemExit, match="batch-bench"):

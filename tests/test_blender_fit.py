@@ -215,3 +215,11 @@ def test_fits_do_not_depend_on_what_was_fitted_before(tmp_path):
     # the probe's set is part of the key
     alone = probes.fit_materials([x], "CYCLES", ("phong",), cache_dir=False)
     assert alone["X"]["phong"]["shininess"] != fresh["X"]["phong"]["shininess"]
+    # two materials that render alike (other names, the same node inputs) are one sphere of the
+    # probe and get one fit, whether fitted now or read from the cache
+    twin = _principled("X twin", (0.8, 0.2, 0.1), 0.35)
+    three = probes.fit_materials([x, y, twin], "CYCLES", ("phong",), cache_dir=tmp_path / "c")
+    assert plain(three)["X twin"] == plain(three)["X"] == plain(fresh)["X"]
+    cached = probes.fit_materials([twin, y, x], "CYCLES", ("phong",), cache_dir=tmp_path / "c")
+    assert all(e["cached"] for entry in cached.values() for e in entry.values())
+    assert plain(cached) == plain(three)

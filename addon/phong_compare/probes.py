@@ -637,10 +637,11 @@ def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=Non
                   timings: dict | None = None) -> dict:
     """Fit every material of ``materials`` (None: faces without one) for each specular model.
 
-    The materials share one probe scene (one render per light of FIT_LIGHTS), in a canonical
-    order (``probe_order``), and a fit is cached with the whole probe in its key: EEVEE dithers
-    its radiance per pixel (up to 0.02 at radiance 1, zero mean), so a sphere's samples depend
-    on its place in the probe image, and a cache filled probe by probe in whatever order scenes
+    The materials share one probe scene (one render per light of FIT_LIGHTS), one sphere per
+    distinct signature (materials that render alike get the same fit) in a canonical order
+    (``probe_order``), and a fit is cached with the whole probe in its key: a sphere's samples
+    depend on its place in the probe image (EEVEE: per-pixel differences up to 0.02 at radiance
+    ~1, zero mean; Cycles: a few ulps), and a cache filled probe by probe in whatever order scenes
     come would make the fits depend on that order. With the key, the same materials give the same
     fits in any batch, whatever ran before. Probes again, all together, unless every material's
     fit is in the cache; the 'default' error is that of the default mapping
@@ -652,32 +653,36 @@ def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=Non
     cache = FitCache(cache_dir)
     color_space = extract_mod.working_space()
     signatures = {_key_name(mat): material_signature(mat) for mat in materials}
-    order = probe_order(materials, signatures)
-    probe_set = [signature_digest(signatures[_key_name(mat)]) for mat in order]
+    digests = {name: signature_digest(sig) for name, sig in signatures.items()}
+    reps = {}  # one sphere per distinct signature: materials that render alike share its fit
+    for mat in probe_order(materials, signatures):
+        reps.setdefault(digests[_key_name(mat)], mat)
+    probe_set = list(reps)
 
     def key(mat, model):
         return cache_key(mat, engine, model, signatures[_key_name(mat)], probe_set)
 
-    out = {_key_name(mat): {} for mat in materials}
-    hits = {(_key_name(mat), model): cache.get(key(mat, model)) for mat in order for model in models}
+    entries = {d: {} for d in reps}
+    hits = {(d, model): cache.get(key(rep, model)) for d, rep in reps.items() for model in models}
     t_render = t_fit = 0.0
     if all(hit is not None for hit in hits.values()):
-        for (name, model), hit in hits.items():
-            out[name][model] = {**hit, "cached": True}
+        for (d, model), hit in hits.items():
+            entries[d][model] = {**hit, "cached": True}
     else:
         t0 = time.perf_counter()
-        with ProbeScene(order, radius_px=radius_px) as probe:
+        with ProbeScene(list(reps.values()), radius_px=radius_px) as probe:
             per_material = probe.probe(FIT_LIGHTS, engine)
         t_render = time.perf_counter() - t0
         t0 = time.perf_counter()
-        for mat, samples in zip(order, per_material):
+        for (d, mat), samples in zip(reps.items(), per_material):
             for model in ("phong", "blinn"):  # one probe serves both models: cache both
                 entry = fit_samples(samples, model, default_material(mat, model), color_space)
                 cache.put(key(mat, model), entry)
                 if model in models:
-                    out[_key_name(mat)][model] = {**entry, "cached": False}
+                    entries[d][model] = {**entry, "cached": False}
         t_fit = time.perf_counter() - t0
         cache.save()
+    out = {name: {model: dict(e) for model, e in entries[digests[name]].items()} for name in signatures}
     if timings is not None:
         timings.update(render=t_render, fit=t_fit, total=time.perf_counter() - t_start)
     return out
