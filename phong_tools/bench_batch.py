@@ -275,6 +275,14 @@ def bench(kind: str, scenes: Path, batch_args: list[str], repeat: int, out: Path
             m, rep = run_one(kind, config, rnd, scenes, batch_args, out)
             runs.append(m)
             reports.append((m, rep))
+    doc = {"scenes_dir": str(scenes), "batch_args": batch_args, "repeat": repeat, "runs": runs,
+           **report_checks(reports)}
+    doc["summary"] = summarize(kind, runs)
+    return doc
+
+
+def report_checks(reports: list[tuple[dict, dict | None]]) -> dict:
+    """Every report against the first: {"checks", "same_numbers", "compared_runs"}."""
     first_m, first = reports[0]
     checks = []
     for m, rep in reports[1:]:
@@ -282,10 +290,30 @@ def bench(kind: str, scenes: Path, batch_args: list[str], repeat: int, out: Path
                  else compare_numbers(first, rep))
         checks.append({"against": f"{first_m['config']}-{first_m['round']}", "report": f"{m['config']}-{m['round']}",
                        "differences": len(diffs), "first_differences": diffs[:50]})
-    doc = {"scenes_dir": str(scenes), "batch_args": batch_args, "repeat": repeat, "runs": runs, "checks": checks,
-           "same_numbers": all(c["differences"] == 0 for c in checks),
-           "compared_runs": first_m.get("runs", 0)}
-    doc["summary"] = summarize(kind, runs)
+    return {"checks": checks, "same_numbers": all(c["differences"] == 0 for c in checks),
+            "compared_runs": first_m.get("runs", 0)}
+
+
+def recheck(out: Path, kinds=None) -> dict:
+    """The bench_batch.json of an earlier run in ``out`` with its report checks made again from
+    the report.json files it left (after a change to what counts as a difference); the timings
+    are that run's."""
+    try:
+        doc = json.loads((out / "bench_batch.json").read_text())
+    except (OSError, ValueError) as e:
+        raise SystemExit(f"error: --recheck: no earlier run in {out} ({e})") from None
+    for kind in kinds or [k for k in KINDS if doc.get(k)]:
+        if not doc.get(kind):
+            raise SystemExit(f"error: --recheck: {out / 'bench_batch.json'} has no {kind} batch")
+        reports = []
+        for m in doc[kind]["runs"]:
+            path = out / kind / f"{m['config']}-{m['round']}" / "batch" / "report.json"
+            try:
+                reports.append((m, json.loads(path.read_text())))
+            except (OSError, ValueError):
+                reports.append((m, None))
+        doc[kind].update(report_checks(reports))
+    doc["rechecked"] = time.strftime("%Y-%m-%d %H:%M")
     return doc
 
 
@@ -389,6 +417,8 @@ def parse_args(argv):
     ap.add_argument("--seed", type=int, default=0, help="seed of the small scenes (default 0)")
     ap.add_argument("--publish", action="store_true",
                     help="write the tables into README.md between its batch-bench markers")
+    ap.add_argument("--recheck", action="store_true",
+                    help="run no batch: compare the reports an earlier run left in --out again (its timings kept)")
     args = ap.parse_args(argv)
     if args.repeat is not None and args.repeat < 1:
         raise UsageError(f"--repeat {args.repeat}: must be at least 1")
@@ -396,7 +426,7 @@ def parse_args(argv):
         raise UsageError(f"--small-count {args.small_count}: must be between 1 and 100000")
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs {args.jobs}: must be at least 1")
-    if args.only != "small":
+    if args.only != "small" and not args.recheck:
         if not args.scenes.is_dir():
             raise UsageError(f"scenes folder {args.scenes} does not exist")
         if not any(args.scenes.rglob("*.blend")):
@@ -452,6 +482,9 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     kinds = [args.only] if args.only else ["demo", "small"]
     small_dir = out / "small_scenes"
+    if args.recheck:
+        doc = recheck(out, [args.only] if args.only else None)
+        return _finish(args, out, doc, [k for k in ("demo", "small") if doc.get(k)])
     doc = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": {
         "cpu": cpu_model(), "cores": len(os.sched_getaffinity(0)), "os": f"{platform.system()} {platform.machine()}",
         "python": platform.python_version()}, "load_before": loadavg(), "jobs": args.jobs, "only": args.only}
@@ -482,6 +515,11 @@ def main(argv=None) -> int:
         print("error: interrupted", file=sys.stderr)
         return 130
     doc["load_after"] = loadavg()
+    return _finish(args, out, doc, kinds)
+
+
+def _finish(args, out: Path, doc: dict, kinds: list[str]) -> int:
+    """Write the results, publish them if asked, and say what failed (exit 1)."""
     write_text(out / "bench_batch.json", json.dumps(doc, indent=1))
     md = markdown(doc)
     write_text(out / "results.md", md + "\n")

@@ -136,3 +136,32 @@ def test_publish_replaces_only_its_section(tmp_path):
     with pytest.raises(SystemExit, match="batch-bench"):
         publish("x", readme)
     assert readme.read_text() == broken
+
+
+def test_recheck_compares_the_saved_reports_again(tmp_path):
+    """--recheck makes the report checks of an earlier run again from the report.json files it
+    left (its timings kept); a run without bench_batch.json is refused by name."""
+    import json
+
+    from phong_tools.bench_batch import recheck
+
+    def report(shininess, cached):
+        fit = {"shininess": shininess, "cached": cached}
+        run = {"engine": "cycles", "shading": "flat", "against": "native", "status": "ok",
+               "delta_e2000": {"max": 1.0}, "fitted": {"materials": {"Ground": fit}}}
+        return {"scenes": [{"scene": "s", "status": "ok", "runs": [run]}]}
+
+    runs = [{"config": "persistent", "round": 1, "runs": 1, "wall_seconds": 5.0},
+            {"config": "per-file", "round": 1, "runs": 1, "wall_seconds": 9.0}]
+    (tmp_path / "bench_batch.json").write_text(json.dumps({"demo": {"runs": runs, "checks": [], "same_numbers": False}}))
+    for m, shininess, cached in ((runs[0], 5.1, False), (runs[1], 5.1, True)):
+        d = tmp_path / "demo" / f"{m['config']}-{m['round']}" / "batch"
+        d.mkdir(parents=True)
+        (d / "report.json").write_text(json.dumps(report(shininess, cached)))
+    doc = recheck(tmp_path)
+    assert doc["demo"]["same_numbers"] and doc["demo"]["runs"][1]["wall_seconds"] == 9.0
+    (tmp_path / "demo" / "per-file-1" / "batch" / "report.json").write_text(json.dumps(report(5.2, True)))
+    doc = recheck(tmp_path, ["demo"])
+    assert not doc["demo"]["same_numbers"] and doc["demo"]["checks"][0]["differences"] == 1
+    with pytest.raises(SystemExit, match="no earlier run"):
+        recheck(tmp_path / "nowhere")

@@ -22,7 +22,8 @@ from pathlib import Path
 IGNORED = {"seconds", "core_seconds", "blender_seconds", "extract_seconds", "generated", "machine", "code_version",
            "key", "resumed", "blend", "images", "timings", "worker_crashes_retried", "crashes", "core_stats",
            "shard", "settings", "blender_version", "time_split", "build_seconds", "compare_seconds", "fit_seconds",
-           "floor_seconds", "workers", "dependencies", "localized"}
+           "floor_seconds", "workers", "dependencies", "localized",
+           "cached"}  # a fit read from the fit cache or made in this batch: provenance, like "resumed"
 
 
 def run_key(run: dict) -> tuple:
