@@ -9,9 +9,9 @@ by tests/test_blender_cli.py. Prints one JSON line prefixed 'RESULT ' and exits 
                                scenes, every light type, fog off and on): for each, the extracted
                                core scene (OUT_DIR/<case>.json) and Cycles' render (<case>.exr)
     eevee OUT_DIR              EEVEE's parity cases for a point and a spot light (per-pixel Phong,
-                               no fog; phong_tools.parity.run_case): their statistics, the largest
-                               difference from the explained core in half-float ulps, the GPU
-                               backend and renderer this process ran on; images in OUT_DIR
+                               no fog; phong_tools.parity.run_case): their statistics and the GPU
+                               backend and renderer this process ran on; EEVEE's image and the
+                               explained core's in OUT_DIR (<light>_blender.npy, <light>_explained.npy)
 """
 
 import os, runpy  # noqa: E401 - the project's bootstrap (scripts/blender_bootstrap.py)
@@ -81,13 +81,9 @@ def eevee(out_dir):
     cases = {}
     for kind in ("point", "spot"):
         case = run_case(kind, False, "phong", "EEVEE", Path(out_dir))
-        im = case["images"]
-        both = (im["explained"][..., 3] > 0.999) & (im["blender"][..., 3] > 0.999)
-        e, b = im["explained"][..., :3], im["blender"][..., :3]
-        ulp = np.spacing(np.abs(e).astype(np.float16)).astype(np.float32)
-        np.save(os.path.join(out_dir, f"{kind}_blender.npy"), im["blender"])
-        cases[kind] = {"raw": case["raw"], "pixels_both": int(both.sum()),
-                       "max_half_ulps": float((np.abs(e - b) / (ulp + 1e-12))[both].max())}
+        for name in ("explained", "blender"):
+            np.save(os.path.join(out_dir, f"{kind}_{name}.npy"), case["images"][name])
+        cases[kind] = {k: case[k] for k in ("engine", "mode", "light", "fog", "raw")}
     return {"blender": bpy.app.version_string, "backend": gpu.platform.backend_type_get(),
             "renderer": gpu.platform.renderer_get(), "cases": cases}
 

@@ -141,12 +141,9 @@ def test_scene_materials_fit_and_cache(tmp_path):
     assert all(e["cached"] for e in phong.values())
     # a changed input is a new key; a corrupt cache file is an empty cache
     def keys():
-        names = [m.name for m in core_scene.materials]
-        mats_now = [bpy.data.materials.get(n) for n in names]
-        sigs = {probes.extract_mod.material_key(m): probes.material_signature(m) for m in mats_now}
-        digests = [probes.signature_digest(sigs[probes.extract_mod.material_key(m)])
-                   for m in probes.probe_order(mats_now, sigs)]
-        return {probes.cache_key(m, "CYCLES", "blinn", probe_set=digests) for m in mats_now}
+        mats_now = [bpy.data.materials.get(m.name) for m in core_scene.materials]
+        _, _, members = probes.probe_plan(mats_now)
+        return {probes.cache_key(m, "CYCLES", "blinn", probe_set=list(members)) for m in mats_now}
     stored = set(json.loads((tmp_path / probes.CACHE_FILE).read_text())["fits"])
     assert keys() <= stored
     mats[0].node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value = 0.6

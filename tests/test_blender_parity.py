@@ -68,6 +68,15 @@ def _half_ulp(x):
     return np.spacing(np.abs(x).astype(np.float16)).astype(np.float32)
 
 
+def beyond_half_ulp(explained, blender, slack=1e-7):
+    """Pixels covered in both where EEVEE's colour differs from the explained core's by more
+    than one half-float ulp (plus ``slack``): (mask, |difference|, pixels covered in both)."""
+    both = (explained[..., 3] > 0.999) & (blender[..., 3] > 0.999)
+    e, b = explained[..., :3], blender[..., :3]
+    diff = np.abs(e - b)
+    return (diff > 1.01 * _half_ulp(e) + slack).any(-1) & both, diff, int(both.sum())
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", MODES)
 def test_eevee_parity(mode, tmp_path):
@@ -78,14 +87,12 @@ def test_eevee_parity(mode, tmp_path):
         case = run_case(light, fog, mode, "EEVEE", tmp_path)
         p = _check(case, "raw", EEVEE_AS_IS)
         im = case["images"]
-        both = (im["explained"][..., 3] > 0.999) & (im["blender"][..., 3] > 0.999)
         if case["explained"]["coverage_mismatch"]:
             p.append(f"explained coverage mismatch {case['explained']['coverage_mismatch']} px")
-        e, b = im["explained"][..., :3], im["blender"][..., :3]
-        over = (np.abs(e - b) > 1.01 * _half_ulp(e) + 1e-7).any(-1) & both
+        over, diff, _ = beyond_half_ulp(im["explained"], im["blender"])
         if over.any():
             p.append(f"{int(over.sum())} px differ from the explained core by more than one half-float ulp "
-                     f"(worst {float(np.abs(e - b)[over].max()):.3g})")
+                     f"(worst {float(diff[over].max()):.3g})")
         assert case["raw"]["pixels"] > 2000
         if p:
             problems.append(_save(case, [f"{light} fog={fog}: " + x for x in p]))

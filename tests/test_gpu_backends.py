@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from tests.gpu_backend import env_for
-from tests.test_blender_parity import EEVEE_AS_IS, _half_ulp
+from tests.test_blender_parity import EEVEE_AS_IS, _check, _half_ulp, beyond_half_ulp
 
 pytestmark = pytest.mark.blender
 CHILD = Path(__file__).with_name("blender_child.py")
@@ -50,12 +50,13 @@ def test_eevee_agrees_on_vulkan_and_opengl(tmp_path):
     for backend, r in got.items():
         assert r["backend"] == backend, f"asked for {backend}, Blender ran on {r['backend']} ({r['renderer']})"
         for kind, case in r["cases"].items():
-            raw = case["raw"]
-            assert raw["pixels"] > 2000 and case["pixels_both"] > 2000
-            assert raw["max_abs"] <= EEVEE_AS_IS["max_abs"] and raw["de_max"] <= EEVEE_AS_IS["de_max"], (backend, kind, raw)
-            assert raw["de_p99"] <= EEVEE_AS_IS["de_p99"], (backend, kind, raw)
-            assert raw["coverage_mismatch"] <= EEVEE_AS_IS["coverage_mismatch"], (backend, kind, raw)
-            assert case["max_half_ulps"] <= 1.01, (backend, kind, case["max_half_ulps"])
+            assert case["raw"]["pixels"] > 2000
+            assert not _check(case, "raw", EEVEE_AS_IS), (backend, _check(case, "raw", EEVEE_AS_IS))
+            over, diff, both = beyond_half_ulp(*(np.load(tmp_path / backend.lower() / f"{kind}_{n}.npy")
+                                                 for n in ("explained", "blender")), slack=1.01e-12)
+            assert both > 2000
+            assert not over.any(), f"{backend} {kind}: {int(over.sum())} px beyond one half-float ulp of the " \
+                                   f"explained core (worst {float(diff[over].max()):.3g})"
     for kind in ("point", "spot"):
         vk = np.load(tmp_path / "vulkan" / f"{kind}_blender.npy")
         gl = np.load(tmp_path / "opengl" / f"{kind}_blender.npy")

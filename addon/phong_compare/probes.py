@@ -35,7 +35,8 @@ radiance Blender rendered.
     fit_samples(samples, model, default_values, color_space) -> entry (uncached)
     material_signature(mat) -> dict     what the cache key hashes: the material's node inputs
     signature_digest(signature) -> str
-    probe_order(materials, signatures) -> list     the probe's canonical order (by digest)
+    probe_plan(materials) -> (signatures, digests, members)   one sphere per distinct signature,
+                                        in the probe's canonical order (by digest)
     cache_key(mat, engine, model, signature=None, probe_set=None) -> str
     default_cache_dir()                 $XDG_CACHE_HOME/phong_compare or ~/.cache/phong_compare
 
@@ -547,7 +548,7 @@ def signature_digest(signature) -> str:
 def cache_key(mat, engine, specular_model, signature=None, probe_set=None) -> str:
     """The cache key of ``mat``'s fit: its signature, Blender, the engine, the model, the probe's
     version, lights and colour space, and ``probe_set``: the signature digests of every material
-    of the probe it was fitted on, in the probe's order (``probe_order``; None: ``mat`` alone)."""
+    of the probe it was fitted on, in the probe's order (``probe_plan``; None: ``mat`` alone)."""
     signature = material_signature(mat) if signature is None else signature
     data = {"signature": signature,
             "blender": bpy.app.version_string, "engine": pipeline.render_setup.engine_id(engine),
@@ -557,10 +558,19 @@ def cache_key(mat, engine, specular_model, signature=None, probe_set=None) -> st
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode("utf-8")).hexdigest()
 
 
-def probe_order(materials, signatures: dict) -> list:
-    """``materials`` in the probe's canonical order: by signature digest (what each material
-    renders, not its name), then by name; ``signatures``: {material key: signature}."""
-    return sorted(materials, key=lambda m: (signature_digest(signatures[_key_name(m)]), _key_name(m)))
+def probe_plan(materials):
+    """What a probe of ``materials`` holds: (signatures, digests, members). ``signatures`` and
+    ``digests``: {material key: signature, its ``signature_digest``}; ``members``: {digest: the
+    material whose sphere stands for it}, one per distinct signature (materials that render alike
+    share a sphere), in the probe's canonical order: by digest (what a material renders, not its
+    name), the first name standing for its twins. ``list(members)`` is the ``probe_set`` of the
+    cache keys."""
+    signatures = {_key_name(mat): material_signature(mat) for mat in materials}
+    digests = {name: signature_digest(sig) for name, sig in signatures.items()}
+    members = {}
+    for mat in sorted(materials, key=lambda m: (digests[_key_name(m)], _key_name(m))):
+        members.setdefault(digests[_key_name(mat)], mat)
+    return signatures, digests, members
 
 
 class FitCache:
@@ -639,7 +649,7 @@ def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=Non
 
     The materials share one probe scene (one render per light of FIT_LIGHTS), one sphere per
     distinct signature (materials that render alike get the same fit) in a canonical order
-    (``probe_order``), and a fit is cached with the whole probe in its key: a sphere's samples
+    (``probe_plan``), and a fit is cached with the whole probe in its key: a sphere's samples
     depend on its place in the probe image (EEVEE: per-pixel differences up to 0.02 at radiance
     ~1, zero mean; Cycles: a few ulps), and a cache filled probe by probe in whatever order scenes
     come would make the fits depend on that order. With the key, the same materials give the same
@@ -652,11 +662,7 @@ def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=Non
     materials = list(dict.fromkeys(materials))  # one probe per material
     cache = FitCache(cache_dir)
     color_space = extract_mod.working_space()
-    signatures = {_key_name(mat): material_signature(mat) for mat in materials}
-    digests = {name: signature_digest(sig) for name, sig in signatures.items()}
-    reps = {}  # one sphere per distinct signature: materials that render alike share its fit
-    for mat in probe_order(materials, signatures):
-        reps.setdefault(digests[_key_name(mat)], mat)
+    signatures, digests, reps = probe_plan(materials)
     probe_set = list(reps)
 
     def key(mat, model):
