@@ -187,8 +187,8 @@ def test_fit_report_names_both_errors():
 
 
 def test_fits_do_not_depend_on_what_was_fitted_before(tmp_path):
-    """A material's samples depend slightly on its place in the probe image (EEVEE dithers its
-    radiance per pixel; Cycles' sample positions differ by a few ulps): the same set of
+    """A material's samples depend slightly on its place in the probe image (EEVEE: per-pixel
+    differences up to 0.02, zero mean; Cycles: a few ulps): the same set of
     materials must give the same fits, number for number, whether the cache was empty, held
     one of them fitted alone before, or was filled with the materials given in another order
     (as scenes finishing in another order of a batch fill it)."""
