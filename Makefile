@@ -20,11 +20,11 @@ JOBS   ?= auto
 LTS    := bpy45 bpy42
 # The Blender-facing tests that run in a bpy module: parity, extraction, node setups, mapping, the
 # bundled-scene cases, the deterministic render and the add-on's install-and-use. The main suite
-# runs them on bpy 5.3, and tests/test_blender_cli.py, test_addon_blender34.py and test_addon_ui.py
+# runs them on bpy 5.3, and tests/blender/test_blender_cli.py, test_addon_blender34.py and test_addon_ui.py
 # on Debian's Blender 3.4.1 (`blender -b` and its UI).
-BLENDER_TESTS := tests/test_blender_parity.py tests/test_blender_extract.py tests/test_blender_nodes.py \
-                 tests/test_blender_mapping.py tests/test_blender_library.py tests/test_blender_render_setup.py \
-                 tests/test_addon_install.py
+BLENDER_TESTS := tests/blender/test_blender_parity.py tests/blender/test_blender_extract.py tests/blender/test_blender_nodes.py \
+                 tests/blender/test_blender_mapping.py tests/blender/test_blender_library.py tests/blender/test_blender_render_setup.py \
+                 tests/addon/test_addon_install.py
 
 .PHONY: demo test venv venv-lts sysdeps lock clean $(LTS:%=test-%)
 

@@ -60,8 +60,8 @@ def ray_barycentrics(o_rel, d_rel, faces: FaceData, face, arithmetic=np.float64)
     u = T.P / det, v = D.Q / det. The arithmetic is float64 whatever the working dtype: in
     float32 the barycentrics of slivers and of faces seen at grazing angles, and the position
     rebuilt from a huge face's far vertices, err by far more than 2^-24 (7.9e-4 on the
-    benchmark, 0.17 on a 1e6 plane under the camera; see tests/test_stability_precision.py).
-    ``arithmetic`` = float32 is the renderer before that fix (phong_tools/robustness.py measures it).
+    benchmark, 0.17 on a 1e6 plane under the camera; see tests/stability/test_stability_precision.py).
+    ``arithmetic`` = float32 is the renderer before that fix (phong_tools/studies/robustness.py measures it).
     """
     dtype = d_rel.dtype
     v0 = take(faces.p_rel[0], face).astype(arithmetic)

@@ -3,7 +3,7 @@
 phong_core.compare measures images with colour-science; the Phong fit (``fit.py``) runs inside
 Blender's own Python, often many times per button press, where importing colour-science takes
 seconds. This module computes the same quantities from their definitions, each checked against
-colour-science in tests/test_fit.py:
+colour-science in tests/core/test_fit.py:
 
     xyz_from_rgb_matrix(color_space) -> (3, 3)   linear working-space RGB -> CIE XYZ (D65, Y = 1)
     lab_from_rgb(rgb, color_space) -> (..., 3)   CIE 1976 L*a*b* relative to D65

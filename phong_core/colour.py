@@ -8,7 +8,7 @@ comparison needs them: ``import colour`` takes seconds (it loads its plotting mo
 matplotlib), and rendering or writing an image never needs it.
 
 What the render path needs is here without colour-science, each value checked against it in
-tests/test_colour.py:
+tests/core/test_colour.py:
 
 - ``CHROMATICITIES``: the primaries and white of each working space (ITU-R BT.709, BT.2020,
   ACES TB-2014-004), for the OpenEXR 'chromaticities' attribute;

@@ -7,7 +7,7 @@ reads it from there:
 
 - the scene-file reader (scenefile.py) checks and converts every value with ``check``;
 - ``validate_record`` checks a record built in memory (the Blender extraction) the same way;
-- ``json_schema()`` generates docs/scene.schema.json (tests/test_schema.py fails when the
+- ``json_schema()`` generates docs/scene.schema.json (tests/core/test_schema.py fails when the
   committed file is stale);
 - the add-on generates its PropertyGroups from the fields marked ``ui`` (same names).
 

@@ -30,8 +30,8 @@ Two things live here.
    glOrtho give the camera.
 
 docs/course-vs-opengl.md lists every difference between the two models with pictures;
-tests/test_opengl_mesa.py renders the same programs through Mesa's real fixed-function
-OpenGL (phong_tools/gl_mesa.py) and compares.
+tests/oracles/test_opengl_mesa.py renders the same programs through Mesa's real fixed-function
+OpenGL (phong_tools/oracles/gl_mesa.py) and compares.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ processed in bands of rows so memory stays bounded: each band rasterizes its row
 its distinct faces into small tables in the working dtype (``shading.FaceData``) and shades
 its samples in cache-sized chunks; bands run on all cores, and the set-up (``Renderer``) and
 a render's start overlap two stages on a second thread. How the work is split never changes
-a bit of the image (tests/test_render.py).
+a bit of the image (tests/core/test_render.py).
 """
 
 from __future__ import annotations

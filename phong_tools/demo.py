@@ -18,10 +18,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def core_only(out: Path) -> int:
-    """The README's course scene (phong_tools.readme_figures) in each shading mode, EXR and PNG."""
+    """The README's course scene (phong_tools.studies.readme_figures) in each shading mode, EXR and PNG."""
     from phong_core import render  # noqa: PLC0415
     from phong_core.imageio import write_exr, write_png  # noqa: PLC0415
-    from phong_tools.readme_figures import course_scene  # noqa: PLC0415
+    from phong_tools.studies.readme_figures import course_scene  # noqa: PLC0415
 
     out.mkdir(parents=True, exist_ok=True)
     for mode in ("flat", "gouraud", "phong"):

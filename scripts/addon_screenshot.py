@@ -1,7 +1,7 @@
 import os, runpy
 runpy.run_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), "blender_bootstrap.py"))
 
-# Screenshot of the add-on in Blender's UI for docs/addon.md (phong_tools/addon_screenshot.py).
+# Screenshot of the add-on in Blender's UI for docs/addon.md (phong_tools/packaging/addon_screenshot.py).
 #
 #     .venv/bin/python scripts/addon_screenshot.py [--out docs/img/addon-compare.png] [--blender blender]
 #
@@ -10,7 +10,7 @@ runpy.run_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), "blender
 
 import sys  # noqa: E402 - after the bootstrap
 
-from phong_tools.addon_screenshot import IN_BLENDER, blender_main, outside_main  # noqa: E402
+from phong_tools.packaging.addon_screenshot import IN_BLENDER, blender_main, outside_main  # noqa: E402
 
 if __name__ == "__main__":
     if IN_BLENDER:

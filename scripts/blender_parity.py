@@ -2,7 +2,7 @@ import os, runpy
 runpy.run_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), "blender_bootstrap.py"))
 
 # Core-against-Blender parity on the small parity scenes, or explain a batch output
-# (phong_tools.parity).
+# (phong_tools.oracles.parity).
 #
 #     python scripts/blender_parity.py [--engines cycles,eevee] [--out out/parity]
 #     python scripts/blender_parity.py --library out/lib
@@ -13,7 +13,7 @@ runpy.run_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), "blender
 
 import sys  # noqa: E402 - after the bootstrap
 
-from phong_tools.parity import main  # noqa: E402
+from phong_tools.oracles.parity import main  # noqa: E402
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -12,7 +12,7 @@
 # parallel: the README's GNU parallel example, with local job slots
 # bubblewrap: the batch's Blender workers run sandboxed (and tests check the sandbox holds)
 # mesa-vulkan-drivers: Vulkan on the CPU (lavapipe), Blender 5.x's default GPU backend, checked
-#   against its OpenGL backend (tests/test_gpu_backends.py)
+#   against its OpenGL backend (tests/blender/test_gpu_backends.py)
 set -euo pipefail
 PKGS="blender python3-numpy libosmesa6 chromium xvfb xdotool slurm-wlm munge parallel bubblewrap mesa-vulkan-drivers"
 command -v dpkg-query >/dev/null || { echo "note: not a Debian system; install the equivalents of: $PKGS" >&2; exit 0; }

@@ -2,7 +2,7 @@
 
 Used for materials and lights whose ``phong.use_phong`` is False (or that have no Phong
 properties at all). docs/blender-mapping.md states the mapping, its sources and how close it
-is to Cycles; tests/test_blender_mapping.py measures it against real Cycles renders.
+is to Cycles; tests/blender/test_blender_mapping.py measures it against real Cycles renders.
 
 Lights (Cycles units, radius 0; REFERENCE.md "Light units"):
   point  radiant intensity I = P / (4 pi) W/sr per unit colour. A Lambert surface of albedo

@@ -4,7 +4,7 @@ editor (Material tab > Phong, Light data tab > Phong, Render tab > Phong Compari
 Layout only: values live in properties.py, actions in the ops_*.py operators, the statistics'
 wording in stats.py, the notes' in notes.py, the help text in help.py. The workflow, statistics
 and per-object notes are drawn by one function each, used by the sidebar and the Render tab.
-Buttons stand in the rows of ``ROWS`` (one row per tuple), which tests/test_addon_ui.py measures
+Buttons stand in the rows of ``ROWS`` (one row per tuple), which tests/addon/test_addon_ui.py measures
 against the panels' default widths, so no label is cut ("Restore Original M...").
 
 The Material tab shows a generated copy '<name> [Phong]' as its original: the panel edits the

@@ -29,7 +29,7 @@ picks one for a version; ``emulate`` and ``render_target`` apply it):
   not measured: Debian's Blender has no EGL, so no EEVEE in ``blender -b``).
 - Cycles' hit point is a float32 world-space intersection, off the exact one by a few float32
   spacings, which at grazing incidence grow as 1 / cos: bounded (``hit_point_bound``), not
-  reproduced. Far from the origin the spacing itself is large; phong_tools.parity shows that
+  reproduced. Far from the origin the spacing itself is large; phong_tools.oracles.parity shows that
   part by re-rendering Blender with the scene moved to the camera.
 """
 
@@ -45,7 +45,7 @@ CYCLES_SAMPLE_OFFSET_PX = 2.0 ** -11  # right and up of the pixel centre (5.3)
 
 @dataclass(frozen=True)
 class Conventions:
-    """How one Blender version rounds, as phong_tools/precision_probe.py measured it."""
+    """How one Blender version rounds, as phong_tools/oracles/precision_probe.py measured it."""
 
     measured_on: str                 # the release the probe ran on
     cycles_sample_offset_px: tuple   # (right, up) of the pixel centre

@@ -1,6 +1,6 @@
 """The render engine's viewport, the parts that need no Blender: the 3D View's camera as a core
 camera, the image as the view draws it, and the frame times (engine.py uses them; plain pytest
-tests them, tests/test_engine_pure.py).
+tests them, tests/addon/test_engine_pure.py).
 
     camera_from_view(view_matrix, window_matrix, width, height) -> phong_core.Camera
     display_pixels(rgba, transparent) -> (H, W, 4) float32, bottom row first, premultiplied

@@ -331,7 +331,7 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         if argv and argv[0] == "merge":  # no render: glibc's default heap, which a merge of many
-            return run_merge(argv[1:])  # shards' scenes would fragment otherwise (tests/test_merge_memory.py)
+            return run_merge(argv[1:])  # shards' scenes would fragment otherwise (tests/batch/test_merge_memory.py)
         retain_freed_memory()  # the core renders here: reuse big freed arrays (phong_core/memory.py)
         return run_batch(argv)
     except KeyboardInterrupt:

@@ -4,7 +4,7 @@ The page carries the report's data (the table of every run and each scene's sect
 first) as JSON, and draws from it only what is on screen: the table of runs a page of 100 rows
 at a time (click a column to sort every run by it), the scenes' sections ten at a time, with
 images loaded as they scroll into view. A report of 10,000 runs opens as fast as one of ten
-(phong_tools/bench.py measures it). Everything from the report reaches the page as text
+(phong_tools/bench/speed.py measures it). Everything from the report reaches the page as text
 (textContent), never as markup: file and object names cannot inject anything.
 
 Per scene: the core and Blender images (hover or click to flip), the ΔE heat map and the

@@ -335,7 +335,7 @@ def _far_from_origin(scene) -> dict:
     """The scene's float32 spacing in pixels and whether it is far from the origin, where Blender's
     float32 world coordinates move its hit points (parity.far_from_origin; the parity study's
     ``--library`` re-renders such scenes at the camera)."""
-    from ..parity import far_from_origin  # noqa: PLC0415
+    from ..oracles.parity import far_from_origin  # noqa: PLC0415
 
     return far_from_origin(scene)
 

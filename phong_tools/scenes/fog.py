@@ -60,7 +60,7 @@ def _fog_exp2(st: Stage):
 # 34_fog_many_objects: 16 small spheres near the eye and 16 large domes beyond
 # the exp2 fog's cull distance (about 20 here: f * W falls below half a code value, plan.py),
 # which cover most of the image behind the spheres. Plain numbers, so the benchmark's core twin
-# of the scene (phong_tools.bench_fog.fog_many_objects) is built from the same layout.
+# of the scene (phong_tools.bench.fog.fog_many_objects) is built from the same layout.
 CULL_EYE = (0.0, -2.0, 1.2)
 CULL_TARGET = (0.0, 10.0, 2.0)
 CULL_LENS = 30.0

@@ -1,4 +1,4 @@
-"""Conventions several scenes share (tests/test_scenes.py relies on them).
+"""Conventions several scenes share (tests/scenes/test_scenes.py relies on them).
 
 - "row" scenes: orthographic camera at (0, -10, 0) looking along +Y (image right = +X, image
   up = +Z), ortho scale ``ROW_SCALE`` 10, ``ROW_RES`` 320x180, so 32 pixels per unit and

@@ -146,7 +146,7 @@ def write_readme(out_dir: Path, facts: dict) -> Path:
     total = sum((out_dir / f"{name}.blend").stat().st_size for name in facts)
     thumbs = sum((out_dir / "thumbs" / t).stat().st_size for f in facts.values() for t in f["thumbs"])
     if all(v.startswith("3.4") for v in versions):
-        opens = "Blender 3.4 to 5.x open them (5.x reads 3.4 files; tests/test_scenes.py opens each in both)."
+        opens = "Blender 3.4 to 5.x open them (5.x reads 3.4 files; tests/scenes/test_scenes.py opens each in both)."
     else:
         opens = "A file saved by Blender 4.x or 5.x does not open in 3.4: these need that version or newer."
     vtext = (f"These files were saved by Blender {', '.join(versions)}. {opens} "

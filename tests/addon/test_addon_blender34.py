@@ -1,0 +1,70 @@
+"""The legacy zip in a real Blender (Debian 12's 3.4.1 with Python 3.11 and numpy 1.24).
+
+`blender -b --factory-startup --python-exit-code 1 -P tests/support/addon_blender_child.py -- ...`
+with the user scripts and config folders in a temporary directory: install the legacy zip
+(bpy.ops.preferences.addon_install), enable it, render the core image on a small generated
+scene, render with Cycles and compare, disable and remove it. Skipped, with the reason shown,
+when no Blender executable is found (PATH or $BLENDER); CI installs Debian's blender.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.support.addon_support import (HOW_TO_GET_BLENDER, blender_executable, built_zips,  # noqa: F401
+                                 expected_classes, real_blender_child)
+
+pytestmark = [pytest.mark.slow]
+
+
+@pytest.fixture(scope="module")
+def blender():
+    exe = blender_executable()
+    if exe is None:
+        pytest.skip(f"no Blender executable on PATH or in $BLENDER: {HOW_TO_GET_BLENDER}")
+    return exe
+
+
+def test_legacy_zip_in_real_blender(blender, built_zips, tmp_path):
+    r = real_blender_child(blender, built_zips["legacy"], "legacy",
+                           "install,operators,bad_states,fit,disable,uninstall", tmp_path)
+    assert r["errors"] == [], "\n".join(r["errors"]) + r["_log"]
+    if tuple(r["blender"][:2]) >= (4, 2):
+        pytest.skip(f"$BLENDER is {r['blender']}: this test is for the legacy (3.4-4.1) path")
+    expected = expected_classes()
+    state = r["after_install"]
+    assert r["install"] == ["FINISHED"] and r["enable_op"] == ["FINISHED"]
+    assert state["enabled"] and set(state["types"]) == expected["types"]
+    assert set(state["registered"]) == expected["types"] | expected["groups"] | expected["engines"]
+    assert state["layout"] == "vendored" and state["core_module"] == "phong_compare.phong_core"
+
+    # the core render operator, and the rest of the buttons
+    assert r["render_core"] == ["FINISHED"], r["render_core"]
+    core = r["core_image"]
+    assert core["shape"] == [48, 64, 4] and core["covered"] > 0
+    assert r["render_blender"] == ["FINISHED"], r["render_blender"]
+    assert r["settings_after"] == r["settings_before"]
+    assert r["compare"] == ["FINISHED"], r["compare"]
+    res = r["result"]
+    assert res["valid"] and res["pixels_compared"] > 0
+    # Coverage is independent of shading: Cycles 3.4 and the core's rasterizer must cover the
+    # same pixels of this scene but for a few on silhouettes.
+    assert res["coverage_mismatch_pixels"] <= 0.01 * core["covered"], res
+    assert r["images"] == ["Phong Blender", "Phong Core", "Phong ΔE2000"]
+    assert r["nodes_built"]["material"] == "Grey [Phong]" and r["nodes_restored"]["material"] == "Grey"
+    # Per-pixel Phong in Cycles 3.4 agrees with the core below one JND on this scene.
+    assert res["delta_e_p99"] < 1.0, res
+    assert r["no_camera"][0] == "ERROR" and "no active camera" in r["no_camera"][1]
+
+    # Fit Phong to Blender: probe renders in Cycles 3.4, the values written, the probe removed
+    fit = r["fit"]
+    assert fit["result"] == ["FINISHED"], fit
+    assert "UNDO" in fit["bl_options"]
+    assert fit["before"]["use_phong"] is False and fit["after"]["use_phong"] is True
+    assert fit["after"]["shininess"] > 0 and fit["after"]["diffuse"] != fit["before"]["diffuse"]
+    assert fit["cached_result"] == ["FINISHED"] and fit["probe_left"] == []
+
+    assert not r["after_disable"]["enabled"] and r["after_disable"]["types"] == []
+    assert r["after_disable"]["registered"] == []
+    assert r["after_disable"]["properties"] == {"Material": False, "Light": False, "Scene": False}
+    assert r["uninstall_op"] == ["FINISHED"] and not r["addon_dir_exists"]

@@ -1,0 +1,186 @@
+"""scripts/build_addon.py (phong_tools.packaging.addon_build): the two zips, Blender's own manifest
+validator, clean failures.
+
+Contents are checked against the source tree and the manifest (not against the build script's
+own lists); validation is Blender's blender_ext.py from the bpy wheel.
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import re
+import subprocess
+import sys
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from tests.support.addon_support import ADDON, ROOT, build, built_zips  # noqa: F401  (fixture)
+
+MANIFEST = tomllib.loads((ADDON / "blender_manifest.toml").read_text(encoding="utf-8"))
+
+
+def blender_ext() -> Path:
+    import importlib.util
+
+    spec = importlib.util.find_spec("bpy")
+    found = sorted(Path(spec.origin).parent.glob("*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
+    assert found, "the bpy wheel ships blender_ext.py"
+    return found[-1]
+
+
+def validate(path: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(blender_ext()), "validate", str(path)],
+                          capture_output=True, text=True, timeout=120)
+
+
+def source_modules() -> set[str]:
+    return {p.name for p in ADDON.glob("*.py")}
+
+
+def test_manifest_source_passes_blenders_validator():
+    r = validate(ADDON)
+    assert r.returncode == 0 and "Success" in r.stdout, r.stdout + r.stderr
+
+
+def test_built_extension_passes_blenders_validator(built_zips):
+    r = validate(built_zips["extension"])
+    assert r.returncode == 0 and "Success" in r.stdout, r.stdout + r.stderr
+
+
+def test_extension_zip_holds_addon_core_and_manifest_wheels(built_zips):
+    names = set(zipfile.ZipFile(built_zips["extension"]).namelist())
+    assert "blender_manifest.toml" in names
+    assert source_modules() <= names
+    core = {f"phong_core/{p.name}" for p in (ROOT / "phong_core").glob("*.py")}
+    assert core <= names
+    for wheel in MANIFEST["wheels"]:
+        assert wheel.removeprefix("./") in names
+    assert not any("__pycache__" in n or n.endswith(".pyc") or n.startswith("_vendor/") for n in names)
+
+
+def _locked_wheels(dest: Path) -> dict[str, Path]:
+    """The manifest's wheels as requirements.lock pins them (pip download --require-hashes)."""
+    from phong_tools.packaging import addon_build
+
+    pins = addon_build.wheel_pins(MANIFEST)
+    addon_build.fetch_wheels(pins, addon_build.lock_hashes(ROOT / "requirements.lock"), dest, None)
+    return {rel.removeprefix("./"): dest / Path(rel).name for rel, _d, _v in pins}
+
+
+def _record(w: zipfile.ZipFile) -> dict[str, str]:
+    import csv
+
+    name = next(n for n in w.namelist() if n.endswith(".dist-info/RECORD"))
+    return {row[0]: row[1] for row in csv.reader(w.read(name).decode("utf-8").splitlines()) if row}
+
+
+def test_extension_wheels_are_the_locked_files_minus_what_never_runs(built_zips, tmp_path):
+    """Each shipped wheel holds exactly the locked wheel's files but its coverage report and tests,
+    byte for byte, and a RECORD whose hashes are those files'."""
+    import base64
+
+    z = zipfile.ZipFile(built_zips["extension"])
+    for rel, locked_path in _locked_wheels(tmp_path).items():
+        import io
+
+        shipped = zipfile.ZipFile(io.BytesIO(z.read(rel)))
+        locked = zipfile.ZipFile(locked_path)
+        dropped = set(locked.namelist()) - set(shipped.namelist())
+        assert set(shipped.namelist()) <= set(locked.namelist()), f"{rel}: files the locked wheel has not"
+        assert all(re.search(r"/(htmlcov|tests?)/", n) for n in dropped), sorted(dropped)[:5]
+        record = _record(shipped)
+        for name in shipped.namelist():
+            data = shipped.read(name)
+            if name.endswith(".dist-info/RECORD"):
+                continue
+            assert data == locked.read(name), f"{rel}: {name} differs from the locked wheel's"
+            digest = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode()
+            assert record[name] == f"sha256={digest}", f"{rel}: RECORD is wrong for {name}"
+        assert set(record) == set(shipped.namelist())
+        if "colour_science" in rel:
+            assert any("/htmlcov/" in n for n in dropped), "the coverage report was expected in the locked wheel"
+
+
+def test_extension_unpacks_to_at_most_20_mb(built_zips):
+    """Issue 14: the 9.2 MB extension unpacked to 97 MB, most of it colour-science's coverage report."""
+    total = 0
+    z = zipfile.ZipFile(built_zips["extension"])
+    import io
+
+    for info in z.infolist():
+        if info.filename.endswith(".whl"):
+            total += sum(i.file_size for i in zipfile.ZipFile(io.BytesIO(z.read(info.filename))).infolist())
+        else:
+            total += info.file_size
+    assert total <= 20e6, f"the extension unpacks to {total / 1e6:.1f} MB"
+    assert sum(i.file_size for i in zipfile.ZipFile(built_zips["legacy"]).infolist()) <= 20e6
+
+
+def test_legacy_zip_layout(built_zips):
+    names = set(zipfile.ZipFile(built_zips["legacy"]).namelist())
+    assert {f"phong_compare/{m}" for m in source_modules()} <= names
+    assert "phong_compare/phong_core/render.py" in names
+    assert "phong_compare/_vendor/colour/__init__.py" in names
+    assert "phong_compare/_vendor/typing_extensions.py" in names
+    assert "phong_compare/blender_manifest.toml" not in names
+    assert not any("/htmlcov/" in n or "/tests/" in n or "/wheels/" in n for n in names)
+    assert all(n.startswith("phong_compare/") for n in names)
+
+
+def test_versions_agree():
+    tree = ast.parse((ADDON / "__init__.py").read_text(encoding="utf-8"))
+    bl_info = next(ast.literal_eval(n.value) for n in tree.body
+                   if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "bl_info")
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["version"]
+    assert ".".join(map(str, bl_info["version"])) == MANIFEST["version"] == pyproject
+    assert bl_info["blender"] == (3, 4, 0)
+    assert MANIFEST["blender_version_min"] == "4.2.0"
+
+
+def _no_zips(out: Path) -> list[str]:
+    return sorted(p.name for p in out.glob("*.zip")) if out.exists() else []
+
+
+def test_missing_wheels_fail_with_one_line_and_no_output(tmp_path):
+    empty = tmp_path / "wheels"
+    empty.mkdir()
+    out = tmp_path / "dist"
+    r = build(out, "--wheel-dir", str(empty))
+    assert r.returncode == 1
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("build_addon: error:") and "colour_science" in lines[0]
+    assert _no_zips(out) == []
+
+
+def test_tampered_wheel_is_refused(tmp_path, built_zips):
+    wheels = tmp_path / "wheels"
+    wheels.mkdir()
+    z = zipfile.ZipFile(built_zips["extension"])
+    for wheel in MANIFEST["wheels"]:
+        data = z.read(wheel.removeprefix("./"))
+        (wheels / Path(wheel).name).write_bytes(data[:-1] + bytes([data[-1] ^ 1]) if "colour" in wheel else data)
+    out = tmp_path / "dist"
+    r = build(out, "--wheel-dir", str(wheels))
+    assert r.returncode == 1 and "sha256 does not match requirements.lock" in r.stderr
+    assert _no_zips(out) == []
+
+
+def test_missing_blender_ext_fails_cleanly(tmp_path):
+    out = tmp_path / "dist"
+    r = build(out, "--blender-ext", str(tmp_path / "nope.py"), "--no-legacy")
+    assert r.returncode == 1 and r.stderr.startswith("build_addon: error: blender_ext.py not found")
+    assert _no_zips(out) == []
+
+
+@pytest.mark.parametrize("bad", ["wheels = [\"./wheels/colour_science-9.9.9-py3-none-any.whl\"]"])
+def test_manifest_wheel_version_must_match_the_lock(bad):
+    from phong_tools.packaging import addon_build
+
+    manifest = {**MANIFEST, **tomllib.loads(bad)}
+    lock = addon_build.lock_hashes(ROOT / "requirements.lock")
+    with pytest.raises(addon_build.BuildError, match=r"is colour_science 9.9.9 but requirements.lock pins \d"):
+        addon_build.check_versions(manifest, addon_build.wheel_pins(manifest), lock)

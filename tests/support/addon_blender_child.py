@@ -1,0 +1,875 @@
+"""Runs inside Blender for tests/test_addon_*.py: installs the built add-on, uses it, reports.
+
+Run as ``python tests/support/addon_blender_child.py ARGS`` (the bpy module) or
+``blender -b --factory-startup --python-exit-code 1 -P tests/support/addon_blender_child.py -- ARGS``
+(a real Blender, e.g. Debian's 3.4 with Python 3.11: so no pytest and nothing newer than 3.11
+here). The user folders must point at a temporary directory (the caller sets
+BLENDER_USER_RESOURCES, or BLENDER_USER_SCRIPTS/CONFIG for Blender 3.x).
+
+ARGS: --zip ZIP --kind extension|legacy --steps a,b,... --out RESULT.json [--images DIR]
+Each step records what it observed in the JSON (never what it expected: the test decides).
+Steps: install, classes, no_images, operators, bad_states, fit, default_cube, live, notes,
+persist, disable, enable, uninstall; with a UI (xvfb-run): gui_show, gui_panels, gui_fit,
+gui_live, gui_undo, gui_cancel. A step may be a generator: with a UI it yields the seconds to
+wait (the UI draws, timers and modal operators run in between); in background mode it runs
+through.
+"""
+
+import json
+import os
+import sys
+import traceback
+
+import bpy
+
+PKG = "phong_compare"
+
+
+def argv():
+    args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+    out = {}
+    for i in range(0, len(args), 2):
+        out[args[i].lstrip("-")] = args[i + 1]
+    return out
+
+
+def module_name(kind):
+    return "bl_ext.user_default." + PKG if kind == "extension" else PKG
+
+
+def phong_types():
+    return sorted(n for n in dir(bpy.types) if n.startswith("PHONG_"))
+
+
+def properties_present():
+    return {t.__name__: hasattr(t, "phong") for t in (bpy.types.Material, bpy.types.Light, bpy.types.Scene)}
+
+
+def files_under(root):
+    found = []
+    for dirpath, _dirs, files in os.walk(root):
+        for f in files:
+            found.append(os.path.relpath(os.path.join(dirpath, f), root))
+    return sorted(found)
+
+
+def addon_dir(kind):
+    if kind == "extension":
+        return os.path.join(bpy.utils.user_resource("EXTENSIONS"), "user_default", PKG)
+    return os.path.join(bpy.utils.user_resource("SCRIPTS"), "addons", PKG)
+
+
+def wheel_site_packages():
+    if kind_global == "extension":
+        local = os.path.join(bpy.utils.user_resource("EXTENSIONS"), ".local")
+        return files_under(local)
+    return []
+
+
+# ----------------------------------------------------------------------------- steps
+def step_install(r, a):
+    if a["kind"] == "extension":
+        repos = [repo.module for repo in bpy.context.preferences.extensions.repos]
+        r["repos"] = repos
+        r["install"] = sorted(bpy.ops.extensions.package_install_files(
+            filepath=a["zip"], repo="user_default", enable_on_install=True))
+    else:
+        try:
+            r["install"] = sorted(bpy.ops.preferences.addon_install(filepath=a["zip"]))
+        except RuntimeError as e:
+            # Blender 4.2's addon_install ends with context.area.tag_redraw(), after installing
+            # the files (like 3.x's addon_remove below); in background mode there is no area
+            if "tag_redraw" not in str(e) or not os.path.isdir(addon_dir(a["kind"])):
+                raise
+            r["install"] = ["FINISHED"]
+            r["install_note"] = "addon_install raised on context.area.tag_redraw() (no area in background)"
+        r["enable_op"] = sorted(bpy.ops.preferences.addon_enable(module=PKG))
+    r["installed_files"] = files_under(addon_dir(a["kind"]))
+    r["wheel_files"] = len(wheel_site_packages())
+    step_classes(r, a, "after_install")
+
+
+CLASS_REFS = {}  # name -> class, kept across disable so is_registered can still be asked
+
+
+def pointer_types():
+    out = {}
+    for t in (bpy.types.Material, bpy.types.Light, bpy.types.Scene):
+        prop = t.bl_rna.properties.get("phong")
+        out[t.__name__] = prop.fixed_type.identifier if prop is not None else None
+    return out
+
+
+def step_classes(r, a, tag="classes"):
+    mod = sys.modules.get(module_name(a["kind"]))
+    for sub in getattr(mod, "MODULES", ()):
+        for cls in getattr(sub, "classes", ()):
+            CLASS_REFS[cls.__name__] = cls
+    r[tag] = {
+        "enabled": module_name(a["kind"]) in bpy.context.preferences.addons.keys(),
+        "types": phong_types(),
+        "registered": sorted(n for n, c in CLASS_REFS.items() if c.is_registered),
+        "known": sorted(CLASS_REFS),
+        "pointers": pointer_types(),
+        "properties": properties_present(),
+        "core_module": getattr(getattr(mod, "core", None), "pc", None).__name__ if mod and hasattr(mod, "core") else None,
+        "layout": mod.core.layout() if mod and hasattr(mod, "core") else None,
+    }
+
+
+def step_disable(r, a):
+    r["disable_op"] = sorted(bpy.ops.preferences.addon_disable(module=module_name(a["kind"])))
+    step_classes(r, a, "after_disable")
+
+
+def step_enable(r, a):
+    r["enable_again_op"] = sorted(bpy.ops.preferences.addon_enable(module=module_name(a["kind"])))
+    step_classes(r, a, "after_enable")
+
+
+def step_uninstall(r, a):
+    if a["kind"] == "extension":
+        index = [repo.module for repo in bpy.context.preferences.extensions.repos].index("user_default")
+        r["uninstall_op"] = sorted(bpy.ops.extensions.package_uninstall(repo_index=index, pkg_id=PKG))
+    else:
+        try:
+            r["uninstall_op"] = sorted(bpy.ops.preferences.addon_remove(module=PKG))
+        except RuntimeError as e:
+            # Blender 3.x's addon_remove ends with context.area.tag_redraw(), after removing the
+            # files; in background mode there is no area. The files are checked below.
+            if "tag_redraw" not in str(e):
+                raise
+            r["uninstall_op"] = ["FINISHED"]
+            r["uninstall_note"] = "addon_remove raised on context.area.tag_redraw() (no area in background)"
+    r["left_files"] = files_under(addon_dir(a["kind"])) if os.path.exists(addon_dir(a["kind"])) else []
+    r["addon_dir_exists"] = os.path.exists(addon_dir(a["kind"]))
+    r["wheel_files_left"] = wheel_site_packages()
+    step_classes(r, a, "after_uninstall")
+
+
+# ----------------------------------------------------------------------------- a small scene
+MADE = {"Sphere", "Plane", "Red", "Grey", "Lamp", "Sun", "Camera"}
+
+
+def clear_scene(scene):
+    """Remove the scene's objects and the data a previous make_scene made, so names stay
+    unsuffixed. Only unused blocks of make_scene's names go: with a UI, removing data an
+    editor still shows (the startup Cube) makes Blender 3.4 crash on the next redraw."""
+    for ob in list(scene.objects):
+        bpy.data.objects.remove(ob, do_unlink=True)
+    for coll in (bpy.data.meshes, bpy.data.materials, bpy.data.lights, bpy.data.cameras):
+        for block in list(coll):
+            if block.name in MADE and block.users == 0:
+                coll.remove(block)
+
+
+def principled(name, rgb, roughness=0.4):
+    m = bpy.data.materials.new(name)
+    m.use_nodes = True
+    bsdf = next(n for n in m.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    bsdf.inputs["Base Color"].default_value = (*rgb, 1.0)
+    bsdf.inputs["Roughness"].default_value = roughness
+    return m
+
+
+def make_scene(scene, width=64, height=48):
+    """A smooth UV sphere on a plane, a point light (Phong values) and a sun, one camera."""
+    clear_scene(scene)
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=24, ring_count=12, radius=1.0, location=(0, 0, 1))
+    sphere = bpy.context.active_object
+    bpy.ops.object.shade_smooth()
+    bpy.ops.mesh.primitive_plane_add(size=6.0, location=(0, 0, 0))
+    plane = bpy.context.active_object
+    red = principled("Red", (0.8, 0.2, 0.1))
+    red.phong.use_phong = True
+    red.phong.diffuse = (0.8, 0.2, 0.1)
+    red.phong.specular = (0.5, 0.5, 0.5)
+    red.phong.shininess = 20.0
+    red.phong.ambient = (0.05, 0.05, 0.05)
+    sphere.data.materials.append(red)
+    plane.data.materials.append(principled("Grey", (0.6, 0.6, 0.6)))
+    point = bpy.data.lights.new("Lamp", "POINT")
+    point.phong.use_phong = True
+    point.phong.diffuse = (1.0, 1.0, 1.0)
+    point.phong.specular = (1.0, 1.0, 1.0)
+    lamp = bpy.data.objects.new("Lamp", point)
+    lamp.location = (3.0, -4.0, 5.0)
+    scene.collection.objects.link(lamp)
+    sun = bpy.data.lights.new("Sun", "SUN")
+    sun.energy = 2.0
+    sun_ob = bpy.data.objects.new("Sun", sun)
+    sun_ob.rotation_euler = (0.6, 0.2, 0.0)
+    scene.collection.objects.link(sun_ob)
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    cam.location = (0.0, -7.0, 3.0)
+    cam.rotation_euler = (1.2, 0.0, 0.0)
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    return sphere, plane
+
+
+def image_array(name):
+    import numpy as np
+    img = bpy.data.images.get(name)
+    if img is None:
+        return None
+    w, h = img.size
+    px = np.empty(w * h * 4, dtype=np.float32)
+    img.pixels.foreach_get(px)
+    return px.reshape(h, w, 4)[::-1]
+
+
+def slot_state(ob):
+    """The material in the object's first slot: name, node types, generated Phong materials left."""
+    mat = ob.material_slots[0].material
+    return {"material": mat.name if mat else None,
+            "nodes": sorted(n.bl_idname for n in mat.node_tree.nodes) if mat and mat.node_tree else [],
+            "phong_materials": sorted(m.name for m in bpy.data.materials if m.name.endswith("[Phong]")),
+            "phong_groups": sorted(g.name for g in bpy.data.node_groups if g.name.startswith("PhongCompare"))}
+
+
+def run_op(r, key, op, **kw):
+    try:
+        r[key] = sorted(op(**kw))
+    except RuntimeError as e:  # operator reported an error
+        r[key] = ["ERROR", str(e).strip()]
+
+
+def step_operators(r, a):
+    import numpy as np
+    scene = bpy.context.scene
+    _sphere, plane = make_scene(scene)
+    r["nodes_before"] = slot_state(plane)
+    run_op(r, "build_nodes", bpy.ops.phong.build_nodes)
+    r["nodes_built"] = slot_state(plane)
+    run_op(r, "restore", bpy.ops.phong.restore_materials)
+    r["nodes_restored"] = slot_state(plane)
+    run_op(r, "restore_again", bpy.ops.phong.restore_materials)  # nothing to restore: poll fails
+    run_op(r, "render_core", bpy.ops.phong.render_core)
+    core = image_array("Phong Core")
+    r["core_image"] = None if core is None else {"shape": list(core.shape), "covered": int((core[..., 3] > 0.5).sum())}
+    steps = a.get("ops", "core,blender,compare").split(",")
+    if "blender" in steps:
+        scene.render.engine = "CYCLES"
+        scene.cycles.samples = 37
+        scene.view_settings.view_transform = "Filmic" if bpy.app.version < (4, 0, 0) else "AgX"
+        before = (scene.render.engine, scene.cycles.samples, scene.view_settings.view_transform)
+        scene.phong.engine = "CYCLES"
+        run_op(r, "render_blender", bpy.ops.phong.render_blender)
+        after = (scene.render.engine, scene.cycles.samples, scene.view_settings.view_transform)
+        r["settings_before"], r["settings_after"] = list(before), list(after)
+        r["nodes_after_blender"] = slot_state(plane)
+        blender = image_array("Phong Blender")
+        r["blender_image"] = None if blender is None else {"shape": list(blender.shape)}
+    if "compare" in steps:
+        run_op(r, "compare", bpy.ops.phong.compare)
+        res = scene.phong.result
+        r["result"] = {name: getattr(res, name) for name in res.bl_rna.properties.keys() if name not in {"rna_type", "name"}}
+        r["images"] = sorted(i.name for i in bpy.data.images if i.name.startswith("Phong"))
+        r["nodes_after_compare"] = slot_state(plane)
+        if a.get("images"):
+            os.makedirs(a["images"], exist_ok=True)
+            for key, name in (("core", "Phong Core"), ("blender", "Phong Blender"), ("heat", "Phong ΔE2000")):
+                arr = image_array(name)
+                if arr is not None:
+                    np.save(os.path.join(a["images"], key + ".npy"), arr)
+    # The light panel's derived cutoff
+    spot = bpy.data.lights.new("Spot", "SPOT")
+    spot.spot_size = 1.1
+    r["spot"] = {"spot_size": spot.spot_size, "cutoff": spot.phong.spot_cutoff}
+
+
+def step_bad_states(r, a):
+    no_cam = bpy.data.scenes.new("NoCamera")
+    bpy.context.window.scene = no_cam if bpy.context.window else None
+    with bpy.context.temp_override(scene=no_cam):
+        run_op(r, "no_camera", bpy.ops.phong.render_core)
+    only_cam = bpy.data.scenes.new("OnlyCamera")
+    cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    only_cam.collection.objects.link(cam)
+    only_cam.camera = cam
+    with bpy.context.temp_override(scene=only_cam):
+        run_op(r, "no_mesh", bpy.ops.phong.render_core)
+
+
+def step_no_images(r, a):
+    """Compare with 'Use Existing Images' before any image exists."""
+    make_scene(bpy.context.scene)
+    run_op(r, "use_existing_without_images", bpy.ops.phong.compare, use_existing=True)
+
+
+def step_fit(r, a):
+    """Fit Phong to Blender on a Principled material: the values before and after, the
+    operator's options, the time of the first fit (probe renders) and of a cached one."""
+    import time
+    os.environ["XDG_CACHE_HOME"] = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "cache")
+    scene = bpy.context.scene
+    sphere, _plane = make_scene(scene)
+    mat = principled("Fit Me", (0.2, 0.5, 0.8), roughness=0.5)
+    sphere.material_slots[0].material = mat
+
+    def state():
+        p = mat.phong
+        return {"use_phong": bool(p.use_phong), "diffuse": [round(v, 6) for v in p.diffuse],
+                "specular": [round(v, 6) for v in p.specular], "shininess": float(p.shininess)}
+
+    out = r["fit"] = {"before": state(),
+                      "bl_options": sorted(bpy.types.PHONG_OT_fit_material.bl_options)}
+    scene.phong.engine = "CYCLES"
+    with bpy.context.temp_override(material=mat, object=sphere):
+        t0 = time.perf_counter()
+        run_op(out, "result", bpy.ops.phong.fit_material)
+        out["seconds"] = time.perf_counter() - t0
+        out["after"] = state()
+        t0 = time.perf_counter()
+        run_op(out, "cached_result", bpy.ops.phong.fit_material)
+        out["cached_seconds"] = time.perf_counter() - t0
+    with bpy.context.temp_override(material=None):
+        run_op(out, "no_material", bpy.ops.phong.fit_material)
+    out["probe_left"] = sorted(s.name for s in bpy.data.scenes if s.name.startswith("Phong Probe"))
+
+
+def addon(a):
+    return sys.modules[module_name(a["kind"])]
+
+
+def save_arrays(a, prefix, arrays):
+    import numpy as np
+    os.makedirs(a["images"], exist_ok=True)
+    for key, arr in arrays.items():
+        if arr is not None:
+            np.save(os.path.join(a["images"], f"{prefix}{key}.npy"), np.asarray(arr))
+
+
+def result_dict(scene):
+    res = scene.phong.result
+    return {name: getattr(res, name) for name in res.bl_rna.properties.keys() if name not in {"rna_type", "name"}}
+
+
+def notes_list(scene):
+    return [[n.name, n.status, n.text] for n in scene.phong.notes]
+
+
+def step_default_cube(r, a):
+    """Blender's startup scene (the default cube) at 25 %: Compare, the images, and which pixels
+    show the same surface in both (the pipeline's surface-id render against the core's)."""
+    bpy.ops.wm.read_homefile(use_empty=False)
+    scene = bpy.context.scene
+    scene.render.resolution_percentage = 25
+    scene.phong.engine = "CYCLES"
+    out = r["default_cube"] = {"objects": sorted(o.name for o in scene.objects)}
+    run_op(out, "compare", bpy.ops.phong.compare)
+    out["result"] = result_dict(scene)
+    out["notes"] = notes_list(scene)
+    pkg = addon(a)
+    os.makedirs(a["images"], exist_ok=True)
+    core_scene, _ = pkg.pipeline.extract(scene)
+    surface = pkg.core.pc.render(core_scene).surface
+    ids, objects = pkg.pipeline.surface_ids(scene, core_scene, "CYCLES", os.path.join(a["images"], "surface.exr"))
+    same = pkg.core.module("compare").same_surface(ids, objects, surface)
+    save_arrays(a, "cube_", {"core": image_array("Phong Core"), "blender": image_array("Phong Blender"), "same": same})
+
+
+def step_live(r, a):
+    """Build, then edit the original material's Phong values without another Build: renders of
+    the scene as it stands (Cycles, EEVEE; per pixel and, 4.2+, Gouraud) before and after, and
+    the core's image of the edited values."""
+    import numpy as np
+    pkg = addon(a)
+    scene = bpy.context.scene
+    out = r["live"] = {}
+    modes = ["PHONG"] + (["GOURAUD"] if bpy.app.version >= (4, 2, 0) else [])
+    for mode in modes:
+        sphere, _plane = make_scene(scene, 80, 60)
+        scene.phong.shading.mode = mode
+        red = bpy.data.materials["Red"]
+        red.phong.diffuse = (0.3, 0.6, 0.2)  # unlike its Principled base colour (0.8, 0.2, 0.1)
+        run_op(out, f"{mode}_build", bpy.ops.phong.build_nodes)
+        copy = sphere.material_slots[0].material
+        entry = out[mode] = {"copy": copy.name, "panel_edits": getattr(pkg.panels.source_material(copy), "name", None),
+                             "copy_use_phong": bool(copy.phong.use_phong)}
+        arrays = {}
+        for tag in ("before", "after"):
+            if tag == "after":  # as the Material tab's fields would: on the original's group
+                red.phong.shininess = 4.0
+                red.phong.specular = (0.9, 0.9, 0.9)
+                entry["slot_still_copy"] = sphere.material_slots[0].material.name
+            for engine in ("CYCLES", "EEVEE"):
+                rgba, _ = pkg.pipeline.render(scene, engine, os.path.join(a["images"], f"live_{mode}_{engine}.exr"))
+                arrays[f"{tag}_{engine}"] = rgba
+            core_scene, _ = pkg.pipeline.extract(scene)
+            arrays[f"{tag}_core"] = pkg.core.pc.render(core_scene).rgba
+        if mode == "PHONG":
+            node = copy.node_tree.nodes.get("Phong")
+            entry["group_n"] = float(node.inputs["n"].default_value) if node else None
+        red.phong.use_phong = False  # unticked: the Principled BSDF's mapping, at once
+        entry["mapped"] = [float(x) for x in pkg.live.material_values(red, "phong").diffuse]
+        if mode == "PHONG":
+            entry["group_kd_unticked"] = [round(float(x), 6) for x in copy.node_tree.nodes["Phong"].inputs["Kd"].default_value]
+        save_arrays(a, f"live_{mode}_", arrays)
+        run_op(out, f"{mode}_restore", bpy.ops.phong.restore_materials)
+    scene.phong.shading.mode = "PHONG"
+
+
+def step_notes(r, a):
+    """Build on a scene with a collection instance, a textured material, an area light, an
+    empty and an object hidden in renders: how each object is listed."""
+    scene = bpy.context.scene
+    sphere, plane = make_scene(scene)
+    coll = bpy.data.collections.new("Props")
+    bpy.context.scene.collection.children.link(coll)
+    bpy.ops.mesh.primitive_cube_add(size=0.5, location=(0, 0, 0))
+    prop = bpy.context.active_object
+    for c in list(prop.users_collection):
+        c.objects.unlink(prop)
+    coll.objects.link(prop)
+    bpy.context.view_layer.layer_collection.children[coll.name].exclude = True
+    inst = bpy.data.objects.new("Props Instance", None)
+    inst.instance_type = "COLLECTION"
+    inst.instance_collection = coll
+    inst.location = (2.0, 0.0, 0.5)
+    scene.collection.objects.link(inst)
+    grey = plane.material_slots[0].material
+    bsdf = next(n for n in grey.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    tex = grey.node_tree.nodes.new("ShaderNodeTexChecker")
+    grey.node_tree.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+    area = bpy.data.objects.new("Panel Light", bpy.data.lights.new("Panel Light", "AREA"))
+    scene.collection.objects.link(area)
+    scene.collection.objects.link(bpy.data.objects.new("Marker", None))
+    hidden = bpy.data.objects.new("Hidden", bpy.data.meshes.new("Hidden"))
+    hidden.hide_render = True
+    scene.collection.objects.link(hidden)
+    run_op(r, "notes_build", bpy.ops.phong.build_nodes)
+    r["notes"] = notes_list(scene)
+    r["notes_source"] = scene.phong.notes_source
+    run_op(r, "notes_restore", bpy.ops.phong.restore_materials)
+
+
+def step_persist(r, a):
+    """Compare, save the file, open it again: the images and the statistics are still there."""
+    scene = bpy.context.scene
+    make_scene(scene)
+    run_op(r, "persist_compare", bpy.ops.phong.compare)
+    names = ("Phong Core", "Phong Blender", "Phong ΔE2000")
+    before = {n: image_array(n) for n in names}
+    stats = result_dict(scene)
+    path = os.path.join(a["images"], "saved.blend")
+    os.makedirs(a["images"], exist_ok=True)
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    r["persist_cleared"] = sorted(i.name for i in bpy.data.images if i.name.startswith("Phong"))
+    bpy.ops.wm.open_mainfile(filepath=path)
+    after = {n: image_array(n) for n in names}
+    r["persist"] = {"packed": sorted(i.name for i in bpy.data.images if i.packed_file is not None),
+                    "max_diff": {n: (None if after[n] is None else float(abs(after[n] - before[n]).max())) for n in names},
+                    "stats_equal": result_dict(bpy.context.scene) == stats, "valid": bpy.context.scene.phong.result.valid}
+
+
+STEPS = {"install": step_install, "fit": step_fit, "no_images": step_no_images, "classes": step_classes, "operators": step_operators,
+         "bad_states": step_bad_states, "disable": step_disable, "enable": step_enable,
+         "uninstall": step_uninstall, "default_cube": step_default_cube, "live": step_live, "notes": step_notes,
+         "persist": step_persist}
+
+
+def editor_view(area):
+    """Where an Image Editor shows its image: region size and the image's corners in it."""
+    region = next(rg for rg in area.regions if rg.type == "WINDOW")
+    lo = region.view2d.view_to_region(0.0, 0.0, clip=False)
+    hi = region.view2d.view_to_region(1.0, 1.0, clip=False)
+    image = area.spaces.active.image
+    return {"image": image.name if image else None, "image_size": list(image.size) if image else None,
+            "region": [region.width, region.height], "corners": [list(lo), list(hi)]}
+
+
+def step_gui_show(r, a):
+    """With a window (xvfb-run): Compare shows the heat map in an Image Editor, making one
+    when the screen has none, fitted to it; Show Image and Flip switch it."""
+    window = bpy.context.window_manager.windows[0]
+    screen = window.screen
+    make_scene(bpy.context.scene, 320, 240)
+    r["areas_before"] = sorted(area.type for area in screen.areas)
+    with bpy.context.temp_override(window=window, screen=screen):
+        run_op(r, "gui_compare", bpy.ops.phong.compare)
+    yield 1.0  # the new editor is laid out and fitted on the next redraws
+    editors = [area for area in screen.areas if area.type == "IMAGE_EDITOR"]
+    r["areas_after"] = sorted(area.type for area in screen.areas)
+    r["editor_images"] = [area.spaces.active.image.name if area.spaces.active.image else None for area in editors]
+    r["editor_view"] = [editor_view(area) for area in editors]
+    with bpy.context.temp_override(window=window, screen=screen):
+        run_op(r, "gui_show_core", bpy.ops.phong.show_image, image="CORE")
+    r["editor_images_after_show"] = [area.spaces.active.image.name if area.spaces.active.image else None
+                                     for area in screen.areas if area.type == "IMAGE_EDITOR"]
+    with bpy.context.temp_override(window=window, screen=screen):
+        run_op(r, "gui_flip", bpy.ops.phong.flip_image)
+        r["editor_images_after_flip"] = [area.spaces.active.image.name for area in screen.areas if area.type == "IMAGE_EDITOR"]
+        run_op(r, "gui_flip_again", bpy.ops.phong.flip_image)
+        r["editor_images_after_flip_again"] = [area.spaces.active.image.name for area in screen.areas
+                                               if area.type == "IMAGE_EDITOR"]
+
+
+def xdotool(*args):
+    """Run xdotool on the virtual display (the X server xvfb-run gave Blender)."""
+    import subprocess
+    return subprocess.run(["xdotool", *[str(x) for x in args]], capture_output=True, text=True, timeout=20)
+
+
+def open_sidebar_tab(window, view, drawn):
+    """Show the 3D View's sidebar and click its tabs, top to bottom, until ``drawn()`` is true
+    (Blender 3.4 has no Python access to the active sidebar tab). Yields waits; the position
+    clicked ends up in the returned list."""
+    view.spaces.active.show_region_ui = True
+    yield 0.5
+    ui = next(rg for rg in view.regions if rg.type == "UI")
+    top = window.height - (ui.y + ui.height)  # X counts rows from the top, Blender from the bottom
+    for x in (ui.x + ui.width - 10, ui.x + 10):  # the tab strip: right edge (3.x), else the left
+        for y in range(top + 10, top + min(ui.height, 500), 14):
+            xdotool("mousemove", x, y, "click", "1")
+            yield 0.25
+            if drawn():
+                return
+
+
+def text_px(text):
+    """Width of ``text`` in the UI font at the UI scale (measured here, not by the add-on)."""
+    import blf
+    scale = bpy.context.preferences.system.ui_scale
+    if bpy.app.version < (4, 0, 0):
+        blf.size(0, 11 * scale, 72)
+    else:
+        blf.size(0, 11 * scale)
+    return blf.dimensions(0, text)[0]
+
+
+def button_widths(panels_mod, regions):
+    """For each button of the panels' rows: [text, region, needed px, px its row gives it]."""
+    scale = bpy.context.preferences.system.ui_scale
+    out = []
+    for where, (width, reserved) in regions.items():
+        usable = width - reserved * scale
+        for rows in panels_mod.ROWS.values():
+            for row in rows:
+                for _op, text, icon in row:
+                    needed = text_px(text) + ((20 if icon else 0) + 16) * scale  # icon, 8 px margins
+                    out.append([text, where, round(needed, 1), round(usable / len(row), 1)])
+    return out
+
+
+def step_gui_panels(r, a):
+    """With a window: draw the Properties editor on the Material, Light data (point and spot)
+    and Render tabs and the 3D View's sidebar on its Phong tab; count each Phong panel's draw
+    calls, keep any exception, and measure the buttons' labels against the regions' widths."""
+    window = bpy.context.window_manager.windows[0]
+    screen = window.screen
+    window.scene = bpy.data.scenes.new("Panels")  # the startup scene stays as the editors know it
+    panels_mod = sys.modules[module_name(a["kind"])].panels
+    counts, failures, originals = {}, [], {}
+    def counting(name, draw):
+        # exactly (self, context): Blender 3.4 crashes calling a draw with extra (default) arguments
+        def wrapped(self, context):
+            counts[name] = counts.get(name, 0) + 1
+            try:
+                draw(self, context)
+            except Exception:
+                failures.append(f"{name}: {traceback.format_exc()}")
+                raise
+        return wrapped
+
+    for cls in panels_mod.classes:
+        if not issubclass(cls, bpy.types.Panel):
+            continue
+        originals[cls] = cls.draw
+        cls.draw = counting(cls.__name__, cls.draw)
+    scene = window.scene
+    sphere, _plane = make_scene(scene)
+    spot = bpy.data.objects.new("Spot", bpy.data.lights.new("Spot", "SPOT"))
+    scene.collection.objects.link(spot)
+    lamp = bpy.data.objects["Lamp"]
+    props = max((ar for ar in screen.areas if ar.type == "PROPERTIES"), key=lambda ar: ar.height)
+    with bpy.context.temp_override(window=window, screen=screen):
+        run_op(r, "gui_panels_build", bpy.ops.phong.build_nodes)  # the copy's panel, the notes list
+    for tab, ob in (("MATERIAL", sphere), ("DATA", lamp), ("DATA", spot), ("RENDER", sphere)):
+        bpy.context.view_layer.objects.active = ob
+        with bpy.context.temp_override(window=window, screen=screen):
+            bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)  # tabs follow the active object
+        props.spaces.active.context = tab
+        with bpy.context.temp_override(window=window, screen=screen):
+            bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=2)  # DRAW_WIN alone re-blits
+        yield 0.2
+    view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
+    yield from open_sidebar_tab(window, view, lambda: counts.get("PHONG_PT_sidebar", 0) > 0)
+    yield 0.5
+    ui = next(rg for rg in view.regions if rg.type == "UI")
+    props_region = next(rg for rg in props.regions if rg.type == "WINDOW")
+    r["regions"] = {"properties": props_region.width, "sidebar": ui.width}
+    # reserved: what the layout does not get (measured on screenshots of Blender 3.4: panel
+    # margins and scroll bar, ~30 px; in the sidebar also its tab strip, ~46 px in all)
+    r["button_widths"] = button_widths(panels_mod, {"properties": (props_region.width, 30),
+                                                    "sidebar": (ui.width, 46)})
+    for cls, draw in originals.items():
+        cls.draw = draw
+    r["panel_draws"] = counts
+    r["panel_failures"] = failures
+
+
+def step_gui_fit(r, a):
+    """With a window: Fit Phong to Blender, then Edit > Undo gives the material its values back."""
+    os.environ["XDG_CACHE_HOME"] = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "cache")
+    window = bpy.context.window_manager.windows[0]
+    scene = window.scene
+    sphere, _plane = make_scene(scene)
+    mat = principled("Fit Me", (0.2, 0.5, 0.8), roughness=0.5)
+    sphere.material_slots[0].material = mat
+    bpy.context.view_layer.objects.active = sphere
+    scene.phong.engine = "CYCLES"
+
+    def state():
+        m = bpy.data.materials["Fit Me"]  # undo replaces the datablocks: look the material up again
+        return {"use_phong": bool(m.phong.use_phong), "diffuse": [round(v, 6) for v in m.phong.diffuse],
+                "shininess": float(m.phong.shininess)}
+
+    with bpy.context.temp_override(window=window, screen=window.screen):
+        bpy.ops.ed.undo_push(message="scene made")
+        r["gui_fit_before"] = state()
+        with bpy.context.temp_override(material=mat):
+            # as from a button: EXEC_DEFAULT with an undo push (a script's call pushes none)
+            run_op(r, "gui_fit", lambda: bpy.ops.phong.fit_material("EXEC_DEFAULT", True))
+        r["gui_fit_after"] = state()
+        run_op(r, "gui_undo", bpy.ops.ed.undo)
+    r["gui_fit_undone"] = state()
+
+
+def screenshot_area(window, area, path):
+    """The area's pixels as drawn now (bpy.ops.screen.screenshot_area), (H, W, 4) floats."""
+    import numpy as np
+    if os.path.exists(path):
+        os.remove(path)
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area):
+        bpy.ops.screen.screenshot_area(filepath=path)
+    img = bpy.data.images.load(path)
+    w, h = img.size
+    px = np.empty(w * h * img.channels, dtype=np.float32)
+    img.pixels.foreach_get(px)
+    bpy.data.images.remove(img)
+    return px.reshape(h, w, -1)
+
+
+def settled(window, area, path, timeout=60.0):
+    """Screenshots of ``area`` until two in a row agree (the viewport finished drawing)."""
+    import time
+    import numpy as np
+    t0, last = time.time(), None
+    while True:
+        yield 0.75
+        shot = screenshot_area(window, area, path)
+        if last is not None and shot.shape == last.shape and np.abs(shot - last).max() < 1e-6:
+            settled.last = shot
+            return
+        if time.time() - t0 > timeout:
+            settled.last = shot
+            return
+        last = shot
+
+
+def step_gui_live(r, a):
+    """With a window: Build, then the 3D View in Material Preview (EEVEE) and Rendered (Cycles);
+    edit the original material's shininess and specular colour (no new Build): the viewport's
+    pixels must change. Each screenshot is taken once the viewport has settled."""
+    import numpy as np
+    window = bpy.context.window_manager.windows[0]
+    scene = window.scene
+    sphere, _plane = make_scene(scene, 320, 240)
+    bpy.context.view_layer.objects.active = sphere
+    screen = window.screen
+    view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
+    space = view.spaces.active
+    space.region_3d.view_perspective = "CAMERA"
+    space.overlay.show_overlays = False
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        run_op(r, "gui_live_build", lambda: bpy.ops.phong.build_nodes("EXEC_DEFAULT", True))
+    out = r["gui_live"] = {}
+    shots = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "shots")
+    os.makedirs(shots, exist_ok=True)
+    scene.cycles.preview_samples = 1
+    scene.cycles.device = "CPU"
+    for shading, engine in (("MATERIAL", "BLENDER_EEVEE"), ("RENDERED", "CYCLES")):
+        red = bpy.data.materials["Red"]
+        red.phong.shininess, red.phong.specular = 20.0, (0.5, 0.5, 0.5)
+        scene.render.engine = engine
+        space.shading.type = shading
+        path = os.path.join(shots, f"{shading}.png")
+        yield from settled(window, view, path)
+        before = settled.last
+        red.phong.shininess, red.phong.specular = 3.0, (1.0, 1.0, 1.0)  # through the property: update callback
+        yield from settled(window, view, path)
+        after = settled.last
+        changed = np.abs(after[..., :3] - before[..., :3]).max(axis=-1) > 2.0 / 255.0
+        out[shading] = {"engine": engine, "changed_pixels": int(changed.sum()), "pixels": int(changed.size),
+                        "max_change": float(np.abs(after - before).max()),
+                        "slot": sphere.material_slots[0].material.name}
+        np.save(os.path.join(shots, f"{shading}_before.npy"), before)
+        np.save(os.path.join(shots, f"{shading}_after.npy"), after)
+    space.shading.type = "SOLID"
+
+
+def step_gui_undo(r, a):
+    """With a window, as a user: Compare (the button: invoke, modal, one undo step), edit the
+    shininess, Ctrl+Z: the three images keep their pixels and the statistics stay; Ctrl+Z again
+    takes the Compare back (no images), Ctrl+Shift+Z brings them back exactly."""
+    import numpy as np
+    window = bpy.context.window_manager.windows[0]
+    make_scene(window.scene, 160, 120)
+    screen = window.screen
+    view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
+    names = ("Phong Core", "Phong Blender", "Phong ΔE2000")
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        bpy.ops.ed.undo_push(message="scene made")
+        run_op(r, "gui_undo_compare", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
+    yield from wait_for_job(a)
+    yield 0.5
+    before = {n: image_array(n) for n in names}
+    stats_before = result_dict(bpy.context.scene)
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        bpy.data.materials["Red"].phong.shininess = 7.0
+        bpy.ops.ed.undo_push(message="Shininess")
+        run_op(r, "gui_undo_edit", bpy.ops.ed.undo)
+    yield 0.5
+
+    def state():
+        return {"shininess": float(bpy.data.materials["Red"].phong.shininess),
+                "images": {n: (None if image_array(n) is None else float(np.abs(image_array(n) - before[n]).max()))
+                           for n in names},
+                "black": {n: (None if image_array(n) is None else bool(np.abs(image_array(n)[..., :3]).max() == 0.0))
+                          for n in names},
+                "stats_equal": result_dict(bpy.context.scene) == stats_before,
+                "valid": bool(bpy.context.scene.phong.result.valid)}
+
+    r["gui_undo_after_edit"] = state()
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        run_op(r, "gui_undo_compare_undone", bpy.ops.ed.undo)
+    yield 0.5
+    r["gui_undo_after_compare_undone"] = {"images": sorted(n for n in names if bpy.data.images.get(n) is not None),
+                                          "valid": bool(bpy.context.scene.phong.result.valid)}
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        run_op(r, "gui_redo", bpy.ops.ed.redo)
+    yield 0.5
+    r["gui_undo_after_redo"] = state()
+
+
+def wait_for_job(a, timeout=240.0, seen=None, on_tick=None):
+    """Wait while a Compare runs (the add-on's Progress.current), keeping its status lines."""
+    import time
+    progress = addon(a).ops_common.Progress
+    t0 = time.time()
+    yield 0.2
+    while progress.current is not None and time.time() - t0 < timeout:
+        if seen is not None:
+            line = progress.current.line()
+            if not seen or seen[-1] != line:
+                seen.append(line)
+        if on_tick is not None:
+            on_tick(progress.current)
+        yield 0.1
+
+
+def step_gui_cancel(r, a):
+    """With a window: a small Compare, then a large one started as from the button; Esc (a real
+    key press on the virtual display) during its core render cancels it: the first Compare's
+    statistics and images stay. The status lines seen on the way are kept."""
+    import time
+    window = bpy.context.window_manager.windows[0]
+    scene = window.scene
+    make_scene(scene, 96, 72)
+    screen = window.screen
+    view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        run_op(r, "gui_cancel_first", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
+    first_lines = []
+    yield from wait_for_job(a, seen=first_lines)
+    r["gui_cancel_first_lines"] = first_lines
+    stats_before = result_dict(scene)
+    core_before = image_array("Phong Core")
+    scene.render.resolution_x, scene.render.resolution_y = 2400, 1800  # a core render of seconds
+    win_x, win_y = view.x + view.width // 2, window.height - (view.y + view.height // 2)
+    xdotool("mousemove", win_x, win_y)
+    sent = {}
+
+    def press_esc(current):
+        if "esc" not in sent and current.text == "core render" and current.fraction > 0.1:
+            sent["esc"] = time.time()
+            sent["at"] = current.line()
+            sent["xdotool"] = xdotool("key", "Escape").returncode
+
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        run_op(r, "gui_cancel_invoke", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
+    lines = []
+    yield from wait_for_job(a, seen=lines, on_tick=press_esc)
+    r["gui_cancel"] = {"lines": lines, "esc_at": sent.get("at"), "xdotool": sent.get("xdotool"),
+                       "seconds_to_cancel": (time.time() - sent["esc"]) if "esc" in sent else None,
+                       "running_after": addon(a).ops_common.Progress.current is not None,
+                       "stats_kept": result_dict(scene) == stats_before,
+                       "core_image_kept": image_array("Phong Core").shape == core_before.shape
+                       and bool((image_array("Phong Core") == core_before).all())}
+
+
+STEPS["gui_show"] = step_gui_show
+STEPS["gui_live"] = step_gui_live
+STEPS["gui_undo"] = step_gui_undo
+STEPS["gui_cancel"] = step_gui_cancel
+STEPS["gui_fit"] = step_gui_fit
+STEPS["gui_panels"] = step_gui_panels
+
+
+def run_all(a):
+    """Every step in order; a step that is a generator yields the seconds to wait (the driver
+    below, on a timer, with a UI) or runs through (background mode)."""
+    r = {"blender": list(bpy.app.version), "python": list(sys.version_info[:3]), "errors": [],
+         "background": bpy.app.background}
+    for name in a["steps"].split(","):
+        try:
+            steps = STEPS[name](r, a)
+            if steps is not None:
+                for wait in steps:
+                    yield wait
+        except Exception:  # recorded for the test to show, the remaining steps still run
+            r["errors"].append(f"{name}: {traceback.format_exc()}")
+    with open(a["out"], "w", encoding="utf-8") as f:
+        json.dump(r, f, indent=1, default=str)
+    # Blender 3.x with -P: multiprocessing (imported by colour-science) aliases the script's
+    # temporary __main__ as sys.modules['__mp_main__'], which is freed after the script;
+    # addon_utils.disable_all() then segfaults on quit. Not the add-on's doing: drop the alias.
+    if bpy.app.version < (4, 0, 0):
+        sys.modules.pop("__mp_main__", None)
+    # The bpy module 4.2 segfaults at process exit once an add-on with panels has been enabled,
+    # even after disabling it: a static SpaceType destructor frees Python class data after the
+    # interpreter is gone (PyGILState_Ensure with no interpreter, in bpy_class_free). The report
+    # is written: leave without the exit handlers.
+    if bpy.app.background and bpy.app.version[:2] == (4, 2) and not bpy.app.binary_path:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
+
+
+def main():
+    global kind_global
+    a = argv()
+    kind_global = a["kind"]
+    if bpy.app.background:
+        for _ in run_all(a):
+            pass
+        return
+    steps = run_all(a)
+
+    def later():  # with a UI: once the window exists and has drawn, then after each wait
+        try:
+            return float(next(steps))
+        except StopIteration:
+            bpy.ops.wm.quit_blender()
+            return None
+
+    bpy.app.timers.register(later, first_interval=1.5)
+
+
+kind_global = None
+main()
