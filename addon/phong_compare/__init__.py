@@ -6,6 +6,7 @@ works under any name (``bl_ext.user_default.phong_compare``, ``phong_compare``).
 register in the order below, and unregister in reverse:
 
 - properties: Material/Light/Scene ``phong`` PropertyGroups (from schema.py);
+- migrate: settings of add-on 0.1 moved where the panels show them when a file opens;
 - ops_materials: Build Phong Nodes, Restore Original Materials;
 - ops_render: Render Core Image, Render Blender Image;
 - ops_compare: Compare (modal, Esc cancels), Show Image, Flip Core / Blender;
@@ -26,9 +27,9 @@ bl_info = {
 
 import bpy  # noqa: E402
 
-from . import engine, ops_compare, ops_fit, ops_materials, ops_render, panels, properties  # noqa: E402
+from . import engine, migrate, ops_compare, ops_fit, ops_materials, ops_render, panels, properties  # noqa: E402
 
-MODULES = (properties, ops_materials, ops_render, ops_compare, ops_fit, panels, engine)
+MODULES = (properties, migrate, ops_materials, ops_render, ops_compare, ops_fit, panels, engine)
 
 
 def _classes(module):

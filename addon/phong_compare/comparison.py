@@ -182,6 +182,8 @@ def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: boo
         same, note = surfaces(bl_scene, core_scene, engine, result.surface, None if native else core_scene)
         timings["surfaces"] = time.perf_counter() - t0
         color_space, mode = core_scene.color_space, core_scene.shading.mode
+        if native:  # Blender's own shaders against the core's Phong model of the mapped values
+            mode = f"own shading vs core {mode}"
     if a.shape != b.shape:
         raise UserError(f"the images differ in size ({a.shape[1]}x{a.shape[0]} core, "
                         f"{b.shape[1]}x{b.shape[0]} Blender): render both again")

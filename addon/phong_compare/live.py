@@ -74,6 +74,28 @@ def material_changed(material, context=None) -> int:
     return written
 
 
+COEFFICIENTS = ("ambient", "diffuse", "specular", "emission", "shininess")
+
+
+def use_phong_changed(material, context=None) -> bool:
+    """The material's Phong box was ticked or unticked. Ticked on a material whose coefficients
+    were never set: they start at the mapped values the panel showed a moment before (not the
+    course's defaults), so ticking alone changes nothing that renders. Returns whether they were
+    filled in. Then the node setups follow, as for any edit."""
+    from . import extract, schema  # noqa: PLC0415
+
+    filled = False
+    if material is not None and not material.get(nodes.TAG) and material.phong.use_phong:
+        group = schema.stored(material)
+        if group is None or not any(name in group for name in COEFFICIENTS):
+            values, _notes = extract._mapped_material(material, _specular_model(context))
+            for name in COEFFICIENTS:
+                setattr(material.phong, name, values[name])
+            filled = True
+    material_changed(material, context)
+    return filled
+
+
 def is_live(bl_scene) -> bool:
     """Whether the scene's slots hold a live setup (built by Build, not by a script)."""
     return any(slot.material is not None and slot.material.get(nodes.LIVE)

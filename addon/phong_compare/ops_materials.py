@@ -56,9 +56,9 @@ def describe_restore(report) -> str:
 
 
 class PHONG_OT_build_nodes(bpy.types.Operator):
-    """Replace each material the scene uses by a copy computing the Phong equation (an Emission \
-shader, or Geometry Nodes for Gouraud and flat); the viewport then shows the Phong model and \
-follows the materials' Phong values as you edit them. The originals are kept"""
+    """Give each material a copy computing the Phong equation (an Emission shader; Geometry Nodes \
+for Gouraud and flat). The viewport then shows the Phong model and follows your edits of the \
+Phong values. Restore Originals undoes it"""
 
     bl_idname = "phong.build_nodes"
     bl_label = "Build Phong Nodes"

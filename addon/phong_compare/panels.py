@@ -108,9 +108,56 @@ def source_material(material):
 
 
 # ----------------------------------------------------------------------------- shared drawing
+def unavailable(prop: str) -> dict[str, str]:
+    """{enum item: why this Blender cannot render it} for ``scene.phong.shading.<prop>``: Build
+    and Compare refuse these (nodes._check_supported), so the panels grey them with the reason."""
+    from . import nodes_geometry  # noqa: PLC0415
+
+    if prop == "mode" and not nodes_geometry.supported():
+        need = ".".join(map(str, nodes_geometry.MIN_VERSION[:2]))
+        why = f"Flat and Gouraud need Blender {need}+ (this is {bpy.app.version_string})"
+        return {"FLAT": why, "GOURAUD": why}
+    if prop == "flat":
+        return {"PROVOKING": "Provoking Vertex: Blender's faces are polygons, not GL triangles"}
+    return {}
+
+
+def draw_choice(layout, group, prop: str, text: str, context=None) -> None:
+    """An enum of ``scene.phong.shading`` as a row of buttons, the ones this Blender cannot do
+    greyed, and the reason under them (when one of them is chosen, or always when asked)."""
+    missing = unavailable(prop)
+    if not missing:
+        layout.prop(group, prop, text=text)
+        return
+    split = layout.split(factor=0.4, align=True)
+    head = split.row()
+    head.alignment = "RIGHT"
+    head.label(text=text)
+    row = split.row(align=True)
+    for item in group.bl_rna.properties[prop].enum_items:
+        sub = row.row(align=True)
+        sub.enabled = item.identifier not in missing
+        sub.prop_enum(group, prop, item.identifier)
+    for reason in dict.fromkeys(missing.values()):
+        if context is not None:
+            wrapped(layout, context, reason, icon="ERROR" if getattr(group, prop) in missing else "INFO")
+        else:
+            layout.label(text=reason, icon="INFO")
+
+
+def draw_migration_note(layout, context) -> None:
+    note = context.scene.phong.migration_note
+    if not note:
+        return
+    box = layout.box()
+    wrapped(box, context, note, icon="FILE_REFRESH", inset=20)
+    box.operator("phong.dismiss_note", text="Dismiss", icon="X")
+
+
 def draw_workflow(layout, context, renders: bool = False) -> None:
     scene = context.scene
     phong = scene.phong
+    draw_migration_note(layout, context)
     if phong_nodes_active(scene):
         layout.label(text="Phong nodes on", icon="NODETREE")
     else:
@@ -120,7 +167,7 @@ def draw_workflow(layout, context, renders: bool = False) -> None:
     col = layout.column()
     col.use_property_split = True
     col.use_property_decorate = False
-    col.prop(phong.shading, "mode", text="Shading")
+    draw_choice(col, phong.shading, "mode", "Shading", context)
     col.row().prop(phong, "engine", expand=True)
     running = Progress.current
     if running is not None:
@@ -197,9 +244,8 @@ def draw_model(layout, context) -> None:
     phong = context.scene.phong
     shading = phong.shading
     layout.prop(phong, "defaults")
-    layout.prop(shading, "mode")
     if shading.mode == "FLAT":
-        layout.prop(shading, "flat")
+        draw_choice(layout, shading, "flat", "Flat", context)
     _fields(layout, shading, ("specular", "viewer", "two_sided", "toon"))
     layout.prop(phong, "use_world_ambient")
     row = layout.row()
@@ -428,13 +474,20 @@ class PHONG_PT_sidebar_notes(_Sidebar, bpy.types.Panel):
 
 
 class PHONG_PT_sidebar_model(_Sidebar, bpy.types.Panel):
-    bl_label = "Lighting Model and Fog"
+    bl_label = "Lighting Model"
     bl_parent_id = "PHONG_PT_sidebar"
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         draw_model(self.layout, context)
-        self.layout.separator()
+
+
+class PHONG_PT_sidebar_fog(_Sidebar, bpy.types.Panel):
+    bl_label = "Fog"
+    bl_parent_id = "PHONG_PT_sidebar"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
         draw_fog(self.layout, context)
 
 
@@ -484,7 +537,7 @@ def draw_image_header(self, context):
 classes = (PHONG_UL_notes, PHONG_PT_material, PHONG_PT_light, PHONG_PT_render, PHONG_PT_render_model,
            PHONG_PT_render_fog, PHONG_PT_render_statistics, PHONG_PT_render_details, PHONG_PT_render_notes,
            PHONG_PT_sidebar, PHONG_PT_sidebar_statistics, PHONG_PT_sidebar_details, PHONG_PT_sidebar_notes,
-           PHONG_PT_sidebar_model, PHONG_PT_sidebar_help, PHONG_PT_image)
+           PHONG_PT_sidebar_model, PHONG_PT_sidebar_fog, PHONG_PT_sidebar_help, PHONG_PT_image)
 
 
 def register():

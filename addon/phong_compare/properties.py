@@ -33,9 +33,8 @@ ENGINES = (("CYCLES", "Cycles", "Cycles CPU, 1 sample through each pixel centre"
            ("EEVEE", "EEVEE", "EEVEE, 1 TAA sample, filter size 0 (half-float attributes)"))
 
 
-def _common(name, fs):
-    doc = fs.doc[:1].upper() + fs.doc[1:] if fs.doc else ""
-    return {"name": schema.label(name, fs), "description": doc}
+def _common(kind, name, fs):
+    return {"name": schema.ui_label(kind, name, fs), "description": schema.ui_description(kind, name, fs)}
 
 
 def _limits(fs):
@@ -51,30 +50,30 @@ def _limits(fs):
     return out
 
 
-def _bool(name, fs, **kw):
-    return BoolProperty(default=schema.default(fs), **_common(name, fs), **kw)
+def _bool(kind, name, fs, **kw):
+    return BoolProperty(default=schema.default(fs), **_common(kind, name, fs), **kw)
 
 
-def _float(name, fs, **kw):
-    return FloatProperty(default=schema.default(fs), **_limits(fs), **_common(name, fs), **kw)
+def _float(kind, name, fs, **kw):
+    return FloatProperty(default=schema.default(fs), **_limits(fs), **_common(kind, name, fs), **kw)
 
 
-def _color(name, fs, **kw):
+def _color(kind, name, fs, **kw):
     limits = {"min": 0.0, "soft_max": 1.0, **_limits(fs)}
-    return FloatVectorProperty(default=schema.default(fs), size=3, subtype="COLOR", **limits, **_common(name, fs), **kw)
+    return FloatVectorProperty(default=schema.default(fs), size=3, subtype="COLOR", **limits, **_common(kind, name, fs), **kw)
 
 
-def _enum(name, fs, **kw):
+def _enum(kind, name, fs, **kw):
     items = [(v.upper(), lab, "") for v, lab in zip(fs.choices, schema.enum_labels(fs))]
-    return EnumProperty(items=items, default=schema.default(fs).upper(), **_common(name, fs), **kw)
+    return EnumProperty(items=items, default=schema.default(fs).upper(), **_common(kind, name, fs), **kw)
 
 
-def _int(name, fs, **kw):
-    return IntProperty(default=schema.default(fs), **_limits(fs), **_common(name, fs), **kw)
+def _int(kind, name, fs, **kw):
+    return IntProperty(default=schema.default(fs), **_limits(fs), **_common(kind, name, fs), **kw)
 
 
-def _numbers(name, fs, **kw):
-    return FloatVectorProperty(default=schema.default(fs), size=fs.size, **_limits(fs), **_common(name, fs), **kw)
+def _numbers(kind, name, fs, **kw):
+    return FloatVectorProperty(default=schema.default(fs), size=fs.size, **_limits(fs), **_common(kind, name, fs), **kw)
 
 
 MAKERS = {"bool": _bool, "number": _float, "integer": _int, "numbers": _numbers, "rgb": _color, "choice": _enum}
@@ -82,13 +81,26 @@ MAKERS = {"bool": _bool, "number": _float, "integer": _int, "numbers": _numbers,
 
 def schema_annotations(kind: str, **kw) -> dict:
     """The group's fields; ``kw`` (e.g. ``update=``) goes to every property."""
-    return {name: MAKERS[fs.kind](name, fs, **kw) for name, fs in schema.fields(kind)}
+    return {name: MAKERS[fs.kind](kind, name, fs, **kw) for name, fs in schema.fields(kind)}
 
 
 def _material_update(self, context):
     """A Phong value of a material changed: write it into its node setup (live.py)."""
     from . import live  # loaded on use: it reaches the node builders
     live.material_changed(self.id_data, context)
+
+
+def _use_phong_update(self, context):
+    """The Phong box of a material: ticked, it starts from the mapped values (live.py)."""
+    from . import live  # noqa: PLC0415
+    live.use_phong_changed(self.id_data, context)
+
+
+def _material_annotations() -> dict:
+    out = schema_annotations("material", update=_material_update)
+    fs = dict(schema.fields("material"))["use_phong"]
+    out["use_phong"] = _bool("material", "use_phong", fs, update=_use_phong_update)
+    return out
 
 
 RESULT_MAKERS = {
@@ -111,7 +123,7 @@ PHONG_PG_result = type("PHONG_PG_result", (bpy.types.PropertyGroup,), {
 
 PHONG_PG_material = type("PHONG_PG_material", (bpy.types.PropertyGroup,), {
     "__doc__": "Phong material coefficients (the course's Ka, Kd, Ks, Ke, n)",
-    "__annotations__": schema_annotations("material", update=_material_update),
+    "__annotations__": _material_annotations(),
 })
 
 PHONG_PG_note = type("PHONG_PG_note", (bpy.types.PropertyGroup,), {
@@ -156,6 +168,9 @@ PHONG_PG_scene = type("PHONG_PG_scene", (bpy.types.PropertyGroup,), {
         "notes": CollectionProperty(type=PHONG_PG_note, name="Objects"),
         "notes_index": IntProperty(name="Active Object Note", default=0, min=0),
         "notes_source": StringProperty(name="Notes From", description="The step that made the notes"),
+        "migration_note": StringProperty(
+            name="Moved Settings", description="What was moved from the flat settings of add-on 0.1 when the file "
+                                               "opened (migrate.py)"),
     },
 })
 

@@ -54,6 +54,88 @@ LEGACY_SCENE_NAMES = {
 }
 
 
+# Blender keeps at most this many bytes of a description registered from Python (RNA_DYN_DESCR_MAX
+# is 240 with the terminating NUL); a longer one is cut mid-word in the tooltip.
+DESCRIPTION_MAX = 239
+
+# The panels' label and tooltip of each field, where the core's short documentation is not enough
+# for a student: the symbol, and its role in I = Ia Ka + sum over lights of att spot (Isa Ka +
+# Isd Kd (N.L) + Iss Ks (R.V)^n) + Ke, with fog mixing the result toward the fog colour.
+UI_TEXT = {
+    ("material", "use_phong"): (None, "Use the Ka, Kd, Ks, Ke and n set here; unticked, Build and Compare take "
+                                      "them from the material's Principled BSDF (the default mapping shown below)"),
+    ("material", "ambient"): (None, "Ka: the fraction of ambient light reflected, in Ia Ka and Isa Ka of every "
+                                    "light"),
+    ("material", "diffuse"): (None, "Kd: the fraction of light reflected diffusely, in Isd Kd max(N.L, 0) "
+                                    "(Lambert)"),
+    ("material", "specular"): (None, "Ks: the colour and strength of the highlight, in Iss Ks max(R.V, 0)^n"),
+    ("material", "emission"): (None, "Ke: light the surface emits itself, added to the sum unlit"),
+    ("material", "shininess"): (None, "n: the exponent of the highlight in Ks (R.V)^n; larger n, smaller and "
+                                      "sharper highlight (GL_SHININESS, 0 to 128 in OpenGL)"),
+    ("material", "toon_bands"): (None, "K: toon shading's number of bands; N.L and the specular factor take "
+                                       "the levels 0, 1/(K-1), ..., 1"),
+    ("material", "toon_edges"): (None, "Toon shading: a value x in [0, 1] (N.L or the specular factor) falls "
+                                       "in band b, the number of the first K - 1 edges below x, and becomes "
+                                       "b / (K - 1)"),
+    ("light", "use_phong"): (None, "Use the Isa, Isd, Iss and attenuation set here; unticked, they come from "
+                                   "the light's Power and Color"),
+    ("light", "ambient"): (None, "Isa: this light's ambient intensity, in Isa Ka (attenuated and spotlit like "
+                                 "the rest; GL_AMBIENT)"),
+    ("light", "diffuse"): (None, "Isd: this light's diffuse intensity, in Isd Kd max(N.L, 0) (GL_DIFFUSE)"),
+    ("light", "specular"): (None, "Iss: this light's specular intensity, in Iss Ks max(R.V, 0)^n "
+                                  "(GL_SPECULAR)"),
+    ("light", "constant_attenuation"): (None, "kc: the constant term of att = 1 / (kc + kl d + kq d^2), d the "
+                                              "distance to the light (GL_CONSTANT_ATTENUATION)"),
+    ("light", "linear_attenuation"): (None, "kl: the term growing with the distance d in att = 1 / (kc + kl d + "
+                                            "kq d^2) (GL_LINEAR_ATTENUATION)"),
+    ("light", "quadratic_attenuation"): (None, "kq: the term growing with d^2 in att = 1 / (kc + kl d + kq d^2); "
+                                               "kq alone is the physical inverse square law "
+                                               "(GL_QUADRATIC_ATTENUATION)"),
+    ("light", "spot_exponent"): (None, "s: a spot's falloff toward its edge, spot = max(-L.D, 0)^s inside the "
+                                       "cone (GL_SPOT_EXPONENT; 0 to 128 in OpenGL, any s >= 0 here)"),
+    ("scene", "use_world_ambient"): (None, "Take the global ambient Ia from the world colour; untick to set Ia "
+                                           "below"),
+    ("scene", "ambient"): (None, "Ia: the global ambient light, in Ia Ka, lighting every surface equally "
+                                 "(GL_LIGHT_MODEL_AMBIENT)"),
+    ("scene", "defaults"): (None, "Which default set fills the values a material or light leaves out: the "
+                                  "course's or OpenGL's"),
+    ("shading", "mode"): ("Shading", "Where the equation is evaluated: once per face (Flat), per vertex with the "
+                                     "colours interpolated (Gouraud), or per pixel with the normal interpolated "
+                                     "(Phong)"),
+    ("shading", "specular"): (None, "The highlight's cosine: max(R.V, 0)^n with R the mirrored light (the "
+                                    "course), or Blinn's max(N.H, 0)^n with H halfway between L and V "
+                                    "(OpenGL)"),
+    ("shading", "viewer"): (None, "V: the true direction from the surface to the eye (local viewer), or "
+                                  "OpenGL's default: V = (0, 0, 1) in eye space everywhere"),
+    ("shading", "flat"): (None, "Where a flat face is lit: at its centre with its face normal, or at its "
+                                "provoking (last) vertex as OpenGL does"),
+    ("shading", "two_sided"): (None, "Light back faces with N flipped toward the viewer "
+                                     "(GL_LIGHT_MODEL_TWO_SIDE)"),
+    ("shading", "toon"): (None, "Toon (cel) shading: N.L and the specular factor quantized into each "
+                                "material's K bands (Toon Bands, Toon Edges)"),
+    ("fog", "mode"): ("Fog", "GL_FOG_MODE: the fog factor f of C = f C + (1 - f) Cf: linear (End - z) / (End - "
+                             "Start), exp e^(-density z), exp2 e^(-(density z)^2), or off"),
+    ("fog", "start"): (None, "Start: the distance z where linear fog begins (f = 1 nearer) (GL_FOG_START)"),
+    ("fog", "end"): (None, "End: the distance z where linear fog hides everything (f = 0 beyond) "
+                           "(GL_FOG_END)"),
+    ("fog", "density"): (None, "Density: how fast exp and exp2 fog thicken with the distance z "
+                               "(GL_FOG_DENSITY)"),
+    ("fog", "color"): (None, "Cf: the colour the fog mixes toward, C = f C + (1 - f) Cf (GL_FOG_COLOR)"),
+    ("fog", "distance"): (None, "z of the fog factor: the eye-space depth |z| (OpenGL, Mesa), or the true "
+                                "distance to the eye"),
+}
+
+
+def ui_label(kind: str, name: str, fs: FieldSpec) -> str:
+    text = UI_TEXT.get((kind, name), (None, None))[0]
+    return text or label(name, fs)
+
+
+def ui_description(kind: str, name: str, fs: FieldSpec) -> str:
+    text = UI_TEXT.get((kind, name), (None, None))[1] or fs.doc
+    return text[:1].upper() + text[1:] if text else ""
+
+
 def fields(kind: str) -> tuple[tuple[str, FieldSpec], ...]:
     """(name, FieldSpec) of the group ``kind``: the add-on's own fields, then the record's ``ui``
     fields, in the record's order."""
@@ -130,6 +212,11 @@ def _value(fs: FieldSpec, v, where: str):
     if fs.kind == "bool":
         return bool(v)
     return v
+
+
+def read_field(kind: str, name: str, value, where: str):
+    """One stored value of field ``name`` of group ``kind`` as the core's value."""
+    return _value(dict(fields(kind))[name], value, where)
 
 
 def read(group, kind: str) -> dict:

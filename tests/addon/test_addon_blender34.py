@@ -68,3 +68,26 @@ def test_legacy_zip_in_real_blender(blender, built_zips, tmp_path):
     assert r["after_disable"]["registered"] == []
     assert r["after_disable"]["properties"] == {"Material": False, "Light": False, "Scene": False}
     assert r["uninstall_op"] == ["FINISHED"] and not r["addon_dir_exists"]
+
+
+def test_bundled_scenes_panel_settings_in_blender34(blender, tmp_path):
+    """Every bundled scene in Debian's Blender 3.4 (``blender -b``, the add-on from this checkout):
+    the panels show what the generator meant and what Compare and the engine use; flat and
+    Gouraud, which 3.4's Blender side cannot build, are greyed (tests/support/settings_child.py)."""
+    import json
+    import subprocess
+
+    from tests.addon.test_addon_settings import LIBRARY, SCENES, check_scene
+    from tests.support.addon_support import ROOT, foreign_blender_env
+
+    out = tmp_path / "settings.json"
+    files = [str(LIBRARY / f"{spec.name}.blend") for spec in SCENES]
+    r = subprocess.run([blender, "-b", "--factory-startup", "--python-exit-code", "1", "-P",
+                        str(ROOT / "tests" / "support" / "settings_child.py"), "--", str(out), *files],
+                       capture_output=True, text=True, timeout=300, env=foreign_blender_env(), cwd=tmp_path)
+    assert r.returncode == 0 and out.is_file(), r.stdout[-3000:] + r.stderr[-3000:]
+    report = json.loads(out.read_text(encoding="utf-8"))
+    if tuple(report["blender"][:2]) >= (4, 2):
+        pytest.skip(f"$BLENDER is {report['blender']}: this test is for the legacy (3.4-4.1) path")
+    for spec in SCENES:
+        check_scene(spec, report["files"][f"{spec.name}.blend"], {"phong"})
