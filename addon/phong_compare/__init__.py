@@ -43,6 +43,9 @@ def register():
         else:
             for cls in _classes(module):
                 bpy.utils.register_class(cls)
+    if not bpy.app.background:  # the first Compare should not wait for colour-science's import
+        from .core import warm_up  # noqa: PLC0415
+        warm_up()
 
 
 def unregister():

@@ -151,11 +151,13 @@ def _notes(bl_scene, core_scene, skipped, report=None) -> list:
 
 def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: bool = False):
     """The stages of Compare (see the module docstring); returns a Result."""
+    started = time.perf_counter()
     try:  # first, so a missing colour-science is said before two renders, not after
-        core.import_colour()
+        core.import_colour()  # already imported by core.warm_up when the add-on was enabled
     except ImportError as e:
         raise UserError(str(e)) from None
     timings, skipped, report, core_scene, same, note = {}, [], None, None, None, ""
+    timings["start"] = time.perf_counter() - started
     if use_existing:
         yield Checkpoint(0.0, "reading the images")
         got = {n: bpy.data.images.get(n) for n in (images.CORE, images.BLENDER)}
@@ -197,10 +199,13 @@ def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: boo
 
     comparison, heat, vmax, timings["compare"] = yield Work(measure, (0.85, 0.95), "CIEDE2000 comparison")
     yield Checkpoint(0.95, "storing the images")
+    t0 = time.perf_counter()
     if not use_existing:
         images.store(images.CORE, a, color_space)
         images.store(images.BLENDER, b, color_space)
     images.store(images.HEAT, heat, "Linear Rec.709")  # the colour map is sRGB/Rec.709
+    timings["store"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - started
     values = stats.values_from_comparison(
         comparison.summary(), engine=engine, shading_mode=mode, size=(a.shape[1], a.shape[0]), timings=timings,
         heat_scale=vmax, skipped=skipped, surface_note=note)

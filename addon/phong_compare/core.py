@@ -105,6 +105,21 @@ def import_colour():
     return colour
 
 
+def warm_up() -> None:
+    """Import colour-science in a background thread (1.3 s in Blender 3.4 from a warm disk cache,
+    several seconds cold), so the first Compare does not wait for it. Only with a UI: a batch or
+    test process that exits at once must not be left importing."""
+    import threading  # noqa: PLC0415
+
+    def run():
+        try:
+            import_colour()
+        except ImportError:
+            pass  # Compare says it, when pressed
+
+    threading.Thread(target=run, name="phong-compare-import", daemon=True).start()
+
+
 def module(name: str):
     """A core sub-module by name ('compare', 'colour', ...), from whichever copy ``pc`` is."""
     return importlib.import_module(f"{pc.__name__}.{name}")

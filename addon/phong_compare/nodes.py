@@ -218,6 +218,9 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
             mat.use_nodes = True  # Blender < 5: new materials may have no node tree
         if orig is not None:
             mat[ORIGINAL] = orig
+            # Solid view and the viewport display keep the original's look (not the new grey)
+            for attr in ("diffuse_color", "metallic", "roughness"):
+                setattr(mat, attr, getattr(orig, attr))
         nodes_shader.tag(mat)
         if live:
             mat[LIVE] = 1

@@ -16,7 +16,7 @@ from __future__ import annotations
 import bpy
 
 from . import help as help_text
-from . import images, notes, stats
+from . import images, notes, schema, stats
 from .ops_common import Progress
 from .ops_materials import phong_nodes_active
 
@@ -184,7 +184,7 @@ def draw_statistics(layout, context) -> None:
     result = context.scene.phong.result
     rows = stats.panel_rows(result)
     if not rows:
-        layout.label(text="Press Compare to measure the difference", icon="INFO")
+        wrapped(layout, context, "Press Compare to measure the difference", icon="INFO")
         return
     wrapped(layout, context, stats.panel_notice(result), icon="CHECKMARK" if result.same_surface else "ERROR")
     draw_rows(layout, context, rows)
@@ -228,7 +228,7 @@ def draw_details(layout, context) -> None:
 def draw_notes(layout, context) -> None:
     phong = context.scene.phong
     if len(phong.notes) == 0:
-        layout.label(text="Build or Compare lists each object here", icon="INFO")
+        wrapped(layout, context, "Build or Compare lists each object here", icon="INFO")
         return
     wrapped(layout, context, f"{phong.notes_source}: {notes.summary(phong.notes)}")
     layout.template_list("PHONG_UL_notes", "", phong, "notes", phong, "notes_index", rows=4)
@@ -247,10 +247,14 @@ def draw_model(layout, context) -> None:
     if shading.mode == "FLAT":
         draw_choice(layout, shading, "flat", "Flat", context)
     _fields(layout, shading, ("specular", "viewer", "two_sided", "toon"))
-    layout.prop(phong, "use_world_ambient")
-    row = layout.row()
-    row.active = not phong.use_world_ambient
-    row.prop(phong, "ambient")
+    # no split for these two: their labels would be cut at the sidebar's default width
+    col = layout.column(align=True)
+    col.use_property_split = False
+    col.prop(phong, "use_world_ambient")
+    sub = col.column(align=True)
+    sub.active = not phong.use_world_ambient
+    sub.label(text=schema.ui_label("scene", "ambient", dict(schema.fields("scene"))["ambient"]))
+    sub.prop(phong, "ambient", text="")
 
 
 def draw_fog(layout, context) -> None:

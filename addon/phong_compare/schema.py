@@ -132,8 +132,12 @@ def ui_label(kind: str, name: str, fs: FieldSpec) -> str:
 
 
 def ui_description(kind: str, name: str, fs: FieldSpec) -> str:
-    text = UI_TEXT.get((kind, name), (None, None))[1] or fs.doc
-    return text[:1].upper() + text[1:] if text else ""
+    """The tooltip: UI_TEXT's as written (a symbol keeps its case: 'n:', 'kl:'), else the core's
+    documentation with a capital."""
+    text = UI_TEXT.get((kind, name), (None, None))[1]
+    if text:
+        return text
+    return fs.doc[:1].upper() + fs.doc[1:] if fs.doc else ""
 
 
 def fields(kind: str) -> tuple[tuple[str, FieldSpec], ...]:

@@ -36,6 +36,9 @@ RESULT_FIELDS = (
     ("seconds_blender", "float", "Blender Render Time"),
     ("seconds_compare", "float", "Comparison Time"),
     ("seconds_surfaces", "float", "Surface-Id Render Time"),
+    ("seconds_start", "float", "Start-Up Time"),
+    ("seconds_store", "float", "Image Storing Time"),
+    ("seconds_total", "float", "Total Time"),
     ("skipped", "string", "Skipped Objects"),
     # same-surface statistics (Blender 4.2+): which pixels the ΔE figures above cover
     ("same_surface", "bool", "Same-Surface Statistics"),
@@ -48,7 +51,7 @@ RESULT_FIELDS = (
     ("above_jnd_all", "float", "Above 1 JND, All Covered Pixels"),
 )
 
-TIMINGS = ("extract", "core", "blender", "compare", "surfaces")
+TIMINGS = ("extract", "core", "blender", "compare", "surfaces", "start", "store", "total")
 
 
 def skipped_text(skipped, limit: int = 3) -> str:
@@ -157,6 +160,9 @@ def detail_rows(v) -> list[tuple[str, str]]:
         ("Surface ids", f"{get('seconds_surfaces'):.2f} s" if same else "not rendered"),
         ("Extraction", f"{get('seconds_extract'):.2f} s"),
         ("Comparison", f"{get('seconds_compare'):.2f} s"),
+        ("Start-up", f"{get('seconds_start'):.2f} s"),
+        ("Storing images", f"{get('seconds_store'):.2f} s"),
+        ("Total", f"{get('seconds_total'):.2f} s"),
     ]
 
 

@@ -147,3 +147,47 @@ def test_ticking_use_phong_keeps_the_mapped_values(addon):
     mat.phong.use_phong = False
     mat.phong.use_phong = True
     assert mat.phong.shininess == pytest.approx(7.0)
+
+
+def _descriptions():
+    """(where, label, description as Blender holds it) of every Phong property and operator."""
+    import phong_compare  # noqa: PLC0415
+
+    scene = bpy.context.scene
+    groups = [scene.phong, scene.phong.shading, scene.phong.fog]
+    groups += [bpy.data.materials.new("Tooltip").phong, bpy.data.lights.new("Tooltip", "SPOT").phong]
+    for g in groups:
+        for p in g.bl_rna.properties:
+            if p.identifier not in {"rna_type", "name"}:
+                yield f"{g.bl_rna.identifier}.{p.identifier}", p.name, p.description
+    for module in phong_compare.MODULES:
+        for cls in getattr(module, "classes", ()):
+            if issubclass(cls, bpy.types.Operator):
+                ns, name = cls.bl_idname.split(".")
+                yield cls.bl_idname, cls.bl_label, getattr(getattr(bpy.ops, ns), name).get_rna_type().description
+
+
+def test_every_tooltip_is_whole_and_names_its_symbol(addon):
+    import inspect  # noqa: PLC0415
+    import re  # noqa: PLC0415
+
+    import phong_compare  # noqa: PLC0415
+    from phong_compare import schema  # noqa: PLC0415
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    seen = list(_descriptions())
+    assert len(seen) > 40
+    for where, label, text in seen:
+        assert len(text.encode()) <= schema.DESCRIPTION_MAX, (where, len(text.encode()), text)
+        if where.startswith("PHONG_PG_") and not where.startswith("PHONG_PG_scene.") or "(" in label:
+            assert len(text) >= 20, (where, text)  # 'Kl.' was all kl said
+        symbol = re.search(r"\((\w+)\)$", label)
+        if symbol:  # 'Linear (kl)': the tooltip starts with the symbol and says its role
+            assert text.startswith(f"{symbol.group(1)}:"), (where, text)
+    # the operators' tooltips are their docstrings as written, not cut
+    for module in phong_compare.MODULES:
+        for cls in getattr(module, "classes", ()):
+            if issubclass(cls, bpy.types.Operator):
+                ns, name = cls.bl_idname.split(".")
+                held = getattr(getattr(bpy.ops, ns), name).get_rna_type().description
+                assert held == " ".join(inspect.cleandoc(cls.__doc__).split()), cls.bl_idname
