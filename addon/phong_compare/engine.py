@@ -123,7 +123,9 @@ class PHONG_RE_course(bpy.types.RenderEngine):
             self.session.sync(depsgraph)
         region, rv3d = context.region, context.region_data
         scene = depsgraph.scene
-        self.session.frame(region.width, region.height, rv3d.view_matrix, rv3d.window_matrix)
+        self.session.frame(region.width, region.height, rv3d.view_matrix, rv3d.window_matrix, interactive=True)
+        if self.session.refine_pending:
+            _refine_later(self)
         t = time.perf_counter()
         import gpu  # noqa: PLC0415 - the viewport only
 
@@ -135,6 +137,30 @@ class PHONG_RE_course(bpy.types.RenderEngine):
         self.session.drawn(time.perf_counter() - t)
         if self.session.error:
             self.update_stats("", f"Phong (course): {self.session.error}")
+        else:
+            self.update_stats("", self.session.status())
+
+
+_REFINING = set()  # ids of the engines a refinement redraw is registered for
+
+
+def _refine_later(engine) -> None:
+    """Ask for a redraw of ``engine``'s view REFINE_AFTER seconds from now (a timer: Blender
+    draws the viewport only when something asks for it), when the full frame is rendered."""
+    key = id(engine)
+    if key in _REFINING:
+        return
+    _REFINING.add(key)
+
+    def redraw():
+        _REFINING.discard(key)
+        try:
+            engine.tag_redraw()
+        except ReferenceError:  # the viewport closed or left Rendered mode
+            pass
+        return None
+
+    bpy.app.timers.register(redraw, first_interval=viewport.REFINE_AFTER + 0.01)
 
 
 def set_pass(render_pass, pixels: np.ndarray) -> None:
@@ -170,6 +196,14 @@ class ViewportSession:
         self.renderer = None
         self.version = 0  # bumped by every sync
         self.key = None  # what the last image shows
+        self.changed_at = 0.0  # when the key last changed (perf_counter)
+        self.factor = 1  # the last image's resolution divisor (progressive refinement)
+        self.refine_pending = False  # a coarse image is shown: the full frame is owed
+        self.full_seconds = None  # the full frame's render time (measured, or estimated)
+        self.size = None  # the region's (width, height) of the last frame
+        self.scene = None  # the core scene of the last image (its camera, for the depth)
+        self.face = None  # the last image's visible face per pixel
+        self.rate = viewport.FrameRate()
         self.rgba: np.ndarray | None = None
         self.texture = None
         self.texture_key = None
@@ -190,48 +224,84 @@ class ViewportSession:
         self.syncs += 1
         self._update += time.perf_counter() - t
 
-    def frame(self, width: int, height: int, view_matrix, window_matrix) -> bool:
-        """Render the view if it, the region size or the scene changed since the last image."""
-        t0 = time.perf_counter()
+    def frame(self, width: int, height: int, view_matrix, window_matrix, interactive: bool = False,
+              now: float | None = None) -> bool:
+        """Render the view if it, the region size or the scene changed since the last image.
+
+        ``interactive`` (the 3D View): progressive refinement (viewport.coarse_factor): a change
+        is first rendered at 1/f of the size when the full frame would not fit the frame budget,
+        and ``refine_pending`` says the full frame is still owed; it is rendered by the first
+        call ``viewport.REFINE_AFTER`` seconds after the last change (the engine's timer asks
+        for that redraw). ``now``: the clock (perf_counter seconds), for tests."""
+        t0 = time.perf_counter() if now is None else now
         width, height = max(1, int(width)), max(1, int(height))
         view = np.array(view_matrix, dtype=np.float64)
         window = np.array(window_matrix, dtype=np.float64)
         key = (self.version, width, height, view.tobytes(), window.tobytes())
         if key == self.key:
-            self._frame = None
-            return False
-        self.key = key
+            if not self.refine_pending or t0 - self.changed_at < viewport.REFINE_AFTER:
+                self._frame = None
+                return False
+            factor = 1
+        else:
+            self.key, self.changed_at = key, t0
+            factor = viewport.coarse_factor(self.full_seconds) if interactive else 1
+        self.factor = factor
+        self.refine_pending = factor > 1
+        self.size = (width, height)
         if self.base is None:  # nothing to render (the error is in the status bar): draw nothing
             self.rgba = None
-            self._frame = (self._update + time.perf_counter() - t0, 0.0)
+            self.refine_pending = False
+            self._frame = (self._update + time.perf_counter() - t0 if now is None else self._update, 0.0)
             self._update = 0.0
             return True
-        camera = viewport.camera_from_view(view, window, width, height)
+        t0 = time.perf_counter()
+        w, h = -(-width // factor), -(-height // factor)
+        camera = viewport.camera_from_view(view, window, w, h)
         scene = replace(self.base, camera=camera,
-                        render=pc.Render(resolution_x=width, resolution_y=height, resolution_percentage=100))
+                        render=pc.Render(resolution_x=w, resolution_y=h, resolution_percentage=100))
         self.renderer = render_mod.Renderer(scene) if self.renderer is None else self.renderer.with_scene(scene)
+        self.scene = scene
         t1 = time.perf_counter()
-        self.rgba = self.renderer.render(render_mod.RenderSettings(threads=self.threads, bands_per_thread=1)).rgba
+        result = self.renderer.render(render_mod.RenderSettings(threads=self.threads, bands_per_thread=1))
+        self.rgba, self.face = result.rgba, result.face
         t2 = time.perf_counter()
+        # the full frame's render time, measured or (coarse) estimated from the per-pixel cost
+        estimate = (t2 - t1) * factor * factor
+        self.full_seconds = estimate if self.full_seconds is None or factor == 1 else (
+            0.5 * self.full_seconds + 0.5 * estimate)
         self._frame = (self._update + (t1 - t0), t2 - t1)
         self._update = 0.0
+        self.rate.add(t2)
         return True
 
     def draw(self, transparent: bool) -> None:
-        """Draw the last image over the region (gpu module: texture, then the template's quad)."""
+        """Draw the last image over the region (gpu module: texture, then the template's quad),
+        a coarse one scaled up to the region's size."""
         import gpu  # noqa: PLC0415
         from gpu_extras.presets import draw_texture_2d  # noqa: PLC0415
 
         if self.rgba is None:
             return
         h, w = self.rgba.shape[:2]
-        if self.texture is None or self.texture_key != (self.key, transparent):
+        if self.texture is None or self.texture_key != (self.key, self.factor, transparent):
             pixels = viewport.display_pixels(self.rgba, transparent)
             buffer = gpu.types.Buffer("FLOAT", pixels.size, pixels.reshape(-1))
             # float32 as the core's image: no conversion on upload (1 ms less than RGBA16F at 640 x 360)
             self.texture = gpu.types.GPUTexture((w, h), format="RGBA32F", data=buffer)
-            self.texture_key = (self.key, transparent)
-        draw_texture_2d(self.texture, (0, 0), w, h)
+            self.texture_key = (self.key, self.factor, transparent)
+        width, height = self.size or (w, h)
+        draw_texture_2d(self.texture, (0, 0), width, height)
+
+    def status(self) -> str:
+        """The status bar's line: frame rate, the last frame's time, its resolution."""
+        fps = self.rate.fps()
+        frames = self.times.frames
+        ms = 1000.0 * sum(frames[-1]) if frames else 0.0
+        size = f"{self.size[0]} x {self.size[1]}" if self.size else ""
+        part = f"1/{self.factor} resolution, refining" if self.factor > 1 else "full resolution"
+        rate = f"{fps:.1f} fps, " if fps is not None else ""
+        return f"Phong (course): {rate}{ms:.0f} ms per frame, {size}, {part}"
 
     def drawn(self, seconds: float) -> None:
         if self._frame is not None:

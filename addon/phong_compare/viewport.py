@@ -5,6 +5,8 @@ tests them, tests/addon/test_engine_pure.py).
     camera_from_view(view_matrix, window_matrix, width, height) -> phong_core.Camera
     display_pixels(rgba, transparent) -> (H, W, 4) float32, bottom row first, premultiplied
     FrameTimes                           update / render / draw seconds of each frame; median, p95
+    coarse_factor(full_seconds, budget)  the resolution divisor of a frame drawn while the view moves
+    FrameRate                            frames per second over the last second, for the status bar
 
 A 3D View has no camera object: it has a view matrix (world -> view, Blender's
 ``RegionView3D.view_matrix``) and an OpenGL projection (``window_matrix``: the frustum at the
@@ -95,6 +97,43 @@ class FrameTimes:
                  "draw": [f[2] for f in self.frames], "frame": self.totals()}
         return {k: {"median_ms": 1000 * statistics.median(v), "p95_ms": 1000 * percentile(v, 95)}
                 for k, v in parts.items()} | {"frames": len(self.frames)}
+
+
+# Progressive refinement: while the view changes, frames are rendered at 1/f of the region's
+# width and height, the smallest f whose estimated render time fits FRAME_BUDGET (the full
+# frame's time / f^2: the core's cost is per pixel), and drawn scaled up; REFINE_AFTER seconds
+# after the last change the full-resolution frame follows.
+FACTORS = (1, 2, 3, 4, 6, 8)
+FRAME_BUDGET = 1.0 / 20.0
+REFINE_AFTER = 0.15
+
+
+def coarse_factor(full_seconds: float | None, budget: float = FRAME_BUDGET) -> int:
+    """The divisor f of a frame while the view moves (1: the full frame fits the budget)."""
+    if not full_seconds or full_seconds <= budget:
+        return 1
+    for f in FACTORS:
+        if full_seconds / (f * f) <= budget:
+            return f
+    return FACTORS[-1]
+
+
+@dataclass
+class FrameRate:
+    """Frames per second over the last ``window`` seconds of frame timestamps."""
+
+    window: float = 1.0
+    stamps: list = field(default_factory=list)
+
+    def add(self, t: float) -> None:
+        self.stamps.append(t)
+        while self.stamps and self.stamps[0] < t - self.window:
+            self.stamps.pop(0)
+
+    def fps(self) -> float | None:
+        if len(self.stamps) < 2 or self.stamps[-1] <= self.stamps[0]:
+            return None
+        return (len(self.stamps) - 1) / (self.stamps[-1] - self.stamps[0])
 
 
 def percentile(values, q: float) -> float:

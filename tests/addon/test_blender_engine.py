@@ -257,9 +257,35 @@ def test_viewport_draws_its_image_with_the_gpu_module(tmp_path):
     core's image (8-bit framebuffer: within 1/255 of its sRGB-free linear values, clamped)."""
     out = tmp_path / "draw.json"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "addon")])}
-    proc = subprocess.run([sys.executable, str(ROOT / "tests" / "engine_child.py"), "draw", str(out)],
+    proc = subprocess.run([sys.executable, str(ROOT / "tests" / "support" / "engine_child.py"), "draw", str(out)],
                           capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     got = json.loads(out.read_text())
     assert got["max_abs"] <= 1.0 / 255 + 1e-6, got
     assert got["covered"] > 500 and got["frames"] == 3 and math.isfinite(got["draw_ms"])
+
+
+def test_viewport_refines_progressively_while_the_view_moves(addon):
+    """A change while the full frame would miss the frame budget is drawn at 1/f of the size
+    first; the full frame follows once the view has been still for REFINE_AFTER seconds, and is
+    the image a non-interactive frame renders."""
+    from phong_compare import viewport  # noqa: PLC0415
+
+    scene = _scene(120, 80)
+    view, window = _camera_view(scene, 120, 80)
+    still = addon.ViewportSession()
+    still.sync(bpy.context.evaluated_depsgraph_get())
+    assert still.frame(120, 80, view, window)
+    session = addon.ViewportSession()
+    session.sync(bpy.context.evaluated_depsgraph_get())
+    session.full_seconds = 1.0  # as if the full frame took a second: f = 6 fits 1/20 s (1/36 s)
+    assert session.frame(120, 80, view, window, interactive=True, now=100.0)
+    assert session.factor == 6 and session.rgba.shape[:2] == (14, 20) and session.refine_pending
+    coarse_cover = (session.rgba[..., 3] == 1).mean()
+    assert abs(coarse_cover - (still.rgba[..., 3] == 1).mean()) < 0.08  # the same view, coarser
+    assert not session.frame(120, 80, view, window, interactive=True, now=100.0 + viewport.REFINE_AFTER / 2)
+    assert session.frame(120, 80, view, window, interactive=True, now=100.0 + 2 * viewport.REFINE_AFTER)
+    assert session.factor == 1 and not session.refine_pending
+    assert np.array_equal(session.rgba, still.rgba)
+    assert not session.frame(120, 80, view, window, interactive=True, now=200.0)  # nothing owed
+    assert "fps" in session.status() and "full resolution" in session.status()

@@ -112,3 +112,22 @@ def test_frame_times_summary():
     assert s["frame"]["median_ms"] == pytest.approx(1000 * np.median(totals))
     assert s["frame"]["p95_ms"] == pytest.approx(1000 * np.percentile(totals, 95))
     assert s["update"]["median_ms"] == pytest.approx(1.0)
+
+
+def test_coarse_factor_fits_the_frame_budget():
+    assert viewport.coarse_factor(None) == 1 and viewport.coarse_factor(0.04, 0.05) == 1
+    for full in (0.06, 0.2, 0.5, 1.0, 1.6):
+        f = viewport.coarse_factor(full, 0.05)
+        assert full / (f * f) <= 0.05  # fits
+        smaller = [g for g in viewport.FACTORS if g < f]
+        assert not smaller or full / (smaller[-1] ** 2) > 0.05  # and is the least that fits
+    assert viewport.coarse_factor(100.0, 0.05) == viewport.FACTORS[-1]
+
+
+def test_frame_rate_counts_the_last_second():
+    rate = viewport.FrameRate()
+    assert rate.fps() is None
+    for i in range(31):
+        rate.add(10.0 + i / 20.0)  # 20 frames per second for 1.5 s
+    assert rate.fps() == pytest.approx(20.0)
+    assert rate.stamps[0] >= 11.5 - 1.0
