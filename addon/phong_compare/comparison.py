@@ -27,6 +27,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 import bpy
+import numpy as np
 
 from . import core, images, live, notes, pipeline, stats
 from .core import pc
@@ -80,6 +81,19 @@ def as_user_error(fn, *args, **kw):
         raise UserError(str(e)) from None
 
 
+def world_background(rgba, bl_scene):
+    """Blender's image with the world colour where nothing is covered (alpha 0), as the core's
+    image has it: the renders are made with a transparent film (alpha = coverage), which leaves
+    RGB 0 there, so the Image Editor showed Blender's background darker than the core's. Pixels
+    with any coverage are not touched, and uncovered ones are never compared."""
+    from .extract import _world  # noqa: PLC0415
+
+    rgba = np.array(rgba, dtype=np.float32, copy=True)
+    empty = rgba[..., 3] == 0.0
+    rgba[empty, :3] = np.asarray(_world(bl_scene.world)[0], dtype=np.float32)
+    return rgba
+
+
 def blender_image(bl_scene, engine: str, core_scene=None):
     """Blender's image of the Phong node setup: (rgba, seconds, build report). The setup is the
     core's own plan for this render; the scene's materials are given back afterwards (the live
@@ -91,7 +105,7 @@ def blender_image(bl_scene, engine: str, core_scene=None):
         with pipeline.phong_setup(bl_scene, core_scene) as report:
             with tempfile.TemporaryDirectory(prefix="phong_compare_") as tmp:
                 rgba, seconds = pipeline.render(bl_scene, engine, os.path.join(tmp, "blender.exr"))
-        return rgba, seconds, report
+        return world_background(rgba, bl_scene), seconds, report
 
     try:
         return as_user_error(run)
@@ -106,7 +120,7 @@ def native_image(bl_scene, engine: str):
     check_scene(bl_scene)
     with tempfile.TemporaryDirectory(prefix="phong_compare_") as tmp:
         rgba, seconds, _passes = as_user_error(pipeline.render_native, bl_scene, engine, os.path.join(tmp, "native.exr"))
-    return rgba, seconds
+    return world_background(rgba, bl_scene), seconds
 
 
 def surfaces(bl_scene, core_scene, engine: str, core_surface, live_scene=None):

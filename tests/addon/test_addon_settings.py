@@ -191,3 +191,24 @@ def test_every_tooltip_is_whole_and_names_its_symbol(addon):
                 ns, name = cls.bl_idname.split(".")
                 held = getattr(getattr(bpy.ops, ns), name).get_rna_type().description
                 assert held == " ".join(inspect.cleandoc(cls.__doc__).split()), cls.bl_idname
+
+
+def test_blender_image_background_is_the_world_colour_as_in_the_core_image(addon):
+    """Render Core Image and Render Blender Image on a bundled scene (160x90): where neither
+    covers a pixel, both hold the world colour the extraction reads (Blender's film is
+    transparent for the comparison, which left RGB 0 there: a darker background)."""
+    import numpy as np  # noqa: PLC0415
+
+    from phong_compare import extract, images  # noqa: PLC0415
+
+    bpy.ops.wm.open_mainfile(filepath=str(LIBRARY / "11_light_point.blend"))
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 160, 90, 100
+    world = np.asarray(extract._world(scene.world)[0], dtype=np.float32)
+    assert world.max() > 0  # a scene whose background is not black
+    assert bpy.ops.phong.render_core() == {"FINISHED"} and bpy.ops.phong.render_blender() == {"FINISHED"}
+    core, blender = (images.pixels(bpy.data.images[n]) for n in (images.CORE, images.BLENDER))
+    empty = (core[..., 3] == 0) & (blender[..., 3] == 0)
+    assert empty.sum() > 100
+    assert np.abs(core[empty][:, :3] - world).max() < 1e-6
+    assert np.abs(blender[empty][:, :3] - world).max() < 1e-6
