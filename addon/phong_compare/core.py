@@ -58,10 +58,44 @@ class _VendorFinder(importlib.abc.MetaPathFinder):
         return importlib.machinery.PathFinder.find_spec(fullname, [self.folder])
 
 
+class _WheelFinder(importlib.abc.MetaPathFinder):
+    """Finds the top-level packages of the pure-Python wheels in ``wheels/`` (the extension zip's,
+    which Blender 4.2+ installs itself) inside the wheel files (zipimport): the same zip then runs
+    when Blender 3.4-4.1 installs it as a legacy add-on."""
+
+    def __init__(self, wheels):
+        import zipfile  # noqa: PLC0415
+        import zipimport  # noqa: PLC0415
+
+        self.folder = str(WHEELS_DIR)
+        self.importers = {}
+        for whl in wheels:
+            with zipfile.ZipFile(whl) as z:
+                names = z.namelist()
+            for n in names:
+                top = n.split("/")[0]
+                if n == f"{top}/__init__.py" or ("/" not in n and n.endswith(".py")):
+                    self.importers.setdefault(top.removesuffix(".py"), zipimport.zipimporter(str(whl)))
+
+    def find_spec(self, fullname, path=None, target=None):
+        if path is not None or fullname not in self.importers:
+            return None
+        return self.importers[fullname].find_spec(fullname)
+
+
+WHEELS_DIR = PACKAGE_DIR / "wheels"
+
+
 def add_vendor_path() -> bool:
-    """Make the legacy zip's unpacked dependencies importable. True if the folder exists."""
+    """Make the legacy zip's unpacked dependencies importable (or, without them, the extension
+    zip's wheels where Blender did not install them: before 4.2). True if either exists."""
     if not VENDOR_DIR.is_dir():
-        return False
+        wheels = sorted(WHEELS_DIR.glob("*.whl")) if WHEELS_DIR.is_dir() else []
+        if not wheels:
+            return False
+        if not any(isinstance(f, _WheelFinder) and f.folder == str(WHEELS_DIR) for f in sys.meta_path):
+            sys.meta_path.append(_WheelFinder(wheels))
+        return True
     if not any(isinstance(f, _VendorFinder) and f.folder == str(VENDOR_DIR) for f in sys.meta_path):
         sys.meta_path.append(_VendorFinder(VENDOR_DIR))
     return True

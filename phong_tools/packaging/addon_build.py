@@ -249,7 +249,20 @@ def run_blender_ext(tool: Path, *args: str) -> str:
 
 
 def build_extension(stage: Path, tool: Path, out_zip: Path) -> None:
-    run_blender_ext(tool, "build", "--source-dir", str(stage), "--output-filepath", str(out_zip))
+    """Blender's extension build, then every entry moved under one top-level folder
+    ``phong_compare/`` (Blender 4.2+ finds the manifest in a single sub-folder): installed in
+    Blender 3.4-4.1 as a legacy add-on, the same zip then unpacks into one package folder (its
+    __init__ has bl_info; core.py imports the wheels in it) instead of scattering its modules
+    and phong_core/ over the add-ons folder."""
+    flat = out_zip.with_name(out_zip.name + ".flat")
+    run_blender_ext(tool, "build", "--source-dir", str(stage), "--output-filepath", str(flat))
+    try:
+        with zipfile.ZipFile(flat) as src, zipfile.ZipFile(out_zip, "w", zipfile.ZIP_DEFLATED) as dst:
+            for info in src.infolist():
+                if not info.is_dir():
+                    dst.writestr(f"{PACKAGE}/{info.filename}", src.read(info.filename), zipfile.ZIP_DEFLATED)
+    finally:
+        flat.unlink(missing_ok=True)
     run_blender_ext(tool, "validate", str(out_zip))
 
 

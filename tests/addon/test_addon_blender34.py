@@ -91,3 +91,22 @@ def test_bundled_scenes_panel_settings_in_blender34(blender, tmp_path):
         pytest.skip(f"$BLENDER is {report['blender']}: this test is for the legacy (3.4-4.1) path")
     for spec in SCENES:
         check_scene(spec, report["files"][f"{spec.name}.blend"], {"phong"})
+
+
+def test_extension_zip_installs_as_a_legacy_addon_in_blender34(blender, built_zips, tmp_path):
+    """The 4.2+ extension zip given to 3.4's legacy installer: one package folder (nothing
+    scattered over the add-ons folder), enabled, and Compare runs with colour-science imported
+    from the zip's wheels (core._WheelFinder)."""
+    import os
+
+    r = real_blender_child(blender, built_zips["extension"], "legacy", "install,operators", tmp_path)
+    assert r["errors"] == [], "\n".join(r["errors"]) + r["_log"]
+    if tuple(r["blender"][:2]) >= (4, 2):
+        pytest.skip(f"$BLENDER is {r['blender']}: this test is for the legacy (3.4-4.1) path")
+    addons = tmp_path / "user" / "scripts" / "addons"
+    assert sorted(os.listdir(addons)) == ["phong_compare"], sorted(os.listdir(addons))
+    assert r["install"] == ["FINISHED"] and r["enable_op"] == ["FINISHED"]
+    assert r["after_install"]["enabled"] and "blender_manifest.toml" in r["installed_files"]
+    assert r["compare"] == ["FINISHED"], r["compare"]
+    assert r["result"]["valid"] and r["result"]["pixels_compared"] > 0
+    assert "fake_module" not in r["_log"]

@@ -53,6 +53,10 @@ def test_built_extension_passes_blenders_validator(built_zips):
 
 def test_extension_zip_holds_addon_core_and_manifest_wheels(built_zips):
     names = set(zipfile.ZipFile(built_zips["extension"]).namelist())
+    # one top-level folder (Blender 4.2+ finds the manifest there; 3.4's legacy installer then
+    # unpacks one package instead of scattering the modules)
+    assert all(n.startswith("phong_compare/") for n in names), sorted(n for n in names if "/" not in n)
+    names = {n.removeprefix("phong_compare/") for n in names}
     assert "blender_manifest.toml" in names
     assert source_modules() <= names
     core = {f"phong_core/{p.name}" for p in (ROOT / "phong_core").glob("*.py")}
@@ -87,7 +91,7 @@ def test_extension_wheels_are_the_locked_files_minus_what_never_runs(built_zips,
     for rel, locked_path in _locked_wheels(tmp_path).items():
         import io
 
-        shipped = zipfile.ZipFile(io.BytesIO(z.read(rel)))
+        shipped = zipfile.ZipFile(io.BytesIO(z.read(f"phong_compare/{rel}")))
         locked = zipfile.ZipFile(locked_path)
         dropped = set(locked.namelist()) - set(shipped.namelist())
         assert set(shipped.namelist()) <= set(locked.namelist()), f"{rel}: files the locked wheel has not"
@@ -161,7 +165,7 @@ def test_tampered_wheel_is_refused(tmp_path, built_zips):
     wheels.mkdir()
     z = zipfile.ZipFile(built_zips["extension"])
     for wheel in MANIFEST["wheels"]:
-        data = z.read(wheel.removeprefix("./"))
+        data = z.read("phong_compare/" + wheel.removeprefix("./"))
         (wheels / Path(wheel).name).write_bytes(data[:-1] + bytes([data[-1] ^ 1]) if "colour" in wheel else data)
     out = tmp_path / "dist"
     r = build(out, "--wheel-dir", str(wheels))
