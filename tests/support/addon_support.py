@@ -88,7 +88,10 @@ def run_child(cmd_prefix: list[str], env_dirs: dict[str, Path], args: dict[str, 
               timeout: float = 150.0, exit_codes=(0,)) -> dict:
     """Run the child script with the given Blender command; return its JSON report."""
     out = tmp / "result.json"
-    env = {**foreign_blender_env(), **{k: str(v) for k, v in env_dirs.items()}}
+    # without PYTHONPATH (the checkout's addon/ on it, as the tests are run): the child must
+    # import the add-on it installed, not the checkout's phong_compare
+    env = {**{k: v for k, v in foreign_blender_env().items() if k != "PYTHONPATH"},
+           **{k: str(v) for k, v in env_dirs.items()}}
     flat = [x for k, v in args.items() for x in (f"--{k}", str(v))]
     r = subprocess.run([*cmd_prefix, *flat, "--out", str(out)], capture_output=True, text=True,
                        timeout=timeout, env=env, cwd=tmp)
