@@ -14,7 +14,10 @@ Blender's RenderEngine template (bpy.types.RenderEngine, "Simple Render Engine")
                                size: rendered again only when the view, the size or the scene
                                changed, reusing the renderer's set-up (Renderer.with_scene), then
                                drawn with the gpu module (a float texture, the template's
-                               draw_texture_2d between bind/unbind_display_space_shader; no bgl)
+                               draw_texture_2d between bind/unbind_display_space_shader; no bgl);
+                               while the view moves, coarse frames first (progressive refinement,
+                               viewport.coarse_factor) and the full frame once it is still; the
+                               frame rate in the status bar (ViewportSession.status)
 
 No Python thread is started here: the core renders inside each call (its numpy stages run on
 the CPU's cores, as in the CLI) and the call returns with the image. Blender's own panels for

@@ -7,6 +7,10 @@ and per-object notes are drawn by one function each, used by the sidebar and the
 Buttons stand in the rows of ``ROWS`` (one row per tuple), which tests/addon/test_addon_ui.py measures
 against the panels' default widths, so no label is cut ("Restore Original M...").
 
+Settings this Blender cannot render (flat and Gouraud before 4.2, the provoking vertex) are
+drawn greyed with the reason (``unavailable``, ``draw_choice``): Build and Compare would refuse
+them. A note about settings moved from add-on 0.1 (migrate.py) tops the workflow until dismissed.
+
 The Material tab shows a generated copy '<name> [Phong]' as its original: the panel edits the
 original's values (the one place to edit; live.py writes them into the node setup at once).
 """
