@@ -43,7 +43,7 @@ def register():
         else:
             for cls in _classes(module):
                 bpy.utils.register_class(cls)
-    if not bpy.app.background:  # the first Compare should not wait for colour-science's import
+    if not bpy.app.background:  # the first Compare should not wait for colour-science's import (a timer)
         from .core import warm_up  # noqa: PLC0415
         warm_up()
 

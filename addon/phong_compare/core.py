@@ -140,18 +140,21 @@ def import_colour():
 
 
 def warm_up() -> None:
-    """Import colour-science in a background thread (1.3 s in Blender 3.4 from a warm disk cache,
-    several seconds cold), so the first Compare does not wait for it. Only with a UI: a batch or
-    test process that exits at once must not be left importing."""
-    import threading  # noqa: PLC0415
+    """Import colour-science (1.3 s in Blender 3.4 unpacked, 3.8 s from a wheel) once, on the
+    main thread from a one-shot timer shortly after the add-on is enabled with a UI, so the first
+    Compare does not wait for it. Not in a Python thread: Blender 3.4 crashed (segfault in the
+    import's compile) when Build ran on the main thread meanwhile."""
+    import bpy  # noqa: PLC0415
 
     def run():
         try:
             import_colour()
         except ImportError:
             pass  # Compare says it, when pressed
+        return None
 
-    threading.Thread(target=run, name="phong-compare-import", daemon=True).start()
+    if not bpy.app.timers.is_registered(run):
+        bpy.app.timers.register(run, first_interval=1.0)
 
 
 def module(name: str):
