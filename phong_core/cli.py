@@ -94,8 +94,19 @@ def limits_from(args):
                   memory=getattr(args, "max_memory", None))
 
 
+# The program name the help shows: the ``phong`` command sets it for the subcommand it runs
+# ("phong render", "phong batch", ...); run directly, each entry point shows its own.
+PROG: list[str] = []
+
+
+def prog(default: str) -> str:
+    """The program name an entry point's ``--help`` shows: ``default`` unless the ``phong``
+    command runs it as a subcommand."""
+    return PROG[-1] if PROG else default
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m phong_core", description=DESCRIPTION,
+    p = argparse.ArgumentParser(prog=prog("python -m phong_core"), description=DESCRIPTION,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"phong_core {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")

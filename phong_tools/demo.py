@@ -14,14 +14,16 @@ import subprocess
 import sys
 from pathlib import Path
 
+from phong_core.cli import prog  # the name --help shows (phong demo or the script)
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def core_only(out: Path) -> int:
-    """The README's course scene (phong_tools.studies.readme_figures) in each shading mode, EXR and PNG."""
+    """The README's course scene (phong_tools.scenes.example) in each shading mode, EXR and PNG."""
     from phong_core import render  # noqa: PLC0415
     from phong_core.imageio import write_exr, write_png  # noqa: PLC0415
-    from phong_tools.studies.readme_figures import course_scene  # noqa: PLC0415
+    from phong_tools.scenes.example import course_scene  # noqa: PLC0415
 
     out.mkdir(parents=True, exist_ok=True)
     for mode in ("flat", "gouraud", "phong"):
@@ -33,10 +35,10 @@ def core_only(out: Path) -> int:
     return 0
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog=prog("scripts/demo.py"), description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "demo")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     blends = sorted((ROOT / "blend_scenes").glob("*.blend"))
     batch = ROOT / "scripts" / "batch.py"
     if blends and batch.exists():

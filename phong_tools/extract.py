@@ -18,6 +18,9 @@ import argparse
 import os
 import sys
 
+from phong_core.cli import prog  # the name --help shows (phong <command> or the script)
+
+
 def _in_blender() -> bool:
     """True inside a Blender executable (arguments for us come after '--')."""
     import bpy
@@ -32,7 +35,7 @@ def main(argv=None) -> int:
     inside = _in_blender()
     if argv is None:
         argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else ([] if inside else sys.argv[1:])
-    ap = argparse.ArgumentParser(prog="extract_scene.py", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog=prog("scripts/extract_scene.py"), description=__doc__.split("\n\n")[0])
     ap.add_argument("blend", nargs="?", help="the .blend file (default inside Blender: the loaded file)")
     ap.add_argument("-o", "--output", required=True, help="output scene path (writes OUTPUT.json and OUTPUT.npz)")
     ap.add_argument("--scene", help="scene name (default: the file's active scene)")

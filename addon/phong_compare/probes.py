@@ -3,7 +3,7 @@
 A probe is a temporary scene of the current file (the user's scenes and data are left as they
 were; everything made here is removed afterwards): one smooth UV sphere of radius 1 per
 material in a grid (one mesh, the materials linked per object), seen by an orthographic camera
-along -Z, so V = +Z everywhere; one light per render, through ``pipeline.render_native`` (the
+along -Z, so V = +Z everywhere; one light per render, through ``renders.render_native`` (the
 isolating configuration: direct light only, no shadows, no world). Each pixel's normal and
 surface point are those of the mesh triangle its sample ray meets (the corner normals blended
 barycentrically, as Blender shades smooth faces), with the engine's own rounding reproduced
@@ -67,7 +67,7 @@ import bpy
 import numpy as np
 
 from . import extract as extract_mod
-from . import mapping, pipeline
+from . import mapping, render_setup, renders
 from .core import module as core_module
 
 fit = core_module("fit")
@@ -200,7 +200,7 @@ def engine_rounding(engine):
     from . import precision  # noqa: PLC0415
 
     c = precision.conventions()
-    if pipeline.render_setup.engine_id(engine) == "CYCLES":
+    if render_setup.engine_id(engine) == "CYCLES":
         dx, dy_up = c.cycles_sample_offset_px
         return (dx, -dy_up), (precision.octahedral_smooth_faces if c.cycles_packed_normals else None)
     return (0.0, 0.0), (precision.snorm10_smooth_faces if c.eevee_snorm10_normals else None)
@@ -369,7 +369,7 @@ class ProbeScene:
             if self._tmp is None:
                 self._tmp = tempfile.mkdtemp(prefix="phong_probe_")
             out_dir = self._tmp
-        rgba, _seconds, _passes = pipeline.render_native(self.scene, engine, Path(out_dir) / "probe.exr")
+        rgba, _seconds, _passes = renders.render_native(self.scene, engine, Path(out_dir) / "probe.exr")
         for suffix in (".exr", ".base.exr"):
             Path(out_dir, "probe" + suffix).unlink(missing_ok=True)
         return rgba
@@ -400,7 +400,7 @@ class ProbeScene:
 
         Every sphere is the same mesh at the same place in its cell, so the geometry of one cell
         is found once per engine (``cell_geometry``) and repeated."""
-        key = pipeline.render_setup.engine_id(engine)
+        key = render_setup.engine_id(engine)
         if key not in self._geometry:
             offset, normals = engine_rounding(key)
             cj, ci, N, P_rel = cell_geometry(self._made["meshes"][0], self.radius_px, self.cell_px, offset, normals)
@@ -551,7 +551,7 @@ def cache_key(mat, engine, specular_model, signature=None, probe_set=None) -> st
     of the probe it was fitted on, in the probe's order (``probe_plan``; None: ``mat`` alone)."""
     signature = material_signature(mat) if signature is None else signature
     data = {"signature": signature,
-            "blender": bpy.app.version_string, "engine": pipeline.render_setup.engine_id(engine),
+            "blender": bpy.app.version_string, "engine": render_setup.engine_id(engine),
             "model": specular_model, "probe": PROBE_VERSION, "lights": [repr(li) for li in FIT_LIGHTS],
             "color_space": extract_mod.working_space(),
             "probe_set": list(probe_set) if probe_set is not None else [signature_digest(signature)]}

@@ -29,6 +29,7 @@ import threading
 import time
 from pathlib import Path
 
+from phong_core.cli import prog  # the name --help shows (phong <command> or the script)
 from phong_core.cli import EXIT_INTERRUPTED, EXIT_OUTPUT, EXIT_TERMINATED, Terminated, add_limit_options, \
     limits_from, on_sigterm_raise
 from phong_core.limits import LimitError
@@ -64,7 +65,7 @@ def _reexec_outside_blender() -> None:
 
 # ----------------------------------------------------------------------------- CLI
 def parse_args(argv):
-    ap = argparse.ArgumentParser(prog="scripts/batch.py", description=__doc__,
+    ap = argparse.ArgumentParser(prog=prog("scripts/batch.py"), description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("paths", nargs="*", metavar="PATHS", help=".blend files or folders (default: blend_scenes/)")
     ap.add_argument("--out", required=True, help="output folder (created)")
@@ -303,7 +304,7 @@ def _stream_report(out: Path, header: dict, scenes) -> int:
 
 
 def run_merge(argv) -> int:
-    ap = argparse.ArgumentParser(prog="scripts/batch.py merge", description="Combine shard outputs into one report.")
+    ap = argparse.ArgumentParser(prog=prog("scripts/batch.py merge"), description="Combine shard outputs into one report.")
     ap.add_argument("dirs", nargs="+", metavar="DIR")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)

@@ -18,6 +18,8 @@ import math
 import sys
 from pathlib import Path
 
+from phong_core.cli import prog  # the name --help shows (phong <command> or the script)
+
 # keys whose values legitimately differ between two runs of the same comparison
 IGNORED = {"seconds", "core_seconds", "blender_seconds", "extract_seconds", "generated", "machine", "code_version",
            "key", "resumed", "blend", "images", "timings", "worker_crashes_retried", "crashes", "core_stats",
@@ -77,7 +79,7 @@ def compare_reports(a: dict, b: dict, tol: float = 1e-9) -> list[str]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="scripts/compare_reports.py", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog=prog("scripts/compare_reports.py"), description=__doc__.split("\n\n")[0])
     ap.add_argument("first", type=Path, help="a report.json (or the batch folder holding it)")
     ap.add_argument("second", type=Path)
     ap.add_argument("--tol", type=float, default=1e-9, help="absolute tolerance for numbers (default 1e-9)")

@@ -32,6 +32,7 @@ from pathlib import Path
 from phong_core.files import write_text
 
 from . import native
+from .comparing import far_from_origin, same_surface, save_heat
 from . import workers as workers_mod
 from .workers import PerFileWorker
 
@@ -320,7 +321,7 @@ class SceneJob:
                "skipped": worker.get("skipped", []), "width": worker.get("width"), "height": worker.get("height"),
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),
                "worker_crashes_retried": len(worker.get("crashes", [])),
-               "far_from_origin": _far_from_origin(scene),
+               "far_from_origin": far_from_origin(scene),
                "dependencies": worker.get("dependencies") or {}, "localized": worker.get("localized") or [],
                "seconds": time.perf_counter() - t_start}
         doc["time_split"] = time_split(runs, worker)
@@ -329,24 +330,6 @@ class SceneJob:
         if gap is not None:
             doc["native_engine_gap"] = gap
         return doc
-
-
-def _far_from_origin(scene) -> dict:
-    """The scene's float32 spacing in pixels and whether it is far from the origin, where Blender's
-    float32 world coordinates move its hit points (parity.far_from_origin; the parity study's
-    ``--library`` re-renders such scenes at the camera)."""
-    from ..oracles.parity import far_from_origin  # noqa: PLC0415
-
-    return far_from_origin(scene)
-
-
-def save_heat(path: Path, cmp) -> None:
-    """The run's per-pixel ΔE2000 over the pixels its statistics cover (NaN elsewhere: not
-    compared, or a visibility mismatch), float32: what a check counts pixels above a limit in."""
-    import numpy as np  # noqa: PLC0415
-
-    heat = np.where(cmp.visibility, np.nan, cmp.heat).astype(np.float32)
-    np.savez_compressed(path, delta_e2000=heat)
 
 
 SPLIT = ("blender_start", "file_open", "extraction", "node_build", "blender_render", "surface_ids", "fit",
@@ -391,19 +374,3 @@ def time_split(runs: list[dict], worker: dict) -> dict:
         for k in SPLIT:
             total[k] += part[k]
     return total
-
-
-def same_surface(tmp: Path, worker: dict, engine: str, core_surface):
-    """(H, W) bool from the worker's surface-id render (``<engine>-surface.npz``) against the
-    core's visible polygons (phong_core.compare.same_surface); None when either is missing."""
-    import numpy as np  # noqa: PLC0415
-
-    from phong_core.compare import same_surface as match  # noqa: PLC0415
-
-    info = worker.get("surface_ids") or {}
-    path = tmp / f"{engine}-surface.npz"
-    if core_surface is None or info.get("objects") is None or not path.exists():
-        return None
-    with np.load(path) as f:
-        ids = f["ids"]
-    return match(ids, info["objects"], core_surface)

@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .comparing import same_surface, save_heat
+
 METRICS = ("hyab", "flip")
 FLOOR_LIMIT = 0.01  # the isolating configuration's noise floor must stay below this (max ΔE2000)
 
@@ -119,7 +121,6 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
     from phong_core.imageio import write_png  # noqa: PLC0415
     from phong_core.render import Renderer  # noqa: PLC0415
 
-    from .jobs import same_surface, save_heat  # noqa: PLC0415
 
     info = worker["native"]
     scene = load_scene(tmp / "native" / "scene.json", limits)

@@ -50,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from phong_core.cli import prog  # the name --help shows (phong <command> or the script)
 from phong_core import Renderer, save_scene
 from phong_core.builders import benchmark_scene, many_lights_scene
 from phong_core.compare import compare
@@ -619,7 +620,7 @@ def main(argv=None) -> int:
     if argv[:1] == ["--cycles-process"]:  # one of section 0's processes (internal)
         cycles_process(*argv[1:3])
         return 0
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(prog=prog("scripts/bench.py"), description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", default=str(ROOT / "blend_scenes"), help="folder of .blend files")
     ap.add_argument("--out", default=str(ROOT / "out" / "bench"))
     ap.add_argument("--runs", type=int, default=5, help="timed runs per configuration (median), after a warm-up")

@@ -38,39 +38,8 @@ import numpy as np
 from phong_core.files import write_text
 
 MODES = ("phong", "gouraud", "flat")
-# A scene is "far from the origin" when the spacing of float32 at its largest world coordinate
-# exceeds this fraction of a pixel at its nearest geometry: Blender's float32 world-space hit
-# points then move by more than Cycles' sample offset (2^-11 px), which the emulation reproduces.
-FAR_SPACING_PX = 2.0 ** -11
-
-
-def far_from_origin(scene) -> dict:
-    """How far float32 world coordinates are from exact for ``scene`` (a core scene; numpy only).
-    For every vertex in view depth (between the clip distances): the spacing of float32 at its
-    world coordinates or the camera's, whichever are larger, in pixels at its depth; the largest
-    of these (``spacing_px``, with the largest world coordinate and its spacing), and ``far`` when
-    it exceeds ``FAR_SPACING_PX``. The core works relative to the camera and does not see it;
-    Blender's renderers do."""
-    from phong_core.camera import view_plane  # noqa: PLC0415
-
-    cam, r = scene.camera, scene.render
-    eye = np.asarray(cam.eye, dtype=np.float64)
-    rot = np.asarray(cam.world_from_camera, dtype=np.float64)[:3, :3]
-    plane = view_plane(cam, r.width, r.height, r.pixel_aspect_x, r.pixel_aspect_y)
-    unit_pixel = (plane.right - plane.left) / r.width  # at depth 1, or absolute (orthographic)
-    largest, worst = float(np.abs(eye).max()), 0.0
-    for m in scene.meshes:
-        p = np.asarray(m.positions, dtype=np.float64)
-        depth = -((p - eye) @ rot)[:, 2]  # the camera looks down its -Z
-        seen = (depth >= cam.clip_start) & (depth <= cam.clip_end)
-        if not seen.any():
-            continue
-        big = np.maximum(np.abs(p[seen]).max(axis=1), np.abs(eye).max())
-        largest = max(largest, float(big.max()))
-        pixel = unit_pixel * (1.0 if cam.type == "orthographic" else depth[seen])
-        worst = max(worst, float((np.spacing(big.astype(np.float32)) / pixel).max()))
-    return {"largest_coordinate": largest, "float32_spacing": float(np.spacing(np.float32(largest))),
-            "spacing_px": worst, "far": bool(worst > FAR_SPACING_PX)}
+# far_from_origin and FAR_SPACING_PX live with the batch, which labels its runs with them.
+from phong_tools.batch.comparing import FAR_SPACING_PX, far_from_origin  # noqa: E402,F401
 
 
 def run_case(kind: str, fog: bool, mode: str, engine: str, out_dir: Path | None = None, width=96, height=72) -> dict:

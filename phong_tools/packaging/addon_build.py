@@ -48,6 +48,7 @@ import tomllib
 import zipfile
 from pathlib import Path
 
+from phong_core.cli import prog  # the name --help shows (phong <command> or the script)
 from phong_core.files import atomic_path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -297,7 +298,7 @@ def build(out_dir: Path, wheel_dir: Path | None, blender_ext: str | None, legacy
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+    ap = argparse.ArgumentParser(prog=prog("scripts/build_addon.py"), description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=str(ROOT / "dist"), help="output folder (default: dist/)")
     ap.add_argument("--wheel-dir", help="take the wheels from this folder instead of downloading them")

@@ -13,6 +13,7 @@
     benchmark.py   the speed benchmark scene 32
     npr.py         course figure 33: toon (cel) shading, the course's non-photorealistic remark
     publish.py     content_hash, thumbnails, blend_scenes/README.md and thumbs/facts.json
+    example.py     the core's example scene (three spheres, no Blender): `make demo` without scenes
     cli.py         the command line of scripts/make_scenes.py (``main(argv)``)
 
 Importing the package registers every scene (``SCENES``) without importing ``bpy``: Blender is

@@ -24,6 +24,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from phong_core.cli import prog  # the name --help shows (phong <command> or the script)
 from .builder import blender_version, generate
 from .publish import thumbs_and_readme
 from .registry import SCENES
@@ -34,7 +35,7 @@ DEFAULT_OUT = ROOT / "blend_scenes"
 
 
 def parse_args(argv):
-    ap = argparse.ArgumentParser(prog="scripts/make_scenes.py", description=__doc__,
+    ap = argparse.ArgumentParser(prog=prog("scripts/make_scenes.py"), description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default blend_scenes/)")
     ap.add_argument("--only", default="", help="comma list of scene names (default: all)")

@@ -12,10 +12,6 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from .builder import Stage
 
 ROW_RES = (320, 180)
 ROW_SCALE = 10.0  # ortho scale of the row camera: 32 px per unit at 320 px wide
@@ -26,7 +22,9 @@ ROW4_X = (-3.0, -1.0, 1.0, 3.0)
 ROW_LIGHT_DIR = (1.0, 1.0, -1.0)  # travels right, away and down: lit from the upper left, front
 
 
-def sphere_row(st: Stage, materials, xs, radius=0.8):
+def sphere_row(st, materials, xs, radius=0.8):
+    """One sphere per material at the x positions ``xs`` (``st``: a builder.Stage); this module
+    imports nothing of the package, so the registry and the builder both build on it."""
     return [st.sphere(f"Sphere_{m.name}", m, (x, 0.0, 0.0), 64, 32, radius) for m, x in zip(materials, xs)]
 
 
