@@ -257,7 +257,7 @@ def test_viewport_draws_its_image_with_the_gpu_module(tmp_path):
     core's image (8-bit framebuffer: within 1/255 of its sRGB-free linear values, clamped)."""
     out = tmp_path / "draw.json"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "addon")])}
-    proc = subprocess.run([sys.executable, str(ROOT / "tests" / "engine_child.py"), "draw", str(out)],
+    proc = subprocess.run([sys.executable, str(ROOT / "tests" / "support" / "engine_child.py"), "draw", str(out)],
                           capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     got = json.loads(out.read_text())

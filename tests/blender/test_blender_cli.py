@@ -21,7 +21,7 @@ from tests.support.helpers import save_failure
 
 ROOT = Path(__file__).resolve().parents[2]
 EXTRACT = ROOT / "scripts" / "extract_scene.py"
-CHILD = ROOT / "tests" / "blender_child.py"
+CHILD = ROOT / "tests" / "support" / "blender_child.py"
 BLENDER = bs.blender_executable()
 
 pytestmark = [pytest.mark.blender, pytest.mark.slow]

@@ -22,7 +22,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 ADDON = ROOT / "addon" / "phong_compare"
-CHILD = ROOT / "tests" / "addon_blender_child.py"
+CHILD = ROOT / "tests" / "support" / "addon_blender_child.py"
 FAILURES = ROOT / "out" / "test-failures"
 HOW_TO_GET_BLENDER = ("install Debian's Blender (apt-get install blender python3-numpy) or set "
                       "BLENDER=/path/to/blender")

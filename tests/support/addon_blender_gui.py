@@ -1,0 +1,362 @@
+"""The add-on child's steps that need a UI (xvfb-run): gui_show, gui_panels, gui_fit, gui_live,
+gui_undo, gui_cancel. Loaded by addon_blender_child.py, which hands itself over as ``child`` (the
+scene helpers, the operator runner and the kind of add-on installed live there); same rules as
+there: Python 3.11, no pytest, each step records what it observes.
+"""
+
+import os
+import subprocess
+import sys
+import time
+import traceback
+
+import bpy
+
+child = None  # the addon_blender_child module, set by register()
+
+
+def editor_view(area):
+    """Where an Image Editor shows its image: region size and the image's corners in it."""
+    region = next(rg for rg in area.regions if rg.type == "WINDOW")
+    lo = region.view2d.view_to_region(0.0, 0.0, clip=False)
+    hi = region.view2d.view_to_region(1.0, 1.0, clip=False)
+    image = area.spaces.active.image
+    return {"image": image.name if image else None, "image_size": list(image.size) if image else None,
+            "region": [region.width, region.height], "corners": [list(lo), list(hi)]}
+
+
+def step_gui_show(r, a):
+    """With a window (xvfb-run): Compare shows the heat map in an Image Editor, making one
+    when the screen has none, fitted to it; Show Image and Flip switch it."""
+    window = bpy.context.window_manager.windows[0]
+    screen = window.screen
+    child.make_scene(bpy.context.scene, 320, 240)
+    r["areas_before"] = sorted(area.type for area in screen.areas)
+    with bpy.context.temp_override(window=window, screen=screen):
+        child.run_op(r, "gui_compare", bpy.ops.phong.compare)
+    yield 1.0  # the new editor is laid out and fitted on the next redraws
+    editors = [area for area in screen.areas if area.type == "IMAGE_EDITOR"]
+    r["areas_after"] = sorted(area.type for area in screen.areas)
+    r["editor_images"] = [area.spaces.active.image.name if area.spaces.active.image else None for area in editors]
+    r["editor_view"] = [editor_view(area) for area in editors]
+    with bpy.context.temp_override(window=window, screen=screen):
+        child.run_op(r, "gui_show_core", bpy.ops.phong.show_image, image="CORE")
+    r["editor_images_after_show"] = [area.spaces.active.image.name if area.spaces.active.image else None
+                                     for area in screen.areas if area.type == "IMAGE_EDITOR"]
+    with bpy.context.temp_override(window=window, screen=screen):
+        child.run_op(r, "gui_flip", bpy.ops.phong.flip_image)
+        r["editor_images_after_flip"] = [area.spaces.active.image.name for area in screen.areas if area.type == "IMAGE_EDITOR"]
+        child.run_op(r, "gui_flip_again", bpy.ops.phong.flip_image)
+        r["editor_images_after_flip_again"] = [area.spaces.active.image.name for area in screen.areas
+                                               if area.type == "IMAGE_EDITOR"]
+
+
+def xdotool(*args):
+    """Run xdotool on the virtual display (the X server xvfb-run gave Blender)."""
+    import subprocess
+    return subprocess.run(["xdotool", *[str(x) for x in args]], capture_output=True, text=True, timeout=20)
+
+
+def open_sidebar_tab(window, view, drawn):
+    """Show the 3D View's sidebar and click its tabs, top to bottom, until ``drawn()`` is true
+    (Blender 3.4 has no Python access to the active sidebar tab). Yields waits; the position
+    clicked ends up in the returned list."""
+    view.spaces.active.show_region_ui = True
+    yield 0.5
+    ui = next(rg for rg in view.regions if rg.type == "UI")
+    top = window.height - (ui.y + ui.height)  # X counts rows from the top, Blender from the bottom
+    for x in (ui.x + ui.width - 10, ui.x + 10):  # the tab strip: right edge (3.x), else the left
+        for y in range(top + 10, top + min(ui.height, 500), 14):
+            xdotool("mousemove", x, y, "click", "1")
+            yield 0.25
+            if drawn():
+                return
+
+
+def text_px(text):
+    """Width of ``text`` in the UI font at the UI scale (measured here, not by the add-on)."""
+    import blf
+    scale = bpy.context.preferences.system.ui_scale
+    if bpy.app.version < (4, 0, 0):
+        blf.size(0, 11 * scale, 72)
+    else:
+        blf.size(0, 11 * scale)
+    return blf.dimensions(0, text)[0]
+
+
+def button_widths(panels_mod, regions):
+    """For each button of the panels' rows: [text, region, needed px, px its row gives it]."""
+    scale = bpy.context.preferences.system.ui_scale
+    out = []
+    for where, (width, reserved) in regions.items():
+        usable = width - reserved * scale
+        for rows in panels_mod.ROWS.values():
+            for row in rows:
+                for _op, text, icon in row:
+                    needed = text_px(text) + ((20 if icon else 0) + 16) * scale  # icon, 8 px margins
+                    out.append([text, where, round(needed, 1), round(usable / len(row), 1)])
+    return out
+
+
+def step_gui_panels(r, a):
+    """With a window: draw the Properties editor on the Material, Light data (point and spot)
+    and Render tabs and the 3D View's sidebar on its Phong tab; count each Phong panel's draw
+    calls, keep any exception, and measure the buttons' labels against the regions' widths."""
+    window = bpy.context.window_manager.windows[0]
+    screen = window.screen
+    window.scene = bpy.data.scenes.new("Panels")  # the startup scene stays as the editors know it
+    panels_mod = sys.modules[child.module_name(a["kind"])].panels
+    counts, failures, originals = {}, [], {}
+    def counting(name, draw):
+        # exactly (self, context): Blender 3.4 crashes calling a draw with extra (default) arguments
+        def wrapped(self, context):
+            counts[name] = counts.get(name, 0) + 1
+            try:
+                draw(self, context)
+            except Exception:
+                failures.append(f"{name}: {traceback.format_exc()}")
+                raise
+        return wrapped
+
+    for cls in panels_mod.classes:
+        if not issubclass(cls, bpy.types.Panel):
+            continue
+        originals[cls] = cls.draw
+        cls.draw = counting(cls.__name__, cls.draw)
+    scene = window.scene
+    sphere, _plane = child.make_scene(scene)
+    spot = bpy.data.objects.new("Spot", bpy.data.lights.new("Spot", "SPOT"))
+    scene.collection.objects.link(spot)
+    lamp = bpy.data.objects["Lamp"]
+    props = max((ar for ar in screen.areas if ar.type == "PROPERTIES"), key=lambda ar: ar.height)
+    with bpy.context.temp_override(window=window, screen=screen):
+        child.run_op(r, "gui_panels_build", bpy.ops.phong.build_nodes)  # the copy's panel, the notes list
+    for tab, ob in (("MATERIAL", sphere), ("DATA", lamp), ("DATA", spot), ("RENDER", sphere)):
+        bpy.context.view_layer.objects.active = ob
+        with bpy.context.temp_override(window=window, screen=screen):
+            bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)  # tabs follow the active object
+        props.spaces.active.context = tab
+        with bpy.context.temp_override(window=window, screen=screen):
+            bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=2)  # DRAW_WIN alone re-blits
+        yield 0.2
+    view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
+    yield from open_sidebar_tab(window, view, lambda: counts.get("PHONG_PT_sidebar", 0) > 0)
+    yield 0.5
+    ui = next(rg for rg in view.regions if rg.type == "UI")
+    props_region = next(rg for rg in props.regions if rg.type == "WINDOW")
+    r["regions"] = {"properties": props_region.width, "sidebar": ui.width}
+    # reserved: what the layout does not get (measured on screenshots of Blender 3.4: panel
+    # margins and scroll bar, ~30 px; in the sidebar also its tab strip, ~46 px in all)
+    r["button_widths"] = button_widths(panels_mod, {"properties": (props_region.width, 30),
+                                                    "sidebar": (ui.width, 46)})
+    for cls, draw in originals.items():
+        cls.draw = draw
+    r["panel_draws"] = counts
+    r["panel_failures"] = failures
+
+
+def step_gui_fit(r, a):
+    """With a window: Fit Phong to Blender, then Edit > Undo gives the material its values back."""
+    os.environ["XDG_CACHE_HOME"] = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "cache")
+    window = bpy.context.window_manager.windows[0]
+    scene = window.scene
+    sphere, _plane = child.make_scene(scene)
+    mat = child.principled("Fit Me", (0.2, 0.5, 0.8), roughness=0.5)
+    sphere.material_slots[0].material = mat
+    bpy.context.view_layer.objects.active = sphere
+    scene.phong.engine = "CYCLES"
+
+    def state():
+        m = bpy.data.materials["Fit Me"]  # undo replaces the datablocks: look the material up again
+        return {"use_phong": bool(m.phong.use_phong), "diffuse": [round(v, 6) for v in m.phong.diffuse],
+                "shininess": float(m.phong.shininess)}
+
+    with bpy.context.temp_override(window=window, screen=window.screen):
+        bpy.ops.ed.undo_push(message="scene made")
+        r["gui_fit_before"] = state()
+        with bpy.context.temp_override(material=mat):
+            # as from a button: EXEC_DEFAULT with an undo push (a script's call pushes none)
+            child.run_op(r, "gui_fit", lambda: bpy.ops.phong.fit_material("EXEC_DEFAULT", True))
+        r["gui_fit_after"] = state()
+        child.run_op(r, "gui_undo", bpy.ops.ed.undo)
+    r["gui_fit_undone"] = state()
+
+
+def screenshot_area(window, area, path):
+    """The area's pixels as drawn now (bpy.ops.screen.screenshot_area), (H, W, 4) floats."""
+    import numpy as np
+    if os.path.exists(path):
+        os.remove(path)
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area):
+        bpy.ops.screen.screenshot_area(filepath=path)
+    img = bpy.data.images.load(path)
+    w, h = img.size
+    px = np.empty(w * h * img.channels, dtype=np.float32)
+    img.pixels.foreach_get(px)
+    bpy.data.images.remove(img)
+    return px.reshape(h, w, -1)
+
+
+def settled(window, area, path, timeout=60.0):
+    """Screenshots of ``area`` until two in a row agree (the viewport finished drawing)."""
+    import time
+    import numpy as np
+    t0, last = time.time(), None
+    while True:
+        yield 0.75
+        shot = screenshot_area(window, area, path)
+        if last is not None and shot.shape == last.shape and np.abs(shot - last).max() < 1e-6:
+            settled.last = shot
+            return
+        if time.time() - t0 > timeout:
+            settled.last = shot
+            return
+        last = shot
+
+
+def step_gui_live(r, a):
+    """With a window: Build, then the 3D View in Material Preview (EEVEE) and Rendered (Cycles);
+    edit the original material's shininess and specular colour (no new Build): the viewport's
+    pixels must change. Each screenshot is taken once the viewport has settled."""
+    import numpy as np
+    window = bpy.context.window_manager.windows[0]
+    scene = window.scene
+    sphere, _plane = child.make_scene(scene, 320, 240)
+    bpy.context.view_layer.objects.active = sphere
+    screen = window.screen
+    view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
+    space = view.spaces.active
+    space.region_3d.view_perspective = "CAMERA"
+    space.overlay.show_overlays = False
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        child.run_op(r, "gui_live_build", lambda: bpy.ops.phong.build_nodes("EXEC_DEFAULT", True))
+    out = r["gui_live"] = {}
+    shots = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "shots")
+    os.makedirs(shots, exist_ok=True)
+    scene.cycles.preview_samples = 1
+    scene.cycles.device = "CPU"
+    for shading, engine in (("MATERIAL", "BLENDER_EEVEE"), ("RENDERED", "CYCLES")):
+        red = bpy.data.materials["Red"]
+        red.phong.shininess, red.phong.specular = 20.0, (0.5, 0.5, 0.5)
+        scene.render.engine = engine
+        space.shading.type = shading
+        path = os.path.join(shots, f"{shading}.png")
+        yield from settled(window, view, path)
+        before = settled.last
+        red.phong.shininess, red.phong.specular = 3.0, (1.0, 1.0, 1.0)  # through the property: update callback
+        yield from settled(window, view, path)
+        after = settled.last
+        changed = np.abs(after[..., :3] - before[..., :3]).max(axis=-1) > 2.0 / 255.0
+        out[shading] = {"engine": engine, "changed_pixels": int(changed.sum()), "pixels": int(changed.size),
+                        "max_change": float(np.abs(after - before).max()),
+                        "slot": sphere.material_slots[0].material.name}
+        np.save(os.path.join(shots, f"{shading}_before.npy"), before)
+        np.save(os.path.join(shots, f"{shading}_after.npy"), after)
+    space.shading.type = "SOLID"
+
+
+def step_gui_undo(r, a):
+    """With a window, as a user: Compare (the button: invoke, modal, one undo step), edit the
+    shininess, Ctrl+Z: the three images keep their pixels and the statistics stay; Ctrl+Z again
+    takes the Compare back (no images), Ctrl+Shift+Z brings them back exactly."""
+    import numpy as np
+    window = bpy.context.window_manager.windows[0]
+    child.make_scene(window.scene, 160, 120)
+    screen = window.screen
+    view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
+    names = ("Phong Core", "Phong Blender", "Phong ΔE2000")
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        bpy.ops.ed.undo_push(message="scene made")
+        child.run_op(r, "gui_undo_compare", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
+    yield from wait_for_job(a)
+    yield 0.5
+    before = {n: child.image_array(n) for n in names}
+    stats_before = child.result_dict(bpy.context.scene)
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        bpy.data.materials["Red"].phong.shininess = 7.0
+        bpy.ops.ed.undo_push(message="Shininess")
+        child.run_op(r, "gui_undo_edit", bpy.ops.ed.undo)
+    yield 0.5
+
+    def state():
+        return {"shininess": float(bpy.data.materials["Red"].phong.shininess),
+                "images": {n: (None if child.image_array(n) is None else float(np.abs(child.image_array(n) - before[n]).max()))
+                           for n in names},
+                "black": {n: (None if child.image_array(n) is None else bool(np.abs(child.image_array(n)[..., :3]).max() == 0.0))
+                          for n in names},
+                "stats_equal": child.result_dict(bpy.context.scene) == stats_before,
+                "valid": bool(bpy.context.scene.phong.result.valid)}
+
+    r["gui_undo_after_edit"] = state()
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        child.run_op(r, "gui_undo_compare_undone", bpy.ops.ed.undo)
+    yield 0.5
+    r["gui_undo_after_compare_undone"] = {"images": sorted(n for n in names if bpy.data.images.get(n) is not None),
+                                          "valid": bool(bpy.context.scene.phong.result.valid)}
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        child.run_op(r, "gui_redo", bpy.ops.ed.redo)
+    yield 0.5
+    r["gui_undo_after_redo"] = state()
+
+
+def wait_for_job(a, timeout=240.0, seen=None, on_tick=None):
+    """Wait while a Compare runs (the add-on's Progress.current), keeping its status lines."""
+    import time
+    progress = child.addon(a).ops_common.Progress
+    t0 = time.time()
+    yield 0.2
+    while progress.current is not None and time.time() - t0 < timeout:
+        if seen is not None:
+            line = progress.current.line()
+            if not seen or seen[-1] != line:
+                seen.append(line)
+        if on_tick is not None:
+            on_tick(progress.current)
+        yield 0.1
+
+
+def step_gui_cancel(r, a):
+    """With a window: a small Compare, then a large one started as from the button; Esc (a real
+    key press on the virtual display) during its core render cancels it: the first Compare's
+    statistics and images stay. The status lines seen on the way are kept."""
+    import time
+    window = bpy.context.window_manager.windows[0]
+    scene = window.scene
+    child.make_scene(scene, 96, 72)
+    screen = window.screen
+    view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        child.run_op(r, "gui_cancel_first", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
+    first_lines = []
+    yield from wait_for_job(a, seen=first_lines)
+    r["gui_cancel_first_lines"] = first_lines
+    stats_before = child.result_dict(scene)
+    core_before = child.image_array("Phong Core")
+    scene.render.resolution_x, scene.render.resolution_y = 2400, 1800  # a core render of seconds
+    win_x, win_y = view.x + view.width // 2, window.height - (view.y + view.height // 2)
+    xdotool("mousemove", win_x, win_y)
+    sent = {}
+
+    def press_esc(current):
+        if "esc" not in sent and current.text == "core render" and current.fraction > 0.1:
+            sent["esc"] = time.time()
+            sent["at"] = current.line()
+            sent["xdotool"] = xdotool("key", "Escape").returncode
+
+    with bpy.context.temp_override(window=window, screen=screen, area=view):
+        child.run_op(r, "gui_cancel_invoke", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
+    lines = []
+    yield from wait_for_job(a, seen=lines, on_tick=press_esc)
+    r["gui_cancel"] = {"lines": lines, "esc_at": sent.get("at"), "xdotool": sent.get("xdotool"),
+                       "seconds_to_cancel": (time.time() - sent["esc"]) if "esc" in sent else None,
+                       "running_after": child.addon(a).ops_common.Progress.current is not None,
+                       "stats_kept": child.result_dict(scene) == stats_before,
+                       "core_image_kept": child.image_array("Phong Core").shape == core_before.shape
+                       and bool((child.image_array("Phong Core") == core_before).all())}
+
+
+def register(steps: dict, child_module) -> None:
+    """Add the GUI steps to the child's ``steps``; ``child_module`` gives them its helpers."""
+    global child
+    child = child_module
+    steps.update({"gui_show": step_gui_show, "gui_live": step_gui_live, "gui_undo": step_gui_undo, "gui_cancel": step_gui_cancel, "gui_fit": step_gui_fit, "gui_panels": step_gui_panels})
