@@ -15,6 +15,7 @@ import pytest
 
 from phong_tools.batch.diff import compare_reports
 from phong_tools.batch.jobs import SPLIT
+from tests.support.helpers import default_sigint
 
 ROOT = Path(__file__).resolve().parents[2]
 BATCH = ROOT / "scripts" / "batch.py"
@@ -107,7 +108,8 @@ def test_an_interrupted_batch_stops_at_once_and_leaves_no_temporary(tmp_path, si
     """SIGINT or SIGTERM while the first file renders: the batch ends within seconds (not after
     the queued files), with one error line, no temporary scene folder, and --resume finishes."""
     p = subprocess.Popen([sys.executable, str(BATCH), *map(str, SCENES), "--out", str(tmp_path), *ARGS],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                         preexec_fn=default_sigint)  # SIGINT may be ignored where the suite was started
     deadline = time.monotonic() + 300
     scenes = tmp_path / "scenes"
     while time.monotonic() < deadline and p.poll() is None:

@@ -30,6 +30,7 @@ import pytest
 
 from phong_core import builders, cli, limits, save_scene
 from phong_core.limits import DEFAULTS, estimate_peak_bytes
+from tests.support.helpers import default_sigint
 
 ROOT = Path(__file__).resolve().parents[2]
 CAP = 2 << 30  # address space of the capped processes: far below what the refused inputs would take
@@ -362,7 +363,7 @@ def test_signal_while_writing_leaves_nothing(tmp_path, sig, code, message):
     out.mkdir()
     for attempt in range(5):
         p = subprocess.Popen([sys.executable, "-m", "phong_core", "render", str(path), "-o", str(out / "o.exr"), "-q"],
-                             stderr=subprocess.PIPE, text=True)
+                             stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
         t0 = time.time()
         while p.poll() is None and not any(q.name.startswith(".") for q in out.iterdir()) and time.time() - t0 < 120:
             time.sleep(0.001)

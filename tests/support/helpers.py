@@ -81,3 +81,13 @@ def assert_image_close(name, actual, expected, mask, atol, rtol=0.0):
         raise AssertionError(f"{name}: {int(bad.sum())} of {int(mask.sum())} pixels differ by more than {atol} "
                              f"(worst {err.max():.3g} at row {worst[0]}, col {worst[1]}: actual {a[worst]}, "
                              f"expected {e[worst]}); images in {d}")
+
+
+def default_sigint() -> None:
+    """For ``subprocess.Popen(preexec_fn=...)``: the child gets SIGINT's default action. A shell
+    that starts the suite as a background job ignores SIGINT, and a child inherits that
+    disposition (Python then installs no KeyboardInterrupt handler), so a test that sends SIGINT
+    sets it itself."""
+    import signal  # noqa: PLC0415
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
