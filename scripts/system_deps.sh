@@ -8,7 +8,7 @@
 # chromium: the batch report is checked in a real headless browser
 # xvfb: the add-on's panels and Image Editor are checked in Blender 3.4's real UI (xvfb-run)
 # xdotool: clicks and key presses on that display (the sidebar's tab, Esc during a Compare)
-# slurm-wlm + munge: the README's Slurm array example runs on a one-node cluster the test starts
+# slurm-wlm + munge: docs/batch.md's Slurm array example runs on a one-node cluster the test starts
 # parallel: the README's GNU parallel example, with local job slots
 # bubblewrap: the batch's Blender workers run sandboxed (and tests check the sandbox holds)
 # mesa-vulkan-drivers: Vulkan on the CPU (lavapipe), Blender 5.x's default GPU backend, checked

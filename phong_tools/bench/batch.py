@@ -416,7 +416,7 @@ def parse_args(argv):
                     help="the demo's scenes (default blend_scenes/)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the small scenes (default 0)")
     ap.add_argument("--publish", action="store_true",
-                    help="write the tables into README.md between its batch-bench markers")
+                    help="write the tables into docs/batch.md between its batch-bench markers")
     ap.add_argument("--recheck", action="store_true",
                     help="run no batch: compare the reports an earlier run left in --out again (its timings kept)")
     args = ap.parse_args(argv)
@@ -440,7 +440,7 @@ def parse_args(argv):
 START, END = "<!-- batch-bench:start -->", "<!-- batch-bench:end -->"
 
 
-KINDS = ("small", "demo")  # the order of the blocks in the README's section
+KINDS = ("small", "demo")  # the order of the blocks in docs/batch.md's section
 
 
 def block_marker(kind: str) -> str:
@@ -448,11 +448,11 @@ def block_marker(kind: str) -> str:
 
 
 def publish(md, readme: Path | None = None) -> None:
-    """The tables into README.md between START and END (the one section they own).
+    """The tables into docs/batch.md between START and END (the one section they own).
 
     ``md``: one text for the whole section, or {kind: text}: each batch's block replaces that
     block only (marked by ``block_marker(kind)``), so publishing one batch keeps the other's."""
-    readme = readme or ROOT / "README.md"
+    readme = readme or ROOT / "docs" / "batch.md"
     text = readme.read_text()
     if text.count(START) != 1 or text.count(END) != 1 or text.index(START) > text.index(END):
         raise SystemExit(f"error: {readme} has no {START} ... {END} section")
@@ -526,7 +526,7 @@ def _finish(args, out: Path, doc: dict, kinds: list[str]) -> int:
     print()
     print(md)
     print(f"written: {out / 'bench_batch.json'}, {out / 'results.md'}")
-    if args.publish:  # one block per batch: publishing one keeps the README's other
+    if args.publish:  # one block per batch: publishing one keeps the doc's other
         publish({kind: markdown({k: v for k, v in doc.items() if k not in KINDS or k == kind}) for kind in kinds})
     failed = 0
     for kind in kinds:

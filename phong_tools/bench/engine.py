@@ -21,7 +21,7 @@ set-up and render, the Render Result, the EXR written) against ``python -m phong
 on the same scene extracted beforehand (a whole process: start, load, set-up, render, write),
 alternated, median of ``--runs``.
 
-``--publish`` writes the tables into README.md between ``<!-- engine-bench:start -->`` and
+``--publish`` writes the tables into docs/blender.md between ``<!-- engine-bench:start -->`` and
 ``<!-- engine-bench:end -->``. The machine's load average is printed with every result: the
 timings are wall-clock times on a shared machine.
 """
@@ -185,7 +185,7 @@ def f12(runs: int, out: Path) -> dict:
 
 
 def table(result: dict) -> str:
-    """The README's tables."""
+    """The tables of docs/blender.md's engine section."""
     more = result.get("viewport_more", [])
     threads = ",".join(str(v["threads"]) for v in [result["viewport"]] + more)
     lines = [f"Measured by `python scripts/engine_bench.py{f' --threads {threads}' if more else ''}"
@@ -227,7 +227,7 @@ def main(argv=None) -> int:
     ap.add_argument("--f12", action="store_true", help="also F12 on the benchmark scene against the CLI")
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path("out/engine_bench"))
-    ap.add_argument("--publish", action="store_true", help="write the tables into README.md")
+    ap.add_argument("--publish", action="store_true", help="write the tables into docs/blender.md")
     args = ap.parse_args(argv)
     w, h = (int(x) for x in args.size.split("x"))
     threads = [int(t) for t in args.threads.split(",")]
@@ -248,5 +248,5 @@ def main(argv=None) -> int:
     if args.publish:
         from ..studies.doc_sections import replace_section  # noqa: PLC0415
 
-        replace_section(ROOT / "README.md", "engine-bench", text)
+        replace_section(ROOT / "docs" / "blender.md", "engine-bench", text)
     return 0

@@ -30,7 +30,7 @@ All timings of one run compare as ratios measured on the same machine at the sam
    (phong_tools.bench.batch, also scripts/bench_batch.py), its tables appended to bench.md.
 
 Outputs in --out: bench.json, speed_error.png (log-log, one marker per configuration, the
-Pareto front drawn), scaling.png, bench.md (the tables the README includes).
+Pareto front drawn), scaling.png, bench.md (the tables docs/benchmarks.md includes).
 """
 
 from __future__ import annotations
@@ -636,7 +636,7 @@ def main(argv=None) -> int:
                     help="also the batch-throughput section (phong_tools.bench.batch, as scripts/bench_batch.py: "
                          "persistent workers against --worker-per-file; 'all': the small scenes and the demo)")
     ap.add_argument("--publish", action="store_true",
-                    help="copy the plots to docs/img/ and the tables into README.md between its bench markers")
+                    help="copy the plots to docs/img/ and the tables into docs/benchmarks.md between its bench markers")
     args = ap.parse_args(argv)
     retain_freed_memory()  # as the CLI and the batch do (phong_core/memory.py)
     if args.runs < 1:
@@ -706,18 +706,18 @@ def main(argv=None) -> int:
 
 
 def publish(out: Path, doc: dict) -> None:
-    """Plots into docs/img/, tables into README.md between <!-- bench:start --> and <!-- bench:end -->."""
+    """Plots into docs/img/, tables into docs/benchmarks.md between <!-- bench:start --> and <!-- bench:end -->."""
     import shutil  # noqa: PLC0415
 
     img = ROOT / "docs" / "img"
     for name in ("speed_error.png", "scaling.png"):
         if (out / name).exists():
             shutil.copy(out / name, img / f"bench_{name}")
-    readme = ROOT / "README.md"
+    readme = ROOT / "docs" / "benchmarks.md"
     text = readme.read_text()
     start, end = "<!-- bench:start -->", "<!-- bench:end -->"
     if start not in text or end not in text:
-        raise SystemExit(f"error: README.md has no {start} ... {end} section")
+        raise SystemExit(f"error: {readme} has no {start} ... {end} section")
     head, rest = text.split(start, 1)
     _, tail = rest.split(end, 1)
     write_text(readme, head + start + "\n" + markdown(doc) + end + tail)

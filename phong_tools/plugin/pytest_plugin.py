@@ -16,7 +16,7 @@ A fixture serves hand-written tests::
 and ``@pytest.mark.phong(p99=0.05, max=0.5)`` on such a test checks those limits on every
 statistics the fixture returns.
 
-Limits, first the defaults (the README's parity thresholds per engine; against Blender's own
+Limits, first the defaults (the parity thresholds of docs/blender.md per engine; against Blender's own
 shading, the fit's p95 target and the noise floor), then ``[tool.phong_compare]`` in the project's
 pyproject.toml, then the marker::
 
@@ -50,7 +50,7 @@ import pytest
 ENGINES = ("cycles", "eevee")
 SHADINGS = ("flat", "gouraud", "phong")
 DE_KEYS = ("mean", "p95", "p99", "p999", "max")
-# the README's parity thresholds (tests/blender/test_blender_parity.py holds them on the parity scenes)
+# the parity thresholds of docs/blender.md (tests/blender/test_blender_parity.py holds them on the parity scenes)
 DEFAULTS = {
     "nodes": {"cycles": {"max": 0.15, "p99": 0.02, "coverage_mismatch_pixels": 3},
               "eevee": {"max": 0.3, "p99": 0.1, "coverage_mismatch_pixels": 3}},

@@ -1,7 +1,7 @@
-"""The README's cluster examples, run for real: the Slurm array job on a one-node Slurm (Debian's
+"""docs/batch.md's cluster examples, run for real: the Slurm array job on a one-node Slurm (Debian's
 slurm-wlm and munge) that this test configures, starts and stops, and the GNU parallel example
 with local job slots. Each run's shards are merged and the result compared with a single batch
-number for number. The scripts are read from the README (between its example markers), so the
+number for number. The scripts are read from docs/batch.md (between its example markers), so the
 documentation is what is tested; only the folders (and for parallel the ssh hosts) change."""
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import pytest
 from phong_tools.batch.diff import compare_reports
 
 ROOT = Path(__file__).resolve().parents[2]
-README = (ROOT / "README.md").read_text()
+README = (ROOT / "docs" / "batch.md").read_text()
 NEEDS = "install them with `apt-get install slurm-wlm munge parallel` (make test does, as root)"
 
 MAKE = r'''
@@ -42,7 +42,7 @@ for k, (kind, seg) in enumerate((("POINT", 16), ("SUN", 24), ("SPOT", 32))):
 
 def _example(name: str) -> str:
     m = re.search(rf"<!-- {name}-example:start -->\s*```sh\n(.*?)```\s*<!-- {name}-example:end -->", README, re.S)
-    assert m, f"README.md has no {name} example between its markers"
+    assert m, f"docs/batch.md has no {name} example between its markers"
     return m.group(1)
 
 
