@@ -87,6 +87,20 @@ def delta_e2000(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "Linear
         return colour.delta_E(lab_from_rgb(rgb_a, color_space), lab_from_rgb(rgb_b, color_space), method="CIE 2000")
 
 
+def _delta_e2000_lab(lab_a: np.ndarray, lab_b: np.ndarray) -> np.ndarray:
+    colour = _colour()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return colour.delta_E(lab_a, lab_b, method="CIE 2000")
+
+
+def _delta_e_hyab_lab(lab_a: np.ndarray, lab_b: np.ndarray) -> np.ndarray:
+    """HyAB from CIE Lab: |ΔL*| + sqrt(Δa*^2 + Δb*^2) (what colour-science's "HyAB" computes;
+    delta_e_hyab below goes through it, tests/core/test_compare_metrics.py checks both agree)."""
+    d = lab_a - lab_b
+    return np.abs(d[..., 0]) + np.hypot(d[..., 1], d[..., 2])
+
+
 def delta_e_itp(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "Linear Rec.709") -> np.ndarray:
     """Per-pixel ΔE ITP (BT.2124), scene-linear 1.0 = REFERENCE_WHITE_NITS."""
     colour = _colour()
@@ -132,6 +146,9 @@ def _stats(x: np.ndarray, keys=("mean", "p95", "p99", "p999", "max")) -> dict:
     if x.size == 0:
         return {k: 0.0 for k in keys}
     q = {"p95": 95.0, "p99": 99.0, "p999": 99.9}
+    wanted = [k for k in keys if k in q]
+    # one partition for every percentile (np.percentile of each alone sorts the data each time)
+    values = dict(zip(wanted, np.percentile(x, [q[k] for k in wanted]))) if wanted else {}
     out = {}
     for k in keys:
         if k == "mean":
@@ -139,7 +156,7 @@ def _stats(x: np.ndarray, keys=("mean", "p95", "p99", "p999", "max")) -> dict:
         elif k == "max":
             out[k] = float(x.max())
         else:
-            out[k] = float(np.percentile(x, q[k]))
+            out[k] = float(values[k])
     return out
 
 
@@ -199,7 +216,10 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
     else:
         visibility = np.zeros_like(covered)
     both = covered & ~visibility
-    de_all = delta_e2000(a_rgba[covered][:, :3], b_rgba[covered][:, :3], color_space) if covered.any() else np.zeros(0)
+    # CIE Lab once per image over the covered pixels: CIEDE2000 and HyAB both start from it
+    lab_a = lab_from_rgb(a_rgba[covered][:, :3], color_space) if covered.any() else np.zeros((0, 3))
+    lab_b = lab_from_rgb(b_rgba[covered][:, :3], color_space) if covered.any() else np.zeros((0, 3))
+    de_all = _delta_e2000_lab(lab_a, lab_b) if covered.any() else np.zeros(0)
     heat = np.full(a_rgba.shape[:2], np.nan)
     heat[covered] = de_all
     de = heat[both]
@@ -211,7 +231,8 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
     if "hyab" in metrics:
         heat_hyab = np.full(a_rgba.shape[:2], np.nan)
         if ra.size:
-            heat_hyab[both] = delta_e_hyab(ra, rb, color_space)
+            in_both = both[covered]  # the compared pixels among the covered ones, in the same order
+            heat_hyab[both] = _delta_e_hyab_lab(lab_a[in_both], lab_b[in_both])
         extra.update(delta_e_hyab=_stats(heat_hyab[both]), heat_hyab=heat_hyab)
     if "flip" in metrics:
         full = flip_map(a_rgba, b_rgba, color_space, background)

@@ -22,7 +22,6 @@ from dataclasses import replace
 from pathlib import Path
 
 from phong_core import render
-from phong_core.builders import camera_look_at, uv_sphere
 from phong_core.compare import compare, write_heatmap
 from phong_core.files import atomic_path
 from phong_core.imageio import write_png

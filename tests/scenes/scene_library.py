@@ -15,6 +15,7 @@ import numpy as np
 
 from phong_core.render import Renderer
 from phong_tools.scenes import SCENES
+from phong_tools.scenes.layout import ROW_RES, ROW_SCALE
 
 ROOT = Path(__file__).resolve().parents[2]
 LIBRARY = ROOT / "blend_scenes"
@@ -125,3 +126,24 @@ def render(library, name, shading=None, resolution=None, spp=1, plan="minimal", 
 
 def covered(img):
     return img[..., 3] >= 1.0
+
+
+# ----------------------------------------------------------------------------- row scenes
+PX = ROW_RES[0] / ROW_SCALE  # 32 pixels per unit
+
+
+def row_window(img, x, half=28):
+    """The square of pixels around the object at world x of a row scene (centre row 90)."""
+    c = int(round((x + ROW_SCALE / 2) * PX))
+    r = ROW_RES[1] // 2
+    return img[r - half:r + half, c - half:c + half]
+
+
+def row_windows(img, xs):
+    wins = [row_window(img, x) for x in xs]
+    both = np.logical_and.reduce([covered(w) for w in wins])
+    return [w[..., :3] for w in wins], both
+
+
+def _unique(pixels):
+    return len(np.unique(pixels.round(7), axis=0))

@@ -31,8 +31,9 @@ from phong_tools.scenes.course import MISSED_EYE, MISSED_POINT, MISSED_TRIANGLE
 from phong_tools.scenes.layout import ROW4_X, ROW5_X, ROW_RES, ROW_SCALE
 from phong_tools.scenes.lights import TOP_RES
 from phong_tools.scenes.publish import MODE_THUMB_WIDTH, THUMB_WIDTH, thumb_names
-from tests.scenes.scene_library import (HOW_TO_GET_BLENDER, LIBRARY, MAKE, NAMES, ROOT, SPECS, _child_env, _render,
-                                        blender34, covered, extract_all, generate, render)
+from tests.scenes.scene_library import (HOW_TO_GET_BLENDER, LIBRARY, MAKE, NAMES, ROOT, SPECS, _SCENES, _child_env, _render,
+                                        PX, _unique, blender34, covered, extract_all, generate, render,
+                                        row_windows)
 from tests.support.helpers import assert_image_close
 
 
@@ -233,22 +234,6 @@ def test_every_file_opens_and_extracts_in_blender_34(library, tmp_path):
 
 
 # ----------------------------------------------------------------------------- row scenes
-PX = ROW_RES[0] / ROW_SCALE  # 32 pixels per unit
-
-
-def row_window(img, x, half=28):
-    """The square of pixels around the object at world x of a row scene (centre row 90)."""
-    c = int(round((x + ROW_SCALE / 2) * PX))
-    r = ROW_RES[1] // 2
-    return img[r - half:r + half, c - half:c + half]
-
-
-def row_windows(img, xs):
-    wins = [row_window(img, x) for x in xs]
-    both = np.logical_and.reduce([covered(w) for w in wins])
-    return [w[..., :3] for w in wins], both
-
-
 def test_ambient_only_is_flat_ka_times_ia(library):
     img = render(library, "01_ambient_only")
     colours = np.unique(img[covered(img)][:, :3].round(6), axis=0)
@@ -312,10 +297,6 @@ def test_gl_example_light_colour_and_ambient(library):
 
 
 # ----------------------------------------------------------------------------- shading modes
-def _unique(pixels):
-    return len(np.unique(pixels.round(7), axis=0))
-
-
 def test_flat_gouraud_phong_on_spheres(library):
     flat = render(library, "07_shading_spheres", "flat")
     gour = render(library, "07_shading_spheres", "gouraud")

@@ -20,7 +20,7 @@ from phong_tools.scenes.hard import (FAR_OFFSET, GRAZING_DEG, GRAZING_KA, GRAZIN
 from phong_tools.scenes.layout import ROW4_X, ROW_RES, ROW_SCALE
 from phong_tools.scenes.lights import (MANY_LIGHTS, SPOT_CUTOFFS, SPOT_CUTOFF_X, SPOT_EXPONENTS, SPOT_EXPONENT_CUTOFF,
                                        SPOT_EXPONENT_X, SPOT_HEIGHT, SPOT_Y, TOP_RES, TOP_SCALE)
-from tests.scenes.scene_library import covered, render
+from tests.scenes.scene_library import PX, _unique, covered, render, row_window, row_windows
 from tests.support.helpers import assert_image_close, save_failure
 
 

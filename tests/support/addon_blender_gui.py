@@ -5,9 +5,7 @@ there: Python 3.11, no pytest, each step records what it observes.
 """
 
 import os
-import subprocess
 import sys
-import time
 import traceback
 
 import bpy
