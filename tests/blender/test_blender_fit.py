@@ -109,7 +109,7 @@ def test_probes_leave_the_file_as_it_was(tmp_path, monkeypatch):
     # a probe that fails half-way (its render raises) cleans up as well
     def boom(*args, **kwargs):
         raise RuntimeError("render failed")
-    monkeypatch.setattr(probes.pipeline, "render_native", boom)
+    monkeypatch.setattr(probes.renders, "render_native", boom)
     with pytest.raises(RuntimeError, match="render failed"):
         probes.fit_materials([red], "CYCLES", cache_dir=False)
     assert _snapshot() == before

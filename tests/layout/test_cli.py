@@ -37,7 +37,9 @@ def test_top_level_help_lists_every_command():
 def test_each_command_help_is_under_its_own_name(name):
     r = phong(name, "--help")
     assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith(f"usage: phong {name}"), r.stdout[:200]
+    # (importing bpy may log a line before the help: the usage line is the first of argparse's)
+    usage = [line for line in r.stdout.splitlines() if line.startswith("usage:")]
+    assert usage and usage[0].startswith(f"usage: phong {name}"), r.stdout[:300]
 
 
 def test_unknown_command_is_one_line():

@@ -473,12 +473,11 @@ STEPS = {"install": step_install, "fit": step_fit, "no_images": step_no_images, 
          "persist": step_persist}
 
 
-# The GUI steps live in their own file beside this one (Blender runs this file as a script, so
-# its folder is put on the path for that import).
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import addon_blender_gui  # noqa: E402
-
-addon_blender_gui.register(STEPS, sys.modules[__name__])
+# The GUI steps live in their own file beside this one, executed here as if they stood in this
+# file (addon_blender_gui.py says why it is not imported as a module).
+_GUI = os.path.join(os.path.dirname(os.path.abspath(__file__)), "addon_blender_gui.py")
+with open(_GUI, encoding="utf-8") as _f:
+    exec(compile(_f.read(), _GUI, "exec"))  # noqa: S102 - the project's own test file
 
 
 def run_all(a):

@@ -1,16 +1,18 @@
 """The add-on child's steps that need a UI (xvfb-run): gui_show, gui_panels, gui_fit, gui_live,
-gui_undo, gui_cancel. Loaded by addon_blender_child.py, which hands itself over as ``child`` (the
-scene helpers, the operator runner and the kind of add-on installed live there); same rules as
-there: Python 3.11, no pytest, each step records what it observes.
+gui_undo, gui_cancel. Not a module: addon_blender_child.py executes this file in its own
+namespace (its scene helpers, operator runner, STEPS and the kind of add-on installed are the
+names used here), exactly as if it stood at the end of that file. Blender runs the child as a
+``-P`` script and frees that script's namespace when the script ends, while these steps run later
+from its timers: a separate module holding the child outlived it, and Blender 3.4 crashed.
+Same rules as the child: Python 3.11, no pytest, each step records what it observes.
 """
+# ruff: noqa: F821 - the names come from addon_blender_child.py's namespace
 
 import os
 import sys
 import traceback
 
 import bpy
-
-child = None  # the addon_blender_child module, set by register()
 
 
 def editor_view(area):
@@ -28,23 +30,23 @@ def step_gui_show(r, a):
     when the screen has none, fitted to it; Show Image and Flip switch it."""
     window = bpy.context.window_manager.windows[0]
     screen = window.screen
-    child.make_scene(bpy.context.scene, 320, 240)
+    make_scene(bpy.context.scene, 320, 240)
     r["areas_before"] = sorted(area.type for area in screen.areas)
     with bpy.context.temp_override(window=window, screen=screen):
-        child.run_op(r, "gui_compare", bpy.ops.phong.compare)
+        run_op(r, "gui_compare", bpy.ops.phong.compare)
     yield 1.0  # the new editor is laid out and fitted on the next redraws
     editors = [area for area in screen.areas if area.type == "IMAGE_EDITOR"]
     r["areas_after"] = sorted(area.type for area in screen.areas)
     r["editor_images"] = [area.spaces.active.image.name if area.spaces.active.image else None for area in editors]
     r["editor_view"] = [editor_view(area) for area in editors]
     with bpy.context.temp_override(window=window, screen=screen):
-        child.run_op(r, "gui_show_core", bpy.ops.phong.show_image, image="CORE")
+        run_op(r, "gui_show_core", bpy.ops.phong.show_image, image="CORE")
     r["editor_images_after_show"] = [area.spaces.active.image.name if area.spaces.active.image else None
                                      for area in screen.areas if area.type == "IMAGE_EDITOR"]
     with bpy.context.temp_override(window=window, screen=screen):
-        child.run_op(r, "gui_flip", bpy.ops.phong.flip_image)
+        run_op(r, "gui_flip", bpy.ops.phong.flip_image)
         r["editor_images_after_flip"] = [area.spaces.active.image.name for area in screen.areas if area.type == "IMAGE_EDITOR"]
-        child.run_op(r, "gui_flip_again", bpy.ops.phong.flip_image)
+        run_op(r, "gui_flip_again", bpy.ops.phong.flip_image)
         r["editor_images_after_flip_again"] = [area.spaces.active.image.name for area in screen.areas
                                                if area.type == "IMAGE_EDITOR"]
 
@@ -103,7 +105,7 @@ def step_gui_panels(r, a):
     window = bpy.context.window_manager.windows[0]
     screen = window.screen
     window.scene = bpy.data.scenes.new("Panels")  # the startup scene stays as the editors know it
-    panels_mod = sys.modules[child.module_name(a["kind"])].panels
+    panels_mod = sys.modules[module_name(a["kind"])].panels
     counts, failures, originals = {}, [], {}
     def counting(name, draw):
         # exactly (self, context): Blender 3.4 crashes calling a draw with extra (default) arguments
@@ -122,13 +124,13 @@ def step_gui_panels(r, a):
         originals[cls] = cls.draw
         cls.draw = counting(cls.__name__, cls.draw)
     scene = window.scene
-    sphere, _plane = child.make_scene(scene)
+    sphere, _plane = make_scene(scene)
     spot = bpy.data.objects.new("Spot", bpy.data.lights.new("Spot", "SPOT"))
     scene.collection.objects.link(spot)
     lamp = bpy.data.objects["Lamp"]
     props = max((ar for ar in screen.areas if ar.type == "PROPERTIES"), key=lambda ar: ar.height)
     with bpy.context.temp_override(window=window, screen=screen):
-        child.run_op(r, "gui_panels_build", bpy.ops.phong.build_nodes)  # the copy's panel, the notes list
+        run_op(r, "gui_panels_build", bpy.ops.phong.build_nodes)  # the copy's panel, the notes list
     for tab, ob in (("MATERIAL", sphere), ("DATA", lamp), ("DATA", spot), ("RENDER", sphere)):
         bpy.context.view_layer.objects.active = ob
         with bpy.context.temp_override(window=window, screen=screen):
@@ -158,8 +160,8 @@ def step_gui_fit(r, a):
     os.environ["XDG_CACHE_HOME"] = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "cache")
     window = bpy.context.window_manager.windows[0]
     scene = window.scene
-    sphere, _plane = child.make_scene(scene)
-    mat = child.principled("Fit Me", (0.2, 0.5, 0.8), roughness=0.5)
+    sphere, _plane = make_scene(scene)
+    mat = principled("Fit Me", (0.2, 0.5, 0.8), roughness=0.5)
     sphere.material_slots[0].material = mat
     bpy.context.view_layer.objects.active = sphere
     scene.phong.engine = "CYCLES"
@@ -174,9 +176,9 @@ def step_gui_fit(r, a):
         r["gui_fit_before"] = state()
         with bpy.context.temp_override(material=mat):
             # as from a button: EXEC_DEFAULT with an undo push (a script's call pushes none)
-            child.run_op(r, "gui_fit", lambda: bpy.ops.phong.fit_material("EXEC_DEFAULT", True))
+            run_op(r, "gui_fit", lambda: bpy.ops.phong.fit_material("EXEC_DEFAULT", True))
         r["gui_fit_after"] = state()
-        child.run_op(r, "gui_undo", bpy.ops.ed.undo)
+        run_op(r, "gui_undo", bpy.ops.ed.undo)
     r["gui_fit_undone"] = state()
 
 
@@ -219,7 +221,7 @@ def step_gui_live(r, a):
     import numpy as np
     window = bpy.context.window_manager.windows[0]
     scene = window.scene
-    sphere, _plane = child.make_scene(scene, 320, 240)
+    sphere, _plane = make_scene(scene, 320, 240)
     bpy.context.view_layer.objects.active = sphere
     screen = window.screen
     view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
@@ -227,7 +229,7 @@ def step_gui_live(r, a):
     space.region_3d.view_perspective = "CAMERA"
     space.overlay.show_overlays = False
     with bpy.context.temp_override(window=window, screen=screen, area=view):
-        child.run_op(r, "gui_live_build", lambda: bpy.ops.phong.build_nodes("EXEC_DEFAULT", True))
+        run_op(r, "gui_live_build", lambda: bpy.ops.phong.build_nodes("EXEC_DEFAULT", True))
     out = r["gui_live"] = {}
     shots = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "shots")
     os.makedirs(shots, exist_ok=True)
@@ -259,40 +261,40 @@ def step_gui_undo(r, a):
     takes the Compare back (no images), Ctrl+Shift+Z brings them back exactly."""
     import numpy as np
     window = bpy.context.window_manager.windows[0]
-    child.make_scene(window.scene, 160, 120)
+    make_scene(window.scene, 160, 120)
     screen = window.screen
     view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
     names = ("Phong Core", "Phong Blender", "Phong ΔE2000")
     with bpy.context.temp_override(window=window, screen=screen, area=view):
         bpy.ops.ed.undo_push(message="scene made")
-        child.run_op(r, "gui_undo_compare", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
+        run_op(r, "gui_undo_compare", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
     yield from wait_for_job(a)
     yield 0.5
-    before = {n: child.image_array(n) for n in names}
-    stats_before = child.result_dict(bpy.context.scene)
+    before = {n: image_array(n) for n in names}
+    stats_before = result_dict(bpy.context.scene)
     with bpy.context.temp_override(window=window, screen=screen, area=view):
         bpy.data.materials["Red"].phong.shininess = 7.0
         bpy.ops.ed.undo_push(message="Shininess")
-        child.run_op(r, "gui_undo_edit", bpy.ops.ed.undo)
+        run_op(r, "gui_undo_edit", bpy.ops.ed.undo)
     yield 0.5
 
     def state():
         return {"shininess": float(bpy.data.materials["Red"].phong.shininess),
-                "images": {n: (None if child.image_array(n) is None else float(np.abs(child.image_array(n) - before[n]).max()))
+                "images": {n: (None if image_array(n) is None else float(np.abs(image_array(n) - before[n]).max()))
                            for n in names},
-                "black": {n: (None if child.image_array(n) is None else bool(np.abs(child.image_array(n)[..., :3]).max() == 0.0))
+                "black": {n: (None if image_array(n) is None else bool(np.abs(image_array(n)[..., :3]).max() == 0.0))
                           for n in names},
-                "stats_equal": child.result_dict(bpy.context.scene) == stats_before,
+                "stats_equal": result_dict(bpy.context.scene) == stats_before,
                 "valid": bool(bpy.context.scene.phong.result.valid)}
 
     r["gui_undo_after_edit"] = state()
     with bpy.context.temp_override(window=window, screen=screen, area=view):
-        child.run_op(r, "gui_undo_compare_undone", bpy.ops.ed.undo)
+        run_op(r, "gui_undo_compare_undone", bpy.ops.ed.undo)
     yield 0.5
     r["gui_undo_after_compare_undone"] = {"images": sorted(n for n in names if bpy.data.images.get(n) is not None),
                                           "valid": bool(bpy.context.scene.phong.result.valid)}
     with bpy.context.temp_override(window=window, screen=screen, area=view):
-        child.run_op(r, "gui_redo", bpy.ops.ed.redo)
+        run_op(r, "gui_redo", bpy.ops.ed.redo)
     yield 0.5
     r["gui_undo_after_redo"] = state()
 
@@ -300,7 +302,7 @@ def step_gui_undo(r, a):
 def wait_for_job(a, timeout=240.0, seen=None, on_tick=None):
     """Wait while a Compare runs (the add-on's Progress.current), keeping its status lines."""
     import time
-    progress = child.addon(a).ops_common.Progress
+    progress = addon(a).ops_common.Progress
     t0 = time.time()
     yield 0.2
     while progress.current is not None and time.time() - t0 < timeout:
@@ -320,16 +322,16 @@ def step_gui_cancel(r, a):
     import time
     window = bpy.context.window_manager.windows[0]
     scene = window.scene
-    child.make_scene(scene, 96, 72)
+    make_scene(scene, 96, 72)
     screen = window.screen
     view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
     with bpy.context.temp_override(window=window, screen=screen, area=view):
-        child.run_op(r, "gui_cancel_first", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
+        run_op(r, "gui_cancel_first", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
     first_lines = []
     yield from wait_for_job(a, seen=first_lines)
     r["gui_cancel_first_lines"] = first_lines
-    stats_before = child.result_dict(scene)
-    core_before = child.image_array("Phong Core")
+    stats_before = result_dict(scene)
+    core_before = image_array("Phong Core")
     scene.render.resolution_x, scene.render.resolution_y = 2400, 1800  # a core render of seconds
     win_x, win_y = view.x + view.width // 2, window.height - (view.y + view.height // 2)
     xdotool("mousemove", win_x, win_y)
@@ -342,19 +344,16 @@ def step_gui_cancel(r, a):
             sent["xdotool"] = xdotool("key", "Escape").returncode
 
     with bpy.context.temp_override(window=window, screen=screen, area=view):
-        child.run_op(r, "gui_cancel_invoke", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
+        run_op(r, "gui_cancel_invoke", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
     lines = []
     yield from wait_for_job(a, seen=lines, on_tick=press_esc)
     r["gui_cancel"] = {"lines": lines, "esc_at": sent.get("at"), "xdotool": sent.get("xdotool"),
                        "seconds_to_cancel": (time.time() - sent["esc"]) if "esc" in sent else None,
-                       "running_after": child.addon(a).ops_common.Progress.current is not None,
-                       "stats_kept": child.result_dict(scene) == stats_before,
-                       "core_image_kept": child.image_array("Phong Core").shape == core_before.shape
-                       and bool((child.image_array("Phong Core") == core_before).all())}
+                       "running_after": addon(a).ops_common.Progress.current is not None,
+                       "stats_kept": result_dict(scene) == stats_before,
+                       "core_image_kept": image_array("Phong Core").shape == core_before.shape
+                       and bool((image_array("Phong Core") == core_before).all())}
 
 
-def register(steps: dict, child_module) -> None:
-    """Add the GUI steps to the child's ``steps``; ``child_module`` gives them its helpers."""
-    global child
-    child = child_module
-    steps.update({"gui_show": step_gui_show, "gui_live": step_gui_live, "gui_undo": step_gui_undo, "gui_cancel": step_gui_cancel, "gui_fit": step_gui_fit, "gui_panels": step_gui_panels})
+STEPS.update({"gui_show": step_gui_show, "gui_live": step_gui_live, "gui_undo": step_gui_undo,
+              "gui_cancel": step_gui_cancel, "gui_fit": step_gui_fit, "gui_panels": step_gui_panels})
