@@ -22,16 +22,45 @@ refined once with the secant slope between observation and fit (iteratively rewe
 squares, so the fit minimizes sum (f(I_fit) - f(I_obs))^2). Ke is the mean radiance of the
 unlit samples (N.L < 0) unless given.
 
+Constraints. The unknowns are bounded: Kd, Ks >= 0 always, and by default within OpenGL's
+ranges (``RANGES['opengl']``: glMaterial's colours in [0, 1], GL_SHININESS in [0, 128]) so that
+a fit can be typed into a course's OpenGL program; ``RANGES['free']`` lifts the upper bounds
+(a metal's highlight then takes Ks ~10 with n ~300: closer on the probe, meaningless in
+OpenGL). With a box instead of the orthant, the per-channel problem is still solved exactly
+(``box2``: the interior solution or the best of the four edges). Two degenerate solutions
+are excluded by construction:
+
+- emission standing in for diffuse: estimated from the unlit side, Ke absorbs any radiance
+  that does not follow the probe's light (a node setup driven by other lights, a soft
+  terminator), and the lit side is then explained by Ke plus a broad specular lobe with
+  Kd 0 (measured: Kd 0, Ks 0.31, n 1.93, Ke 0.33 on a diffuse cube). Blender's emission is
+  additive, view- and light-independent radiance, exactly the course's Ke, so the probes
+  pass the material's own emission (the default mapping's Ke) and the fit does not move it;
+  ``degenerate`` flags any Ke above it.
+- Kd 0 on a diffuse material: the split between a diffuse term and a broad lobe (small n) is
+  ill-conditioned when the data barely tell N.L from (R.V)^n. The fit is regularised toward
+  the material's own Kd (``prior``, the default mapping's, which is exact for Blender's
+  Lambert lobe): mu * a.a * (Kd - Kd0)^2 per channel, with a.a the diffuse term's own
+  weighted sum of squares, so the pull is ``PRIOR_WEIGHT`` (2 %) of what moving the whole
+  diffuse term costs: small where the data determine Kd (a bias toward Kd0 of about
+  mu / (1 + mu) of the difference, ~2 %; measured up to 1.1 times that where Ks and n take
+  up part of the shift), decisive only where they do not. ``degenerate``
+  rejects what is left: a diffuse material (Kd0 >= 0.02) fitted with every channel of Kd
+  below a tenth of its own.
+
 API:
 
     Samples(n_dot_l, r_dot_v, n_dot_h, irradiance, observed, weight=None,
             specular_irradiance=None, n_dot_v=None, light=None)      one record of many samples
     Samples.concatenate(list) / Samples.subset(mask)
-    fit_phong(samples, specular_model='phong', *, emission=None, n_range=(0.25, 1e5), terminator=0)
-        -> PhongFit
+    fit_phong(samples, specular_model='phong', *, emission=None, n_range=(0.25, 1e5), terminator=0,
+              colour_max=None, prior=None, prior_weight=PRIOR_WEIGHT) -> PhongFit
+    RANGES['opengl' | 'free'] -> {colour_max, n_range}      keyword arguments of fit_phong
+    degenerate(fitted, default) -> reason or None
     fit_diffuse_specular(samples, specular_model, shininess, *, emission=None, terminator=0)
         -> (Kd, Ks, objective)
     nnls2(s_aa, s_ab, s_bb, s_ay, s_by) -> (x_a, x_b)           the 2-unknown non-negative LS
+    box2(s_aa, s_ab, s_bb, s_ay, s_by, s_yy, hi_a, hi_b)       the same within [0, hi]
     predict(samples, diffuse, specular, shininess, specular_model='phong', emission=0) -> (N, 3)
     error_stats(samples, predicted, color_space='Linear Rec.709', lit_only=True) -> dict
     perceptual_weight(y) -> (...)                               f'(y), the L* slope
@@ -60,6 +89,12 @@ from . import ciede2000
 
 SPECULAR_MODELS = ("phong", "blinn")
 N_RANGE = (0.25, 1.0e5)
+# the fit's ranges: OpenGL's (glMaterial: colours in [0, 1], GL_SHININESS in [0, 128]; the search
+# in ln n starts at 0.25, as the free one does) and a free fit (non-negative, n up to 1e5)
+RANGES = {"opengl": {"colour_max": 1.0, "n_range": (0.25, 128.0)},
+          "free": {"colour_max": None, "n_range": N_RANGE}}
+DEGENERATE_KD = 0.1  # a fitted Kd below this share of a diffuse material's own Kd is degenerate
+DIFFUSE_KD = 0.02  # a material whose mapped Kd reaches this (any channel) is diffuse
 GRID_POINTS = 24  # coarse grid in log n over N_RANGE (about 0.25 decades apart)
 LOG_TOLERANCE = 1.0e-3  # golden-section search stops at a bracket this narrow in ln n (0.1 %)
 UNLIT = -0.05  # N.L below this: unlit for the emission estimate (clear of the terminator)
@@ -212,13 +247,17 @@ def _secant_weight(y, p) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- 2-unknown NNLS
-def nnls2(s_aa, s_ab, s_bb, s_ay, s_by, s_yy=None):
-    """argmin over x_a, x_b >= 0 of |x_a a + x_b b - y|^2 given the sums a.a, a.b, b.b, a.y, b.y.
+def box2(s_aa, s_ab, s_bb, s_ay, s_by, s_yy=None, hi_a=math.inf, hi_b=math.inf):
+    """argmin over 0 <= x_a <= hi_a, 0 <= x_b <= hi_b of |x_a a + x_b b - y|^2 given the sums
+    a.a, a.b, b.b, a.y, b.y (arrays of any matching shape: one problem per element).
 
-    Arrays of any matching shape (one problem per element). The four active sets are tried:
-    both unknowns free (the normal equations), only a, only b, neither; the feasible one with
-    the least residual wins (Lawson and Hanson 1974, ch. 23). Returns (x_a, x_b), and the
-    residual |.|^2 too when ``s_yy`` is given."""
+    The objective is a convex quadratic, so its minimum over the box is the unconstrained one
+    when that lies inside, else the least of the minima along the box's four edges, each the
+    one-dimensional minimizer clipped to its edge (and the corners among them). Every
+    candidate is evaluated and the least feasible residual wins (Lawson and Hanson 1974, ch. 23,
+    for the lower bounds; the upper bounds add the two edges at hi). ``hi_a``, ``hi_b``:
+    upper bounds, ``math.inf`` for none. Returns (x_a, x_b), and the residual |.|^2 too when
+    ``s_yy`` is given."""
     s_aa, s_ab, s_bb, s_ay, s_by = (np.asarray(v, dtype=np.float64) for v in (s_aa, s_ab, s_bb, s_ay, s_by))
     tiny = 1e-300
     det = s_aa * s_bb - s_ab * s_ab
@@ -226,20 +265,33 @@ def nnls2(s_aa, s_ab, s_bb, s_ay, s_by, s_yy=None):
     safe = np.where(ok, det, 1.0)
     xa_free = (s_bb * s_ay - s_ab * s_by) / safe
     xb_free = (s_aa * s_by - s_ab * s_ay) / safe
-    free_ok = ok & (xa_free >= 0) & (xb_free >= 0)
-    xa_only = np.maximum(s_ay, 0.0) / np.maximum(s_aa, tiny)
-    xb_only = np.maximum(s_by, 0.0) / np.maximum(s_bb, tiny)
+    free_ok = ok & (xa_free >= 0) & (xb_free >= 0) & (xa_free <= hi_a) & (xb_free <= hi_b)
 
     def reduction(xa, xb):  # |y|^2 minus the residual of (xa, xb)
         return 2.0 * (xa * s_ay + xb * s_by) - (xa * xa * s_aa + 2.0 * xa * xb * s_ab + xb * xb * s_bb)
 
-    r_a, r_b = reduction(xa_only, 0.0), reduction(0.0, xb_only)
-    use_a = r_a >= r_b
-    xa = np.where(free_ok, xa_free, np.where(use_a, xa_only, 0.0))
-    xb = np.where(free_ok, xb_free, np.where(use_a, 0.0, xb_only))
+    candidates = [(np.where(free_ok, xa_free, 0.0), np.where(free_ok, xb_free, 0.0), free_ok)]
+    for fixed in (0.0, hi_a):  # x_a on an edge, x_b its best there
+        if math.isfinite(fixed):
+            xa = np.full_like(s_aa, fixed)
+            candidates.append((xa, np.clip((s_by - s_ab * xa) / np.maximum(s_bb, tiny), 0.0, hi_b), True))
+    for fixed in (0.0, hi_b):
+        if math.isfinite(fixed):
+            xb = np.full_like(s_bb, fixed)
+            candidates.append((np.clip((s_ay - s_ab * xb) / np.maximum(s_aa, tiny), 0.0, hi_a), xb, True))
+    best_a, best_b, best_r = candidates[0][0], candidates[0][1], np.where(free_ok, reduction(*candidates[0][:2]), -np.inf)
+    for xa, xb, feasible in candidates[1:]:
+        r = np.where(feasible, reduction(xa, xb), -np.inf)
+        better = r > best_r
+        best_a, best_b, best_r = np.where(better, xa, best_a), np.where(better, xb, best_b), np.maximum(r, best_r)
     if s_yy is None:
-        return xa, xb
-    return xa, xb, np.maximum(np.asarray(s_yy, dtype=np.float64) - reduction(xa, xb), 0.0)
+        return best_a, best_b
+    return best_a, best_b, np.maximum(np.asarray(s_yy, dtype=np.float64) - best_r, 0.0)
+
+
+def nnls2(s_aa, s_ab, s_bb, s_ay, s_by, s_yy=None):
+    """argmin over x_a, x_b >= 0 of |x_a a + x_b b - y|^2 (``box2`` without upper bounds)."""
+    return box2(s_aa, s_ab, s_bb, s_ay, s_by, s_yy)
 
 
 # ----------------------------------------------------------------------------- the fit
@@ -258,6 +310,9 @@ class _Problem:
     order: np.ndarray  # (L,) index of each lit sample among all samples
     sums: dict = None
     sums_w2: np.ndarray = None  # the squared weights the sums were made with
+    colour_max: float = math.inf  # upper bound of Kd and Ks
+    prior: np.ndarray | None = None  # (3,) the Kd the regulariser pulls toward (None: none)
+    prior_weight: float = 0.0
 
     def every(self, step: int) -> "_Problem":
         """Every ``step``-th sample, weighted ``step`` times (the coarse grid's problem)."""
@@ -265,7 +320,8 @@ class _Problem:
             return self
         pick = slice(0, None, step)
         sub = _Problem(a=self.a[:, pick], es=self.es[:, pick], y=self.y[:, pick], observed=self.observed[:, pick],
-                       w=self.w[pick] * step, log_s=self.log_s[pick], order=self.order[pick])
+                       w=self.w[pick] * step, log_s=self.log_s[pick], order=self.order[pick],
+                       colour_max=self.colour_max, prior=self.prior, prior_weight=self.prior_weight)
         if self.sums_w2 is not None:
             _weigh(sub, self.sums_w2[:, pick] * step)
         return sub
@@ -330,7 +386,12 @@ def _solve(prob: _Problem, ns):
     for k, (n, m) in enumerate(zip(ns, ends)):  # one n at a time: thin matrix products are slow in BLAS
         q = np.exp(n * prob.log_s[:m])  # (m,) base^n
         s_ab[k], s_by[k], s_bb[k] = s["A_ab"][:, :m] @ q, s["A_by"][:, :m] @ q, s["A_bb"][:, :m] @ (q * q)
-    kd, ks, res = nnls2(s["aa"][None], s_ab, s_bb, s["ay"][None], s_by, s["yy"][None])
+    s_aa, s_ay, s_yy = s["aa"], s["ay"], s["yy"]
+    if prob.prior is not None and prob.prior_weight > 0.0:
+        # the regulariser mu * a.a * (Kd - Kd0)^2 per channel: one more term of the sums
+        lam = prob.prior_weight * s_aa
+        s_aa, s_ay, s_yy = s_aa + lam, s_ay + lam * prob.prior, s_yy + lam * prob.prior * prob.prior
+    kd, ks, res = box2(s_aa[None], s_ab, s_bb, s_ay[None], s_by, s_yy[None], prob.colour_max, prob.colour_max)
     return kd, ks, res.sum(-1)
 
 
@@ -390,6 +451,7 @@ def _brent(f, a: float, b: float, x: float, fx: float, tol: float, max_iter: int
     return x, fx, evaluations
 
 
+PRIOR_WEIGHT = 0.02  # the Kd regulariser's weight, relative to the diffuse term's own sum a.a
 GRID_SAMPLES = 4000  # the coarse grid only brackets the minimum: a subsample of this size
 
 
@@ -412,20 +474,36 @@ def _weigh(prob: _Problem, w2):
 
 
 def fit_phong(samples: Samples, specular_model: str = "phong", *, emission=None, n_range=N_RANGE,
-              reweight: int = 1, terminator: float = 0.0) -> PhongFit:
+              reweight: int = 1, terminator: float = 0.0, colour_max=None, prior=None,
+              prior_weight: float = PRIOR_WEIGHT) -> PhongFit:
     """The Kd, Ks (per channel), n and Ke that best reproduce ``samples`` (module docstring).
 
-    ``emission``: Ke if known (e.g. 0); None estimates it from the unlit samples (N.L < -0.05),
-    0 when there are none. ``n_range``: where n is searched. ``reweight``: refinements of the
-    perceptual weights at the fit (secant slopes of f between observation and fit).
-    ``terminator``: samples with N.L at or below it are left out of the fit (a renderer that
-    softens the terminator, like EEVEE, would otherwise pull the fit toward it)."""
+    ``emission``: Ke if known (e.g. 0, or the material's own emission: what the probes pass);
+    None estimates it from the unlit samples (N.L < -0.05), 0 when there are none.
+    ``n_range``: where n is searched. ``colour_max``: the upper bound of Kd, Ks and Ke (None:
+    none; ``RANGES['opengl']`` gives 1 with n in [0.25, 128]). ``prior``: a Kd (3,) the fit is
+    regularised toward with weight ``prior_weight`` (the module docstring's "Constraints").
+    ``reweight``: refinements of the perceptual weights at the fit (secant slopes of f between
+    observation and fit). ``terminator``: samples with N.L at or below it are left out of the
+    fit (a renderer that softens the terminator, like EEVEE, would otherwise pull the fit
+    toward it)."""
     if specular_model not in SPECULAR_MODELS:
         raise FitError(f"specular model {specular_model!r} is not one of {', '.join(SPECULAR_MODELS)}")
     lo, hi = (float(v) for v in n_range)
     if not (0.0 < lo < hi and math.isfinite(hi)):
         raise FitError(f"n_range {n_range!r} must be 0 < low < high")
+    cmax = math.inf if colour_max is None else float(colour_max)
+    if not cmax > 0.0:
+        raise FitError(f"colour_max {colour_max!r} must be positive")
+    if emission is not None:
+        emission = np.minimum(np.maximum(np.broadcast_to(np.asarray(emission, dtype=np.float64), (3,)), 0.0), cmax)
     prob, ke = _problem(samples, specular_model, emission, terminator)
+    ke = np.minimum(ke, cmax)
+    prob.y = prob.observed - ke[:, None]
+    prob.colour_max = cmax
+    if prior is not None:
+        prob.prior = np.minimum(np.maximum(np.broadcast_to(np.asarray(prior, dtype=np.float64), (3,)), 0.0), cmax)
+        prob.prior_weight = float(prior_weight)
     _weigh(prob, _perceptual_w2(prob))
     n, evaluations = _search(prob, lo, hi, GRID_POINTS)
     for _ in range(int(reweight)):
@@ -440,6 +518,24 @@ def fit_phong(samples: Samples, specular_model: str = "phong", *, emission=None,
     return PhongFit(diffuse=tuple(float(v) for v in kd[0]), specular=tuple(float(v) for v in ks[0]),
                     shininess=float(n), emission=tuple(float(v) for v in ke), specular_model=specular_model,
                     objective=float(obj[0]), lit_samples=int(prob.a.shape[1]), evaluations=evaluations)
+
+
+def degenerate(fitted, default) -> str | None:
+    """Why ``fitted`` (a PhongFit or its ``material()`` dict) is a degenerate solution of a
+    material whose default mapping is ``default`` (a dict), or None: the material is diffuse
+    (its own Kd reaches DIFFUSE_KD in a channel) and the fit drops the diffuse term (every
+    channel of Kd below DEGENERATE_KD of the material's largest), or the fit's Ke exceeds the
+    material's own emission (emission standing in for light the fit could not explain)."""
+    values = fitted.material() if isinstance(fitted, PhongFit) else fitted
+    kd, kd0 = np.asarray(values["diffuse"], dtype=np.float64), np.asarray(default["diffuse"], dtype=np.float64)
+    if kd0.max() >= DIFFUSE_KD and kd.max() < DEGENERATE_KD * kd0.max():
+        return (f"Kd ({', '.join(f'{v:.3g}' for v in kd)}) drops the diffuse term of a diffuse material "
+                f"(its own Kd {kd0.max():.3g})")
+    ke, ke0 = np.asarray(values["emission"], dtype=np.float64), np.asarray(default.get("emission", (0, 0, 0)))
+    if (ke > ke0 + 1e-3).any():
+        return (f"Ke ({', '.join(f'{v:.3g}' for v in ke)}) exceeds the material's own emission "
+                f"({', '.join(f'{v:.3g}' for v in ke0)})")
+    return None
 
 
 def _predict_lit(prob: _Problem, kd, ks, n):

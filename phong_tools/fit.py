@@ -32,6 +32,9 @@ def main(argv=None) -> int:
     ap.add_argument("blend", help="the .blend file")
     ap.add_argument("--engine", choices=("cycles", "eevee"), default="cycles", help="the engine fitted to")
     ap.add_argument("--scene", help="scene name (default: the file's active scene)")
+    ap.add_argument("--fit", choices=("opengl", "free"), default="opengl",
+                    help="the ranges: opengl (default: Ka, Kd, Ks, Ke in [0, 1], n in [0, 128]) or free "
+                         "(non-negative, n up to 1e5)")
     ap.add_argument("--out", help="write the fitted values as JSON here")
     ap.add_argument("--allow-dir", action="append", default=[], metavar="DIR",
                     help="a folder the .blend may read from besides its own")
@@ -51,7 +54,8 @@ def main(argv=None) -> int:
         core_scene, _skipped = pipeline.extract(bl_scene, mapping_only=True)
         if not core_scene.materials:
             raise pipeline.ExtractionError(f"{args.blend}: no material to fit")
-        fits = probes.fit_scene_materials(bl_scene, core_scene, args.engine, core_scene.shading.specular)
+        fits = probes.fit_scene_materials(bl_scene, core_scene, args.engine, core_scene.shading.specular,
+                                          ranges=args.fit)
     except (pipeline.ExtractionError, pipeline.external.ExternalFileError, OSError, ValueError, RuntimeError) as e:
         print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
         return 1
@@ -61,6 +65,8 @@ def main(argv=None) -> int:
         e_text = ""
         if "p95" in (err.get("default") or {}) and "p95" in (err.get("fitted") or {}):
             e_text = f"; probe ΔE2000 p95 {err['default']['p95']:.3g} (default mapping) -> {err['fitted']['p95']:.3g}"
+        if entry.get("degenerate"):
+            e_text += f"; the fit is degenerate ({entry['degenerate']}): the default mapping's values"
         print(f"{name}: {shown}{e_text}")
     if args.out:
         module("files").write_text(args.out, json.dumps(fits, indent=1))

@@ -355,7 +355,7 @@ def _native_runs(bl_scene, task, out: Path) -> dict:
 
             t = time.perf_counter()
             fits = probes.fit_scene_materials(bl_scene, core_scene, engine, core_scene.shading.specular,
-                                              cache_dir=task.get("fit_cache"))
+                                              cache_dir=task.get("fit_cache"), ranges=task.get("fit") or "opengl")
             core_module("files").write_text(run_dir / "fits.json", json.dumps(fits, indent=1))
             entry["fit_seconds"] = time.perf_counter() - t
         except Exception as e:  # noqa: BLE001 - the default mapping's comparison goes on without it

@@ -23,16 +23,17 @@ radiance Blender rendered.
             probe.covered(rgba, engine) -> (sphere index, flat pixel index) of those samples
             probe.probe(lights, engine) -> [fit.Samples per sphere, all lights]
     fit_materials(materials, engine, models=('phong', 'blinn'), *, cache_dir=None, radius_px=48,
-                  timings=None) -> {material key: {model: entry}}
-    fit_scene_materials(bl_scene, core_scene, engine, specular_model, cache_dir=None)
+                  timings=None, ranges='opengl') -> {material key: {model: entry}}
+    fit_scene_materials(bl_scene, core_scene, engine, specular_model, cache_dir=None, ranges='opengl')
         -> {core material name: entry}      core_scene: an extraction of bl_scene (its materials
                                             are looked up by name_full; '(no material)': None)
-    entry = {"ambient", "diffuse", "specular", "emission", "shininess", "specular_model",
+    entry = {"ambient", "diffuse", "specular", "emission", "shininess", "specular_model", "ranges",
+             "degenerate": None or why the fit was not used (the values are then the default mapping's),
              "error": {"default": {mean, p95, max, samples}, "fitted": {...}},
              "lit_samples": int, "cached": bool}
              ΔE2000 over the probe's lit pixels: "default" the default mapping, "fitted" the fit
     default_material(mat, model) -> dict    the default mapping's values (extract.py)
-    fit_samples(samples, model, default_values, color_space) -> entry (uncached)
+    fit_samples(samples, model, default_values, color_space, ranges='opengl') -> entry (uncached)
     material_signature(mat) -> dict     what the cache key hashes: the material's node inputs
     signature_digest(signature) -> str
     probe_plan(materials) -> (signatures, digests, members)   one sphere per distinct signature,
@@ -73,12 +74,14 @@ from .core import module as core_module
 fit = core_module("fit")
 
 PROBE_VERSION = 4  # bump when the probe's geometry, lights or sampling change (invalidates caches)
+FIT_VERSION = 2  # bump when the fit's constraints change (2: ranges, the material's own Ke, the Kd prior)
 NAME = "Phong Probe"
 SUN_STRENGTH = 0.8 * math.pi  # irradiance (W/m^2) giving a white Lambert surface facing the sun radiance 0.8
 CACHE_FILE = "fits.json"
 # the fit leaves out the terminator band N.L <= 0.02: EEVEE softens the terminator (its lights
 # reach slightly past N.L = 0), which the course's max(N.L, 0) cannot follow
 FIT_OPTIONS = {"terminator": 0.02}
+RANGES = tuple(fit.RANGES)  # 'opengl' (the default: colours in [0, 1], n in [0, 128]) and 'free'
 
 
 def default_cache_dir() -> Path:
@@ -545,7 +548,7 @@ def signature_digest(signature) -> str:
     return hashlib.sha256(json.dumps(signature, sort_keys=True).encode("utf-8")).hexdigest()
 
 
-def cache_key(mat, engine, specular_model, signature=None, probe_set=None) -> str:
+def cache_key(mat, engine, specular_model, signature=None, probe_set=None, ranges="opengl") -> str:
     """The cache key of ``mat``'s fit: its signature, Blender, the engine, the model, the probe's
     version, lights and colour space, and ``probe_set``: the signature digests of every material
     of the probe it was fitted on, in the probe's order (``probe_plan``; None: ``mat`` alone)."""
@@ -553,6 +556,7 @@ def cache_key(mat, engine, specular_model, signature=None, probe_set=None) -> st
     data = {"signature": signature,
             "blender": bpy.app.version_string, "engine": render_setup.engine_id(engine),
             "model": specular_model, "probe": PROBE_VERSION, "lights": [repr(li) for li in FIT_LIGHTS],
+            "fit": FIT_VERSION, "ranges": ranges,
             "color_space": extract_mod.working_space(),
             "probe_set": list(probe_set) if probe_set is not None else [signature_digest(signature)]}
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode("utf-8")).hexdigest()
@@ -627,12 +631,24 @@ def _predicted(samples, values, specular_model):
                        values["emission"])
 
 
-def fit_samples(samples, specular_model, default_values, color_space):
-    """One cache entry from a material's probe samples: the fit and both errors."""
-    got = fit.fit_phong(samples, specular_model, **FIT_OPTIONS)
+def fit_samples(samples, specular_model, default_values, color_space, ranges="opengl"):
+    """One cache entry from a material's probe samples: the fit and both errors.
+
+    ``ranges``: 'opengl' (Kd, Ks, Ke in [0, 1], n in [0.25, 128]) or 'free' (phong_core.fit.RANGES).
+    Ke is the material's own emission and Kd is regularised toward the material's own
+    (the default mapping's; phong_core.fit's "Constraints" say why). A fit that is still
+    degenerate (``fit.degenerate``) is not used: the entry holds the default mapping's values,
+    with the reason under "degenerate" (None otherwise)."""
+    if ranges not in fit.RANGES:
+        raise ValueError(f"fit ranges {ranges!r} are not one of {', '.join(fit.RANGES)}")
+    got = fit.fit_phong(samples, specular_model, emission=default_values["emission"], prior=default_values["diffuse"],
+                        **fit.RANGES[ranges], **FIT_OPTIONS)
     fitted = got.material()
+    reason = fit.degenerate(fitted, default_values)
+    if reason is not None:
+        fitted = dict(default_values)
     return {**{k: (list(v) if isinstance(v, tuple) else v) for k, v in fitted.items()},
-            "specular_model": specular_model,
+            "specular_model": specular_model, "ranges": ranges, "degenerate": reason,
             "error": {"default": fit.error_stats(samples, _predicted(samples, default_values, specular_model),
                                                  color_space),
                       "fitted": fit.error_stats(samples, _predicted(samples, fitted, specular_model), color_space)},
@@ -644,8 +660,14 @@ def _key_name(mat) -> str:
 
 
 def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=None, radius_px: int = 48,
-                  timings: dict | None = None) -> dict:
+                  timings: dict | None = None, ranges: str = "opengl") -> dict:
     """Fit every material of ``materials`` (None: faces without one) for each specular model.
+
+    A generated copy '<name> [Phong]' (the Phong node setup that Build puts in the slots) is
+    fitted as its original, the user's material: the copy's nodes follow the scene's lights,
+    not the probe's, so a probe of the copy would fit light that does not come from the probe
+    (the result is returned under the copy's key as well as the original's). ``ranges``:
+    'opengl' (default) or 'free' (``fit_samples``).
 
     The materials share one probe scene (one render per light of FIT_LIGHTS), one sphere per
     distinct signature (materials that render alike get the same fit) in a canonical order
@@ -659,14 +681,18 @@ def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=Non
     'render', 'fit' and 'total' seconds."""
     t_start = time.perf_counter()
     models = tuple(models)
-    materials = list(dict.fromkeys(materials))  # one probe per material
+    if ranges not in fit.RANGES:
+        raise ValueError(f"fit ranges {ranges!r} are not one of {', '.join(fit.RANGES)}")
+    asked = list(dict.fromkeys(materials))
+    users = {_key_name(m): extract_mod._user_material(m) for m in asked}  # a generated copy: its original
+    materials = list(dict.fromkeys(users.values()))  # one probe per material
     cache = FitCache(cache_dir)
     color_space = extract_mod.working_space()
     signatures, digests, reps = probe_plan(materials)
     probe_set = list(reps)
 
     def key(mat, model):
-        return cache_key(mat, engine, model, signatures[_key_name(mat)], probe_set)
+        return cache_key(mat, engine, model, signatures[_key_name(mat)], probe_set, ranges)
 
     entries = {d: {} for d in reps}
     hits = {(d, model): cache.get(key(rep, model)) for d, rep in reps.items() for model in models}
@@ -682,13 +708,16 @@ def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=Non
         t0 = time.perf_counter()
         for (d, mat), samples in zip(reps.items(), per_material):
             for model in ("phong", "blinn"):  # one probe serves both models: cache both
-                entry = fit_samples(samples, model, default_material(mat, model), color_space)
+                entry = fit_samples(samples, model, default_material(mat, model), color_space, ranges)
                 cache.put(key(mat, model), entry)
                 if model in models:
                     entries[d][model] = {**entry, "cached": False}
         t_fit = time.perf_counter() - t0
         cache.save()
-    out = {name: {model: dict(e) for model, e in entries[digests[name]].items()} for name in signatures}
+    out = {name: {model: dict(e) for model, e in entries[digests[_key_name(user)]].items()}
+           for name, user in users.items()}
+    for name in signatures:
+        out.setdefault(name, {model: dict(e) for model, e in entries[digests[name]].items()})
     if timings is not None:
         timings.update(render=t_render, fit=t_fit, total=time.perf_counter() - t_start)
     return out
@@ -703,11 +732,13 @@ def _blender_material(name: str):
     raise KeyError(f"no Blender material '{name}'")
 
 
-def fit_scene_materials(bl_scene, core_scene, engine, specular_model, cache_dir=None) -> dict:
+def fit_scene_materials(bl_scene, core_scene, engine, specular_model, cache_dir=None, ranges: str = "opengl") -> dict:
     """Fitted Phong values for every material of ``core_scene`` (an extraction of ``bl_scene``,
     e.g. ``pipeline.extract(bl_scene, mapping_only=True)``): {core material name: entry}.
-    The 'default' error is that of the default mapping, measured on the same probe."""
+    The 'default' error is that of the default mapping, measured on the same probe.
+    ``ranges``: 'opengl' (default) or 'free' (``fit_samples``)."""
     model = str(specular_model).lower()
     names = [m.name for m in core_scene.materials]
-    fitted = fit_materials([_blender_material(n) for n in names], engine, (model,), cache_dir=cache_dir)
+    fitted = fit_materials([_blender_material(n) for n in names], engine, (model,), cache_dir=cache_dir,
+                           ranges=ranges)
     return {name: fitted[name][model] for name in names}

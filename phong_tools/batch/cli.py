@@ -78,6 +78,11 @@ def parse_args(argv):
     ap.add_argument("--native-as-is", action="store_true",
                     help="native renders as the file is saved (shadows, bounces, light radii, world light) instead of "
                          "the isolating configuration (direct light only, no shadows, radius 0, no world light)")
+    ap.add_argument("--fit", choices=("opengl", "free"), default="opengl",
+                    help="the fitted Phong parameters' ranges (--against native): opengl (default: Ka, Kd, Ks, Ke in "
+                         "[0, 1], n in [0, 128], values a course's OpenGL program takes) or free (non-negative, n up "
+                         "to 1e5). Either way a fit is kept only where it renders the scene closer to Blender than "
+                         "the default mapping")
     size = ap.add_mutually_exclusive_group()
     size.add_argument("--resolution", metavar="WxH", help="render every scene at this size")
     size.add_argument("--scale", type=float, metavar="S", help="scale each scene's own resolution (e.g. 0.5)")
@@ -120,6 +125,8 @@ def parse_args(argv):
         ap.error("an engine, shading or --against value is given twice")
     if args.native_as_is and "native" not in against:
         ap.error("--native-as-is needs --against native")
+    if args.fit != "opengl" and "native" not in against:
+        ap.error("--fit needs --against native")
     args.engine_list, args.shading_list, args.against_list = engines, shadings, against
     args.res = None
     if args.resolution:
@@ -165,6 +172,8 @@ def settings_of(args) -> dict:
            "blender": "module" if not args.blender else Path(args.blender).name}
     if args.against_list != ["nodes"]:  # (the default leaves the settings, and so --resume keys, as they were)
         doc.update(against=args.against_list, native_as_is=bool(args.native_as_is))
+        if "native" in args.against_list:
+            doc["fit"] = args.fit
     return doc
 
 

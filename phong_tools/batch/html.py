@@ -70,14 +70,14 @@ def _stats_block(r: dict) -> dict:
     keep = ("engine", "shading", "against", "status", "error", "images", "delta_e2000", "above_jnd", "delta_e_itp",
             "delta_e_hyab", "flip", "coverage_mismatch_pixels", "visibility_mismatch_pixels", "delta_e2000_all",
             "pixels_compared", "max_abs_linear", "core_seconds", "blender_seconds", "noise_floor", "floor_note",
-            "fit_error", "per_material")
+            "fit_error", "per_material", "fit")
     out = {k: r[k] for k in keep if k in r}
     if r.get("oiio"):
         out["psnr"] = _num(r["oiio"].get("PSNR")) if r["oiio"].get("PSNR") != float("inf") else "inf"
     if r.get("fitted"):
         f = r["fitted"]
         out["fitted"] = {k: f[k] for k in ("delta_e2000", "delta_e_hyab", "flip", "pixels_compared", "materials",
-                                           "per_material") if k in f}
+                                           "per_material", "fitted_materials") if k in f}
     return out
 
 
@@ -185,12 +185,16 @@ function native(r){ var im = r.images, f = r.fitted, floor = r.noise_floor || {}
   var out = [el('h4', {text: r.engine + ' native \u00b7 core ' + r.shading}),
     el('div', {'class': 'run'}, [flip(im.core, im.blender, 'core (default mapping)'), heat(im.heat, 'ΔE2000, default mapping'),
       heat(im.heat_hyab, 'ΔE HyAB'), heat(im.heat_flip, 'FLIP'), table(rows)])];
-  if (f) { var mats = [['material', 'Kd', 'Ks', 'n', 'model']];
+  var v = r.fit || {};
+  if (v.note) { out.push(el('p', {'class': v.status === 'kept' ? 'tag' : 'error', text: v.note})); }
+  if (f) { var mats = [['material', 'Ka', 'Kd', 'Ks', 'n', 'Ke', 'model', 'ranges', 'used']];
+    var rgb = function(c){ return c ? '(' + c.map(function(x){ return fmt(x); }).join(', ') + ')' : ''; };
     Object.keys(f.materials).forEach(function(k){ var m = f.materials[k];
-      mats.push([k, '(' + m.diffuse.map(function(x){ return fmt(x); }).join(', ') + ')',
-                 '(' + m.specular.map(function(x){ return fmt(x); }).join(', ') + ')', fmt(m.shininess), m.specular_model || '']); });
-    out.push(el('div', {'class': 'run'}, [flip(im.core_fitted, im.blender, 'core (fitted)'), heat(im.heat_fitted, 'ΔE2000, fitted'),
-      heat(im.heat_hyab_fitted, 'ΔE HyAB, fitted'), heat(im.heat_flip_fitted, 'FLIP, fitted'), table(mats)])); }
+      mats.push([k, rgb(m.ambient), rgb(m.diffuse), rgb(m.specular), fmt(m.shininess), rgb(m.emission), m.specular_model || '',
+                 m.ranges || '', m.degenerate ? 'no: degenerate (' + m.degenerate + ')' : (m.used ? 'yes' : 'no')]); });
+    out.push(el('div', {'class': 'run'}, [flip(im.core_fitted, im.blender, v.status === 'kept' ? 'core (fitted, kept)' : 'core (fitted, rejected)'),
+      heat(im.heat_fitted, 'ΔE2000, fitted'), heat(im.heat_hyab_fitted, 'ΔE HyAB, fitted'), heat(im.heat_flip_fitted, 'FLIP, fitted'),
+      table(mats)])); }
   else if (r.fit_error) { out.push(el('p', {'class': 'error', text: r.fit_error})); }
   if (r.floor_note) { out.push(el('p', {'class': 'error', text: r.floor_note})); }
   return out; }

@@ -10,10 +10,20 @@ CIEDE2000 is meant for small ones). Per engine the noise floor (the two seeds ag
 other, pixels away from edges) says how much of a difference Blender's own noise could explain;
 with both engines, EEVEE's native image against Cycles' shows the engines' own gap.
 
+A fit is kept only where it renders the scene closer: per run (engine x shading) the fitted
+core render is compared with Blender's image as the default mapping's is, and the fit stands
+only if its scene ΔE2000 mean is below the default mapping's. When some materials' own
+pixels got closer and others did not, the scene with only the former fitted is tried as well,
+and the better of the two is the fit's. Otherwise the default mapping stays and the run says
+so: ``fit`` = {"status": "kept" | "rejected" | "error", "note": "fit rejected: scene ΔE2000
+mean X vs Y (default mapping)", "default_mean", "fitted_mean", "materials": the materials whose
+fit is used}. Degenerate fits (probes.fit_samples) never enter.
+
 Run entries (report.json): ``against: "native"``, ``native_config`` ("isolated" or "as-is"),
 the default mapping's statistics at the top level (``delta_e2000``, ``delta_e_hyab``, ``flip``,
-...), the fit's under ``fitted`` with the parameters under ``fitted.materials``, and
-``noise_floor``.
+...), the fit's under ``fitted`` (the better candidate, kept or not) with every material's
+fitted parameters under ``fitted.materials`` (Ka, Kd, Ks, n, Ke, the model, the ranges, "used"),
+the verdict under ``fit``, and ``noise_floor``.
 """
 
 from __future__ import annotations
@@ -58,15 +68,33 @@ def noise_floor(a: np.ndarray, b: np.ndarray, ids, color_space: str) -> dict:
     return {"max": float(de.max()), "mean": float(de.mean()), "pixels": int(keep.sum())}
 
 
-def fitted_scene(scene, fits: dict):
-    """``scene`` with each material's fitted Phong parameters (materials without a fit keep the
-    default mapping)."""
+def usable_fits(fits: dict) -> dict:
+    """The fits that may enter a scene: not degenerate (probes.fit_samples)."""
+    return {k: f for k, f in fits.items() if isinstance(f, dict) and not f.get("degenerate")}
+
+
+def fit_verdict(default_mean: float, fitted_mean: float | None, materials=(), error: str | None = None) -> dict:
+    """The run's verdict on its fit: kept only when its scene ΔE2000 mean is below the default
+    mapping's (a tie keeps the default)."""
+    if fitted_mean is None:
+        return {"status": "error", "note": f"no fit: {error or 'no fitted parameters'}", "default_mean": default_mean,
+                "fitted_mean": None, "materials": []}
+    kept = fitted_mean < default_mean
+    word = "kept" if kept else "rejected"
+    return {"status": word, "note": f"fit {word}: scene ΔE2000 mean {fitted_mean:.3g} vs {default_mean:.3g} "
+                                    f"(default mapping)", "default_mean": default_mean, "fitted_mean": fitted_mean,
+            "materials": sorted(materials) if kept else []}
+
+
+def fitted_scene(scene, fits: dict, only=None):
+    """``scene`` with each material's fitted Phong parameters (materials without a fit, or not
+    in ``only`` when it is given, keep the default mapping)."""
     from phong_core.scene import Material  # noqa: PLC0415
 
     mats = []
     for m in scene.materials:
         f = fits.get(m.name)
-        if f is None:
+        if f is None or (only is not None and m.name not in only):
             mats.append(m)
             continue
         mats.append(Material(name=m.name, ambient=tuple(f["ambient"]), diffuse=tuple(f["diffuse"]),
@@ -139,12 +167,16 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
         ids_path = tmp / f"{engine}-surface.npz"
         ids = np.load(ids_path)["ids"] if ids_path.exists() else None
         floor = noise_floor(blender, _load(run_dir / "blender-seed1.npz"), ids, cs)
-        fits, fitted_renderer, fit_error = {}, None, e.get("fit_error")
+        fits, usable, fit_error = {}, {}, e.get("fit_error")
         if (run_dir / "fits.json").exists():
             fits = json.loads((run_dir / "fits.json").read_text())
-            fitted_renderer = Renderer(fitted_scene(scene, fits))
+            usable = usable_fits(fits)
+            if not usable and fit_error is None:
+                fit_error = "every material's fit is degenerate: " + "; ".join(
+                    f"{k}: {f['degenerate']}" for k, f in fits.items() if isinstance(f, dict) and f.get("degenerate"))
         elif fit_error is None:
             fit_error = "no fitted parameters"
+        fitted_renderers: dict = {}  # frozenset of fitted material names -> Renderer
         shown = blender[..., :3] + (1.0 - blender[..., 3:4]) * np.asarray(bg, dtype=np.float32)
         write_png(run_dir / "blender.png", shown, cs)
         for shading in shadings:
@@ -168,13 +200,35 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
             images = {"core": f"scenes/{scene_name}/{engine}-native/{shading}/core.png",
                       "blender": f"scenes/{scene_name}/{engine}-native/blender.png",
                       **{k: f"scenes/{scene_name}/{engine}-native/{shading}/{k}.png" for k in scales}}
-            if fitted_renderer is not None:
-                fitted = fitted_renderer.render(shading=shading)
-                cmp_f = compare.compare(fitted.rgba, blender, cs, same_surface=same, metrics=METRICS, background=bg)
+            default_mean = float(entry["delta_e2000"]["mean"])
+            if usable:
+                def try_fit(only):
+                    key = frozenset(only)
+                    if key not in fitted_renderers:
+                        fitted_renderers[key] = Renderer(fitted_scene(scene, usable, key))
+                    res = fitted_renderers[key].render(shading=shading)
+                    c = compare.compare(res.rgba, blender, cs, same_surface=same, metrics=METRICS, background=bg)
+                    return key, res, c
+
+                best = try_fit(usable)
+                fitted_seconds = best[1].seconds
+                pm_default = entry["per_material"]
+                pm_fitted = per_material(np.where(best[2].visibility, np.nan, best[2].heat), material, names)
+                better = {k for k in usable if k in pm_fitted and k in pm_default
+                          and pm_fitted[k]["mean"] < pm_default[k]["mean"]}
+                if better and better != set(usable):  # some materials' fits help, others do not
+                    other = try_fit(better)
+                    fitted_seconds += other[1].seconds
+                    if other[2].summary()["delta_e2000"]["mean"] < best[2].summary()["delta_e2000"]["mean"]:
+                        best = other
+                key, fitted, cmp_f = best
                 write_png(out_dir / "core_fitted.png", fitted.rgba, cs)
                 scales_f = _heat_maps(compare, cmp_f, out_dir, "_fitted")
                 save_heat(out_dir / "heat_fitted.npz", cmp_f)
-                entry["fitted"] = {**_stats_of(cmp_f), "materials": fits, "core_seconds": fitted.seconds,
+                entry["fit"] = fit_verdict(default_mean, float(cmp_f.summary()["delta_e2000"]["mean"]), key)
+                shown = {k: {**f, "used": k in key and entry["fit"]["status"] == "kept"} for k, f in fits.items()}
+                entry["fitted"] = {**_stats_of(cmp_f), "materials": shown, "core_seconds": fitted_seconds,
+                                   "fitted_materials": sorted(key),
                                    "per_material": per_material(np.where(cmp_f.visibility, np.nan, cmp_f.heat),
                                                                 material, names)}
                 images["core_fitted"] = f"scenes/{scene_name}/{engine}-native/{shading}/core_fitted.png"
@@ -182,6 +236,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
             else:
                 entry["fitted"] = None
                 entry["fit_error"] = fit_error
+                entry["fit"] = fit_verdict(default_mean, None, error=fit_error)
             if floor["max"] > FLOOR_LIMIT and info["config"] == "isolated":
                 entry["floor_note"] = (f"the noise floor (max ΔE2000 {floor['max']:.3g} between two seeds) is above "
                                        f"{FLOOR_LIMIT}: Blender's own noise explains differences up to it")

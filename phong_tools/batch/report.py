@@ -33,7 +33,7 @@ CSV_FIELDS = ("scene", "status", "engine", "shading", "against", "delta_e2000_me
               "delta_e2000_max_all", "pixels_compared",
               "delta_e_itp_max", "max_abs_linear", "psnr", "delta_e_hyab_mean", "delta_e_hyab_p95", "flip_mean",
               "flip_p95", "fitted_delta_e2000_mean", "fitted_delta_e2000_p95", "fitted_delta_e_hyab_p95", "fitted_flip_p95",
-              "noise_floor_max", "core_seconds", "blender_seconds", "error", "blend")
+              "fit", "noise_floor_max", "core_seconds", "blender_seconds", "error", "blend")
 TIMING_KEYS = ("seconds", "core_seconds", "blender_seconds", "resumed", "generated", "extract_seconds", "core_stats")
 
 
@@ -89,6 +89,7 @@ def scene_csv_rows(s: dict):
             "flip_mean": (r.get("flip") or {}).get("mean", ""), "flip_p95": (r.get("flip") or {}).get("p95", ""),
             **{f"fitted_{k}_{q}": ((r.get("fitted") or {}).get(k) or {}).get(q, "")
                for k, q in (("delta_e2000", "mean"), ("delta_e2000", "p95"), ("delta_e_hyab", "p95"), ("flip", "p95"))},
+            "fit": (r.get("fit") or {}).get("status", ""),
             "noise_floor_max": (r.get("noise_floor") or {}).get("max", ""),
             "core_seconds": r.get("core_seconds", ""), "blender_seconds": r.get("blender_seconds", ""),
             "error": r.get("error") or (s.get("error") if not s["runs"] else "") or "", "blend": s["blend"],
@@ -200,6 +201,7 @@ class ReportWriter:
         self.count = self.errors = 0
         self.points = PlotPoints()
         self.worst: list = []  # (badness, name, one-line summary) of the 20 worst scenes
+        self.fits = FitTally()
         self._stack = contextlib.ExitStack()
 
     def __enter__(self):
@@ -239,6 +241,7 @@ class ReportWriter:
                                 r["delta_e2000"]["mean"], r.get("blender_seconds") or 0.0)
         self.count += 1
         self.errors += scene["status"] != "ok"
+        self.fits.add(scene)
         heapq.heappush(self.worst, (scene_badness(scene), scene["scene"], summary_line(scene)))
         if len(self.worst) > 20:
             heapq.heappop(self.worst)
@@ -323,21 +326,57 @@ def summary_line(s: dict) -> str:
             f"{100 * r['coverage_mismatch']:6.3f}% {100 * r.get('visibility_mismatch', 0.0):6.3f}%")
 
 
+class FitTally:
+    """The native runs' fit verdicts (native.fit_verdict) for the terminal summary: counts, and
+    the first lines of the rejected ones."""
+
+    SHOWN = 12
+
+    def __init__(self):
+        self.counts = {"kept": 0, "rejected": 0, "error": 0}
+        self.lines: list = []
+
+    def add(self, scene: dict) -> None:
+        for r in scene.get("runs") or []:
+            verdict = r.get("fit")
+            if r.get("against") != "native" or not isinstance(verdict, dict):
+                continue
+            status = verdict.get("status")
+            self.counts[status] = self.counts.get(status, 0) + 1
+            if status != "kept" and len(self.lines) < self.SHOWN:
+                self.lines.append(f"  {scene['scene'][:28]} {r['engine']}/{r['shading']}: {verdict.get('note')}")
+
+    def text(self) -> list:
+        total = sum(self.counts.values())
+        if not total:
+            return []
+        c = self.counts
+        head = (f"fitted Phong (native runs): kept in {c['kept']} of {total}, rejected in {c['rejected']} "
+                f"(the default mapping renders the scene closer)" + (f", no fit in {c['error']}" if c["error"] else ""))
+        more = c["rejected"] + c["error"] - len(self.lines)
+        return [head, *self.lines] + ([f"  ... and {more} more in the report"] if more > 0 else [])
+
+
 def summary(report, out: Path) -> str:
     """The one-screen text printed at the end: the 20 worst scenes, the time split, where the report is.
     ``report``: the report document, or the ReportWriter that wrote it."""
     if isinstance(report, ReportWriter):
         worst_lines = [line for _, _, line in sorted(report.worst, reverse=True)]
         count, n_err, split, seconds = report.count, report.errors, report.split, report.header.get("seconds", 0.0)
+        fits = report.fits
     else:
         scenes = sorted(report["scenes"], key=lambda s: -scene_badness(s))
         worst_lines = [summary_line(s) for s in scenes[:20]]
         count, n_err = len(scenes), sum(s["status"] != "ok" for s in scenes)
         split, seconds = report.get("time_split") or {}, report.get("seconds", 0.0)
+        fits = FitTally()
+        for s in report["scenes"]:
+            fits.add(s)
     lines = [f"{'scene':28s} {'status':6s} {'worst run':18s} {'mean':>7s} {'p99':>7s} {'max':>7s} {'>JND':>7s} {'cover':>7s} "
              f"{'visib':>7s}"] + worst_lines
     if count > 20:
         lines.append(f"... and {count - 20} more in the report")
+    lines += fits.text()
     if any(split.values()):
         lines.append("time (s, summed over files): " + ", ".join(f"{k.replace('_', ' ')} {v:.1f}"
                                                                  for k, v in split.items() if v)

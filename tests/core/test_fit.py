@@ -207,3 +207,81 @@ def test_ciede2000_matches_colour_science(space):
     b[5:10] = b[5:10, :1] * 1.1
     np.testing.assert_allclose(ciede2000.lab_from_rgb(a, space), lab_from_rgb(a, space), atol=2e-6)
     np.testing.assert_allclose(ciede2000.delta_e2000_rgb(a, b, space), delta_e2000(a, b, space), atol=1e-5)
+
+
+# ----------------------------------------------------------------------------- ranges and degenerate fits
+def test_box2_matches_scipy_bounded_least_squares():
+    from scipy.optimize import lsq_linear
+
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        m = rng.integers(3, 12)
+        A = rng.normal(size=(m, 2)) * rng.uniform(0.01, 10, size=2)
+        if rng.random() < 0.2:
+            A[:, 1] = A[:, 0] * rng.uniform(-2, 2)  # collinear columns
+        y = rng.normal(size=m) * 3.0
+        hi = rng.uniform(0.05, 2.0, size=2)
+        want = lsq_linear(A, y, bounds=([0.0, 0.0], hi), method="bvls").x
+        a, b = A[:, 0], A[:, 1]
+        xa, xb, res = fit.box2(a @ a, a @ b, b @ b, a @ y, b @ y, y @ y, hi[0], hi[1])
+        got = np.array([xa, xb])
+        assert (got >= 0).all() and (got <= hi + 1e-12).all()
+        assert np.linalg.norm(A @ got - y) <= np.linalg.norm(A @ want - y) + 1e-9
+        assert res == pytest.approx(np.linalg.norm(A @ got - y) ** 2, abs=1e-9)
+
+
+@pytest.mark.parametrize("model", ["phong", "blinn"])
+def test_opengl_ranges_bound_a_bright_highlight(model):
+    """A highlight brighter than white (a metal: Ks 6, n 300) fitted within OpenGL's ranges:
+    Ks and Kd at most 1, n at most 128; the free fit recovers the values it was made from."""
+    s = synthetic((0.05, 0.05, 0.05), (6.0, 5.0, 3.0), 300.0, model)
+    bounded = fit.fit_phong(s, model, emission=0.0, **fit.RANGES["opengl"])
+    assert max(bounded.specular) <= 1.0 and max(bounded.diffuse) <= 1.0 and bounded.shininess <= 128.0
+    assert max(bounded.specular) == pytest.approx(1.0)  # the bound is active: the highlight wants more
+    free = fit.fit_phong(s, model, emission=0.0, **fit.RANGES["free"])
+    np.testing.assert_allclose(free.specular, (6.0, 5.0, 3.0), rtol=1e-3)
+    assert free.shininess == pytest.approx(300.0, rel=1e-3)
+
+
+def test_stray_unlit_light_does_not_replace_the_diffuse_term():
+    """A Lambert surface (Kd 0.8) whose unlit side also shows a constant 0.3 (light that does not
+    follow the probe's, as a node setup driven by other lights): Ke estimated from the unlit side
+    takes that 0.3 and the diffuse term shrinks; with the material's own Ke (0) and Kd prior the
+    fit keeps a diffuse term and ``degenerate`` says nothing."""
+    s = synthetic((0.8, 0.8, 0.8), (0.0, 0.0, 0.0), 10.0, "phong")
+    lit = s.n_dot_l > 0
+    stray = np.where(lit, 0.0, 0.3)[:, None] + np.where(lit, 0.3 * (1.0 - s.n_dot_l), 0.0)[:, None]
+    s = fit.Samples(s.n_dot_l, s.r_dot_v, s.n_dot_h, s.irradiance, s.observed + stray)
+    default = {"diffuse": (0.8, 0.8, 0.8), "specular": (0.1, 0.1, 0.1), "emission": (0.0, 0.0, 0.0)}
+    estimated = fit.fit_phong(s)
+    assert min(estimated.emission) > 0.25  # the estimate from the unlit side absorbs the stray light
+    assert fit.degenerate(estimated, default) is not None
+    own = fit.fit_phong(s, emission=default["emission"], prior=default["diffuse"], **fit.RANGES["opengl"])
+    assert own.emission == (0.0, 0.0, 0.0)
+    assert min(own.diffuse) > 0.3 and fit.degenerate(own, default) is None
+
+
+def test_prior_pulls_only_where_the_data_do_not_decide():
+    """Exact data: the Kd prior moves Kd by about mu / (1 + mu) of the gap to the prior (what it
+    would be if the diffuse term shared nothing with the specular; Ks and n take up some of the
+    shift, measured up to 1.1 times that): at most 1.5 times, far from the prior."""
+    kd = (0.6, 0.3, 0.15)
+    s = synthetic(kd, (0.4, 0.4, 0.4), 30.0, "phong")
+    far = (0.1, 0.9, 0.9)
+    got = fit.fit_phong(s, emission=0.0, prior=far, **fit.RANGES["opengl"])
+    mu = fit.PRIOR_WEIGHT
+    gap = np.abs(np.asarray(far) - np.asarray(kd))
+    assert (np.abs(np.asarray(got.diffuse) - np.asarray(kd)) <= 1.5 * mu / (1.0 + mu) * gap).all()
+
+
+@pytest.mark.parametrize("fitted,default,bad", [
+    ({"diffuse": (0.0, 0.0, 0.0), "emission": (0.0,) * 3}, {"diffuse": (0.8, 0.8, 0.8), "emission": (0.0,) * 3}, "Kd"),
+    ({"diffuse": (0.05, 0.0, 0.0), "emission": (0.0,) * 3}, {"diffuse": (0.8, 0.1, 0.1), "emission": (0.0,) * 3}, "Kd"),
+    ({"diffuse": (0.09, 0.0, 0.0), "emission": (0.0,) * 3}, {"diffuse": (0.8, 0.1, 0.1), "emission": (0.0,) * 3}, None),
+    ({"diffuse": (0.0, 0.0, 0.0), "emission": (0.0,) * 3}, {"diffuse": (0.01, 0.01, 0.01), "emission": (0.0,) * 3}, None),
+    ({"diffuse": (0.5, 0.5, 0.5), "emission": (0.3, 0.3, 0.3)}, {"diffuse": (0.5, 0.5, 0.5), "emission": (0.0,) * 3}, "Ke"),
+    ({"diffuse": (0.5, 0.5, 0.5), "emission": (0.3, 0.3, 0.3)}, {"diffuse": (0.5, 0.5, 0.5), "emission": (0.3,) * 3}, None),
+])
+def test_degenerate_names_the_term(fitted, default, bad):
+    reason = fit.degenerate(fitted, default)
+    assert (reason is None) if bad is None else reason.startswith(bad)
