@@ -109,7 +109,7 @@ def test_probes_leave_the_file_as_it_was(tmp_path, monkeypatch):
     # a probe that fails half-way (its render raises) cleans up as well
     def boom(*args, **kwargs):
         raise RuntimeError("render failed")
-    monkeypatch.setattr(probes.pipeline, "render_native", boom)
+    monkeypatch.setattr(probes.renders, "render_native", boom)
     with pytest.raises(RuntimeError, match="render failed"):
         probes.fit_materials([red], "CYCLES", cache_dir=False)
     assert _snapshot() == before
@@ -180,10 +180,18 @@ def test_fit_report_names_both_errors():
     from phong_compare import ops_fit
 
     mat = bs.material("Shown")
-    entry = {"diffuse": [0.5, 0.4, 0.3], "specular": [0.2, 0.2, 0.2], "shininess": 12.3, "specular_model": "phong",
+    entry = {"ambient": [0.5, 0.4, 0.3], "diffuse": [0.5, 0.4, 0.3], "specular": [0.2, 0.2, 0.2], "shininess": 12.3,
+             "emission": [0.0, 0.0, 0.1], "specular_model": "phong", "ranges": "opengl",
              "error": {"default": {"mean": 1.2, "p95": 2.5, "max": 4.0}, "fitted": {"mean": 0.4, "p95": 0.9, "max": 2.0}}}
     text = ops_fit.describe_fit(mat, entry, "CYCLES")
-    assert "p95 2.5 -> 0.9" in text and "mean 1.2 -> 0.4" in text and "n 12.3 (phong)" in text
+    assert "p95 2.5 -> 0.9" in text and "mean 1.2 -> 0.4" in text and "opengl ranges (phong)" in text
+    assert "Kd (0.5, 0.4, 0.3)" in text and "n 12.3" in text and "Ke (0, 0, 0.1)" in text
+    # with the values before: each changed value as before -> after, an unchanged one once
+    before = {"ambient": (0.5, 0.4, 0.3), "diffuse": (0.8, 0.8, 0.8), "specular": (0.2, 0.2, 0.2), "shininess": 7.5,
+              "emission": (0.0, 0.0, 0.0)}
+    text = ops_fit.describe_fit(mat, entry, "CYCLES", before)
+    assert "Kd (0.8, 0.8, 0.8) -> (0.5, 0.4, 0.3)" in text and "n 7.5 -> 12.3" in text
+    assert "Ka (0.5, 0.4, 0.3)," in text and "Ks (0.2, 0.2, 0.2)," in text and "Ke (0, 0, 0) -> (0, 0, 0.1)" in text
 
 
 def test_fits_do_not_depend_on_what_was_fitted_before(tmp_path):

@@ -372,6 +372,48 @@ def step_default_cube(r, a):
     save_arrays(a, "cube_", {"core": image_array("Phong Core"), "blender": image_array("Phong Blender"), "same": same})
 
 
+def step_fit_built(r, a):
+    """The default cube after Build: the slot holds 'Material [Phong]'; Fit Phong to Blender on it
+    (as the Material tab offers it) fits and writes the original, and the built setup follows.
+    Then the free fit (the operator's Free Fit)."""
+    os.environ["XDG_CACHE_HOME"] = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "cache")
+    bpy.ops.wm.read_homefile(use_empty=False)
+    scene = bpy.context.scene
+    scene.render.resolution_percentage = 10
+    scene.phong.engine = "CYCLES"
+    cube = bpy.data.objects["Cube"]
+    out = r["fit_built"] = {}
+    run_op(out, "build", bpy.ops.phong.build_nodes)
+    copy = cube.material_slots[0].material
+    original = bpy.data.materials["Material"]
+    out["slot"] = copy.name
+
+    def state(mat):
+        p = mat.phong
+        return {"use_phong": bool(p.use_phong), **{k: [float(v) for v in getattr(p, k)] for k in
+                                                   ("ambient", "diffuse", "specular", "emission")},
+                "shininess": float(p.shininess)}
+
+    def node_values():
+        node = copy.node_tree.nodes.get("Phong")
+        if node is None:
+            return None
+        return {sock: (float(node.inputs[sock].default_value) if key == "shininess"
+                       else [float(v) for v in node.inputs[sock].default_value])
+                for sock, key in addon(a).nodes_shader.INPUTS}
+
+    out["before"], out["copy_before"] = state(original), state(copy)
+    out["nodes_before"] = node_values()
+    for key, kw in (("result", {}), ("free_result", {"free_fit": True})):
+        with bpy.context.temp_override(material=copy, object=cube):
+            run_op(out, key, bpy.ops.phong.fit_material, **kw)
+        tag = "" if key == "result" else "free_"
+        out[tag + "after"], out[tag + "copy_after"] = state(original), state(copy)
+        out[tag + "nodes_after"] = node_values()
+        out[tag + "message"] = original.get("phong_compare_fit")
+    out["inputs"] = [[sock, key] for sock, key in addon(a).nodes_shader.INPUTS]
+
+
 def step_live(r, a):
     """Build, then edit the original material's Phong values without another Build: renders of
     the scene as it stands (Cycles, EEVEE; per pixel and, 4.2+, Gouraud) before and after, and
@@ -470,7 +512,7 @@ def step_persist(r, a):
 STEPS = {"install": step_install, "fit": step_fit, "no_images": step_no_images, "classes": step_classes, "operators": step_operators,
          "bad_states": step_bad_states, "disable": step_disable, "enable": step_enable,
          "uninstall": step_uninstall, "default_cube": step_default_cube, "live": step_live, "notes": step_notes,
-         "persist": step_persist}
+         "persist": step_persist, "fit_built": step_fit_built}
 
 
 # The GUI steps live in their own file beside this one (Blender runs this file as a script, so
