@@ -360,6 +360,23 @@ def _problem(samples: Samples, specular_model: str, emission, terminator: float 
     return prob, emission
 
 
+def _constrained_problem(samples, specular_model, emission, terminator, colour_max, prior, prior_weight):
+    """``_problem`` with the bounds and the Kd prior of fit_phong's keyword arguments."""
+    cmax = math.inf if colour_max is None else float(colour_max)
+    if not cmax > 0.0:
+        raise FitError(f"colour_max {colour_max!r} must be positive")
+    if emission is not None:
+        emission = np.minimum(np.maximum(np.broadcast_to(np.asarray(emission, dtype=np.float64), (3,)), 0.0), cmax)
+    prob, ke = _problem(samples, specular_model, emission, terminator)
+    ke = np.minimum(ke, cmax)
+    prob.y = prob.observed - ke[:, None]
+    prob.colour_max = cmax
+    if prior is not None:
+        prob.prior = np.minimum(np.maximum(np.broadcast_to(np.asarray(prior, dtype=np.float64), (3,)), 0.0), cmax)
+        prob.prior_weight = float(prior_weight)
+    return prob, ke
+
+
 def _set_weights(prob: _Problem, w2):
     """Sums of the least-squares problem for squared weights ``w2`` (3, L)."""
     a, y, es, S = prob.a, prob.y, prob.es, len(prob.log_s)
@@ -492,18 +509,7 @@ def fit_phong(samples: Samples, specular_model: str = "phong", *, emission=None,
     lo, hi = (float(v) for v in n_range)
     if not (0.0 < lo < hi and math.isfinite(hi)):
         raise FitError(f"n_range {n_range!r} must be 0 < low < high")
-    cmax = math.inf if colour_max is None else float(colour_max)
-    if not cmax > 0.0:
-        raise FitError(f"colour_max {colour_max!r} must be positive")
-    if emission is not None:
-        emission = np.minimum(np.maximum(np.broadcast_to(np.asarray(emission, dtype=np.float64), (3,)), 0.0), cmax)
-    prob, ke = _problem(samples, specular_model, emission, terminator)
-    ke = np.minimum(ke, cmax)
-    prob.y = prob.observed - ke[:, None]
-    prob.colour_max = cmax
-    if prior is not None:
-        prob.prior = np.minimum(np.maximum(np.broadcast_to(np.asarray(prior, dtype=np.float64), (3,)), 0.0), cmax)
-        prob.prior_weight = float(prior_weight)
+    prob, ke = _constrained_problem(samples, specular_model, emission, terminator, colour_max, prior, prior_weight)
     _weigh(prob, _perceptual_w2(prob))
     n, evaluations = _search(prob, lo, hi, GRID_POINTS)
     for _ in range(int(reweight)):
@@ -546,10 +552,13 @@ def _predict_lit(prob: _Problem, kd, ks, n):
 
 
 def fit_diffuse_specular(samples: Samples, specular_model: str, shininess: float, *, emission=None,
-                         weights="perceptual", terminator: float = 0.0):
+                         weights="perceptual", terminator: float = 0.0, colour_max=None, prior=None,
+                         prior_weight: float = PRIOR_WEIGHT, n_range=None):
     """Kd and Ks (per channel) for a given n: (Kd, Ks, objective). ``weights``: 'perceptual'
-    (f' at the observed value, then refined once at the fit) or 'linear' (plain least squares)."""
-    prob, ke = _problem(samples, specular_model, emission, terminator)
+    (f' at the observed value, then refined once at the fit) or 'linear' (plain least squares).
+    ``colour_max``, ``prior``, ``prior_weight`` as for ``fit_phong``; ``n_range`` is accepted
+    (and ignored: n is given) so that the keyword arguments of a fit_phong call fit here too."""
+    prob, ke = _constrained_problem(samples, specular_model, emission, terminator, colour_max, prior, prior_weight)
     if weights == "linear":
         _weigh(prob, np.broadcast_to(prob.w, prob.a.shape).copy())
     else:

@@ -34,6 +34,7 @@ radiance Blender rendered.
              ΔE2000 over the probe's lit pixels: "default" the default mapping, "fitted" the fit
     default_material(mat, model) -> dict    the default mapping's values (extract.py)
     fit_samples(samples, model, default_values, color_space, ranges='opengl') -> entry (uncached)
+    fit_options(default_values, ranges='opengl') -> the keyword arguments of fit.fit_phong
     material_signature(mat) -> dict     what the cache key hashes: the material's node inputs
     signature_digest(signature) -> str
     probe_plan(materials) -> (signatures, digests, members)   one sphere per distinct signature,
@@ -631,6 +632,15 @@ def _predicted(samples, values, specular_model):
                        values["emission"])
 
 
+def fit_options(default_values, ranges="opengl") -> dict:
+    """The keyword arguments of phong_core.fit.fit_phong for a material whose default mapping is
+    ``default_values``: its own Ke, its Kd as the prior, the ``ranges`` and FIT_OPTIONS."""
+    if ranges not in fit.RANGES:
+        raise ValueError(f"fit ranges {ranges!r} are not one of {', '.join(fit.RANGES)}")
+    return {"emission": default_values["emission"], "prior": default_values["diffuse"], **fit.RANGES[ranges],
+            **FIT_OPTIONS}
+
+
 def fit_samples(samples, specular_model, default_values, color_space, ranges="opengl"):
     """One cache entry from a material's probe samples: the fit and both errors.
 
@@ -639,10 +649,7 @@ def fit_samples(samples, specular_model, default_values, color_space, ranges="op
     (the default mapping's; phong_core.fit's "Constraints" say why). A fit that is still
     degenerate (``fit.degenerate``) is not used: the entry holds the default mapping's values,
     with the reason under "degenerate" (None otherwise)."""
-    if ranges not in fit.RANGES:
-        raise ValueError(f"fit ranges {ranges!r} are not one of {', '.join(fit.RANGES)}")
-    got = fit.fit_phong(samples, specular_model, emission=default_values["emission"], prior=default_values["diffuse"],
-                        **fit.RANGES[ranges], **FIT_OPTIONS)
+    got = fit.fit_phong(samples, specular_model, **fit_options(default_values, ranges))
     fitted = got.material()
     reason = fit.degenerate(fitted, default_values)
     if reason is not None:

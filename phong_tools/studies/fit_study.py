@@ -189,7 +189,8 @@ def closed_form_costs(s_half, fit_lights: int, row, closed, reference, color_spa
     out = {}
     for name in CONVENTIONS + ((REFERENCE,) if reference is not None else ()):
         n = max(convention_n(name, row["roughness"], model, closed, reference), 1e-3)
-        kd, ks, _ = fit.fit_diffuse_specular(suns, model, n, **probes.FIT_OPTIONS)
+        kd, ks, _ = fit.fit_diffuse_specular(suns, model, n, **probes.fit_options(
+            {"emission": f["emission"], "diffuse": row["default"]["diffuse"]}, row.get("ranges", "opengl")))
         st = fit.error_stats(s_half, fit.predict(s_half, kd, ks, n, model, f["emission"]), color_space)
         out[name] = {"n": n, "mean": st["mean"], "p95": st["p95"], "cost": st["mean"] - base}
     return out
@@ -255,6 +256,7 @@ def run_engine(engine, specs, mats, args, log, oracle=None, reference=None):
     t0 = time.perf_counter()
     rows, kept, fit_seconds, fit_cpu, n_fit_samples = [], [], {m: [] for m in MODELS}, {m: [] for m in MODELS}, []
     pic_pred = {m: {} for m in ("default", "fitted")}
+    ranges = getattr(args, "fit", "opengl")
     for k, (sp, mat) in enumerate(zip(specs, mats)):
         s_fit = fit.Samples.concatenate([p[k] for p in parts["sun"]])
         n_fit_samples.append(len(s_fit))
@@ -263,15 +265,15 @@ def run_engine(engine, specs, mats, args, log, oracle=None, reference=None):
         lit = s_all.n_dot_l > 0
         nv = s_all.n_dot_v
         for model in MODELS:
+            default = probes.default_material(mat, model)
             t, c = time.perf_counter(), time.thread_time()
-            got = fit.fit_phong(s_fit, model, **probes.FIT_OPTIONS)
+            got = fit.fit_phong(s_fit, model, **probes.fit_options(default, ranges))
             fit_seconds[model].append(time.perf_counter() - t)
             fit_cpu[model].append(time.thread_time() - c)
-            default = probes.default_material(mat, model)
             preds = {"default": fit.predict(s_all, default["diffuse"], default["specular"], default["shininess"],
                                             model, default["emission"]),
                      "fitted": fit.predict(s_all, got.diffuse, got.specular, got.shininess, model, got.emission)}
-            row = {**sp, "engine": engine, "model": model, "name": spec_name(sp),
+            row = {**sp, "engine": engine, "model": model, "name": spec_name(sp), "ranges": ranges,
                    "fitted": {"diffuse": got.diffuse, "specular": got.specular, "shininess": got.shininess,
                               "emission": got.emission},
                    "default": {"diffuse": default["diffuse"], "specular": default["specular"],
@@ -714,9 +716,15 @@ def write_doc(results, diffuse, tgts, button, pictures, meta, path: Path) -> Non
     add(f"- **Error**: CIEDE2000 between the Phong prediction and Blender's pixel, over every lit probe pixel "
         f"(N·L > 0) of all six renders, per material: mean, p95, max. *Ring*: pixels with N·V < {RING} "
         f"(near the silhouette), *centre*: N·V > {CENTRE}.")
-    add("- **Fit**: per model (the course's R·V and Blinn's N·H), n searched in log n, Kd and Ks by non-negative "
-        "least squares with residuals weighted by the slope of the L* function (CIE 15:2004) and refined once "
-        "at the fit (so the sum of squared lightness-function differences is minimized), Ke from the unlit pixels.")
+    ranges = meta.get("fit_ranges", "opengl")
+    bounds = ("within OpenGL's ranges (Kd, Ks, Ke in [0, 1], n in [0.25, 128])" if ranges == "opengl"
+              else "free (non-negative, n up to 1e5)")
+    add("- **Fit**: per model (the course's R·V and Blinn's N·H), n searched in log n, Kd and Ks by bounded "
+        f"least squares, {bounds}, with residuals weighted by the slope of the L* function (CIE 15:2004) and "
+        "refined once at the fit (so the sum of squared lightness-function differences is minimized); Ke is the "
+        "material's own emission and Kd is regularised toward the default mapping's (weight "
+        f"{meta.get('prior_weight', 0.02):g} of the diffuse term's own sum of squares), as the add-on and the "
+        "batch fit (phong_core.fit, \"Constraints\").")
     add("")
     add("## Targets")
     add("")
@@ -953,6 +961,8 @@ def main(argv=None) -> int:
     ap.add_argument("--radius-px", type=int, default=48, help="probe sphere radius in pixels")
     ap.add_argument("--segments", type=int, default=96, help="probe sphere meridians (rings: half)")
     ap.add_argument("--quick", action="store_true", help="one base colour (60 materials)")
+    ap.add_argument("--fit", choices=("opengl", "free"), default="opengl",
+                    help="the fit's ranges: opengl (default, as the add-on and the batch) or free")
     ap.add_argument("--doc", type=Path, default=DOC, help="the Markdown page to write")
     ap.add_argument("--img", type=Path, default=IMG, help="the folder of its pictures and materials.csv")
     ap.add_argument("--replot", action="store_true",
@@ -999,7 +1009,7 @@ def main(argv=None) -> int:
             "date": datetime.date.today().isoformat(), "seconds": time.perf_counter() - t_start,
             "cpu_seconds": time.process_time() - cpu_start,
             "load": (load_start, os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")),
-            "fit_lights": probes.FIT_LIGHTS,
+            "fit_lights": probes.FIT_LIGHTS, "fit_ranges": args.fit, "prior_weight": probes.fit.PRIOR_WEIGHT,
             "principled": f"IOR {bsdf.inputs['IOR'].default_value:g}, Specular Tint white, distribution "
                           f"{bsdf.distribution}, coat, sheen, subsurface and transmission 0"}
     import pickle
