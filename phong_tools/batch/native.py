@@ -81,7 +81,7 @@ def fit_verdict(default_mean: float, fitted_mean: float | None, materials=(), er
                 "fitted_mean": None, "materials": []}
     kept = fitted_mean < default_mean
     word = "kept" if kept else "rejected"
-    return {"status": word, "note": f"fit {word}: scene ΔE2000 mean {fitted_mean:.3g} vs {default_mean:.3g} "
+    return {"status": word, "note": f"fit {word}: scene ΔE2000 mean {fitted_mean:.4g} vs {default_mean:.4g} "
                                     f"(default mapping)", "default_mean": default_mean, "fitted_mean": fitted_mean,
             "materials": sorted(materials) if kept else []}
 

@@ -77,7 +77,7 @@ def test_a_fit_that_renders_it_worse_is_rejected(tmp_path):
     assert fitted_mean > default_mean
     v = r["fit"]
     assert v["status"] == "rejected" and v["materials"] == []
-    assert v["note"] == f"fit rejected: scene ΔE2000 mean {v['fitted_mean']:.3g} vs {v['default_mean']:.3g} (default mapping)"
+    assert v["note"] == f"fit rejected: scene ΔE2000 mean {v['fitted_mean']:.4g} vs {v['default_mean']:.4g} (default mapping)"
     assert not any(m["used"] for m in r["fitted"]["materials"].values())
     tally = FitTally()
     tally.add({"scene": "gate", "runs": [r]})
