@@ -12,6 +12,7 @@ after Build writes the original's values, and the built setup follows them.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -66,13 +67,20 @@ def test_the_phong_copy_is_fitted_as_the_users_material():
     pipeline.restore(scene)
 
 
-def test_bundled_metals_stay_in_opengls_ranges_unless_free():
+def test_bundled_metals_stay_in_opengls_ranges_unless_free(tmp_path, capsys):
+    """`phong fit FILE.blend` (phong_tools.fit) on the bundled principled scene, both ranges."""
+    from phong_tools import fit as fit_cli
+
     blend = ROOT / "blend_scenes" / "29_plain_principled.blend"
-    scene = pipeline.open_blend(str(blend), allowed=[str(blend.parent)])
-    core_scene, _ = pipeline.extract(scene, mapping_only=True)
-    model = core_scene.shading.specular
-    bounded = probes.fit_scene_materials(scene, core_scene, "CYCLES", model, cache_dir=False)
-    free = probes.fit_scene_materials(scene, core_scene, "CYCLES", model, cache_dir=False, ranges="free")
+    got = {}
+    for ranges in ("opengl", "free"):
+        out = tmp_path / f"{ranges}.json"
+        args = [str(blend), "--out", str(out)] + (["--fit", "free"] if ranges == "free" else [])
+        assert fit_cli.main(args) == 0
+        got[ranges] = json.loads(out.read_text())
+        printed = capsys.readouterr().out
+        assert all(f"{name}: Ka (" in printed for name in got[ranges]) and "Ke (" in printed
+    bounded, free = got["opengl"], got["free"]
     assert set(bounded) == set(free) and len(bounded) >= 4
     for name, entry in bounded.items():
         assert within_opengl(entry), (name, entry)
