@@ -126,3 +126,16 @@ def test_the_summary_counts_the_verdicts():
     text = summary({"scenes": scenes, "time_split": {}, "seconds": 1.0}, __import__("pathlib").Path("out"))
     assert "kept in 1 of 2, rejected in 1" in text
     assert "a cycles/phong: fit rejected: scene ΔE2000 mean 2 vs 1 (default mapping)" in text
+
+
+def test_the_batch_takes_the_fit_ranges_with_native_runs_only(tmp_path, capsys):
+    from phong_tools.batch.cli import parse_args, settings_of
+
+    args = parse_args(["--out", str(tmp_path / "o"), "--against", "native", "--fit", "free"])
+    assert args.fit == "free" and settings_of(args)["fit"] == "free"
+    assert settings_of(parse_args(["--out", str(tmp_path / "o"), "--against", "native"]))["fit"] == "opengl"
+    assert "fit" not in settings_of(parse_args(["--out", str(tmp_path / "o")]))  # parity keys as they were
+    for bad in (["--fit", "free"], ["--against", "native", "--fit", "loose"]):
+        with pytest.raises(SystemExit):
+            parse_args(["--out", str(tmp_path / "o"), *bad])
+        assert "--fit" in capsys.readouterr().err
