@@ -36,6 +36,7 @@ import numpy as np
 from . import barycentrics as bary_mod
 from . import fogcull as fogcull_mod
 from . import geometry as geometry_mod
+from . import jit as jit_mod
 from . import raster as raster_mod
 from .camera import CameraModel
 from .fog import apply_fog
@@ -70,6 +71,7 @@ class RenderSettings:
     bands_per_thread: int = 0  # 0 = BANDS_PER_THREAD; 1: one band per thread (each band costs its set-up: small images)
     progress: object = None  # callable(done_fraction) or None
     cancel: object = None  # callable() -> bool, asked before each band: True stops the render (RenderCancelled)
+    backend: str = "numpy"  # 'numpy' (the reference), 'numba' (compiled loops, phong_core/jit) or 'auto'
 
     def validate(self) -> None:
         if not (isinstance(self.bands_per_thread, int) and self.bands_per_thread >= 0):
@@ -83,6 +85,8 @@ class RenderSettings:
             raise ValueError(f"precision {self.precision!r} is not one of {list(PRECISIONS) + ['auto']}")
         if self.plan not in ("minimal", "full"):
             raise ValueError(f"plan {self.plan!r} is not 'minimal' or 'full'")
+        if self.backend not in jit_mod.BACKENDS:
+            raise ValueError(f"backend {self.backend!r} is not one of {list(jit_mod.BACKENDS)}")
         if self.resolution is not None:
             w, h = self.resolution
             if not (1 <= w <= 65536 and 1 <= h <= 65536):
@@ -188,6 +192,7 @@ class Renderer:
         settings = replace(settings or RenderSettings(), **overrides)
         settings.validate()
         t0 = time.perf_counter()
+        backend = jit_mod.resolve(settings.backend)
         scene, shading = self.effective(settings)
         n = math.isqrt(settings.spp)
         W, H = scene.render.width, scene.render.height
@@ -226,6 +231,11 @@ class Renderer:
         bands = [(r, min(H, r + rows)) for r in range(0, H, rows)]
         self._forget_other_views(cam.eye, dtype)
         done = [0, 0]  # bands finished, samples covered
+        kernels = None
+        if backend == "numba":  # the compiled loops: their tables once per render (phong_core/jit/backend.py)
+            from .jit.backend import BandKernels  # noqa: PLC0415 - imports numba
+            kernels = BandKernels(self, scene, shading, cam, visible, setup, write_face=n == 1)
+        stats["backend"] = backend
 
         cancelled = []
 
@@ -234,13 +244,23 @@ class Renderer:
                 cancelled.append(b)
                 return
             r0, r1 = b
-            ids = raster_mod.rasterize(visible.raster, W * n, H * n, visible.far_key, r0 * n, r1 * n)
+            if kernels is not None:
+                ids = kernels.rasterize(W * n, r0 * n, r1 * n)
+            else:
+                ids = raster_mod.rasterize(visible.raster, W * n, H * n, visible.far_key, r0 * n, r1 * n)
             if n > 1:
                 rgba = np.empty(((r1 - r0) * n, W * n, 4), dtype=np.float32)
-                ncov = self._shade_band(scene, shading, cam, visible, ids, r0 * n, setup, rgba)
+                if kernels is not None:
+                    ncov = kernels.shade(ids, r0 * n, rgba)
+                else:
+                    ncov = self._shade_band(scene, shading, cam, visible, ids, r0 * n, setup, rgba)
                 if fogged is not None:
                     ncov += fogged.fill(rgba, ids, r0 * n)
                 out[r0:r1] = rgba.reshape(r1 - r0, n, W, n, 4).mean(axis=(1, 3), dtype=np.float64)
+            elif kernels is not None:
+                ncov = kernels.shade(ids, r0, out[r0:r1], face[r0:r1])
+                if fogged is not None:
+                    ncov += fogged.fill(out[r0:r1], ids, r0, face[r0:r1])
             else:  # shade straight into the output, and record each pixel's face
                 ncov = self._shade_band(scene, shading, cam, visible, ids, r0, setup, out[r0:r1], face[r0:r1])
                 if fogged is not None:

@@ -1,0 +1,73 @@
+"""The compiled backend (numba): the renderer's raster, interpolation, lighting and fog as
+one compiled loop per band of rows (kernels.py), chosen with ``RenderSettings.backend``.
+
+    'numpy'  the vectorized reference (render.py and its stages);
+    'numba'  the compiled loops; an error when numba cannot be imported;
+    'auto'   numba where it can be imported, numpy otherwise.
+
+numba is optional: nothing here imports it until a render asks for the backend, and
+``status()`` says why it is not available (the add-on shows that in its panel). The
+machine code is cached on disk by numba (``cache=True``: keyed by the kernels' source file
+stamp and numba's version, so a cache from another version of either is not used); the
+cache directory is numba's (``__pycache__`` beside kernels.py, or NUMBA_CACHE_DIR).
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+
+BACKENDS = ("numpy", "numba", "auto")
+
+
+@functools.cache
+def _load():
+    """(kernels module or None, reason, seconds the import took)."""
+    t0 = time.perf_counter()
+    try:
+        from . import kernels  # noqa: PLC0415 - numba is optional and slow to import
+    except Exception as e:  # ImportError, or numba failing to load its LLVM library
+        return None, f"numba could not be loaded: {type(e).__name__}: {e}".splitlines()[0], time.perf_counter() - t0
+    return kernels, "", time.perf_counter() - t0
+
+
+def available() -> bool:
+    return _load()[0] is not None
+
+
+def status() -> str:
+    """'' when numba loads, else a one-line reason."""
+    return _load()[1]
+
+
+def loaded():
+    """The kernels module (an error naming the reason when numba cannot load)."""
+    mod, reason, _ = _load()
+    if mod is None:
+        raise RuntimeError(f"backend 'numba': {reason}")
+    return mod
+
+
+def resolve(backend: str) -> str:
+    """The backend a render uses for ``backend`` ('numpy', 'numba' or 'auto')."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend {backend!r} is not one of {list(BACKENDS)}")
+    if backend == "auto":
+        return "numba" if available() else "numpy"
+    if backend == "numba":
+        loaded()  # a clear error when numba cannot load
+    return backend
+
+
+def warm(dtypes=("float32", "float64")) -> float:
+    """Compile (first run) or load from the cache (later runs) every kernel for ``dtypes`` by
+    rendering a tiny scene; returns the seconds it took."""
+    t0 = time.perf_counter()
+    from ..builders import benchmark_scene  # noqa: PLC0415
+    from ..render import Renderer  # noqa: PLC0415
+
+    r = Renderer(benchmark_scene(segments=16, rings=8, width=32, height=18))
+    for dt in dtypes:
+        for mode in ("flat", "gouraud", "phong"):
+            r.render(backend="numba", precision=dt, shading=mode, threads=1)
+    return time.perf_counter() - t0
