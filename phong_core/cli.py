@@ -161,6 +161,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--resolution", type=_resolution, metavar="WxH",
                    help="override the scene's resolution (and resolution percentage)")
     r.add_argument("--threads", type=int, default=0, metavar="N", help="worker threads (default: one per CPU)")
+    r.add_argument("--backend", choices=("numpy", "numba", "auto"), default="numpy",
+                   help="numpy: the vectorized reference (default); numba: the compiled loops, the same image "
+                        "(needs numba; its first run compiles them, later runs load them from numba's cache); "
+                        "auto: numba where it can be imported, else numpy")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary line")
     add_limit_options(r)
 
@@ -355,7 +359,8 @@ def _main(args, written: list[Path]) -> int:
     settings = RenderSettings(shading=args.shading, specular=args.specular, viewer=args.viewer,
                               interpolation=args.interpolation, flat=args.flat, spp=args.spp,
                               precision=args.precision, plan=args.plan, fog_cull=args.fog_cull,
-                              resolution=args.resolution, threads=args.threads, progress=progress)
+                              resolution=args.resolution, threads=args.threads, progress=progress,
+                              backend=args.backend)
     if args.explain:
         from .plan import explain, make_plan  # noqa: PLC0415
 
@@ -365,6 +370,10 @@ def _main(args, written: list[Path]) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
             result = Renderer(scene).render(settings)
     except ValueError as e:
+        return _fail(str(e), EXIT_BAD_INPUT)
+    except RuntimeError as e:  # --backend numba where numba cannot load
+        if not str(e).startswith("backend 'numba'"):
+            raise
         return _fail(str(e), EXIT_BAD_INPUT)
     finally:
         if bar is not None:

@@ -58,13 +58,20 @@ def extract_scene(bl_scene, native: bool = False):
     return core_scene, skipped, time.perf_counter() - t0
 
 
-def core_image(core_scene, span=(0.0, 1.0)) -> Work:
+def _backend(bl_scene) -> str:
+    from .engine import core_backend  # noqa: PLC0415
+
+    return core_backend(bl_scene)[0]
+
+
+def core_image(core_scene, span=(0.0, 1.0), backend: str = "numpy") -> Work:
     """The core render (one sample per pixel centre) as worker-thread work; its result is the
-    RenderResult, with ``seconds`` including the renderer's set-up."""
+    RenderResult, with ``seconds`` including the renderer's set-up. ``backend``: the core's
+    (engine.core_backend of the scene)."""
 
     def work(report):
         t0 = time.perf_counter()
-        result = pc.Renderer(core_scene).render(spp=1, progress=report)
+        result = pc.Renderer(core_scene).render(spp=1, progress=report, backend=backend)
         _ = result.surface  # built here, off the main thread
         result.seconds = time.perf_counter() - t0
         return result
@@ -170,7 +177,7 @@ def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: boo
     else:
         yield Checkpoint(0.0, "extracting the scene")
         core_scene, skipped, timings["extract"] = extract_scene(bl_scene, native)
-        result = yield core_image(core_scene, (0.05, 0.45))
+        result = yield core_image(core_scene, (0.05, 0.45), _backend(bl_scene))
         a, timings["core"] = result.rgba, result.seconds
         yield Checkpoint(0.45, f"{engine.title()} render" + (" of Blender's own shading" if native else ""))
         if native:

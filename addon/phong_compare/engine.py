@@ -39,6 +39,7 @@ from .core import pc
 
 render_mod = core_module("render")
 camera_mod = core_module("camera")
+jit_mod = core_module("jit")
 
 ENGINE_ID = "PHONG_COURSE"
 BACKGROUND_DEPTH = 1.0e10  # the Depth pass where no surface is seen (Cycles' value)
@@ -47,6 +48,18 @@ BACKGROUND_DEPTH = 1.0e10  # the Depth pass where no surface is seen (Cycles' va
 PANELS = ("EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface", "EEVEE_WORLD_PT_surface")
 EXCLUDED_PANELS = ("VIEWLAYER_PT_filter", "VIEWLAYER_PT_layer_passes")
 SESSIONS: "weakref.WeakSet[ViewportSession]" = weakref.WeakSet()  # the viewports' sessions (benchmarks read their times)
+
+
+def core_backend(scene) -> tuple[str, str]:
+    """(backend the core renders with, why it is not the one asked for or ''), from the
+    scene's Core Backend: numba for Auto and numba where numba loads, numpy otherwise; the
+    reason is shown in the panel (panels.draw_model)."""
+    asked = getattr(getattr(scene, "phong", None), "backend", "AUTO").lower()
+    if asked == "numpy":
+        return "numpy", ""
+    if jit_mod.available():
+        return "numba", ""
+    return "numpy", jit_mod.status()
 
 
 class PHONG_RE_course(bpy.types.RenderEngine):
@@ -76,7 +89,8 @@ class PHONG_RE_course(bpy.types.RenderEngine):
         renderer = render_mod.Renderer(core_scene)
         self.update_stats("", f"Phong (course): rendering {core_scene.render.width} x {core_scene.render.height}")
         try:
-            result = renderer.render(render_mod.RenderSettings(progress=self.update_progress, cancel=self.test_break))
+            result = renderer.render(render_mod.RenderSettings(progress=self.update_progress, cancel=self.test_break,
+                                                               backend=core_backend(scene)[0]))
         except render_mod.RenderCancelled:
             self.empty_result(scene)
             return
@@ -165,6 +179,7 @@ class ViewportSession:
         SESSIONS.add(self)
         self.cache = extract_mod.MeshCache()
         self.threads = threads
+        self.backend = "numpy"  # the core's backend (core_backend), read at each sync
         self.base = None  # the core scene of the last sync (its camera is replaced per frame)
         self.error: str | None = None
         self.renderer = None
@@ -181,6 +196,7 @@ class ViewportSession:
     def sync(self, depsgraph) -> None:
         t = time.perf_counter()
         self.cache.forget(geometry_changed(depsgraph.updates))
+        self.backend = core_backend(depsgraph.scene)[0]
         try:
             self.base, _ = pipeline.extract(depsgraph.scene, depsgraph=depsgraph, mesh_cache=self.cache, viewport=True)
             self.error = None
@@ -211,7 +227,8 @@ class ViewportSession:
                         render=pc.Render(resolution_x=width, resolution_y=height, resolution_percentage=100))
         self.renderer = render_mod.Renderer(scene) if self.renderer is None else self.renderer.with_scene(scene)
         t1 = time.perf_counter()
-        self.rgba = self.renderer.render(render_mod.RenderSettings(threads=self.threads, bands_per_thread=1)).rgba
+        self.rgba = self.renderer.render(render_mod.RenderSettings(threads=self.threads, bands_per_thread=1,
+                                                                   backend=self.backend)).rgba
         t2 = time.perf_counter()
         self._frame = (self._update + (t1 - t0), t2 - t1)
         self._update = 0.0

@@ -21,7 +21,7 @@ def _core_steps(scene):
     from .ops_common import Checkpoint  # noqa: PLC0415
     yield Checkpoint(0.0, "extracting the scene")
     core_scene, skipped, t_extract = comparison.extract_scene(scene)
-    result = yield comparison.core_image(core_scene, (0.1, 1.0))
+    result = yield comparison.core_image(core_scene, (0.1, 1.0), comparison._backend(scene))
     return result, core_scene, skipped, t_extract
 
 

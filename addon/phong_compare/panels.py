@@ -205,6 +205,14 @@ def draw_model(layout, context) -> None:
     row = layout.row()
     row.active = not phong.use_world_ambient
     row.prop(phong, "ambient")
+    layout.prop(phong, "backend")
+    from .engine import core_backend  # noqa: PLC0415 - engine registers after the panels
+
+    backend, why = core_backend(context.scene)
+    if why:
+        layout.label(text=f"Rendering with numpy: {why}", icon="INFO")
+    elif phong.backend != "NUMPY":
+        layout.label(text=f"Rendering with {backend}", icon="CHECKMARK")
 
 
 def draw_fog(layout, context) -> None:

@@ -31,6 +31,9 @@ _fields = module("fields")
 
 ENGINES = (("CYCLES", "Cycles", "Cycles CPU, 1 sample through each pixel centre"),
            ("EEVEE", "EEVEE", "EEVEE, 1 TAA sample, filter size 0 (half-float attributes)"))
+BACKENDS = (("AUTO", "Auto", "The compiled loops (numba) where numba loads in this Blender, else numpy"),
+            ("NUMBA", "numba", "The core's compiled loops (the same images as numpy); numpy where numba cannot load"),
+            ("NUMPY", "numpy", "The core's vectorized reference"))
 
 
 def _common(name, fs):
@@ -152,6 +155,9 @@ PHONG_PG_scene = type("PHONG_PG_scene", (bpy.types.PropertyGroup,), {
         "fog": PointerProperty(type=PHONG_PG_fog, name="Fog"),
         "engine": EnumProperty(name="Engine", items=ENGINES, default="CYCLES",
                                description="Engine for the Blender image of the comparison"),
+        "backend": EnumProperty(name="Core Backend", items=BACKENDS, default="AUTO",
+                                description="How the core renders for this engine and the comparison (the same "
+                                            "images either way)"),
         "result": PointerProperty(type=PHONG_PG_result),
         "notes": CollectionProperty(type=PHONG_PG_note, name="Objects"),
         "notes_index": IntProperty(name="Active Object Note", default=0, min=0),

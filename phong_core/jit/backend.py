@@ -111,6 +111,7 @@ class BandKernels:
         OPT[k.O_FOG] = _FOG[fog.mode]
         OPT[k.O_FOG_DEPTH] = fog.distance == "depth"
         OPT[k.O_WRITE_FACE] = write_face
+        OPT[k.O_ONE_SHININESS] = one_material
         GA = _c(setup.global_ambient.ravel(), dtype)
         FWD = _c(setup.forward.ravel(), dtype)
         light_args = (MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, FWD)

@@ -34,8 +34,8 @@ LF_P, LF_TO, LF_S, LF_COS, LF_EXP, LF_KC, LF_KL, LF_KQ = 0, 3, 6, 9, 10, 11, 12,
 LF_SIZE = 14
 # render options OPT[:]
 (O_EMISSION, O_AMBIENT, O_INT_EXP, O_BLINN, O_LOCAL_VIEW, O_PERSPECTIVE, O_SPLIT, O_CLAMP, O_TOON,
- O_MESA, O_CUTOFF, O_TWO_SIDED, O_MODE, O_INTERP_SCREEN, O_FOG, O_FOG_DEPTH, O_WRITE_FACE) = range(17)
-O_SIZE = 17
+ O_MESA, O_CUTOFF, O_TWO_SIDED, O_MODE, O_INTERP_SCREEN, O_FOG, O_FOG_DEPTH, O_WRITE_FACE, O_ONE_SHININESS) = range(18)
+O_SIZE = 18
 MODE_FLAT, MODE_GOURAUD, MODE_PHONG = 0, 1, 2
 FOG_OFF, FOG_LINEAR, FOG_EXP, FOG_EXP2 = 0, 1, 2, 3
 F32_MAX = np.float64(np.finfo(np.float32).max)
@@ -137,6 +137,20 @@ def _toon(x, m, TE, TS, K):
 
 
 @njit(**JIT)
+def _scalar_power(x, e, K):
+    """np.power(x, e) for an array x and a scalar e, as numpy computes it: its fast paths
+    give x * x for e = 2, sqrt(x) for e = 0.5 and 1 / x for e = -1 (numpy's own, which can
+    differ from pow by an ulp), pow otherwise."""
+    if e == K[K_TWO]:
+        return x * x
+    if e == K[K_ONE] / K[K_TWO]:
+        return math.sqrt(x)
+    if e == -K[K_ONE]:
+        return K[K_ONE] / x
+    return x ** e
+
+
+@njit(**JIT)
 def _int_power(x, n, K):
     result = x
     have = False
@@ -206,7 +220,7 @@ def illuminate(P, N, V, m, MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, prim, sec):
                 if LI[li, LI_EXP0]:
                     spot = K[K_ONE] if inside else z
                 else:
-                    spot = _clip01(c, K) ** LF[li, LF_EXP] if inside else z
+                    spot = _scalar_power(_clip01(c, K), LF[li, LF_EXP], K) if inside else z
                 factor = factor * spot if has_factor else spot
                 has_factor = True
         if has_factor and OPT[O_CUTOFF]:
@@ -244,6 +258,8 @@ def illuminate(P, N, V, m, MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, prim, sec):
             base = _clip01(base, K)
             if iexp >= 0:
                 powered = _int_power(base, iexp, K)
+            elif OPT[O_ONE_SHININESS]:  # one material: numpy's exponent is a scalar
+                powered = _scalar_power(base, n_exp, K)
             else:
                 powered = base ** n_exp
             if OPT[O_MESA] and LI[li, LI_MESA] and n_exp == 0:

@@ -105,6 +105,9 @@ def parse_args(argv):
     ap.add_argument("--worker-memory", type=float, default=6.0, metavar="GB",
                     help="retire a persistent worker whose resident memory passes this after a file (default 6 GB)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument("--backend", choices=("numpy", "numba", "auto"), default="numpy",
+                    help="the core's backend: numpy (the reference, default), numba (compiled loops, the same "
+                         "images) or auto (numba where it can be imported)")
     add_limit_options(ap, memory=False)  # the core side's bounds on each extracted scene (phong_core.limits)
     args = ap.parse_args(argv)
     engines = [e.strip().lower() for e in args.engines.split(",") if e.strip()]
@@ -164,6 +167,8 @@ def settings_of(args) -> dict:
            "blender": "module" if not args.blender else Path(args.blender).name}
     if args.against_list != ["nodes"]:  # (the default leaves the settings, and so --resume keys, as they were)
         doc.update(against=args.against_list, native_as_is=bool(args.native_as_is))
+    if getattr(args, "backend", "numpy") != "numpy":  # the same images, other core timings
+        doc.update(backend=args.backend)
     return doc
 
 

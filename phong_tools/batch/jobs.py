@@ -269,7 +269,7 @@ class SceneJob:
                 runs.append(entry)
                 continue
             if shading not in core_cache:
-                res = renderer.render(shading=shading)
+                res = renderer.render(shading=shading, backend=getattr(self.args, "backend", "numpy"))
                 # core_seconds: the render and the renderer's set-up, as one core process spends them
                 core_cache[shading] = (res.rgba, renderer.setup_seconds + res.seconds,
                                        {**res.stats, "setup_seconds": renderer.setup_seconds})
@@ -311,7 +311,8 @@ class SceneJob:
             runs.append(entry)
         gap = None
         if worker.get("native"):
-            native_runs, gap = native.compare_runs(tmp, worker, self.name, self.settings["shadings"], bounds)
+            native_runs, gap = native.compare_runs(tmp, worker, self.name, self.settings["shadings"], bounds,
+                                                  backend=getattr(self.args, "backend", "numpy"))
             runs += native_runs
             errors += [f"{r['engine']}/{r['shading']}/native: {r['error']}" for r in native_runs if r["status"] != "ok"]
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",

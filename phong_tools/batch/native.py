@@ -113,7 +113,8 @@ def _heat_maps(compare, cmp, run_dir: Path, suffix: str = "") -> dict:
     return scales
 
 
-def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None) -> tuple[list[dict], dict | None]:
+def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None,
+                 backend: str = "numpy") -> tuple[list[dict], dict | None]:
     """The native runs of one scene (engine x shading) and the engines' gap (None with one engine)."""
     from phong_core import compare, load_scene  # noqa: PLC0415
     from phong_core.imageio import write_png  # noqa: PLC0415
@@ -150,7 +151,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
             entry = {**base, "shading": shading, "status": "ok", "error": None,
                      "blender_seconds": e.get("blender_seconds"), "passes": e.get("passes"), "noise_floor": floor}
             if shading not in core_default:
-                res = default.render(shading=shading)
+                res = default.render(shading=shading, backend=backend)
                 core_default[shading] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
             core, core_s, surface, material = core_default[shading]
             names = [m.name for m in scene.materials]
@@ -168,7 +169,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
                       "blender": f"scenes/{scene_name}/{engine}-native/blender.png",
                       **{k: f"scenes/{scene_name}/{engine}-native/{shading}/{k}.png" for k in scales}}
             if fitted_renderer is not None:
-                fitted = fitted_renderer.render(shading=shading)
+                fitted = fitted_renderer.render(shading=shading, backend=backend)
                 cmp_f = compare.compare(fitted.rgba, blender, cs, same_surface=same, metrics=METRICS, background=bg)
                 write_png(out_dir / "core_fitted.png", fitted.rgba, cs)
                 scales_f = _heat_maps(compare, cmp_f, out_dir, "_fitted")

@@ -634,6 +634,9 @@ def main(argv=None) -> int:
     ap.add_argument("--batch", choices=("small", "demo", "all"), default=None,
                     help="also the batch-throughput section (phong_tools.bench.batch, as scripts/bench_batch.py: "
                          "persistent workers against --worker-per-file; 'all': the small scenes and the demo)")
+    ap.add_argument("--backends", action="store_true",
+                    help="also the backend section (phong_tools.bench.backends: numpy against numba and llvmpipe)")
+    ap.add_argument("--only-backends", action="store_true", help="only the backend section")
     ap.add_argument("--publish", action="store_true",
                     help="copy the plots to docs/img/ and the tables into README.md between its bench markers")
     args = ap.parse_args(argv)
@@ -650,6 +653,17 @@ def main(argv=None) -> int:
         print(f"error: the Blender side is not available ({e}); run with the project's .venv", file=sys.stderr)
         return 2
     doc = {"machine": machine(), "date": time.strftime("%Y-%m-%d"), "runs": args.runs, "load": [cpu_pressure()]}
+    if args.backends or args.only_backends:
+        from . import backends as bench_backends  # noqa: PLC0415
+
+        print("backends (benchmark scene):", flush=True)
+        doc["backends"] = bench_backends.backend_section(args, blender)
+        md = bench_backends.markdown(doc["backends"])
+        write_text(out / "bench_backends.md", md)
+        write_text(out / "bench_backends.json", json.dumps({**doc, "backends": doc["backends"]}, indent=1))
+        print(md)
+        if args.only_backends:
+            return 0
     if not args.no_processes:
         print("whole processes (benchmark scene):", flush=True)
         doc["processes"] = whole_processes(args, blender)

@@ -71,6 +71,8 @@ def pytest_addoption(parser):
     g.addoption("--phong-failures", default=None, metavar="DIR", help="where a failure's images go")
     g.addoption("--phong-blender", default=None, metavar="PATH", help="a Blender executable (default: the bpy module)")
     g.addoption("--phong-timeout", type=float, default=1800.0, help="seconds allowed for one file's Blender side")
+    g.addoption("--phong-backend", choices=("numpy", "numba", "auto"), default="numpy",
+                help="the core's backend: numpy (the reference, default), numba or auto (the same images)")
 
 
 def pytest_configure(config):
@@ -110,6 +112,7 @@ class Runner:
         self.failures = Path(failures) if failures else self.root / "phong-failures"
         self.blender = config.getoption("phong_blender")
         self.timeout = config.getoption("phong_timeout")
+        self.backend = config.getoption("phong_backend")
         self.limits = _project_limits(self.root)
         self.docs: dict = {}
         self.lock = threading.Lock()
@@ -129,6 +132,8 @@ class Runner:
                "blender": "module" if not self.blender else Path(self.blender).name}
         if list(against) != ["nodes"]:
             doc.update(against=list(against), native_as_is=False)
+        if self.backend != "numpy":  # as the batch's settings_of
+            doc.update(backend=self.backend)
         return doc
 
     def scene(self, blend: Path, engines=None, shadings=None, against=None) -> dict:
@@ -147,7 +152,8 @@ class Runner:
 
             tag = hashlib.sha256((str(blend.resolve()) + json.dumps(settings, sort_keys=True)).encode()).hexdigest()[:12]
             name = jobs.safe_name(f"{blend.stem}-{tag}")
-            args = Namespace(out=str(self.cache), resume=True, retries=2, timeout=self.timeout, blender=self.blender)
+            args = Namespace(out=str(self.cache), resume=True, retries=2, timeout=self.timeout, blender=self.blender,
+                             backend=self.backend)
             if self.worker is None:
                 self.worker = PersistentWorker(self.blender, self.timeout)
             job = jobs.SceneJob(blend, name, args, settings, jobs.code_version())
