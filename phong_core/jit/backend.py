@@ -62,18 +62,16 @@ class BandKernels:
         fog = scene.fog
         needs_points = not (shading.mode == "flat" and fog.mode == "off")
         screen = shading.interpolation == "screen"
-        empty3 = np.zeros((3, 0), dtype=dtype)
+        # one row per face: P0, P1, P2, N0, N1, N2, NG (kernels.shade_band)
+        FT = np.zeros((nf, 21), dtype=dtype)
         if needs_points or shading.mode != "flat":
-            P0, P1, P2 = (_c(p) for p in fd.p_rel)
-        else:
-            P0 = P1 = P2 = empty3
+            for i in range(3):
+                FT[:, 3 * i:3 * i + 3] = fd.p_rel[i].T
         if shading.mode == "phong":
-            N0, N1, N2 = (_c(n) for n in fd.n_world)
-            NG = _c(fd.ng_world)
-        else:
-            N0 = N1 = N2 = NG = empty3
-        ER = k.eye_ray_table(P0, P1, P2) if (needs_points and cam.perspective and not screen and nf) \
-            else np.zeros((12, 0))
+            for i in range(3):
+                FT[:, 9 + 3 * i:12 + 3 * i] = fd.n_world[i].T
+            FT[:, 18:21] = fd.ng_world.T
+        ER = k.eye_ray_table(FT) if (needs_points and cam.perspective and not screen and nf) else np.zeros((0, 12))
         one_material = setup.materials.shininess.shape[0] == 1
         MATF = np.zeros(nf, dtype=np.int64) if one_material else _c(fd.material, np.int64)
         m = setup.materials
@@ -115,7 +113,7 @@ class BandKernels:
         GA = _c(setup.global_ambient.ravel(), dtype)
         FWD = _c(setup.forward.ravel(), dtype)
         light_args = (MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, FWD)
-        # per-face colours: flat faces, or Gouraud corners (corner i of slot s at i nf + s)
+        # per-face colours: flat faces (nf, 3), or Gouraud corners (nf, 9: corner i at 3 i)
         fsetup = replace(setup, faces=fd)
         if shading.mode == "flat":
             if setup.flat == "provoking":
@@ -123,14 +121,15 @@ class BandKernels:
             else:
                 P, N = fd.center_rel, fd.flat_n_world
             flip = _backfacing_faces(fsetup, np.arange(nf)) if setup.two_sided else np.zeros(nf, dtype=bool)
-            CP, CS = self._light(_c(P), _c(N), flip, MATF, light_args, nf)
+            CP, CS = self._light(_c(P.T), _c(N.T), flip, MATF, light_args, nf)
         elif shading.mode == "gouraud":
             back = _backfacing_faces(fsetup, np.arange(nf)) if setup.two_sided else np.zeros(nf, dtype=bool)
-            P = _c(np.concatenate(fd.p_rel, axis=1))
-            N = _c(np.concatenate(fd.n_world, axis=1))
+            P = _c(np.concatenate(fd.p_rel, axis=1).T)  # corner-major rows: corner i of slot s at i nf + s
+            N = _c(np.concatenate(fd.n_world, axis=1).T)
             CP, CS = self._light(P, N, np.tile(back, 3), np.tile(MATF, 3), light_args, 3 * nf)
+            CP, CS = (_c(x.reshape(3, nf, 3).transpose(1, 0, 2).reshape(nf, 9)) for x in (CP, CS))
         else:
-            CP = CS = empty3
+            CP = CS = np.zeros((0, 3), dtype=dtype)
         self.fd = fd
         if fog.mode == "off":
             fogp = np.zeros(5)
@@ -144,15 +143,15 @@ class BandKernels:
         RXY = _c(visible.raster_xy) if (screen and visible.raster_xy is not None) else np.zeros((3, 0, 2))
         CB = _c(visible.clipped_bary, np.float64) if screen else np.zeros((0, 3, 3))
         self.shade_args = (_c(tri.index, np.int64), _c(visible.source_face, np.int64), slot_of_face,
-                           camp, R, FWD, P0, P1, P2, N0, N1, N2, NG, MATF, ER, RXY, CB,
+                           camp, R, FWD, FT, MATF, ER, RXY, CB,
                            int(visible.accepted_count), CP, CS, MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, fogp,
                            _c(np.asarray(fog.color, dtype=np.float64), dtype),
                            _c(np.asarray(scene.background, dtype=np.float32)))
 
     def _light(self, P, N, flip, mat, light_args, n):
         MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, FWD = light_args
-        out_p = np.empty((3, n), dtype=self.dtype)
-        out_s = np.zeros((3, n), dtype=self.dtype)
+        out_p = np.empty((n, 3), dtype=self.dtype)
+        out_s = np.zeros((n, 3), dtype=self.dtype)
         if n:
             self.k.light_faces(P, N, _c(flip, np.bool_), _c(mat, np.int64), MC, MS, TE, TS, GA, LF, LC, LI, OPT, K,
                                FWD, out_p, out_s)

@@ -22,6 +22,9 @@ import numpy as np
 from numba import njit, prange
 
 JIT = dict(nogil=True, cache=True, error_model="numpy")
+# helpers are inlined into the loops (numba IR inlining): a call that takes arrays would
+# otherwise count references on each of them, an atomic operation per array and call
+INLINE = dict(JIT, inline="always")
 
 # constants of the working dtype, in the array K
 K_ZERO, K_ONE, K_TWO, K_TINY, K_ATT_FLOOR, K_ATT_CUTOFF = range(6)
@@ -116,14 +119,14 @@ def rasterize(A, B, C, bias, key, area2, bbox, bits, width, row0, row1, far_key)
 
 
 # ----------------------------------------------------------------------------- lighting
-@njit(**JIT)
+@njit(**INLINE)
 def _clip01(x, K):
     z, o = K[K_ZERO], K[K_ONE]
     x = x if x >= z else z  # np.maximum(x, 0): x where x >= 0
     return x if x <= o else o
 
 
-@njit(**JIT)
+@njit(**INLINE)
 def _toon(x, m, TE, TS, K):
     """lighting.toon_levels of one value, for material m."""
     x = _clip01(x, K)
@@ -136,7 +139,7 @@ def _toon(x, m, TE, TS, K):
     return b * TS[m]
 
 
-@njit(**JIT)
+@njit(**INLINE)
 def _scalar_power(x, e, K):
     """np.power(x, e) for an array x and a scalar e, as numpy computes it: its fast paths
     give x * x for e = 2, sqrt(x) for e = 0.5 and 1 / x for e = -1 (numpy's own, which can
@@ -150,7 +153,7 @@ def _scalar_power(x, e, K):
     return x ** e
 
 
-@njit(**JIT)
+@njit(**INLINE)
 def _int_power(x, n, K):
     result = x
     have = False
@@ -167,7 +170,7 @@ def _int_power(x, n, K):
     return result if have else K[K_ONE]
 
 
-@njit(**JIT)
+@njit(**INLINE)
 def illuminate(P, N, V, m, MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, prim, sec):
     """lighting.illuminate at one point P with unit normal N and view vector V (3, working
     dtype), material m: the primary colour into ``prim`` and the specular sum into ``sec``
@@ -278,7 +281,7 @@ def illuminate(P, N, V, m, MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, prim, sec):
                     prim[k] = prim[k] + add
 
 
-@njit(**JIT)
+@njit(**INLINE)
 def _view(P, FWD, OPT, K, V):
     """shading._view_vectors at P: normalize(-P, fallback=-forward), or -forward."""
     if OPT[O_LOCAL_VIEW] and OPT[O_PERSPECTIVE]:
@@ -291,7 +294,7 @@ def _view(P, FWD, OPT, K, V):
     V[0], V[1], V[2] = -FWD[0], -FWD[1], -FWD[2]
 
 
-@njit(**JIT)
+@njit(**INLINE)
 def _lit(P, N, m, MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, FWD, V, prim, sec):
     """shading._light at one point: the colour in prim (and sec when split), clamped as
     configured (both parts when split, the sum otherwise)."""
@@ -308,33 +311,37 @@ def _lit(P, N, m, MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, FWD, V, prim, sec):
 
 @njit(nogil=True, cache=True, error_model="numpy", parallel=True)
 def light_faces(P, N, FLIP, MAT, MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, FWD, out_p, out_s):
-    """Lit colours of points P, normals N (3, n) working dtype (flipped where FLIP), materials
-    MAT (n,): the flat shading of faces and the Gouraud colours of corners."""
-    n = P.shape[1]
-    for j in prange(n):
+    """Lit colours of points P, normals N (n, 3) working dtype (flipped where FLIP), materials
+    MAT (n,), into out_p, out_s (n, 3): the flat shading of faces and the Gouraud colours of
+    corners. In chunks of points, each with its own scratch vectors."""
+    n = P.shape[0]
+    chunk = 4096
+    for c in prange((n + chunk - 1) // chunk):
         p = np.empty(3, K.dtype)
         q = np.empty(3, K.dtype)
         v = np.empty(3, K.dtype)
         a = np.empty(3, K.dtype)
-        b = np.empty(3, K.dtype)
-        for k in range(3):
-            p[k] = P[k, j]
-            q[k] = -N[k, j] if FLIP[j] else N[k, j]
-        _lit(p, q, MAT[j], MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, FWD, v, a, b)
-        for k in range(3):
-            out_p[k, j] = a[k]
-            out_s[k, j] = b[k]
+        b = np.zeros(3, K.dtype)
+        for j in range(c * chunk, min(n, (c + 1) * chunk)):
+            for k in range(3):
+                p[k] = P[j, k]
+                q[k] = -N[j, k] if FLIP[j] else N[j, k]
+            _lit(p, q, MAT[j], MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, FWD, v, a, b)
+            for k in range(3):
+                out_p[j, k] = a[k]
+                out_s[j, k] = b[k]
 
 
 @njit(nogil=True, cache=True, error_model="numpy", parallel=True)
-def eye_ray_table(P0, P1, P2):
-    """barycentrics.eye_ray_table of every face of the tables: (12, nf) float64."""
-    nf = P0.shape[1]
-    out = np.empty((12, nf))
+def eye_ray_table(FT):
+    """barycentrics.eye_ray_table of every face of the table FT (``shade_band``): (nf, 12) float64,
+    a row per face."""
+    nf = FT.shape[0]
+    out = np.empty((nf, 12))
     for j in prange(nf):
-        v00, v01, v02 = np.float64(P0[0, j]), np.float64(P0[1, j]), np.float64(P0[2, j])
-        e10, e11, e12 = np.float64(P1[0, j]) - v00, np.float64(P1[1, j]) - v01, np.float64(P1[2, j]) - v02
-        e20, e21, e22 = np.float64(P2[0, j]) - v00, np.float64(P2[1, j]) - v01, np.float64(P2[2, j]) - v02
+        v00, v01, v02 = np.float64(FT[j, 0]), np.float64(FT[j, 1]), np.float64(FT[j, 2])
+        e10, e11, e12 = np.float64(FT[j, 3]) - v00, np.float64(FT[j, 4]) - v01, np.float64(FT[j, 5]) - v02
+        e20, e21, e22 = np.float64(FT[j, 6]) - v00, np.float64(FT[j, 7]) - v01, np.float64(FT[j, 8]) - v02
         n0 = e11 * e22 - e12 * e21
         n1 = e12 * e20 - e10 * e22
         n2 = e10 * e21 - e11 * e20
@@ -346,17 +353,17 @@ def eye_ray_table(P0, P1, P2):
         g20 = (n1 * e12 - n2 * e11) * inv
         g21 = (n2 * e10 - n0 * e12) * inv
         g22 = (n0 * e11 - n1 * e10) * inv
-        out[0, j], out[1, j], out[2, j] = n0, n1, n2
-        out[3, j], out[4, j], out[5, j] = g10, g11, g12
-        out[6, j], out[7, j], out[8, j] = g20, g21, g22
-        out[9, j] = (v00 * n0 + v01 * n1) + v02 * n2
-        out[10, j] = (v00 * g10 + v01 * g11) + v02 * g12
-        out[11, j] = (v00 * g20 + v01 * g21) + v02 * g22
+        out[j, 0], out[j, 1], out[j, 2] = n0, n1, n2
+        out[j, 3], out[j, 4], out[j, 5] = g10, g11, g12
+        out[j, 6], out[j, 7], out[j, 8] = g20, g21, g22
+        out[j, 9] = (v00 * n0 + v01 * n1) + v02 * n2
+        out[j, 10] = (v00 * g10 + v01 * g11) + v02 * g12
+        out[j, 11] = (v00 * g20 + v01 * g21) + v02 * g22
     return out
 
 
 # ----------------------------------------------------------------------------- one band
-@njit(**JIT)
+@njit(**INLINE)
 def _clamp_bary(b):
     """barycentrics.clamp_barycentrics of one (3,) float64 vector, in place."""
     if b[0] >= 0.0 and b[1] >= 0.0 and b[2] >= 0.0:
@@ -374,20 +381,20 @@ def _clamp_bary(b):
 
 @njit(**JIT)
 def shade_band(ids, rindex, source_face, slot_of_face, row0, cam, R, FWD,
-               P0, P1, P2, N0, N1, N2, NG, MATF, ER, RXY, CB, accepted,
+               FT, MATF, ER, RXY, CB, accepted,
                CP, CS, MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, fogp, fog_color, background,
                out, face_out):
     """Render.shade_band of one band of rows: ``ids`` (rows, W) are raster triangles per
     sample (-1 empty), rows [row0, row0 + rows) of the sample grid; colours into ``out``
     (rows, W, 4) float32, source faces into ``face_out`` (rows, W) when OPT[O_WRITE_FACE].
 
-    Per face tables (slot = slot_of_face[face]): corners P0..P2 and normals N0..N2, the
-    geometric normal NG (3, nf), materials MATF (nf,), the ray-plane table ER (12, nf); CP,
-    CS: the lit colours of flat faces (3, nf) or of Gouraud corners (3, 3 nf: corner i of
-    slot s at i nf + s), primary and specular. cam = (u0, du, v0, dv) float64; R (3, 3) and
+    Per face tables, a row per face (slot = slot_of_face[face]), so that a sample reads one or
+    two cache lines: FT (nf, 21) the corners P0, P1, P2, the corner normals N0, N1, N2 and the
+    geometric normal (3 each, working dtype); materials MATF (nf,); the ray-plane table ER
+    (nf, 12); CP, CS: the lit colours of flat faces (nf, 3) or of Gouraud corners (nf, 9:
+    corner i channel k at 3 i + k), primary and specular. cam = (u0, du, v0, dv) float64; R (3, 3) and
     FWD (3,) in the working dtype. Returns (covered samples, largest |colour|, NaN seen)."""
     rows, W = ids.shape
-    nf = P0.shape[1]
     mode = OPT[O_MODE]
     fog = OPT[O_FOG]
     sc = np.empty(8, K.dtype)  # rounding to the working dtype
@@ -427,7 +434,7 @@ def shade_band(ids, rindex, source_face, slot_of_face, row0, cam, R, FWD,
             m = MATF[s]
             if mode == MODE_FLAT and fog == FOG_OFF:
                 for k in range(3):
-                    c[k] = CP[k, s] + CS[k, s] if OPT[O_SPLIT] else CP[k, s]
+                    c[k] = CP[s, k] + CS[s, k] if OPT[O_SPLIT] else CP[s, k]
             else:
                 x = px + 0.5
                 y = py + (row0 + 0.5)
@@ -459,12 +466,12 @@ def shade_band(ids, rindex, source_face, slot_of_face, row0, cam, R, FWD,
                         sc[k] = b[k]
                         bt[k] = sc[k]
                     for k in range(3):
-                        P[k] = ((K[K_ZERO] + P0[k, s] * bt[0]) + P1[k, s] * bt[1]) + P2[k, s] * bt[2]
+                        P[k] = ((K[K_ZERO] + FT[s, k] * bt[0]) + FT[s, 3 + k] * bt[1]) + FT[s, 6 + k] * bt[2]
                 elif persp:
                     d0, d1, d2 = np.float64(d[0]), np.float64(d[1]), np.float64(d[2])
-                    tt = ER[9, s] / ((d0 * ER[0, s] + d1 * ER[1, s]) + d2 * ER[2, s])
-                    b[1] = tt * ((d0 * ER[3, s] + d1 * ER[4, s]) + d2 * ER[5, s]) - ER[10, s]
-                    b[2] = tt * ((d0 * ER[6, s] + d1 * ER[7, s]) + d2 * ER[8, s]) - ER[11, s]
+                    tt = ER[s, 9] / ((d0 * ER[s, 0] + d1 * ER[s, 1]) + d2 * ER[s, 2])
+                    b[1] = tt * ((d0 * ER[s, 3] + d1 * ER[s, 4]) + d2 * ER[s, 5]) - ER[s, 10]
+                    b[2] = tt * ((d0 * ER[s, 6] + d1 * ER[s, 7]) + d2 * ER[s, 8]) - ER[s, 11]
                     b[0] = (1.0 - b[1]) - b[2]
                     sc[3] = tt
                     t32 = sc[3]
@@ -473,16 +480,16 @@ def shade_band(ids, rindex, source_face, slot_of_face, row0, cam, R, FWD,
                     _clamp_bary(b)
                     if not np.isfinite((P[0] + P[1]) + P[2]):  # the ray along the plane
                         for k in range(3):
-                            w0 = np.float64(P0[k, s])
-                            sc[k] = (w0 + b[1] * (np.float64(P1[k, s]) - w0)) + b[2] * (np.float64(P2[k, s]) - w0)
+                            w0 = np.float64(FT[s, k])
+                            sc[k] = (w0 + b[1] * (np.float64(FT[s, 3 + k]) - w0)) + b[2] * (np.float64(FT[s, 6 + k]) - w0)
                             P[k] = sc[k]
                     for k in range(3):
                         sc[k] = b[k]
                         bt[k] = sc[k]
                 else:  # Moller-Trumbore in float64 (barycentrics.ray_barycentrics)
-                    w00, w01, w02 = np.float64(P0[0, s]), np.float64(P0[1, s]), np.float64(P0[2, s])
-                    e10, e11, e12 = np.float64(P1[0, s]) - w00, np.float64(P1[1, s]) - w01, np.float64(P1[2, s]) - w02
-                    e20, e21, e22 = np.float64(P2[0, s]) - w00, np.float64(P2[1, s]) - w01, np.float64(P2[2, s]) - w02
+                    w00, w01, w02 = np.float64(FT[s, 0]), np.float64(FT[s, 1]), np.float64(FT[s, 2])
+                    e10, e11, e12 = np.float64(FT[s, 3]) - w00, np.float64(FT[s, 4]) - w01, np.float64(FT[s, 5]) - w02
+                    e20, e21, e22 = np.float64(FT[s, 6]) - w00, np.float64(FT[s, 7]) - w01, np.float64(FT[s, 8]) - w02
                     d0, d1, d2 = np.float64(d[0]), np.float64(d[1]), np.float64(d[2])
                     p0 = d1 * e22 - d2 * e21
                     p1 = d2 * e20 - d0 * e22
@@ -507,7 +514,7 @@ def shade_band(ids, rindex, source_face, slot_of_face, row0, cam, R, FWD,
                     P[0], P[1], P[2] = sc[3], sc[4], sc[5]
                 if mode == MODE_PHONG:
                     for k in range(3):
-                        Nn[k] = (N0[k, s] * bt[0] + N1[k, s] * bt[1]) + N2[k, s] * bt[2]
+                        Nn[k] = (FT[s, 9 + k] * bt[0] + FT[s, 12 + k] * bt[1]) + FT[s, 15 + k] * bt[2]
                     n2 = (Nn[0] * Nn[0] + Nn[1] * Nn[1]) + Nn[2] * Nn[2]
                     if n2 > K[K_TINY]:
                         inv32 = K[K_ONE] / math.sqrt(n2)
@@ -515,9 +522,9 @@ def shade_band(ids, rindex, source_face, slot_of_face, row0, cam, R, FWD,
                             Nn[k] = Nn[k] * inv32
                     else:
                         for k in range(3):
-                            Nn[k] = NG[k, s]
+                            Nn[k] = FT[s, 18 + k]
                     if OPT[O_TWO_SIDED]:
-                        if ((NG[0, s] * d[0] + NG[1, s] * d[1]) + NG[2, s] * d[2]) > 0:
+                        if ((FT[s, 18] * d[0] + FT[s, 19] * d[1]) + FT[s, 20] * d[2]) > 0:
                             for k in range(3):
                                 Nn[k] = -Nn[k]
                     _lit(P, Nn, m, MC, MS, TE, TS, GA, LF, LC, LI, OPT, K, FWD, V, prim, sec)
@@ -525,13 +532,13 @@ def shade_band(ids, rindex, source_face, slot_of_face, row0, cam, R, FWD,
                         c[k] = prim[k] + sec[k] if OPT[O_SPLIT] else prim[k]
                 elif mode == MODE_GOURAUD:
                     for k in range(3):
-                        ip = (CP[k, s] * bt[0] + CP[k, nf + s] * bt[1]) + CP[k, 2 * nf + s] * bt[2]
+                        ip = (CP[s, k] * bt[0] + CP[s, 3 + k] * bt[1]) + CP[s, 6 + k] * bt[2]
                         if OPT[O_SPLIT]:
-                            ip = ip + ((CS[k, s] * bt[0] + CS[k, nf + s] * bt[1]) + CS[k, 2 * nf + s] * bt[2])
+                            ip = ip + ((CS[s, k] * bt[0] + CS[s, 3 + k] * bt[1]) + CS[s, 6 + k] * bt[2])
                         c[k] = ip
                 else:
                     for k in range(3):
-                        c[k] = CP[k, s] + CS[k, s] if OPT[O_SPLIT] else CP[k, s]
+                        c[k] = CP[s, k] + CS[s, k] if OPT[O_SPLIT] else CP[s, k]
                 if fog != FOG_OFF:
                     if OPT[O_FOG_DEPTH]:
                         zz = abs((P[0] * FWD[0] + P[1] * FWD[1]) + P[2] * FWD[2])
