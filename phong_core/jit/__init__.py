@@ -7,9 +7,13 @@ one compiled loop per band of rows (kernels.py), chosen with ``RenderSettings.ba
 
 numba is optional: nothing here imports it until a render asks for the backend, and
 ``status()`` says why it is not available (the add-on shows that in its panel). The
-machine code is cached on disk by numba (``cache=True``: keyed by the kernels' source file
-stamp and numba's version, so a cache from another version of either is not used); the
-cache directory is numba's (``__pycache__`` beside kernels.py, or NUMBA_CACHE_DIR).
+machine code is cached on disk by numba (``cache=True``): numba 0.68 keys each entry by the
+SHA-256 of kernels.py's source, numba's version and the CPU it was compiled for, so a cache
+from another version of the kernels or of numba is never used (every loop lives in
+kernels.py and calls nothing compiled elsewhere, so its source decides its code). The
+cache directory is numba's (``__pycache__`` beside kernels.py, else a user-wide one, or
+NUMBA_CACHE_DIR). A first run compiles every loop of the dtype it renders in (about 30 s
+per dtype on the shared 2-core machine; ``warm()`` does both dtypes).
 """
 
 from __future__ import annotations
