@@ -192,3 +192,18 @@ def markdown(doc: dict) -> str:
                 lines.append(f"| {name} ({v[f'numpy/{name}']['triangles']:,} triangles) | "
                              f"{v[f'numpy/{name}']['fps']:.0f} fps | {v[f'numba/{name}']['fps']:.0f} fps |")
     return "\n".join(lines) + "\n"
+
+
+def publish(md: str) -> None:
+    """The tables into README.md between <!-- backend-bench:start --> and <!-- backend-bench:end -->."""
+    from phong_core.files import write_text  # noqa: PLC0415
+
+    readme = ROOT / "README.md"
+    text = readme.read_text()
+    start, end = "<!-- backend-bench:start -->", "<!-- backend-bench:end -->"
+    if start not in text or end not in text:
+        raise SystemExit(f"error: README.md has no {start} ... {end} section")
+    head, rest = text.split(start, 1)
+    _, tail = rest.split(end, 1)
+    write_text(readme, head + start + "\n" + md + end + tail)
+    print(f"published the backend tables to {readme}")

@@ -662,6 +662,8 @@ def main(argv=None) -> int:
         write_text(out / "bench_backends.md", md)
         write_text(out / "bench_backends.json", json.dumps({**doc, "backends": doc["backends"]}, indent=1))
         print(md)
+        if args.publish:
+            bench_backends.publish(md)
         if args.only_backends:
             return 0
     if not args.no_processes:
