@@ -143,7 +143,8 @@ def _heat_maps(compare, cmp, run_dir: Path, suffix: str = "") -> dict:
     return scales
 
 
-def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None) -> tuple[list[dict], dict | None]:
+def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None,
+                 backend: str = "numpy") -> tuple[list[dict], dict | None]:
     """The native runs of one scene (engine x shading) and the engines' gap (None with one engine)."""
     from phong_core import compare, load_scene  # noqa: PLC0415
     from phong_core.imageio import write_png  # noqa: PLC0415
@@ -183,7 +184,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
             entry = {**base, "shading": shading, "status": "ok", "error": None,
                      "blender_seconds": e.get("blender_seconds"), "passes": e.get("passes"), "noise_floor": floor}
             if shading not in core_default:
-                res = default.render(shading=shading)
+                res = default.render(shading=shading, backend=backend)
                 core_default[shading] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
             core, core_s, surface, material = core_default[shading]
             names = [m.name for m in scene.materials]
@@ -206,7 +207,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
                     key = frozenset(only)
                     if key not in fitted_renderers:
                         fitted_renderers[key] = Renderer(fitted_scene(scene, usable, key))
-                    res = fitted_renderers[key].render(shading=shading)
+                    res = fitted_renderers[key].render(shading=shading, backend=backend)
                     c = compare.compare(res.rgba, blender, cs, same_surface=same, metrics=METRICS, background=bg)
                     return key, res, c
 
