@@ -42,6 +42,12 @@ def register():
         else:
             for cls in _classes(module):
                 bpy.utils.register_class(cls)
+    if not bpy.app.background:  # a window's Blender: its GPU backend is running and can be asked
+        from . import gpu_backend  # noqa: PLC0415
+
+        note = gpu_backend.in_blender_note()
+        if note:
+            print(f"Phong Compare: {note}")
 
 
 def unregister():

@@ -38,6 +38,7 @@ from . import report as batch_report
 from . import sandbox
 from .jobs import ENGINES, ROOT, SHADINGS, SceneJob, _usage_error, assign_names, code_version, find_blends
 from .workers import PerFileWorker, PersistentWorker
+from .workers import gpu_backend as workers_gpu
 
 
 # ----------------------------------------------------------------------------- real Blender
@@ -105,6 +106,10 @@ def parse_args(argv):
                     help="retire a persistent worker after K files, a fresh one takes over (default 25)")
     ap.add_argument("--worker-memory", type=float, default=6.0, metavar="GB",
                     help="retire a persistent worker whose resident memory passes this after a file (default 6 GB)")
+    ap.add_argument("--gpu-backend", choices=("auto", "opengl", "vulkan"), default="auto",
+                    help="the GPU backend of the Blender workers (EEVEE): auto (default) takes OpenGL where Vulkan's "
+                         "only device is a CPU driver (lavapipe: EEVEE crashes on it) and Vulkan where a GPU driver "
+                         "is present; a worker that crashes on Vulkan is retried on OpenGL, with a note")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_limit_options(ap, memory=False)  # the core side's bounds on each extracted scene (phong_core.limits)
     args = ap.parse_args(argv)
@@ -224,10 +229,10 @@ def run_batch(argv) -> int:
         w = getattr(local, "worker", None)
         if w is None:
             if args.worker_per_file:
-                w = PerFileWorker(args.blender, args.timeout, prefix)
+                w = PerFileWorker(args.blender, args.timeout, prefix, backend=args.gpu_backend)
             else:
                 w = PersistentWorker(args.blender, args.timeout, args.worker_files, int(args.worker_memory * 2 ** 30),
-                                     prefix)
+                                     prefix, backend=args.gpu_backend)
             local.worker = w
             with lock:
                 workers.append(w)
@@ -278,6 +283,7 @@ def run_batch(argv) -> int:
     report["workers"] = {"mode": "per-file" if args.worker_per_file else "persistent", "slots": args.jobs,
                          "started": sum(w.started for w in workers),
                          "sandbox": sandbox.status(args.sandbox),
+                         "gpu_backend": workers_gpu.choose(args.gpu_backend)[1],
                          "file_guard": "off (--no-file-guard)" if args.no_file_guard else "on"}
     return _write_report(out, report)
 

@@ -206,7 +206,7 @@ class SceneJob:
         task_path = tmp / "task.json"
         task_path.write_text(json.dumps(task))
         wj = tmp / "worker.json"
-        crashes, start_seconds = [], 0.0
+        crashes, start_seconds, backend_notes = [], 0.0, []
         stop = getattr(self.args, "stop", None)
         for attempt in range(1 + self.args.retries):
             if stop is not None and stop.is_set():
@@ -221,16 +221,22 @@ class SceneJob:
                            + (f": {outcome.tail}" if outcome.tail else ""))
             if not workers_mod.crashed(outcome.returncode):
                 break  # a clean exit without a result is not a crash worth retrying
+            fall_back = getattr(self.worker, "fall_back_to_opengl", None)
+            if fall_back is not None and fall_back():  # a crash on Vulkan: the next attempt runs on OpenGL
+                backend_notes.append(f"Blender crashed on the Vulkan GPU backend ({crashes[-1].split(':')[0]}): "
+                                     "retried on OpenGL")
             for d in tmp.iterdir():  # a crash (a signal, e.g. in EEVEE's GL driver): start over
                 if d.is_dir():
                     shutil.rmtree(d, ignore_errors=True)
         if not wj.exists():
             return self._error(crashes[-1] + (f" ({len(crashes)} attempts)" if len(crashes) > 1 else ""),
-                               key, t_start, {"crashes": crashes})
+                               key, t_start, {"crashes": crashes, "gpu_backend_notes": backend_notes})
         worker = json.loads(wj.read_text())
         worker["start_seconds"] = start_seconds
         if crashes:
             worker["crashes"] = crashes
+        worker["gpu_backend"] = getattr(self.worker, "backend_reason", None)
+        worker["gpu_backend_notes"] = backend_notes
         if not worker.get("ok"):
             return self._error(worker.get("error") or "the Blender side failed", key, t_start)
         from phong_core.fields import SceneError  # noqa: PLC0415
@@ -321,6 +327,7 @@ class SceneJob:
                "skipped": worker.get("skipped", []), "width": worker.get("width"), "height": worker.get("height"),
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),
                "worker_crashes_retried": len(worker.get("crashes", [])),
+               "gpu_backend": worker.get("gpu_backend"), "gpu_backend_notes": worker.get("gpu_backend_notes", []),
                "far_from_origin": far_from_origin(scene),
                "dependencies": worker.get("dependencies") or {}, "localized": worker.get("localized") or [],
                "seconds": time.perf_counter() - t_start}

@@ -26,6 +26,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def _load_gpu_backend():
+    """addon/phong_compare/gpu_backend.py by its path: the package's __init__ imports bpy."""
+    import importlib.util  # noqa: PLC0415
+
+    spec = importlib.util.spec_from_file_location("phong_gpu_backend", ROOT / "addon" / "phong_compare" / "gpu_backend.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+gpu_backend = _load_gpu_backend()  # the backend choice for the workers (no bpy)
+
 WORKER = ROOT / "scripts" / "blender_worker.py"
 
 
@@ -46,10 +60,11 @@ def crashed(returncode: int | None) -> bool:
     return returncode is not None and (returncode < 0 or returncode > 128)
 
 
-def worker_env() -> dict:
+def worker_env(backend: str | None = None) -> dict:
     """The environment for a worker: without an OCIO variable pointing into another Blender's data
-    (bpy sets one when imported; a different Blender cannot read it)."""
-    env = dict(os.environ)
+    (bpy sets one when imported; a different Blender cannot read it); ``backend`` ('opengl' or
+    'vulkan'): the GPU backend it gets (phong_compare/gpu_backend.py; None: this process's)."""
+    env = dict(os.environ) if backend is None else gpu_backend.env_for(backend)
     if "bpy" in env.get("OCIO", "") or "blender" in env.get("OCIO", "").lower():
         env.pop("OCIO")
     return env
@@ -91,8 +106,9 @@ def _tail(path: Path, lines: int = 3) -> str:
 class PerFileWorker:
     """A new Blender process for each task."""
 
-    def __init__(self, blender: str | None, timeout: float, prefix=None):
+    def __init__(self, blender: str | None, timeout: float, prefix=None, backend: str = "auto"):
         self.blender, self.timeout, self.prefix = blender, timeout, prefix
+        self.backend, self.backend_reason = gpu_backend.choose(backend)
         self.started = 0  # processes started
         self.proc: subprocess.Popen | None = None
 
@@ -102,7 +118,8 @@ class PerFileWorker:
         t0 = time.perf_counter()
         with open(log, "ab") as out:
             self.proc = subprocess.Popen(worker_command(self.blender, str(task_path), prefix=self.prefix), stdout=out,
-                                         stderr=subprocess.STDOUT, cwd=ROOT, env=worker_env(), preexec_fn=_preexec())
+                                         stderr=subprocess.STDOUT, cwd=ROOT, env=worker_env(self.backend),
+                                         preexec_fn=_preexec())
             try:
                 returncode = self.proc.wait(timeout=self.timeout)
             except subprocess.TimeoutExpired:
@@ -126,6 +143,13 @@ class PerFileWorker:
     def close(self) -> None:
         pass
 
+    def fall_back_to_opengl(self) -> bool:
+        """After a crash on Vulkan: the next process runs on OpenGL (True if that is a change)."""
+        if self.backend == "opengl":
+            return False
+        self.backend, self.backend_reason = "opengl", "opengl (after a crash on Vulkan)"
+        return True
+
     def kill(self) -> None:
         """Kill the running process, if any (the batch is interrupted)."""
         proc = self.proc
@@ -137,8 +161,9 @@ class PersistentWorker:
     """One long-lived Blender process handling task after task."""
 
     def __init__(self, blender: str | None, timeout: float, max_files: int = 25, max_rss: int = 6 << 30,
-                 prefix=None):
+                 prefix=None, backend: str = "auto"):
         self.blender, self.timeout, self.max_files, self.max_rss = blender, timeout, max_files, max_rss
+        self.backend, self.backend_reason = gpu_backend.choose(backend)
         self.prefix = prefix
         self.proc: subprocess.Popen | None = None
         self.channel = None
@@ -149,7 +174,7 @@ class PersistentWorker:
     # ------------------------------------------------------------------ process
     def _start(self, log: Path) -> float:
         r, w = os.pipe()
-        env = worker_env()
+        env = worker_env(self.backend)
         env["PHONG_WORKER_FD"] = str(w)
         self.log = open(log, "ab")
         t0 = time.perf_counter()
@@ -195,6 +220,14 @@ class PersistentWorker:
                 f.close()
         self.proc = self.channel = self.log = None
         return code
+
+    def fall_back_to_opengl(self) -> bool:
+        """After a crash on Vulkan: the next process runs on OpenGL (True if that is a change)."""
+        if self.backend == "opengl":
+            return False
+        self._kill()
+        self.backend, self.backend_reason = "opengl", "opengl (after a crash on Vulkan)"
+        return True
 
     def kill(self) -> None:
         """Kill the process now (the batch is interrupted); the task it was on ends as a crash."""

@@ -71,6 +71,9 @@ def pytest_addoption(parser):
     g.addoption("--phong-failures", default=None, metavar="DIR", help="where a failure's images go")
     g.addoption("--phong-blender", default=None, metavar="PATH", help="a Blender executable (default: the bpy module)")
     g.addoption("--phong-timeout", type=float, default=1800.0, help="seconds allowed for one file's Blender side")
+    g.addoption("--phong-gpu-backend", default="auto", choices=("auto", "opengl", "vulkan"),
+                help="GPU backend of the Blender worker: auto (default) takes OpenGL where Vulkan's only device is a "
+                     "CPU driver; a worker that crashes on Vulkan is retried on OpenGL")
 
 
 def pytest_configure(config):
@@ -149,7 +152,8 @@ class Runner:
             name = jobs.safe_name(f"{blend.stem}-{tag}")
             args = Namespace(out=str(self.cache), resume=True, retries=2, timeout=self.timeout, blender=self.blender)
             if self.worker is None:
-                self.worker = PersistentWorker(self.blender, self.timeout)
+                backend = getattr(self.config.option, "phong_gpu_backend", "auto")
+                self.worker = PersistentWorker(self.blender, self.timeout, backend=backend)
             job = jobs.SceneJob(blend, name, args, settings, jobs.code_version())
             doc = job.run(self.worker)
             doc["_folder"] = str(self.cache / "scenes" / name)
