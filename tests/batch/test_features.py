@@ -1,0 +1,61 @@
+"""The batch's per-run list of what the core does not model (phong_tools/batch/features.py):
+pixels from surface ids counted independently here, and runs called not comparable."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from phong_tools.batch import features
+
+
+def _worker(tmp_path, ids):
+    np.savez_compressed(tmp_path / "cycles-surface.npz", ids=ids)
+    return {"width": ids.shape[1], "height": ids.shape[0], "mesh_names": ["Box", "Fog", "Rock (instance 3 from Emitter)"],
+            "surface_ids": {"objects": [1, 2, 3]},
+            "features": [
+                {"kind": "texture", "name": "material 'Stone'", "detail": "d", "objects": ["Rock"], "scope": "objects",
+                 "runs": {"nodes": "no effect", "isolated": "in picture", "as-is": "in picture"}},
+                {"kind": "object_volume", "name": "object 'Fog'", "detail": "d", "objects": ["Fog"], "scope": "objects",
+                 "runs": {"nodes": "switched off", "isolated": "switched off", "as-is": "in picture"}},
+                {"kind": "depth_of_field", "name": "camera 'Camera'", "detail": "d", "objects": None, "scope": "image",
+                 "runs": {"nodes": "switched off", "isolated": "switched off", "as-is": "in picture"}},
+                {"kind": "area_light", "name": "light 'Area'", "detail": "d", "objects": None, "scope": "lighting",
+                 "runs": {"nodes": "no effect", "isolated": "in picture", "as-is": "in picture"}}]}
+
+
+def test_pixels_and_states(tmp_path):
+    ids = np.full((4, 5, 2), -1, dtype=np.int32)
+    ids[0, :, 0] = 1  # Box: 5 px
+    ids[1:3, :3, 0] = 3  # Rock's instance: 6 px
+    ids[3, :2, 0] = 2  # Fog: 2 px
+    w = _worker(tmp_path, ids)
+    iso = {e["kind"]: e for e in features.run_features(tmp_path, w, "cycles", "isolated")}
+    assert iso["texture"]["pixels"] == 6 and iso["texture"]["fraction"] == 6 / 20
+    assert iso["object_volume"]["state"] == "switched off" and iso["object_volume"]["pixels"] == 2
+    assert iso["depth_of_field"]["pixels"] == 20 and iso["area_light"]["pixels"] is None
+    nodes = {e["kind"]: e["state"] for e in features.run_features(tmp_path, w, "cycles", "nodes")}
+    assert nodes == {"texture": "no effect", "object_volume": "switched off", "depth_of_field": "switched off",
+                     "area_light": "no effect"}
+
+
+def test_not_comparable(tmp_path):
+    ids = np.full((4, 5, 2), -1, dtype=np.int32)
+    ids[:, :4, 0] = 3  # the textured rock covers 16 of 20 pixels
+    w = _worker(tmp_path, ids)
+    lit = np.full((4, 5, 4), 0.2, dtype=np.float32)
+    black = np.zeros((4, 5, 4), dtype=np.float32)
+    iso = features.run_features(tmp_path, w, "cycles", "isolated")
+    assert "covers 80%" in features.not_comparable(iso, lit, lit, 1, "isolated")
+    assert "is black" in features.not_comparable(iso, black, black, 1, "isolated")
+    as_is = features.run_features(tmp_path, w, "cycles", "as-is")
+    assert "depth of field" in features.not_comparable(as_is, lit, lit, 1, "as-is")
+    # nothing of it in the nodes run's picture: comparable, black or not
+    nodes = features.run_features(tmp_path, w, "cycles", "nodes")
+    assert features.not_comparable(nodes, black, black, 0, "nodes") is None
+    # a native run whose only light is an area light
+    ids[:] = -1
+    ids[0, 0, 0] = 3
+    w = _worker(tmp_path, ids)
+    iso = features.run_features(tmp_path, w, "cycles", "isolated")
+    assert "only lights" in features.not_comparable(iso, lit, black + 0.01, 0, "isolated")
+    assert features.not_comparable(iso, lit, lit, 1, "isolated") is None
