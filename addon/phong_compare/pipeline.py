@@ -48,7 +48,7 @@ import bpy
 from . import external
 from . import extract as extract_mod
 from . import nodes as nodes_mod
-from . import render_setup
+from . import render_setup, unmodelled
 from .renders import native_lights, render, render_native  # noqa: F401 - part of this module's API
 from .core import module as core_module
 
@@ -262,12 +262,15 @@ def run_task(task: dict) -> dict:
     set_size(bl_scene, task.get("resolution"), task.get("scale"))
     t_open = time.perf_counter()
     core_scene, skipped = extract(bl_scene)
+    features = unmodelled.scan(bl_scene)  # what Blender draws that the core does not model
+    skipped = skipped + [(f["name"], f"{unmodelled.KINDS[f['kind']]}: {f['detail']}") for f in features]
     if not core_scene.meshes:
         raise ValueError("nothing to render: " + ("; ".join(f"{n}: {r}" for n, r in skipped[:6]) or "no mesh objects"))
     save_scene(core_scene, out / "scene")
     result = {"ok": True, "error": None, "blender_version": bpy.app.version_string,
               "color_space": core_scene.color_space, "scene_name": bl_scene.name,
               "skipped": [list(s) for s in skipped], "extract_seconds": time.perf_counter() - t0,
+              "features": features, "mesh_names": [m.name for m in core_scene.meshes],
               "width": core_scene.render.width, "height": core_scene.render.height,
               "triangles": core_scene.triangle_count, "lights": len(core_scene.lights), "runs": [],
               "dependencies": external.dependencies(reads), "localized": local}

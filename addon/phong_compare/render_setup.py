@@ -17,7 +17,9 @@ film exposure 1, no sample clamping, no motion blur. EEVEE: 1 TAA render sample,
 (hard pixel-centre sampling), no bloom, AO, SSR, motion blur, shadows or ray tracing where the
 version has them. Both: view transform 'Standard', look 'None', exposure 0, gamma 1, no curve
 mapping, no white balance, dither 0, film_transparent (alpha = coverage), no compositing,
-sequencer, border, Freestyle or multiview, OpenEXR RGBA 32-bit float (scene-linear).
+sequencer, border, Freestyle or multiview, OpenEXR RGBA 32-bit float (scene-linear). What the
+core does not model and a render can leave out is left out: no depth of field, objects that
+are only a volume hidden, the world's volume muted (unmodelled.py names them in the notes).
 
 Settings a Blender version does not have are left alone (Blender 3.4 to 5.x are handled).
 ``render_blender`` must run inside ``deterministic_settings`` (it enters it itself when the
@@ -120,6 +122,25 @@ def _settings(bl_scene, engine: str, spp: int = 1):
         ]
         if bpy.app.version < (4, 2, 0):  # 4.2's EEVEE has no bloom, and writing its leftover
             out.append((e, "use_bloom", False))  # use_bloom clears 8 other EEVEE flags
+    out += _unmodelled_off(bl_scene)
+    return out
+
+
+def _unmodelled_off(bl_scene):
+    """What the core does not model and a render can leave out (unmodelled.py names each):
+    the camera's depth of field, objects that are only a volume (hidden) and the world's volume
+    (its link muted). "As saved" keeps them (none of these is in _OUTPUT_ONLY)."""
+    from . import unmodelled  # noqa: PLC0415
+
+    out = []
+    cam = bl_scene.camera
+    if cam is not None and cam.type == "CAMERA" and getattr(cam.data, "dof", None) is not None:
+        out.append((cam.data.dof, "use_dof", False))
+    out += [(ob, "hide_render", True) for ob in bl_scene.objects if unmodelled.volume_only(ob) and not ob.hide_render]
+    world = bl_scene.world
+    if world is not None and world.node_tree is not None:
+        out += [(lk, "is_muted", True) for lk in unmodelled.volume_links(bl_scene, world=True)
+                if lk.id_data == world.node_tree]
     return out
 
 
@@ -181,6 +202,10 @@ def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int =
             cycles = getattr(mat, "cycles", None)  # and no light sampling of emissive meshes:
             if cycles is not None:  # Cycles would sample them as lights (noisy at 1 sample)
                 out += [(cycles, "emission_sampling", "NONE"), (cycles, "sample_as_light", False)]  # 3.5+ / 3.4
+        # a volume inside a surface (a volume-only object is hidden already): its link muted
+        from . import unmodelled  # noqa: PLC0415
+
+        out += [(lk, "is_muted", True) for lk in unmodelled.volume_links(bl_scene, world=False)]
         if engine != "CYCLES":
             out += [(bl_scene.eevee, "light_threshold", 1e-6), (bl_scene.eevee, "use_soft_shadows", False)]
     if engine == "CYCLES":

@@ -8,7 +8,8 @@ API (pipeline.run_task calls it; render_setup reads ``volume_only`` and ``volume
         detail    one line: what it is and what the comparison does with it
         objects   names of the objects whose pixels it changes (None: not tied to objects)
         scope     'objects' | 'image' (the whole picture) | 'lighting' (lit pixels, not known
-                  before rendering) | 'background' | 'none' (converted, drawn as Blender evaluates it)
+                  before rendering) | 'background' | 'unknown' (hair, halos: where they land is
+                  not known) | 'none' (converted, drawn as Blender evaluates it)
         runs      {'nodes': STATE, 'isolated': STATE, 'as-is': STATE} with STATE one of
                   'in picture' (Blender's image shows it, the core's does not), 'switched off'
                   (the render configuration removes it) or 'no effect' (not in that render)
@@ -121,8 +122,8 @@ def _socket_value(node, *names):
 def _nonzero(socket) -> bool:
     if socket is None:
         return False
-    if socket.is_linked:
-        return True
+    if socket.is_linked:  # a value from outside a group is not known here: textures upstream are named anyway
+        return any(lk.from_node.type != "GROUP_INPUT" for lk in socket.links)
     v = socket.default_value
     try:
         return any(float(c) > 0.0 for c in v[:3])
@@ -277,7 +278,7 @@ def _objects(objs) -> list[dict]:
             continue
         if ob.type in ("CURVES", "POINTCLOUD"):
             out.append(_feature("particles", f"object '{ob.name}'", f"{ob.type.lower()} object (hair curves or points): "
-                                "Blender draws it, the core does not", _EVERYWHERE, [ob.name], scope="image"))
+                                "Blender draws it, the core does not", _EVERYWHERE, [ob.name], scope="unknown"))
             continue
         if ob.type in GEOMETRY_CONVERTED:
             by_kind.setdefault(ob.type, []).append(ob.name)
@@ -293,14 +294,18 @@ def _objects(objs) -> list[dict]:
             shown = any(m.type == "PARTICLE_SYSTEM" and m.particle_system == ps and m.show_render for m in ob.modifiers)
             if not shown:
                 continue
+            if st.render_type in ("OBJECT", "COLLECTION"):  # instances in the depsgraph: the core draws them
+                out.append(_feature("particles", f"object '{ob.name}'",
+                                    f"particles '{st.name}' ({st.count}) instance objects: drawn as the instances "
+                                    "Blender evaluates", {"nodes": NONE, "isolated": NONE, "as-is": NONE}, [ob.name],
+                                    scope="none"))
+                continue
             if st.type == "HAIR" and st.render_type == "PATH":
                 detail = f"hair '{st.name}' ({st.count} strands): Blender draws the strands, the core does not"
-            elif st.render_type in ("OBJECT", "COLLECTION"):
-                detail = (f"particles '{st.name}' ({st.count}) instance objects: drawn as the instances Blender "
-                          "evaluates")
             else:
                 detail = f"particles '{st.name}' ({st.count}, drawn as {st.render_type.lower()}): the core does not draw them"
-            out.append(_feature("particles", f"object '{ob.name}'", detail, _EVERYWHERE, [ob.name], scope="image"))
+            # where the strands or halos land is not known before rendering: their pixels are not counted
+            out.append(_feature("particles", f"object '{ob.name}'", detail, _EVERYWHERE, [ob.name], scope="unknown"))
     for kind, names in by_kind.items():
         label = {"CURVE": "curve", "FONT": "text", "SURFACE": "NURBS surface", "META": "metaball"}[kind]
         out.append(_feature("curves_text", ", ".join(f"object '{n}'" for n in names[:4]) + (" ..." if len(names) > 4 else ""),

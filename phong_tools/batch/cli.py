@@ -110,6 +110,10 @@ def parse_args(argv):
                     help="the GPU backend of the Blender workers (EEVEE): auto (default) takes OpenGL where Vulkan's "
                          "only device is a CPU driver (lavapipe: EEVEE crashes on it) and Vulkan where a GPU driver "
                          "is present; a worker that crashes on Vulkan is retried on OpenGL, with a note")
+    ap.add_argument("--shader-cache", default=None, metavar="DIR",
+                    help="Mesa's shader cache kept between batches for the sandboxed workers (default: "
+                         "phong-compare/mesa_shader_cache in the user's cache folder; off: start cold). EEVEE on a CPU "
+                         "driver compiles its shaders several times slower without it")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_limit_options(ap, memory=False)  # the core side's bounds on each extracted scene (phong_core.limits)
     args = ap.parse_args(argv)
@@ -173,6 +177,39 @@ def settings_of(args) -> dict:
     return doc
 
 
+def shader_cache_dir(option: str | None) -> Path | None:
+    """The shader cache kept between batches (None: --shader-cache off). The sandboxed workers
+    write only inside --out (their XDG_CACHE_HOME is --out/worker-cache), so Mesa's shader cache
+    starts empty in every new output folder and EEVEE compiles every shader again on the CPU
+    (llvmpipe): measured on 04_lights.blend at 96x54, the first EEVEE render took 26.1 s with an
+    empty cache and 4.5 s with a warm one. The batch copies this folder in before the workers start
+    and what they added back after they stop."""
+    if option == "off":
+        return None
+    if option:
+        return Path(option)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "phong-compare" / "mesa_shader_cache"
+
+
+def copy_shader_cache(src: Path, dst: Path) -> None:
+    """Copy the shader cache ``src`` over ``dst`` (regular files only; a cache that cannot be
+    copied is no error: the workers then compile their shaders again)."""
+    if src.is_symlink() or not src.is_dir():
+        return
+    try:
+        for path in src.rglob("*"):
+            if path.is_symlink() or not path.is_file():
+                continue
+            target = dst / path.relative_to(src)
+            target.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+            tmp = target.with_name(f".{target.name}.{os.getpid()}")
+            shutil.copyfile(path, tmp)
+            os.replace(tmp, target)
+    except OSError:
+        pass
+
+
 def clean_stale(scenes_dir: Path) -> None:
     """Remove temporary scene folders left by a batch that was killed (its pid is gone).
     Never through a symbolic link: neither a linked ``scenes`` folder nor a linked entry."""
@@ -224,6 +261,9 @@ def run_batch(argv) -> int:
                                 out, out / "worker-cache", ROOT)
     except RuntimeError as e:
         return _usage_error(str(e))
+    shader_cache = None if prefix is None else shader_cache_dir(args.shader_cache)
+    if shader_cache is not None:
+        copy_shader_cache(shader_cache, out / "worker-cache" / "mesa_shader_cache")
 
     def worker():
         w = getattr(local, "worker", None)
@@ -274,6 +314,8 @@ def run_batch(argv) -> int:
         ex.shutdown(wait=True)
         for w in workers:
             w.close()
+        if shader_cache is not None:  # what the workers compiled, for the next batch
+            copy_shader_cache(out / "worker-cache" / "mesa_shader_cache", shader_cache)
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     if bar is not None:

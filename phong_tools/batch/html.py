@@ -24,6 +24,9 @@ from phong_core.files import atomic_path
 
 
 def worst(run: dict) -> float:
+    """A run's p99 ΔE2000 (inf for a failed run; 0 for a run that is not comparable: no match, no miss)."""
+    if run.get("not_comparable"):
+        return 0.0
     de = run.get("delta_e2000")
     return de["p99"] if de else float("inf")
 
@@ -54,11 +57,14 @@ def _row(s: dict, r: dict) -> list:
     de = r.get("delta_e2000") or {}
     err = r.get("status", s["status"]) != "ok"
     pct = lambda v: None if v is None else 100.0 * v  # noqa: E731
-    return [s["scene"], r.get("engine", ""), r.get("shading", ""), r.get("against", "nodes" if r else ""),
+    whole = not s["runs"]  # a file that failed as a whole: one row for all its runs
+    note = f"not comparable: {r['not_comparable']}" if r.get("not_comparable") else ""
+    return [s["scene"], r.get("engine", "all" if whole else ""), r.get("shading", "all" if whole else ""),
+            r.get("against", "all" if whole else "nodes"),
             *(de.get(k) for k in ("mean", "p95", "p99", "p999", "max")), pct(r.get("above_jnd")),
             pct(r.get("coverage_mismatch")), pct(r.get("visibility_mismatch")), r.get("core_seconds"),
-            r.get("blender_seconds"), r.get("error") or (s.get("error") if err and not s["runs"] else "") or "",
-            1 if err else 0]
+            r.get("blender_seconds"), r.get("error") or (s.get("error") if err and not s["runs"] else "") or note,
+            1 if err or note else 0]
 
 
 def _num(v):
@@ -70,7 +76,7 @@ def _stats_block(r: dict) -> dict:
     keep = ("engine", "shading", "against", "status", "error", "images", "delta_e2000", "above_jnd", "delta_e_itp",
             "delta_e_hyab", "flip", "coverage_mismatch_pixels", "visibility_mismatch_pixels", "delta_e2000_all",
             "pixels_compared", "max_abs_linear", "core_seconds", "blender_seconds", "noise_floor", "floor_note",
-            "fit_error", "per_material")
+            "fit_error", "per_material", "not_comparable", "features", "time_split")
     out = {k: r[k] for k in keep if k in r}
     if r.get("oiio"):
         out["psnr"] = _num(r["oiio"].get("PSNR")) if r["oiio"].get("PSNR") != float("inf") else "inf"
@@ -92,6 +98,7 @@ def page_section(s: dict) -> dict:
             "badness": min(scene_badness(s), 1e300), "width": s.get("width"), "height": s.get("height"),
             "triangles": s.get("triangles"), "lights": s.get("lights"), "color_space": s.get("color_space"),
             "blender_version": s.get("blender_version"), "skipped": s.get("skipped") or [],
+            "gpu_backend": s.get("gpu_backend"), "gpu_backend_notes": s.get("gpu_backend_notes") or [],
             "native_config": s.get("native_config"), "native_engine_gap": s.get("native_engine_gap"),
             "runs": [_stats_block(r) for r in s["runs"]]}
 
@@ -108,6 +115,9 @@ td.l,th.l{text-align:left} tr.err td{background:#fde2e2} th.sorted-desc::after{c
 .flip .b{position:absolute;left:0;top:0;opacity:0} .flip:hover .b,.flip.show-b .b{opacity:1}
 .tag{font-size:.75em;color:#555} .heat img{max-width:560px} .stats td,.stats th{font-size:.8em}
 .error{color:#a00} .pager{margin:.5em 0} .pager button{margin-right:.5em}
+.scene,.meta,p.error,li,td.error{overflow-wrap:anywhere} #runs{overflow-x:auto;max-width:100%}
+td.error{min-width:22em;max-width:40em;white-space:normal} .flip img,.heat img{max-width:100%} .run>*{min-width:0}
+.features li{font-size:.85em}
 """
 
 PAGE_JS = r"""
@@ -199,22 +209,37 @@ function gap(g){ var im = g.images, rows = metricRows(g, null).slice(1).map(func
           el('div', {'class': 'run'}, [heat(im.heat, 'ΔE2000'), heat(im.heat_hyab, 'ΔE HyAB'), heat(im.heat_flip, 'FLIP'), table(rows)])]; }
 function section(s){
   var box = el('div', {'class': 'scene', id: s.scene}, [el('h2', {text: s.scene}),
-    el('div', {'class': 'meta', text: [s.blend, fmt(s.width) + 'x' + fmt(s.height), fmt(s.triangles) + ' triangles',
-      fmt(s.lights) + ' lights', s.color_space || '', 'Blender ' + (s.blender_version || '')].join(' \u00b7 ')})]);
+    el('div', {'class': 'meta', text: [s.blend, s.width && s.height ? s.width + 'x' + s.height : '',
+      s.triangles != null ? fmt(s.triangles) + ' triangles' : '', s.lights != null ? fmt(s.lights) + ' lights' : '',
+      s.color_space || '', s.blender_version ? 'Blender ' + s.blender_version : '',
+      s.gpu_backend ? 'GPU backend ' + s.gpu_backend : ''].filter(function(x){ return x; }).join(' \u00b7 ')})]);
+  s.gpu_backend_notes.forEach(function(n){ box.appendChild(el('p', {'class': 'error', text: n})); });
   if (s.error) { box.appendChild(el('p', {'class': 'error', text: s.error})); }
   if (s.skipped.length) { var ul = el('ul'); s.skipped.forEach(function(x){ ul.appendChild(el('li', {text: x[0] + ': ' + x[1]})); });
     box.appendChild(el('details', {}, [el('summary', {text: 'skipped: ' + s.skipped.length}), ul])); }
   var nat = [];
   s.runs.forEach(function(r){
+    if (r.status === 'ok') { extras(r).forEach(function(e){ if ((r.against || 'nodes') === 'nodes') { box.appendChild(e); } else { nat.push(e); } }); }
     if (r.status !== 'ok') { box.appendChild(el('p', {'class': 'error', text: r.engine + ' / ' + r.shading + ' / ' + (r.against || 'nodes') + ': ' + (r.error || '')})); }
     else if ((r.against || 'nodes') === 'nodes') { parity(r).forEach(function(e){ box.appendChild(e); }); }
     else { nat.push(r); } });
   if (nat.length || s.native_engine_gap) {
     box.appendChild(el('h3', {'class': 'native', text: 'Against Blender\'s own shading (' + D.native_config[s.native_config || 'isolated'] + ')'}));
     box.appendChild(el('p', {'class': 'tag', text: 'Blender renders the file\'s own materials and lights; the core renders the Phong model with the default mapping from them, and with Phong parameters fitted to each material.'}));
-    nat.forEach(function(r){ native(r).forEach(function(e){ box.appendChild(e); }); });
+    nat.forEach(function(r){ if (r instanceof Node) { box.appendChild(r); } else { native(r).forEach(function(e){ box.appendChild(e); }); } });
     if (s.native_engine_gap) { gap(s.native_engine_gap).forEach(function(e){ box.appendChild(e); }); } }
   return box; }
+function extras(r){ var out = [], where = r.engine + ' \u00b7 ' + r.shading + ' \u00b7 ' + (r.against || 'nodes');
+  if (r.not_comparable) { out.push(el('p', {'class': 'error nc', text: where + ': not comparable: ' + r.not_comparable})); }
+  var shown = (r.features || []).filter(function(f){ return f.state !== 'no effect'; });
+  if (shown.length) { var ul = el('ul', {'class': 'features'});
+    shown.forEach(function(f){ ul.appendChild(el('li', {text: f.label + ' \u2014 ' + f.name + ': ' + f.state
+      + (f.pixels != null ? ' (' + f.pixels + ' px, ' + fmt(100 * f.fraction) + '%)' : '') + '. ' + f.detail})); });
+    out.push(el('details', {}, [el('summary', {text: where + ': not modelled by the core: ' + shown.length}), ul])); }
+  if (r.time_split) { var parts = Object.keys(r.time_split).filter(function(k){ return r.time_split[k] > 0.0005; })
+      .map(function(k){ return k.replace(/_/g, ' ') + ' ' + fmt(r.time_split[k]) + ' s'; });
+    if (parts.length) { out.push(el('p', {'class': 'tag', text: where + ': time ' + parts.join(', ')})); } }
+  return out; }
 var scenePage = 0;
 function drawScenes(only){
   var box = document.getElementById('scenes'); box.textContent = '';

@@ -32,6 +32,7 @@ from pathlib import Path
 from phong_core.files import write_text
 
 from . import native
+from . import features as features_mod
 from .comparing import far_from_origin, same_surface, save_heat
 from . import workers as workers_mod
 from .workers import PerFileWorker
@@ -315,6 +316,10 @@ class SceneJob:
                 compare_seconds=time.perf_counter() - t_compare,
                 images={k: f"scenes/{self.name}/{engine}-{shading}/{k}.png" for k in ("core", "blender", "heat")},
             )
+            entry["features"] = features_mod.run_features(tmp, worker, engine, "nodes")
+            reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), "nodes")
+            if reason:
+                entry["not_comparable"] = reason
             runs.append(entry)
         gap = None
         if worker.get("native"):
@@ -324,7 +329,7 @@ class SceneJob:
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
                "error": "; ".join(errors) if errors else None, "key": key, "runs": runs,
                "blender_version": worker.get("blender_version"), "color_space": worker.get("color_space"),
-               "skipped": worker.get("skipped", []), "width": worker.get("width"), "height": worker.get("height"),
+               "skipped": worker.get("skipped", []), "features": worker.get("features", []), "width": worker.get("width"), "height": worker.get("height"),
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),
                "worker_crashes_retried": len(worker.get("crashes", [])),
                "gpu_backend": worker.get("gpu_backend"), "gpu_backend_notes": worker.get("gpu_backend_notes", []),

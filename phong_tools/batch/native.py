@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import features as features_mod
 from .comparing import same_surface, save_heat
 
 METRICS = ("hyab", "flip")
@@ -186,6 +187,10 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
                 entry["floor_note"] = (f"the noise floor (max ΔE2000 {floor['max']:.3g} between two seeds) is above "
                                        f"{FLOOR_LIMIT}: Blender's own noise explains differences up to it")
             entry["images"] = images
+            entry["features"] = features_mod.run_features(tmp, worker, engine, info["config"])
+            reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), info["config"])
+            if reason:
+                entry["not_comparable"] = reason
             fitted_core = (entry.get("fitted") or {}).get("core_seconds", 0.0)
             entry["compare_seconds"] = time.perf_counter() - t_compare - fitted_core
             runs.append(entry)

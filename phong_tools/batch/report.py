@@ -33,7 +33,7 @@ CSV_FIELDS = ("scene", "status", "engine", "shading", "against", "delta_e2000_me
               "delta_e2000_max_all", "pixels_compared",
               "delta_e_itp_max", "max_abs_linear", "psnr", "delta_e_hyab_mean", "delta_e_hyab_p95", "flip_mean",
               "flip_p95", "fitted_delta_e2000_mean", "fitted_delta_e2000_p95", "fitted_delta_e_hyab_p95", "fitted_flip_p95",
-              "noise_floor_max", "core_seconds", "blender_seconds", "error", "blend")
+              "noise_floor_max", "core_seconds", "blender_seconds", "error", "blend", "not_comparable", "unmodelled")
 TIMING_KEYS = ("seconds", "core_seconds", "blender_seconds", "resumed", "generated", "extract_seconds", "core_stats")
 
 
@@ -75,8 +75,9 @@ def scene_csv_rows(s: dict):
     for r in runs:
         de = r.get("delta_e2000") or {}
         yield {
-            "scene": s["scene"], "status": r.get("status", s["status"]), "engine": r.get("engine", ""),
-            "shading": r.get("shading", ""), "against": r.get("against", "nodes" if s["runs"] else ""),
+            "scene": s["scene"], "status": r.get("status", s["status"]), "engine": r.get("engine", "all" if not s["runs"] else ""),
+            "shading": r.get("shading", "all" if not s["runs"] else ""),
+            "against": r.get("against", "nodes" if s["runs"] else "all"),
             **{f"delta_e2000_{k}": de.get(k, "") for k in ("mean", "p95", "p99", "p999", "max")},
             "above_jnd": r.get("above_jnd", ""), "coverage_mismatch": r.get("coverage_mismatch", ""),
             "visibility_mismatch": r.get("visibility_mismatch", ""),
@@ -92,6 +93,9 @@ def scene_csv_rows(s: dict):
             "noise_floor_max": (r.get("noise_floor") or {}).get("max", ""),
             "core_seconds": r.get("core_seconds", ""), "blender_seconds": r.get("blender_seconds", ""),
             "error": r.get("error") or (s.get("error") if not s["runs"] else "") or "", "blend": s["blend"],
+            "not_comparable": r.get("not_comparable") or "",
+            "unmodelled": "; ".join(f"{f['label']} ({f['name']})" for f in r.get("features") or []
+                                    if f.get("state") == "in picture"),
         }
 
 
@@ -314,7 +318,10 @@ def read_jsonl(path: Path):
 def summary_line(s: dict) -> str:
     if s["status"] != "ok" and not any(r.get("delta_e2000") for r in s["runs"]):
         return f"{s['scene'][:28]:28s} ERROR  {(s.get('error') or '')[:70]}"
-    runs = [r for r in s["runs"] if r.get("delta_e2000")]
+    runs = [r for r in s["runs"] if r.get("delta_e2000") and not r.get("not_comparable")]
+    if not runs:
+        r = next(r for r in s["runs"] if r.get("not_comparable"))
+        return f"{s['scene'][:28]:28s} {s['status']:6s} not comparable: {r['not_comparable']}"
     r = max(runs, key=worst)
     de = r["delta_e2000"]
     label = f"{r['engine']}/{r['shading']}" + ("/native" if r.get("against") == "native" else "")

@@ -38,6 +38,7 @@ def per_file(tmp_path_factory):
 def test_persistent_workers_give_the_per_file_report(per_file, tmp_path):
     persistent = _batch(tmp_path)
     # make test installs bubblewrap (scripts/system_deps.sh): the workers run in its sandbox
+    assert persistent["workers"].pop("gpu_backend").startswith("opengl")  # this machine: lavapipe or none
     assert persistent["workers"] == {"mode": "persistent", "slots": 1, "started": 1, "file_guard": "on",
                                      "sandbox": "bubblewrap"}
     assert per_file["workers"]["mode"] == "per-file" and per_file["workers"]["started"] == 3
