@@ -116,7 +116,7 @@ td.l,th.l{text-align:left} tr.err td{background:#fde2e2} th.sorted-desc::after{c
 .tag{font-size:.75em;color:#555} .heat img{max-width:560px} .stats td,.stats th{font-size:.8em}
 .error{color:#a00} .pager{margin:.5em 0} .pager button{margin-right:.5em}
 .scene,.meta,p.error,li,td.error{overflow-wrap:anywhere} #runs{overflow-x:auto;max-width:100%}
-td.error{min-width:22em;max-width:40em;white-space:normal} .flip img,.heat img{max-width:100%} .run>*{min-width:0}
+td.error{white-space:normal} tr.note td{border-top:none;font-size:.95em} .flip img,.heat img{max-width:100%} .run>*{min-width:0}
 .features li{font-size:.85em}
 """
 
@@ -150,7 +150,7 @@ function sortRows(){ D.rows.sort(function(a, b){ var x = key(a, sortCol), y = ke
   if (x < y) { return desc ? 1 : -1; } if (x > y) { return desc ? -1 : 1; } return 0; }); }
 function drawTable(){
   var box = document.getElementById('runs'); box.textContent = '';
-  var head = el('tr', {}, D.columns.map(function(c, i){
+  var head = el('tr', {}, D.columns.slice(0, 14).map(function(c, i){
     var th = el('th', {'class': (i < 4 || i === 14 ? 'l' : '') + (i === sortCol ? (desc ? ' sorted-desc' : ' sorted-asc') : ''), text: c});
     th.addEventListener('click', function(){ if (sortCol === i) { desc = !desc; } else { sortCol = i; desc = true; } page = 0; sortRows(); drawTable(); });
     return th; }));
@@ -162,8 +162,10 @@ function drawTable(){
     for (i = 4; i < 9; i++) { tr.appendChild(el('td', {text: fmt(r[i])})); }
     for (i = 9; i < 12; i++) { tr.appendChild(el('td', {text: pct(r[i])})); }
     tr.appendChild(el('td', {text: fmt(r[12])})); tr.appendChild(el('td', {text: fmt(r[13])}));
-    tr.appendChild(el('td', {'class': 'l error', text: r[14]}));
-    body.appendChild(tr); });
+    body.appendChild(tr);
+    // the error or note on a row of its own, across the table: never cut, whatever the width
+    if (r[14]) { body.appendChild(el('tr', {'class': 'note' + (r[r.length - 1] ? ' err' : '')},
+                                     [el('td', {'class': 'l error', colspan: '14', text: r[14]})])); } });
   box.appendChild(el('table', {id: 'runs-table'}, [el('thead', {}, [head]), body]));
   box.appendChild(pager(page, Math.ceil(D.rows.length / PAGE), D.rows.length + ' runs', function(p){ page = p; drawTable(); }));
 }

@@ -37,7 +37,8 @@ def test_ten_thousand_runs_draw_one_page_of_each(big, tmp_path):
     dom = _dom(big, tmp_path)
     assert re.search(r'data-drawn-ms="\d+"', dom), "the page did not finish drawing"
     body = dom.split('id="runs-table"')[1].split("</table>")[0]
-    assert body.count("<tr") == 1 + 100  # the header and one page of rows
+    notes = body.count('<tr class="note')  # a run's error or note: a row of its own under the run's
+    assert body.count("<tr") - notes == 1 + 100  # the header and one page of rows
     report = synthetic.make_report(10000)
     rows = sum(max(1, len(sc["runs"])) for sc in report["scenes"])  # a failed file is one row
     assert f"page 1 of {-(-rows // 100)} ({rows} runs)" in dom

@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 import tomllib
@@ -86,13 +87,10 @@ def test_refusals_only_of_existing_files_outside(batch):
         s = scenes[str(base / f)]
         if "ExternalFileError" not in (s.get("error") or ""):
             continue
-        # every path refused is a file that exists, outside the file's folder
-        refused = [w for w in s["error"].replace(",", " ").split() if w.startswith("/")]
+        # every path refused ("... reads PATH, outside ...") is a file that exists, outside the file's folder
+        refused = re.findall(r"reads (/.+?)(?:, outside|; |$)", s["error"])
         assert refused, f"{f}: a refusal naming no path: {s['error']}"
-        for p in refused:
-            if p.rstrip(":") == str(base / f):
-                continue
-            p = Path(p.rstrip(":;,"))
+        for p in map(Path, refused):
             assert p.exists() and not p.is_relative_to(base / Path(f).parent), f"{f}: refused {p}, which " + (
                 "does not exist" if not p.exists() else "is inside the file's folder")
 
