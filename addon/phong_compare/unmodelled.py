@@ -220,9 +220,10 @@ def _camera_and_output(sc) -> list[dict]:
                             ", ".join(changed) + ": every render is compared in scene-linear before the view "
                             "transform (set to Standard, exposure 0); the file's own display differs", _NEVER,
                             scope="image"))
-    tree = getattr(sc, "compositing_node_group", None)  # Blender 5
-    if tree is None and getattr(sc, "use_nodes", False):
-        tree = getattr(sc, "node_tree", None)
+    if bpy.app.version >= (5, 0, 0):
+        tree = getattr(sc, "compositing_node_group", None)
+    else:
+        tree = sc.node_tree if sc.use_nodes else None
     if tree is not None and sc.render.use_compositing and any(n.type not in ("R_LAYERS", "COMPOSITE", "VIEWER", "REROUTE",
                                                                            "GROUP_OUTPUT", "FRAME")
                                                             for n in tree.nodes):

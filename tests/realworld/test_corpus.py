@@ -1,5 +1,6 @@
-"""The real-world corpus (corpus/SOURCES.toml) through the batch: every file, both engines, against
-the Phong node setup and Blender's own shading, at 96x54, in one batch call with two workers.
+"""The real-world corpus (corpus/SOURCES.toml) through the batch: every file, both engines, at
+96x54, in one batch call with two workers, against the Phong node setup (PHONG_CORPUS_AGAINST=
+nodes,native adds Blender's own shading and its fit: several minutes more on two cores).
 
 Checks, per file: no traceback anywhere (result, worker log), no crash left unretried, no
 refusal except of a file that exists outside the allowed folders, every feature listed for the
@@ -27,9 +28,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from phong_core.imageio import read_image
+
 ROOT = Path(__file__).resolve().parents[2]
 SOURCES = ROOT / "corpus" / "SOURCES.toml"
 RESOLUTION = "96x54"
+AGAINST = os.environ.get("PHONG_CORPUS_AGAINST", "nodes")
 
 
 def _corpus() -> tuple[dict, Path]:
@@ -52,7 +56,7 @@ def batch(tmp_path_factory):
         assert digest == e["sha256"], f"{f}: sha256 {digest} is not the one SOURCES.toml gives"
     out = tmp_path_factory.mktemp("realworld")
     cmd = [sys.executable, str(ROOT / "scripts" / "batch.py"), *[str(base / f) for f in entries], "--out", str(out),
-           "--engines", "cycles,eevee", "--shading", "phong", "--against", "nodes,native", "--resolution", RESOLUTION,
+           "--engines", "cycles,eevee", "--shading", "phong", "--against", AGAINST, "--resolution", RESOLUTION,
            "--jobs", "2", "--no-progress"]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "addon")])}
     for v in ("VK_ICD_FILENAMES", "VK_DRIVER_FILES"):  # the batch chooses the backend itself (--gpu-backend auto)
@@ -118,9 +122,12 @@ def test_no_black_picture_is_a_match(batch):
     for f in entries:
         s = scenes[str(base / f)]
         for r in s["runs"]:
-            if r.get("status") != "ok" or r.get("against") != "native":
+            if r.get("status") != "ok":
                 continue
-            blender = np.load(out / "scenes" / s["scene"] / f"{r['engine']}-native" / "blender.npz")["rgba"]
+            if r.get("against") == "native":
+                blender = np.load(out / "scenes" / s["scene"] / f"{r['engine']}-native" / "blender.npz")["rgba"]
+            else:
+                blender = read_image(out / "scenes" / s["scene"] / f"{r['engine']}-{r['shading']}" / "blender.exr")
             if float(blender[..., :3].max()) < 1e-3 and any(x["state"] == "in picture" for x in r.get("features", [])):
                 assert r.get("not_comparable"), f"{f} {r['engine']}: Blender's image is black but the run is a match"
             for x in r.get("features", []):

@@ -1,0 +1,96 @@
+"""What Blender draws that the core does not model (unmodelled.py): a scene built here with one
+of each feature is scanned, each feature named with its kind and objects; the deterministic
+render switches off depth of field and a volume-only object, the isolating one mutes a volume
+inside a surface, and as saved keeps them (render_setup.py)."""
+
+from __future__ import annotations
+
+import bpy as _bpy  # noqa: F401 - the bpy module (tests/conftest.py chose its GPU backend)
+import pytest
+
+from phong_tools.oracles import blender_scenes as bs
+
+bpy = bs.bpy
+_, _, render_setup, _ = bs.pipeline()
+from phong_compare import unmodelled  # noqa: E402 - after bs.pipeline() put the add-on on the path
+
+pytestmark = pytest.mark.blender
+
+
+def _material(name, build):
+    mat = bpy.data.materials.new(name)
+    if bpy.app.version < (5, 0, 0):
+        mat.use_nodes = True
+    tree = mat.node_tree
+    bsdf = next(n for n in tree.nodes if n.type == "BSDF_PRINCIPLED")
+    out = next(n for n in tree.nodes if n.type == "OUTPUT_MATERIAL")
+    build(tree, bsdf, out)
+    return mat
+
+
+def _mesh(name, mat=None, location=(0, 0, 0)):
+    bpy.ops.mesh.primitive_cube_add(location=location)
+    ob = bpy.context.active_object
+    ob.name = name
+    if mat is not None:
+        ob.data.materials.append(mat)
+    return ob
+
+
+def _scene():
+    sc = bs.reset()
+    cam_data = bpy.data.cameras.new("Cam")
+    cam_data.dof.use_dof = True
+    cam = bpy.data.objects.new("Cam", cam_data)
+    sc.collection.objects.link(cam)
+    sc.camera = cam
+
+    def textured(tree, bsdf, out):
+        tex = tree.nodes.new("ShaderNodeTexChecker")
+        tree.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+
+    def foggy(tree, bsdf, out):
+        vol = tree.nodes.new("ShaderNodeVolumePrincipled")
+        tree.links.new(vol.outputs[0], out.inputs["Volume"])
+        for lk in list(out.inputs["Surface"].links):
+            tree.links.remove(lk)
+
+    def glass_with_fog(tree, bsdf, out):
+        bsdf.inputs["Transmission Weight" if "Transmission Weight" in bsdf.inputs else "Transmission"].default_value = 1.0
+        vol = tree.nodes.new("ShaderNodeVolumeAbsorption")
+        tree.links.new(vol.outputs[0], out.inputs["Volume"])
+
+    _mesh("Checkered", _material("Checker", textured))
+    fog = _mesh("Fog", _material("Fog", foggy), (3, 0, 0))
+    glass = _mesh("Glass", _material("Glass", glass_with_fog), (-3, 0, 0))
+    area = bpy.data.lights.new("Area", "AREA")
+    sc.collection.objects.link(bpy.data.objects.new("Area", area))
+    sc.view_settings.exposure = 1.0
+    return sc, cam, fog, glass
+
+
+def test_each_feature_is_named_with_its_objects():
+    sc, cam, fog, glass = _scene()
+    found = {(f["kind"], f["name"]): f for f in unmodelled.scan(sc)}
+    kinds = {k for k, _ in found}
+    assert {"depth_of_field", "texture", "object_volume", "transmission", "area_light", "view_transform"} <= kinds
+    assert found[("texture", "material 'Checker'")]["objects"] == ["Checkered"]
+    assert found[("object_volume", "object 'Fog'")]["runs"] == {"nodes": "switched off", "isolated": "switched off",
+                                                                "as-is": "in picture"}
+    assert found[("object_volume", "material 'Glass'")]["runs"]["isolated"] == "switched off"
+    assert found[("transmission", "material 'Glass'")]["objects"] == ["Glass"]
+    assert unmodelled.volume_only(fog) and not unmodelled.volume_only(glass)
+
+
+def test_the_renders_switch_off_what_they_can():
+    sc, cam, fog, glass = _scene()
+    vol_link = glass.active_material.node_tree.nodes["Material Output"].inputs["Volume"].links[0]
+    with render_setup.deterministic_settings(sc, "CYCLES"):
+        assert not cam.data.dof.use_dof and fog.hide_render
+        assert not vol_link.is_muted  # the Phong node setup replaces the materials anyway
+    assert cam.data.dof.use_dof and not fog.hide_render  # given back
+    with render_setup.applied(sc, render_setup.native_settings_list(sc, "CYCLES")):
+        assert not cam.data.dof.use_dof and fog.hide_render and vol_link.is_muted
+    assert not vol_link.is_muted
+    with render_setup.applied(sc, render_setup.native_settings_list(sc, "CYCLES", as_is=True)):
+        assert cam.data.dof.use_dof and not fog.hide_render and not vol_link.is_muted
