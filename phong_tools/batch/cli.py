@@ -38,6 +38,7 @@ from . import report as batch_report
 from . import sandbox
 from .jobs import ENGINES, ROOT, SHADINGS, SceneJob, _usage_error, assign_names, code_version, find_blends
 from .workers import PerFileWorker, PersistentWorker
+from .workers import gpu_backend as workers_gpu
 
 
 # ----------------------------------------------------------------------------- real Blender
@@ -110,6 +111,14 @@ def parse_args(argv):
                     help="retire a persistent worker after K files, a fresh one takes over (default 25)")
     ap.add_argument("--worker-memory", type=float, default=6.0, metavar="GB",
                     help="retire a persistent worker whose resident memory passes this after a file (default 6 GB)")
+    ap.add_argument("--gpu-backend", choices=("auto", "opengl", "vulkan"), default="auto",
+                    help="the GPU backend of the Blender workers (EEVEE): auto (default) takes OpenGL where Vulkan's "
+                         "only device is a CPU driver (lavapipe: EEVEE crashes on it) and Vulkan where a GPU driver "
+                         "is present; a worker that crashes on Vulkan is retried on OpenGL, with a note")
+    ap.add_argument("--shader-cache", default=None, metavar="DIR",
+                    help="Mesa's shader cache kept between batches for the sandboxed workers (default: "
+                         "phong-compare/mesa_shader_cache in the user's cache folder; off: start cold). EEVEE on a CPU "
+                         "driver compiles its shaders several times slower without it")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--backend", choices=("numpy", "numba", "auto"), default="numpy",
                     help="the core's backend: numpy (the reference, default), numba (compiled loops, the same "
@@ -182,6 +191,39 @@ def settings_of(args) -> dict:
     return doc
 
 
+def shader_cache_dir(option: str | None) -> Path | None:
+    """The shader cache kept between batches (None: --shader-cache off). The sandboxed workers
+    write only inside --out (their XDG_CACHE_HOME is --out/worker-cache), so Mesa's shader cache
+    starts empty in every new output folder and EEVEE compiles every shader again on the CPU
+    (llvmpipe): measured on 04_lights.blend at 96x54, the first EEVEE render took 26.1 s with an
+    empty cache and 4.5 s with a warm one. The batch copies this folder in before the workers start
+    and what they added back after they stop."""
+    if option == "off":
+        return None
+    if option:
+        return Path(option)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "phong-compare" / "mesa_shader_cache"
+
+
+def copy_shader_cache(src: Path, dst: Path) -> None:
+    """Copy the shader cache ``src`` over ``dst`` (regular files only; a cache that cannot be
+    copied is no error: the workers then compile their shaders again)."""
+    if src.is_symlink() or not src.is_dir():
+        return
+    try:
+        for path in src.rglob("*"):
+            if path.is_symlink() or not path.is_file():
+                continue
+            target = dst / path.relative_to(src)
+            target.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+            tmp = target.with_name(f".{target.name}.{os.getpid()}")
+            shutil.copyfile(path, tmp)
+            os.replace(tmp, target)
+    except OSError:
+        pass
+
+
 def clean_stale(scenes_dir: Path) -> None:
     """Remove temporary scene folders left by a batch that was killed (its pid is gone).
     Never through a symbolic link: neither a linked ``scenes`` folder nor a linked entry."""
@@ -233,15 +275,18 @@ def run_batch(argv) -> int:
                                 out, out / "worker-cache", ROOT)
     except RuntimeError as e:
         return _usage_error(str(e))
+    shader_cache = None if prefix is None else shader_cache_dir(args.shader_cache)
+    if shader_cache is not None:
+        copy_shader_cache(shader_cache, out / "worker-cache" / "mesa_shader_cache")
 
     def worker():
         w = getattr(local, "worker", None)
         if w is None:
             if args.worker_per_file:
-                w = PerFileWorker(args.blender, args.timeout, prefix)
+                w = PerFileWorker(args.blender, args.timeout, prefix, backend=args.gpu_backend)
             else:
                 w = PersistentWorker(args.blender, args.timeout, args.worker_files, int(args.worker_memory * 2 ** 30),
-                                     prefix)
+                                     prefix, backend=args.gpu_backend)
             local.worker = w
             with lock:
                 workers.append(w)
@@ -283,6 +328,8 @@ def run_batch(argv) -> int:
         ex.shutdown(wait=True)
         for w in workers:
             w.close()
+        if shader_cache is not None:  # what the workers compiled, for the next batch
+            copy_shader_cache(out / "worker-cache" / "mesa_shader_cache", shader_cache)
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     if bar is not None:
@@ -292,6 +339,7 @@ def run_batch(argv) -> int:
     report["workers"] = {"mode": "per-file" if args.worker_per_file else "persistent", "slots": args.jobs,
                          "started": sum(w.started for w in workers),
                          "sandbox": sandbox.status(args.sandbox),
+                         "gpu_backend": workers_gpu.choose(args.gpu_backend)[1],
                          "file_guard": "off (--no-file-guard)" if args.no_file_guard else "on"}
     return _write_report(out, report)
 

@@ -32,6 +32,7 @@ from pathlib import Path
 from phong_core.files import write_text
 
 from . import native
+from . import features as features_mod
 from .comparing import far_from_origin, same_surface, save_heat
 from . import workers as workers_mod
 from .workers import PerFileWorker
@@ -207,7 +208,7 @@ class SceneJob:
         task_path = tmp / "task.json"
         task_path.write_text(json.dumps(task))
         wj = tmp / "worker.json"
-        crashes, start_seconds = [], 0.0
+        crashes, start_seconds, backend_notes = [], 0.0, []
         stop = getattr(self.args, "stop", None)
         for attempt in range(1 + self.args.retries):
             if stop is not None and stop.is_set():
@@ -222,16 +223,22 @@ class SceneJob:
                            + (f": {outcome.tail}" if outcome.tail else ""))
             if not workers_mod.crashed(outcome.returncode):
                 break  # a clean exit without a result is not a crash worth retrying
+            fall_back = getattr(self.worker, "fall_back_to_opengl", None)
+            if fall_back is not None and fall_back():  # a crash on Vulkan: the next attempt runs on OpenGL
+                backend_notes.append(f"Blender crashed on the Vulkan GPU backend ({crashes[-1].split(':')[0]}): "
+                                     "retried on OpenGL")
             for d in tmp.iterdir():  # a crash (a signal, e.g. in EEVEE's GL driver): start over
                 if d.is_dir():
                     shutil.rmtree(d, ignore_errors=True)
         if not wj.exists():
             return self._error(crashes[-1] + (f" ({len(crashes)} attempts)" if len(crashes) > 1 else ""),
-                               key, t_start, {"crashes": crashes})
+                               key, t_start, {"crashes": crashes, "gpu_backend_notes": backend_notes})
         worker = json.loads(wj.read_text())
         worker["start_seconds"] = start_seconds
         if crashes:
             worker["crashes"] = crashes
+        worker["gpu_backend"] = getattr(self.worker, "backend_reason", None)
+        worker["gpu_backend_notes"] = backend_notes
         if not worker.get("ok"):
             return self._error(worker.get("error") or "the Blender side failed", key, t_start)
         from phong_core.fields import SceneError  # noqa: PLC0415
@@ -310,6 +317,10 @@ class SceneJob:
                 compare_seconds=time.perf_counter() - t_compare,
                 images={k: f"scenes/{self.name}/{engine}-{shading}/{k}.png" for k in ("core", "blender", "heat")},
             )
+            entry["features"] = features_mod.run_features(tmp, worker, engine, "nodes")
+            reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), "nodes")
+            if reason:
+                entry["not_comparable"] = reason
             runs.append(entry)
         gap = None
         if worker.get("native"):
@@ -320,9 +331,10 @@ class SceneJob:
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
                "error": "; ".join(errors) if errors else None, "key": key, "runs": runs,
                "blender_version": worker.get("blender_version"), "color_space": worker.get("color_space"),
-               "skipped": worker.get("skipped", []), "width": worker.get("width"), "height": worker.get("height"),
+               "skipped": worker.get("skipped", []), "features": worker.get("features", []), "width": worker.get("width"), "height": worker.get("height"),
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),
                "worker_crashes_retried": len(worker.get("crashes", [])),
+               "gpu_backend": worker.get("gpu_backend"), "gpu_backend_notes": worker.get("gpu_backend_notes", []),
                "far_from_origin": far_from_origin(scene),
                "dependencies": worker.get("dependencies") or {}, "localized": worker.get("localized") or [],
                "seconds": time.perf_counter() - t_start}
