@@ -13,15 +13,34 @@ from another version of the kernels or of numba is never used (every loop lives 
 kernels.py and calls nothing compiled elsewhere, so its source decides its code). The
 cache directory is numba's (``__pycache__`` beside kernels.py, else a user-wide one, or
 NUMBA_CACHE_DIR). A first run compiles every loop of the dtype it renders in (about 30 s
-per dtype on the shared 2-core machine; ``warm()`` does both dtypes).
+per dtype on the shared 2-core machine; ``warmup.warm()`` does both dtypes).
 """
 
 from __future__ import annotations
 
 import functools
+import os
 import time
 
 BACKENDS = ("numpy", "numba", "auto")
+
+
+# numba's threading layer: OpenMP, not TBB. numba loads the system's libtbb for TBB, and the bpy
+# module's OpenVDB (linked against Blender's own TBB) then fails to import in the same process
+# ("undefined symbol ... tbb ... wait_tree_vertex"); OpenMP (libgomp) is thread-safe like TBB.
+# numba takes only a whole ordering of its three layers: TBB goes last, after workqueue (the
+# fallback where libgomp is missing), so it is reached only where neither loads.
+THREADING_LAYERS = ("omp", "workqueue", "tbb")
+
+
+def _no_tbb() -> None:
+    """Keep numba off TBB, unless the user chose a layer (NUMBA_THREADING_LAYER)."""
+    if os.environ.get("NUMBA_THREADING_LAYER"):
+        return
+    os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", " ".join(THREADING_LAYERS))
+    import numba  # noqa: PLC0415 - it may have been imported before this module set the variable
+
+    numba.config.THREADING_LAYER_PRIORITY = list(THREADING_LAYERS)
 
 
 @functools.cache
@@ -29,6 +48,7 @@ def _load():
     """(kernels module or None, reason, seconds the import took)."""
     t0 = time.perf_counter()
     try:
+        _no_tbb()
         from . import kernels  # noqa: PLC0415 - numba is optional and slow to import
     except Exception as e:  # ImportError, or numba failing to load its LLVM library
         return None, f"numba could not be loaded: {type(e).__name__}: {e}".splitlines()[0], time.perf_counter() - t0
@@ -61,17 +81,3 @@ def resolve(backend: str) -> str:
     if backend == "numba":
         loaded()  # a clear error when numba cannot load
     return backend
-
-
-def warm(dtypes=("float32", "float64")) -> float:
-    """Compile (first run) or load from the cache (later runs) every kernel for ``dtypes`` by
-    rendering a tiny scene; returns the seconds it took."""
-    t0 = time.perf_counter()
-    from ..builders import benchmark_scene  # noqa: PLC0415
-    from ..render import Renderer  # noqa: PLC0415
-
-    r = Renderer(benchmark_scene(segments=16, rings=8, width=32, height=18))
-    for dt in dtypes:
-        for mode in ("flat", "gouraud", "phong"):
-            r.render(backend="numba", precision=dt, shading=mode, threads=1)
-    return time.perf_counter() - t0

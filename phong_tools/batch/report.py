@@ -323,8 +323,9 @@ def summary_line(s: dict) -> str:
         return f"{s['scene'][:28]:28s} ERROR  {(s.get('error') or '')[:70]}"
     runs = [r for r in s["runs"] if r.get("delta_e2000") and not r.get("not_comparable")]
     if not runs:
-        r = next(r for r in s["runs"] if r.get("not_comparable"))
-        return f"{s['scene'][:28]:28s} {s['status']:6s} not comparable: {r['not_comparable']}"
+        r = next((r for r in s["runs"] if r.get("not_comparable")), None)
+        why = r["not_comparable"] if r is not None else "no run compared"
+        return f"{s['scene'][:28]:28s} {s['status']:6s} not comparable: {why}"
     r = max(runs, key=worst)
     de = r["delta_e2000"]
     label = f"{r['engine']}/{r['shading']}" + ("/native" if r.get("against") == "native" else "")

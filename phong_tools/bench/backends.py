@@ -37,7 +37,9 @@ from phong_core import Renderer, save_scene
 from phong_core.builders import benchmark_scene
 from phong_core.opengl import apply_model
 
-from .speed import ROOT, SHADINGS, _LAUNCHER, cpu_pressure, timed
+from .common import _LAUNCHER, ROOT, cpu_pressure, timed
+
+SHADINGS = ("flat", "gouraud", "phong")
 
 BACKENDS = ("numpy", "numba")
 

@@ -57,25 +57,12 @@ from phong_core.compare import compare
 from phong_core.files import write_text
 from phong_core.memory import retain_freed_memory
 
-ROOT = Path(__file__).resolve().parents[2]
+from .common import _LAUNCHER, ROOT, cpu_pressure, timed  # noqa: F401 - shared with the backends bench
 
 SHADINGS = ("flat", "gouraud", "phong")
 SPPS = (1, 4, 16)
 PRECISIONS = ("float32", "float64")
 PLANS = ("full", "minimal")
-
-
-def cpu_pressure() -> str:
-    """The machine's CPU contention now: load average and (Linux PSI) the share of the last
-    minute some task waited for a CPU; '' where not available."""
-    parts = []
-    try:
-        parts.append("load average " + " ".join(Path("/proc/loadavg").read_text().split()[:3]))
-        some = Path("/proc/pressure/cpu").read_text().splitlines()[0].split()
-        parts.append(f"CPU pressure {dict(kv.split('=') for kv in some[1:])['avg60']}% (some, 60 s)")
-    except (OSError, KeyError, IndexError, ValueError):
-        pass
-    return ", ".join(parts)
 
 
 def machine() -> str:
@@ -89,17 +76,6 @@ def machine() -> str:
         pass
     n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return f"{cpu}, {n} cores, {platform.system()} {platform.machine()}, Python {platform.python_version()}"
-
-
-def timed(renderer: Renderer, runs: int, **kw):
-    """Median wall time of ``runs`` renders after one warm-up; returns (median, all, last result)."""
-    res = renderer.render(**kw)
-    times = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        res = renderer.render(**kw)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), times, res
 
 
 def peak_memory(renderer: Renderer, **kw) -> int:
@@ -148,14 +124,6 @@ class BlenderSide:
 # ----------------------------------------------------------------------------- whole processes
 # A small launcher starts each measured process: a child's peak RSS (wait4's ru_maxrss) counts
 # the memory of the process it was spawned from, so it must not be spawned from this one.
-_LAUNCHER = ("import os, subprocess, sys, time\n"
-             "t = time.perf_counter()\n"
-             "p = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL)\n"
-             "_, status, usage = os.wait4(p.pid, 0)\n"
-             "print(time.perf_counter() - t, usage.ru_maxrss, usage.ru_utime + usage.ru_stime, "
-             "os.waitstatus_to_exitcode(status))\n")
-
-
 def run_process(cmd: list[str]) -> tuple[float, int, float]:
     """Wall seconds, peak resident memory (bytes) and CPU seconds (user + system) of one fresh
     process running ``cmd``."""
