@@ -198,14 +198,8 @@ def markdown(doc: dict) -> str:
 
 def publish(md: str) -> None:
     """The tables into docs/benchmarks.md between <!-- backend-bench:start --> and <!-- backend-bench:end -->."""
-    from phong_core.files import write_text  # noqa: PLC0415
+    from phong_tools.studies.doc_sections import replace_section  # noqa: PLC0415
 
     readme = ROOT / "docs" / "benchmarks.md"
-    text = readme.read_text()
-    start, end = "<!-- backend-bench:start -->", "<!-- backend-bench:end -->"
-    if start not in text or end not in text:
-        raise SystemExit(f"error: {readme} has no {start} ... {end} section")
-    head, rest = text.split(start, 1)
-    _, tail = rest.split(end, 1)
-    write_text(readme, head + start + "\n" + md + end + tail)
+    replace_section(readme, "backend-bench", md.rstrip("\n"))
     print(f"published the backend tables to {readme}")

@@ -697,14 +697,10 @@ def publish(out: Path, doc: dict) -> None:
     for name in ("speed_error.png", "scaling.png"):
         if (out / name).exists():
             shutil.copy(out / name, img / f"bench_{name}")
+    from phong_tools.studies.doc_sections import replace_section  # noqa: PLC0415
+
     readme = ROOT / "docs" / "benchmarks.md"
-    text = readme.read_text()
-    start, end = "<!-- bench:start -->", "<!-- bench:end -->"
-    if start not in text or end not in text:
-        raise SystemExit(f"error: {readme} has no {start} ... {end} section")
-    head, rest = text.split(start, 1)
-    _, tail = rest.split(end, 1)
-    write_text(readme, head + start + "\n" + markdown(doc) + end + tail)
+    replace_section(readme, "bench", markdown(doc).rstrip("\n"))
     print(f"published the plots to {img} and the tables to {readme}")
 
 
