@@ -38,19 +38,29 @@ def main(argv=None) -> int:
     ap.add_argument("--scene", help="scene name (default: the file's active scene)")
     ap.add_argument("--shading", choices=("flat", "gouraud", "phong"), help="override the scene's shading mode")
     ap.add_argument("--allow-dir", action="append", default=[], metavar="DIR",
-                    help="a folder IN.blend may read from besides its own (libraries, images, import nodes); "
-                         "anything else it reads is refused before Blender evaluates it")
+                    help="a folder (any path prefix, existing here or not) IN.blend may read from besides the one it "
+                         "was named in and Blender's own installation (libraries, images, import nodes); any other "
+                         "existing file it reads is refused before Blender evaluates it, all of them listed at once; "
+                         "a file it names that does not exist is a note")
+    ap.add_argument("--no-file-guard", action="store_true",
+                    help="let IN.blend read files anywhere (no check before Blender evaluates it): only for your own files")
     args = ap.parse_args(argv)
+    for d in args.allow_dir:
+        if not d.strip() or "\0" in d:
+            ap.error(f"--allow-dir {d!r}: not a path")
 
     from phong_compare import pipeline
     from phong_compare.core import module
 
     ExtractionError = pipeline.ExtractionError
     scenefile = module("scenefile")
+    printable = module("paths").printable
+    notes: list = []
     try:
         if args.blend:
-            allowed = [os.path.dirname(os.path.abspath(args.blend)), *args.allow_dir]
-            scene, skipped = pipeline.extract_file(args.blend, scene=args.scene, shading=args.shading, allowed=allowed)
+            allowed = None if args.no_file_guard else pipeline.external.allowed_folders(args.blend, args.allow_dir)
+            scene, skipped = pipeline.extract_file(args.blend, scene=args.scene, shading=args.shading, allowed=allowed,
+                                                   notes=notes)
         else:
             if not inside:
                 raise ExtractionError("give the .blend file to extract")
@@ -68,16 +78,18 @@ def main(argv=None) -> int:
             scene = replace(scene, name=os.path.splitext(os.path.basename(bpy.data.filepath))[0])
         path = scenefile.save_scene(scene, args.output)
     except (ExtractionError, pipeline.external.ExternalFileError, scenefile.SceneError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(f"error: {printable(e)}", file=sys.stderr)
         return 1
     except RuntimeError as e:  # an operator Blender refused (bpy raises RuntimeError "Error: ...")
         reason = " ".join(str(e).split()).removeprefix("Error:").strip()
         hint = " (its size, resolution x percentage, rounds to 0 pixels)" if "too small" in reason else ""
-        print(f"error: {args.blend or bpy.data.filepath}: Blender cannot render the scene: {reason}{hint}",
+        print(f"error: {printable(args.blend or bpy.data.filepath)}: Blender cannot render the scene: {reason}{hint}",
               file=sys.stderr)
         return 1
+    for name, reason in notes:
+        print(f"note: {name}: {reason}")
     for name, reason in skipped:
-        print(f"skipped: {name}: {reason}")
+        print(f"skipped: {printable(name)}: {printable(reason)}")
     tris = sum(m.triangle_count for m in scene.meshes)
     print(f"wrote {path}: {len(scene.meshes)} meshes, {tris} triangles, {len(scene.materials)} materials, "
           f"{len(scene.lights)} lights, {scene.render.width}x{scene.render.height}, {scene.color_space}")

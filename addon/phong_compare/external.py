@@ -27,12 +27,16 @@ the files a scene reads, not only the .blend.
 
 from __future__ import annotations
 
-import hashlib
 import os
+import re
 import stat
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import bpy
+
+from .core import module as _core_module
+
+paths = _core_module("paths")
 
 
 class ExternalFileError(ValueError):
@@ -55,7 +59,9 @@ FILE_ATTRIBUTES = {"images": "image", "fonts": "font", "sounds": "sound", "movie
 
 
 def _abspath(path: str, library) -> str:
-    return os.path.normpath(bpy.path.abspath(path, library=library))
+    """The absolute path Blender makes of a datablock's path (``//`` against the file or its
+    library), not tidied: links and ``..`` are left for the kernel's reading (phong_core.paths)."""
+    return bpy.path.abspath(path, library=library)
 
 
 def _node_paths(tree, owner: str, library):
@@ -74,12 +80,40 @@ def _node_paths(tree, owner: str, library):
                 yield ExternalPath("shader node", label, _abspath(node.filepath, library))
 
 
+def _image_paths(block, path: str):
+    """The files an image reads: its path, each UDIM tile of a tiled image (``<UDIM>`` /
+    ``<UVTILE>`` replaced by the tile's number), every frame of a sequence beside the first."""
+    if block.source == "TILED" and ("<UDIM>" in path or "<UVTILE>" in path):
+        tiles = [t.number for t in getattr(block, "tiles", ())] or [1001]
+        return tuple(path.replace("<UDIM>", str(n)).replace("<UVTILE>", f"u{(n - 1001) % 10 + 1}_v{(n - 1001) // 10 + 1}")
+                     for n in tiles)
+    if block.source == "SEQUENCE":
+        return (path, *sequence_frames(path))
+    return (path,)
+
+
+def sequence_frames(path: str) -> tuple[str, ...]:
+    """The other frames of an image sequence whose first file is ``path`` (the same name with
+    other digits in its last run of digits), as they are in its folder now."""
+    folder, name = os.path.split(path)
+    m = re.search(r"(\d+)(?!.*\d)", name)
+    if m is None:
+        return ()
+    head, tail = name[:m.start()], name[m.end():]
+    pattern = re.compile(re.escape(head) + r"\d+" + re.escape(tail) + r"\Z")
+    try:
+        names = sorted(n for n in os.listdir(folder) if pattern.match(n) and n != name)
+    except OSError:
+        return ()
+    return tuple(os.path.join(folder, n) for n in names[:100000])
+
+
 def listed_paths(library_file: str | None = None):
     """Every external path the session's datablocks name (ExternalPath, unchecked)."""
-    own = os.path.normpath(library_file) if library_file else None
+    own = set(paths.candidates(library_file)) if library_file else set()
     for lib in bpy.data.libraries:
         path = _abspath(lib.filepath, None)
-        if path != own:
+        if not set(paths.candidates(path)) & own:
             yield ExternalPath("library", f"library '{lib.name}'", path)
     for coll, kind in FILE_ATTRIBUTES.items():
         for block in getattr(bpy.data, coll, ()):
@@ -89,7 +123,12 @@ def listed_paths(library_file: str | None = None):
                 continue
             if coll == "images" and block.source not in ("FILE", "SEQUENCE", "MOVIE", "TILED"):
                 continue
-            yield ExternalPath(kind, f"{kind} '{block.name}'", _abspath(block.filepath, block.library))
+            path = _abspath(block.filepath, block.library)
+            if coll == "images":
+                for one in _image_paths(block, path):
+                    yield ExternalPath(kind, f"{kind} '{block.name}'", one)
+            else:
+                yield ExternalPath(kind, f"{kind} '{block.name}'", path)
     for group in bpy.data.node_groups:
         yield from _node_paths(group, f"node group '{group.name}'", group.library)
     for mat in bpy.data.materials:
@@ -97,7 +136,7 @@ def listed_paths(library_file: str | None = None):
             yield from _node_paths(mat.node_tree, f"material '{mat.name}'", mat.library)
     for ob in bpy.data.objects:
         for mod in ob.modifiers:
-            for attr in ("filepath", "cache_directory"):
+            for attr in ("filepath", "cache_directory", "bake_directory"):
                 value = getattr(mod, attr, "")
                 if isinstance(value, str) and value:
                     yield ExternalPath("modifier", f"object '{ob.name}': modifier '{mod.name}'",
@@ -132,7 +171,7 @@ def prescan(path: str) -> list[ExternalPath]:
 
 def blend_paths() -> list[ExternalPath]:
     """Blender's own list of the open file's external paths (bpy.utils.blend_paths)."""
-    return [ExternalPath("file", "a path of the file", os.path.normpath(p))
+    return [ExternalPath("file", "a path of the file", p)
             for p in bpy.utils.blend_paths(absolute=True, packed=False, local=False)]
 
 
@@ -141,46 +180,118 @@ def after_open(path: str) -> list[ExternalPath]:
     return list(listed_paths(os.path.abspath(os.fspath(path)))) + blend_paths()
 
 
-def _inside(path: str, folder: str) -> bool:
-    return path == folder or path.startswith(folder.rstrip(os.sep) + os.sep)
-
-
-def check(paths, allowed, blend: str) -> list[str]:
-    """Refuse (ExternalFileError) the first path that may not be read; return the paths that
-    exist (for the --resume key)."""
-    folders = [os.path.realpath(a) for a in allowed]
-    existing = []
-    for p in paths:
-        if p.linked:
-            raise ExternalFileError(f"{blend}: {p.owner} reads a path given by a link, which cannot be checked "
-                                    "before Blender evaluates it: refused")
-        real = os.path.realpath(p.path)
-        if not any(_inside(real, f) for f in folders):
-            where = " or ".join(folders)
-            raise ExternalFileError(f"{blend}: {p.owner} reads {p.path}, outside {where}: refused "
-                                    "(--allow-dir DIR allows another folder)")
+def blender_folders() -> list[str]:
+    """The running Blender's own installation folders (bundled assets, fonts, colour management):
+    a file may read those wherever it was saved."""
+    found = []
+    for where in ("LOCAL", "SYSTEM"):
         try:
-            st = os.stat(real)
-        except FileNotFoundError:
-            continue  # nothing to read
-        except OSError as e:
-            raise ExternalFileError(f"{blend}: {p.owner} reads {p.path}, which cannot be examined ({e.strerror})") from None
-        if stat.S_ISDIR(st.st_mode) and p.kind in ("fluid cache", "modifier", "point cache", "image"):
-            continue  # a cache folder or an image sequence's folder, inside the allowed ones
-        if not stat.S_ISREG(st.st_mode):
-            raise ExternalFileError(f"{blend}: {p.owner} reads {p.path}, which is not a regular file "
-                                    "(a FIFO or a device could hang or never end): refused")
-        existing.append(real)
-    return sorted(set(existing))
+            found.append(bpy.utils.resource_path(where))
+        except (ValueError, TypeError):
+            pass
+    for kind in ("DATAFILES",):
+        try:
+            found.append(bpy.utils.system_resource(kind))
+        except (ValueError, TypeError):
+            pass
+    return [paths.folder(f) for f in found if f and os.path.isabs(f)]
 
 
-def dependencies(paths) -> dict[str, str]:
-    """{path: SHA-256} of the files a scene reads."""
-    out = {}
-    for p in paths:
-        h = hashlib.sha256()
-        with open(p, "rb") as f:
-            for chunk in iter(lambda: f.read(1 << 20), b""):
-                h.update(chunk)
-        out[p] = h.hexdigest()
+def allowed_folders(blend: str, allow_dirs=()) -> list[str]:
+    """The folders a file may read from: the folder of ``blend`` as the user named it (a linked
+    .blend does not widen it to where the link points), the ``allow_dirs`` (any path prefix, there
+    or not) and Blender's own installation."""
+    named = os.path.dirname(os.path.abspath(os.fsdecode(blend)))
+    return [paths.folder(named), *(paths.folder(d) for d in allow_dirs)]
+
+
+@dataclass
+class Checked:
+    reads: list[str] = field(default_factory=list)  # real paths that exist and may be read
+    missing: list[ExternalPath] = field(default_factory=list)  # named, not there: nothing is read
+    folders: list[str] = field(default_factory=list)  # the allowed folders it was checked against
+
+    def notes(self) -> list[tuple[str, str]]:
+        """(datablock, reason) of each missing file, for the scene's notes."""
+        seen, out = set(), []
+        for p in self.missing:
+            if (p.owner, p.path) not in seen:
+                seen.add((p.owner, p.path))
+                out.append((paths.printable(p.owner), f"reads {paths.printable(p.path)}, which does not exist here: "
+                                                      "nothing is read (Blender draws it as a missing file)"))
+        return out
+
+
+def _kind_of(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return ("not a regular file but a folder, whose files Blender reads by names the .blend gives (a bake's "
+                "names can lead outside with '../')")
+    if stat.S_ISFIFO(mode):
+        return "not a regular file but a FIFO (reading it would block until --timeout)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "not a regular file but a device (reading it might never end)"
+    if stat.S_ISSOCK(mode):
+        return "not a regular file but a socket"
+    return "not a regular file"
+
+
+# kinds whose path is a folder Blender lists itself (caches, sequences' folders)
+FOLDER_KINDS = ("fluid cache", "point cache", "image")
+
+
+def check(listed, allowed, blend: str, *, install: bool = True) -> Checked:
+    """Check every path of ``listed`` (ExternalPath) against the ``allowed`` folders (and Blender's
+    own installation, unless ``install`` is False). Refused, all at once in one ExternalFileError
+    (one line, each refusal with the datablock or node, the path as the file gives it and, where
+    links lead elsewhere, where it leads): an existing file outside the folders, anything that is
+    not a regular file (or a cache folder), an import node whose path comes from a link. Missing
+    files are not refused (nothing is read): they are ``missing`` in the result, the files that
+    exist are ``reads`` (real paths, for --resume)."""
+    folders = [paths.folder(a) for a in allowed] + (blender_folders() if install else [])
+    result, refused, seen = Checked(), [], set()
+    for p in listed:
+        who = paths.printable(p.owner)
+        if p.linked:
+            refused.append(f"{who} reads a path given by a link, which cannot be checked before Blender evaluates it")
+            continue
+        there = False
+        for real in paths.candidates(p.path):
+            if not paths.exists(real):
+                continue
+            there = True
+            if real in seen:
+                continue
+            seen.add(real)
+            shown = paths.shown(p.path, real)
+            if not paths.within(real, folders):
+                refused.append(f"{who} reads {shown}, outside the allowed folders")
+                continue
+            try:
+                mode = os.stat(real).st_mode
+            except OSError as e:
+                refused.append(f"{who} reads {shown}, which cannot be examined ({e.strerror})")
+                continue
+            if stat.S_ISDIR(mode) and p.kind in FOLDER_KINDS:
+                result.reads.append(real)
+            elif not stat.S_ISREG(mode):
+                refused.append(f"{who} reads {shown}, which is {_kind_of(mode)}")
+            else:
+                result.reads.append(real)
+        if not there:
+            result.missing.append(p)
+    if refused:
+        raise ExternalFileError(paths.refused_message(blend, refused, folders[:len(allowed)]))
+    result.reads = sorted(set(result.reads))
+    result.folders = folders
+    return result
+
+
+def dependencies(checked: Checked) -> dict[str, str | None]:
+    """{real path: SHA-256} of the files a scene reads, and {path: None} for each file it names
+    that is missing (every reading of it): when one appears, --resume renders the scene again."""
+    out = {p: paths.digest(p) for p in checked.reads}
+    for p in checked.missing:
+        if not p.linked:
+            for real in paths.candidates(p.path):
+                out.setdefault(real, None)
     return out

@@ -52,31 +52,37 @@ ExtractionError = extract_mod.ExtractionError
 
 
 # ----------------------------------------------------------------------------- open and size
-def open_blend(path, scene: str | None = None, *, allowed=None):
+def open_blend(path, scene: str | None = None, *, allowed=None, notes=None):
     """Open ``path`` with Python scripts disabled and return its scene (the active one, or the
     one named ``scene``). The current session's data is replaced; the file is never saved.
 
     ``allowed``: folders the file may read from (external.py: libraries, images, caches, import
-    nodes ...), checked before Blender evaluates anything (a pre-scan that links the file's
-    datablocks) and again on Blender's own list after opening; a path elsewhere, a non-regular
-    file or a path from a link is an ExternalFileError naming it. None: no check (the user's
-    own files, in the add-on)."""
+    nodes ...; Blender's own installation always), checked before Blender evaluates anything (a
+    pre-scan that links the file's datablocks) and again on Blender's own list after opening;
+    every existing file elsewhere, non-regular file or path from a link is refused at once, in
+    one ExternalFileError naming each. Missing files are not refused (nothing reads them): with
+    ``notes`` (a list) given, a (datablock, reason) note per missing file is appended to it.
+    None: no check (the user's own files, in the add-on)."""
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise ExtractionError(f"{path}: no such .blend file")
     if allowed is not None:
         try:
-            paths = external.prescan(path)
+            listed = external.prescan(external.paths.opened(path))
         except (OSError, RuntimeError):
-            paths = None  # Blender cannot read it as a library: the open below says why, in its words
-        if paths is not None:
-            external.check(paths, allowed, path)
+            listed = None  # Blender cannot read it as a library: the open below says why, in its words
+        if listed is not None:
+            external.check(listed, allowed, path)
     try:
-        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(path), load_ui=False, use_scripts=False)
+        # where a link leads (the file the kernel reads): '//' paths are beside it, and are judged
+        # against the folders allowed for the path as named (external.allowed_folders)
+        bpy.ops.wm.open_mainfile(filepath=external.paths.opened(path), load_ui=False, use_scripts=False)
     except RuntimeError as e:
         raise ExtractionError(f"{path}: cannot open: {_blender_message(e, path)}") from None
     if allowed is not None:
-        external.check(external.after_open(path), allowed, path)
+        checked = external.check(external.after_open(bpy.data.filepath), allowed, path)
+        if notes is not None:
+            notes.extend(checked.notes())
     if scene is None:
         bl_scene = bpy.context.scene
         if bl_scene is None:
@@ -175,10 +181,10 @@ def extract(bl_scene, *, shading=None, depsgraph=None, mapping_only=False, mesh_
                                      mesh_cache=mesh_cache, viewport=viewport)
 
 
-def extract_file(path, *, scene=None, shading=None, allowed=None):
-    """Open ``path`` (scripts disabled; ``allowed``: see open_blend) and extract a scene; the core
-    scene is named after the file ('file' or 'file:scene' when the file has several scenes)."""
-    bl_scene = open_blend(path, scene, allowed=allowed)
+def extract_file(path, *, scene=None, shading=None, allowed=None, notes=None):
+    """Open ``path`` (scripts disabled; ``allowed``, ``notes``: see open_blend) and extract a scene;
+    the core scene is named after the file ('file' or 'file:scene' when the file has several scenes)."""
+    bl_scene = open_blend(path, scene, allowed=allowed, notes=notes)
     core_scene, skipped = extract(bl_scene, shading=shading)
     stem = os.path.splitext(os.path.basename(os.fspath(path)))[0]
     name = stem if len(bpy.data.scenes) == 1 else f"{stem}:{bl_scene.name}"
@@ -301,11 +307,12 @@ def run_task(task: dict) -> dict:
     out = Path(task["out"])
     t0 = time.perf_counter()
     allowed = None
-    if task.get("guard", True):
-        allowed = [os.path.dirname(os.path.abspath(task["blend"])), *task.get("allow_dirs", [])]
+    if task.get("guard", True):  # the folder the user named (a linked .blend is opened where it points)
+        allowed = external.allowed_folders(task.get("named") or task["blend"], task.get("allow_dirs", []))
     bl_scene = open_blend(task["blend"], allowed=allowed)
-    # the files it reads (checked by open_blend when guarded): their hashes join the --resume key
-    reads = external.check(external.after_open(task["blend"]), allowed or [os.sep], task["blend"])
+    # the files it reads (checked by open_blend when guarded): their hashes, and the files it names
+    # that are missing, join the --resume key
+    reads = external.check(external.after_open(bpy.data.filepath), allowed or [os.sep], task["blend"])
     local = localize(bl_scene)
     set_size(bl_scene, task.get("resolution"), task.get("scale"))
     t_open = time.perf_counter()
@@ -315,10 +322,15 @@ def run_task(task: dict) -> dict:
     save_scene(core_scene, out / "scene")
     result = {"ok": True, "error": None, "blender_version": bpy.app.version_string,
               "color_space": core_scene.color_space, "scene_name": bl_scene.name,
-              "skipped": [list(s) for s in skipped], "extract_seconds": time.perf_counter() - t0,
+              "skipped": [list(s) for s in [*reads.notes(), *skipped]], "extract_seconds": time.perf_counter() - t0,
               "width": core_scene.render.width, "height": core_scene.render.height,
               "triangles": core_scene.triangle_count, "lights": len(core_scene.lights), "runs": [],
-              "dependencies": external.dependencies(reads), "localized": local}
+              "dependencies": external.dependencies(reads), "localized": local,
+              "missing_files": [f"{who}: {note}" for who, note in reads.notes()],
+              # what the worker found missing, with the folders it allowed: the batch checks these
+              # again outside its sandbox (a file outside is hidden in it, so it looks missing here)
+              "missing": [{"owner": m.owner, "path": m.path} for m in reads.missing if not m.linked],
+              "allowed": reads.folders if allowed is not None else None}
     timings = result["timings"] = {"file_open": t_open - t0, "extraction": time.perf_counter() - t_open}
     against = task.get("against") or ["nodes"]
     if "nodes" in against:

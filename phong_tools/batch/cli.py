@@ -29,6 +29,7 @@ import threading
 import time
 from pathlib import Path
 
+from phong_core import paths as kernel_paths
 from phong_core.cli import EXIT_INTERRUPTED, EXIT_OUTPUT, EXIT_TERMINATED, Terminated, add_limit_options, \
     limits_from, on_sigterm_raise
 from phong_core.limits import LimitError
@@ -89,8 +90,10 @@ def parse_args(argv):
                          "EEVEE on a software GL driver occasionally does, mostly while starting); default 2")
     ap.add_argument("--blender", default=None, help="a Blender executable for the Blender side (default: the bpy module)")
     ap.add_argument("--allow-dir", action="append", default=[], metavar="DIR",
-                    help="a folder the .blend files may read from besides their own (libraries, images, caches, "
-                         "Geometry Nodes import nodes); repeatable. Anything else a file reads is refused")
+                    help="a folder (any path prefix, existing here or not) the .blend files may read from besides "
+                         "the folder they were named in and Blender's own installation (libraries, images, caches, "
+                         "Geometry Nodes import nodes); repeatable. Any other existing file a .blend reads is refused "
+                         "(all of them listed at once); a file it names that does not exist is a note")
     ap.add_argument("--sandbox", choices=("auto", "on", "off"), default="auto",
                     help="run the Blender workers in a bubblewrap sandbox (read-only system and inputs, only --out "
                          "writable, no network): auto (default) when bubblewrap runs here, on (an error if not), off")
@@ -131,9 +134,9 @@ def parse_args(argv):
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
     for d in args.allow_dir:
-        if not Path(d).is_dir():
-            ap.error(f"--allow-dir {d}: not a folder")
-    args.allow_dir = [str(Path(d).resolve()) for d in args.allow_dir]
+        if not d.strip() or "\0" in d:
+            ap.error(f"--allow-dir {d!r}: not a path")
+    args.allow_dir = [kernel_paths.folder(d) for d in args.allow_dir]  # any path prefix, there or not
     if args.worker_files < 1:
         ap.error("--worker-files must be at least 1")
     if not (args.worker_memory > 0 and args.worker_memory != float("inf")):
@@ -214,7 +217,10 @@ def run_batch(argv) -> int:
     local = threading.local()  # each job slot (thread) has its own worker
     workers = []
     try:
-        prefix = sandbox.prefix(args.sandbox, {b.resolve().parent for b in mine} | set(map(Path, args.allow_dir)),
+        # read-only: the folders the user named the files in and --allow-dir, and each .blend
+        # where it leads (a linked .blend: that file alone, never its folder)
+        prefix = sandbox.prefix(args.sandbox, {os.path.dirname(os.path.abspath(b)) for b in mine}
+                                | set(args.allow_dir) | {kernel_paths.opened(b) for b in mine},
                                 out, out / "worker-cache", ROOT)
     except RuntimeError as e:
         return _usage_error(str(e))

@@ -29,6 +29,7 @@ import threading
 import time
 from pathlib import Path
 
+from phong_core import paths
 from phong_core.files import write_text
 
 from . import native
@@ -120,6 +121,18 @@ def inside(base: Path, target: Path) -> Path:
     return t
 
 
+def hidden_outside(worker: dict) -> list[str]:
+    """The files a sandboxed worker found missing that exist here outside the folders it allowed
+    (the sandbox hid them: refused as the guard refuses them outside a sandbox)."""
+    folders = worker.get("allowed")
+    if not isinstance(folders, list):
+        return []  # the guard was off
+    out = []
+    for m in worker.get("missing") or []:
+        out += paths.outside(m["owner"], m["path"], folders)
+    return out
+
+
 # ----------------------------------------------------------------------------- one scene
 class SceneJob:
     def __init__(self, blend: Path, name: str, args, settings: dict, code: str):
@@ -145,9 +158,13 @@ class SceneJob:
         if doc.get("key") != key or doc.get("status") != "ok":
             return None
         # the files the scene reads (libraries, images, imported files) must be unchanged too
-        for path, digest in (doc.get("dependencies") or {}).items():
+        # (a folder by its listing; a file it named that was missing, None, must still be missing)
+        deps = doc.get("dependencies") or {}
+        if not isinstance(deps, dict):
+            return None
+        for path, digest in deps.items():
             try:
-                if sha256_file(Path(path)) != digest:
+                if paths.digest(path) != digest:
                     return None
             except OSError:
                 return None
@@ -195,7 +212,8 @@ class SceneJob:
         return doc
 
     def _run_in(self, tmp: Path, key: str, t_start: float) -> dict:
-        task = {"blend": str(self.blend.resolve()), "out": str(tmp), "engines": self.settings["engines"],
+        # Blender opens the file where a link leads; it may read from the folder the user named
+        task = {"blend": paths.opened(self.blend), "named": os.path.abspath(self.blend), "out": str(tmp), "engines": self.settings["engines"],
                 "shadings": self.settings["shadings"], "resolution": self.settings["resolution"],
                 "scale": self.settings["scale"], "against": self.settings.get("against", ["nodes"]),
                 "native_as_is": self.settings.get("native_as_is", False),
@@ -232,6 +250,10 @@ class SceneJob:
             worker["crashes"] = crashes
         if not worker.get("ok"):
             return self._error(worker.get("error") or "the Blender side failed", key, t_start)
+        refused = hidden_outside(worker)
+        if refused:
+            return self._error(paths.refused_message(str(self.blend), refused, worker["allowed"][:1 + len(
+                getattr(self.args, "allow_dir", []))]), key, t_start)
         from phong_core.fields import SceneError  # noqa: PLC0415
         from phong_core.limits import LimitError  # noqa: PLC0415
 
@@ -322,6 +344,7 @@ class SceneJob:
                "worker_crashes_retried": len(worker.get("crashes", [])),
                "far_from_origin": _far_from_origin(scene),
                "dependencies": worker.get("dependencies") or {}, "localized": worker.get("localized") or [],
+               "missing_files": worker.get("missing_files") or [],
                "seconds": time.perf_counter() - t_start}
         doc["time_split"] = time_split(runs, worker)
         if worker.get("native"):

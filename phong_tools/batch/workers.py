@@ -25,6 +25,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from phong_core.paths import printable
+
+from . import sandbox
+
 ROOT = Path(__file__).resolve().parents[2]
 WORKER = ROOT / "scripts" / "blender_worker.py"
 
@@ -46,10 +50,10 @@ def crashed(returncode: int | None) -> bool:
     return returncode is not None and (returncode < 0 or returncode > 128)
 
 
-def worker_env() -> dict:
+def worker_env(**extra) -> dict:
     """The environment for a worker: without an OCIO variable pointing into another Blender's data
-    (bpy sets one when imported; a different Blender cannot read it)."""
-    env = dict(os.environ)
+    (bpy sets one when imported; a different Blender cannot read it); ``extra`` added."""
+    env = dict(os.environ, **extra)
     if "bpy" in env.get("OCIO", "") or "blender" in env.get("OCIO", "").lower():
         env.pop("OCIO")
     return env
@@ -57,12 +61,18 @@ def worker_env() -> dict:
 
 def worker_command(blender: str | None, *args: str, prefix=None) -> list[str]:
     """The worker's command line; ``prefix``: a sandbox's (sandbox.prefix) in front of it."""
+    return launch(blender, *args, prefix=prefix)[0]
+
+
+def launch(blender: str | None, *args: str, prefix=None, **extra_env) -> tuple[list[str], dict]:
+    """(argv, env) that start a worker: in the sandbox ``prefix`` (sandbox.command: the environment
+    cleared inside, only what the worker needs set) or as it is (prefix None)."""
     if blender:
         cmd = [blender, "-b", "--factory-startup", "--disable-autoexec", "--python-exit-code", "1",
                "-P", str(WORKER), "--", *args]
     else:
         cmd = [sys.executable, str(WORKER), *args]
-    return [*(prefix or ()), *cmd]
+    return sandbox.command(prefix, worker_env(**extra_env), cmd)
 
 
 def _die_with_parent() -> None:
@@ -85,7 +95,7 @@ def _tail(path: Path, lines: int = 3) -> str:
         text = path.read_text(errors="replace").strip().splitlines()[-lines:]
     except OSError:
         return ""
-    return " | ".join(text)
+    return printable(" | ".join(text))
 
 
 class PerFileWorker:
@@ -101,8 +111,9 @@ class PerFileWorker:
         self.started += 1
         t0 = time.perf_counter()
         with open(log, "ab") as out:
-            self.proc = subprocess.Popen(worker_command(self.blender, str(task_path), prefix=self.prefix), stdout=out,
-                                         stderr=subprocess.STDOUT, cwd=ROOT, env=worker_env(), preexec_fn=_preexec())
+            argv, env = launch(self.blender, str(task_path), prefix=self.prefix)
+            self.proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, cwd=ROOT, env=env,
+                                         preexec_fn=_preexec())
             try:
                 returncode = self.proc.wait(timeout=self.timeout)
             except subprocess.TimeoutExpired:
@@ -149,11 +160,10 @@ class PersistentWorker:
     # ------------------------------------------------------------------ process
     def _start(self, log: Path) -> float:
         r, w = os.pipe()
-        env = worker_env()
-        env["PHONG_WORKER_FD"] = str(w)
+        argv, env = launch(self.blender, "--serve", prefix=self.prefix, PHONG_WORKER_FD=str(w))
         self.log = open(log, "ab")
         t0 = time.perf_counter()
-        self.proc = subprocess.Popen(worker_command(self.blender, "--serve", prefix=self.prefix), stdin=subprocess.PIPE,
+        self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE,
                                      stdout=self.log,
                                      stderr=subprocess.STDOUT, cwd=ROOT, env=env, pass_fds=(w,),
                                      preexec_fn=_preexec())
