@@ -136,8 +136,27 @@ def refused_message(blend: str, refusals: list[str], folders) -> str:
             + f" (allowed: {where}; --allow-dir DIR allows another folder)")
 
 
-def outside(owner: str, path: str, folders) -> list[str]:
+def outside(owner: str, path: str, folders, seen: set | None = None) -> list[str]:
     """The refusals (strings for refused_message) of one path a file names, read as it will be
-    (candidates), where a reading exists outside ``folders``; [] when none does."""
-    return [f"{printable(owner)} reads {shown(path, real)}, outside the allowed folders"
-            for real in dict.fromkeys(candidates(path)) if exists(real) and not within(real, folders)]
+    (candidates), where a reading exists outside ``folders``; [] when none does. ``seen``: real
+    paths refused already (each is named once, by the first datablock that reads it)."""
+    seen = set() if seen is None else seen
+    out = []
+    for real in candidates(path):
+        if not first_mention(seen, owner, real) or not exists(real) or within(real, folders):
+            continue
+        out.append(f"{printable(owner)} reads {shown(path, real)}, outside the allowed folders")
+    return out
+
+
+# Blender's own list of a file's paths (bpy.utils.blend_paths) does not say which datablock names one
+UNNAMED_OWNER = "a path of the file"
+
+
+def first_mention(seen: set, owner: str, real: str) -> bool:
+    """Whether (owner, real) is new in ``seen`` (which it joins): each datablock reading a file is
+    named once, and Blender's unnamed entry only for a file no datablock names."""
+    if (owner, real) in seen or (owner == UNNAMED_OWNER and real in seen):
+        return False
+    seen.update({(owner, real), real})
+    return True

@@ -171,7 +171,7 @@ def prescan(path: str) -> list[ExternalPath]:
 
 def blend_paths() -> list[ExternalPath]:
     """Blender's own list of the open file's external paths (bpy.utils.blend_paths)."""
-    return [ExternalPath("file", "a path of the file", p)
+    return [ExternalPath("file", paths.UNNAMED_OWNER, p)
             for p in bpy.utils.blend_paths(absolute=True, packed=False, local=False)]
 
 
@@ -259,9 +259,8 @@ def check(listed, allowed, blend: str, *, install: bool = True) -> Checked:
             if not paths.exists(real):
                 continue
             there = True
-            if real in seen:
+            if not paths.first_mention(seen, p.owner, real):
                 continue
-            seen.add(real)
             shown = paths.shown(p.path, real)
             if not paths.within(real, folders):
                 refused.append(f"{who} reads {shown}, outside the allowed folders")

@@ -455,6 +455,8 @@ def _linked_node(socket):
 def _mesh(ob, M, label):
     """(Mesh record or None, slot materials, reason) for an evaluated geometry object; None if no faces."""
     me = ob.to_mesh()
+    if me is None:  # a curve without splines, an empty text, a metaball without elements: no mesh at all
+        return None
     try:
         if len(me.polygons) == 0:
             return None

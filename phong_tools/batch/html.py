@@ -270,6 +270,10 @@ def _json_for_script(doc) -> str:
         text = json.dumps(doc, ensure_ascii=False, allow_nan=False)
     except ValueError:  # a NaN or an infinity somewhere: only then is the document walked
         text = json.dumps(_finite(doc), ensure_ascii=False, allow_nan=False)
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:  # a non-UTF-8 file name's bytes (lone surrogates): as JSON escapes
+        text = json.dumps(json.loads(text), ensure_ascii=True, allow_nan=False)
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 

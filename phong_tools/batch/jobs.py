@@ -127,9 +127,9 @@ def hidden_outside(worker: dict) -> list[str]:
     folders = worker.get("allowed")
     if not isinstance(folders, list):
         return []  # the guard was off
-    out = []
+    out, seen = [], set()
     for m in worker.get("missing") or []:
-        out += paths.outside(m["owner"], m["path"], folders)
+        out += paths.outside(m["owner"], m["path"], folders, seen)
     return out
 
 
@@ -206,7 +206,7 @@ class SceneJob:
             shutil.rmtree(old, ignore_errors=True)
 
     def _error(self, msg, key, t_start, extra=None) -> dict:
-        doc = {"scene": self.name, "blend": str(self.blend), "status": "error", "error": msg, "key": key,
+        doc = {"scene": self.name, "blend": str(self.blend), "status": "error", "error": paths.printable(msg), "key": key,
                "runs": [], "seconds": time.perf_counter() - t_start}
         doc.update(extra or {})
         return doc
@@ -337,7 +337,7 @@ class SceneJob:
             runs += native_runs
             errors += [f"{r['engine']}/{r['shading']}/native: {r['error']}" for r in native_runs if r["status"] != "ok"]
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
-               "error": "; ".join(errors) if errors else None, "key": key, "runs": runs,
+               "error": paths.printable("; ".join(errors)) if errors else None, "key": key, "runs": runs,
                "blender_version": worker.get("blender_version"), "color_space": worker.get("color_space"),
                "skipped": worker.get("skipped", []), "width": worker.get("width"), "height": worker.get("height"),
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),

@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 from phong_core.files import atomic_path, write_bytes
+from phong_core.paths import printable
 
 from .html import page_rows, page_section, row_json, scene_badness, worst, write_html_page
 from .jobs import ENGINES, SHADINGS, inside, safe_name
@@ -100,7 +101,7 @@ def write_csv(path: Path, report: dict) -> None:
     w = csv.DictWriter(buf, fieldnames=CSV_FIELDS)
     w.writeheader()
     for row in csv_rows(report):
-        w.writerow(row)
+        w.writerow({k: printable(v) if isinstance(v, str) else v for k, v in row.items()})
     _atomic(path, buf.getvalue())
 
 
@@ -223,23 +224,22 @@ class ReportWriter:
         return self
 
     def add(self, scene: dict) -> None:
-        self.json.write(("," if self.count else "") + "\n" + json.dumps(scene))  # one line per scene: indent
+        out = scene_outputs(scene)
+        self.json.write(("," if self.count else "") + "\n" + out["json"])  # one line per scene: indent
         # would take Python's pure-Python encoder, several times slower
-        self.jsonl.write(json.dumps(scene) + "\n")
-        for row in scene_csv_rows(scene):
+        self.jsonl.write(out["json"] + "\n")
+        for row in out["csv"]:
             self.csv.writerow(row)
-        for row in page_rows(scene):
-            self.rows.write(("," if self.rows.tell() else "") + row_json(row))
-        self.sections.write(("," if self.sections.tell() else "") + row_json(page_section(scene)))
-        for k, v in (scene.get("time_split") or {}).items():
+        for row in out["rows"]:
+            self.rows.write(("," if self.rows.tell() else "") + row)
+        self.sections.write(("," if self.sections.tell() else "") + out["section"])
+        for k, v in out["split"]:
             self.split[k] = self.split.get(k, 0.0) + v
-        for r in scene["runs"]:
-            if r.get("delta_e2000") and r.get("against", "nodes") == "nodes":
-                self.points.add(r["shading"], r["engine"], r["core_seconds"], r["delta_e2000"]["p99"],
-                                r["delta_e2000"]["mean"], r.get("blender_seconds") or 0.0)
+        for point in out["points"]:
+            self.points.add(*point)
         self.count += 1
         self.errors += scene["status"] != "ok"
-        heapq.heappush(self.worst, (scene_badness(scene), scene["scene"], summary_line(scene)))
+        heapq.heappush(self.worst, (out["badness"], scene["scene"], out["summary"]))
         if len(self.worst) > 20:
             heapq.heappop(self.worst)
 
@@ -264,6 +264,21 @@ class ReportWriter:
                 raise
             return False
         return self._stack.__exit__(None, None, None)
+
+
+def scene_outputs(scene: dict) -> dict:
+    """Everything ReportWriter writes of one scene, computed before any of it is written (merge
+    computes it for each shard's scene while checking: a crafted report is refused in one line
+    instead of failing halfway through the report with a traceback)."""
+    split = [(str(k), float(v)) for k, v in (scene.get("time_split") or {}).items()]
+    points = [(r["shading"], r["engine"], float(r["core_seconds"]), float(r["delta_e2000"]["p99"]),
+               float(r["delta_e2000"]["mean"]), float(r.get("blender_seconds") or 0.0))
+              for r in scene["runs"] if r.get("delta_e2000") and r.get("against", "nodes") == "nodes"]
+    return {"json": json.dumps(scene),
+            "csv": [{k: printable(v) if isinstance(v, str) else v for k, v in row.items()}
+                    for row in scene_csv_rows(scene)],
+            "rows": [row_json(row) for row in page_rows(scene)], "section": row_json(page_section(scene)),
+            "split": split, "points": points, "badness": scene_badness(scene), "summary": summary_line(scene)}
 
 
 class _Named:
@@ -304,7 +319,7 @@ def read_jsonl(path: Path):
         with f:
             for line in f:
                 doc = json.loads(line)
-                if "end" in doc and "scene" not in doc:
+                if isinstance(doc, dict) and "end" in doc and "scene" not in doc:
                     return
                 yield doc
 
@@ -313,7 +328,8 @@ def read_jsonl(path: Path):
 
 def summary_line(s: dict) -> str:
     if s["status"] != "ok" and not any(r.get("delta_e2000") for r in s["runs"]):
-        return f"{s['scene'][:28]:28s} ERROR  {(s.get('error') or '')[:70]}"
+        # the whole message, never cut (a path cut in the middle names nothing); escaped: one line
+        return f"{s['scene'][:28]:28s} ERROR  {printable(s.get('error') or '')}"
     runs = [r for r in s["runs"] if r.get("delta_e2000")]
     r = max(runs, key=worst)
     de = r["delta_e2000"]
@@ -377,6 +393,14 @@ def merge(dirs: list[Path], out: Path):
                                  f"{rep0['code_version']}: rerun one so that the results compare")
         for i, sc in scenes:
             _check_scene(sc, i, where)
+            try:
+                out_of_scene = scene_outputs(sc)
+                csv.DictWriter(io.StringIO(), fieldnames=CSV_FIELDS).writerows(out_of_scene["csv"])
+                (out_of_scene["json"] + "".join(out_of_scene["rows"]) + out_of_scene["section"]).encode("utf-8")
+            except (KeyError, TypeError, ValueError, AttributeError, IndexError, OverflowError, RecursionError,
+                    UnicodeError) as e:
+                raise ValueError(f"{printable(where)}: scenes[{i}] ({sc['scene']}) holds values the batch does not "
+                                 f"write, which cannot be reported ({type(e).__name__}: {printable(e)})") from None
             name = sc["scene"]
             if name.lower() in seen:  # the batch keeps names unique ignoring case (jobs.assign_names)
                 raise ValueError(f"scene {name!r} is in more than one shard ({seen[name.lower()][0]} and {d})")
@@ -412,6 +436,9 @@ def _shard(d: Path):
     report.jsonl read as it goes, or its report.json (a report written before report.jsonl). The
     index is the scene's place in the file, for messages."""
     lines, whole = d / "report.jsonl", d / "report.json"
+    for p in (d / "scenes", lines, whole):  # a link would read (and copy into --out) what it points to
+        if p.is_symlink():
+            raise ValueError(f"{printable(p)} is a symbolic link: merge reads only what a shard folder holds")
     try:
         if lines.is_file():
             header, scenes = read_jsonl(lines)

@@ -73,4 +73,5 @@ if spec.get("empties"):
     sc.collection.objects.link(bpy.data.objects.new("NoElements", nothing))
     sc.collection.objects.link(bpy.data.objects.new("EmptyMesh", bpy.data.meshes.new("EmptyMesh")))
 
-bpy.ops.wm.save_as_mainfile(filepath=out)
+# as written: a relative remap would tidy the paths (an attacker's file keeps them)
+bpy.ops.wm.save_as_mainfile(filepath=out, relative_remap=False)
