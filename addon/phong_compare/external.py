@@ -172,7 +172,8 @@ def prescan(path: str) -> list[ExternalPath]:
 def blend_paths() -> list[ExternalPath]:
     """Blender's own list of the open file's external paths (bpy.utils.blend_paths)."""
     return [ExternalPath("file", paths.UNNAMED_OWNER, p)
-            for p in bpy.utils.blend_paths(absolute=True, packed=False, local=False)]
+            for p in bpy.utils.blend_paths(absolute=True, packed=False, local=False)
+            if "<UDIM>" not in p and "<UVTILE>" not in p]  # tiles: each one listed by its image
 
 
 def after_open(path: str) -> list[ExternalPath]:
@@ -276,7 +277,7 @@ def check(listed, allowed, blend: str, *, install: bool = True) -> Checked:
                 refused.append(f"{who} reads {shown}, which is {_kind_of(mode)}")
             else:
                 result.reads.append(real)
-        if not there:
+        if not there and not (p.owner == paths.UNNAMED_OWNER and p.path in {m.path for m in result.missing}):
             result.missing.append(p)
     if refused:
         raise ExternalFileError(paths.refused_message(blend, refused, folders[:len(allowed)]))

@@ -1,0 +1,108 @@
+"""What a .blend may read (issue 22, the file policy; issue 27, 5-7), on an ordinary file made
+here (tests/support/hostile_blend.py) as real-world files are:
+
+- a file it names that does not exist (a texture in the author's Downloads folder) is a note,
+  not a refusal; ``--allow-dir`` takes a path prefix that does not exist here (batch, extract);
+- Blender's own installation files are allowed wherever the file was saved;
+- UDIM tiles are read, each tile a dependency of --resume; a missing file it names is recorded,
+  and when it appears --resume renders the scene again (it reused the stale result);
+- a .blend whose name is not UTF-8 and holds escape codes is reported with its bytes escaped and
+  does not stop the batch (report.csv was never written: UnicodeEncodeError);
+- a curve without splines, an empty text, metaballs and an empty mesh: notes, no traceback.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from tests.security.test_guard_paths import batch, extract, make_blend
+
+MISSING = "/nonexistent/author/Downloads/wood.png"
+
+
+def _install_file() -> Path:
+    spec = importlib.util.find_spec("bpy")
+    assert spec is not None and spec.origin, "bpy is part of the locked environment"
+    found = sorted(Path(spec.origin).parent.glob("*/datafiles/colormanagement/config.ocio"))
+    assert found, "no colour-management file in the bpy module's installation"
+    return found[0]
+
+
+@pytest.fixture(scope="module")
+def ordinary(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("policy")
+    scenes = tmp / "scenes"
+    (scenes / "tiles").mkdir(parents=True)
+    for n in (1001, 1002):
+        (scenes / "tiles" / f"t.{n}.png").write_bytes(b"tile %d" % n)
+    blend = make_blend(scenes / "ordinary.blend", imports=["//later/words.txt"], empties=True,
+                       images=[{"name": "Wood", "path": MISSING},
+                               {"name": "Tiles", "path": "//tiles/t.<UDIM>.png", "source": "TILED",
+                                "tiles": [1001, 1002]},
+                               {"name": "Blender's own", "path": str(_install_file())}])
+    odd = scenes.joinpath(os.fsdecode(b"caf\xe9 \x1b[31mred\x1b[0m.blend"))
+    shutil.copyfile(blend, odd)
+    return tmp, scenes
+
+
+def test_missing_files_are_notes_and_the_batch_reports_every_name(ordinary):
+    tmp, scenes = ordinary
+    out = tmp / "out"
+    p, report = batch(scenes, out, "--allow-dir", "/nonexistent/author/assets")
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    assert len(report["scenes"]) == 2 and all(s["status"] == "ok" for s in report["scenes"]), report["scenes"]
+    sc = next(s for s in report["scenes"] if s["scene"] == "ordinary")
+    notes = [f"{a}: {b}" for a, b in sc["skipped"]]
+    assert any(n.startswith(f"image 'Wood': reads {MISSING}, which does not exist here") for n in notes), notes
+    assert any("later/words.txt, which does not exist here" in n for n in notes), notes
+    assert not any("<UDIM>" in n for n in notes), notes
+    for name in ("NoSplines", "EmptyText", "NoElements", "EmptyMesh"):
+        assert f"{name}: no faces" in notes, (name, notes)
+    deps = sc["dependencies"]
+    for n in (1001, 1002):  # each tile read, hashed
+        assert len(deps[str((scenes / "tiles" / f"t.{n}.png").resolve())]) == 64
+    assert deps[str(scenes / "later" / "words.txt")] is None  # missing, recorded
+    assert deps[str(_install_file().resolve())] is not None
+    # the file whose name is not UTF-8: escaped in the terminal and the CSV, never raw
+    text = (out / "report.csv").read_bytes()
+    assert b"\x1b" not in text and b"\xe9" not in text
+    rows = list(csv.DictReader(text.decode("utf-8").splitlines()))
+    assert any(r["blend"].endswith("caf\\xe9 \\x1b[31mred\\x1b[0m.blend") for r in rows), [r["blend"] for r in rows]
+    assert "\x1b" not in p.stdout + p.stderr
+    assert (out / "index.html").read_bytes().decode("utf-8")
+
+
+def test_resume_renders_again_when_a_missing_file_appears_or_a_tile_changes(ordinary):
+    tmp, scenes = ordinary
+    out = tmp / "out"  # the previous test's results
+    if not (out / "report.json").exists():
+        batch(scenes, out)
+    _, again = batch(scenes / "ordinary.blend", out, "--resume")
+    assert again["scenes"][0].get("resumed") is True
+    before = again["scenes"][0]["triangles"]
+    (scenes / "later").mkdir()
+    (scenes / "later" / "words.txt").write_text("now here\n")
+    p, third = batch(scenes / "ordinary.blend", out, "--resume")
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    assert not third["scenes"][0].get("resumed"), "a stale result was reused: the missing file appeared"
+    assert third["scenes"][0]["triangles"] > before  # the words became glyphs
+    (scenes / "tiles" / "t.1002.png").write_bytes(b"another tile")
+    _, fourth = batch(scenes / "ordinary.blend", out, "--resume")
+    assert not fourth["scenes"][0].get("resumed"), "a changed UDIM tile did not invalidate the result"
+    _, fifth = batch(scenes / "ordinary.blend", out, "--resume")
+    assert fifth["scenes"][0].get("resumed") is True
+
+
+def test_extract_scene_takes_the_same_policy(ordinary):
+    tmp, scenes = ordinary
+    p = extract(scenes / "ordinary.blend", tmp / "x", "--allow-dir", "/nonexistent/prefix/of/the/author")
+    assert p.returncode == 0, p.stderr
+    assert f"note: image 'Wood': reads {MISSING}, which does not exist here" in p.stdout, p.stdout
+    assert "Traceback" not in p.stderr
