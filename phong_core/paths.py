@@ -14,7 +14,8 @@ readings, and a path is inside the allowed folders only if every reading is. The
 
 ``printable(text)`` escapes what a terminal, a CSV or a log line would act on or mangle:
 control characters (C0, DEL, C1: newlines, ANSI and OSC escape sequences), the Unicode format
-and separator characters that reorder or split a line (U+202E, U+2028, ...), and the bytes of a
+and separator characters that reorder or split a line (U+202E, U+2028, ...; every character
+Python's ``str.isprintable`` refuses), and the bytes of a
 file name that is not UTF-8 (Python keeps them as lone surrogates, which no UTF-8 writer
 accepts): each becomes ``\\xNN``, ``\\uNNNN`` or ``\\U0010NNNN``, so the text stays one line,
 readable, and encodable.
@@ -25,10 +26,6 @@ from __future__ import annotations
 import hashlib
 import os
 import stat
-import unicodedata
-
-UNSAFE_CATEGORIES = {"Cc", "Cf", "Cs", "Zl", "Zp", "Co", "Cn"}
-
 
 def opened(path) -> str:
     """The real path of ``path`` as the kernel resolves it (links first, then ``..``)."""
@@ -87,7 +84,7 @@ def printable(text) -> str:
         o = ord(ch)
         if 0xDC80 <= o <= 0xDCFF:  # a byte of a non-UTF-8 file name (surrogateescape)
             out.append(f"\\x{o - 0xDC00:02x}")
-        elif unicodedata.category(ch) in UNSAFE_CATEGORIES:
+        elif not ch.isprintable():  # Python's definition: categories C*, Z* but the space
             out.append(f"\\x{o:02x}" if o < 0x100 else f"\\u{o:04x}" if o < 0x10000 else f"\\U{o:08x}")
         else:
             out.append(ch)

@@ -5,6 +5,7 @@ a legacy add-on in Blender 3.4 to 4.1 (``bl_info``). Only relative imports, so t
 works under any name (``bl_ext.user_default.phong_compare``, ``phong_compare``). The modules
 register in the order below, and unregister in reverse:
 
+- preferences: the file guard for the open file (Check Files a Scene Reads, Allowed Folders);
 - properties: Material/Light/Scene ``phong`` PropertyGroups (from schema.py);
 - ops_materials: Build Phong Nodes, Restore Original Materials;
 - ops_render: Render Core Image, Render Blender Image;
@@ -26,9 +27,9 @@ bl_info = {
 
 import bpy  # noqa: E402
 
-from . import engine, ops_compare, ops_fit, ops_materials, ops_render, panels, properties  # noqa: E402
+from . import engine, ops_compare, ops_fit, ops_materials, ops_render, panels, preferences, properties  # noqa: E402
 
-MODULES = (properties, ops_materials, ops_render, ops_compare, ops_fit, panels, engine)
+MODULES = (preferences, properties, ops_materials, ops_render, ops_compare, ops_fit, panels, engine)
 
 
 def _classes(module):

@@ -86,8 +86,15 @@ the statistics appear in the Phong panels. Esc cancels"""
         shown = images.show(context, bpy.data.images[result.heat_name])
         return describe(result, shown)
 
+    def _guard(self, context) -> None:
+        """The file guard of the add-on's preferences (preferences.py): refusals raise UserError."""
+        from . import preferences  # noqa: PLC0415
+        for note in preferences.check_open_file(*preferences.settings(context)):
+            self.report({"WARNING"}, note)
+
     def execute(self, context):
         def run():
+            self._guard(context)
             self._start(context)
             with self._progress:
                 try:
@@ -101,6 +108,8 @@ the statistics appear in the Phong panels. Esc cancels"""
     def invoke(self, context, event):
         if bpy.app.background or context.window is None:
             return self.execute(context)
+        if execute_safely(self, lambda: self._guard(context)) != {"FINISHED"}:
+            return {"CANCELLED"}
         self._start(context)
         self._progress.begin()
         wm = context.window_manager

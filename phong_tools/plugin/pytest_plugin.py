@@ -71,6 +71,11 @@ def pytest_addoption(parser):
     g.addoption("--phong-failures", default=None, metavar="DIR", help="where a failure's images go")
     g.addoption("--phong-blender", default=None, metavar="PATH", help="a Blender executable (default: the bpy module)")
     g.addoption("--phong-timeout", type=float, default=1800.0, help="seconds allowed for one file's Blender side")
+    g.addoption("--phong-allow-dir", action="append", default=[], metavar="DIR",
+                help="a folder (any path prefix, existing here or not) the .blend files may read from besides their "
+                     "own and Blender's installation, as the batch's --allow-dir (repeatable)")
+    g.addoption("--phong-no-file-guard", action="store_true",
+                help="let the .blend files read files anywhere, as the batch's --no-file-guard")
 
 
 def pytest_configure(config):
@@ -110,6 +115,10 @@ class Runner:
         self.failures = Path(failures) if failures else self.root / "phong-failures"
         self.blender = config.getoption("phong_blender")
         self.timeout = config.getoption("phong_timeout")
+        from phong_core.paths import folder  # noqa: PLC0415
+
+        self.allow_dir = [folder(d) for d in config.getoption("phong_allow_dir") or [] if d.strip()]
+        self.no_file_guard = bool(config.getoption("phong_no_file_guard"))
         self.limits = _project_limits(self.root)
         self.docs: dict = {}
         self.lock = threading.Lock()
@@ -147,7 +156,8 @@ class Runner:
 
             tag = hashlib.sha256((str(blend.resolve()) + json.dumps(settings, sort_keys=True)).encode()).hexdigest()[:12]
             name = jobs.safe_name(f"{blend.stem}-{tag}")
-            args = Namespace(out=str(self.cache), resume=True, retries=2, timeout=self.timeout, blender=self.blender)
+            args = Namespace(out=str(self.cache), resume=True, retries=2, timeout=self.timeout, blender=self.blender,
+                             allow_dir=self.allow_dir, no_file_guard=self.no_file_guard)
             if self.worker is None:
                 self.worker = PersistentWorker(self.blender, self.timeout)
             job = jobs.SceneJob(blend, name, args, settings, jobs.code_version())
