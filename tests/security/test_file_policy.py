@@ -106,3 +106,20 @@ def test_extract_scene_takes_the_same_policy(ordinary):
     assert p.returncode == 0, p.stderr
     assert f"note: image 'Wood': reads {MISSING}, which does not exist here" in p.stdout, p.stdout
     assert "Traceback" not in p.stderr
+
+
+def test_a_bake_folder_inside_is_refused_for_what_it_is(tmp_path):
+    """A disk bake's folder inside the allowed one: refused (Blender follows '../' in a bake's blob
+    names, so its files cannot be checked), and the message says it is a folder, not "a FIFO or a
+    device" (issue 27, 6); a FIFO is named as one."""
+    external = pytest.importorskip("phong_compare.external", reason="bpy is part of the locked environment")
+    (tmp_path / "bake").mkdir()
+    os.mkfifo(tmp_path / "pipe")
+    listed = [external.ExternalPath("modifier", "object 'Cube': modifier 'GeometryNodes'", str(tmp_path / "bake")),
+              external.ExternalPath("import node", "node group 'G': node 'Import Text'", str(tmp_path / "pipe"))]
+    with pytest.raises(external.ExternalFileError) as e:
+        external.check(listed, [str(tmp_path)], str(tmp_path / "x.blend"))
+    msg = str(e.value)
+    assert "2 reads refused" in msg and "\n" not in msg
+    assert f"modifier 'GeometryNodes' reads {tmp_path / 'bake'}, which is not a regular file but a folder" in msg
+    assert f"node 'Import Text' reads {tmp_path / 'pipe'}, which is not a regular file but a FIFO" in msg
