@@ -152,3 +152,39 @@ def test_the_workers_are_started_with_that_prefix_and_environment(box, monkeypat
     i = argv.index("--")
     sets = {argv[k + 1]: argv[k + 2] for k in range(i) if argv[k] == "--setenv"}
     assert sets["PHONG_WORKER_FD"] == "7" and argv[i + 1:i + 3] == [workers.sys.executable, str(workers.WORKER)]
+
+
+def test_a_crash_in_the_batch_prefix_is_still_a_crash(box):
+    """With a PID namespace bubblewrap runs as the sandbox's init: a worker killed by a signal must
+    still come back as 128 + the signal (workers.crashed: retried), its own failure as itself."""
+    tmp, prefix = box
+    aborted, failed = _run(prefix, "kill -ABRT $$").returncode, _run(prefix, "exit 1").returncode
+    assert (aborted, failed) == (134, 1)
+    assert workers.crashed(aborted) and not workers.crashed(failed)
+
+
+def _batch_without_a_working_bwrap(tmp_path, bwrap_script: str | None, *extra):
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir(exist_ok=True)
+    if bwrap_script is not None:
+        (bin_dir / "bwrap").write_text(bwrap_script)
+        (bin_dir / "bwrap").chmod(0o755)
+    env = {k: v for k, v in os.environ.items() if k != "PATH"}
+    env["PATH"] = str(bin_dir)
+    return subprocess.run([workers.sys.executable, str(ROOT / "scripts" / "batch.py"),
+                           str(ROOT / "blend_scenes" / "01_ambient_only.blend"), "--out", str(tmp_path / "out"),
+                           "--no-progress", *extra], capture_output=True, text=True, timeout=120, env=env)
+
+
+def test_without_bubblewrap_the_batch_stops_in_one_line_unless_sandbox_off(tmp_path):
+    for script, why in ((None, "bubblewrap is not installed"),
+                        ("#!/bin/sh\necho 'bwrap: No permissions to create a new namespace' >&2\nexit 1\n",
+                         "bubblewrap cannot make its namespaces here: bwrap: No permissions to create a new namespace")):
+        for mode in ([], ["--sandbox", "auto"], ["--sandbox", "on"]):
+            p = _batch_without_a_working_bwrap(tmp_path, script, *mode)
+            lines = p.stderr.strip().splitlines()
+            assert p.returncode == 2 and len(lines) == 1, p.stderr
+            assert lines[0] == (f"error: the workers' sandbox cannot run here: {why}; {sandbox.HOW_TO_GET}, "
+                                f"{sandbox.OFF_HINT}"), lines[0]
+            assert not (tmp_path / "out" / "report.json").exists()
+    assert sandbox.prefix("off", [tmp_path], tmp_path, tmp_path / "c", tmp_path) is None
