@@ -145,11 +145,26 @@ def listed_paths(library_file: str | None = None):
             if domain is not None and getattr(domain, "cache_directory", ""):
                 yield ExternalPath("fluid cache", f"object '{ob.name}': modifier '{mod.name}'",
                                    _abspath(domain.cache_directory, ob.library))
+            for bake in getattr(mod, "bakes", ()) or ():  # Geometry Nodes bakes with a folder of their own
+                if getattr(bake, "use_custom_path", False) and getattr(bake, "directory", ""):
+                    yield ExternalPath("modifier", f"object '{ob.name}': modifier '{mod.name}': bake",
+                                       _abspath(bake.directory, ob.library))
+            cache = getattr(mod, "point_cache", None)  # cloth, soft body
+            if cache is not None:
+                yield from _point_cache(cache, f"object '{ob.name}': modifier '{mod.name}'", ob.library)
         for ps in getattr(ob, "particle_systems", ()):
-            cache = ps.point_cache
-            if getattr(cache, "use_external", False) and cache.filepath:
-                yield ExternalPath("point cache", f"object '{ob.name}': particles '{ps.name}'",
-                                   _abspath(cache.filepath, ob.library))
+            yield from _point_cache(ps.point_cache, f"object '{ob.name}': particles '{ps.name}'", ob.library)
+
+
+def _point_cache(cache, owner: str, library):
+    """A point cache's folder on disk: its own path, or the file's blendcache_NAME folder beside it."""
+    if getattr(cache, "use_external", False) and getattr(cache, "filepath", ""):
+        yield ExternalPath("point cache", owner, _abspath(cache.filepath, library))
+    elif getattr(cache, "use_disk_cache", False):
+        source = library.filepath if library is not None else bpy.data.filepath
+        if source:
+            stem = os.path.splitext(os.path.basename(bpy.path.abspath(source)))[0]
+            yield ExternalPath("point cache", owner, _abspath(f"//blendcache_{stem}", library))
 
 
 def prescan(path: str) -> list[ExternalPath]:

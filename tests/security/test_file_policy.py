@@ -123,3 +123,30 @@ def test_a_bake_folder_inside_is_refused_for_what_it_is(tmp_path):
     assert "2 reads refused" in msg and "\n" not in msg
     assert f"modifier 'GeometryNodes' reads {tmp_path / 'bake'}, which is not a regular file but a folder" in msg
     assert f"node 'Import Text' reads {tmp_path / 'pipe'}, which is not a regular file but a FIFO" in msg
+
+
+def test_a_disk_cache_folder_linked_outside_is_refused(tmp_path):
+    """A cloth modifier's disk cache reads //blendcache_NAME/ without naming it in any path field:
+    listed by the guard, so a link from there to a folder outside is refused."""
+    external = pytest.importorskip("phong_compare.external", reason="bpy is part of the locked environment")
+    import bpy  # noqa: PLC0415
+
+    (tmp_path / "scenes").mkdir()
+    (tmp_path / "private").mkdir()
+    (tmp_path / "private" / "cloth_000001_00.bphys").write_bytes(b"cache")
+    blend = tmp_path / "scenes" / "c.blend"
+    try:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.ops.mesh.primitive_plane_add()
+        mod = bpy.context.object.modifiers.new("Cloth", "CLOTH")
+        bpy.ops.wm.save_as_mainfile(filepath=str(blend))  # a disk cache needs a saved file
+        mod.point_cache.use_disk_cache = True
+        assert mod.point_cache.use_disk_cache
+        bpy.ops.wm.save_mainfile()
+        os.symlink(tmp_path / "private", tmp_path / "scenes" / "blendcache_c")
+        with pytest.raises(external.ExternalFileError) as e:
+            external.check(external.after_open(str(blend)), external.allowed_folders(str(blend)), str(blend))
+    finally:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    assert (f"object 'Plane': modifier 'Cloth' reads {tmp_path / 'scenes' / 'blendcache_c'} "
+            f"(that is {tmp_path / 'private'}), outside the allowed folders") in str(e.value), str(e.value)
