@@ -219,8 +219,10 @@ def run_batch(argv) -> int:
     try:
         # read-only: the folders the user named the files in and --allow-dir, and each .blend
         # where it leads (a linked .blend: that file alone, never its folder)
-        prefix = sandbox.prefix(args.sandbox, {os.path.dirname(os.path.abspath(b)) for b in mine}
-                                | set(args.allow_dir) | {kernel_paths.opened(b) for b in mine},
+        named = {kernel_paths.folder(os.path.dirname(os.path.abspath(b))) for b in mine}
+        linked = {kernel_paths.opened(b) for b in mine} - {None}
+        prefix = sandbox.prefix(args.sandbox, named | set(args.allow_dir)
+                                | {t for t in linked if not kernel_paths.within(t, named)},
                                 out, out / "worker-cache", ROOT)
     except RuntimeError as e:
         return _usage_error(str(e))
