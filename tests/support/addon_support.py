@@ -50,7 +50,7 @@ def expected_classes() -> dict[str, set[str]]:
                   and any(getattr(t, "id", None) == "classes" for t in n.targets)
                   for e in n.value.elts if isinstance(e, ast.Name)}  # the module's ``classes``
         for node in ast.walk(tree):
-            if isinstance(node, ast.ClassDef) and node.name.startswith(("PHONG_OT_", "PHONG_PT_", "PHONG_UL_")):
+            if isinstance(node, ast.ClassDef) and node.name.startswith(("PHONG_OT_", "PHONG_PT_", "PHONG_UL_", "PHONG_AddonPreferences")):
                 out["types"].add(node.name)
             elif isinstance(node, ast.ClassDef) and node.name.startswith("PHONG_RE_") and node.name in listed:
                 out["engines"].add(node.name)  # extract.py's one-shot engine is registered only while it runs
