@@ -42,7 +42,7 @@ def load_pure(name: str):
 def expected_classes() -> dict[str, set[str]]:
     """Class names defined in the add-on's sources, read with ast (not from its ``classes``):
     {'types': operators, panels and lists (they appear in bpy.types), 'groups': PropertyGroups,
-    'engines': render engines (registered, not in bpy.types under their class name)}."""
+    'engines': render engines and the preferences (registered, not in bpy.types under their class name)}."""
     out = {"types": set(), "groups": set(), "engines": set()}
     for path in ADDON.glob("*.py"):
         tree = ast.parse(path.read_text(encoding="utf-8"))
@@ -50,9 +50,9 @@ def expected_classes() -> dict[str, set[str]]:
                   and any(getattr(t, "id", None) == "classes" for t in n.targets)
                   for e in n.value.elts if isinstance(e, ast.Name)}  # the module's ``classes``
         for node in ast.walk(tree):
-            if isinstance(node, ast.ClassDef) and node.name.startswith(("PHONG_OT_", "PHONG_PT_", "PHONG_UL_", "PHONG_AddonPreferences")):
+            if isinstance(node, ast.ClassDef) and node.name.startswith(("PHONG_OT_", "PHONG_PT_", "PHONG_UL_")):
                 out["types"].add(node.name)
-            elif isinstance(node, ast.ClassDef) and node.name.startswith("PHONG_RE_") and node.name in listed:
+            elif isinstance(node, ast.ClassDef) and node.name.startswith(("PHONG_RE_", "PHONG_AddonPreferences")) and node.name in listed:
                 out["engines"].add(node.name)  # extract.py's one-shot engine is registered only while it runs
             elif (isinstance(node, ast.Call) and getattr(node.func, "id", None) == "type" and node.args
                   and isinstance(node.args[0], ast.Constant) and str(node.args[0].value).startswith("PHONG_PG_")):
