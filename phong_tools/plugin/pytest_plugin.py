@@ -76,6 +76,11 @@ def pytest_addoption(parser):
     g.addoption("--phong-gpu-backend", default="auto", choices=("auto", "opengl", "vulkan"),
                 help="GPU backend of the Blender worker: auto (default) takes OpenGL where Vulkan's only device is a "
                      "CPU driver; a worker that crashes on Vulkan is retried on OpenGL")
+    g.addoption("--phong-allow-dir", action="append", default=[], metavar="DIR",
+                help="a folder (any path prefix, existing here or not) the .blend files may read from besides their "
+                     "own and Blender's installation, as the batch's --allow-dir (repeatable)")
+    g.addoption("--phong-no-file-guard", action="store_true",
+                help="let the .blend files read files anywhere, as the batch's --no-file-guard")
 
 
 def pytest_configure(config):
@@ -116,6 +121,10 @@ class Runner:
         self.blender = config.getoption("phong_blender")
         self.timeout = config.getoption("phong_timeout")
         self.backend = config.getoption("phong_backend")
+        from phong_core.paths import folder  # noqa: PLC0415
+
+        self.allow_dir = [folder(d) for d in config.getoption("phong_allow_dir") or [] if d.strip()]
+        self.no_file_guard = bool(config.getoption("phong_no_file_guard"))
         self.limits = _project_limits(self.root)
         self.docs: dict = {}
         self.lock = threading.Lock()
@@ -156,7 +165,8 @@ class Runner:
             tag = hashlib.sha256((str(blend.resolve()) + json.dumps(settings, sort_keys=True)).encode()).hexdigest()[:12]
             name = jobs.safe_name(f"{blend.stem}-{tag}")
             args = Namespace(out=str(self.cache), resume=True, retries=2, timeout=self.timeout, blender=self.blender,
-                             backend=self.backend)
+                             backend=self.backend, allow_dir=self.allow_dir,
+                             no_file_guard=self.no_file_guard)
             if self.worker is None:
                 backend = getattr(self.config.option, "phong_gpu_backend", "auto")
                 self.worker = PersistentWorker(self.blender, self.timeout, backend=backend)
