@@ -29,6 +29,8 @@ import threading
 import time
 from pathlib import Path
 
+from phong_core import paths as kernel_paths
+from phong_core.cli import prog  # the name --help shows (phong <command> or the script)
 from phong_core.cli import EXIT_INTERRUPTED, EXIT_OUTPUT, EXIT_TERMINATED, Terminated, add_limit_options, \
     limits_from, on_sigterm_raise
 from phong_core.limits import LimitError
@@ -37,6 +39,7 @@ from . import report as batch_report
 from . import sandbox
 from .jobs import ENGINES, ROOT, SHADINGS, SceneJob, _usage_error, assign_names, code_version, find_blends
 from .workers import PerFileWorker, PersistentWorker
+from .workers import gpu_backend as workers_gpu
 
 
 # ----------------------------------------------------------------------------- real Blender
@@ -64,7 +67,7 @@ def _reexec_outside_blender() -> None:
 
 # ----------------------------------------------------------------------------- CLI
 def parse_args(argv):
-    ap = argparse.ArgumentParser(prog="scripts/batch.py", description=__doc__,
+    ap = argparse.ArgumentParser(prog=prog("scripts/batch.py"), description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("paths", nargs="*", metavar="PATHS", help=".blend files or folders (default: blend_scenes/)")
     ap.add_argument("--out", required=True, help="output folder (created)")
@@ -77,6 +80,11 @@ def parse_args(argv):
     ap.add_argument("--native-as-is", action="store_true",
                     help="native renders as the file is saved (shadows, bounces, light radii, world light) instead of "
                          "the isolating configuration (direct light only, no shadows, radius 0, no world light)")
+    ap.add_argument("--fit", choices=("opengl", "free"), default="opengl",
+                    help="the fitted Phong parameters' ranges (--against native): opengl (default: Ka, Kd, Ks, Ke in "
+                         "[0, 1], n in [0, 128], values a course's OpenGL program takes) or free (non-negative, n up "
+                         "to 1e5). Either way a fit is kept only where it renders the scene closer to Blender than "
+                         "the default mapping")
     size = ap.add_mutually_exclusive_group()
     size.add_argument("--resolution", metavar="WxH", help="render every scene at this size")
     size.add_argument("--scale", type=float, metavar="S", help="scale each scene's own resolution (e.g. 0.5)")
@@ -89,8 +97,10 @@ def parse_args(argv):
                          "EEVEE on a software GL driver occasionally does, mostly while starting); default 2")
     ap.add_argument("--blender", default=None, help="a Blender executable for the Blender side (default: the bpy module)")
     ap.add_argument("--allow-dir", action="append", default=[], metavar="DIR",
-                    help="a folder the .blend files may read from besides their own (libraries, images, caches, "
-                         "Geometry Nodes import nodes); repeatable. Anything else a file reads is refused")
+                    help="a folder (any path prefix, existing here or not) the .blend files may read from besides "
+                         "the folder they were named in and Blender's own installation (libraries, images, caches, "
+                         "Geometry Nodes import nodes); repeatable. Any other existing file a .blend reads is refused "
+                         "(all of them listed at once); a file it names that does not exist is a note")
     ap.add_argument("--sandbox", choices=("auto", "on", "off"), default="auto",
                     help="run the Blender workers in a bubblewrap sandbox (read-only system and inputs, only --out "
                          "writable, no network): auto (default) when bubblewrap runs here, on (an error if not), off")
@@ -104,7 +114,18 @@ def parse_args(argv):
                     help="retire a persistent worker after K files, a fresh one takes over (default 25)")
     ap.add_argument("--worker-memory", type=float, default=6.0, metavar="GB",
                     help="retire a persistent worker whose resident memory passes this after a file (default 6 GB)")
+    ap.add_argument("--gpu-backend", choices=("auto", "opengl", "vulkan"), default="auto",
+                    help="the GPU backend of the Blender workers (EEVEE): auto (default) takes OpenGL where Vulkan's "
+                         "only device is a CPU driver (lavapipe: EEVEE crashes on it) and Vulkan where a GPU driver "
+                         "is present; a worker that crashes on Vulkan is retried on OpenGL, with a note")
+    ap.add_argument("--shader-cache", default=None, metavar="DIR",
+                    help="Mesa's shader cache kept between batches for the sandboxed workers (default: "
+                         "phong-compare/mesa_shader_cache in the user's cache folder; off: start cold). EEVEE on a CPU "
+                         "driver compiles its shaders several times slower without it")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument("--backend", choices=("numpy", "numba", "auto"), default="numpy",
+                    help="the core's backend: numpy (the reference, default), numba (compiled loops, the same "
+                         "images) or auto (numba where it can be imported)")
     add_limit_options(ap, memory=False)  # the core side's bounds on each extracted scene (phong_core.limits)
     args = ap.parse_args(argv)
     engines = [e.strip().lower() for e in args.engines.split(",") if e.strip()]
@@ -119,6 +140,8 @@ def parse_args(argv):
         ap.error("an engine, shading or --against value is given twice")
     if args.native_as_is and "native" not in against:
         ap.error("--native-as-is needs --against native")
+    if args.fit != "opengl" and "native" not in against:
+        ap.error("--fit needs --against native")
     args.engine_list, args.shading_list, args.against_list = engines, shadings, against
     args.res = None
     if args.resolution:
@@ -131,9 +154,9 @@ def parse_args(argv):
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
     for d in args.allow_dir:
-        if not Path(d).is_dir():
-            ap.error(f"--allow-dir {d}: not a folder")
-    args.allow_dir = [str(Path(d).resolve()) for d in args.allow_dir]
+        if not d.strip() or "\0" in d:
+            ap.error(f"--allow-dir {d!r}: not a path")
+    args.allow_dir = [kernel_paths.folder(d) for d in args.allow_dir]  # any path prefix, there or not
     if args.worker_files < 1:
         ap.error("--worker-files must be at least 1")
     if not (args.worker_memory > 0 and args.worker_memory != float("inf")):
@@ -164,7 +187,44 @@ def settings_of(args) -> dict:
            "blender": "module" if not args.blender else Path(args.blender).name}
     if args.against_list != ["nodes"]:  # (the default leaves the settings, and so --resume keys, as they were)
         doc.update(against=args.against_list, native_as_is=bool(args.native_as_is))
+        if "native" in args.against_list:
+            doc["fit"] = args.fit
+    if getattr(args, "backend", "numpy") != "numpy":  # the same images, other core timings
+        doc.update(backend=args.backend)
     return doc
+
+
+def shader_cache_dir(option: str | None) -> Path | None:
+    """The shader cache kept between batches (None: --shader-cache off). The sandboxed workers
+    write only inside --out (their XDG_CACHE_HOME is --out/worker-cache), so Mesa's shader cache
+    starts empty in every new output folder and EEVEE compiles every shader again on the CPU
+    (llvmpipe): measured on 04_lights.blend at 96x54, the first EEVEE render took 26.1 s with an
+    empty cache and 4.5 s with a warm one. The batch copies this folder in before the workers start
+    and what they added back after they stop."""
+    if option == "off":
+        return None
+    if option:
+        return Path(option)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "phong-compare" / "mesa_shader_cache"
+
+
+def copy_shader_cache(src: Path, dst: Path) -> None:
+    """Copy the shader cache ``src`` over ``dst`` (regular files only; a cache that cannot be
+    copied is no error: the workers then compile their shaders again)."""
+    if src.is_symlink() or not src.is_dir():
+        return
+    try:
+        for path in src.rglob("*"):
+            if path.is_symlink() or not path.is_file():
+                continue
+            target = dst / path.relative_to(src)
+            target.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+            tmp = target.with_name(f".{target.name}.{os.getpid()}")
+            shutil.copyfile(path, tmp)
+            os.replace(tmp, target)
+    except OSError:
+        pass
 
 
 def clean_stale(scenes_dir: Path) -> None:
@@ -214,19 +274,27 @@ def run_batch(argv) -> int:
     local = threading.local()  # each job slot (thread) has its own worker
     workers = []
     try:
-        prefix = sandbox.prefix(args.sandbox, {b.resolve().parent for b in mine} | set(map(Path, args.allow_dir)),
+        # read-only: the folders the user named the files in and --allow-dir, and each .blend
+        # where it leads (a linked .blend: that file alone, never its folder)
+        named = {kernel_paths.folder(os.path.dirname(os.path.abspath(b))) for b in mine}
+        linked = {kernel_paths.opened(b) for b in mine} - {None}
+        prefix = sandbox.prefix(args.sandbox, named | set(args.allow_dir)
+                                | {t for t in linked if not kernel_paths.within(t, named)},
                                 out, out / "worker-cache", ROOT)
     except RuntimeError as e:
         return _usage_error(str(e))
+    shader_cache = None if prefix is None else shader_cache_dir(args.shader_cache)
+    if shader_cache is not None:
+        copy_shader_cache(shader_cache, out / "worker-cache" / "mesa_shader_cache")
 
     def worker():
         w = getattr(local, "worker", None)
         if w is None:
             if args.worker_per_file:
-                w = PerFileWorker(args.blender, args.timeout, prefix)
+                w = PerFileWorker(args.blender, args.timeout, prefix, backend=args.gpu_backend)
             else:
                 w = PersistentWorker(args.blender, args.timeout, args.worker_files, int(args.worker_memory * 2 ** 30),
-                                     prefix)
+                                     prefix, backend=args.gpu_backend)
             local.worker = w
             with lock:
                 workers.append(w)
@@ -268,6 +336,8 @@ def run_batch(argv) -> int:
         ex.shutdown(wait=True)
         for w in workers:
             w.close()
+        if shader_cache is not None:  # what the workers compiled, for the next batch
+            copy_shader_cache(out / "worker-cache" / "mesa_shader_cache", shader_cache)
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     if bar is not None:
@@ -277,6 +347,7 @@ def run_batch(argv) -> int:
     report["workers"] = {"mode": "per-file" if args.worker_per_file else "persistent", "slots": args.jobs,
                          "started": sum(w.started for w in workers),
                          "sandbox": sandbox.status(args.sandbox),
+                         "gpu_backend": workers_gpu.choose(args.gpu_backend)[1],
                          "file_guard": "off (--no-file-guard)" if args.no_file_guard else "on"}
     return _write_report(out, report)
 
@@ -303,7 +374,7 @@ def _stream_report(out: Path, header: dict, scenes) -> int:
 
 
 def run_merge(argv) -> int:
-    ap = argparse.ArgumentParser(prog="scripts/batch.py merge", description="Combine shard outputs into one report.")
+    ap = argparse.ArgumentParser(prog=prog("scripts/batch.py merge"), description="Combine shard outputs into one report.")
     ap.add_argument("dirs", nargs="+", metavar="DIR")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)

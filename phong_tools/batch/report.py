@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 from phong_core.files import atomic_path, write_bytes
+from phong_core.paths import printable
 
 from .html import page_rows, page_section, row_json, scene_badness, worst, write_html_page
 from .jobs import ENGINES, SHADINGS, inside, safe_name
@@ -33,7 +34,7 @@ CSV_FIELDS = ("scene", "status", "engine", "shading", "against", "delta_e2000_me
               "delta_e2000_max_all", "pixels_compared",
               "delta_e_itp_max", "max_abs_linear", "psnr", "delta_e_hyab_mean", "delta_e_hyab_p95", "flip_mean",
               "flip_p95", "fitted_delta_e2000_mean", "fitted_delta_e2000_p95", "fitted_delta_e_hyab_p95", "fitted_flip_p95",
-              "noise_floor_max", "core_seconds", "blender_seconds", "error", "blend")
+              "fit", "noise_floor_max", "core_seconds", "blender_seconds", "error", "blend", "not_comparable", "unmodelled")
 TIMING_KEYS = ("seconds", "core_seconds", "blender_seconds", "resumed", "generated", "extract_seconds", "core_stats")
 
 
@@ -75,8 +76,9 @@ def scene_csv_rows(s: dict):
     for r in runs:
         de = r.get("delta_e2000") or {}
         yield {
-            "scene": s["scene"], "status": r.get("status", s["status"]), "engine": r.get("engine", ""),
-            "shading": r.get("shading", ""), "against": r.get("against", "nodes" if s["runs"] else ""),
+            "scene": s["scene"], "status": r.get("status", s["status"]), "engine": r.get("engine", "all" if not s["runs"] else ""),
+            "shading": r.get("shading", "all" if not s["runs"] else ""),
+            "against": r.get("against", "nodes" if s["runs"] else "all"),
             **{f"delta_e2000_{k}": de.get(k, "") for k in ("mean", "p95", "p99", "p999", "max")},
             "above_jnd": r.get("above_jnd", ""), "coverage_mismatch": r.get("coverage_mismatch", ""),
             "visibility_mismatch": r.get("visibility_mismatch", ""),
@@ -89,9 +91,13 @@ def scene_csv_rows(s: dict):
             "flip_mean": (r.get("flip") or {}).get("mean", ""), "flip_p95": (r.get("flip") or {}).get("p95", ""),
             **{f"fitted_{k}_{q}": ((r.get("fitted") or {}).get(k) or {}).get(q, "")
                for k, q in (("delta_e2000", "mean"), ("delta_e2000", "p95"), ("delta_e_hyab", "p95"), ("flip", "p95"))},
+            "fit": (r.get("fit") or {}).get("status", ""),
             "noise_floor_max": (r.get("noise_floor") or {}).get("max", ""),
             "core_seconds": r.get("core_seconds", ""), "blender_seconds": r.get("blender_seconds", ""),
             "error": r.get("error") or (s.get("error") if not s["runs"] else "") or "", "blend": s["blend"],
+            "not_comparable": r.get("not_comparable") or "",
+            "unmodelled": "; ".join(f"{f['label']} ({f['name']})" for f in r.get("features") or []
+                                    if f.get("state") == "in picture"),
         }
 
 
@@ -100,7 +106,7 @@ def write_csv(path: Path, report: dict) -> None:
     w = csv.DictWriter(buf, fieldnames=CSV_FIELDS)
     w.writeheader()
     for row in csv_rows(report):
-        w.writerow(row)
+        w.writerow({k: printable(v) if isinstance(v, str) else v for k, v in row.items()})
     _atomic(path, buf.getvalue())
 
 
@@ -200,6 +206,7 @@ class ReportWriter:
         self.count = self.errors = 0
         self.points = PlotPoints()
         self.worst: list = []  # (badness, name, one-line summary) of the 20 worst scenes
+        self.fits = FitTally()
         self._stack = contextlib.ExitStack()
 
     def __enter__(self):
@@ -223,23 +230,23 @@ class ReportWriter:
         return self
 
     def add(self, scene: dict) -> None:
-        self.json.write(("," if self.count else "") + "\n" + json.dumps(scene))  # one line per scene: indent
+        out = scene_outputs(scene)
+        self.json.write(("," if self.count else "") + "\n" + out["json"])  # one line per scene: indent
         # would take Python's pure-Python encoder, several times slower
-        self.jsonl.write(json.dumps(scene) + "\n")
-        for row in scene_csv_rows(scene):
+        self.jsonl.write(out["json"] + "\n")
+        for row in out["csv"]:
             self.csv.writerow(row)
-        for row in page_rows(scene):
-            self.rows.write(("," if self.rows.tell() else "") + row_json(row))
-        self.sections.write(("," if self.sections.tell() else "") + row_json(page_section(scene)))
-        for k, v in (scene.get("time_split") or {}).items():
+        for row in out["rows"]:
+            self.rows.write(("," if self.rows.tell() else "") + row)
+        self.sections.write(("," if self.sections.tell() else "") + out["section"])
+        for k, v in out["split"]:
             self.split[k] = self.split.get(k, 0.0) + v
-        for r in scene["runs"]:
-            if r.get("delta_e2000") and r.get("against", "nodes") == "nodes":
-                self.points.add(r["shading"], r["engine"], r["core_seconds"], r["delta_e2000"]["p99"],
-                                r["delta_e2000"]["mean"], r.get("blender_seconds") or 0.0)
+        for point in out["points"]:
+            self.points.add(*point)
         self.count += 1
         self.errors += scene["status"] != "ok"
-        heapq.heappush(self.worst, (scene_badness(scene), scene["scene"], summary_line(scene)))
+        self.fits.add(scene)
+        heapq.heappush(self.worst, (out["badness"], scene["scene"], out["summary"]))
         if len(self.worst) > 20:
             heapq.heappop(self.worst)
 
@@ -264,6 +271,21 @@ class ReportWriter:
                 raise
             return False
         return self._stack.__exit__(None, None, None)
+
+
+def scene_outputs(scene: dict) -> dict:
+    """Everything ReportWriter writes of one scene, computed before any of it is written (merge
+    computes it for each shard's scene while checking: a crafted report is refused in one line
+    instead of failing halfway through the report with a traceback)."""
+    split = [(str(k), float(v)) for k, v in (scene.get("time_split") or {}).items()]
+    points = [(r["shading"], r["engine"], float(r["core_seconds"]), float(r["delta_e2000"]["p99"]),
+               float(r["delta_e2000"]["mean"]), float(r.get("blender_seconds") or 0.0))
+              for r in scene["runs"] if r.get("delta_e2000") and r.get("against", "nodes") == "nodes"]
+    return {"json": json.dumps(scene),
+            "csv": [{k: printable(v) if isinstance(v, str) else v for k, v in row.items()}
+                    for row in scene_csv_rows(scene)],
+            "rows": [row_json(row) for row in page_rows(scene)], "section": row_json(page_section(scene)),
+            "split": split, "points": points, "badness": scene_badness(scene), "summary": summary_line(scene)}
 
 
 class _Named:
@@ -304,7 +326,7 @@ def read_jsonl(path: Path):
         with f:
             for line in f:
                 doc = json.loads(line)
-                if "end" in doc and "scene" not in doc:
+                if isinstance(doc, dict) and "end" in doc and "scene" not in doc:
                     return
                 yield doc
 
@@ -313,8 +335,13 @@ def read_jsonl(path: Path):
 
 def summary_line(s: dict) -> str:
     if s["status"] != "ok" and not any(r.get("delta_e2000") for r in s["runs"]):
-        return f"{s['scene'][:28]:28s} ERROR  {(s.get('error') or '')[:70]}"
-    runs = [r for r in s["runs"] if r.get("delta_e2000")]
+        # the whole message, never cut (a path cut in the middle names nothing); escaped: one line
+        return f"{s['scene'][:28]:28s} ERROR  {printable(s.get('error') or '')}"
+    runs = [r for r in s["runs"] if r.get("delta_e2000") and not r.get("not_comparable")]
+    if not runs:
+        r = next((r for r in s["runs"] if r.get("not_comparable")), None)
+        why = r["not_comparable"] if r is not None else "no run compared"
+        return f"{s['scene'][:28]:28s} {s['status']:6s} not comparable: {printable(why)}"
     r = max(runs, key=worst)
     de = r["delta_e2000"]
     label = f"{r['engine']}/{r['shading']}" + ("/native" if r.get("against") == "native" else "")
@@ -323,21 +350,57 @@ def summary_line(s: dict) -> str:
             f"{100 * r['coverage_mismatch']:6.3f}% {100 * r.get('visibility_mismatch', 0.0):6.3f}%")
 
 
+class FitTally:
+    """The native runs' fit verdicts (native.fit_verdict) for the terminal summary: counts, and
+    the first lines of the rejected ones."""
+
+    SHOWN = 12
+
+    def __init__(self):
+        self.counts = {"kept": 0, "rejected": 0, "error": 0}
+        self.lines: list = []
+
+    def add(self, scene: dict) -> None:
+        for r in scene.get("runs") or []:
+            verdict = r.get("fit")
+            if r.get("against") != "native" or not isinstance(verdict, dict):
+                continue
+            status = verdict.get("status")
+            self.counts[status] = self.counts.get(status, 0) + 1
+            if status != "kept" and len(self.lines) < self.SHOWN:
+                self.lines.append(f"  {scene['scene'][:28]} {r['engine']}/{r['shading']}: {verdict.get('note')}")
+
+    def text(self) -> list:
+        total = sum(self.counts.values())
+        if not total:
+            return []
+        c = self.counts
+        head = (f"fitted Phong (native runs): kept in {c['kept']} of {total}, rejected in {c['rejected']} "
+                f"(the default mapping renders the scene closer)" + (f", no fit in {c['error']}" if c["error"] else ""))
+        more = c["rejected"] + c["error"] - len(self.lines)
+        return [head, *self.lines] + ([f"  ... and {more} more in the report"] if more > 0 else [])
+
+
 def summary(report, out: Path) -> str:
     """The one-screen text printed at the end: the 20 worst scenes, the time split, where the report is.
     ``report``: the report document, or the ReportWriter that wrote it."""
     if isinstance(report, ReportWriter):
         worst_lines = [line for _, _, line in sorted(report.worst, reverse=True)]
         count, n_err, split, seconds = report.count, report.errors, report.split, report.header.get("seconds", 0.0)
+        fits = report.fits
     else:
         scenes = sorted(report["scenes"], key=lambda s: -scene_badness(s))
         worst_lines = [summary_line(s) for s in scenes[:20]]
         count, n_err = len(scenes), sum(s["status"] != "ok" for s in scenes)
         split, seconds = report.get("time_split") or {}, report.get("seconds", 0.0)
+        fits = FitTally()
+        for s in report["scenes"]:
+            fits.add(s)
     lines = [f"{'scene':28s} {'status':6s} {'worst run':18s} {'mean':>7s} {'p99':>7s} {'max':>7s} {'>JND':>7s} {'cover':>7s} "
              f"{'visib':>7s}"] + worst_lines
     if count > 20:
         lines.append(f"... and {count - 20} more in the report")
+    lines += fits.text()
     if any(split.values()):
         lines.append("time (s, summed over files): " + ", ".join(f"{k.replace('_', ' ')} {v:.1f}"
                                                                  for k, v in split.items() if v)
@@ -377,6 +440,14 @@ def merge(dirs: list[Path], out: Path):
                                  f"{rep0['code_version']}: rerun one so that the results compare")
         for i, sc in scenes:
             _check_scene(sc, i, where)
+            try:
+                out_of_scene = scene_outputs(sc)
+                csv.DictWriter(io.StringIO(), fieldnames=CSV_FIELDS).writerows(out_of_scene["csv"])
+                (out_of_scene["json"] + "".join(out_of_scene["rows"]) + out_of_scene["section"]).encode("utf-8")
+            except (KeyError, TypeError, ValueError, AttributeError, IndexError, OverflowError, RecursionError,
+                    UnicodeError) as e:
+                raise ValueError(f"{printable(where)}: scenes[{i}] ({sc['scene']}) holds values the batch does not "
+                                 f"write, which cannot be reported ({type(e).__name__}: {printable(e)})") from None
             name = sc["scene"]
             if name.lower() in seen:  # the batch keeps names unique ignoring case (jobs.assign_names)
                 raise ValueError(f"scene {name!r} is in more than one shard ({seen[name.lower()][0]} and {d})")
@@ -412,6 +483,9 @@ def _shard(d: Path):
     report.jsonl read as it goes, or its report.json (a report written before report.jsonl). The
     index is the scene's place in the file, for messages."""
     lines, whole = d / "report.jsonl", d / "report.json"
+    for p in (d / "scenes", lines, whole):  # a link would read (and copy into --out) what it points to
+        if p.is_symlink():
+            raise ValueError(f"{printable(p)} is a symbolic link: merge reads only what a shard folder holds")
     try:
         if lines.is_file():
             header, scenes = read_jsonl(lines)
