@@ -88,9 +88,11 @@ def use_phong_changed(material, context=None) -> bool:
     if material is not None and not material.get(nodes.TAG) and material.phong.use_phong:
         group = schema.stored(material)
         if group is None or not any(name in group for name in COEFFICIENTS):
-            values, _notes = extract._mapped_material(material, _specular_model(context))
+            # the extraction's own entry for the mapping (not its helper, whose arguments differ
+            # from version to version): the record the panel showed while the box was unticked
+            mapped, _notes = extract._material(material, _specular_model(context), mapping_only=True)
             for name in COEFFICIENTS:
-                setattr(material.phong, name, values[name])
+                setattr(material.phong, name, getattr(mapped, name))
             filled = True
     material_changed(material, context)
     return filled

@@ -94,9 +94,9 @@ def describe_fit(material, entry: dict, engine: str, before: dict | None = None)
 
 
 class PHONG_OT_fit_material(bpy.types.Operator):
-    """Fit the Phong coefficients (Ka, Kd, Ks, n, Ke) of the material shown in the Phong panel \
-(after Build: the original behind its Phong copy) to Blender's own rendering of it (probe \
-spheres under four suns, the scene's engine and specular model) and switch its Phong values on"""
+    """Fit Ka, Kd, Ks, n, Ke of the material the Phong panel shows (after Build: the original \
+behind its copy) to Blender's render of it (probe spheres under four suns, the scene's engine \
+and specular model) and tick its Use Phong"""
 
     bl_idname = "phong.fit_material"
     bl_label = "Fit Phong to Blender"

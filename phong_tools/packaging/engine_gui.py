@@ -11,7 +11,9 @@ event loop draws in between: open FILE (scripts disabled, the UI kept), the engi
 largest 3D View maximized (no header, no side regions: its window region is the whole Blender
 window, W x H) in Rendered shading; then ``--frames`` redraws orbiting the view around the
 scene, each a synchronous window redraw (``wm.redraw_timer`` DRAW_WIN_SWAP: the engine's
-view_draw, overlays, buffer swap); a screenshot of the viewport; F12 into OUT_DIR/f12.exr.
+view_draw, overlays, buffer swap; coarse frames while the view moves, the divisor of each in
+"factors"); then the view stops and the script waits, asking for no redraw, until the engine's
+own refinement timer has drawn the full frame ("refined_after_s"); a screenshot of the viewport; F12 into OUT_DIR/f12.exr.
 Writes OUT_DIR/scene.json (the extracted scene F12 rendered) and OUT_DIR/gui.json: Blender's version, the region size, the engine's frame times
 (viewport.FrameTimes: update, render, draw per frame), the wall time of each whole redraw,
 the F12 seconds, the reads of the mesh cache, errors.
@@ -141,8 +143,26 @@ def main(argv: list[str]) -> None:
         with bpy.context.temp_override(window=win, area=area, region=region):
             bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
         state["redraw_s"].append(time.perf_counter() - t)
+        state.setdefault("factors", []).append(max(engine.SESSIONS, key=lambda s: len(s.times.frames)).factor
+                                               if engine.SESSIONS else None)
         orbit["i"] += 1
-        return orbit["i"] < frames
+        if orbit["i"] >= frames:
+            settle.start = time.perf_counter()
+            return False
+        return True
+
+    def settle():
+        """The view stopped: wait (no redraw asked here) until the engine's own timer has brought
+        the full-resolution frame, as a user sees it a moment after letting go; at most 5 s."""
+        sessions = list(engine.SESSIONS)
+        waited = time.perf_counter() - settle.start
+        pending = any(s.refine_pending for s in sessions)
+        if pending and waited < 5.0:
+            return True
+        state["refined_after_s"] = waited if not pending else None
+        return False
+
+    settle.start = 0.0
 
     def collect():
         sessions = list(engine.SESSIONS)
@@ -154,6 +174,7 @@ def main(argv: list[str]) -> None:
             state["mesh_reads"] = s.cache.reads
             state["syncs"] = s.syncs
             state["image_size"] = list(s.rgba.shape[:2]) if s.rgba is not None else None
+            state["factor"], state["refine_pending"] = s.factor, s.refine_pending
             state["covered"] = int((s.rgba[..., 3] > 0).sum()) if s.rgba is not None else 0
 
     def screenshot():
@@ -208,7 +229,8 @@ def main(argv: list[str]) -> None:
     if shot:
         steps += [open_scene, scene_view, window_shot]
     else:
-        steps += [open_scene, hide_regions, close_others, fit_region, rendered, orbit_step, collect, screenshot, f12]
+        steps += [open_scene, hide_regions, close_others, fit_region, rendered, orbit_step, settle, collect, screenshot,
+                  f12]
     bpy.app.timers.register(tick, first_interval=1.0, persistent=True)  # survives the file load
 
 

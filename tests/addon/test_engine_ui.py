@@ -1,8 +1,9 @@
 """The render engine in Blender's real UI: Debian's Blender 3.4 under xvfb-run (phong_tools.packaging.engine_gui).
 
 The 3D View (its region sized to 640 x 360) in Rendered shading with the engine orbits the
-course's sphere scene: every redraw draws the core's image of that view (gpu module), the
-meshes are read once for the whole orbit, F12 writes the core's image. Skipped, with how to
+course's sphere scene: every redraw draws the core's image of that view (gpu module), coarse
+while the view moves and at full resolution a moment after it stops, the meshes are read once
+for the whole orbit, F12 writes the core's image. Skipped, with how to
 enable it, without a Blender executable or xvfb-run.
 """
 
@@ -50,6 +51,11 @@ def test_viewport_renders_every_redraw_of_the_orbit(gui_run):
     assert r["region"] == [640, 360]
     assert r["sessions"] == 1
     assert len(r["frame_times"]) >= 20  # one frame per redraw of a new view (and the first)
+    # while the view moves, frames may be coarse (progressive refinement); once it stops, the
+    # engine's own timer brings the full-resolution frame within a moment, no redraw asked
+    assert len(r["factors"]) == 20 and all(f in (1, 2, 3, 4, 6, 8) for f in r["factors"])
+    assert r["refined_after_s"] is not None and r["refined_after_s"] < 2.0, r.get("refined_after_s")
+    assert r["factor"] == 1 and not r["refine_pending"]
     assert r["image_size"] == [360, 640] and r["covered"] > 10000
     assert r["mesh_reads"] == 2, "the orbit read a mesh again"  # the two spheres, once
     assert r["syncs"] <= 3
