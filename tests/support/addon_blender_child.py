@@ -7,6 +7,7 @@ here). The user folders must point at a temporary directory (the caller sets
 BLENDER_USER_RESOURCES, or BLENDER_USER_SCRIPTS/CONFIG for Blender 3.x).
 
 ARGS: --zip ZIP --kind extension|legacy --steps a,b,... --out RESULT.json [--images DIR]
+[--backend NUMPY|AUTO|NUMBA] (the scenes' Core Backend, NUMPY by default)
 Each step records what it observed in the JSON (never what it expected: the test decides).
 Steps: install, classes, no_images, operators, bad_states, fit, default_cube, live, notes,
 persist, disable, enable, uninstall; with a UI (xvfb-run): gui_show, gui_panels, gui_fit,
@@ -522,12 +523,34 @@ with open(_GUI, encoding="utf-8") as _f:
     exec(compile(_f.read(), _GUI, "exec"))  # noqa: S102 - the project's own test file
 
 
+def _core_backend(a):
+    """The scenes' Core Backend for every step (--backend, NUMPY unless given): these steps
+    test the add-on, not the backend (tests/core compares the two). The zip bundles no numba,
+    so a Blender renders with numpy; this Python may have numba, and Auto would then compile
+    its kernels afresh in each child (the installed copy's cache is new: 20-30 s here)."""
+    want = a.get("backend", "NUMPY")
+
+    def apply(*_args):
+        for scene in bpy.data.scenes:
+            if hasattr(scene, "phong"):
+                scene.phong.backend = want
+
+    bpy.app.handlers.load_post.append(bpy.app.handlers.persistent(apply))  # kept when a step opens a file
+    return apply
+
+
 def run_all(a):
     """Every step in order; a step that is a generator yields the seconds to wait (the driver
     below, on a timer, with a UI) or runs through (background mode)."""
+    backend = _core_backend(a)
     r = {"blender": list(bpy.app.version), "python": list(sys.version_info[:3]), "errors": [],
          "background": bpy.app.background}
+    import time  # noqa: PLC0415
+
+    r["step_seconds"] = {}  # wall seconds of each step (waits included), for a test that is slow
     for name in a["steps"].split(","):
+        t0 = time.perf_counter()
+        backend()  # the step's scene as it stands (a step that opens a file: the handler)
         try:
             steps = STEPS[name](r, a)
             if steps is not None:
@@ -535,6 +558,7 @@ def run_all(a):
                     yield wait
         except Exception:  # recorded for the test to show, the remaining steps still run
             r["errors"].append(f"{name}: {traceback.format_exc()}")
+        r["step_seconds"][name] = round(time.perf_counter() - t0, 3)
     with open(a["out"], "w", encoding="utf-8") as f:
         json.dump(r, f, indent=1, default=str)
     # Blender 3.x with -P: multiprocessing (imported by colour-science) aliases the script's
