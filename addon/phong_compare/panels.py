@@ -126,6 +126,9 @@ def unavailable(prop: str) -> dict[str, str]:
     return {}
 
 
+CHOICE_SPLIT = 0.4  # the label's share of a draw_choice row; the buttons get the rest
+
+
 def draw_choice(layout, group, prop: str, text: str, context=None) -> None:
     """An enum of ``scene.phong.shading`` as a row of buttons, the ones this Blender cannot do
     greyed, and the reason under them (when one of them is chosen, or always when asked)."""
@@ -133,13 +136,16 @@ def draw_choice(layout, group, prop: str, text: str, context=None) -> None:
     if not missing:
         layout.prop(group, prop, text=text)
         return
-    split = layout.split(factor=0.4, align=True)
+    split = layout.split(factor=CHOICE_SPLIT, align=True)
     head = split.row()
     head.alignment = "RIGHT"
     head.label(text=text)
-    row = split.row(align=True)
+    # one button a line: three in a row were cut to "F", "G", "P" at the sidebar's default width
+    # (and a property-split layout drew each as a label beside a box)
+    col = split.column(align=True)
+    col.use_property_split = False
     for item in group.bl_rna.properties[prop].enum_items:
-        sub = row.row(align=True)
+        sub = col.row(align=True)
         sub.enabled = item.identifier not in missing
         sub.prop_enum(group, prop, item.identifier)
     for reason in dict.fromkeys(missing.values()):
@@ -263,8 +269,8 @@ def draw_model(layout, context) -> None:
     from .engine import core_backend  # noqa: PLC0415 - engine registers after the panels
 
     backend, why = core_backend(context.scene)
-    if why:
-        layout.label(text=f"Rendering with numpy: {why}", icon="INFO")
+    if why:  # broken into lines: one label was cut ("Rendering with numpy: nu...No module named 'numba'")
+        wrapped(layout, context, f"Rendering with numpy: {why}", icon="INFO")
     elif phong.backend != "NUMPY":
         layout.label(text=f"Rendering with {backend}", icon="CHECKMARK")
 

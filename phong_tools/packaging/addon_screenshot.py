@@ -157,9 +157,23 @@ def shoot_sidebar(out: str, status_file: str) -> None:
         draw(self, context)
 
     panels.PHONG_PT_sidebar.draw = counting
+    # a modal operator's reports reach only the window's list, not the console: keep why
+    # Compare ended without results, for the failure message
+    compare_op = sys.modules["phong_compare"].ops_compare.PHONG_OT_compare
+    ended = []
+    modal_method = compare_op.modal
+
+    def modal(self, context, event):
+        result = modal_method(self, context, event)
+        if result != {"RUNNING_MODAL"} and self._steps is not None and self._steps.error is not None:
+            ended.append(f"{type(self._steps.error).__name__}: {self._steps.error}")
+        return result
+
+    compare_op.modal = modal
 
     def fail(msg):
         panels.PHONG_PT_sidebar.draw = draw
+        compare_op.modal = modal_method
         write_text(status_file, msg)
         sys.modules.pop("__mp_main__", None)
         bpy.ops.wm.quit_blender()
@@ -213,7 +227,7 @@ def shoot_sidebar(out: str, status_file: str) -> None:
         while progress.current is not None:
             yield 0.5
         if not bpy.context.scene.phong.result.valid:
-            raise RuntimeError("Compare left no statistics")
+            raise RuntimeError(f"Compare left no statistics ({ended[-1] if ended else 'no error recorded'})")
         scene = bpy.context.scene
         scene.phong.notes_index = next((i for i, n in enumerate(scene.phong.notes) if n.status == "APPROXIMATED"), 0)
         yield 6.0  # EEVEE compiles the Phong materials for Material Preview
@@ -374,7 +388,12 @@ def outside_main(argv=None) -> int:
     shots = ("compare", "sidebar") if args.shot == "all" else (args.shot,)
     w, h = args.size.split("x")
     with tempfile.TemporaryDirectory(prefix="addon_screenshot_") as tmp:
-        env = {**os.environ, "BLENDER_USER_SCRIPTS": f"{tmp}/scripts", "BLENDER_USER_CONFIG": f"{tmp}/config",
+        # without PYTHONPATH (the checkout's addon/ on it, as the project's tools are often run):
+        # Blender must import the add-on the zip installed, with its bundled colour-science, not
+        # the checkout's phong_compare, which has none (Compare then stops at once: the failure
+        # "Compare left no statistics"); the scripts' bootstrap makes the checkout importable
+        base = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        env = {**base, "BLENDER_USER_SCRIPTS": f"{tmp}/scripts", "BLENDER_USER_CONFIG": f"{tmp}/config",
                "BLENDER_USER_DATAFILES": f"{tmp}/datafiles", "BLENDER_USER_RESOURCES": f"{tmp}/user"}
         blend, status, shot = f"{tmp}/scene.blend", f"{tmp}/status.txt", f"{tmp}/shot.png"
         me = str(SCRIPT)

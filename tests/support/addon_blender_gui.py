@@ -95,6 +95,13 @@ def button_widths(panels_mod, regions):
                 for _op, text, icon in row:
                     needed = text_px(text) + ((20 if icon else 0) + 16) * scale  # icon, 8 px margins
                     out.append([text, where, round(needed, 1), round(usable / len(row), 1)])
+        # the Shading choice (panels.draw_choice, where this Blender cannot do every mode): one
+        # button a line beside its label
+        if getattr(panels_mod, "unavailable", lambda p: {})("mode"):
+            share = usable * (1.0 - panels_mod.CHOICE_SPLIT)
+            for item in bpy.types.Scene.bl_rna.properties["phong"].fixed_type.properties["shading"].fixed_type \
+                    .properties["mode"].enum_items:
+                out.append([item.name, where, round(text_px(item.name) + 16 * scale, 1), round(share, 1)])
     return out
 
 
