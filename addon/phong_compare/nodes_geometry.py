@@ -148,11 +148,14 @@ def _modifier_group(name: str):
 
 
 def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials, light_objects, camera_ob,
-                         normals_domain: str = "CORNER", live: bool = False):
+                         normals_domain: str = "CORNER", live: bool = False,
+                         attributes=(ATTRIBUTE, SPECULAR_ATTRIBUTE)):
     """The per-object geometry node group. ``slot_materials``: per slot, (core Material, has_specular);
     ``normals_domain``: the object's (``evaluated_normals_domain``), for ``corner_normal``;
     ``live``: the material values stay in named Index Switch nodes (never folded into the
-    equation's constants), so ``write_slot_values`` can change them without a rebuild."""
+    equation's constants), so ``write_slot_values`` can change them without a rebuild;
+    ``attributes``: the names it stores (colour, separate specular colour), which the material
+    reads (nodes_shader.material_colour; the single-render setup gives each mode its own)."""
     if not supported():
         raise RuntimeError(f"{mode} shading in Blender needs Blender {'.'.join(map(str, MIN_VERSION))}+ "
                            f"(geometry nodes with matrices); this is {bpy.app.version_string}. Per-pixel Phong works here.")
@@ -248,7 +251,7 @@ def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials,
                               attenuation_cutoff=sh.attenuation_cutoff, toon=sh.toon)
     split = sh.clamp_vertex_colors and sh.separate_specular
     colour = eq.phong_equation(g, P, N, V, mat, lights, opts, split=split)
-    stores = [(ATTRIBUTE, colour[0] if split else colour)] + ([(SPECULAR_ATTRIBUTE, colour[1])] if split else [])
+    stores = [(attributes[0], colour[0] if split else colour)] + ([(attributes[1], colour[1])] if split else [])
     geometry = gin.outputs[0]
     for attr_name, value in stores:
         store = g.new("GeometryNodeStoreNamedAttribute")

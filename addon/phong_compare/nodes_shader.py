@@ -200,6 +200,13 @@ def build_material_tree(mat, source, fog_group):
     tree = mat.node_tree
     tree.nodes.clear()
     g = Graph(tree)
+    _emission_output(tree, g, material_colour(g, source, fog_group))
+
+
+def material_colour(g: Graph, source, fog_group, attributes=(ATTRIBUTE, SPECULAR_ATTRIBUTE)):
+    """The socket of a material's lit (and fogged) colour, built in ``g`` (see
+    build_material_tree for ``source``); ``attributes``: the names the 'attribute' sources read,
+    (colour, separate specular colour): the geometry nodes' (nodes_geometry ``attributes``)."""
     if source[0] == "group":
         _, group, values = source
         node = g.new("ShaderNodeGroup")
@@ -215,16 +222,16 @@ def build_material_tree(mat, source, fog_group):
             attr.attribute_name = name
             return attr.outputs["Vector"]
 
-        colour = attribute(ATTRIBUTE)
+        colour = attribute(attributes[0])
         if len(source) > 1 and source[1] == "split":
             # [phong_color] + [phong_specular] => [clamp 0..1]
-            colour = g.clamp01(g.add(colour, attribute(SPECULAR_ATTRIBUTE)))
+            colour = g.clamp01(g.add(colour, attribute(attributes[1])))
     if fog_group is not None:
         fog = g.new("ShaderNodeGroup")
         fog.node_tree = fog_group
         g.feed(fog.inputs["Color"], colour)
         colour = fog.outputs["Color"]
-    _emission_output(tree, g, colour)
+    return colour
 
 
 MATERIAL_NODE = "Phong"  # the material's Phong group node (per-pixel setups)

@@ -26,6 +26,12 @@ and given back in one way everywhere:
                                                   build, render, restore
     surface_ids(bl_scene, core_scene, engine, out_path) -> (ids (H, W, 2), objects)
                                                   which object and polygon each pixel shows
+    mode_setup(bl_scene, core_scene, modes, *, surface=False) -> ModeSetup
+                                                  context manager: one setup for every mode
+                                                  (and the surface ids), restored on exit
+    render_modes(bl_scene, setup, engine, out_path) -> ModeRender
+                                                  one render of it: each mode's image (and the
+                                                  surface ids) from its passes
     run_task(task) -> dict                        a batch worker's whole job for one .blend
 
 render, render_native and native_lights live in renders.py (the fit's probe renders use them
@@ -40,10 +46,11 @@ from __future__ import annotations
 import contextlib
 import os
 import time
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import bpy
+import numpy as np
 
 from . import external
 from . import extract as extract_mod
@@ -237,13 +244,79 @@ def surface_ids(bl_scene, core_scene, engine, out_path):
             build_nodes(bl_scene, core_scene)
 
 
+# ----------------------------------------------------------------------------- every mode in one render
+@dataclass
+class ModeSetup:
+    """What ``mode_setup`` built: ``primary``, the mode in the combined pass; ``aov``: the
+    further modes and the surface ids as AOVs (nodes_aov.AovReport, with the modes that could
+    not be built and why); ``build``: the node setup's BuildReport."""
+    primary: str
+    aov: object
+    build: object
+    errors: dict = field(default_factory=dict)  # mode -> why it has no image
+
+
+@dataclass
+class ModeRender:
+    images: dict  # mode -> (H, W, 4) float32 RGBA, what a render of that mode alone gives
+    surface: tuple | None  # ((H, W, 2) int32 ids, objects) when the setup has the surface ids
+    seconds: float
+
+
+@contextlib.contextmanager
+def mode_setup(bl_scene, core_scene, modes, *, surface: bool = False, plan=None):
+    """The Phong node setup of every mode of ``modes`` in one: per-pixel Phong (or the first
+    mode without it) in the combined pass, each other mode, and with ``surface`` the surface
+    ids, as AOVs (nodes_aov.py). The materials and AOVs are given back on exit."""
+    from . import nodes_aov  # noqa: PLC0415
+
+    modes = list(dict.fromkeys(modes))
+    primary = "phong" if "phong" in modes else modes[0]
+    was_active = nodes_active(bl_scene)
+    try:
+        build = build_nodes(bl_scene, core_scene, primary, plan)
+        aov = nodes_aov.add_mode_aovs(bl_scene, core_scene, [m for m in modes if m != primary], plan=plan,
+                                      surface=surface)
+        yield ModeSetup(primary=primary, aov=aov, build=build, errors=dict(aov.errors))
+    finally:
+        nodes_aov.remove_aovs(bl_scene)
+        restore(bl_scene)
+        if was_active:
+            build_nodes(bl_scene, core_scene)
+
+
+def render_modes(bl_scene, setup: ModeSetup, engine, out_path) -> ModeRender:
+    """One deterministic render of a ``mode_setup``: every built mode's RGBA image (an AOV's
+    colour with the combined pass's coverage) and the surface ids. ``out_path``: the
+    multilayer EXR, kept."""
+    from . import nodes_aov  # noqa: PLC0415
+
+    names = [nodes_aov.aov_name(m) for m in setup.aov.modes]
+    if setup.aov.surface:
+        names.append(nodes_aov.aov_name("surface"))
+    with render_setup.deterministic_settings(bl_scene, engine):
+        passes, seconds = render_setup.render_passes(bl_scene, engine, out_path, names)
+    combined = passes["combined"]
+    alpha = combined[..., 3:4]
+    images = {setup.primary: combined}
+    for m in setup.aov.modes:
+        images[m] = np.concatenate([passes[nodes_aov.aov_name(m)], alpha], axis=-1)
+    surface = None
+    if setup.aov.surface:
+        ids = render_setup.decode_surface_ids(np.concatenate([passes[nodes_aov.aov_name("surface")], alpha], axis=-1))
+        surface = (ids, list(setup.aov.surface_objects))
+    return ModeRender(images=images, surface=surface, seconds=seconds)
+
+
 # ----------------------------------------------------------------------------- one batch task
 def run_task(task: dict) -> dict:
     """The Blender half of one batch task (scripts/blender_worker.py documents ``task``).
 
     Opens the .blend (scripts disabled), sizes it, extracts the core scene into
     ``out/scene.json``; against the Phong node setup (``task["against"]`` has "nodes", the
-    default) renders ``<engine>-<shading>/blender.exr`` for every run; against Blender's own
+    default) writes ``<engine>-<shading>/blender.npz`` for every run, every shading mode (and the
+    surface ids) from one render per engine (``mode_setup``; ``task["render_per_mode"]``: one
+    build and render per mode, as before); against Blender's own
     shading ("native") extracts the default mapping into ``out/native/scene.json`` and renders
     ``<engine>-native/blender.npz`` (and ``blender-seed1.npz``, the same render with another seed:
     the noise floor) per engine, with the fitted Phong parameters of its materials in
@@ -287,6 +360,52 @@ def run_task(task: dict) -> dict:
 
 
 def _node_runs(bl_scene, core_scene, task, out: Path, result: dict) -> None:
+    """Every run against the node setup: one render per engine for all the shading modes (and
+    the surface ids), or with ``task["render_per_mode"]`` one build and render per mode."""
+    if task.get("render_per_mode"):
+        return _node_runs_per_mode(bl_scene, core_scene, task, out, result)
+    modes, engines = list(task["shadings"]), list(task["engines"])
+    t = time.perf_counter()
+    with contextlib.ExitStack() as stack:
+        try:
+            setup = stack.enter_context(mode_setup(bl_scene, core_scene, modes, surface=True))
+        except Exception:  # noqa: BLE001 - e.g. the combined pass's mode refused: each mode on its own says why
+            return _node_runs_per_mode(bl_scene, core_scene, task, out, result)
+        built = [m for m in modes if m not in setup.errors]
+        build = (time.perf_counter() - t) / max(1, len(built) * len(engines))  # one setup serves every run
+        surfaces = result.setdefault("surface_ids", {"objects": None, "engines": {}})
+        for engine in engines:
+            entries = []
+            for shading in modes:
+                entry = {"engine": engine, "shading": shading, "build_seconds": build}
+                if shading in setup.errors:
+                    entry.update(ok=False, error=f"building the {shading} node setup failed: {setup.errors[shading]}")
+                else:
+                    entries.append(entry)
+                result["runs"].append(entry)
+            if not entries:
+                continue
+            try:
+                done = render_modes(bl_scene, setup, engine, out / f"{engine}-modes.exr")
+                (out / f"{engine}-modes.exr").unlink()
+            except Exception as e:  # noqa: BLE001 - this engine's runs fail, the rest go on
+                for entry in entries:
+                    entry.update(ok=False, error=f"{engine} render failed: {type(e).__name__}: {e}")
+                continue
+            for entry in entries:
+                run_dir = out / f"{engine}-{entry['shading']}"
+                run_dir.mkdir(exist_ok=True)
+                np.savez_compressed(run_dir / "blender.npz", rgba=done.images[entry["shading"]])
+                # the one render's time, shared by the runs it serves
+                entry.update(ok=True, error=None, blender_seconds=float(done.seconds) / len(entries),
+                             renders_shared=len(entries))
+            if done.surface is not None:
+                np.savez_compressed(out / f"{engine}-surface.npz", ids=done.surface[0])
+                surfaces["objects"] = done.surface[1]
+                surfaces["engines"][engine] = {"ok": True, "error": None, "from_render": True}
+
+
+def _node_runs_per_mode(bl_scene, core_scene, task, out: Path, result: dict) -> None:
     for shading in task["shadings"]:
         t = time.perf_counter()
         try:
@@ -367,8 +486,10 @@ def _surface_ids(bl_scene, core_scene, task, out: Path, result: dict) -> None:
     """Which surface each pixel shows (the batch counts pixels showing different surfaces apart)."""
     import numpy as np  # noqa: PLC0415
 
-    surfaces = result["surface_ids"] = {"objects": None, "engines": {}}
+    surfaces = result.setdefault("surface_ids", {"objects": None, "engines": {}})
     for engine in task["engines"]:
+        if (surfaces["engines"].get(engine) or {}).get("ok"):
+            continue  # an AOV of the node runs' render already
         try:
             ids, objects = surface_ids(bl_scene, core_scene, engine, out / f"{engine}-surface.exr")
             np.savez_compressed(out / f"{engine}-surface.npz", ids=ids)

@@ -287,3 +287,147 @@ def render_surface_ids(bl_scene, engine, out_path) -> np.ndarray:
     it (Cycles' ray, EEVEE's rasterizer). The EXR is kept at ``out_path``."""
     rgba, _ = render_blender(bl_scene, engine, out_path)
     return decode_surface_ids(rgba)
+
+
+# ----------------------------------------------------------------------------- several passes
+def _multilayer_settings(bl_scene):
+    """(owner, attribute, value) triples writing every pass: an uncompressed multilayer EXR
+    (Blender 5's ``media_type``, earlier versions' ``file_format``), 32-bit float."""
+    img = bl_scene.render.image_settings
+    out = [(img, "exr_codec", "NONE"), (img, "color_depth", "32")]
+    if hasattr(img, "media_type"):
+        return [(img, "media_type", "MULTI_LAYER_IMAGE"), (img, "file_format", "OPEN_EXR_MULTILAYER"), *out]
+    return [(img, "file_format", "OPEN_EXR_MULTILAYER"), *out]
+
+
+def render_passes(bl_scene, engine, out_path, passes=()) -> tuple[dict, float]:
+    """Render ``bl_scene`` once with the deterministic settings (which must be in force, as for
+    ``render_blender``) to the multilayer EXR ``out_path``; returns ({'combined': (H, W, 4),
+    pass: (H, W, C) for each of ``passes`` (AOV names)}, seconds). A pass missing from the
+    file is a RuntimeError naming it."""
+    if bl_scene.as_pointer() not in _ACTIVE:
+        with deterministic_settings(bl_scene, engine):
+            return render_passes(bl_scene, engine, out_path, passes)
+    try:
+        with applied(bl_scene, _multilayer_settings(bl_scene)):
+            channels, seconds = _render_multilayer(bl_scene, engine, out_path)
+    finally:
+        _ACTIVE.add(bl_scene.as_pointer())  # still inside the caller's deterministic_settings
+    out = {"combined": _pass(channels, "Combined", "RGBA", out_path)}
+    for name in passes:
+        out[name] = _pass(channels, name, "RGB", out_path)
+    return out, seconds
+
+
+def _render_multilayer(bl_scene, engine, out_path):
+    """One render written to the multilayer EXR ``out_path``: (its channels, seconds)."""
+    out_path = os.path.abspath(os.fspath(out_path))
+    os.makedirs(os.path.dirname(out_path), exist_ok=True)
+    r = bl_scene.render
+    saved_path = r.filepath
+    tmpdir = tempfile.mkdtemp(prefix=".render_", dir=os.path.dirname(out_path))
+    try:
+        if bl_scene.camera is None:
+            raise ValueError(f"scene '{bl_scene.name}' has no active camera")
+        engine = engine_id(engine)
+        if r.engine != engine:
+            r.engine = engine
+        r.filepath = os.path.join(tmpdir, "render.exr")
+        t0 = time.perf_counter()
+        bpy.ops.render.render(write_still=True, scene=bl_scene.name)
+        seconds = time.perf_counter() - t0
+        if not os.path.isfile(r.filepath):
+            raise RuntimeError(f"Blender did not write {r.filepath} (render cancelled or failed; see the console)")
+        channels = read_exr_channels(r.filepath)
+        os.replace(r.filepath, out_path)
+    finally:
+        r.filepath = saved_path
+        shutil.rmtree(tmpdir, ignore_errors=True)
+    return channels, seconds
+
+
+def _pass(channels: dict, name: str, letters: str, path) -> np.ndarray:
+    """(H, W, len(letters)) of pass ``name``: its channels '<layer>.<name>.<letter>'."""
+    found = []
+    for c in letters:
+        key = next((k for k in channels if k.endswith(f".{name}.{c}") or k == f"{name}.{c}"), None)
+        if key is None:
+            raise RuntimeError(f"{path}: the render has no pass '{name}' (channel {c}; channels: "
+                               f"{', '.join(sorted(channels)[:12])})")
+        found.append(channels[key])
+    return np.ascontiguousarray(np.stack(found, axis=-1), dtype=np.float32)
+
+
+_EXR_TYPES = {0: np.dtype("<u4"), 1: np.dtype("<f2"), 2: np.dtype("<f4")}
+
+
+def read_exr_channels(path) -> dict:
+    """{channel name: (H, W) float32} of an uncompressed scanline OpenEXR file, single- or
+    multi-part (what Blender writes as a multilayer EXR with the codec 'NONE'), row 0 = top.
+    A part's channels are named '<part name>.<channel>' unless they already start with it.
+    Anything else (compressed, tiled, deep, subsampled) is a ValueError naming the file."""
+    import struct  # noqa: PLC0415
+
+    data = memoryview(open(path, "rb").read())
+    if bytes(data[:4]) != b"\x76\x2f\x31\x01":
+        raise ValueError(f"{path}: not an OpenEXR file")
+    flags = struct.unpack_from("<i", data, 4)[0]
+    if flags & 0x200 or flags & 0x800:
+        raise ValueError(f"{path}: tiled or deep OpenEXR is not read here")
+    multipart = bool(flags & 0x1000)
+    pos, headers = 8, []
+
+    def cstring(p):
+        end = bytes(data[p:p + 256]).index(b"\0")
+        return bytes(data[p:p + end]).decode("latin-1"), p + end + 1
+
+    while True:  # headers: attributes up to an empty name; multi-part: headers up to an empty one
+        if multipart and data[pos] == 0:
+            pos += 1
+            break
+        attrs = {}
+        while True:
+            name, pos = cstring(pos)
+            if not name:
+                break
+            kind, pos = cstring(pos)
+            size = struct.unpack_from("<i", data, pos)[0]
+            attrs[name] = (kind, bytes(data[pos + 4:pos + 4 + size]))
+            pos += 4 + size
+        headers.append(attrs)
+        if not multipart:
+            break
+    parts = []
+    for attrs in headers:
+        if attrs.get("compression", ("", b"\0"))[1][0] != 0:
+            raise ValueError(f"{path}: compressed OpenEXR is not read here (write it with the codec 'NONE')")
+        x0, y0, x1, y1 = struct.unpack("<4i", attrs["dataWindow"][1])
+        chans, raw, p = [], attrs["channels"][1], 0
+        while raw[p] != 0:
+            end = raw.index(b"\0", p)
+            cname = raw[p:end].decode("latin-1")
+            ptype, _, xs, ys = struct.unpack_from("<iB3xii", raw, end + 1)
+            if (xs, ys) != (1, 1):
+                raise ValueError(f"{path}: subsampled channel {cname!r} is not read here")
+            chans.append((cname, _EXR_TYPES[ptype]))
+            p = end + 1 + 16
+        part_name = attrs["name"][1].rstrip(b"\0").decode("latin-1") if "name" in attrs else ""
+        parts.append((part_name, chans, x1 - x0 + 1, y1 - y0 + 1, y0))
+    tables = []
+    for _, _, _, h, _ in parts:  # one scanline per chunk without compression
+        tables.append(np.frombuffer(data, dtype="<u8", count=h, offset=pos))
+        pos += 8 * h
+    out = {}
+    for k, (part_name, chans, w, h, y0) in enumerate(parts):
+        planes = {c: np.empty((h, w), dtype=np.float32) for c, _ in chans}
+        for off in tables[k]:
+            off = int(off) + (4 if multipart else 0)  # the chunk's part number
+            y, _size = struct.unpack_from("<ii", data, off)
+            p = off + 8
+            for cname, dt in chans:
+                planes[cname][y - y0] = np.frombuffer(data, dtype=dt, count=w, offset=p)
+                p += w * dt.itemsize
+        for cname, plane in planes.items():
+            full = cname if not part_name or cname.startswith(part_name + ".") else f"{part_name}.{cname}"
+            out[full] = plane
+    return out

@@ -245,7 +245,7 @@ class SceneJob:
         import numpy as np  # noqa: PLC0415
 
         from phong_core import compare, load_scene  # noqa: PLC0415
-        from phong_core.imageio import read_image, write_exr, write_png  # noqa: PLC0415
+        from phong_core.imageio import write_exr, write_png  # noqa: PLC0415
         from phong_core.render import Renderer  # noqa: PLC0415
 
         from phong_core import limits as limits_mod  # noqa: PLC0415
@@ -276,7 +276,7 @@ class SceneJob:
                                        {**res.stats, "setup_seconds": renderer.setup_seconds})
                 core_surface[shading] = res.surface
             core, core_s, stats = core_cache[shading]
-            blender = read_image(run_dir / "blender.exr")
+            blender = blender_image(run_dir, scene.color_space)
             if blender.shape[2] == 3:
                 blender = np.concatenate([blender, np.ones_like(blender[..., :1])], axis=2)
             same = same_surface(tmp, worker, engine, core_surface[shading])
@@ -330,6 +330,23 @@ class SceneJob:
         if gap is not None:
             doc["native_engine_gap"] = gap
         return doc
+
+
+def blender_image(run_dir: Path, color_space: str):
+    """The Blender image of a run: ``blender.npz`` (one render gave every mode: the worker saved
+    each mode's image; written here as ``blender.exr``, the run's output) or ``blender.exr``."""
+    import numpy as np  # noqa: PLC0415
+
+    from phong_core.imageio import read_image, write_exr  # noqa: PLC0415
+
+    npz = run_dir / "blender.npz"
+    if not npz.exists():
+        return read_image(run_dir / "blender.exr")
+    with np.load(npz) as f:
+        rgba = f["rgba"]
+    write_exr(run_dir / "blender.exr", rgba, color_space)
+    npz.unlink()
+    return rgba
 
 
 SPLIT = ("blender_start", "file_open", "extraction", "node_build", "blender_render", "surface_ids", "fit",
