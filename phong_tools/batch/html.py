@@ -106,7 +106,7 @@ td.l,th.l{text-align:left} tr.err td{background:#fde2e2} th.sorted-desc::after{c
 .run{display:flex;gap:1em;align-items:flex-start;flex-wrap:wrap;margin:.6em 0}
 .flip{position:relative;cursor:pointer} .flip img{display:block;max-width:480px;image-rendering:pixelated}
 .flip .b{position:absolute;left:0;top:0;opacity:0} .flip:hover .b,.flip.show-b .b{opacity:1}
-.tag{font-size:.75em;color:#555} .heat img{max-width:560px} .stats td,.stats th{font-size:.8em}
+.tag{font-size:.75em;color:#555} .heat img{max-width:560px} .stats td,.stats th{font-size:.8em} tr.largest th,tr.largest td{font-weight:bold}
 .error{color:#a00} .pager{margin:.5em 0} .pager button{margin-right:.5em}
 """
 
@@ -238,10 +238,17 @@ document.documentElement.setAttribute('data-drawn-ms', String(Math.round(perform
 def _split_table(split: dict, wall) -> str:
     if not any(split.values()):
         return ""
+    from .report import largest_share  # noqa: PLC0415
+
     total = sum(split.values())
-    cells = "".join(f"<tr><th>{html.escape(k.replace('_', ' '))}</th><td>{v:.1f} s</td><td>{100 * v / total:.0f}%</td></tr>"
+    top, top_s, top_frac = largest_share(split)
+    mark = ' class="largest"'
+    cells = "".join(f"<tr{mark if k == top else ''}><th>{html.escape(k.replace('_', ' '))}</th>"
+                    f"<td>{v:.1f} s</td><td>{100 * v / total:.0f}%</td></tr>"
                     for k, v in split.items() if v)
-    return ('<div class="overview"><h2>Where the time went</h2><table class="stats">' + cells
+    return ('<div class="overview"><h2>Where the time went</h2>'
+            f'<p class="largest-share">Largest share: <b>{html.escape(top.replace("_", " "))}</b>, '
+            f'{top_s:.1f} s ({100 * top_frac:.0f}% of the time summed over files)</p><table class="stats">' + cells
             + f'<tr><th>sum over files</th><td>{total:.1f} s</td><td></td></tr>'
             + (f'<tr><th>wall time of the batch</th><td>{wall:.1f} s</td><td></td></tr>' if wall else "")
             + "</table></div>")

@@ -52,6 +52,16 @@ def total_split(scenes) -> dict:
     return total
 
 
+def largest_share(split: dict) -> tuple[str, float, float] | None:
+    """(part, seconds, fraction of the total) of the time split's largest part, or None when no
+    time was recorded: the next bottleneck, named in the summary and the report page."""
+    total = sum(v for v in split.values() if v > 0)
+    if not total:
+        return None
+    k = max(split, key=lambda k: split[k])
+    return k, split[k], split[k] / total
+
+
 def build_report(scenes: list[dict], settings: dict, code: str, shard: str = "1/1", seconds: float = 0.0) -> dict:
     clean = [dict(s) for s in scenes]
     return {
@@ -342,6 +352,8 @@ def summary(report, out: Path) -> str:
         lines.append("time (s, summed over files): " + ", ".join(f"{k.replace('_', ' ')} {v:.1f}"
                                                                  for k, v in split.items() if v)
                      + f"; {seconds:.1f} s wall")
+        part, v, frac = largest_share(split)
+        lines.append(f"largest share: {part.replace('_', ' ')}, {v:.1f} s ({100 * frac:.0f}% of the time summed over files)")
     lines.append(f"{count} scenes, {n_err} with errors. Report: {out / 'index.html'} "
                  f"(also report.json, report.csv)")
     return "\n".join(lines)
