@@ -162,7 +162,7 @@ class Renderer:
         if not same:
             return Renderer(scene)
         other = object.__new__(Renderer)
-        other.__dict__.update({k: v for k, v in self.__dict__.items() if k != "_plan_cache"})
+        other.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_plan_cache", "_visible_cache")})
         other.scene = scene
         other.setup_seconds = 0.0
         return other
@@ -202,9 +202,7 @@ class Renderer:
         face = np.empty((H, W), dtype=np.int64) if n == 1 else None  # visible face per pixel (bands fill it)
         with _SideThread(settings.threads) as side:  # the faces in the working dtype, beside the visibility stage
             shading_setup = side.submit(self._shading_setup, scene, shading, cam, dtype, plan)
-            visible = visible_set(self.geometry, cam, shading.backface_culling, self.hidden_faces,
-                                  raster_xy=shading.interpolation == "screen",
-                                  outline=fogcull_mod.outline_mask(self.geometry, plan, cam))
+            visible = self._visible(scene, settings, shading, cam, plan)
             setup = shading_setup.result()
         fogged = None  # fog culling: the culled meshes leave the depth test and the shading (fogcull.py)
         if plan.fog_culled:
@@ -262,6 +260,23 @@ class Renderer:
         stats["bands"] = len(bands)
         return RenderResult(rgba=out, seconds=time.perf_counter() - t0, stats=stats, plan=plan, face=face,
                             face_surfaces=self._face_surfaces() if face is not None else None)
+
+    def _visible(self, scene: Scene, settings: RenderSettings, shading: Shading, cam: CameraModel, plan) -> VisibleSet:
+        """The visibility stage's result (visibility.visible_set): what a view's renders share
+        whatever the shading mode, so the last view's is kept and a second mode of it (the
+        batch renders flat, Gouraud and Phong of one scene) skips the stage. Its key is what the
+        stage reads: the camera and the image (the scene's own objects, held by the entry so
+        their ids stay theirs, the resolution, spp), culling, interpolation and the plan."""
+        key = (id(scene.camera), id(scene.render), settings.resolution, settings.spp, shading.backface_culling,
+               shading.interpolation == "screen", settings.plan, settings.fog_cull, id(plan))
+        kept = self.__dict__.get("_visible_cache")
+        if kept is not None and kept[0] == key and kept[1] is self.scene:
+            return kept[3]
+        visible = visible_set(self.geometry, cam, shading.backface_culling, self.hidden_faces,
+                              raster_xy=shading.interpolation == "screen",
+                              outline=fogcull_mod.outline_mask(self.geometry, plan, cam))
+        self._visible_cache = (key, self.scene, (scene.camera, scene.render, plan), visible)
+        return visible
 
     def _plan(self, scene: Scene, settings: RenderSettings):
         """The shading plan of ``scene`` (this renderer's, at ``settings.resolution``), cached:

@@ -9,7 +9,8 @@ file cannot take the batch down):
 TASK.json: {"blend": path, "out": dir, "engines": [...], "shadings": [...],
             "resolution": [w, h] | null, "scale": float | null}
 Writes into ``out``: scene.json + scene.npz (the extracted core scene), one
-``<engine>-<shading>/blender.exr`` per run, ``<engine>-surface.npz`` (which object and polygon
+``<engine>-<shading>/blender.npz`` per run (every mode from one render per engine; the batch
+writes it out as blender.exr), ``<engine>-surface.npz`` (which object and polygon
 each pixel shows; Blender 4.2+), and worker.json (what happened, timings, the skipped list,
 per-run errors): phong_compare.pipeline.run_task. The .blend is opened with Python scripts
 disabled and never saved. Exit code 0 when worker.json was written (even if some runs failed),
