@@ -12,6 +12,12 @@ this script (persistent, per-file, persistent, per-file, ... for --repeat rounds
 machine's load, shared with other work, falls on both alike; what is reported are the ratios
 measured in that run, beside the load average before and after every batch:
 
+``--baseline REV``: the two configurations are this checkout and the code of git revision REV
+(exported with git archive), both with persistent workers, alternated the same way; target: this
+code's throughput at least 2x the baseline's; ``--publish`` writes its own section of
+docs/batch.md. The two codes need not give the same numbers to 1e-9 (EEVEE writes an AOV at float
+and a separate render's combined pass at half precision): the differences are listed, as always.
+
 1. demo: the batch ``make demo`` runs (phong_tools/demo.py: the scenes of blend_scenes/, Cycles
    and EEVEE, every shading mode, against the node setup and Blender's native shading, --jobs
    min(4, CPUs)), persistent workers (the default) against --worker-per-file. Target: the
@@ -54,10 +60,38 @@ from phong_core.files import write_text
 ROOT = Path(__file__).resolve().parents[2]
 BATCH = ROOT / "scripts" / "batch.py"
 CONFIGS = {"persistent": [], "per-file": ["--worker-per-file"]}  # in the order they alternate
+SOURCES: dict = {}  # config -> the checkout whose scripts/batch.py it runs (--baseline); else this one
 SMALL_ARGS = ["--engines", "cycles", "--shading", "flat,gouraud,phong", "--against", "nodes"]
 SMALL_RES = (96, 72)
 TOL = 1e-9
 TARGETS = {"demo": ("time", 0.5), "small": ("throughput", 3.0)}  # persistent/per-file time <= 0.5; throughput >= 3
+BASELINE_TARGET = ("throughput", 2.0)  # --baseline: this code's throughput >= 2 x the baseline's
+
+
+def use_baseline(rev: str, out: Path) -> Path:
+    """Compare this checkout with the code of git revision ``rev`` instead of the two worker
+    configurations: ``rev`` exported (git archive) into <out>/baseline-src, both run with
+    persistent workers, alternated like the two configurations. Returns the export."""
+    src = out / "baseline-src"
+    if src.exists():
+        shutil.rmtree(src)
+    src.mkdir(parents=True)
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", rev], capture_output=True)
+    if archive.returncode != 0:
+        raise UsageError(f"--baseline {rev}: {archive.stderr.decode().strip() or 'git archive failed'}")
+    subprocess.run(["tar", "-x", "-C", str(src)], input=archive.stdout, check=True)
+    CONFIGS.clear()
+    CONFIGS.update({"this code": [], "baseline": []})
+    SOURCES["baseline"] = src
+    for kind in TARGETS:
+        TARGETS[kind] = BASELINE_TARGET
+    return src
+
+
+def pair() -> tuple[str, str]:
+    """The two configurations compared: (the measured one, the one it is measured against)."""
+    a, b = CONFIGS
+    return a, b
 
 
 class UsageError(Exception):
@@ -172,13 +206,13 @@ def _die_with_parent() -> None:
         pass
 
 
-def timed_process(cmd: list[str], log: Path) -> dict:
+def timed_process(cmd: list[str], log: Path, env: dict | None = None) -> dict:
     """Run ``cmd`` to its end: wall seconds (perf_counter), CPU seconds and peak RSS (os.wait4:
     the process and the children it waited for), exit status, load average before and after."""
     before = loadavg()
     with open(log, "wb") as f:
         t0 = time.perf_counter()
-        p = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=ROOT,
+        p = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=ROOT, env=env,
                              preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
         try:
             _, status, ru = os.wait4(p.pid, 0)
@@ -245,9 +279,14 @@ def run_one(kind: str, config: str, rnd: int, scenes: Path, args_for_batch: list
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
     batch_out = folder / "batch"
-    cmd = [sys.executable, str(BATCH), str(scenes), "--out", str(batch_out), *args_for_batch, *CONFIGS[config]]
+    src = SOURCES.get(config)
+    cmd = [sys.executable, str((src or ROOT) / "scripts" / "batch.py"), str(scenes), "--out", str(batch_out),
+           *args_for_batch, *CONFIGS[config]]
     print(f"[{time.strftime('%H:%M:%S')}] {kind} {config} round {rnd}: load {loadavg()} ...", flush=True)
-    m = timed_process(cmd, folder / "batch.log")
+    env = None
+    if src is not None:  # the baseline's own modules, not this checkout's (nor an installed copy)
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(src), str(src / "addon")])}
+    m = timed_process(cmd, folder / "batch.log", env=env)
     m.update(config=config, round=rnd, command=[Path(c).name if c == sys.executable else c for c in cmd[1:]])
     report = None
     try:
@@ -333,18 +372,19 @@ def summarize(kind: str, runs: list[dict]) -> dict:
                        "throughput_scenes_per_s": scenes / statistics.median(walls) if walls else None,
                        "workers_started": [(r.get("workers") or {}).get("started") for r in rr],
                        "time_split_mean": split}
-    a, b = per["persistent"], per["per-file"]
+    first, second = pair()
+    a, b = per[first], per[second]
     # rounds pair adjacent batches (persistent then per-file): one ratio per round, and the total's
     pairs = [pa["wall_seconds"] / pb["wall_seconds"] for pa, pb in
-             zip([r for r in runs if r["config"] == "persistent"], [r for r in runs if r["config"] == "per-file"])]
+             zip([r for r in runs if r["config"] == first], [r for r in runs if r["config"] == second])]
     time_ratio = sum(a["wall_seconds"]) / sum(b["wall_seconds"])
     what, limit = TARGETS[kind]
     if what == "time":
         met = time_ratio <= limit
-        target = f"persistent time <= {limit:g} x per-file"
+        target = f"{first} time <= {limit:g} x {second}"
     else:
         met = 1.0 / time_ratio >= limit
-        target = f"persistent throughput >= {limit:g} x per-file"
+        target = f"{first} throughput >= {limit:g} x {second}"
     saved = {k: b["time_split_mean"][k] - a["time_split_mean"][k] for k in SPLIT}
     return {"configs": per, "time_ratio": time_ratio, "time_ratio_per_round": pairs,
             "throughput_ratio": 1.0 / time_ratio, "cpu_ratio": a["cpu_median"] / b["cpu_median"],
@@ -365,13 +405,16 @@ def markdown(doc: dict) -> str:
              f"{' '.join(map(str, doc['load_before']))} before, {' '.join(map(str, doc['load_after']))} after "
              "(other work shared the machine). Each batch is a whole `scripts/batch.py` process started cold; wall "
              "time around it, CPU from wait4 (the batch and its Blender workers); the two configurations alternated "
-             "(persistent, per-file, ...), ratios from this run.", ""]
+             f"({', '.join(CONFIGS)}, ...), ratios from this run."
+             + (f" The baseline is the code of `{doc['baseline']}` (git archive), run the same way." if doc.get("baseline") else ""),
+             ""]
+    first, second = next(list(doc[k]["summary"]["configs"]) for k in ("demo", "small") if doc.get(k))
     titles = {"demo": "`make demo`'s batch", "small": "small generated scenes"}
-    lines += ["| batch | scenes (runs) | jobs | persistent: wall s | per-file: wall s | time ratio | "
+    lines += [f"| batch | scenes (runs) | jobs | {first}: wall s | {second}: wall s | time ratio | "
               "throughput ratio | CPU ratio | target | met |", "|---|---|---|---|---|---|---|---|---|---|"]
     batches = [(kind, doc[kind], doc[kind]["summary"]) for kind in ("demo", "small") if doc.get(kind)]
     for kind, b, s in batches:
-        a, p = s["configs"]["persistent"], s["configs"]["per-file"]
+        a, p = s["configs"][first], s["configs"][second]
         lines.append(f"| {titles[kind]} | {a['scenes']} ({a['runs']}) | {b['jobs']} | "
                      f"{' / '.join(f'{w:.1f}' for w in a['wall_seconds'])} | "
                      f"{' / '.join(f'{w:.1f}' for w in p['wall_seconds'])} | {s['time_ratio']:.2f} | "
@@ -379,11 +422,11 @@ def markdown(doc: dict) -> str:
                      f"{'yes' if s['target_met'] else 'no'} |")
     lines.append("")
     for kind, b, s in batches:
-        a, p = s["configs"]["persistent"], s["configs"]["per-file"]
+        a, p = s["configs"][first], s["configs"][second]
         lines += [f"Where the time went, {titles[kind]} (`time_split` of report.json summed over scenes: "
                   f"worker-seconds over {b['jobs']} slots, mean of {b['repeat']} round(s)); Blender processes started: "
-                  f"persistent {a['workers_started']}, per-file {p['workers_started']}:", "",
-                  "| part | persistent s | per-file s | saved s |", "|---|---|---|---|"]
+                  f"{first} {a['workers_started']}, {second} {p['workers_started']}:", "",
+                  f"| part | {first} s | {second} s | saved s |", "|---|---|---|---|"]
         for k in SPLIT:
             lines.append(f"| {_split_label(k)} | {a['time_split_mean'][k]:.1f} | {p['time_split_mean'][k]:.1f} | "
                          f"{s['split_saved'][k]:.1f} |")
@@ -417,6 +460,10 @@ def parse_args(argv):
     ap.add_argument("--seed", type=int, default=0, help="seed of the small scenes (default 0)")
     ap.add_argument("--publish", action="store_true",
                     help="write the tables into docs/batch.md between its batch-bench markers")
+    ap.add_argument("--baseline", metavar="REV",
+                    help="measure this checkout against the code of git revision REV (both with persistent "
+                         "workers, alternated) instead of persistent workers against --worker-per-file; "
+                         "target: 2x the baseline's throughput")
     ap.add_argument("--recheck", action="store_true",
                     help="run no batch: compare the reports an earlier run left in --out again (its timings kept)")
     args = ap.parse_args(argv)
@@ -447,17 +494,21 @@ def block_marker(kind: str) -> str:
     return f"<!-- batch-bench:{kind} -->"
 
 
-def publish(md, readme: Path | None = None) -> None:
+BASELINE_START, BASELINE_END = "<!-- batch-bench-baseline:start -->", "<!-- batch-bench-baseline:end -->"
+
+
+def publish(md, readme: Path | None = None, markers: tuple[str, str] | None = None) -> None:
     """The tables into docs/batch.md between START and END (the one section they own).
 
     ``md``: one text for the whole section, or {kind: text}: each batch's block replaces that
     block only (marked by ``block_marker(kind)``), so publishing one batch keeps the other's."""
     readme = readme or ROOT / "docs" / "batch.md"
+    start, end = markers or (START, END)  # --baseline: its own section
     text = readme.read_text()
-    if text.count(START) != 1 or text.count(END) != 1 or text.index(START) > text.index(END):
-        raise SystemExit(f"error: {readme} has no {START} ... {END} section")
-    head, rest = text.split(START, 1)
-    body, tail = rest.split(END, 1)
+    if text.count(start) != 1 or text.count(end) != 1 or text.index(start) > text.index(end):
+        raise SystemExit(f"error: {readme} has no {start} ... {end} section")
+    head, rest = text.split(start, 1)
+    body, tail = rest.split(end, 1)
     if isinstance(md, dict):
         blocks = {}
         for kind in KINDS:  # the blocks there are, each up to the next marker
@@ -468,7 +519,7 @@ def publish(md, readme: Path | None = None) -> None:
                 blocks[kind] = after[:min(ends)] if ends else after
         blocks.update(md)
         md = "\n\n".join(f"{block_marker(k)}\n{blocks[k].strip()}" for k in KINDS if k in blocks)
-    write_text(readme, head + START + "\n" + md.strip() + "\n" + END + tail)
+    write_text(readme, head + start + "\n" + md.strip() + "\n" + end + tail)
     print(f"published the tables to {readme}")
 
 
@@ -485,7 +536,13 @@ def main(argv=None) -> int:
     if args.recheck:
         doc = recheck(out, [args.only] if args.only else None)
         return _finish(args, out, doc, [k for k in ("demo", "small") if doc.get(k)])
-    doc = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": {
+    if args.baseline:
+        try:
+            use_baseline(args.baseline, out)
+        except UsageError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+    doc = {"date": time.strftime("%Y-%m-%d %H:%M"), "baseline": args.baseline, "machine": {
         "cpu": cpu_model(), "cores": len(os.sched_getaffinity(0)), "os": f"{platform.system()} {platform.machine()}",
         "python": platform.python_version()}, "load_before": loadavg(), "jobs": args.jobs, "only": args.only}
     print(f"machine: {doc['machine']['cpu']}, {doc['machine']['cores']} cores, load {doc['load_before']}", flush=True)
@@ -527,7 +584,8 @@ def _finish(args, out: Path, doc: dict, kinds: list[str]) -> int:
     print(md)
     print(f"written: {out / 'bench_batch.json'}, {out / 'results.md'}")
     if args.publish:  # one block per batch: publishing one keeps the doc's other
-        publish({kind: markdown({k: v for k, v in doc.items() if k not in KINDS or k == kind}) for kind in kinds})
+        publish({kind: markdown({k: v for k, v in doc.items() if k not in KINDS or k == kind}) for kind in kinds},
+                markers=(BASELINE_START, BASELINE_END) if doc.get("baseline") else None)
     failed = 0
     for kind in kinds:
         b = doc[kind]

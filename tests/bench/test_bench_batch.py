@@ -165,3 +165,27 @@ def test_recheck_compares_the_saved_reports_again(tmp_path):
     assert not doc["demo"]["same_numbers"] and doc["demo"]["checks"][0]["differences"] == 1
     with pytest.raises(SystemExit, match="no earlier run"):
         recheck(tmp_path / "nowhere")
+
+
+@pytest.mark.slow
+@pytest.mark.blender
+def test_baseline_runs_the_code_of_a_revision(tmp_path):
+    """--baseline REV: this checkout against REV's code (git archive), alternated; the baseline's
+    batch runs the exported scripts/batch.py. Against HEAD itself the numbers are the same."""
+    p = _bench("--only", "small", "--small-count", 2, "--jobs", 1, "--repeat", 1, "--baseline", "HEAD",
+               "--out", tmp_path)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    doc = json.loads((tmp_path / "bench_batch.json").read_text())
+    small = doc["small"]
+    assert doc["baseline"] == "HEAD" and [r["config"] for r in small["runs"]] == ["this code", "baseline"]
+    this, base = small["runs"]
+    assert str(tmp_path / "baseline-src" / "scripts" / "batch.py") in base["command"]
+    assert str(ROOT / "scripts" / "batch.py") in this["command"]
+    assert (tmp_path / "baseline-src" / "phong_core" / "render.py").is_file()
+    assert all(r["workers"]["mode"] == "persistent" and r["exit_code"] == 0 for r in small["runs"])
+    assert small["same_numbers"] is True and small["compared_runs"] == 6
+    assert small["summary"]["target"] == "this code throughput >= 2 x baseline"
+    md = (tmp_path / "results.md").read_text()
+    assert "| this code: wall s | baseline: wall s |" in md and "The baseline is the code of `HEAD`" in md
+    bad = _bench("--only", "small", "--small-count", 1, "--baseline", "no-such-revision", "--out", tmp_path / "bad")
+    assert bad.returncode == 2 and "--baseline no-such-revision" in bad.stderr
