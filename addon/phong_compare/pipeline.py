@@ -295,7 +295,11 @@ def render_modes(bl_scene, setup: ModeSetup, engine, out_path) -> ModeRender:
     if setup.aov.surface:
         names.append(nodes_aov.aov_name("surface"))
     with render_setup.deterministic_settings(bl_scene, engine):
-        passes, seconds = render_setup.render_passes(bl_scene, engine, out_path, names)
+        if names:
+            passes, seconds = render_setup.render_passes(bl_scene, engine, out_path, names)
+        else:  # one mode, no surface ids (Blender 3.4): the plain render
+            rgba, seconds = render_setup.render_blender(bl_scene, engine, out_path)
+            passes = {"combined": rgba}
     combined = passes["combined"]
     alpha = combined[..., 3:4]
     images = {setup.primary: combined}
