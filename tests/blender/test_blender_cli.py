@@ -229,6 +229,26 @@ def test_real_blender_34_refuses_gouraud_clearly(blend34, tmp_path):
 
 
 @needs_blender
+def test_real_blender_34_batch_keeps_per_pixel_phong_and_refuses_flat(blend34, tmp_path):
+    """The batch's one render per engine (pipeline.mode_setup) on a Blender before 4.2 holds
+    per-pixel Phong alone; flat fails with its one-line reason, as with a render per mode."""
+    path, _, version = blend34
+    env = {k: v for k, v in os.environ.items() if k != "OCIO"}  # bpy 5.3's colour config is not 3.4's
+    r = subprocess.run([BLENDER, "-b", "--factory-startup", "-P", str(ROOT / "scripts" / "batch.py"), "--", str(path),
+                        "--out", str(tmp_path / "out"), "--engines", "cycles", "--shading", "flat,phong",
+                        "--no-progress"], capture_output=True, text=True, timeout=600, env=env, cwd=ROOT)
+    assert (tmp_path / "out" / "report.json").is_file(), (r.stdout + r.stderr)[-3000:]
+    runs = {x["shading"]: x for x in json.loads((tmp_path / "out" / "report.json").read_text())["scenes"][0]["runs"]}
+    if tuple(int(x) for x in version.split(".")[:2]) >= (4, 2):
+        assert r.returncode == 0 and all(x["status"] == "ok" for x in runs.values()), r.stderr[-2000:]
+        return
+    assert r.returncode == 1, (r.stdout + r.stderr)[-3000:]
+    assert runs["phong"]["status"] == "ok" and runs["phong"]["delta_e2000"]["max"] < 1.0, runs["phong"]
+    assert runs["flat"]["status"] == "error" and "needs Blender 4.2" in runs["flat"]["error"], runs["flat"]
+    assert (tmp_path / "out" / "scenes" / "scene" / "cycles-phong" / "blender.exr").is_file()
+
+
+@needs_blender
 def test_real_blender_error_is_one_line_and_nothing_written(tmp_path):
     empty = tmp_path / "nocam.blend"
     r = blender("--python-expr", f"import bpy; bpy.ops.mesh.primitive_cube_add(); "

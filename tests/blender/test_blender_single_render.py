@@ -117,30 +117,3 @@ def test_read_exr_channels_matches_openimageio(tmp_path):
     with pytest.raises(ValueError, match="not an OpenEXR"):
         render_setup.read_exr_channels(bad)
 
-
-BLENDER = bs.blender_executable()
-
-
-@pytest.mark.skipif(BLENDER is None, reason=bs.HOW_TO_GET_BLENDER)
-def test_blender_before_4_2_keeps_per_pixel_phong_and_refuses_the_rest(tmp_path):
-    """A real Blender (Debian's 3.4): the batch's one render per engine holds per-pixel Phong
-    alone; flat fails with the one-line reason, as with a render per mode; no surface ids."""
-    import json  # noqa: PLC0415
-    import subprocess  # noqa: PLC0415
-    import sys  # noqa: PLC0415
-
-    blend = ROOT / "blend_scenes" / "07_shading_spheres.blend"
-    version = subprocess.run([BLENDER, "-b", "--factory-startup", "--version"], capture_output=True, text=True).stdout
-    r = subprocess.run([BLENDER, "-b", "--factory-startup", "-P", str(ROOT / "scripts" / "batch.py"), "--", str(blend),
-                        "--out", str(tmp_path / "out"), "--engines", "cycles", "--shading", "flat,phong",
-                        "--resolution", "64x36", "--jobs", "1"], capture_output=True, text=True, timeout=600)
-    doc = json.loads((tmp_path / "out" / "report.json").read_text())
-    runs = {x["shading"]: x for x in doc["scenes"][0]["runs"]}
-    major_minor = tuple(int(v) for v in version.split()[1].split(".")[:2])
-    if major_minor >= (4, 2):
-        assert r.returncode == 0 and all(x["status"] == "ok" for x in runs.values()), r.stderr[-2000:]
-        return
-    assert r.returncode == 1, (r.returncode, r.stderr[-2000:], sys.executable)
-    assert runs["phong"]["status"] == "ok" and runs["phong"]["delta_e2000"]["max"] < 1.0
-    assert runs["flat"]["status"] == "error" and "needs Blender 4.2" in runs["flat"]["error"]
-    assert (tmp_path / "out" / "scenes" / "07_shading_spheres" / "cycles-phong" / "blender.exr").is_file()
