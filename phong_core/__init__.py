@@ -11,7 +11,7 @@ No Blender here: this package reads a scene file (``scenefile``), renders it
 
 from .memory import retain_freed_memory
 from .render import Renderer, RenderResult, RenderSettings, render
-from .scene import Camera, Fog, Light, Material, Mesh, Render, Scene, Shading
+from .scene import Camera, Fog, Light, Material, Mesh, Render, Scene, Shading, Texture
 from .scenefile import SceneError, load_scene, save_scene
 
 __version__ = "0.1.0"
@@ -32,7 +32,7 @@ def write_image(path, rgba, color_space="Linear Rec.709"):
 
 
 __all__ = [
-    "Camera", "Fog", "Light", "Material", "Mesh", "Render", "Scene", "Shading",
+    "Camera", "Fog", "Light", "Material", "Mesh", "Render", "Scene", "Shading", "Texture",
     "SceneError", "load_scene", "save_scene", "render", "Renderer", "RenderResult",
     "RenderSettings", "read_image", "write_image", "retain_freed_memory", "__version__",
 ]

@@ -166,7 +166,7 @@ class Renderer:
         if not same:
             return Renderer(scene)
         other = object.__new__(Renderer)
-        other.__dict__.update({k: v for k, v in self.__dict__.items() if k != "_plan_cache"})
+        other.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_plan_cache", "_texture_set")})
         other.scene = scene
         other.setup_seconds = 0.0
         return other
@@ -194,6 +194,9 @@ class Renderer:
         t0 = time.perf_counter()
         backend = jit_mod.resolve(settings.backend)
         scene, shading = self.effective(settings)
+        backend_note = None
+        if backend == "numba" and scene.has_textures:  # the compiled kernels sample no textures
+            backend, backend_note = "numpy", "textured materials: rendered by the numpy reference"
         n = math.isqrt(settings.spp)
         W, H = scene.render.width, scene.render.height
         cam = CameraModel.from_scene(scene.camera, scene.render, W * n, H * n)
@@ -236,6 +239,8 @@ class Renderer:
             from .jit.backend import BandKernels  # noqa: PLC0415 - imports numba
             kernels = BandKernels(self, scene, shading, cam, visible, setup, write_face=n == 1)
         stats["backend"] = backend
+        if backend_note:
+            stats["backend_note"] = backend_note
 
         cancelled = []
 
@@ -336,7 +341,16 @@ class Renderer:
             separate_specular=shading.separate_specular, attenuation_cutoff=shading.attenuation_cutoff,
             facing=shading.facing, zero_shininess=shading.zero_shininess,
             perspective=cam.perspective, forward=cam.forward.reshape(3, 1).astype(dtype),
+            textures=self._textures() if scene.has_textures else None,
         )
+
+    def _textures(self):
+        """The scene's textures and corner UVs (texture.TextureSet), kept with the geometry."""
+        if "_texture_set" not in self.__dict__:
+            from .texture import TextureSet  # noqa: PLC0415
+
+            self._texture_set = TextureSet(self.scene)
+        return self._texture_set
 
     def _band_faces(self, key: tuple, faces: np.ndarray, cam: CameraModel, setup: ShadingSetup) -> FaceData:
         """The face tables of one band (``FaceData``: the faces in the working dtype, and what is

@@ -142,6 +142,39 @@ class Material:
                    "ignored", TOON_EDGES, lo=0.0, hi=1.0, size=MAX_TOON_BANDS - 1, ui=True, label="Toon Edges")
 
 
+    # image textures (texture.py): the name of a texture of Scene.textures, or '' for none; where
+    # set, the coefficient at a point is the colour above times the texture's colour at its UV
+    ambient_texture: str = spec("string", "texture multiplying Ka per point ('' = none)", "")
+    diffuse_texture: str = spec("string", "texture multiplying Kd per point ('' = none)", "")
+    emission_texture: str = spec("string", "texture multiplying Ke per point ('' = none)", "")
+
+    @property
+    def textured(self) -> bool:
+        return bool(self.ambient_texture or self.diffuse_texture or self.emission_texture)
+
+
+TEXTURE_INTERPOLATIONS = ("Closest", "Linear", "Cubic")
+TEXTURE_EXTENSIONS = ("REPEAT", "EXTEND", "CLIP", "MIRROR")
+
+
+@dataclass(frozen=True)
+class Texture:
+    """An image on a material's colour input, sampled as Blender's Image Texture node samples it
+    (texture.py). ``pixels`` (H, W, 4) float: row 0 is the image's bottom row (v = 0); colours
+    in the scene's working space, or sRGB-encoded (``srgb_encoded``: decoded after the lookup)."""
+
+    name: str = spec("string", "texture name (materials name it)")
+    pixels: np.ndarray = spec("array", "(H, W, 4) RGBA, row 0 at the bottom", array=("f", (4,), False))
+    interpolation: Literal["Closest", "Linear", "Cubic"] = spec(
+        "choice", "Blender's Image Texture interpolation: nearest pixel, bilinear, cubic B-spline", "Linear",
+        choices=TEXTURE_INTERPOLATIONS)
+    extension: Literal["REPEAT", "EXTEND", "CLIP", "MIRROR"] = spec(
+        "choice", "outside [0, 1]: wrap, clamp to the edge, black, or mirror", "REPEAT", choices=TEXTURE_EXTENSIONS)
+    srgb_encoded: bool = spec("bool", "pixels hold sRGB-encoded values, decoded after interpolation (8-bit sRGB "
+                                      "images, as Cycles samples them)", False)
+    source: str = spec("string", "where the pixels came from (an image file's name, for reports)", "")
+
+
 _POSITIONAL = ("point", "spot")
 _AIMED = ("directional", "spot")
 
@@ -257,6 +290,8 @@ class Mesh:
     material_index: np.ndarray = spec("array", "(F,) index into materials", array=("i", (), True))
     polygon_index: np.ndarray | None = spec("array", "(F,) source polygon of each triangle (optional)", None,
                                             array=("i", (), True))
+    uvs: np.ndarray | None = spec("array", "(F, 3, 2) texture coordinates of each corner (optional)", None,
+                                  array=("f", (3, 2), True))
 
     @property
     def triangle_count(self) -> int:
@@ -270,6 +305,7 @@ class Scene:
     meshes: tuple[Mesh, ...] = ()
     materials: tuple[Material, ...] = ()
     lights: tuple[Light, ...] = ()
+    textures: tuple[Texture, ...] = ()
     ambient: RGB = spec("rgb", "global ambient light Ia (GL_LIGHT_MODEL_AMBIENT)", _GREY, ui=True,
                         label="Global Ambient", soft_max=1.0)
     background: RGB = spec("rgb", "colour of uncovered pixels (alpha 0 there)", _BLACK)
@@ -288,3 +324,9 @@ class Scene:
     @property
     def triangle_count(self) -> int:
         return sum(m.triangle_count for m in self.meshes)
+
+    @property
+    def has_textures(self) -> bool:
+        """A material samples a texture: per-point coefficients (texture.py), which the numpy
+        path evaluates (a backend without textures must leave such a scene to it)."""
+        return any(m.textured for m in self.materials)

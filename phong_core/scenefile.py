@@ -39,7 +39,7 @@ from .camera import LookAtError, look_at
 from .files import atomic_write
 from .limits import DEFAULTS, LimitError, Limits, size_text
 from .scene import (COLOR_SPACES, LIGHT_TYPES, MAX_RESOLUTION, Camera, Fog, Light, Material, Mesh,
-                    Render, Scene, Shading)
+                    Render, Scene, Shading, Texture)
 
 __all__ = ["SceneError", "load_scene", "save_scene", "scene_from_dict", "scene_to_dict", "validate_scene",
            "scene_paths", "scene_file", "json_schema", "look_at_matrix", "FORMAT", "VERSION", "COLOR_SPACES", "MAX_MAGNITUDE",
@@ -428,11 +428,51 @@ def _mesh(o: JsonObject, arrays: _Arrays, n_materials: int, field: str) -> Mesh:
     o.done()
 
     def load(array, p, kind, trailing, count):
-        if array == "polygon_index" and f"{key}.{array}" not in arrays.infos:
-            return None  # optional
+        if ARRAY_FIELDS[array].default is None and f"{key}.{array}" not in arrays.infos:
+            return None  # optional (polygon_index, uvs)
         return arrays.load(f"{key}.{array}", p, kind, trailing, count)
 
     return Mesh(name=name, **_mesh_arrays(load, field, n_materials))
+
+
+MAX_TEXTURE_SIDE = 16384
+_TEXTURE = specs(Texture)
+TEXTURE_SLOTS = ("ambient_texture", "diffuse_texture", "emission_texture")
+
+
+def _texture(o: JsonObject, arrays, field: str) -> Texture:
+    """A texture: its fields, its size, and its pixels (KEY.pixels, (height x width, 4))."""
+    values = read_fields(Texture, o, skip=("pixels",))
+    size = FieldSpec("integer", "pixels", lo=1, hi=MAX_TEXTURE_SIDE)
+    width, height = o.field("width", size), o.field("height", size)
+    key = o.field("key", FieldSpec("string", "the pixels' prefix in the .npz"))
+    o.done()
+    if arrays is None:
+        raise SceneError(field, "a texture needs the scene's arrays file ('arrays')")
+    px = arrays.load(f"{key}.pixels", f"{field}.pixels", "f", (4,), None)
+    if px.shape[0] != width * height:
+        raise SceneError(f"{field}.pixels", f"has {px.shape[0]} pixels, width x height is {width * height}")
+    return Texture(pixels=px.reshape(height, width, 4), **values)
+
+
+def _check_textures(materials, textures) -> None:
+    """Texture names unique and every material's texture one of them."""
+    names = set()
+    for i, t in enumerate(textures):
+        if t.name in names:
+            raise SceneError(f"textures[{i}].name", f"{t.name!r} is the name of an earlier texture")
+        names.add(t.name)
+        px = np.asarray(t.pixels)
+        if px.ndim != 3 or px.shape[2] != 4 or not (0 < px.shape[0] <= MAX_TEXTURE_SIDE and 0 < px.shape[1] <= MAX_TEXTURE_SIDE):
+            raise SceneError(f"textures[{i}].pixels", f"shape {px.shape} should be (height, width, 4), sides 1 to "
+                                                     f"{MAX_TEXTURE_SIDE}")
+        if not np.isfinite(px).all():
+            raise SceneError(f"textures[{i}].pixels", "holds a non-finite value")
+    for i, m in enumerate(materials):
+        for slot in TEXTURE_SLOTS:
+            name = getattr(m, slot)
+            if name and name not in names:
+                raise SceneError(f"materials[{i}].{slot}", f"names no texture of the scene: {name!r}")
 
 
 # ----------------------------------------------------------------------------- public API
@@ -580,12 +620,14 @@ def scene_from_dict(doc: Any, base_dir: str | os.PathLike = ".", arrays_override
                       for i, m in enumerate(root.array("materials", [])))
     lights = tuple(_light(JsonObject(m, f"lights[{i}]"), dset, i) for i, m in enumerate(root.array("lights", [])))
     meshes_raw = root.array("meshes", [])
+    textures_raw = root.array("textures", [])
     name = root.field("name", _SCENE["name"], "scene")
     meshes: list[Mesh] = []
     if len(meshes_raw) > limits.meshes:
         raise SceneError("meshes", str(LimitError("meshes", len(meshes_raw), "meshes", limits)))
     budget = _Budget(limits)
-    if meshes_raw:
+    textures: list[Texture] = []
+    if meshes_raw or textures_raw:
         if arrays_override is not None:
             root.raw("arrays", None)  # the file name, if any, is superseded by the arrays given
             arrays = _DictArrays(arrays_override, budget)
@@ -598,12 +640,16 @@ def scene_from_dict(doc: Any, base_dir: str | os.PathLike = ".", arrays_override
                 raise SceneError("materials", "a scene with meshes needs at least one material")
             for i, m in enumerate(meshes_raw):
                 meshes.append(_mesh(JsonObject(m, f"meshes[{i}]"), arrays, len(materials), f"meshes[{i}]"))
+            for i, t in enumerate(textures_raw):
+                textures.append(_texture(JsonObject(t, f"textures[{i}]"), arrays, f"textures[{i}]"))
         finally:
             arrays.close()
     else:
         root.raw("arrays", None)
     root.done()
+    _check_textures(materials, textures)
     return Scene(camera=camera, render=render, meshes=tuple(meshes), materials=materials, lights=lights,
+                 textures=tuple(textures),
                  ambient=ambient, background=background, fog=fog, shading=shading, defaults=dset,
                  color_space=color_space, name=name)
 
@@ -636,6 +682,9 @@ def validate_scene(scene: Scene, limits: Limits | None = None) -> Scene:
         check(_SCENE[name], list(v) if isinstance(v, tuple) else v, name)
     if scene.meshes and not scene.materials:
         raise SceneError("materials", "a scene with meshes needs at least one material")
+    for i, t in enumerate(scene.textures):
+        validate_record(t, f"textures[{i}]")
+    _check_textures(scene.materials, scene.textures)
     if len(scene.meshes) > limits.meshes:
         raise SceneError("meshes", str(LimitError("meshes", len(scene.meshes), "meshes", limits)))
     budget = _Budget(limits)
@@ -697,7 +746,14 @@ def scene_to_dict(scene: Scene, arrays_name: str) -> tuple[dict, dict[str, np.nd
             a = getattr(m, name)
             if a is not None:
                 arrays[f"{key}.{name}"] = np.asarray(a, dtype=np.float64 if fs.array[0] == "f" else np.int64)
-    if scene.meshes:
+    if scene.textures:
+        doc["textures"] = []
+    for i, t in enumerate(scene.textures):
+        key = f"t{i}"
+        px = np.asarray(t.pixels, dtype=np.float32)
+        doc["textures"].append({**_record_dict(t), "width": int(px.shape[1]), "height": int(px.shape[0]), "key": key})
+        arrays[f"{key}.pixels"] = px.reshape(-1, 4)
+    if scene.meshes or scene.textures:
         doc["arrays"] = arrays_name
     return doc, arrays
 
@@ -741,6 +797,12 @@ def json_schema() -> dict:
         "materials": {"type": "array", "items": object_schema(Material)},
         "lights": {"type": "array", "items": light_props},
         "meshes": {"type": "array", "items": mesh},
+        "textures": {"type": "array", "items": object_schema(Texture, extra={
+            "width": {"type": "integer", "minimum": 1, "maximum": MAX_TEXTURE_SIDE},
+            "height": {"type": "integer", "minimum": 1, "maximum": MAX_TEXTURE_SIDE},
+            "key": {"type": "string", "description": "prefix of the texture's pixels in the .npz: KEY.pixels "
+                                                     "(height x width, 4) float RGBA, row 0 at the bottom"}})
+            | {"required": ["name", "width", "height", "key"]}},
     })
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": "https://example.invalid/phong-scene/v1",
             "title": f"{FORMAT} v{VERSION}",

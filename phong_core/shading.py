@@ -157,6 +157,7 @@ class ShadingSetup:
     facing: str = "polygon"  # 'polygon' or 'triangle': the plane of the back-face test (flat, Gouraud)
     zero_shininess: str = "spec"  # 'spec' (0^0 = 1) or 'mesa' (lighting.mesa_attenuated)
     toon: bool = False  # quantize N.L and the specular factor into the materials' bands (lighting.toon_levels)
+    textures: object = None  # texture.TextureSet of a scene with textures (per-point Ka, Kd, Ke), else None
 
 
 @dataclass
@@ -216,10 +217,15 @@ def _backfacing_faces(setup: ShadingSetup, faces: np.ndarray) -> np.ndarray:
     return dot(n, setup.forward) > 0
 
 
-def _light(setup: ShadingSetup, P, N, mat_index):
-    """Illuminate with clamping as configured. Returns (3, N) or (primary, secondary)."""
+def _light(setup: ShadingSetup, P, N, mat_index, tex=None):
+    """Illuminate with clamping as configured. Returns (3, N) or (primary, secondary).
+    ``tex``: (faces, barycentrics) of the points, for textured coefficients (the band's face
+    slots, as ``mat_index`` is taken from them)."""
     V = _view_vectors(setup, P)
     mat = setup.materials.at(mat_index)
+    if setup.textures is not None and tex is not None:
+        faces, bary = tex
+        mat = setup.textures.apply(mat, mat_index, setup.faces.faces.take(faces), bary)
     if setup.separate_specular and setup.clamp:
         prim, sec = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular,
                                setup.attenuation_cutoff, split=True, emission=setup.emission,
@@ -255,7 +261,7 @@ def shade_phong(setup: ShadingSetup, samples: Samples) -> np.ndarray:
     if setup.two_sided:
         back = dot(ng, samples.d_rel) > 0
         N = np.where(back, -N, N)
-    return _combine(_light(setup, P, N, _mat_index(setup, f)))
+    return _combine(_light(setup, P, N, _mat_index(setup, f), (f, b)))
 
 
 def visible_faces(face: np.ndarray, face_count: int):
@@ -314,6 +320,11 @@ def _gouraud_corners(setup: ShadingSetup, faces: np.ndarray):
     if material is not None:
         m = np.tile(material, 3)
         same &= m == m.take(rep)
+    if setup.textures is not None:  # a UV seam: the same vertex, another texel
+        uv = setup.textures.corner_uvs.take(fd.faces.take(faces), axis=0)  # (nf, 3, 2)
+        for k in range(2):
+            c_uv = np.concatenate([uv[:, i, k] for i in range(3)])
+            same &= c_uv == c_uv.take(rep)
     owner = np.where(same, rep, order)  # the group of each corner, by its first corner
     lead = np.flatnonzero(owner == order)
     last = np.zeros(c, dtype=np.int64)
@@ -330,7 +341,9 @@ def _gouraud_corners(setup: ShadingSetup, faces: np.ndarray):
         P[:, sel] = take(fd.p_rel[i], f[sel])
         N[:, sel] = take(fd.n_world[i], f[sel])
     N = np.where(back[face_slot], -N, N)
-    return where, _light(setup, P, N, _mat_index(setup, f))
+    bary = np.zeros((3, f.size))
+    bary[corner, np.arange(f.size)] = 1.0  # each corner's own UV
+    return where, _light(setup, P, N, _mat_index(setup, f), (f, bary))
 
 
 def _flat_colours(setup: ShadingSetup, faces: np.ndarray):
@@ -342,7 +355,12 @@ def _flat_colours(setup: ShadingSetup, faces: np.ndarray):
         P, N = take(fd.center_rel, faces), take(fd.flat_n_world, faces)
     if setup.two_sided:
         N = np.where(_backfacing_faces(setup, faces), -N, N)
-    return _light(setup, P, N, _mat_index(setup, faces))
+    corner = np.zeros((3, faces.size))
+    if setup.flat == "provoking":
+        corner[2] = 1.0
+    else:
+        corner[:] = 1.0 / 3.0  # the triangle's mean UV
+    return _light(setup, P, N, _mat_index(setup, faces), (faces, corner))
 
 
 def shade_flat(setup: ShadingSetup, samples: Samples) -> np.ndarray:

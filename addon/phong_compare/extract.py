@@ -10,10 +10,10 @@ API (pipeline.py calls it: ``pipeline.extract`` and ``pipeline.extract_file``):
 
 ``skipped`` is a list of (name, reason) for everything left out of the core scene or only
 approximated: objects hidden or disabled in renders, not meshes, without faces, outside the
-view, invisible to camera rays; disabled or unsupported lights (area lights are skipped: the
-course's model has point, directional and spot lights only; skipping keeps a scene usable,
-and the Phong node setup only ever uses the extracted lights, so both sides still agree);
-materials mapped with a fallback.
+view, invisible to camera rays; disabled lights and light portals; area lights, which are
+rendered as a grid of spot lights (``_area_light``: an approximation, named in the list; the
+Phong node setup only ever uses the extracted lights, so both sides still agree); materials
+mapped with a fallback.
 
 What is read (docs/blender-mapping.md has the full table):
 - Geometry from the evaluated depsgraph. With ``depsgraph=None`` the scene is evaluated the
@@ -29,7 +29,11 @@ What is read (docs/blender-mapping.md has the full table):
 - Materials actually used by the extracted faces; Phong values from the ``phong`` property
   group (``schema.read_id``: raw ID properties, so the add-on need not be registered), or the
   default mapping (mapping.py) where ``use_phong`` is False.
-- Lights enabled in renders; ``use_phong`` values or the mapping from power and colour.
+- Image Texture nodes on Base Color, a Diffuse BSDF's Color or an emission colour: textures of the
+  core scene (``_image_texture``: pixels read with OpenImageIO in the image's colour space; a
+  missing image magenta, as Blender draws it) and the render UV map per corner (``Mesh.uvs``).
+- Lights enabled in renders; ``use_phong`` values or the mapping from power and colour; area
+  lights as a grid of spot lights (``_area_light``).
 - World colour (global ambient and background), fog and shading options from the scene's
   ``phong`` group, and the file's working colour space (``bpy.data.colorspace.working_space``
   in Blender 5, 'Linear Rec.709' before).
@@ -50,6 +54,7 @@ from .core import module as core_module
 from .core import pc
 
 scenefile = core_module("scenefile")
+texture_mod = core_module("texture")
 camera_mod = core_module("camera")
 
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT"}
@@ -196,7 +201,7 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False, mesh_cache=None, 
     world_rgb, world_notes = _world(bl_scene.world)
     skipped += world_notes
 
-    meshes, mat_keys, lights = [], [], []
+    meshes, mat_keys, lights, areas = [], [], [], []
     mat_index: dict = {}
     seen_names = set()
     any_geometry = False
@@ -210,6 +215,9 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False, mesh_cache=None, 
         seen_names.add(orig.name)
         if not render_mode and _hidden_in_render(orig):
             skipped.append((label, "disabled in renders (hide_render)"))
+            continue
+        if ob.type == "LIGHT" and ob.data.type == "AREA":
+            areas.append((ob, np.array(inst.matrix_world, dtype=np.float64), label))  # after the meshes
             continue
         if ob.type == "LIGHT":
             light, why = _light(ob, np.array(inst.matrix_world, dtype=np.float64), label, settings, mapping_only)
@@ -254,6 +262,11 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False, mesh_cache=None, 
             remap[s] = mat_index[key]
         meshes.append(replace(mesh_rec, material_index=remap[local]))
 
+    for ob, M, label in areas:  # their grids follow the light's size as the meshes see it
+        grid, why = _area_light(ob, M, label, settings, mapping_only, meshes)
+        lights += grid
+        if why:
+            skipped.append((label, why))
     for ob in bl_scene.objects:
         if ob.name not in seen_names and ob.type != "CAMERA":
             skipped.append((ob.name, _why_not_evaluated(ob, render_mode)))
@@ -262,16 +275,18 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False, mesh_cache=None, 
         raise ExtractionError(f"scene '{bl_scene.name}' has nothing to render: no render-visible object with faces"
                               + (f" ({reasons})" if reasons else ""))
 
-    materials = []
+    materials, textures = [], {}
     for mat in mat_keys:
-        rec, notes = _material(mat, shading_rec.specular, mapping_only)
+        rec, notes = _material(mat, shading_rec.specular, mapping_only, textures)
         materials.append(rec)
         skipped += notes
+    if not any(m.textured for m in materials):
+        meshes = [replace(m, uvs=None) if m.uvs is not None else m for m in meshes]  # no texture reads them
     ambient = world_rgb if settings["use_world_ambient"] else settings["ambient"]
     fog = pc.Fog(**settings["fog"])
     scene = pc.Scene(camera=camera, render=render, meshes=tuple(meshes), materials=tuple(materials),
-                     lights=tuple(lights), ambient=tuple(ambient), background=tuple(world_rgb), fog=fog,
-                     shading=shading_rec, defaults=settings["defaults"], color_space=working_space(),
+                     lights=tuple(lights), textures=tuple(textures.values()), ambient=tuple(ambient),
+                     background=tuple(world_rgb), fog=fog, shading=shading_rec, defaults=settings["defaults"], color_space=working_space(),
                      name=bl_scene.name)
     return _validated(scene), skipped
 
@@ -489,6 +504,11 @@ def _mesh(ob, M, label):
                     for rec, name in ((tri_v, "vertices"), (tri_l, "loops"), (poly, "polygon_index"),
                                       (mi, "material_index")):
                         src.loop_triangles.foreach_get(name, rec)
+        uv = None
+        layer = next((u for u in me.uv_layers if u.active_render), None) if len(me.uv_layers) else None
+        if layer is not None:  # the render UV map: an Image Texture's default coordinates
+            uv = np.empty(nl * 2, dtype=np.float32)
+            layer.data.foreach_get("uv", uv)
         slot_mats = [_user_material(s.material) for s in ob.material_slots] or \
             [_user_material(m) for m in me.materials]
     finally:
@@ -516,8 +536,9 @@ def _mesh(ob, M, label):
         tri_l = tri_l[:, [0, 2, 1]]
     nslots = max(len(slot_mats), 1)
     mi = np.clip(mi.astype(np.int64), 0, nslots - 1)  # Blender clamps indices to the last slot
+    uvs = uv.reshape(nl, 2).astype(np.float64)[tri_l] if uv is not None else None
     rec = pc.Mesh(name=label, positions=positions, triangles=tri_v, corner_normals=cn[tri_l],
-                  material_index=mi, polygon_index=poly.astype(np.int64))
+                  material_index=mi, polygon_index=poly.astype(np.int64), uvs=uvs)
     return rec, slot_mats, ""
 
 
@@ -615,9 +636,83 @@ def _light(ob, M, label, scene_settings, mapping_only=False):
     return pc.Light(type=kind, name=label, position=position, direction=direction, **kw), ""
 
 
+AREA_GRID = " (area grid "  # the label of a grid point: 'Panel (area grid 3 of 16)'
+
+
+def _area_light(ob, M, label, scene_settings, mapping_only, meshes):
+    """(lights, note) for an area light: a grid of spot lights of cut-off 90 degrees and
+    exponent 1 (a one-sided Lambert emitter, Cycles' area light), at the centres of equal cells
+    of its square, rectangle, disk or ellipse (``mapping.area_grid``), each with an equal share of
+    its power (``mapping.area_intensity``). The grid has more points the larger the light looks
+    from the nearest extracted geometry (``mapping.area_grid_side``). An approximation of the
+    true area light (docs/blender-mapping.md measures how close); the note says so."""
+    data = ob.data
+    if not np.isfinite(M).all():
+        raise ExtractionError(f"light '{label}' has a non-finite transform")
+    cycles = getattr(data, "cycles", None)
+    if getattr(cycles, "is_portal", False):
+        return [], "a light portal (an area light that emits nothing in Cycles)"
+    z = M[:3, 2]
+    nz = np.linalg.norm(z)
+    if nz == 0.0:
+        return [], "zero scale: no direction"
+    shape = data.shape
+    size_x = float(data.size)
+    size_y = float(data.size_y) if shape in ("RECTANGLE", "ELLIPSE") else size_x
+    ax_u, ax_v = M[:3, 0] * size_x, M[:3, 1] * size_y  # the light's sides in world space
+    centre = M[:3, 3]
+    distance = _distance_to_meshes(centre, meshes)
+    nu = mapping.area_grid_side(np.linalg.norm(ax_u), distance)
+    nv = mapping.area_grid_side(np.linalg.norm(ax_v), distance)
+    if shape in ("SQUARE", "DISK"):
+        nu = nv = max(nu, nv)
+    local = mapping.area_grid(shape, size_x, size_y, nu, nv)
+    count = len(local)
+    direction = tuple(float(v) for v in -z / nz)
+    p = schema.read_id(data, "light")
+    kw = dict(spot_cutoff=90.0, spot_exponent=1.0)
+    if p["use_phong"] and not mapping_only:  # the light's values, shared by its points
+        kw.update(ambient=tuple(c / count for c in p["ambient"]), diffuse=tuple(c / count for c in p["diffuse"]),
+                  specular=tuple(c / count for c in p["specular"]), constant_attenuation=p["constant_attenuation"],
+                  linear_attenuation=p["linear_attenuation"], quadratic_attenuation=p["quadratic_attenuation"])
+    else:
+        power = float(data.energy) * 2.0 ** float(getattr(data, "exposure", 0.0))
+        colour = np.array(data.color[:3], dtype=np.float64)
+        if getattr(data, "use_temperature", False):
+            colour = colour * np.array(data.temperature_color[:3], dtype=np.float64)
+        i_d = mapping.area_intensity(power, colour, count)
+        fd = float(getattr(data, "diffuse_factor", 1.0))
+        fs = float(getattr(data, "specular_factor", 1.0))
+        kw.update(ambient=(0.0, 0.0, 0.0), diffuse=tuple(max(0.0, fd * c) for c in i_d),
+                  specular=tuple(max(0.0, fs * c) for c in i_d), constant_attenuation=0.0,
+                  linear_attenuation=0.0, quadratic_attenuation=1.0)
+    lights = []
+    for k, (x, y) in enumerate(local):
+        position = M[:3, :3] @ np.array([x, y, 0.0]) + centre
+        lights.append(pc.Light(type="spot", name=f"{label}{AREA_GRID}{k + 1} of {count})",
+                               position=tuple(float(v) for v in position), direction=direction, **kw))
+    note = (f"area light ({shape.lower()}) approximated by a grid of {nu} x {nv} point lights"
+            if count > 1 or shape != "SQUARE" else "area light approximated by one point light at its centre")
+    note += " (one-sided, cosine falloff)"
+    spread = float(getattr(data, "spread", math.pi))
+    if spread < math.pi - 1e-6:
+        note += f"; its spread {math.degrees(spread):.0f} degrees is not modelled (180 degrees)"
+    return lights, note
+
+
+def _distance_to_meshes(point, meshes) -> float:
+    """Distance from ``point`` to the box bounding every extracted mesh (0 inside it; inf without)."""
+    if not meshes:
+        return math.inf
+    lo = np.min([m.positions.min(axis=0) for m in meshes], axis=0)
+    hi = np.max([m.positions.max(axis=0) for m in meshes], axis=0)
+    return float(np.linalg.norm(np.maximum(0.0, np.maximum(lo - point, point - hi))))
+
+
 # ----------------------------------------------------------------------------- materials
-def _material(mat, specular_model, mapping_only=False):
-    """(Material, notes) for a Blender material (None = faces without a material)."""
+def _material(mat, specular_model, mapping_only=False, textures=None):
+    """(Material, notes) for a Blender material (None = faces without a material). ``textures``:
+    the extraction's textures by name, which image textures on colour inputs join."""
     if mat is None:
         return pc.Material(name=NO_MATERIAL, **mapping.default_surface()), []
     p = schema.read_id(mat, "material")
@@ -625,7 +720,7 @@ def _material(mat, specular_model, mapping_only=False):
     if p["use_phong"] and not mapping_only:
         return pc.Material(name=material_key(mat), ambient=p["ambient"], diffuse=p["diffuse"], specular=p["specular"],
                            emission=p["emission"], shininess=p["shininess"], **toon), []
-    values, notes = _mapped_material(mat, specular_model)
+    values, notes = _mapped_material(mat, specular_model, {} if textures is None else textures)
     return pc.Material(name=material_key(mat), **values, **toon), notes
 
 
@@ -634,7 +729,7 @@ def material_key(mat) -> str:
     return NO_MATERIAL if mat is None else mat.original.name_full
 
 
-def _mapped_material(mat, specular_model):
+def _mapped_material(mat, specular_model, textures):
     label = f"material '{mat.name}'"
     tree = mat.node_tree if _uses_nodes(mat) else None
     if tree is None:
@@ -644,18 +739,33 @@ def _mapped_material(mat, specular_model):
     if node is None:
         return mapping.emission_to_phong((0, 0, 0), 0), [(label, "nothing connected to the Surface output: black")]
     notes = []
+    textured = {}  # input name -> texture name (an Image Texture feeds it)
+
+    def texture(*names):
+        """The texture on the first of ``names`` the node has, or None (then ``value`` notes it)."""
+        for n in names:
+            sock = node.inputs.get(n)
+            if sock is not None:
+                name, why = _image_texture(sock, label, textures)
+                if why:
+                    notes.append((label, why))
+                if name is not None:
+                    textured[n] = name
+                return name
+        return None
 
     def value(*names):
         for n in names:
             s = node.inputs.get(n)
             if s is not None:
-                if s.is_linked:
+                if s.is_linked and n not in textured:
                     notes.append((label, f"input '{n}' of {node.name} is linked (texture?): its unlinked value is used"))
                 v = s.default_value
                 return tuple(v)[:3] if hasattr(v, "__len__") else float(v)
         return None
 
     if node.type == "BSDF_PRINCIPLED":
+        base_tex, emission_tex = texture("Base Color"), texture("Emission Color", "Emission")
         legacy = node.inputs.get("Specular IOR Level") is None
         tint = value("Specular Tint")
         if not isinstance(tint, tuple):
@@ -668,11 +778,131 @@ def _mapped_material(mat, specular_model):
             roughness=value("Roughness"), ior=value("IOR") or 1.5, emission=emission,
             emission_strength=1.0 if strength is None else strength, legacy=legacy,
             specular_model=specular_model)
+        if base_tex is not None:  # Kd = Ka = texture x (1 - metallic); F0 keeps the unlinked colour
+            k = 1.0 - min(max(float(value("Metallic")), 0.0), 1.0)
+            values.update(diffuse=(k,) * 3, ambient=(k,) * 3, diffuse_texture=base_tex, ambient_texture=base_tex)
+        if emission_tex is not None:
+            k = 1.0 if strength is None else float(strength)
+            values.update(emission=(k,) * 3, emission_texture=emission_tex)
         return values, notes
     if node.type == "BSDF_DIFFUSE":
-        return mapping.diffuse_to_phong(value("Color")), notes
+        tex = texture("Color")
+        values = mapping.diffuse_to_phong(value("Color"))
+        if tex is not None:
+            values.update(diffuse=(1.0,) * 3, ambient=(1.0,) * 3, diffuse_texture=tex, ambient_texture=tex)
+        return values, notes
     if node.type == "EMISSION":
-        return mapping.emission_to_phong(value("Color"), value("Strength")), notes
+        tex = texture("Color")
+        values = mapping.emission_to_phong(value("Color"), value("Strength"))
+        if tex is not None:
+            values.update(emission=(float(value("Strength")),) * 3, emission_texture=tex)
+        return values, notes
     notes.append((label, f"surface shader is a {node.type} node (only Principled, Diffuse and Emission are mapped): "
                          "its viewport colour is used as a Diffuse BSDF"))
     return mapping.diffuse_to_phong(mat.diffuse_color[:3]), notes
+
+
+# ----------------------------------------------------------------------------- image textures
+IMAGE_COLOR_SPACES = {"sRGB": "srgb", "Non-Color": "raw", "Raw": "raw", "Linear Rec.709": "linear",
+                      "Linear": "linear", "Linear CIE-XYZ D65": None}
+
+
+def _image_texture(socket, label, textures):
+    """(texture name, note) for a colour input fed by an Image Texture node's Color output with
+    flat projection (the texture joins ``textures``); (None, '') when the input is unlinked or fed
+    by something else (``value`` then notes its unlinked value); (None, why) when the Image
+    Texture is one the model cannot sample as Blender does."""
+    node = _linked_node(socket)
+    if node is None or node.type != "TEX_IMAGE":
+        return None, ""
+    link = socket.links[0]
+    while link.from_node.type == "REROUTE":
+        link = link.from_node.inputs[0].links[0]
+    if link.from_socket.name != "Color":
+        return None, f"input '{socket.name}' takes the {link.from_socket.name} output of {node.name}: its unlinked value is used"
+    if node.projection != "FLAT":
+        return None, f"{node.name}: {node.projection.lower()} projection is not modelled (flat only): the input's unlinked value is used"
+    note = ""
+    vec = node.inputs["Vector"]
+    if vec.is_linked:
+        src = _linked_node(vec)
+        ok = src is not None and (src.type == "UVMAP" or (src.type == "TEX_COORD" and vec.links[0].from_socket.name == "UV"))
+        if not ok:
+            return None, (f"{node.name}: its Vector input is linked to a {src.type if src else 'muted link'} node "
+                          "(only UV coordinates are modelled): the input's unlinked value is used")
+        if src.type == "UVMAP" and src.uv_map:
+            note = f"{node.name}: UV map '{src.uv_map}' named; the render UV map is used"
+    interpolation = {"Smart": "Cubic"}.get(node.interpolation, node.interpolation)  # Cycles: Smart is Cubic
+    image = node.image
+    key = f"{image.name_full if image is not None else '(no image)'} [{interpolation}, {node.extension}]"
+    if key not in textures:
+        pixels, srgb_encoded, why = _image_pixels(image)
+        if why:
+            note = "; ".join(x for x in (note, f"{node.name}: {why}") if x)
+        textures[key] = pc.Texture(name=key, pixels=pixels, interpolation=interpolation if pixels.shape[0] > 1 or pixels.shape[1] > 1 else "Closest",
+                                   extension=node.extension, srgb_encoded=srgb_encoded,
+                                   source=image.name_full if image is not None else "")
+    return key, note
+
+
+MISSING = np.array([[[1.0, 0.0, 1.0, 1.0]]])  # Blender draws a missing image magenta
+
+
+def _image_pixels(image):
+    """(pixels (H, W, 4) float64 bottom row first, sRGB-encoded?, note) of a Blender image: read
+    with OpenImageIO from its file (Blender's own decoding where OpenImageIO is missing or the
+    image is packed or generated); a missing image gives one magenta pixel, as Blender draws it."""
+    if image is None:
+        return MISSING, False, "no image: drawn magenta, as Blender does"
+    space = image.colorspace_settings.name
+    kind = IMAGE_COLOR_SPACES.get(space)
+    if kind is None and space != working_space():
+        raise ExtractionError(f"image '{image.name}': colour space '{space}' is not supported (sRGB, Non-Color, "
+                              "Linear Rec.709)")
+    kind = kind or "linear"
+    px = None
+    path = bpy.path.abspath(image.filepath_raw or image.filepath) if image.source == "FILE" else ""
+    if image.source == "FILE" and image.packed_file is None:
+        import os  # noqa: PLC0415
+
+        if not (path and os.path.isfile(path)):
+            return MISSING, False, f"image file '{image.filepath}' is missing: drawn magenta, as Blender does"
+        try:
+            import OpenImageIO as oiio  # noqa: PLC0415
+        except ImportError:
+            oiio = None
+        if oiio is not None:
+            buf = oiio.ImageBuf(path)
+            if buf.has_error:
+                return MISSING, False, f"image file '{image.filepath}' cannot be read ({buf.geterror()}): drawn magenta"
+            a = np.asarray(buf.get_pixels(oiio.FLOAT), dtype=np.float64)  # top row first
+            if a.ndim == 2:
+                a = a[..., None]
+            c = a.shape[2]
+            rgba = np.ones(a.shape[:2] + (4,))
+            rgba[..., :3] = a[..., :1] if c < 3 else a[..., :3]
+            if c in (2, 4):
+                rgba[..., 3] = a[..., c - 1]
+            px = rgba[::-1].copy()
+            is_float = buf.spec().format.basetype in (oiio.FLOAT, oiio.HALF, oiio.DOUBLE)
+    if px is None:  # Blender's decoding: byte images as stored (sRGB-encoded), float ones linear
+        if not image.has_data:
+            image.reload()
+        if not image.has_data or image.size[0] == 0:
+            return MISSING, False, f"image '{image.name}' has no pixels: drawn magenta, as Blender does"
+        w, h = image.size
+        flat = np.empty(w * h * image.channels, dtype=np.float32)
+        image.pixels.foreach_get(flat)
+        a = flat.reshape(h, w, image.channels).astype(np.float64)
+        px = np.ones((h, w, 4))
+        px[..., :3] = a[..., :1] if image.channels < 3 else a[..., :3]
+        if image.channels == 4:
+            px[..., 3] = a[..., 3]
+        is_float = image.is_float
+    if kind == "srgb":
+        if not is_float:  # 8-bit sRGB: Cycles interpolates the encoded values, then decodes
+            return px, True, ""
+        px[..., :3] = texture_mod.srgb_to_linear(px[..., :3])
+        return px, False, ("float image in sRGB: decoded by the sRGB curve; Cycles renders such an image "
+                           "otherwise (measured up to 0.33 apart): an approximation")
+    return px, False, ""

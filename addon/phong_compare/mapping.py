@@ -142,3 +142,67 @@ def emission_to_phong(colour, strength) -> dict:
 def default_surface() -> dict:
     """Faces without a material: Blender renders them as a grey diffuse surface."""
     return diffuse_to_phong((DEFAULT_SURFACE_ALBEDO,) * 3)
+
+
+# ----------------------------------------------------------------------------- area lights
+AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
+AREA_CELL_ANGLE = 0.25  # largest angle (radians) one grid cell subtends from the nearest scene point
+AREA_MAX_SIDE = 8  # at most 8 x 8 point lights per area light
+
+
+def area_grid_side(extent: float, distance: float, cell_angle: float = AREA_CELL_ANGLE,
+                   max_side: int = AREA_MAX_SIDE) -> int:
+    """Grid points along one side of an area light ``extent`` long (world units) seen from
+    ``distance``: enough that each cell subtends at most ``cell_angle`` (its angular size,
+    extent / distance, follows the light's solid angle), from 1 to ``max_side``. A light
+    touching the scene (distance 0) gets ``max_side``."""
+    extent = abs(float(extent))
+    if extent == 0.0:
+        return 1
+    if not distance > 0.0:
+        return max_side
+    return max(1, min(max_side, math.ceil(extent / (float(distance) * cell_angle) - 1e-9)))
+
+
+def _concentric(a: float, b: float) -> tuple[float, float]:
+    """Shirley and Chiu's concentric map of the square [-1, 1]^2 onto the unit disk: it keeps
+    areas in proportion, so the cells of a uniform grid stay of equal area on the disk."""
+    if a == 0.0 and b == 0.0:
+        return 0.0, 0.0
+    if abs(a) > abs(b):
+        r, phi = a, (math.pi / 4.0) * (b / a)
+    else:
+        r, phi = b, math.pi / 2.0 - (math.pi / 4.0) * (a / b)
+    return r * math.cos(phi), r * math.sin(phi)
+
+
+def area_grid(shape: str, size_x: float, size_y: float, nu: int, nv: int) -> list[tuple[float, float]]:
+    """Local (x, y) positions of the ``nu`` x ``nv`` point lights standing for an area light of
+    ``shape`` (Blender's SQUARE, RECTANGLE: size_x by size_y, centred; DISK, ELLIPSE: diameters
+    size_x, size_y): the centres of a uniform grid of equal cells, for disks and ellipses mapped
+    onto the disk by the concentric map (equal areas, so every point carries the same share of
+    the power). SQUARE and DISK use size_x for both axes (Blender ignores size_y there)."""
+    if shape not in AREA_SHAPES:
+        raise ValueError(f"area light shape {shape!r} is not one of {', '.join(AREA_SHAPES)}")
+    if shape in ("SQUARE", "DISK"):
+        size_y = size_x
+    points = []
+    for j in range(nv):
+        for i in range(nu):
+            a, b = 2.0 * (i + 0.5) / nu - 1.0, 2.0 * (j + 0.5) / nv - 1.0
+            if shape in ("DISK", "ELLIPSE"):
+                a, b = _concentric(a, b)
+            points.append((0.5 * float(size_x) * a, 0.5 * float(size_y) * b))
+    return points
+
+
+def area_intensity(power_w: float, colour, count: int) -> tuple[float, float, float]:
+    """Id of each of ``count`` point lights standing for an area light of ``power_w`` watts.
+
+    Cycles' area light is a one-sided Lambert emitter of radiance P / (pi A) per unit colour
+    (area A): its radiant intensity at angle theta from the normal is P cos(theta) / pi, the
+    flux P. Split over ``count`` equal cells, each is a spot light with GL cut-off 90 degrees and
+    exponent 1 (its factor max(cos theta, 0)) of intensity P / (count pi), which is, with the
+    1 / pi of the diffuse mapping (``point_intensity``), Id = P colour / (count pi^2), kq = 1."""
+    k = float(power_w) / (max(1, int(count)) * math.pi * math.pi)
+    return tuple(k * float(c) for c in colour)

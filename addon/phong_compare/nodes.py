@@ -183,6 +183,7 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
     from .extract import NO_MATERIAL, material_key  # noqa: PLC0415
 
     core_index = {m.name: i for i, m in enumerate(core_scene.materials)}
+    textures = {t.name: t for t in core_scene.textures}
     light_objects = {}
     for i, light in enumerate(core_scene.lights):
         ob = bpy.data.objects.get(light.name)
@@ -224,37 +225,70 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
         if mode == "phong":
             group = phong_group(plan.material_specular[i])
             source = ("group", group, {k: getattr(values, k) for k in ("ambient", "diffuse", "specular", "emission",
-                                                                        "shininess", "toon_bands", "toon_edges")})
+                                                                        "shininess", "toon_bands", "toon_edges")},
+                      {sock: textures[getattr(values, f"{kind}_texture")] for sock, kind in
+                       (("Ka", "ambient"), ("Kd", "diffuse"), ("Ke", "emission")) if getattr(values, f"{kind}_texture")})
         elif core_scene.shading.clamp_vertex_colors and core_scene.shading.separate_specular:
             source = ("attribute", "split")
         else:
             source = ("attribute",)
+        if mode != "phong" and values.textured:
+            report.notes.append(f"{base}: textures are built for per-pixel Phong only; {mode} uses the "
+                                "material's factors without them")
         nodes_shader.build_material_tree(mat, source, fog_group)
         generated[key] = mat
         report.materials.append(mat.name)
         return mat
 
+    if mode != "phong":
+        held = sorted({n.split(" from ", 1)[1][:-1] for n in (m.name for m in core_scene.meshes)
+                       if " (instance " in n and " from " in n and n.split(" (instance ")[0] != n.split(" from ", 1)[1][:-1]})
+        for parent in held:  # one modifier lights an object once, where the object itself stands
+            report.notes.append(f"{parent}: its collection instances are lit where their source objects stand "
+                                f"({mode} evaluates the equation in each source object's modifier): per-pixel Phong "
+                                "lights them where they are")
     objects = []
+    keys_of: dict = {}  # object name -> the core materials its meshes (instances included) use
     for mesh in core_scene.meshes:
         ob = _source_object(mesh.name)
+        if ob is not None:
+            used = {int(k) for k in set(mesh.material_index.tolist())}
+            keys_of.setdefault(ob.name, set()).update(core_scene.materials[k].name for k in used)
         if ob is None or ob in objects:
             if ob is None:
                 report.notes.append(f"{mesh.name}: no Blender object of that name; not set up")
             continue
         objects.append(ob)
+    by_key = {material_key(m): m for m in bpy.data.materials if not _is_generated(m)}
+    instanced = {m.name.split(" (instance ")[0] for m in core_scene.meshes if " (instance " in m.name}
     for ob in objects:
         if len(ob.material_slots) == 0 and ob.type == "MESH":
             ob.data.materials.append(None)
             ob[ADDED_SLOT] = 1
         slot_materials = []
+        slot_keys = set()
         for slot in ob.material_slots:
             key = material_key(slot.material)
+            slot_keys.add(key)
             if key not in core_index:
                 slot_materials.append(None)  # no extracted face uses it
                 continue
             i = core_index[key]
             slot_materials.append((core_scene.materials[i], plan.material_specular[i]))
             slot.material = phong_material(slot.material, key)
+        if nodes_geometry.makes_geometry(ob) and (ob.name in instanced or not keys_of.get(ob.name, set()) <= slot_keys):
+            # its own Geometry Nodes set materials the slots do not reach (instances on points,
+            # Set Material): swap them for the generated ones on the evaluated geometry too. Not
+            # where they only make a mesh that takes the object's own slots (a primitive): the
+            # slots already hold the generated materials, and that mesh needs no realizing
+            pairs = [(by_key.get(key), phong_material(by_key.get(key), key))
+                     for key in sorted(keys_of.get(ob.name, ())) if key in by_key or key == NO_MATERIAL]
+            realize = mode != "phong" and ob.type == "MESH"
+            group = nodes_geometry.build_material_swap_group(f"{GROUP_PREFIX} Materials {ob.name}", pairs, realize)
+            ob.modifiers.new(MODIFIER + " Materials", "NODES").node_group = group
+            report.node_groups[group.name] = len(group.nodes)
+            if realize:  # the lighting group indexes the realized mesh's materials
+                slot_materials = _realized_slots(ob, core_scene, core_index, plan)
         if mode != "phong" and ob.type != "MESH":
             report.notes.append(f"{ob.name}: a {ob.type} object gets no geometry nodes; only meshes are lit per corner/face")
         elif mode != "phong":
@@ -272,6 +306,23 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
     for g in list(phong_groups.values()) + ([fog_group] if fog_group else []):
         report.node_groups[g.name] = len(g.nodes)
     return report
+
+
+def _realized_slots(ob, core_scene, core_index, plan):
+    """(core Material, has_specular) per material of ``ob``'s evaluated (realized) mesh, or None
+    where no extracted face uses it: the order its material indices refer to."""
+    from .extract import NO_MATERIAL, material_key  # noqa: PLC0415
+
+    dg = bpy.context.evaluated_depsgraph_get()
+    dg.update()
+    out = []
+    for mat in ob.evaluated_get(dg).data.materials:
+        if mat is not None and _is_generated(mat):
+            mat = mat.get(ORIGINAL)
+        key = material_key(mat) if mat is not None else NO_MATERIAL
+        i = core_index.get(key)
+        out.append(None if i is None else (core_scene.materials[i], plan.material_specular[i]))
+    return out
 
 
 @dataclass

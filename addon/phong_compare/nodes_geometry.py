@@ -316,3 +316,38 @@ def build_surface_id_group(name: str, object_number: int):
     tag(tree)
     layout(tree)
     return tree
+
+
+# ----------------------------------------------------------------------------- geometry nodes' own materials
+def build_material_swap_group(name: str, pairs, realize: bool):
+    """A modifier group that puts the generated materials on geometry its object's own Geometry
+    Nodes made (instances on points, meshes with Set Material), which the object's material slots
+    do not reach:
+
+        [Group Input] => [Replace Material (original -> generated)] x pairs (=> [Realize Instances]) => [Group Output]
+
+    Replace Material goes into instances (of instances) too. ``realize``: the instances become one
+    mesh in the object's space (Gouraud and flat: the lighting group after it then works on it as
+    on any mesh; the core scene keeps them as separate meshes, the same triangles)."""
+    tree, g, gin, gout = _modifier_group(name)
+    geometry = gin.outputs[0]
+    for old, new in pairs:
+        node = g.new("GeometryNodeReplaceMaterial")
+        node.inputs["Old"].default_value = old
+        node.inputs["New"].default_value = new
+        tree.links.new(geometry, node.inputs["Geometry"])
+        geometry = node.outputs["Geometry"]
+    if realize:
+        node = g.new("GeometryNodeRealizeInstances")
+        tree.links.new(geometry, node.inputs["Geometry"])
+        geometry = node.outputs["Geometry"]
+    tree.links.new(geometry, gout.inputs[0])
+    tag(tree)
+    layout(tree)
+    return tree
+
+
+def makes_geometry(ob) -> bool:
+    """True when ``ob`` has a Geometry Nodes modifier of its own (not the Phong setup's)."""
+    return any(m.type == "NODES" and m.node_group is not None and not m.node_group.get("phong_compare_generated")
+               for m in ob.modifiers)

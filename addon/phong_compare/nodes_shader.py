@@ -201,11 +201,14 @@ def build_material_tree(mat, source, fog_group):
     tree.nodes.clear()
     g = Graph(tree)
     if source[0] == "group":
-        _, group, values = source
+        _, group, values = source[:3]
         node = g.new("ShaderNodeGroup")
         node.node_tree = group
         node.name = MATERIAL_NODE  # write_material_values finds it by name
         _write_group_inputs(node, values)
+        for sock, texture in (source[3] if len(source) > 3 else {}).items():
+            # [Image Texture (the same image, interpolation, extension; the render UV map)] x factor => Ka / Kd / Ke
+            g.feed(node.inputs[sock], g.vmath("MULTIPLY", image_texture(g, texture), tuple(node.inputs[sock].default_value)))
         colour = node.outputs["Color"]
     else:
         # [Attribute 'phong_color'] (interpolated by Blender: corners for Gouraud, faces for flat)
@@ -229,6 +232,25 @@ def build_material_tree(mat, source, fog_group):
 
 MATERIAL_NODE = "Phong"  # the material's Phong group node (per-pixel setups)
 INPUTS = (("Ka", "ambient"), ("Kd", "diffuse"), ("Ks", "specular"), ("Ke", "emission"), ("n", "shininess"))
+
+
+def image_texture(g: Graph, texture):
+    """An Image Texture node sampling the image of core ``texture`` (texture.py) as the core
+    does: its Blender image (``texture.source``; none: Blender draws it magenta, as the core's
+    one magenta pixel), interpolation and extension, flat projection, the default (render) UV
+    map. Returns its Color output. The nodes of one texture are shared within a material."""
+    import bpy  # noqa: PLC0415
+
+    cache = g.__dict__.setdefault("_image_nodes", {})
+    if texture.name in cache:
+        return cache[texture.name]
+    node = g.new("ShaderNodeTexImage")
+    node.image = bpy.data.images.get(texture.source) if texture.source else None
+    node.interpolation = texture.interpolation
+    node.extension = texture.extension
+    node.projection = "FLAT"
+    cache[texture.name] = node.outputs["Color"]
+    return cache[texture.name]
 
 
 def _write_group_inputs(node, values) -> None:

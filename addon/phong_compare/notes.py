@@ -10,9 +10,10 @@ them into one ``Note`` per object, worst first; the panels list them (scene.phon
   Phong properties, or from its Principled BSDF / light power by the default mapping, which the
   note says); a collection instancer is exact when its instances are;
 - APPROXIMATED: rendered, with something replaced: a textured input by its unlinked value, an
-  unsupported shader by the viewport colour, an instanced light fixed where it was at Build;
-- SKIPPED: not in the comparison, and why (hidden in renders, area light, invisible to camera
-  rays, no Blender object to set up, ...);
+  unsupported shader by the viewport colour, an instanced light fixed where it was at Build, an
+  area light rendered as a grid of point lights;
+- SKIPPED: not in the comparison, and why (hidden in renders, a light portal, invisible to
+  camera rays, no Blender object to set up, ...);
 - IGNORED: Blender renders nothing for it either (an empty, another camera, outside the view).
 """
 
@@ -59,6 +60,15 @@ def source_name(label: str) -> tuple[str, str | None]:
     return label, None
 
 
+_AREA_GRID = " (area grid "  # extract.AREA_GRID: a point of an area light's grid
+_AREA_APPROXIMATED = "area light "  # extract's note on an area light it rendered as a grid
+
+
+def area_light_name(label: str) -> str:
+    """'Panel (area grid 3 of 16)' -> 'Panel' (the area light a grid point stands for)."""
+    return label.split(_AREA_GRID, 1)[0] if _AREA_GRID in label and label.endswith(")") else label
+
+
 def _quoted(label: str, kind: str) -> str | None:
     """"material 'Red'" -> 'Red' (the extraction's label of a material or world note)."""
     prefix = f"{kind} '"
@@ -89,6 +99,9 @@ def classify(skipped, facts: SceneFacts, lights=(), build_notes=(), lights_fixed
             name = parent
         if name in facts.instancers and reason.startswith("not a mesh"):
             continue  # the instancer itself: decided from its instances below
+        if reason.startswith(_AREA_APPROXIMATED):  # rendered, as a grid of point lights
+            notes[name] = Note(name, APPROXIMATED, reason)
+            continue
         status = IGNORED if reason in _NOTHING_TO_RENDER or reason == "not a mesh (EMPTY)" else SKIPPED
         text = "an empty: Blender renders nothing for it either" if reason == "not a mesh (EMPTY)" else reason
         if name not in notes or notes[name].status == IGNORED:
@@ -131,7 +144,9 @@ def classify(skipped, facts: SceneFacts, lights=(), build_notes=(), lights_fixed
 
     fixed = set(lights_fixed)
     for label in lights:
-        name, parent = source_name(label)
+        name, parent = source_name(area_light_name(label))
+        if name in notes and notes[name].text.startswith(_AREA_APPROXIMATED):
+            continue
         owner = parent or name
         if label in fixed:
             notes[owner] = Note(owner, APPROXIMATED, "an instanced light: Blender's node setup holds it where it "
@@ -187,7 +202,7 @@ def gather(bl_scene, core_scene) -> SceneFacts:
             mapped_materials.add(name)
     mapped_lights = set()
     for light in core_scene.lights:
-        ob = bl_scene.objects.get(source_name(light.name)[0]) if hasattr(bl_scene.objects, "get") else None
+        ob = bl_scene.objects.get(source_name(area_light_name(light.name))[0]) if hasattr(bl_scene.objects, "get") else None
         data = getattr(ob, "data", None)
         group = schema.stored(data) if data is not None else None
         if not (group is not None and group.get("use_phong")):

@@ -42,15 +42,18 @@ MODES = ("phong", "gouraud", "flat")
 from phong_tools.batch.comparing import FAR_SPACING_PX, far_from_origin  # noqa: E402,F401
 
 
-def run_case(kind: str, fog: bool, mode: str, engine: str, out_dir: Path | None = None, width=96, height=72) -> dict:
-    """Build, render both ways, compare. Returns the statistics and the images."""
+def run_case(kind: str, fog: bool, mode: str, engine: str, out_dir: Path | None = None, width=96, height=72,
+             build=None) -> dict:
+    """Build, render both ways, compare. Returns the statistics and the images. ``build``: a
+    function () -> bpy Scene to use instead of the parity scene of ``kind`` (``kind`` then only
+    names the case)."""
     import phong_core  # noqa: PLC0415
     from phong_compare import pipeline, precision  # noqa: PLC0415
     from phong_core.compare import compare  # noqa: PLC0415
 
     from . import blender_scenes as bs  # noqa: PLC0415
 
-    scene = bs.parity_scene(kind, fog, width, height)
+    scene = bs.parity_scene(kind, fog, width, height) if build is None else build()
     core_scene, _ = pipeline.extract(scene, shading=mode)
     core = phong_core.render(core_scene).rgba
     explained_scene = precision.emulate(core_scene, engine, mode)  # this Blender's conventions
@@ -75,7 +78,7 @@ def run_case(kind: str, fog: bool, mode: str, engine: str, out_dir: Path | None 
         "explained_max_rel_unbounded": float(rel[both].max()) if both.any() else 0.0,
         "blender_version": _version(),
         "blender_seconds": seconds, "nodes": sum(report.node_groups.values()),
-        "images": {"core": core, "explained": explained, "blender": blender},
+        "images": {"core": core, "explained": explained, "blender": blender}, "core_scene": core_scene,
     }
 
 
@@ -375,6 +378,7 @@ def main(argv=None) -> int:
                 for fog in (False, True):
                     r = run_case(kind, fog, mode, engine.upper(), out)
                     r.pop("images")
+                    r.pop("core_scene")
                     rows.append(r)
                     print(table([r]).splitlines()[-1], flush=True)
     doc = {"blender": bpy.app.version_string, "seconds": time.perf_counter() - t0, "cases": rows}

@@ -184,7 +184,7 @@ def test_statistics_live_values_notes_and_saved_results(built_zips, tmp_path):
     assert got["Props Instance"][0] == "EXACT" and "instanced" in got["Props Instance"][1]
     assert got["Plane"][0] == "APPROXIMATED" and "linked (texture?)" in got["Plane"][1]
     assert got["Sphere"] == ("EXACT", "its material's Phong values")
-    assert got["Panel Light"][0] == "SKIPPED" and "area light" in got["Panel Light"][1]
+    assert got["Panel Light"][0] == "APPROXIMATED" and "area light" in got["Panel Light"][1]
     assert got["Hidden"][0] == "SKIPPED" and "hide_render" in got["Hidden"][1]
     assert got["Marker"][0] == "IGNORED" and got["Lamp"][0] == got["Sun"][0] == "EXACT"
 

@@ -303,24 +303,29 @@ def _facts(**kw):
 def test_notes_classify_every_object_exact_approximated_skipped_or_nothing():
     skipped = [("Props Instance", "not a mesh (EMPTY)"), ("Marker", "not a mesh (EMPTY)"),
                ("Hidden", "disabled in renders (hide_render)"),
-               ("Panel Light", "area light: the Phong model has point, directional and spot lights only"),
+               ("Panel Light", "area light (square) approximated by a grid of 2 x 2 point lights (one-sided, cosine falloff)"),
+               ("Portal", "a light portal (an area light that emits nothing in Cycles)"),
                ("material 'Grey'", "input 'Base Color' of Principled BSDF is linked (texture?): its unlinked value is used"),
                ("world 'World'", "background colour or strength is linked (texture?): its unlinked value is used"),
                ("Far", "outside the camera view")]
-    got = {n.name: n for n in notes.classify(skipped, _facts(), lights=["Lamp", "Sun"])}
+    grid = [f"Panel Light (area grid {k} of 4)" for k in range(1, 5)]
+    got = {n.name: n for n in notes.classify(skipped, _facts(), lights=["Lamp", "Sun"] + grid, lights_fixed=grid)}
     assert got["Sphere"].status == notes.EXACT and "Phong values" in got["Sphere"].text
     assert got["Plane"].status == notes.APPROXIMATED and "unlinked value" in got["Plane"].text
     # a collection instance renders: not 'skipped' (issue 14.5); its textured instance makes it approximated
     assert got["Props Instance"].status == notes.APPROXIMATED and "Grey" in got["Props Instance"].text
     assert got["Hidden"].status == notes.SKIPPED and "hide_render" in got["Hidden"].text
-    assert got["Panel Light"].status == notes.SKIPPED and "area light" in got["Panel Light"].text
+    # an area light renders as a grid of point lights: approximated, one note for the light, not one per point
+    assert got["Panel Light"].status == notes.APPROXIMATED and "grid of 2 x 2" in got["Panel Light"].text
+    assert not any("area grid" in name for name in got)
+    assert got["Portal"].status == notes.SKIPPED and "portal" in got["Portal"].text
     assert got["Marker"].status == notes.IGNORED and got["Far"].status == notes.IGNORED
     assert got["World 'World'"].status == notes.APPROXIMATED
     assert got["Lamp"].status == notes.EXACT and "OpenGL" in got["Lamp"].text
     assert got["Sun"].status == notes.EXACT and "power and colour" in got["Sun"].text
     order = [n.status for n in notes.classify(skipped, _facts(), lights=["Lamp", "Sun"])]
     assert order == sorted(order, key=notes.STATUSES.index), "worst first"
-    assert notes.summary(got.values()) == "3 exact, 3 approximated, 2 skipped"
+    assert notes.summary(got.values()) == "3 exact, 4 approximated, 2 skipped"  # Hidden and Portal skipped
 
 
 def test_notes_instances_and_build_problems():

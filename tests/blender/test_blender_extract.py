@@ -314,10 +314,11 @@ def test_skipped_things_are_listed_with_reasons():
     assert "camera rays" in reasons["CameraInvisible"]
     assert "outside the camera view" in reasons["BehindCamera"]
     assert "not a mesh" in reasons["AnEmpty"]
-    assert "area light" in reasons["AreaLight"]
+    assert "area light" in reasons["AreaLight"] and "approximated by" in reasons["AreaLight"]
     assert "hide_render" in reasons["DisabledLight"]
     assert "GLASS" in reasons["material 'Glass'"]
-    assert core_scene.lights == ()
+    # the area light is a grid of spot lights (test_blender_area_lights.py checks the grid)
+    assert core_scene.lights and all(lt.name.startswith("AreaLight (area grid ") for lt in core_scene.lights)
     assert cam.name not in reasons
 
 
