@@ -36,6 +36,7 @@ import numpy as np
 from . import barycentrics as bary_mod
 from . import fogcull as fogcull_mod
 from . import geometry as geometry_mod
+from . import jit as jit_mod
 from . import raster as raster_mod
 from .camera import CameraModel
 from .fog import apply_fog
@@ -70,6 +71,7 @@ class RenderSettings:
     bands_per_thread: int = 0  # 0 = BANDS_PER_THREAD; 1: one band per thread (each band costs its set-up: small images)
     progress: object = None  # callable(done_fraction) or None
     cancel: object = None  # callable() -> bool, asked before each band: True stops the render (RenderCancelled)
+    backend: str = "numpy"  # 'numpy' (the reference), 'numba' (compiled loops, phong_core/jit) or 'auto'
 
     def validate(self) -> None:
         if not (isinstance(self.bands_per_thread, int) and self.bands_per_thread >= 0):
@@ -83,6 +85,8 @@ class RenderSettings:
             raise ValueError(f"precision {self.precision!r} is not one of {list(PRECISIONS) + ['auto']}")
         if self.plan not in ("minimal", "full"):
             raise ValueError(f"plan {self.plan!r} is not 'minimal' or 'full'")
+        if self.backend not in jit_mod.BACKENDS:
+            raise ValueError(f"backend {self.backend!r} is not one of {list(jit_mod.BACKENDS)}")
         if self.resolution is not None:
             w, h = self.resolution
             if not (1 <= w <= 65536 and 1 <= h <= 65536):
@@ -162,7 +166,8 @@ class Renderer:
         if not same:
             return Renderer(scene)
         other = object.__new__(Renderer)
-        other.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_plan_cache", "_visible_cache")})
+        other.__dict__.update({k: v for k, v in self.__dict__.items()
+                               if k not in ("_plan_cache", "_visible_cache", "_texture_set")})
         other.scene = scene
         other.setup_seconds = 0.0
         return other
@@ -188,7 +193,11 @@ class Renderer:
         settings = replace(settings or RenderSettings(), **overrides)
         settings.validate()
         t0 = time.perf_counter()
+        backend = jit_mod.resolve(settings.backend)
         scene, shading = self.effective(settings)
+        backend_note = None
+        if backend == "numba" and scene.has_textures:  # the compiled kernels sample no textures
+            backend, backend_note = "numpy", "textured materials: rendered by the numpy reference"
         n = math.isqrt(settings.spp)
         W, H = scene.render.width, scene.render.height
         cam = CameraModel.from_scene(scene.camera, scene.render, W * n, H * n)
@@ -224,6 +233,13 @@ class Renderer:
         bands = [(r, min(H, r + rows)) for r in range(0, H, rows)]
         self._forget_other_views(cam.eye, dtype)
         done = [0, 0]  # bands finished, samples covered
+        kernels = None
+        if backend == "numba":  # the compiled loops: their tables once per render (phong_core/jit/backend.py)
+            from .jit.backend import BandKernels  # noqa: PLC0415 - imports numba
+            kernels = BandKernels(self, scene, shading, cam, visible, setup, write_face=n == 1)
+        stats["backend"] = backend
+        if backend_note:
+            stats["backend_note"] = backend_note
 
         cancelled = []
 
@@ -232,13 +248,23 @@ class Renderer:
                 cancelled.append(b)
                 return
             r0, r1 = b
-            ids = raster_mod.rasterize(visible.raster, W * n, H * n, visible.far_key, r0 * n, r1 * n)
+            if kernels is not None:
+                ids = kernels.rasterize(W * n, r0 * n, r1 * n)
+            else:
+                ids = raster_mod.rasterize(visible.raster, W * n, H * n, visible.far_key, r0 * n, r1 * n)
             if n > 1:
                 rgba = np.empty(((r1 - r0) * n, W * n, 4), dtype=np.float32)
-                ncov = self._shade_band(scene, shading, cam, visible, ids, r0 * n, setup, rgba)
+                if kernels is not None:
+                    ncov = kernels.shade(ids, r0 * n, rgba)
+                else:
+                    ncov = self._shade_band(scene, shading, cam, visible, ids, r0 * n, setup, rgba)
                 if fogged is not None:
                     ncov += fogged.fill(rgba, ids, r0 * n)
                 out[r0:r1] = rgba.reshape(r1 - r0, n, W, n, 4).mean(axis=(1, 3), dtype=np.float64)
+            elif kernels is not None:
+                ncov = kernels.shade(ids, r0, out[r0:r1], face[r0:r1])
+                if fogged is not None:
+                    ncov += fogged.fill(out[r0:r1], ids, r0, face[r0:r1])
             else:  # shade straight into the output, and record each pixel's face
                 ncov = self._shade_band(scene, shading, cam, visible, ids, r0, setup, out[r0:r1], face[r0:r1])
                 if fogged is not None:
@@ -331,7 +357,16 @@ class Renderer:
             separate_specular=shading.separate_specular, attenuation_cutoff=shading.attenuation_cutoff,
             facing=shading.facing, zero_shininess=shading.zero_shininess,
             perspective=cam.perspective, forward=cam.forward.reshape(3, 1).astype(dtype),
+            textures=self._textures() if scene.has_textures else None,
         )
+
+    def _textures(self):
+        """The scene's textures and corner UVs (texture.TextureSet), kept with the geometry."""
+        if "_texture_set" not in self.__dict__:
+            from .texture import TextureSet  # noqa: PLC0415
+
+            self._texture_set = TextureSet(self.scene)
+        return self._texture_set
 
     def _band_faces(self, key: tuple, faces: np.ndarray, cam: CameraModel, setup: ShadingSetup) -> FaceData:
         """The face tables of one band (``FaceData``: the faces in the working dtype, and what is

@@ -29,9 +29,11 @@ import threading
 import time
 from pathlib import Path
 
+from phong_core import paths
 from phong_core.files import write_text
 
 from . import native
+from . import features as features_mod
 from .comparing import far_from_origin, same_surface, save_heat
 from . import workers as workers_mod
 from .workers import PerFileWorker
@@ -121,6 +123,18 @@ def inside(base: Path, target: Path) -> Path:
     return t
 
 
+def hidden_outside(worker: dict) -> list[str]:
+    """The files a sandboxed worker found missing that exist here outside the folders it allowed
+    (the sandbox hid them: refused as the guard refuses them outside a sandbox)."""
+    folders = worker.get("allowed")
+    if not isinstance(folders, list):
+        return []  # the guard was off
+    out, seen = [], set()
+    for m in worker.get("missing") or []:
+        out += paths.outside(m["owner"], m["path"], folders, seen)
+    return out
+
+
 # ----------------------------------------------------------------------------- one scene
 class SceneJob:
     def __init__(self, blend: Path, name: str, args, settings: dict, code: str):
@@ -146,9 +160,13 @@ class SceneJob:
         if doc.get("key") != key or doc.get("status") != "ok":
             return None
         # the files the scene reads (libraries, images, imported files) must be unchanged too
-        for path, digest in (doc.get("dependencies") or {}).items():
+        # (a folder by its listing; a file it named that was missing, None, must still be missing)
+        deps = doc.get("dependencies") or {}
+        if not isinstance(deps, dict):
+            return None
+        for path, digest in deps.items():
             try:
-                if sha256_file(Path(path)) != digest:
+                if paths.digest(path) != digest:
                     return None
             except OSError:
                 return None
@@ -190,23 +208,25 @@ class SceneJob:
             shutil.rmtree(old, ignore_errors=True)
 
     def _error(self, msg, key, t_start, extra=None) -> dict:
-        doc = {"scene": self.name, "blend": str(self.blend), "status": "error", "error": msg, "key": key,
+        doc = {"scene": self.name, "blend": str(self.blend), "status": "error", "error": paths.printable(msg), "key": key,
                "runs": [], "seconds": time.perf_counter() - t_start}
         doc.update(extra or {})
         return doc
 
     def _run_in(self, tmp: Path, key: str, t_start: float) -> dict:
-        task = {"blend": str(self.blend.resolve()), "out": str(tmp), "engines": self.settings["engines"],
+        # Blender opens the file where a link leads; it may read from the folder the user named
+        task = {"blend": paths.opened(self.blend), "named": os.path.abspath(self.blend), "out": str(tmp), "engines": self.settings["engines"],
                 "shadings": self.settings["shadings"], "resolution": self.settings["resolution"],
                 "scale": self.settings["scale"], "against": self.settings.get("against", ["nodes"]),
                 "native_as_is": self.settings.get("native_as_is", False),
+                "fit": self.settings.get("fit", "opengl"),
                 "fit_cache": str((self.out / "fit-cache").resolve()),
                 "guard": not getattr(self.args, "no_file_guard", False),
                 "allow_dirs": list(getattr(self.args, "allow_dir", []))}
         task_path = tmp / "task.json"
         task_path.write_text(json.dumps(task))
         wj = tmp / "worker.json"
-        crashes, start_seconds = [], 0.0
+        crashes, start_seconds, backend_notes = [], 0.0, []
         stop = getattr(self.args, "stop", None)
         for attempt in range(1 + self.args.retries):
             if stop is not None and stop.is_set():
@@ -221,18 +241,28 @@ class SceneJob:
                            + (f": {outcome.tail}" if outcome.tail else ""))
             if not workers_mod.crashed(outcome.returncode):
                 break  # a clean exit without a result is not a crash worth retrying
+            fall_back = getattr(self.worker, "fall_back_to_opengl", None)
+            if fall_back is not None and fall_back():  # a crash on Vulkan: the next attempt runs on OpenGL
+                backend_notes.append(f"Blender crashed on the Vulkan GPU backend ({crashes[-1].split(':')[0]}): "
+                                     "retried on OpenGL")
             for d in tmp.iterdir():  # a crash (a signal, e.g. in EEVEE's GL driver): start over
                 if d.is_dir():
                     shutil.rmtree(d, ignore_errors=True)
         if not wj.exists():
             return self._error(crashes[-1] + (f" ({len(crashes)} attempts)" if len(crashes) > 1 else ""),
-                               key, t_start, {"crashes": crashes})
+                               key, t_start, {"crashes": crashes, "gpu_backend_notes": backend_notes})
         worker = json.loads(wj.read_text())
         worker["start_seconds"] = start_seconds
         if crashes:
             worker["crashes"] = crashes
+        worker["gpu_backend"] = getattr(self.worker, "backend_reason", None)
+        worker["gpu_backend_notes"] = backend_notes
         if not worker.get("ok"):
             return self._error(worker.get("error") or "the Blender side failed", key, t_start)
+        refused = hidden_outside(worker)
+        if refused:
+            return self._error(paths.refused_message(str(self.blend), refused, worker["allowed"][:1 + len(
+                getattr(self.args, "allow_dir", []))]), key, t_start)
         from phong_core.fields import SceneError  # noqa: PLC0415
         from phong_core.limits import LimitError  # noqa: PLC0415
 
@@ -270,7 +300,7 @@ class SceneJob:
                 runs.append(entry)
                 continue
             if shading not in core_cache:
-                res = renderer.render(shading=shading)
+                res = renderer.render(shading=shading, backend=getattr(self.args, "backend", "numpy"))
                 # core_seconds: the render and the renderer's set-up, as one core process spends them
                 core_cache[shading] = (res.rgba, renderer.setup_seconds + res.seconds,
                                        {**res.stats, "setup_seconds": renderer.setup_seconds})
@@ -309,20 +339,27 @@ class SceneJob:
                 compare_seconds=time.perf_counter() - t_compare,
                 images={k: f"scenes/{self.name}/{engine}-{shading}/{k}.png" for k in ("core", "blender", "heat")},
             )
+            entry["features"] = features_mod.run_features(tmp, worker, engine, "nodes")
+            reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), "nodes")
+            if reason:
+                entry["not_comparable"] = reason
             runs.append(entry)
         gap = None
         if worker.get("native"):
-            native_runs, gap = native.compare_runs(tmp, worker, self.name, self.settings["shadings"], bounds)
+            native_runs, gap = native.compare_runs(tmp, worker, self.name, self.settings["shadings"], bounds,
+                                                  backend=getattr(self.args, "backend", "numpy"))
             runs += native_runs
             errors += [f"{r['engine']}/{r['shading']}/native: {r['error']}" for r in native_runs if r["status"] != "ok"]
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
-               "error": "; ".join(errors) if errors else None, "key": key, "runs": runs,
+               "error": paths.printable("; ".join(errors)) if errors else None, "key": key, "runs": runs,
                "blender_version": worker.get("blender_version"), "color_space": worker.get("color_space"),
-               "skipped": worker.get("skipped", []), "width": worker.get("width"), "height": worker.get("height"),
+               "skipped": worker.get("skipped", []), "features": worker.get("features", []), "width": worker.get("width"), "height": worker.get("height"),
                "triangles": worker.get("triangles"), "lights": worker.get("lights"),
                "worker_crashes_retried": len(worker.get("crashes", [])),
+               "gpu_backend": worker.get("gpu_backend"), "gpu_backend_notes": worker.get("gpu_backend_notes", []),
                "far_from_origin": far_from_origin(scene),
                "dependencies": worker.get("dependencies") or {}, "localized": worker.get("localized") or [],
+               "missing_files": worker.get("missing_files") or [],
                "seconds": time.perf_counter() - t_start}
         doc["time_split"] = time_split(runs, worker)
         if worker.get("native"):

@@ -57,25 +57,12 @@ from phong_core.compare import compare
 from phong_core.files import write_text
 from phong_core.memory import retain_freed_memory
 
-ROOT = Path(__file__).resolve().parents[2]
+from .common import _LAUNCHER, ROOT, cpu_pressure, timed  # noqa: F401 - shared with the backends bench
 
 SHADINGS = ("flat", "gouraud", "phong")
 SPPS = (1, 4, 16)
 PRECISIONS = ("float32", "float64")
 PLANS = ("full", "minimal")
-
-
-def cpu_pressure() -> str:
-    """The machine's CPU contention now: load average and (Linux PSI) the share of the last
-    minute some task waited for a CPU; '' where not available."""
-    parts = []
-    try:
-        parts.append("load average " + " ".join(Path("/proc/loadavg").read_text().split()[:3]))
-        some = Path("/proc/pressure/cpu").read_text().splitlines()[0].split()
-        parts.append(f"CPU pressure {dict(kv.split('=') for kv in some[1:])['avg60']}% (some, 60 s)")
-    except (OSError, KeyError, IndexError, ValueError):
-        pass
-    return ", ".join(parts)
 
 
 def machine() -> str:
@@ -89,17 +76,6 @@ def machine() -> str:
         pass
     n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return f"{cpu}, {n} cores, {platform.system()} {platform.machine()}, Python {platform.python_version()}"
-
-
-def timed(renderer: Renderer, runs: int, **kw):
-    """Median wall time of ``runs`` renders after one warm-up; returns (median, all, last result)."""
-    res = renderer.render(**kw)
-    times = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        res = renderer.render(**kw)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), times, res
 
 
 def peak_memory(renderer: Renderer, **kw) -> int:
@@ -148,14 +124,6 @@ class BlenderSide:
 # ----------------------------------------------------------------------------- whole processes
 # A small launcher starts each measured process: a child's peak RSS (wait4's ru_maxrss) counts
 # the memory of the process it was spawned from, so it must not be spawned from this one.
-_LAUNCHER = ("import os, subprocess, sys, time\n"
-             "t = time.perf_counter()\n"
-             "p = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL)\n"
-             "_, status, usage = os.wait4(p.pid, 0)\n"
-             "print(time.perf_counter() - t, usage.ru_maxrss, usage.ru_utime + usage.ru_stime, "
-             "os.waitstatus_to_exitcode(status))\n")
-
-
 def run_process(cmd: list[str]) -> tuple[float, int, float]:
     """Wall seconds, peak resident memory (bytes) and CPU seconds (user + system) of one fresh
     process running ``cmd``."""
@@ -635,6 +603,9 @@ def main(argv=None) -> int:
     ap.add_argument("--batch", choices=("small", "demo", "all"), default=None,
                     help="also the batch-throughput section (phong_tools.bench.batch, as scripts/bench_batch.py: "
                          "persistent workers against --worker-per-file; 'all': the small scenes and the demo)")
+    ap.add_argument("--backends", action="store_true",
+                    help="also the backend section (phong_tools.bench.backends: numpy against numba and llvmpipe)")
+    ap.add_argument("--only-backends", action="store_true", help="only the backend section")
     ap.add_argument("--publish", action="store_true",
                     help="copy the plots to docs/img/ and the tables into docs/benchmarks.md between its bench markers")
     args = ap.parse_args(argv)
@@ -651,6 +622,19 @@ def main(argv=None) -> int:
         print(f"error: the Blender side is not available ({e}); run with the project's .venv", file=sys.stderr)
         return 2
     doc = {"machine": machine(), "date": time.strftime("%Y-%m-%d"), "runs": args.runs, "load": [cpu_pressure()]}
+    if args.backends or args.only_backends:
+        from . import backends as bench_backends  # noqa: PLC0415
+
+        print("backends (benchmark scene):", flush=True)
+        doc["backends"] = bench_backends.backend_section(args, blender)
+        md = bench_backends.markdown(doc["backends"])
+        write_text(out / "bench_backends.md", md)
+        write_text(out / "bench_backends.json", json.dumps({**doc, "backends": doc["backends"]}, indent=1))
+        print(md)
+        if args.publish:
+            bench_backends.publish(md)
+        if args.only_backends:
+            return 0
     if not args.no_processes:
         print("whole processes (benchmark scene):", flush=True)
         doc["processes"] = whole_processes(args, blender)
@@ -713,14 +697,10 @@ def publish(out: Path, doc: dict) -> None:
     for name in ("speed_error.png", "scaling.png"):
         if (out / name).exists():
             shutil.copy(out / name, img / f"bench_{name}")
+    from phong_tools.studies.doc_sections import replace_section  # noqa: PLC0415
+
     readme = ROOT / "docs" / "benchmarks.md"
-    text = readme.read_text()
-    start, end = "<!-- bench:start -->", "<!-- bench:end -->"
-    if start not in text or end not in text:
-        raise SystemExit(f"error: {readme} has no {start} ... {end} section")
-    head, rest = text.split(start, 1)
-    _, tail = rest.split(end, 1)
-    write_text(readme, head + start + "\n" + markdown(doc) + end + tail)
+    replace_section(readme, "bench", markdown(doc).rstrip("\n"))
     print(f"published the plots to {img} and the tables to {readme}")
 
 

@@ -71,6 +71,16 @@ def pytest_addoption(parser):
     g.addoption("--phong-failures", default=None, metavar="DIR", help="where a failure's images go")
     g.addoption("--phong-blender", default=None, metavar="PATH", help="a Blender executable (default: the bpy module)")
     g.addoption("--phong-timeout", type=float, default=1800.0, help="seconds allowed for one file's Blender side")
+    g.addoption("--phong-backend", choices=("numpy", "numba", "auto"), default="numpy",
+                help="the core's backend: numpy (the reference, default), numba or auto (the same images)")
+    g.addoption("--phong-gpu-backend", default="auto", choices=("auto", "opengl", "vulkan"),
+                help="GPU backend of the Blender worker: auto (default) takes OpenGL where Vulkan's only device is a "
+                     "CPU driver; a worker that crashes on Vulkan is retried on OpenGL")
+    g.addoption("--phong-allow-dir", action="append", default=[], metavar="DIR",
+                help="a folder (any path prefix, existing here or not) the .blend files may read from besides their "
+                     "own and Blender's installation, as the batch's --allow-dir (repeatable)")
+    g.addoption("--phong-no-file-guard", action="store_true",
+                help="let the .blend files read files anywhere, as the batch's --no-file-guard")
 
 
 def pytest_configure(config):
@@ -110,6 +120,11 @@ class Runner:
         self.failures = Path(failures) if failures else self.root / "phong-failures"
         self.blender = config.getoption("phong_blender")
         self.timeout = config.getoption("phong_timeout")
+        self.backend = config.getoption("phong_backend")
+        from phong_core.paths import folder  # noqa: PLC0415
+
+        self.allow_dir = [folder(d) for d in config.getoption("phong_allow_dir") or [] if d.strip()]
+        self.no_file_guard = bool(config.getoption("phong_no_file_guard"))
         self.limits = _project_limits(self.root)
         self.docs: dict = {}
         self.lock = threading.Lock()
@@ -129,6 +144,8 @@ class Runner:
                "blender": "module" if not self.blender else Path(self.blender).name}
         if list(against) != ["nodes"]:
             doc.update(against=list(against), native_as_is=False)
+        if self.backend != "numpy":  # as the batch's settings_of
+            doc.update(backend=self.backend)
         return doc
 
     def scene(self, blend: Path, engines=None, shadings=None, against=None) -> dict:
@@ -147,9 +164,12 @@ class Runner:
 
             tag = hashlib.sha256((str(blend.resolve()) + json.dumps(settings, sort_keys=True)).encode()).hexdigest()[:12]
             name = jobs.safe_name(f"{blend.stem}-{tag}")
-            args = Namespace(out=str(self.cache), resume=True, retries=2, timeout=self.timeout, blender=self.blender)
+            args = Namespace(out=str(self.cache), resume=True, retries=2, timeout=self.timeout, blender=self.blender,
+                             backend=self.backend, allow_dir=self.allow_dir,
+                             no_file_guard=self.no_file_guard)
             if self.worker is None:
-                self.worker = PersistentWorker(self.blender, self.timeout)
+                backend = getattr(self.config.option, "phong_gpu_backend", "auto")
+                self.worker = PersistentWorker(self.blender, self.timeout, backend=backend)
             job = jobs.SceneJob(blend, name, args, settings, jobs.code_version())
             doc = job.run(self.worker)
             doc["_folder"] = str(self.cache / "scenes" / name)
