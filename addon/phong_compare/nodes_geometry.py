@@ -148,11 +148,14 @@ def _modifier_group(name: str):
 
 
 def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials, light_objects, camera_ob,
-                         normals_domain: str = "CORNER", live: bool = False):
+                         normals_domain: str = "CORNER", live: bool = False,
+                         attributes=(ATTRIBUTE, SPECULAR_ATTRIBUTE)):
     """The per-object geometry node group. ``slot_materials``: per slot, (core Material, has_specular);
     ``normals_domain``: the object's (``evaluated_normals_domain``), for ``corner_normal``;
     ``live``: the material values stay in named Index Switch nodes (never folded into the
-    equation's constants), so ``write_slot_values`` can change them without a rebuild."""
+    equation's constants), so ``write_slot_values`` can change them without a rebuild;
+    ``attributes``: the names it stores (colour, separate specular colour), which the material
+    reads (nodes_shader.material_colour; the single-render setup gives each mode its own)."""
     if not supported():
         raise RuntimeError(f"{mode} shading in Blender needs Blender {'.'.join(map(str, MIN_VERSION))}+ "
                            f"(geometry nodes with matrices); this is {bpy.app.version_string}. Per-pixel Phong works here.")
@@ -248,7 +251,7 @@ def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials,
                               attenuation_cutoff=sh.attenuation_cutoff, toon=sh.toon)
     split = sh.clamp_vertex_colors and sh.separate_specular
     colour = eq.phong_equation(g, P, N, V, mat, lights, opts, split=split)
-    stores = [(ATTRIBUTE, colour[0] if split else colour)] + ([(SPECULAR_ATTRIBUTE, colour[1])] if split else [])
+    stores = [(attributes[0], colour[0] if split else colour)] + ([(attributes[1], colour[1])] if split else [])
     geometry = gin.outputs[0]
     for attr_name, value in stores:
         store = g.new("GeometryNodeStoreNamedAttribute")
@@ -316,3 +319,38 @@ def build_surface_id_group(name: str, object_number: int):
     tag(tree)
     layout(tree)
     return tree
+
+
+# ----------------------------------------------------------------------------- geometry nodes' own materials
+def build_material_swap_group(name: str, pairs, realize: bool):
+    """A modifier group that puts the generated materials on geometry its object's own Geometry
+    Nodes made (instances on points, meshes with Set Material), which the object's material slots
+    do not reach:
+
+        [Group Input] => [Replace Material (original -> generated)] x pairs (=> [Realize Instances]) => [Group Output]
+
+    Replace Material goes into instances (of instances) too. ``realize``: the instances become one
+    mesh in the object's space (Gouraud and flat: the lighting group after it then works on it as
+    on any mesh; the core scene keeps them as separate meshes, the same triangles)."""
+    tree, g, gin, gout = _modifier_group(name)
+    geometry = gin.outputs[0]
+    for old, new in pairs:
+        node = g.new("GeometryNodeReplaceMaterial")
+        node.inputs["Old"].default_value = old
+        node.inputs["New"].default_value = new
+        tree.links.new(geometry, node.inputs["Geometry"])
+        geometry = node.outputs["Geometry"]
+    if realize:
+        node = g.new("GeometryNodeRealizeInstances")
+        tree.links.new(geometry, node.inputs["Geometry"])
+        geometry = node.outputs["Geometry"]
+    tree.links.new(geometry, gout.inputs[0])
+    tag(tree)
+    layout(tree)
+    return tree
+
+
+def makes_geometry(ob) -> bool:
+    """True when ``ob`` has a Geometry Nodes modifier of its own (not the Phong setup's)."""
+    return any(m.type == "NODES" and m.node_group is not None and not m.node_group.get("phong_compare_generated")
+               for m in ob.modifiers)
