@@ -151,6 +151,9 @@ class PHONG_RE_course(bpy.types.RenderEngine):
         self.session.draw(scene.render.film_transparent)
         self.unbind_display_space_shader()
         gpu.state.blend_set("NONE")
+        overlay = getattr(context.space_data, "overlay", None)
+        if overlay is None or overlay.show_overlays:  # the depth is only for the overlays
+            self.session.draw_depth()
         self.session.drawn(time.perf_counter() - t)
         if self.session.error:
             self.update_stats("", f"Phong (course): {self.session.error}")
@@ -178,6 +181,77 @@ def _refine_later(engine) -> None:
         return None
 
     bpy.app.timers.register(redraw, first_interval=viewport.REFINE_AFTER + 0.01)
+
+
+class DepthShader:
+    """Draws a depth texture (R32F, window depth in [0, 1]) into the bound framebuffer's depth
+    buffer over the whole region: a full-screen triangle pair whose fragments write
+    gl_FragDepth from the texel under them (nearest: a coarse frame's texel covers several
+    pixels, and a blend of a surface's depth with the far plane's would be neither), colour
+    writes off, depth test ALWAYS (with the test off, OpenGL writes no depth) and depth writes
+    on; the previous state is put back."""
+
+    VERTEX = """
+void main()
+{
+  gl_Position = vec4(pos, 0.0, 1.0);
+}
+"""
+    FRAGMENT = """
+void main()
+{
+  ivec2 size = textureSize(depth_image, 0);
+  ivec2 texel = clamp(ivec2(gl_FragCoord.xy * vec2(size) / region_size), ivec2(0), size - 1);
+  gl_FragDepth = texelFetch(depth_image, texel, 0).r;
+  fragColor = vec4(0.0);
+}
+"""
+
+    def __init__(self):
+        import gpu  # noqa: PLC0415
+        from gpu_extras.batch import batch_for_shader  # noqa: PLC0415
+
+        info = gpu.types.GPUShaderCreateInfo()
+        info.vertex_in(0, "VEC2", "pos")
+        info.push_constant("VEC2", "region_size")
+        info.sampler(0, "FLOAT_2D", "depth_image")
+        info.fragment_out(0, "VEC4", "fragColor")
+        if hasattr(info, "depth_write"):  # Blender 4.2+: say the shader writes any depth
+            info.depth_write("ANY")
+        info.vertex_source(self.VERTEX)
+        info.fragment_source(self.FRAGMENT)
+        self.shader = gpu.shader.create_from_info(info)
+        self.batch = batch_for_shader(self.shader, "TRIS", {"pos": ((-1, -1), (1, -1), (1, 1), (-1, -1), (1, 1), (-1, 1))})
+
+    def draw(self, texture, region_size=None) -> None:
+        import gpu  # noqa: PLC0415
+
+        if region_size is None:
+            viewport_box = gpu.state.viewport_get()
+            region_size = (viewport_box[2], viewport_box[3])
+        depth_test, depth_mask = gpu.state.depth_test_get(), gpu.state.depth_mask_get()
+        gpu.state.color_mask_set(False, False, False, False)
+        gpu.state.depth_test_set("ALWAYS")
+        gpu.state.depth_mask_set(True)
+        try:
+            self.shader.bind()
+            self.shader.uniform_float("region_size", tuple(float(v) for v in region_size))
+            self.shader.uniform_sampler("depth_image", texture)
+            self.batch.draw(self.shader)
+        finally:
+            gpu.state.color_mask_set(True, True, True, True)
+            gpu.state.depth_mask_set(depth_mask)
+            gpu.state.depth_test_set(depth_test)
+
+
+_DEPTH_SHADER = []
+
+
+def depth_shader() -> DepthShader:
+    """The one DepthShader (compiled on first use, in the GPU context that draws)."""
+    if not _DEPTH_SHADER:
+        _DEPTH_SHADER.append(DepthShader())
+    return _DEPTH_SHADER[0]
 
 
 def set_pass(render_pass, pixels: np.ndarray) -> None:
@@ -221,6 +295,10 @@ class ViewportSession:
         self.size = None  # the region's (width, height) of the last frame
         self.scene = None  # the core scene of the last image (its camera, for the depth)
         self.face = None  # the last image's visible face per pixel
+        self.matrices = None  # (view, window) of the last image, for its depth in the viewport's terms
+        self.depth_texture = None  # the last image's window depth (draw_depth), and what it shows
+        self.depth_key = None
+        self.depth_seconds = 0.0  # the last depth's computation and upload
         self.rate = viewport.FrameRate()
         self.rgba: np.ndarray | None = None
         self.texture = None
@@ -281,6 +359,7 @@ class ViewportSession:
                         render=pc.Render(resolution_x=w, resolution_y=h, resolution_percentage=100))
         self.renderer = render_mod.Renderer(scene) if self.renderer is None else self.renderer.with_scene(scene)
         self.scene = scene
+        self.matrices = (view, window)
         t1 = time.perf_counter()
         result = self.renderer.render(render_mod.RenderSettings(threads=self.threads, bands_per_thread=1,
                                                                 backend=self.backend))
@@ -312,6 +391,47 @@ class ViewportSession:
             self.texture_key = (self.key, self.factor, transparent)
         width, height = self.size or (w, h)
         draw_texture_2d(self.texture, (0, 0), width, height)
+
+    def window_depth(self, exact: bool = False) -> np.ndarray | None:
+        """(H, W) float32 depth of the last image as the viewport's depth buffer holds it, bottom
+        row first; 1 (the far plane) where no surface is seen; None without an image. From each
+        pixel's face plane (viewport.face_depth), or with ``exact`` from the surface point each
+        pixel centre sees (surface_points, viewport.window_depth: the reference, slower)."""
+        if self.rgba is None or self.face is None or self.matrices is None:
+            return None
+        if exact:
+            seen, points, _cam = surface_points(self.scene, self.renderer, self.face)
+            out = np.ones(self.face.shape, dtype=np.float32)
+            out.reshape(-1)[seen] = viewport.window_depth(points, *self.matrices)
+        else:
+            g = self.renderer.geometry
+            normals = g.face_normal
+            offsets = (normals * g.positions[g.triangles[:, 0]]).sum(1)
+            out = viewport.face_depth(self.face, normals, offsets, *self.matrices)
+        return np.ascontiguousarray(out[::-1])
+
+    def draw_depth(self) -> bool:
+        """Write the last image's depth into the bound framebuffer's depth buffer (colour
+        untouched), so that what Blender draws after the engine (the overlays: grid, axes,
+        outlines) is hidden behind the core's surfaces. Returns whether it drew."""
+        import gpu  # noqa: PLC0415
+
+        key = (self.key, self.factor)
+        if self.depth_key != key:
+            t = time.perf_counter()
+            depth = self.window_depth()
+            if depth is None:
+                self.depth_texture, self.depth_key = None, key
+                return False
+            h, w = depth.shape
+            buffer = gpu.types.Buffer("FLOAT", depth.size, depth.reshape(-1))
+            self.depth_texture = gpu.types.GPUTexture((w, h), format="R32F", data=buffer)
+            self.depth_key = key
+            self.depth_seconds = time.perf_counter() - t
+        if self.depth_texture is None:
+            return False
+        depth_shader().draw(self.depth_texture)
+        return True
 
     def status(self) -> str:
         """The status bar's line: frame rate, the last frame's time, its resolution."""
@@ -354,18 +474,15 @@ def geometry_changed(updates) -> set[str]:
     return out
 
 
-def view_depth(core_scene, renderer, face: np.ndarray | None) -> np.ndarray | None:
-    """(H, W) view depth (distance along the camera's axis) of the surface each pixel centre
-    shows: the pixel's camera ray intersected with the plane of its face; BACKGROUND_DEPTH where
-    no surface is seen. ``face``: the render's visible face per pixel (None: no depth)."""
-    if face is None:
-        return None
+def surface_points(core_scene, renderer, face: np.ndarray):
+    """(flat indices of the pixels that see a surface, (3, N) world points of those surfaces,
+    the CameraModel): each seen pixel centre's camera ray intersected with the plane of its face
+    (``face``: the render's visible face per pixel)."""
     h, w = face.shape
-    depth = np.full((h, w), BACKGROUND_DEPTH, dtype=np.float32)
     seen = np.flatnonzero(face.reshape(-1) >= 0)
-    if seen.size == 0:
-        return depth
     cam = camera_mod.CameraModel.from_scene(core_scene.camera, core_scene.render, w, h)
+    if seen.size == 0:
+        return seen, np.zeros((3, 0)), cam
     f = face.reshape(-1).take(seen)
     py, px = np.divmod(seen, w)
     o_rel, d_rel = cam.rays_from_raster(px + 0.5, py + 0.5, np.float64)
@@ -375,8 +492,21 @@ def view_depth(core_scene, renderer, face: np.ndarray | None) -> np.ndarray | No
     origin = np.zeros_like(v0) if o_rel is None else o_rel
     denom = (n * d_rel).sum(0)
     t = np.divide((n * (v0 - origin)).sum(0), denom, out=np.zeros_like(denom), where=denom != 0)
-    hit = origin + d_rel * t
-    depth.reshape(-1)[seen] = hit.T @ cam.forward
+    hit = origin + d_rel * t  # relative to the eye
+    return seen, hit + np.asarray(cam.eye, dtype=np.float64).reshape(3, 1), cam
+
+
+def view_depth(core_scene, renderer, face: np.ndarray | None) -> np.ndarray | None:
+    """(H, W) view depth (distance along the camera's axis) of the surface each pixel centre
+    shows (surface_points); BACKGROUND_DEPTH where no surface is seen. ``face``: the render's
+    visible face per pixel (None: no depth)."""
+    if face is None:
+        return None
+    depth = np.full(face.shape, BACKGROUND_DEPTH, dtype=np.float32)
+    seen, points, cam = surface_points(core_scene, renderer, face)
+    if seen.size:
+        eye = np.asarray(cam.eye, dtype=np.float64).reshape(3, 1)
+        depth.reshape(-1)[seen] = (points - eye).T @ cam.forward
     return depth
 
 

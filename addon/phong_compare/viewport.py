@@ -4,6 +4,8 @@ tests them, tests/addon/test_engine_pure.py).
 
     camera_from_view(view_matrix, window_matrix, width, height) -> phong_core.Camera
     display_pixels(rgba, transparent) -> (H, W, 4) float32, bottom row first, premultiplied
+    window_depth(points, view, window)   depth-buffer values of world points (overlays' depth)
+    face_depth(face, normals, offsets, view, window)  the same per pixel from its face's plane
     FrameTimes                           update / render / draw seconds of each frame; median, p95
     coarse_factor(full_seconds, budget)  the resolution divisor of a frame drawn while the view moves
     FrameRate                            frames per second over the last second, for the status bar
@@ -62,6 +64,48 @@ def camera_from_view(view_matrix, window_matrix, width: int, height: int):
     if perspective:
         return pc.Camera(type="perspective", lens=float(SENSOR / width_1), **common)
     return pc.Camera(type="orthographic", ortho_scale=width_1, **common)
+
+
+def window_depth(points: np.ndarray, view_matrix, window_matrix) -> np.ndarray:
+    """Depth-buffer values in [0, 1] of world points (3, N) seen through a 3D View: clip =
+    window @ view @ (x, y, z, 1), NDC depth z_clip / w_clip mapped to [0, 1] (OpenGL's
+    default depth range, which Blender's viewport keeps); clamped to [0, 1], float32."""
+    P = np.asarray(window_matrix, dtype=np.float64).reshape(4, 4)
+    V = np.asarray(view_matrix, dtype=np.float64).reshape(4, 4)
+    M = P @ V
+    pts = np.asarray(points, dtype=np.float64).reshape(3, -1)
+    z = M[2, :3] @ pts + M[2, 3]
+    w = M[3, :3] @ pts + M[3, 3]
+    ndc = np.divide(z, w, out=np.ones_like(z), where=w != 0)
+    return np.clip(0.5 * ndc + 0.5, 0.0, 1.0).astype(np.float32)
+
+
+def face_depth(face: np.ndarray, normals: np.ndarray, offsets: np.ndarray, view_matrix, window_matrix) -> np.ndarray:
+    """(H, W) float32 depth-buffer values of the image whose pixel (row 0 at the top) shows
+    face ``face[y, x]`` (-1: none: the far plane, 1), the faces' world planes n . p = d given by
+    ``normals`` (F, 3) and ``offsets`` (F,). A plane's points satisfy (n, -d) . (p, 1) = 0, so in
+    clip space L . clip = 0 with L = (n, -d) M^-1 (M = window @ view): the NDC depth is affine
+    in the NDC position, z = -(L0 x + L1 y + L3) / L2, for perspective and orthographic views
+    alike (what a GPU's depth interpolation rests on). Per face four numbers, per pixel three
+    products: a tenth of intersecting each pixel's ray (window_depth of surface_points)."""
+    h, w = face.shape
+    M = np.asarray(window_matrix, dtype=np.float64).reshape(4, 4) @ np.asarray(view_matrix, dtype=np.float64).reshape(4, 4)
+    planes = np.concatenate([np.asarray(normals, dtype=np.float64), -np.asarray(offsets, dtype=np.float64)[:, None]], 1)
+    L = planes @ np.linalg.inv(M)  # (F, 4)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        coef = np.stack([-L[:, 0] / L[:, 2], -L[:, 1] / L[:, 2], -L[:, 3] / L[:, 2]], 1).astype(np.float32)
+    out = np.ones((h, w), dtype=np.float32)
+    flat = face.reshape(-1)
+    seen = np.flatnonzero(flat >= 0)
+    if seen.size == 0:
+        return out
+    c = coef[flat[seen]]
+    py, px = np.divmod(seen, w)
+    x = (px.astype(np.float32) + 0.5) * np.float32(2.0 / w) - 1.0
+    y = 1.0 - (py.astype(np.float32) + 0.5) * np.float32(2.0 / h)
+    z = c[:, 0] * x + c[:, 1] * y + c[:, 2]
+    out.reshape(-1)[seen] = np.clip(np.nan_to_num(0.5 * z + 0.5, nan=1.0), 0.0, 1.0)
+    return out
 
 
 def display_pixels(rgba: np.ndarray, transparent: bool) -> np.ndarray:

@@ -175,6 +175,8 @@ def main(argv: list[str]) -> None:
             state["syncs"] = s.syncs
             state["image_size"] = list(s.rgba.shape[:2]) if s.rgba is not None else None
             state["factor"], state["refine_pending"] = s.factor, s.refine_pending
+            # the core's depth written for the overlays (ViewportSession.draw_depth)
+            state["depth_drawn"], state["depth_ms"] = s.depth_texture is not None, 1000.0 * s.depth_seconds
             state["covered"] = int((s.rgba[..., 3] > 0).sum()) if s.rgba is not None else 0
 
     def screenshot():

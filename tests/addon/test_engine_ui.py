@@ -57,6 +57,7 @@ def test_viewport_renders_every_redraw_of_the_orbit(gui_run):
     assert r["refined_after_s"] is not None and r["refined_after_s"] < 2.0, r.get("refined_after_s")
     assert r["factor"] == 1 and not r["refine_pending"]
     assert r["image_size"] == [360, 640] and r["covered"] > 10000
+    assert r["depth_drawn"], "the core's depth was not written for the overlays"
     assert r["mesh_reads"] == 2, "the orbit read a mesh again"  # the two spheres, once
     assert r["syncs"] <= 3
     for update, render, draw in r["frame_times"]:
