@@ -112,3 +112,58 @@ def chromaticities(name: str) -> tuple[float, ...]:
 
 def interop_id(name: str) -> str:
     return WORKING_SPACES[_check(name)][1]
+
+
+# ----------------------------------------------------------------------------- matrices without colour-science
+# The compiled comparison (phong_core/jit/metrics.py) needs the working spaces' matrices and
+# the Lab white and must not wait for ``import colour`` (seconds). They are derived here from the
+# chromaticities above; tests/core/test_compare_compiled.py checks them against colour-science's.
+D65_XY = (0.3127, 0.3290)  # CIE 1931 2 degree observer, as colour-science's CCS_ILLUMINANTS
+BRADFORD = np.array([[0.8951, 0.2664, -0.1614], [-0.7502, 1.7135, 0.0367], [0.0389, -0.0685, 1.0296]])
+
+
+def xy_to_xyz(xy) -> np.ndarray:
+    x, y = xy
+    return np.array([x / y, 1.0, (1.0 - x - y) / y])
+
+
+def normalised_primary_matrix(name: str) -> np.ndarray:
+    """RGB -> XYZ of working space ``name`` relative to its own white (SMPTE RP 177-1993: the
+    primaries' XYZ columns scaled so that RGB (1, 1, 1) is the white with Y = 1)."""
+    c = CHROMATICITIES[_check(name)]
+    primaries = np.stack([xy_to_xyz(c[0:2]), xy_to_xyz(c[2:4]), xy_to_xyz(c[4:6])], axis=1)
+    scale = np.linalg.solve(primaries, xy_to_xyz(c[6:8]))
+    return primaries * scale
+
+
+def bradford(source_xy, target_xy) -> np.ndarray:
+    """XYZ -> XYZ chromatic adaptation from white ``source_xy`` to ``target_xy`` (Bradford:
+    von Kries scaling of the cone responses of Lam's 1985 matrix)."""
+    s, t = BRADFORD @ xy_to_xyz(source_xy), BRADFORD @ xy_to_xyz(target_xy)
+    return np.linalg.inv(BRADFORD) @ np.diag(t / s) @ BRADFORD
+
+
+@functools.cache
+def xyz_d65_matrix(name: str) -> np.ndarray:
+    """RGB of working space ``name`` -> CIE XYZ of D65 white (as ``rgb_to_xyz``)."""
+    m = normalised_primary_matrix(name)
+    white = CHROMATICITIES[name][6:8]
+    if tuple(white) != D65_XY:
+        m = bradford(white, D65_XY) @ m
+    m.setflags(write=False)
+    return m
+
+
+@functools.cache
+def rgb_matrix(source: str, target: str) -> np.ndarray:
+    """RGB of working space ``source`` -> RGB of ``target`` (as ``rgb_to_rgb``)."""
+    if _check(source) == _check(target):
+        m = np.eye(3)
+    else:
+        m = xyz_d65_matrix(source)
+        ws, wt = CHROMATICITIES[source][6:8], CHROMATICITIES[target][6:8]
+        if ws != wt:  # adapt from the source's white to the target's (not through D65 twice)
+            m = bradford(ws, wt) @ normalised_primary_matrix(source)
+        m = np.linalg.inv(normalised_primary_matrix(target)) @ m
+    m.setflags(write=False)
+    return m

@@ -187,15 +187,63 @@ def oiio_compare(a: np.ndarray, b: np.ndarray) -> dict:
 METRICS = ("hyab", "flip")
 
 
+def _compiled_metrics():
+    """phong_core/jit/metrics.py, or None where numba does not load."""
+    from . import jit  # noqa: PLC0415
+
+    if not jit.available():
+        return None
+    from .jit import metrics as mod  # noqa: PLC0415 - numba is optional
+
+    return mod
+
+
+def pixel_differences(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "Linear Rec.709",
+                      backend: str = "auto") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(CIEDE2000, HyAB, ΔE ITP) of each pixel pair of the (n, 3) linear RGB arrays.
+
+    ``backend``: 'numpy' computes with colour-science (the reference); 'numba' with the compiled
+    loop of phong_core/jit/metrics.py (one pass, the same formulas; equal to the reference
+    within a few ulp, tests/core/test_compare_compiled.py), which needs neither colour-science
+    nor its import time; 'auto': numba where it loads."""
+    if backend not in ("numpy", "numba", "auto"):
+        raise ValueError(f"backend {backend!r} is not one of ['numpy', 'numba', 'auto']")
+    rgb_a = np.ascontiguousarray(rgb_a, dtype=np.float64).reshape(-1, 3)
+    rgb_b = np.ascontiguousarray(rgb_b, dtype=np.float64).reshape(-1, 3)
+    mod = _compiled_metrics() if backend != "numpy" else None
+    if backend == "numba" and mod is None:
+        from . import jit  # noqa: PLC0415
+
+        raise RuntimeError(f"backend 'numba': {jit.status()}")
+    if mod is None:
+        if not rgb_a.size:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        lab_a, lab_b = lab_from_rgb(rgb_a, color_space), lab_from_rgb(rgb_b, color_space)
+        return (_delta_e2000_lab(lab_a, lab_b), _delta_e_hyab_lab(lab_a, lab_b),
+                delta_e_itp(rgb_a, rgb_b, color_space))
+    out = np.empty((rgb_a.shape[0], 3))
+    if rgb_a.size:
+        mod.pair_metrics(rgb_a, rgb_b, colour_mod.xyz_d65_matrix(color_space), colour_mod.xy_to_xyz(colour_mod.D65_XY),
+                         colour_mod.rgb_matrix(color_space, "Linear Rec.2020"), REFERENCE_WHITE_NITS,
+                         ICTCP_RGB_TO_LMS, ICTCP_LMS_P_TO_ICTCP, out)
+    return out[:, 0], out[:, 1], out[:, 2]
+
+
+# ITU-R BT.2100-2 table 6: linear Rec.2020 -> LMS and PQ-encoded LMS -> ICtCp
+ICTCP_RGB_TO_LMS = np.array([[1688, 2146, 262], [683, 2951, 462], [99, 309, 3688]]) / 4096
+ICTCP_LMS_P_TO_ICTCP = np.array([[2048, 2048, 0], [6610, -13613, 7003], [17933, -17390, -543]]) / 4096
+
+
 def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear Rec.709",
-            same_surface: np.ndarray | None = None, metrics=(), background=(0.0, 0.0, 0.0)) -> Comparison:
+            same_surface: np.ndarray | None = None, metrics=(), background=(0.0, 0.0, 0.0),
+            backend: str = "auto") -> Comparison:
     """Compare two (H, W, 4) linear renders (alpha = coverage).
 
     ``same_surface``: optional (H, W) bool, False where the two images show different surfaces;
     those pixels are counted as visibility mismatches and left out of the ΔE statistics.
     ``metrics``: also ``"hyab"`` (ΔE HyAB) and ``"flip"`` (FLIP, over the display image composited
     over ``background``), for differences too large for CIEDE2000, statistics over the same
-    pixels."""
+    pixels. ``backend``: how the per-pixel differences are computed (``pixel_differences``)."""
     unknown = set(metrics) - set(METRICS)
     if unknown:
         raise ValueError(f"unknown metric(s) {sorted(unknown)}; known: {list(METRICS)}")
@@ -216,23 +264,21 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
     else:
         visibility = np.zeros_like(covered)
     both = covered & ~visibility
-    # CIE Lab once per image over the covered pixels: CIEDE2000 and HyAB both start from it
-    lab_a = lab_from_rgb(a_rgba[covered][:, :3], color_space) if covered.any() else np.zeros((0, 3))
-    lab_b = lab_from_rgb(b_rgba[covered][:, :3], color_space) if covered.any() else np.zeros((0, 3))
-    de_all = _delta_e2000_lab(lab_a, lab_b) if covered.any() else np.zeros(0)
+    # every per-pixel difference in one pass over the covered pixels (CIE Lab once per image)
+    de_all, hyab_all, itp_all = pixel_differences(a_rgba[covered][:, :3], b_rgba[covered][:, :3], color_space,
+                                                  backend)
+    in_both = both[covered]  # the compared pixels among the covered ones, in the same order
     heat = np.full(a_rgba.shape[:2], np.nan)
     heat[covered] = de_all
     de = heat[both]
     ra, rb = a_rgba[both][:, :3], b_rgba[both][:, :3]
-    itp = delta_e_itp(ra, rb, color_space) if ra.size else np.zeros(0)
+    itp = itp_all[in_both]
     extra = {}
     if same_surface is not None:
         extra = dict(delta_e2000_all=_stats(de_all), above_jnd_all=float((de_all > JND).mean()) if de_all.size else 0.0)
     if "hyab" in metrics:
         heat_hyab = np.full(a_rgba.shape[:2], np.nan)
-        if ra.size:
-            in_both = both[covered]  # the compared pixels among the covered ones, in the same order
-            heat_hyab[both] = _delta_e_hyab_lab(lab_a[in_both], lab_b[in_both])
+        heat_hyab[both] = hyab_all[in_both]
         extra.update(delta_e_hyab=_stats(heat_hyab[both]), heat_hyab=heat_hyab)
     if "flip" in metrics:
         full = flip_map(a_rgba, b_rgba, color_space, background)

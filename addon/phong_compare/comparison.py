@@ -195,7 +195,9 @@ def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: boo
 
     def measure(report_progress):
         t0 = time.perf_counter()
-        comparison = core.module("compare").compare(a, b, color_space, same_surface=same)
+        # colour-science, not the compiled loop: numba's first compile (seconds) must not land
+        # inside a Compare click, and Blender's own Python has no numba
+        comparison = core.module("compare").compare(a, b, color_space, same_surface=same, backend="numpy")
         report_progress(0.8)
         heat, vmax = core.module("heatmap").heat_rgba(comparison.heat, marks=comparison.visibility)
         return comparison, heat, vmax, time.perf_counter() - t0

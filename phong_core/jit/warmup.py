@@ -17,4 +17,9 @@ def warm(dtypes=("float32", "float64")) -> float:
     for dt in dtypes:
         for mode in ("flat", "gouraud", "phong"):
             r.render(backend="numba", precision=dt, shading=mode, threads=1)
+    import numpy as np  # noqa: PLC0415
+
+    from ..compare import pixel_differences  # noqa: PLC0415 - the comparison's loop (jit/metrics.py)
+
+    pixel_differences(np.ones((2, 3)), np.zeros((2, 3)), backend="numba")
     return time.perf_counter() - t0
