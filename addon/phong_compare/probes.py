@@ -74,7 +74,7 @@ from .core import module as core_module
 
 fit = core_module("fit")
 
-PROBE_VERSION = 4  # bump when the probe's geometry, lights or sampling change (invalidates caches)
+PROBE_VERSION = 5  # bump when the probe's geometry, lights or sampling change (invalidates caches)
 FIT_VERSION = 2  # bump when the fit's constraints change (2: ranges, the material's own Ke, the Kd prior)
 NAME = "Phong Probe"
 SUN_STRENGTH = 0.8 * math.pi  # irradiance (W/m^2) giving a white Lambert surface facing the sun radiance 0.8
@@ -256,27 +256,42 @@ def cell_geometry(me, radius_px: int, cell_px: int, offset=(0.0, 0.0), normals=N
     return pix // cell_px, pix % cell_px, N, P
 
 
+def linking_supported(engine) -> bool:
+    """Whether ``engine`` links lights to receivers in this Blender (Object.light_linking: Cycles
+    from 4.0, EEVEE from 4.2, whose light linking came with the new EEVEE)."""
+    if "light_linking" not in bpy.types.Object.bl_rna.properties:
+        return False
+    return bpy.app.version >= ((4, 0, 0) if render_setup.engine_id(engine) == "CYCLES" else (4, 2, 0))
+
+
 class ProbeScene:
     """A temporary scene with one probe sphere per material (module docstring).
 
     ``materials``: Blender materials (None: a sphere without one, Blender's default surface).
-    ``radius_px``: a sphere's radius in pixels; ``segments``: its meridians (rings = half)."""
+    ``radius_px``: a sphere's radius in pixels; ``segments``: its meridians (rings = half).
+    ``bands``: copies of the grid, one below the other, each lit by one light alone through light
+    linking (``probe``: every light of a fit in one render, where ``linking_supported``)."""
 
     def __init__(self, materials, *, radius_px: int = 48, segments: int = 256, columns: int | None = None,
-                 margin_px: int = 3):
+                 margin_px: int = 3, bands: int = 1):
         self.materials = list(materials)
         if not self.materials:
             raise ValueError("no materials to probe")
+        self.bands = int(bands)
+        if self.bands < 1:
+            raise ValueError(f"bands must be at least 1, not {bands}")
+        self.spheres = self.materials * self.bands  # band b holds spheres b * len(materials) ...
         self.radius_px = int(radius_px)
         self.segments = int(segments)
         count = len(self.materials)
         self.columns = int(columns) if columns else max(1, math.ceil(math.sqrt(count)))
-        self.rows = math.ceil(count / self.columns)
+        self.rows = math.ceil(count / self.columns) * self.bands  # each band starts on a new row
         self.cell_px = 2 * (self.radius_px + int(margin_px))
         self.width, self.height = self.columns * self.cell_px, self.rows * self.cell_px
-        self._made = {"objects": [], "meshes": [], "lights": [], "cameras": []}
+        self._made = {"objects": [], "meshes": [], "lights": [], "cameras": [], "collections": []}
         self._images_before = {im.name for im in bpy.data.images}
         self._lights = {}
+        self._band_lights = []
         self._geometry = {}
         self._tmp = None
         self.scene = None
@@ -291,8 +306,14 @@ class ProbeScene:
     def pixel_size(self) -> float:
         return 1.0 / self.radius_px
 
+    def _cell(self, k: int) -> tuple[int, int]:
+        """(column, row) of sphere ``k``: a band's grid starts on a row of its own."""
+        band, m = divmod(k, len(self.materials))
+        per_band = math.ceil(len(self.materials) / self.columns)
+        return m % self.columns, band * per_band + m // self.columns
+
     def centre(self, k: int) -> tuple[float, float]:
-        col, row = k % self.columns, k // self.columns
+        col, row = self._cell(k)
         p = self.pixel_size
         return (((col + 0.5) * self.cell_px - self.width / 2.0) * p,
                 (self.height / 2.0 - (row + 0.5) * self.cell_px) * p)
@@ -305,10 +326,17 @@ class ProbeScene:
         mesh = uv_sphere(NAME, self.segments, self.segments // 2)
         self._made["meshes"].append(mesh)
         mesh.materials.append(None)
-        for k, mat in enumerate(self.materials):
+        self._band_collections = []
+        for b in range(self.bands if self.bands > 1 else 0):  # the receivers of band b's light
+            coll = bpy.data.collections.new(f"{NAME} band {b}")
+            self._made["collections"].append(coll)
+            self._band_collections.append(coll)
+        for k, mat in enumerate(self.spheres):
             ob = bpy.data.objects.new(f"{NAME} {k}", mesh)
             self._made["objects"].append(ob)
             scene.collection.objects.link(ob)
+            if self._band_collections:
+                self._band_collections[k // len(self.materials)].objects.link(ob)
             ob.location = (*self.centre(k), 0.0)
             slot = ob.material_slots[0]
             slot.link = "OBJECT"  # one mesh for every sphere, a material per object
@@ -341,11 +369,14 @@ class ProbeScene:
         return self._lights[kind]
 
     def _set_light(self, light: ProbeLight):
+        ob = self._light_object(light.kind)
+        for other in [*self._lights.values(), *self._band_lights]:
+            other.hide_render = other is not ob
+        self._configure(ob, light)
+
+    def _configure(self, ob, light: ProbeLight):
         from mathutils import Vector  # noqa: PLC0415
 
-        ob = self._light_object(light.kind)
-        for other in self._lights.values():
-            other.hide_render = other is not ob
         data = ob.data
         data.color = light.colour
         data.energy = float(light.strength)
@@ -366,13 +397,47 @@ class ProbeScene:
                 data.spot_size = float(light.spot_size)
         self.scene.frame_set(self.scene.frame_current)  # drivers that follow the light see it moved
 
-    def render(self, light: ProbeLight, engine, out_dir=None) -> np.ndarray:
-        """Blender's native render of the probe lit by ``light`` alone: (H, W, 4) float32."""
-        self._set_light(light)
+    def render_bands(self, lights, engine, out_dir=None) -> np.ndarray:
+        """One render of the probe in which band b is lit by ``lights[b]`` alone (light linking:
+        each light's receivers are its band's spheres). In the isolating configuration a sphere
+        linked to one delta light is lit exactly at one sample, as in a render with that light
+        alone (tests/blender/test_blender_probe_bands.py compares the two)."""
+        if len(lights) != self.bands or self.bands < 2:
+            raise ValueError(f"a probe of {self.bands} band(s) renders {self.bands} lights at once, not {len(lights)}")
+        for ob in self._lights.values():
+            ob.hide_render = True
+        while len(self._band_lights) < self.bands:
+            b = len(self._band_lights)
+            kind = lights[b].kind
+            data = bpy.data.lights.new(f"{NAME} band {b}", {"sun": "SUN", "point": "POINT", "spot": "SPOT"}[kind])
+            self._made["lights"].append(data)
+            ob = bpy.data.objects.new(f"{NAME} band {b}", data)
+            self._made["objects"].append(ob)
+            self.scene.collection.objects.link(ob)
+            ob.light_linking.receiver_collection = self._band_collections[b]
+            self._band_lights.append(ob)
+        for ob, light in zip(self._band_lights, lights):
+            if ob.data.type != light.kind.upper():
+                raise ValueError(f"band light '{ob.name}' is a {ob.data.type.lower()}, not a {light.kind}")
+            ob.hide_render = False
+            self._configure(ob, light)
+        out_dir = self._out_dir(out_dir)
+        rgba, _seconds, _passes = renders.render_native(self.scene, engine, Path(out_dir) / "probe.exr",
+                                                        separate_lights=False)
+        Path(out_dir, "probe.exr").unlink(missing_ok=True)
+        return rgba
+
+    def _out_dir(self, out_dir):
         if out_dir is None:
             if self._tmp is None:
                 self._tmp = tempfile.mkdtemp(prefix="phong_probe_")
             out_dir = self._tmp
+        return out_dir
+
+    def render(self, light: ProbeLight, engine, out_dir=None) -> np.ndarray:
+        """Blender's native render of the probe lit by ``light`` alone: (H, W, 4) float32."""
+        self._set_light(light)
+        out_dir = self._out_dir(out_dir)
         rgba, _seconds, _passes = renders.render_native(self.scene, engine, Path(out_dir) / "probe.exr")
         for suffix in (".exr", ".base.exr"):
             Path(out_dir, "probe" + suffix).unlink(missing_ok=True)
@@ -408,9 +473,9 @@ class ProbeScene:
         if key not in self._geometry:
             offset, normals = engine_rounding(key)
             cj, ci, N, P_rel = cell_geometry(self._made["meshes"][0], self.radius_px, self.cell_px, offset, normals)
-            count = len(self.materials)
+            count = len(self.spheres)
             k = np.repeat(np.arange(count), len(ci))
-            col, row = k % self.columns, k // self.columns
+            col, row = np.array([self._cell(m) for m in range(count)], dtype=np.int64).reshape(-1, 2)[k].T
             flat = (row * self.cell_px + np.tile(cj, count)) * self.width + col * self.cell_px + np.tile(ci, count)
             centres = np.array([(*self.centre(m), 0.0) for m in range(count)])
             self._geometry[key] = (k, flat, np.tile(N, (count, 1)), centres[k] + np.tile(P_rel, (count, 1)))
@@ -424,8 +489,8 @@ class ProbeScene:
         return k[keep], flat[keep]
 
     def samples(self, rgba, light: ProbeLight, index: int = 0, engine="CYCLES") -> list:
-        """[fit.Samples] per sphere from one ``engine`` render ``rgba`` lit by ``light`` (tagged
-        ``index``)."""
+        """[fit.Samples] per sphere (of every band) from one ``engine`` render ``rgba`` lit by
+        ``light`` (tagged ``index``)."""
         k, flat, N, P = self.pixel_geometry(engine)
         rgba = np.asarray(rgba, dtype=np.float64).reshape(-1, 4)
         covered = rgba[flat, 3] >= 0.999
@@ -437,18 +502,24 @@ class ProbeScene:
         H = L + V
         H /= np.linalg.norm(H, axis=-1, keepdims=True)
         n_dot_h = np.einsum("ij,ij->i", N, H)
-        bounds = np.searchsorted(k, np.arange(len(self.materials) + 1))
+        bounds = np.searchsorted(k, np.arange(len(self.spheres) + 1))
         out = []
-        for m in range(len(self.materials)):
+        for m in range(len(self.spheres)):
             s = slice(bounds[m], bounds[m + 1])
             out.append(fit.Samples(ndl[s], r_dot_v[s], n_dot_h[s], factor[s], observed[s], n_dot_v=N[s, 2],
                                    light=np.full(s.stop - s.start, index)))
         return out
 
     def probe(self, lights, engine, out_dir=None) -> list:
-        """[fit.Samples] per sphere over every light of ``lights`` (one render each)."""
-        per_light = [self.samples(self.render(light, engine, out_dir), light, index, engine)
-                     for index, light in enumerate(lights)]
+        """[fit.Samples] per material over every light of ``lights``: one render each, or, for a
+        probe of as many bands as lights, one render for all (``render_bands``)."""
+        if self.bands > 1:
+            rgba, n = self.render_bands(lights, engine, out_dir), len(self.materials)
+            per_light = [self.samples(rgba, light, index, engine)[index * n:(index + 1) * n]
+                         for index, light in enumerate(lights)]
+        else:
+            per_light = [self.samples(self.render(light, engine, out_dir), light, index, engine)
+                         for index, light in enumerate(lights)]
         return [fit.Samples.concatenate(parts) for parts in zip(*per_light)]
 
     # -- clean-up
@@ -460,7 +531,8 @@ class ProbeScene:
         for ob in self._made["objects"]:
             with contextlib.suppress(ReferenceError):
                 bpy.data.objects.remove(ob)
-        for kind, coll in (("meshes", bpy.data.meshes), ("lights", bpy.data.lights), ("cameras", bpy.data.cameras)):
+        for kind, coll in (("meshes", bpy.data.meshes), ("lights", bpy.data.lights), ("cameras", bpy.data.cameras),
+                           ("collections", bpy.data.collections)):
             for block in self._made[kind]:
                 with contextlib.suppress(ReferenceError):
                     coll.remove(block)
@@ -709,7 +781,8 @@ def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=Non
             entries[d][model] = {**hit, "cached": True}
     else:
         t0 = time.perf_counter()
-        with ProbeScene(list(reps.values()), radius_px=radius_px) as probe:
+        bands = len(FIT_LIGHTS) if linking_supported(engine) else 1  # every light in one render
+        with ProbeScene(list(reps.values()), radius_px=radius_px, bands=bands) as probe:
             per_material = probe.probe(FIT_LIGHTS, engine)
         t_render = time.perf_counter() - t0
         t0 = time.perf_counter()

@@ -33,7 +33,8 @@ def native_lights(bl_scene) -> tuple[list, bool]:
     return lights, not instanced
 
 
-def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed: int = 0):
+def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed: int = 0,
+                  separate_lights: bool = True):
     """Blender's own rendering of the file: its materials and lights untouched, with the
     isolating configuration of render_setup.native_settings_list (direct light only, no shadows,
     radius 0, no world light) or, ``as_is``, as saved. Returns (rgba, seconds, passes).
@@ -42,7 +43,9 @@ def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed:
     direct light is linear in the lights, so the isolating Cycles render is one render per light
     (the others switched off) plus one with none (emission only), summed: sum(pass_k) - (K - 1)
     base. Each pass has one delta light and no world, which Cycles evaluates exactly at one
-    sample. ``out_path``: the EXR folder's file name stem for the passes (kept beside it)."""
+    sample. ``out_path``: the EXR folder's file name stem for the passes (kept beside it).
+    ``separate_lights`` False: one render whatever the lights (each surface linked to one light
+    alone, as the fit's probe bands are, is exact at one sample without the passes)."""
     import numpy as np  # noqa: PLC0415
 
     engine_name = render_setup.engine_id(engine)
@@ -52,7 +55,7 @@ def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed:
         triples.append((bl_scene, "world", None))  # no world light on surfaces (background not compared)
     with render_setup.applied(bl_scene, triples):
         lights, separable = native_lights(bl_scene)
-        if engine_name != "CYCLES" or as_is or not separable or len(lights) <= 1:
+        if engine_name != "CYCLES" or as_is or not separable or len(lights) <= 1 or not separate_lights:
             rgba, seconds = render_setup.render_blender(bl_scene, engine_name, out_path)
             return rgba, seconds, 1
         off = [(ob, "hide_render", True) for ob in lights]

@@ -23,6 +23,16 @@ from pathlib import Path
 from phong_core.files import atomic_path
 
 
+def largest_share(split: dict) -> tuple[str, float, float] | None:
+    """(part, seconds, fraction of the total) of the time split's largest part, or None when no
+    time was recorded: the next bottleneck, named in the summary and the report page."""
+    total = sum(v for v in split.values() if v > 0)
+    if not total:
+        return None
+    k = max(split, key=lambda k: split[k])
+    return k, split[k], split[k] / total
+
+
 def worst(run: dict) -> float:
     """A run's p99 ΔE2000 (inf for a failed run; 0 for a run that is not comparable: no match, no miss)."""
     if run.get("not_comparable"):
@@ -269,7 +279,6 @@ document.documentElement.setAttribute('data-drawn-ms', String(Math.round(perform
 def _split_table(split: dict, wall) -> str:
     if not any(split.values()):
         return ""
-    from .report import largest_share  # noqa: PLC0415
 
     total = sum(split.values())
     top, top_s, top_frac = largest_share(split)

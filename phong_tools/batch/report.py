@@ -26,7 +26,7 @@ from pathlib import Path
 from phong_core.files import atomic_path, write_bytes
 from phong_core.paths import printable
 
-from .html import page_rows, page_section, row_json, scene_badness, worst, write_html_page
+from .html import largest_share, page_rows, page_section, row_json, scene_badness, worst, write_html_page  # noqa: F401 - largest_share is part of this module's API
 from .jobs import ENGINES, SHADINGS, inside, safe_name
 
 CSV_FIELDS = ("scene", "status", "engine", "shading", "against", "delta_e2000_mean", "delta_e2000_p95", "delta_e2000_p99",
@@ -51,16 +51,6 @@ def total_split(scenes) -> dict:
         for k, v in (s.get("time_split") or {}).items():
             total[k] = total.get(k, 0.0) + v
     return total
-
-
-def largest_share(split: dict) -> tuple[str, float, float] | None:
-    """(part, seconds, fraction of the total) of the time split's largest part, or None when no
-    time was recorded: the next bottleneck, named in the summary and the report page."""
-    total = sum(v for v in split.values() if v > 0)
-    if not total:
-        return None
-    k = max(split, key=lambda k: split[k])
-    return k, split[k], split[k] / total
 
 
 def build_report(scenes: list[dict], settings: dict, code: str, shard: str = "1/1", seconds: float = 0.0) -> dict:

@@ -384,7 +384,8 @@ def test_signal_while_writing_leaves_nothing(tmp_path, sig, code, message):
 
 def test_npz_with_a_huge_directory_is_refused_before_reading_it(scene):
     """The zip directory is read whole when the .npz is opened: its declared member count is
-    bounded first (the scene's meshes use 5 arrays each, 1024 more are allowed)."""
+    bounded first (a mesh has 6 array fields: positions, triangles, corner normals, material and
+    polygon indices, UVs; 3 meshes, 1024 more members are allowed)."""
     path, npz = scene
     arrays = dict(np.load(npz))
     with zipfile.ZipFile(npz, "a") as z:
@@ -392,7 +393,7 @@ def test_npz_with_a_huge_directory_is_refused_before_reading_it(scene):
             z.writestr(f"pad{i}.npy", b"")
     code, lines = run_cli("validate", path)
     assert code == 2
-    one_error(lines, f"arrays: s.npz declares {len(arrays) + 2000} members; the scene's meshes use at most 15 "
+    one_error(lines, f"arrays: s.npz declares {len(arrays) + 2000} members; the scene's meshes use at most 18 "
                      f"(1024 more are allowed)")
 
 
