@@ -88,7 +88,10 @@ def test_a_worker_killed_mid_file_is_replaced(per_file, tmp_path):
     deadline = time.monotonic() + 300
     while killed is None and time.monotonic() < deadline and p.poll() is None:
         scenes = tmp_path / "scenes"
-        busy = scenes.is_dir() and any(d.name.startswith(".") and (d / "task.json").exists() for d in scenes.iterdir())
+        # a file handed to the worker and not answered yet (no worker.json): killed then, the
+        # worker dies mid-file; a folder whose answer is written only waits for the batch
+        busy = scenes.is_dir() and any(d.name.startswith(".") and (d / "task.json").exists()
+                                       and not (d / "worker.json").exists() for d in scenes.iterdir())
         workers = _serving_workers(p.pid)
         if busy and workers:  # at once: a small file takes about a second in a warm worker
             os.kill(workers[0], 9)
