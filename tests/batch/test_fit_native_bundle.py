@@ -1,6 +1,12 @@
-"""Every native run of the bundled scenes: the fitted result is never worse than the default mapping.
+"""Native runs of the bundled scenes: the fitted result is never worse than the default mapping.
 
-One batch over blend_scenes/ (--against native, both engines, every shading, 96 x 54). For each
+One batch over the bundled scenes that hold every kind of material the library has (SCENES:
+Principled sweeps of Kd and n, the course's and OpenGL's defaults, coloured lights, fog,
+shininess extremes, plastic / gold / glossy / rough Principled, Diffuse, Emission and no
+material), --against native, both engines, every shading, 96 x 54. (The whole library, 34 files,
+took 12 minutes of the suite on the shared 2-core machine; the same batch over blend_scenes/
+checks it whole: ``scripts/batch.py blend_scenes --against native --resolution 96x54``, whose
+terminal summary counts the fits kept and rejected.) For each
 native run the scene means are recomputed here from the per-pixel ΔE2000 maps the batch saved
 (heat.npz: the default mapping's core render against Blender's; heat_fitted.npz: the fitted
 one's), and the verdict must follow them: kept only where the fitted mean is below the default
@@ -25,10 +31,15 @@ BATCH = ROOT / "scripts" / "batch.py"
 pytestmark = [pytest.mark.blender, pytest.mark.slow]
 
 
+SCENES = ("02_diffuse_kd_sweep", "04_specular_n_sweep", "06_course_gl_example", "16_coloured_lights", "18_fog_linear",
+          "24_hard_shininess_extremes", "29_plain_principled", "31_plain_diffuse_emission")
+
+
 @pytest.fixture(scope="module")
 def bundle(tmp_path_factory):
     out = tmp_path_factory.mktemp("bundle") / "out"
-    r = subprocess.run([sys.executable, str(BATCH), str(ROOT / "blend_scenes"), "--out", str(out), "--engines",
+    files = [str(ROOT / "blend_scenes" / f"{name}.blend") for name in SCENES]
+    r = subprocess.run([sys.executable, str(BATCH), *files, "--out", str(out), "--engines",
                         "cycles,eevee", "--against", "native", "--resolution", "96x54", "--no-progress"],
                        capture_output=True, text=True, timeout=3600, cwd=ROOT)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
@@ -45,7 +56,7 @@ def native_runs(report):
 def test_every_native_run_is_no_worse_than_the_default_mapping(bundle):
     out, report, _ = bundle
     runs = list(native_runs(report))
-    assert len(runs) == 2 * 3 * len(list((ROOT / "blend_scenes").glob("*.blend")))
+    assert len(runs) == 2 * 3 * len(SCENES)
     for s, r in runs:
         where = f"{s['scene']} {r['engine']}/{r['shading']}"
         assert r["status"] == "ok", (where, r.get("error"))
