@@ -853,7 +853,9 @@ def _image_pixels(image):
     with OpenImageIO from its file (Blender's own decoding where OpenImageIO is missing or the
     image is packed or generated); a missing image gives one magenta pixel, as Blender draws it."""
     if image is None:
-        return MISSING, False, "no image: drawn magenta, as Blender does"
+        # measured (bpy 5.3, tests/blender/test_blender_textures.py): Cycles draws an Image Texture
+        # node without an image magenta, EEVEE black (a missing file is magenta in both)
+        return MISSING, False, "no image: drawn magenta, as Cycles does (EEVEE draws it black)"
     space = image.colorspace_settings.name
     kind = IMAGE_COLOR_SPACES.get(space)
     if kind is None and space != working_space():

@@ -69,6 +69,35 @@ def test_a_missing_image_is_magenta_and_noted(images):
     assert np.array_equal(none.pixels, [[[1.0, 0.0, 1.0, 1.0]]])
 
 
+@pytest.mark.parametrize("image", ["missing", "none"])
+def test_engines_draw_a_missing_file_magenta_and_only_cycles_an_empty_node(images, image, tmp_path):
+    """What the extraction's notes say, measured: an Image Texture on Emission Color whose file
+    is missing is magenta in Cycles and EEVEE; one with no image at all is magenta in Cycles and
+    black in EEVEE (the cause of a public file's black EEVEE render, docs/real-world.md)."""
+    path = images["missing"][0] if image == "missing" else None
+    scene = bs.texture_scene(path, socket="Emission Color", width=32, height=24)
+    note = [why for _, why in extract.extract_scene(scene)[1] if "magenta" in why]
+    assert note and (image == "missing" or "EEVEE draws it black" in note[0]), note
+    seen = {}
+    for engine in ("CYCLES", "EEVEE"):
+        rgba, _, _ = _render_native(scene, engine, tmp_path / f"{engine}.exr")
+        cov = rgba[..., 3] >= 0.999
+        seen[engine] = rgba[cov][:, :3].mean(axis=0)
+    # the lit grey base colour is the same in R, G and B: what the emission adds is R - G (= B - G)
+    emitted = {e: (c[0] - c[1], c[2] - c[1]) for e, c in seen.items()}
+    assert min(emitted["CYCLES"]) > 0.2, seen
+    if image == "missing":
+        assert min(emitted["EEVEE"]) > 0.2, seen
+    else:
+        assert max(map(abs, emitted["EEVEE"])) < 0.01, seen
+
+
+def _render_native(scene, engine, path):
+    from phong_compare import renders  # noqa: PLC0415
+
+    return renders.render_native(scene, engine, path)
+
+
 CASES = [("png", "Closest", "REPEAT", "sRGB", "Base Color"), ("png", "Linear", "EXTEND", "sRGB", "Base Color"),
          ("png", "Cubic", "CLIP", "sRGB", "Base Color"), ("png", "Linear", "MIRROR", "sRGB", "Base Color"),
          ("png", "Cubic", "REPEAT", "Non-Color", "Base Color"), ("exr", "Linear", "REPEAT", "Linear Rec.709", "Base Color"),
