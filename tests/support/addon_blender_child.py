@@ -479,6 +479,9 @@ def step_notes(r, a):
     tex = grey.node_tree.nodes.new("ShaderNodeTexChecker")
     grey.node_tree.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
     area = bpy.data.objects.new("Panel Light", bpy.data.lights.new("Panel Light", "AREA"))
+    # 2 above the scene's box (a 1 m square: a 2 x 2 grid of point lights); at the origin, inside
+    # the box, it was the largest grid, 8 x 8, and the live Build of 66 lights took 58-82 s here
+    area.location = (0.0, -3.0, 4.0)
     scene.collection.objects.link(area)
     scene.collection.objects.link(bpy.data.objects.new("Marker", None))
     hidden = bpy.data.objects.new("Hidden", bpy.data.meshes.new("Hidden"))
