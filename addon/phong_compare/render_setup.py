@@ -251,6 +251,14 @@ def render_blender(bl_scene, engine, out_path):
     if bl_scene.as_pointer() not in _ACTIVE:
         with deterministic_settings(bl_scene, engine):
             return render_blender(bl_scene, engine, out_path)
+    return _render_to(bl_scene, engine, out_path, read_exr)
+
+
+def _render_to(bl_scene, engine, out_path, read):
+    """One ``bpy.ops.render.render`` of ``bl_scene`` with ``engine`` into a temporary folder beside
+    ``out_path`` (no '#' frame placeholders, no '//'), read with ``read(path)``, then moved to
+    ``out_path``; the scene's output path is given back. Returns (what ``read`` returned, seconds
+    of the render call alone)."""
     if bl_scene.camera is None:
         raise ValueError(f"scene '{bl_scene.name}' has no active camera")
     engine = engine_id(engine)
@@ -262,19 +270,19 @@ def render_blender(bl_scene, engine, out_path):
     saved_path = r.filepath
     tmpdir = tempfile.mkdtemp(prefix=".render_", dir=os.path.dirname(out_path))
     try:
-        r.filepath = os.path.join(tmpdir, "render.exr")  # no '#' frame placeholders, no '//'
+        r.filepath = os.path.join(tmpdir, "render.exr")
         t0 = time.perf_counter()
         bpy.ops.render.render(write_still=True, scene=bl_scene.name)
         seconds = time.perf_counter() - t0
         written = r.filepath
         if not os.path.isfile(written):
             raise RuntimeError(f"Blender did not write {written} (render cancelled or failed; see the console)")
-        rgba = read_exr(written)
+        result = read(written)
         os.replace(written, out_path)
     finally:
         r.filepath = saved_path
         shutil.rmtree(tmpdir, ignore_errors=True)
-    return rgba, seconds
+    return result, seconds
 
 
 def read_exr(path) -> np.ndarray:
@@ -346,29 +354,7 @@ def render_passes(bl_scene, engine, out_path, passes=()) -> tuple[dict, float]:
 
 def _render_multilayer(bl_scene, engine, out_path):
     """One render written to the multilayer EXR ``out_path``: (its channels, seconds)."""
-    out_path = os.path.abspath(os.fspath(out_path))
-    os.makedirs(os.path.dirname(out_path), exist_ok=True)
-    r = bl_scene.render
-    saved_path = r.filepath
-    tmpdir = tempfile.mkdtemp(prefix=".render_", dir=os.path.dirname(out_path))
-    try:
-        if bl_scene.camera is None:
-            raise ValueError(f"scene '{bl_scene.name}' has no active camera")
-        engine = engine_id(engine)
-        if r.engine != engine:
-            r.engine = engine
-        r.filepath = os.path.join(tmpdir, "render.exr")
-        t0 = time.perf_counter()
-        bpy.ops.render.render(write_still=True, scene=bl_scene.name)
-        seconds = time.perf_counter() - t0
-        if not os.path.isfile(r.filepath):
-            raise RuntimeError(f"Blender did not write {r.filepath} (render cancelled or failed; see the console)")
-        channels = read_exr_channels(r.filepath)
-        os.replace(r.filepath, out_path)
-    finally:
-        r.filepath = saved_path
-        shutil.rmtree(tmpdir, ignore_errors=True)
-    return channels, seconds
+    return _render_to(bl_scene, engine, out_path, read_exr_channels)
 
 
 def _pass(channels: dict, name: str, letters: str, path) -> np.ndarray:
