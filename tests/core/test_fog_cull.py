@@ -115,10 +115,24 @@ def culled_coverage(sc: Scene, spp: int = 1, rows: int = 7):
 @given(seed=st.integers(0, 10_000), ortho=st.booleans(), backface=st.booleans(), spp=st.sampled_from([1, 4]),
        far=st.sampled_from([30.0, 1000.0]), rows=st.integers(1, 40))
 def test_coverage_is_the_rasterizers_bit_for_bit(seed, ortho, backface, spp, far, rows):
+    """A culled mesh may cover no sample at all (seed 493, perspective, far 30: the only culled
+    mesh falls between the pixel centres), so an empty coverage is a case, not a vacuous test;
+    the test below and test_coverage_of_clipped_and_far_crossing_triangles have coverage."""
     sc = foggy(seed, ortho=ortho, backface=backface, far=far, w=80, h=60)
     got, want, _ = culled_coverage(sc, spp, rows)
-    assert want.any() or not make_plan(sc).fog_culled
     np.testing.assert_array_equal(got, want)
+
+
+def test_coverage_has_samples_where_meshes_are_culled():
+    """The cases the property test draws from do cull meshes that cover samples."""
+    covered = 0
+    for seed in range(6):
+        sc = foggy(seed, w=80, h=60)
+        if make_plan(sc).fog_culled:
+            got, want, _ = culled_coverage(sc)
+            np.testing.assert_array_equal(got, want)
+            covered += int(want.sum())
+    assert covered > 100
 
 
 @pytest.mark.parametrize("ortho", [False, True])
