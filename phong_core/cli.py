@@ -176,6 +176,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="numpy: the vectorized reference (default); numba: the compiled loops, the same image "
                         "(needs numba; its first run compiles them, later runs load them from numba's cache); "
                         "auto: numba where it can be imported, else numpy")
+    r.add_argument("--shadows", action="store_true",
+                   help="hard shadows: each light's diffuse and specular terms are zero where a triangle lies "
+                        "between the point and the light (exact shadow rays through a BVH; point, spot and sun "
+                        "lights; docs/model.md, Shadows). Off by default: the course's model has none")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary line")
     add_limit_options(r)
 
@@ -371,7 +375,7 @@ def _main(args, written: list[Path]) -> int:
                               interpolation=args.interpolation, flat=args.flat, spp=args.spp,
                               precision=args.precision, plan=args.plan, fog_cull=args.fog_cull,
                               resolution=args.resolution, threads=args.threads, progress=progress,
-                              backend=args.backend)
+                              backend=args.backend, shadows=args.shadows)
     if args.explain:
         from .plan import explain, make_plan  # noqa: PLC0415
 
@@ -396,6 +400,11 @@ def _main(args, written: list[Path]) -> int:
     written.append(out)
     if not args.quiet:
         h, w = result.rgba.shape[:2]
+        extra = ""
+        if args.shadows:
+            extra = f", shadows: BVH {result.stats['bvh_seconds']:.2f} s, {result.stats['shadow_rays']} rays"
+            if "backend_note" in result.stats:
+                extra += f" ({result.stats['backend_note']})"
         print(f"wrote {out} ({w}x{h}, {scene.shading.mode if args.shading is None else args.shading}, "
-              f"{args.spp} spp, {result.seconds:.2f} s)")
+              f"{args.spp} spp, {result.seconds:.2f} s{extra})")
     return 0

@@ -195,7 +195,7 @@ def int_power(x, n: int):
 
 def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_model="phong",
                attenuation_cutoff=0.0, split=False, emission=True, ambient=True, int_exponent=None,
-               zero_shininess="spec", toon=False):
+               zero_shininess="spec", toon=False, shadow=None):
     """Evaluate the equation at points P (3, N) with unit normals N and unit view vectors V.
 
     ``emission`` / ``ambient`` (global) and each light's ``use_*`` flags say which terms to
@@ -207,6 +207,9 @@ def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_mo
     ``toon``: max(N.L, 0) and the specular factor max(R.V, 0)^n [N.L > 0] are quantized into
     the material's bands (``toon_levels``; ``mat.toon_edges``, ``mat.toon_step``) before the
     colours, attenuation and spot factor multiply them.
+    ``shadow``: None (no shadows: the course's model), or ``shadow(light, need) -> (N,) bool``,
+    the light's visibility at the points (shadows.py; ``need``: where the answer matters, or
+    None): where False, the light's diffuse and specular terms are zero; its ambient term stays.
     """
     dtype = P.dtype
     npts = P.shape[1]
@@ -225,9 +228,17 @@ def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_mo
         if factor is not None and attenuation_cutoff > 0.0:
             factor = np.where(factor < attenuation_cutoff, 0.0, factor).astype(dtype, copy=False)
         ndl = dot(N, L)
+        seen = None
+        if shadow is not None and (lt.use_diffuse or lt.use_specular):
+            need = None if toon else ndl > 0  # both terms are 0 where N.L <= 0: no ray there
+            if factor is not None:
+                need = factor > 0 if need is None else need & (factor > 0)
+            seen = shadow(lt, need)
         term = None
         if lt.use_diffuse:
             lambert = toon_levels(ndl, mat.toon_edges, mat.toon_step) if toon else np.maximum(ndl, 0.0)
+            if seen is not None:
+                lambert = np.where(seen, lambert, 0.0).astype(dtype, copy=False)
             term = lt.diffuse * mat.diffuse * lambert
         if lt.use_ambient:
             term = lt.ambient * mat.ambient + (0.0 if term is None else term)
@@ -249,6 +260,8 @@ def illuminate(P, N, V, mat: MaterialArrays, lights, global_ambient, specular_mo
             s = np.where(lit, powered, 0.0).astype(dtype, copy=False)
             if toon:
                 s = toon_levels(s, mat.toon_edges, mat.toon_step).astype(dtype, copy=False)
+            if seen is not None:
+                s = np.where(seen, s, 0.0).astype(dtype, copy=False)
             if factor is not None:
                 s *= factor
             secondary += (lt.specular * mat.specular) * s

@@ -38,6 +38,7 @@ from . import fogcull as fogcull_mod
 from . import geometry as geometry_mod
 from . import jit as jit_mod
 from . import raster as raster_mod
+from . import shadows as shadows_mod
 from .camera import CameraModel
 from .fog import apply_fog
 from .lighting import prepare_light
@@ -72,6 +73,7 @@ class RenderSettings:
     progress: object = None  # callable(done_fraction) or None
     cancel: object = None  # callable() -> bool, asked before each band: True stops the render (RenderCancelled)
     backend: str = "numpy"  # 'numpy' (the reference), 'numba' (compiled loops, phong_core/jit) or 'auto'
+    shadows: bool = False  # hard shadows (shadows.py): off, the course's model has none
 
     def validate(self) -> None:
         if not (isinstance(self.bands_per_thread, int) and self.bands_per_thread >= 0):
@@ -85,6 +87,8 @@ class RenderSettings:
             raise ValueError(f"precision {self.precision!r} is not one of {list(PRECISIONS) + ['auto']}")
         if self.plan not in ("minimal", "full"):
             raise ValueError(f"plan {self.plan!r} is not 'minimal' or 'full'")
+        if not isinstance(self.shadows, bool):
+            raise ValueError(f"shadows {self.shadows!r} must be True or False")
         if self.backend not in jit_mod.BACKENDS:
             raise ValueError(f"backend {self.backend!r} is not one of {list(jit_mod.BACKENDS)}")
         if self.resolution is not None:
@@ -193,6 +197,10 @@ class Renderer:
         settings.validate()
         t0 = time.perf_counter()
         backend = jit_mod.resolve(settings.backend)
+        stats: dict = {}
+        if settings.shadows and backend == "numba":  # the compiled loops cast no shadow rays (yet)
+            backend = "numpy"
+            stats["backend_note"] = "shadows: rendered by the numpy backend (the numba kernels have no shadow rays)"
         scene, shading = self.effective(settings)
         n = math.isqrt(settings.spp)
         W, H = scene.render.width, scene.render.height
@@ -200,13 +208,20 @@ class Renderer:
         plan = self._plan(scene, settings)
         precision = plan.precision if settings.precision == "auto" else settings.precision
         dtype = np.dtype(precision).type
-        stats: dict = {"triangles": self.geometry.face_count, "spp": settings.spp, "precision": precision,
-                       "lights": len(scene.lights), "lights_evaluated": len(plan.active_lights)}
+        stats.update({"triangles": self.geometry.face_count, "spp": settings.spp, "precision": precision,
+                      "lights": len(scene.lights), "lights_evaluated": len(plan.active_lights)})
+        shadow_rays = None
+        if settings.shadows:  # the BVH once per renderer (set-up, timed apart), then shadow rays per sample
+            built = "_bvh" not in self.__dict__
+            bvh = self.bvh()
+            stats["bvh_seconds"] = bvh.seconds if built else 0.0
+            stats["bvh_nodes"] = int(bvh.lo.shape[0])
+            shadow_rays = shadows_mod.ShadowRays(bvh, cam.eye, dtype)
         # the image first: it outlives the stages' temporaries, which then reuse one another's memory
         out = np.empty((H, W, 4), dtype=np.float32)
         face = np.empty((H, W), dtype=np.int64) if n == 1 else None  # visible face per pixel (bands fill it)
         with _SideThread(settings.threads) as side:  # the faces in the working dtype, beside the visibility stage
-            shading_setup = side.submit(self._shading_setup, scene, shading, cam, dtype, plan)
+            shading_setup = side.submit(self._shading_setup, scene, shading, cam, dtype, plan, shadow_rays)
             visible = visible_set(self.geometry, cam, shading.backface_culling, self.hidden_faces,
                                   raster_xy=shading.interpolation == "screen",
                                   outline=fogcull_mod.outline_mask(self.geometry, plan, cam))
@@ -280,8 +295,17 @@ class Renderer:
             raise RenderCancelled(f"render cancelled with {len(bands) - done[0]} of {len(bands)} bands to go")
         stats["samples_covered"] = done[1]
         stats["bands"] = len(bands)
+        if shadow_rays is not None:
+            stats["shadow_rays"] = shadow_rays.rays
         return RenderResult(rgba=out, seconds=time.perf_counter() - t0, stats=stats, plan=plan, face=face,
                             face_surfaces=self._face_surfaces() if face is not None else None)
+
+    def bvh(self) -> "shadows_mod.BVH":
+        """The BVH of the scene's triangles (shadows.build), made on first use: only renders
+        with shadows pay for it; ``BVH.seconds`` is its build time."""
+        if "_bvh" not in self.__dict__:
+            self._bvh = shadows_mod.build(self.geometry)
+        return self._bvh
 
     def _plan(self, scene: Scene, settings: RenderSettings):
         """The shading plan of ``scene`` (this renderer's, at ``settings.resolution``), cached:
@@ -323,7 +347,8 @@ class Renderer:
         return MaterialTable(col("ambient"), col("diffuse"), col("specular"), col("emission"),
                              np.array([m.shininess for m in mats], dtype=dtype), edges, step)
 
-    def _shading_setup(self, scene: Scene, shading: Shading, cam: CameraModel, dtype, plan) -> ShadingSetup:
+    def _shading_setup(self, scene: Scene, shading: Shading, cam: CameraModel, dtype, plan,
+                       shadow_rays=None) -> ShadingSetup:
         """Lights, materials and options of one render; the faces come per band (``_shade_band``)."""
         return ShadingSetup(
             dtype=dtype, faces=None,
@@ -336,6 +361,7 @@ class Renderer:
             separate_specular=shading.separate_specular, attenuation_cutoff=shading.attenuation_cutoff,
             facing=shading.facing, zero_shininess=shading.zero_shininess,
             perspective=cam.perspective, forward=cam.forward.reshape(3, 1).astype(dtype),
+            shadows=shadow_rays,
         )
 
     def _band_faces(self, key: tuple, faces: np.ndarray, cam: CameraModel, setup: ShadingSetup) -> FaceData:

@@ -157,6 +157,7 @@ class ShadingSetup:
     facing: str = "polygon"  # 'polygon' or 'triangle': the plane of the back-face test (flat, Gouraud)
     zero_shininess: str = "spec"  # 'spec' (0^0 = 1) or 'mesa' (lighting.mesa_attenuated)
     toon: bool = False  # quantize N.L and the specular factor into the materials' bands (lighting.toon_levels)
+    shadows: object = None  # shadows.ShadowRays (hard shadows), or None: no shadows (the course's model)
 
 
 @dataclass
@@ -216,19 +217,25 @@ def _backfacing_faces(setup: ShadingSetup, faces: np.ndarray) -> np.ndarray:
     return dot(n, setup.forward) > 0
 
 
-def _light(setup: ShadingSetup, P, N, mat_index):
-    """Illuminate with clamping as configured. Returns (3, N) or (primary, secondary)."""
+def _light(setup: ShadingSetup, P, N, mat_index, slots=None):
+    """Illuminate with clamping as configured. Returns (3, N) or (primary, secondary).
+    ``slots``: the points' faces (positions in ``setup.faces``), which the shadow rays need:
+    each ray starts off its face's plane and skips that face (shadows.py)."""
     V = _view_vectors(setup, P)
     mat = setup.materials.at(mat_index)
+    shadow = None
+    if setup.shadows is not None:
+        ng, faces = take(setup.faces.ng_world, slots), setup.faces.faces.take(slots)
+        shadow = lambda lt, need: setup.shadows.visible(lt, P, ng, faces, need)  # noqa: E731
     if setup.separate_specular and setup.clamp:
         prim, sec = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular,
                                setup.attenuation_cutoff, split=True, emission=setup.emission,
                                ambient=setup.ambient, int_exponent=setup.int_exponent,
-                               zero_shininess=setup.zero_shininess, toon=setup.toon)
+                               zero_shininess=setup.zero_shininess, toon=setup.toon, shadow=shadow)
         return np.clip(prim, 0.0, 1.0), np.clip(sec, 0.0, 1.0)
     c = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular, setup.attenuation_cutoff,
                    emission=setup.emission, ambient=setup.ambient, int_exponent=setup.int_exponent,
-                   zero_shininess=setup.zero_shininess, toon=setup.toon)
+                   zero_shininess=setup.zero_shininess, toon=setup.toon, shadow=shadow)
     return np.clip(c, 0.0, 1.0) if setup.clamp else c
 
 
@@ -255,7 +262,7 @@ def shade_phong(setup: ShadingSetup, samples: Samples) -> np.ndarray:
     if setup.two_sided:
         back = dot(ng, samples.d_rel) > 0
         N = np.where(back, -N, N)
-    return _combine(_light(setup, P, N, _mat_index(setup, f)))
+    return _combine(_light(setup, P, N, _mat_index(setup, f), f))
 
 
 def visible_faces(face: np.ndarray, face_count: int):
@@ -330,7 +337,7 @@ def _gouraud_corners(setup: ShadingSetup, faces: np.ndarray):
         P[:, sel] = take(fd.p_rel[i], f[sel])
         N[:, sel] = take(fd.n_world[i], f[sel])
     N = np.where(back[face_slot], -N, N)
-    return where, _light(setup, P, N, _mat_index(setup, f))
+    return where, _light(setup, P, N, _mat_index(setup, f), f)
 
 
 def _flat_colours(setup: ShadingSetup, faces: np.ndarray):
@@ -342,7 +349,7 @@ def _flat_colours(setup: ShadingSetup, faces: np.ndarray):
         P, N = take(fd.center_rel, faces), take(fd.flat_n_world, faces)
     if setup.two_sided:
         N = np.where(_backfacing_faces(setup, faces), -N, N)
-    return _light(setup, P, N, _mat_index(setup, faces))
+    return _light(setup, P, N, _mat_index(setup, faces), faces)
 
 
 def shade_flat(setup: ShadingSetup, samples: Samples) -> np.ndarray:
