@@ -165,7 +165,7 @@ _OUTPUT_ONLY = {"engine", "view_transform", "look", "exposure", "gamma", "use_cu
                 "use_animated_seed"}
 
 
-def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int = 0):
+def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int = 0, shadows: bool = False):
     """(owner, attribute, value) triples of a render of the file's own materials and lights.
 
     Isolating (the default): the deterministic configuration, plus what takes a render down to
@@ -176,7 +176,11 @@ def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int =
     light only (Cycles max_bounces 0), EEVEE's light threshold at its smallest (lights are not
     cut off at an influence distance) and no soft shadows. ``as_is``: the file's own settings
     for everything that shapes the picture (samples, bounces, shadows, radii, world); only the
-    output and its colour management are set."""
+    output and its colour management are set. ``shadows`` (isolating only): the same, but with
+    hard shadows kept, the core's ``--shadows`` model (phong_core/shadows.py): objects cast
+    shadows, lights cast them from a point (radius 0, sun angle 0), and Cycles' shadow
+    terminator offsets are 0 (its geometry offset, 0.1 by default, moves a smooth mesh's
+    shadow rays off the flat triangles, which the core does not)."""
     engine = engine_id(engine)
     base = _settings(bl_scene, engine, 1)
     if as_is:
@@ -184,19 +188,25 @@ def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int =
     else:
         out = list(base)
         for ob in bl_scene.objects:
-            if hasattr(ob, "visible_shadow"):
+            if shadows:
+                out += [(ob, a, 0.0) for a in ("shadow_terminator_geometry_offset", "shadow_terminator_normal_offset",
+                                                "shadow_terminator_shading_offset")]
+                cyc = getattr(ob, "cycles", None)  # 3.x keeps them on the object's Cycles settings
+                if cyc is not None and ob.type != "LIGHT":
+                    out += [(cyc, a, 0.0) for a in ("shadow_terminator_geometry_offset", "shadow_terminator_offset")]
+            elif hasattr(ob, "visible_shadow"):
                 out.append((ob, "visible_shadow", False))
             if ob.type != "LIGHT":  # an emissive surface lights nothing else (the course's Ke is
                 # its own colour only): unseen by the rays that would carry its light to others
                 out += [(ob, a, False) for a in ("visible_diffuse", "visible_glossy", "visible_transmission")]
             if ob.type == "LIGHT":
                 light = ob.data
-                out += [(light, "use_shadow", False), (light, "shadow_soft_size", 0.0)]
+                out += [(light, "use_shadow", bool(shadows)), (light, "shadow_soft_size", 0.0)]
                 if light.type == "SUN":
                     out.append((light, "angle", 0.0))
                 cycles = getattr(light, "cycles", None)
                 if cycles is not None:
-                    out.append((cycles, "cast_shadow", False))  # Blender 3.x's Cycles switch
+                    out.append((cycles, "cast_shadow", bool(shadows)))  # Blender 3.x's Cycles switch
         for mat in {slot.material for ob in bl_scene.objects for slot in getattr(ob, "material_slots", ())
                     if slot.material is not None}:
             cycles = getattr(mat, "cycles", None)  # and no light sampling of emissive meshes:

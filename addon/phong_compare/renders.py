@@ -33,10 +33,11 @@ def native_lights(bl_scene) -> tuple[list, bool]:
     return lights, not instanced
 
 
-def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed: int = 0):
+def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed: int = 0, shadows: bool = False):
     """Blender's own rendering of the file: its materials and lights untouched, with the
     isolating configuration of render_setup.native_settings_list (direct light only, no shadows,
-    radius 0, no world light) or, ``as_is``, as saved. Returns (rgba, seconds, passes).
+    radius 0, no world light) or, ``as_is``, as saved; ``shadows``: the isolating configuration
+    with hard shadows kept (render_setup.native_settings_list). Returns (rgba, seconds, passes).
 
     Cycles samples one light per sample, so a render with several lights is noisy at one sample;
     direct light is linear in the lights, so the isolating Cycles render is one render per light
@@ -47,7 +48,7 @@ def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed:
 
     engine_name = render_setup.engine_id(engine)
     out_path = Path(out_path) if out_path is not None else Path(bpy.app.tempdir or "/tmp") / "native.exr"
-    triples = render_setup.native_settings_list(bl_scene, engine_name, as_is, seed)
+    triples = render_setup.native_settings_list(bl_scene, engine_name, as_is, seed, shadows=shadows)
     if not as_is:
         triples.append((bl_scene, "world", None))  # no world light on surfaces (background not compared)
     with render_setup.applied(bl_scene, triples):
