@@ -297,6 +297,8 @@ def target(args, blender: BlenderSide | None) -> dict:
         out[f"core_{shading}_peak_bytes"] = peak_memory(r, shading=shading)
         print(f"  benchmark core {shading:8s} {med:6.3f} s  peak {out[f'core_{shading}_peak_bytes'] / 2**20:7.1f} MiB",
               flush=True)
+    if getattr(args, "shadows", False):
+        out["shadows"] = shadow_timings(args, core_scene)
     if blender is not None and blend.exists():
         for engine in ("cycles", "eevee"):
             try:
@@ -310,6 +312,45 @@ def target(args, blender: BlenderSide | None) -> dict:
             except Exception as e:  # noqa: BLE001 - reported, the rest goes on
                 out[f"{engine}_error"] = f"{type(e).__name__}: {e}"
     return out
+
+
+def shadow_timings(args, core_scene=None) -> dict:
+    """Hard shadows on the benchmark scene (``--shadows``): the BVH build (phong_core/shadows.py,
+    median of --runs builds, apart from the renderer's set-up) and warm per-pixel Phong with and
+    without shadows in the same process (medians of --runs after a warm-up)."""
+    from phong_core import shadows  # noqa: PLC0415
+
+    scene = core_scene if core_scene is not None else benchmark_scene()
+    r = Renderer(scene)
+    builds = [shadows.build(r.geometry).seconds for _ in range(args.runs)]
+    off, off_runs, _ = timed(r, args.runs, shading="phong")
+    on, on_runs, res = timed(r, args.runs, shading="phong", shadows=True)
+    out = {"triangles": scene.triangle_count, "resolution": [scene.render.width, scene.render.height],
+           "bvh_build_seconds": statistics.median(builds), "bvh_build_runs": builds,
+           "bvh_nodes": res.stats["bvh_nodes"], "shadow_rays": res.stats["shadow_rays"],
+           "samples_covered": res.stats["samples_covered"], "phong_seconds": off, "phong_runs": off_runs,
+           "phong_shadows_seconds": on, "phong_shadows_runs": on_runs, "load": cpu_pressure()}
+    print(f"  benchmark shadows: BVH build {out['bvh_build_seconds']:.3f} s ({out['bvh_nodes']:,} nodes); Phong "
+          f"{off:.3f} s, with shadows {on:.3f} s ({out['shadow_rays']:,} shadow rays)", flush=True)
+    return out
+
+
+def shadows_markdown(sh: dict, date: str = "", machine_name: str = "") -> str:
+    w, h = sh["resolution"]
+    rays = sh["shadow_rays"]
+    extra = sh["phong_shadows_seconds"] - sh["phong_seconds"]
+    return "\n".join([
+        f"Measured by `python scripts/bench.py --only-shadows`" + (f" on {machine_name}, {date}" if machine_name else "")
+        + f" (machine at the time: {sh['load']})." if sh.get("load") else ".", "",
+        f"Hard shadows (`--shadows`, docs/model.md) on the benchmark scene ({sh['triangles']:,} triangles, {w}x{h}, "
+        f"one point light), in one process, numpy backend (the numba backend hands shadowed renders to numpy):", "",
+        "| step | time (s) | |", "|---|---:|---|",
+        f"| BVH build (once per renderer, apart from the set-up; median of {len(sh['bvh_build_runs'])}) | "
+        f"{sh['bvh_build_seconds']:.3f} | {sh['bvh_nodes']:,} nodes, {sh['triangles']:,} triangles |",
+        f"| core Phong, warm, no shadows | {sh['phong_seconds']:.3f} | {sh['samples_covered']:,} covered pixels |",
+        f"| core Phong, warm, shadows | {sh['phong_shadows_seconds']:.3f} | {rays:,} shadow rays "
+        f"({extra / max(rays, 1) * 1e6:.1f} us per ray above the render without them) |",
+    ]) + "\n"
 
 
 def plan_speedup(args) -> dict:
@@ -517,6 +558,10 @@ def markdown(doc: dict) -> str:
     for s in SHADINGS:
         sec = t[f"core_{s}_seconds"]
         lines.append(f"| core {s} | {sec:.3f} | {t[f'core_{s}_peak_bytes'] / 2**20:.0f} | {_faster(cyc, sec)} |")
+    sh = t.get("shadows")
+    if sh:
+        lines.append(f"| core phong, shadows (`--shadows`; BVH build {sh['bvh_build_seconds']:.3f} s apart) | "
+                     f"{sh['phong_shadows_seconds']:.3f} | | {_faster(cyc, sh['phong_shadows_seconds'])} |")
     for e in ("cycles", "eevee"):
         if f"{e}_seconds" in t:
             lines.append(f"| Blender {e.upper() if e == 'eevee' else 'Cycles'} render (1 sample, Phong node tree) | {t[f'{e}_seconds']:.3f} | | |")
@@ -606,6 +651,10 @@ def main(argv=None) -> int:
     ap.add_argument("--backends", action="store_true",
                     help="also the backend section (phong_tools.bench.backends: numpy against numba and llvmpipe)")
     ap.add_argument("--only-backends", action="store_true", help="only the backend section")
+    ap.add_argument("--shadows", action="store_true",
+                    help="also time hard shadows on the benchmark scene (BVH build, Phong with --shadows)")
+    ap.add_argument("--only-shadows", action="store_true",
+                    help="only the shadow timings (with --publish: docs/benchmarks.md's shadow-bench section)")
     ap.add_argument("--publish", action="store_true",
                     help="copy the plots to docs/img/ and the tables into docs/benchmarks.md between its bench markers")
     args = ap.parse_args(argv)
@@ -616,6 +665,19 @@ def main(argv=None) -> int:
         args.runs, args.scale, args.no_scaling = 1, args.scale or 0.25, True
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.only_shadows:  # the core alone: no Blender
+        print("shadows (benchmark scene, in process):", flush=True)
+        sh = shadow_timings(args)
+        md = shadows_markdown(sh, time.strftime("%Y-%m-%d"), machine())
+        write_text(out / "bench_shadows.json", json.dumps(sh, indent=1))
+        write_text(out / "bench_shadows.md", md)
+        print(md)
+        if args.publish:
+            from phong_tools.studies.doc_sections import replace_section  # noqa: PLC0415
+
+            replace_section(ROOT / "docs" / "benchmarks.md", "shadow-bench", md.rstrip("\n"))
+            print(f"published the shadow table to {ROOT / 'docs' / 'benchmarks.md'}")
+        return 0
     try:
         blender = BlenderSide()
     except ImportError as e:
