@@ -16,7 +16,7 @@ and given back in one way everywhere:
                                                   the Phong node setup (nodes.py)
     render(bl_scene, engine, out_path, *, spp=1) -> (rgba, seconds)
                                                   one deterministic render (render_setup.py)
-    render_native(bl_scene, engine, out_path, *, as_is=False, seed=0) -> (rgba, seconds, passes)
+    render_native(bl_scene, engine, out_path, *, as_is=False, seed=0, shadows=False) -> (rgba, seconds, passes)
                                                   the file's own materials and lights, isolated
                                                   to the course's model or as saved
     restore(bl_scene) -> RestoreReport            the original materials back, generated data gone
@@ -346,8 +346,9 @@ def _native_runs(bl_scene, task, out: Path) -> dict:
     import numpy as np  # noqa: PLC0415
 
     as_is = bool(task.get("native_as_is"))
+    shadows = bool(task.get("native_shadows")) and not as_is  # hard shadows kept (the core renders --shadows)
     save_scene = core_module("scenefile").save_scene
-    info = {"config": "as-is" if as_is else "isolated", "engines": {}}
+    info = {"config": "as-is" if as_is else "isolated", "shadows": shadows, "engines": {}}
     core_scene, _ = native_core_scene(bl_scene, as_is)
     save_scene(core_scene, out / "native" / "scene")
     for engine in task["engines"]:
@@ -355,9 +356,11 @@ def _native_runs(bl_scene, task, out: Path) -> dict:
         run_dir.mkdir(exist_ok=True)
         entry = info["engines"][engine] = {"ok": False, "error": None}
         try:
-            rgba, seconds, passes = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is, seed=0)
+            rgba, seconds, passes = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is, seed=0,
+                                                  shadows=shadows)
             np.savez_compressed(run_dir / "blender.npz", rgba=rgba)
-            again, seconds_again, _ = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is, seed=1)
+            again, seconds_again, _ = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is, seed=1,
+                                                    shadows=shadows)
             np.savez_compressed(run_dir / "blender-seed1.npz", rgba=again)
             for p in run_dir.glob("render*.exr"):
                 p.unlink()

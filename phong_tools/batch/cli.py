@@ -80,6 +80,10 @@ def parse_args(argv):
     ap.add_argument("--native-as-is", action="store_true",
                     help="native renders as the file is saved (shadows, bounces, light radii, world light) instead of "
                          "the isolating configuration (direct light only, no shadows, radius 0, no world light)")
+    ap.add_argument("--shadows", action="store_true",
+                    help="with --against native: hard shadows on both sides of the native comparison (Blender's "
+                         "isolating renders keep their shadow rays, from radius-0 lights; the core renders with "
+                         "--shadows); the node-setup comparison stays without (the course's model has none)")
     ap.add_argument("--fit", choices=("opengl", "free"), default="opengl",
                     help="the fitted Phong parameters' ranges (--against native): opengl (default: Ka, Kd, Ks, Ke in "
                          "[0, 1], n in [0, 128], values a course's OpenGL program takes) or free (non-negative, n up "
@@ -140,6 +144,8 @@ def parse_args(argv):
         ap.error("an engine, shading or --against value is given twice")
     if args.native_as_is and "native" not in against:
         ap.error("--native-as-is needs --against native")
+    if args.shadows and ("native" not in against or args.native_as_is):
+        ap.error("--shadows needs --against native in the isolating configuration (not --native-as-is)")
     if args.fit != "opengl" and "native" not in against:
         ap.error("--fit needs --against native")
     args.engine_list, args.shading_list, args.against_list = engines, shadings, against
@@ -189,6 +195,8 @@ def settings_of(args) -> dict:
         doc.update(against=args.against_list, native_as_is=bool(args.native_as_is))
         if "native" in args.against_list:
             doc["fit"] = args.fit
+        if getattr(args, "shadows", False):  # (only when set: the --resume keys of other batches stay)
+            doc["native_shadows"] = True
     if getattr(args, "backend", "numpy") != "numpy":  # the same images, other core timings
         doc.update(backend=args.backend)
     return doc

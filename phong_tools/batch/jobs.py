@@ -219,6 +219,7 @@ class SceneJob:
                 "shadings": self.settings["shadings"], "resolution": self.settings["resolution"],
                 "scale": self.settings["scale"], "against": self.settings.get("against", ["nodes"]),
                 "native_as_is": self.settings.get("native_as_is", False),
+                "native_shadows": self.settings.get("native_shadows", False),
                 "fit": self.settings.get("fit", "opengl"),
                 "fit_cache": str((self.out / "fit-cache").resolve()),
                 "guard": not getattr(self.args, "no_file_guard", False),

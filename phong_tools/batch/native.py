@@ -153,6 +153,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
 
 
     info = worker["native"]
+    shadows = bool(info.get("shadows"))  # Blender's native renders kept hard shadows: the core casts them too
     scene = load_scene(tmp / "native" / "scene.json", limits)
     cs, bg = scene.color_space, scene.background
     default = Renderer(scene)
@@ -161,6 +162,8 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
     for engine, e in info["engines"].items():
         run_dir = tmp / f"{engine}-native"
         base = {"engine": engine, "against": "native", "native_config": info["config"]}
+        if shadows:
+            base["native_shadows"] = True
         if not e.get("ok"):
             runs += [{**base, "shading": s, "status": "error", "error": e.get("error")} for s in shadings]
             continue
@@ -185,7 +188,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
             entry = {**base, "shading": shading, "status": "ok", "error": None,
                      "blender_seconds": e.get("blender_seconds"), "passes": e.get("passes"), "noise_floor": floor}
             if shading not in core_default:
-                res = default.render(shading=shading, backend=backend)
+                res = default.render(shading=shading, backend=backend, shadows=shadows)
                 core_default[shading] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
             core, core_s, surface, material = core_default[shading]
             names = [m.name for m in scene.materials]
@@ -208,7 +211,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
                     key = frozenset(only)
                     if key not in fitted_renderers:
                         fitted_renderers[key] = Renderer(fitted_scene(scene, usable, key))
-                    res = fitted_renderers[key].render(shading=shading, backend=backend)
+                    res = fitted_renderers[key].render(shading=shading, backend=backend, shadows=shadows)
                     c = compare.compare(res.rgba, blender, cs, same_surface=same, metrics=METRICS, background=bg)
                     return key, res, c
 

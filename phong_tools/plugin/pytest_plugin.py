@@ -73,6 +73,9 @@ def pytest_addoption(parser):
     g.addoption("--phong-timeout", type=float, default=1800.0, help="seconds allowed for one file's Blender side")
     g.addoption("--phong-backend", choices=("numpy", "numba", "auto"), default="numpy",
                 help="the core's backend: numpy (the reference, default), numba or auto (the same images)")
+    g.addoption("--phong-shadows", action="store_true",
+                help="with --phong-against native or both: hard shadows in the native comparison (Blender keeps its "
+                     "shadow rays, the core renders with shadows), as the batch's --shadows")
     g.addoption("--phong-gpu-backend", default="auto", choices=("auto", "opengl", "vulkan"),
                 help="GPU backend of the Blender worker: auto (default) takes OpenGL where Vulkan's only device is a "
                      "CPU driver; a worker that crashes on Vulkan is retried on OpenGL")
@@ -121,6 +124,9 @@ class Runner:
         self.blender = config.getoption("phong_blender")
         self.timeout = config.getoption("phong_timeout")
         self.backend = config.getoption("phong_backend")
+        self.shadows = bool(config.getoption("phong_shadows"))
+        if self.shadows and "native" not in self.against:
+            raise pytest.UsageError("--phong-shadows needs --phong-against native or both")
         from phong_core.paths import folder  # noqa: PLC0415
 
         self.allow_dir = [folder(d) for d in config.getoption("phong_allow_dir") or [] if d.strip()]
@@ -144,6 +150,8 @@ class Runner:
                "blender": "module" if not self.blender else Path(self.blender).name}
         if list(against) != ["nodes"]:
             doc.update(against=list(against), native_as_is=False)
+            if self.shadows:  # as the batch's settings_of
+                doc["native_shadows"] = True
         if self.backend != "numpy":  # as the batch's settings_of
             doc.update(backend=self.backend)
         return doc

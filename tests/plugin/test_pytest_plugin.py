@@ -101,3 +101,5 @@ def test_bad_options_are_usage_errors(project):
     assert r.returncode == 4 and "--phong-scenes nowhere: not a folder" in r.stderr, r.stderr
     r = _pytest(project, "--phong-scenes", "course", "--phong-engines", "cycles,renderman", timeout=120)
     assert r.returncode == 4 and "--phong-engines" in r.stderr, r.stderr
+    r = _pytest(project, "--phong-scenes", "course", "--phong-shadows", timeout=120)  # nodes only: no shadows there
+    assert r.returncode == 4 and "--phong-shadows needs --phong-against native" in r.stderr, r.stderr
