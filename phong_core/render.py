@@ -198,9 +198,11 @@ class Renderer:
         t0 = time.perf_counter()
         backend = jit_mod.resolve(settings.backend)
         stats: dict = {}
-        if settings.shadows and backend == "numba":  # the compiled loops cast no shadow rays (yet)
-            backend = "numpy"
-            stats["backend_note"] = "shadows: rendered by the numpy backend (the numba kernels have no shadow rays)"
+        compiled_rays = False
+        if settings.shadows and backend == "numba":  # the compiled shading loops cast no shadow rays:
+            backend, compiled_rays = "numpy", True  # numpy shades, a compiled loop traverses the BVH
+            stats["backend_note"] = ("shadows: shaded by the numpy backend (the numba shading kernels cast no shadow "
+                                     "rays), shadow rays traversed by the compiled loop (the same answers)")
         scene, shading = self.effective(settings)
         n = math.isqrt(settings.spp)
         W, H = scene.render.width, scene.render.height
@@ -216,7 +218,7 @@ class Renderer:
             bvh = self.bvh()
             stats["bvh_seconds"] = bvh.seconds if built else 0.0
             stats["bvh_nodes"] = int(bvh.lo.shape[0])
-            shadow_rays = shadows_mod.ShadowRays(bvh, cam.eye, dtype)
+            shadow_rays = shadows_mod.ShadowRays(bvh, cam.eye, dtype, compiled=compiled_rays)
         # the image first: it outlives the stages' temporaries, which then reuse one another's memory
         out = np.empty((H, W, 4), dtype=np.float32)
         face = np.empty((H, W), dtype=np.int64) if n == 1 else None  # visible face per pixel (bands fill it)

@@ -207,12 +207,26 @@ def _hits(bvh: BVH, o, frame, tmax, ray, tri) -> np.ndarray:
 
 
 def occluded(bvh: BVH, origin: np.ndarray, direction: np.ndarray, tmax: np.ndarray,
-             skip: np.ndarray | None = None) -> np.ndarray:
+             skip: np.ndarray | None = None, compiled: bool = False) -> np.ndarray:
     """(n,) bool: whether a triangle other than ``skip`` (n,) crosses the ray
-    origin + t direction, 0 < t < tmax ((n, 3) float64, (n,) float64; tmax may be inf)."""
+    origin + t direction, 0 < t < tmax ((n, 3) float64, (n,) float64; tmax may be inf).
+    ``compiled``: traverse with the compiled loop (jit/shadow_kernels.py, numba), which gives
+    the same answers depth first with an early exit."""
     n = origin.shape[0]
     hit = np.zeros(n, dtype=bool)
     if n == 0 or bvh.triangles == 0:
+        return hit
+    if compiled:
+        from . import jit  # noqa: PLC0415
+
+        jit.loaded()  # numba with the project's threading layers, or a clear error
+        from .jit import shadow_kernels  # noqa: PLC0415 - imports numba
+
+        sk = np.full(n, -1, dtype=np.int64) if skip is None else np.ascontiguousarray(skip, dtype=np.int64)
+        shadow_kernels.occluded(bvh.lo, bvh.hi, bvh.filled, bvh.order, bvh.v0, bvh.v1, bvh.v2, bvh.leaves, bvh.depth,
+                                LEAF, _BOX_WIDEN, np.ascontiguousarray(origin, dtype=np.float64),
+                                np.ascontiguousarray(direction, dtype=np.float64),
+                                np.ascontiguousarray(tmax, dtype=np.float64), sk, hit)
         return hit
     for s in range(0, n, RAY_CHUNK):
         e = min(n, s + RAY_CHUNK)
@@ -288,8 +302,9 @@ class ShadowRays:
     points P (3, n) camera-relative in the working dtype on faces ``faces`` (n,) (flattened
     geometry indices) of unit geometric normals ng (3, n)."""
 
-    def __init__(self, bvh: BVH, eye: np.ndarray, dtype):
+    def __init__(self, bvh: BVH, eye: np.ndarray, dtype, compiled: bool = False):
         self.bvh, self.eye, self.dtype = bvh, np.asarray(eye, dtype=np.float64), dtype
+        self.compiled = compiled  # traverse with the compiled loop (the same answers)
         self.rays = 0  # shadow rays cast (the bands add to it from their threads)
         self._lock = threading.Lock()
 
@@ -322,4 +337,4 @@ class ShadowRays:
         with self._lock:
             self.rays += n
         skip = np.broadcast_to(np.asarray(faces, dtype=np.int64), (n,))
-        return ~occluded(self.bvh, o, d, tmax, skip)
+        return ~occluded(self.bvh, o, d, tmax, skip, self.compiled)

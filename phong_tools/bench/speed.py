@@ -325,13 +325,21 @@ def shadow_timings(args, core_scene=None) -> dict:
     builds = [shadows.build(r.geometry).seconds for _ in range(args.runs)]
     off, off_runs, _ = timed(r, args.runs, shading="phong")
     on, on_runs, res = timed(r, args.runs, shading="phong", shadows=True)
+    from phong_core import jit  # noqa: PLC0415
+
+    compiled = None
+    if jit.available():  # the numba backend: numpy shading, the compiled BVH traversal (the same image)
+        compiled, compiled_runs, res_c = timed(r, args.runs, shading="phong", shadows=True, backend="numba")
+        assert np.array_equal(res_c.rgba, res.rgba), "the compiled traversal changed the image"
     out = {"triangles": scene.triangle_count, "resolution": [scene.render.width, scene.render.height],
            "bvh_build_seconds": statistics.median(builds), "bvh_build_runs": builds,
            "bvh_nodes": res.stats["bvh_nodes"], "shadow_rays": res.stats["shadow_rays"],
            "samples_covered": res.stats["samples_covered"], "phong_seconds": off, "phong_runs": off_runs,
-           "phong_shadows_seconds": on, "phong_shadows_runs": on_runs, "load": cpu_pressure()}
+           "phong_shadows_seconds": on, "phong_shadows_runs": on_runs, "load": cpu_pressure(),
+           "phong_shadows_numba_seconds": compiled, "phong_shadows_numba_runs": compiled_runs if compiled else None}
     print(f"  benchmark shadows: BVH build {out['bvh_build_seconds']:.3f} s ({out['bvh_nodes']:,} nodes); Phong "
-          f"{off:.3f} s, with shadows {on:.3f} s ({out['shadow_rays']:,} shadow rays)", flush=True)
+          f"{off:.3f} s, with shadows {on:.3f} s ({out['shadow_rays']:,} shadow rays)"
+          + (f", compiled traversal {compiled:.3f} s" if compiled else ""), flush=True)
     return out
 
 
@@ -343,14 +351,17 @@ def shadows_markdown(sh: dict, date: str = "", machine_name: str = "") -> str:
         f"Measured by `python scripts/bench.py --only-shadows`" + (f" on {machine_name}, {date}" if machine_name else "")
         + f" (machine at the time: {sh['load']})." if sh.get("load") else ".", "",
         f"Hard shadows (`--shadows`, docs/model.md) on the benchmark scene ({sh['triangles']:,} triangles, {w}x{h}, "
-        f"one point light), in one process, numpy backend (the numba backend hands shadowed renders to numpy):", "",
+        f"one point light), in one process; with `--backend numba` the numpy backend shades and a compiled loop "
+        f"traverses the BVH (the same image):", "",
         "| step | time (s) | |", "|---|---:|---|",
         f"| BVH build (once per renderer, apart from the set-up; median of {len(sh['bvh_build_runs'])}) | "
         f"{sh['bvh_build_seconds']:.3f} | {sh['bvh_nodes']:,} nodes, {sh['triangles']:,} triangles |",
         f"| core Phong, warm, no shadows | {sh['phong_seconds']:.3f} | {sh['samples_covered']:,} covered pixels |",
         f"| core Phong, warm, shadows | {sh['phong_shadows_seconds']:.3f} | {rays:,} shadow rays "
         f"({extra / max(rays, 1) * 1e6:.1f} us per ray above the render without them) |",
-    ]) + "\n"
+    ] + ([f"| core Phong, warm, shadows, `--backend numba` (compiled traversal) | {sh['phong_shadows_numba_seconds']:.3f} | "
+          f"{(sh['phong_shadows_numba_seconds'] - sh['phong_seconds']) / max(rays, 1) * 1e6:.2f} us per ray above the "
+          "numpy render without them |"] if sh.get("phong_shadows_numba_seconds") else [])) + "\n"
 
 
 def plan_speedup(args) -> dict:

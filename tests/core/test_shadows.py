@@ -240,7 +240,15 @@ def test_settings_and_backends():
         pytest.skip(f"numba not importable here: {jit.status()}")  # the numpy half ran above
     got = r.render(shadows=True, backend="numba")
     assert got.stats["backend"] == "numpy" and "numpy backend" in got.stats["backend_note"]
+    assert "compiled loop" in got.stats["backend_note"]
     assert np.array_equal(want.rgba, got.rgba)
+    for mode in ("gouraud", "flat"):  # and in every mode, at both precisions
+        for precision in ("float32", "float64"):
+            assert np.array_equal(r.render(shadows=True, shading=mode, precision=precision).rgba,
+                                  r.render(shadows=True, shading=mode, precision=precision, backend="numba").rgba)
+    bench = builders.benchmark_scene(48, 24, 160, 90)  # self-shadowing spheres: terminators, grazing rays
+    rb = Renderer(bench)
+    assert np.array_equal(rb.render(shadows=True).rgba, rb.render(shadows=True, backend="numba").rgba)
     assert want.stats["bvh_seconds"] > 0 and got.stats["bvh_seconds"] == 0.0  # built once per renderer
 
 
@@ -294,6 +302,10 @@ def test_bvh_traversal_matches_brute_force_on_random_soups(seed):
     want[ray[h]] = True
     assert np.array_equal(got, want)
     assert 0.05 < want.mean() < 0.95
+    from phong_core import jit
+
+    if jit.available():  # the compiled traversal (jit/shadow_kernels.py): the same answers
+        assert np.array_equal(shadows.occluded(bvh, o, d, tmax, skip, compiled=True), want)
     # brute force 2: Moeller-Trumbore, where the crossing is clear of edges and ends
     mt, edge, tm = _moller_trumbore(o, d, tmax, v0, v1, v2)
     mt &= np.arange(n)[None] != skip[:, None]
@@ -362,6 +374,11 @@ def test_rays_through_a_shared_edge_or_vertex_never_leak():
     inner = np.abs(target[:, :2]).max(axis=1) < 1 - 1e-9  # not the outer boundary
     assert shadows.occluded(bvh, o, d * 2.0, np.ones(m))[inner].all()  # the segment o -> o + 2 (target - o) crosses
     assert shadows.occluded(bvh, o, d, np.full(m, np.inf))[inner].all()
+    from phong_core import jit
+
+    if jit.available():
+        assert np.array_equal(shadows.occluded(bvh, o, d, np.full(m, np.inf), compiled=True),
+                              shadows.occluded(bvh, o, d, np.full(m, np.inf)))
     centre = np.array([0.0, 0.0, 1.0]) + rng.normal(size=(1000, 3)) * np.array([0.5, 0.5, 0.0])
     assert shadows.occluded(bvh, centre, -centre, np.full(1000, 1.5)).all()  # through the centre vertex
     # and a fan: every ray through the apex of a UV sphere's pole hits it
