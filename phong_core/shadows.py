@@ -37,8 +37,9 @@ The parts:
   working dtype's ulp at its largest camera-relative coordinate (the point and its face's
   corners are computed camera-relative in that dtype) plus float64's at its largest world
   coordinate (the BVH's triangles are world float64). The camera-relative term keeps a float32
-  render far from the origin from moving its points by world float32 ulps (0.9 units at 3e4). The point's own triangle is also skipped by its index, as
-  Cycles does since 3.2 (its self-primitive test), so the offset needs only cover the
+  render far from the origin from moving its points by world float32 ulps (0.9 units at 3e4).
+  The point's own triangle is also skipped by its index, as Cycles' shadow rays skip the
+  primitive they start from (its self-primitive test), so the offset needs only cover the
   neighbours and the rounding of the point.
 
 Shading modes (shading.py): Phong tests each pixel's point; Gouraud tests each lit corner
