@@ -41,8 +41,8 @@ from phong_compare import renders  # noqa: E402
 pytestmark = pytest.mark.blender
 
 W, H = 128, 72
-AS_IS = {"rel": 1e-3, "excess": 5e-3, "de_p99": 0.05, "de_mean": 0.01}  # the mapping test's, pixels off the outline
-EXPLAINED = {"rel": 2e-5, "excess": 3e-5, "de_p99": 1e-3, "de_mean": 1e-3}
+AS_IS = {"rel": 1e-3, "excess": 5e-3, "de_p99": 0.05, "de_mean": 0.005}  # the mapping test's, off the outline
+EXPLAINED = {"rel": 2e-5, "excess": 3e-5, "de_p99": 1e-3, "de_mean": 1e-4}
 FLIPS_MAX = 0.01  # at most this share of the covered pixels may flip (all of them on an outline)
 BUNDLED = ("11_light_point", "12_light_directional", "13_light_spot", "16_coloured_lights", "30_plain_sun_spot")
 MADE = ("occluder_point", "occluder_sun", "occluder_spot")
