@@ -137,8 +137,11 @@ def test_point_light_shadow_outline_is_the_projected_square():
     _judge(scene, res, inside, edge > MARGIN * k)
 
 
-def test_sun_shadow_is_the_parallel_projection():
+@pytest.mark.parametrize("camera", ["perspective", "orthographic"])
+def test_sun_shadow_is_the_parallel_projection(camera):
     scene = _scene(SUN)
+    if camera == "orthographic":
+        scene = replace(scene, camera=replace(scene.camera, type="orthographic", ortho_scale=9.0))
     res = Renderer(scene).render(shadows=True)
     X = _floor_points(scene)
     to_light = np.broadcast_to(-np.asarray(SUN.direction), X.shape)
@@ -488,3 +491,20 @@ def test_cli_shadows_flag(tmp_path):
     assert np.array_equal(images[False], r.render().rgba)
     assert np.array_equal(images[True], r.render(shadows=True).rgba)
     assert not np.array_equal(images[False], images[True])
+
+
+def test_each_light_casts_its_own_shadow_and_supersampling_averages_them():
+    # diffuse only, no ambient, no clamp: the image of two lights is the sum of each alone
+    two = (POINT, replace(SUN, diffuse=(0.5, 0.5, 0.5), specular=(0.0, 0.0, 0.0)))
+    scene = _scene(POINT)
+    scene = replace(scene, lights=(scene.lights[0], two[1]))
+    both = Renderer(scene).render(shadows=True, precision="float64").rgba
+    alone = [Renderer(replace(scene, lights=(lt,))).render(shadows=True, precision="float64").rgba for lt in scene.lights]
+    np.testing.assert_allclose(both[..., :3], alone[0][..., :3] + alone[1][..., :3], rtol=1e-6, atol=1e-7)
+    assert not np.allclose(alone[0][..., :3], alone[1][..., :3])  # the two shadows differ
+    # spp 4: the 2 x 2 box average of the samples a render at twice the resolution shades
+    r = Renderer(scene)
+    ss = r.render(shadows=True, spp=4).rgba
+    fine = r.render(shadows=True, resolution=(2 * W, 2 * H)).rgba
+    want = fine.reshape(H, 2, W, 2, 4).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
+    assert np.array_equal(ss, want)
