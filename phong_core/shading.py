@@ -158,6 +158,7 @@ class ShadingSetup:
     zero_shininess: str = "spec"  # 'spec' (0^0 = 1) or 'mesa' (lighting.mesa_attenuated)
     toon: bool = False  # quantize N.L and the specular factor into the materials' bands (lighting.toon_levels)
     textures: object = None  # texture.TextureSet of a scene with textures (per-point Ka, Kd, Ke), else None
+    shadows: object = None  # shadows.ShadowRays (hard shadows), or None: no shadows (the course's model)
 
 
 @dataclass
@@ -217,24 +218,28 @@ def _backfacing_faces(setup: ShadingSetup, faces: np.ndarray) -> np.ndarray:
     return dot(n, setup.forward) > 0
 
 
-def _light(setup: ShadingSetup, P, N, mat_index, tex=None):
+def _light(setup: ShadingSetup, P, N, mat_index, slots=None, bary=None):
     """Illuminate with clamping as configured. Returns (3, N) or (primary, secondary).
-    ``tex``: (faces, barycentrics) of the points, for textured coefficients (the band's face
-    slots, as ``mat_index`` is taken from them)."""
+    ``slots``: the points' faces (positions in ``setup.faces``), which textured coefficients (with
+    the points' barycentrics ``bary``) and the shadow rays need: each ray starts off its face's
+    plane and skips that face (shadows.py)."""
     V = _view_vectors(setup, P)
     mat = setup.materials.at(mat_index)
-    if setup.textures is not None and tex is not None:
-        faces, bary = tex
-        mat = setup.textures.apply(mat, mat_index, setup.faces.faces.take(faces), bary)
+    if setup.textures is not None and slots is not None and bary is not None:
+        mat = setup.textures.apply(mat, mat_index, setup.faces.faces.take(slots), bary)
+    shadow = None
+    if setup.shadows is not None:
+        ng, faces = take(setup.faces.ng_world, slots), setup.faces.faces.take(slots)
+        shadow = lambda lt, need: setup.shadows.visible(lt, P, ng, faces, need)  # noqa: E731
     if setup.separate_specular and setup.clamp:
         prim, sec = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular,
                                setup.attenuation_cutoff, split=True, emission=setup.emission,
                                ambient=setup.ambient, int_exponent=setup.int_exponent,
-                               zero_shininess=setup.zero_shininess, toon=setup.toon)
+                               zero_shininess=setup.zero_shininess, toon=setup.toon, shadow=shadow)
         return np.clip(prim, 0.0, 1.0), np.clip(sec, 0.0, 1.0)
     c = illuminate(P, N, V, mat, setup.lights, setup.global_ambient, setup.specular, setup.attenuation_cutoff,
                    emission=setup.emission, ambient=setup.ambient, int_exponent=setup.int_exponent,
-                   zero_shininess=setup.zero_shininess, toon=setup.toon)
+                   zero_shininess=setup.zero_shininess, toon=setup.toon, shadow=shadow)
     return np.clip(c, 0.0, 1.0) if setup.clamp else c
 
 
@@ -261,7 +266,7 @@ def shade_phong(setup: ShadingSetup, samples: Samples) -> np.ndarray:
     if setup.two_sided:
         back = dot(ng, samples.d_rel) > 0
         N = np.where(back, -N, N)
-    return _combine(_light(setup, P, N, _mat_index(setup, f), (f, b)))
+    return _combine(_light(setup, P, N, _mat_index(setup, f), f, b))
 
 
 def visible_faces(face: np.ndarray, face_count: int):
@@ -343,7 +348,7 @@ def _gouraud_corners(setup: ShadingSetup, faces: np.ndarray):
     N = np.where(back[face_slot], -N, N)
     bary = np.zeros((3, f.size))
     bary[corner, np.arange(f.size)] = 1.0  # each corner's own UV
-    return where, _light(setup, P, N, _mat_index(setup, f), (f, bary))
+    return where, _light(setup, P, N, _mat_index(setup, f), f, bary)
 
 
 def _flat_colours(setup: ShadingSetup, faces: np.ndarray):
@@ -360,7 +365,7 @@ def _flat_colours(setup: ShadingSetup, faces: np.ndarray):
         corner[2] = 1.0
     else:
         corner[:] = 1.0 / 3.0  # the triangle's mean UV
-    return _light(setup, P, N, _mat_index(setup, faces), (faces, corner))
+    return _light(setup, P, N, _mat_index(setup, faces), faces, corner)
 
 
 def shade_flat(setup: ShadingSetup, samples: Samples) -> np.ndarray:
