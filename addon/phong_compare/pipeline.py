@@ -294,6 +294,10 @@ def run_task(task: dict) -> dict:
         t = time.perf_counter()
         result["native"] = _native_runs(bl_scene, task, out)
         timings["native"] = time.perf_counter() - t
+    if task.get("ladder"):
+        t = time.perf_counter()
+        result["ladder"] = _ladder_runs(bl_scene, task, out, result.get("native"))
+        timings["ladder"] = time.perf_counter() - t
     t = time.perf_counter()
     _surface_ids(bl_scene, core_scene, task, out, result)
     timings["surface_ids"] = time.perf_counter() - t
@@ -375,6 +379,28 @@ def _native_runs(bl_scene, task, out: Path) -> dict:
             entry["fit_seconds"] = time.perf_counter() - t
         except Exception as e:  # noqa: BLE001 - the default mapping's comparison goes on without it
             entry["fit_error"] = f"fitting Phong parameters failed: {type(e).__name__}: {e}"
+    return info
+
+
+def _ladder_runs(bl_scene, task, out: Path, native: dict | None) -> dict:
+    """The ladder's Blender rungs per engine (ladder.py) into ``<engine>-ladder/``, in this one
+    process and scene load; the isolating rung reuses the native run's two renders."""
+    from . import ladder  # noqa: PLC0415
+
+    info = {"engines": {}}
+    for engine in task["engines"]:
+        native_dir = out / f"{engine}-native"
+        isolated = None
+        if (native or {}).get("engines", {}).get(engine, {}).get("ok"):
+            isolated = (native_dir / "blender.npz", native_dir / "blender-seed1.npz")
+        try:
+            done = ladder.render_ladder(bl_scene, engine, out / f"{engine}-ladder",
+                                        samples=int(task.get("ladder_samples") or ladder.SAMPLES), isolated=isolated)
+            for r in done["rungs"]:  # paths relative to the scene folder (the batch moves it)
+                r["files"] = {k: os.path.relpath(v, out) for k, v in r["files"].items()}
+            info["engines"][engine] = {"ok": True, "error": None, **done}
+        except Exception as e:  # noqa: BLE001 - this engine's ladder fails, the rest go on
+            info["engines"][engine] = {"ok": False, "error": f"{engine} ladder failed: {type(e).__name__}: {e}"}
     return info
 
 

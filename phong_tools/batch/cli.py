@@ -85,6 +85,15 @@ def parse_args(argv):
                          "[0, 1], n in [0, 128], values a course's OpenGL program takes) or free (non-negative, n up "
                          "to 1e5). Either way a fit is kept only where it renders the scene closer to Blender than "
                          "the default mapping")
+    ap.add_argument("--ladder", action="store_true",
+                    help="what each approximation costs: per file and engine, Blender renders the file as saved, then "
+                         "without camera effects, direct light only, without shadows, with point lights, without world "
+                         "light, in the isolating configuration; the core renders fitted Phong, the default mapping, "
+                         "Gouraud and flat; each rung against the previous and the file as saved (implies --against "
+                         "native; docs/what-each-approximation-costs.md)")
+    ap.add_argument("--ladder-samples", type=int, default=16, metavar="N",
+                    help="the ladder's Blender rungs render at most N Cycles samples (EEVEE TAA samples) of the "
+                         "file's own (default 16): the noise floor of each rung says what that leaves")
     size = ap.add_mutually_exclusive_group()
     size.add_argument("--resolution", metavar="WxH", help="render every scene at this size")
     size.add_argument("--scale", type=float, metavar="S", help="scale each scene's own resolution (e.g. 0.5)")
@@ -136,6 +145,14 @@ def parse_args(argv):
     against = [a.strip().lower() for a in args.against.split(",") if a.strip()]
     if not against or any(a not in AGAINST for a in against):
         ap.error(f"--against {args.against!r}: a comma list of {', '.join(AGAINST)}")
+    if args.ladder:
+        if args.native_as_is:
+            ap.error("--ladder starts from the file as saved and ends in the isolating configuration: "
+                     "leave out --native-as-is")
+        if args.ladder_samples < 1:
+            ap.error("--ladder-samples must be at least 1")
+        if "native" not in against:
+            against.append("native")
     if len(set(engines)) != len(engines) or len(set(shadings)) != len(shadings) or len(set(against)) != len(against):
         ap.error("an engine, shading or --against value is given twice")
     if args.native_as_is and "native" not in against:
@@ -189,6 +206,8 @@ def settings_of(args) -> dict:
         doc.update(against=args.against_list, native_as_is=bool(args.native_as_is))
         if "native" in args.against_list:
             doc["fit"] = args.fit
+    if getattr(args, "ladder", False):
+        doc.update(ladder=True, ladder_samples=args.ladder_samples)
     if getattr(args, "backend", "numpy") != "numpy":  # the same images, other core timings
         doc.update(backend=args.backend)
     return doc

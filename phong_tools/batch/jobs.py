@@ -220,6 +220,7 @@ class SceneJob:
                 "scale": self.settings["scale"], "against": self.settings.get("against", ["nodes"]),
                 "native_as_is": self.settings.get("native_as_is", False),
                 "fit": self.settings.get("fit", "opengl"),
+                "ladder": bool(self.settings.get("ladder")), "ladder_samples": self.settings.get("ladder_samples"),
                 "fit_cache": str((self.out / "fit-cache").resolve()),
                 "guard": not getattr(self.args, "no_file_guard", False),
                 "allow_dirs": list(getattr(self.args, "allow_dir", []))}
@@ -350,6 +351,13 @@ class SceneJob:
                                                   backend=getattr(self.args, "backend", "numpy"))
             runs += native_runs
             errors += [f"{r['engine']}/{r['shading']}/native: {r['error']}" for r in native_runs if r["status"] != "ok"]
+        ladder_doc = None
+        if worker.get("ladder"):
+            from . import ladder as ladder_mod  # noqa: PLC0415
+
+            ladder_doc = ladder_mod.compare_ladder(tmp, worker, self.name, bounds,
+                                                   backend=getattr(self.args, "backend", "numpy"))
+            errors += [f"{eng}/ladder: {d['error']}" for eng, d in ladder_doc.items() if d["status"] != "ok"]
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
                "error": paths.printable("; ".join(errors)) if errors else None, "key": key, "runs": runs,
                "blender_version": worker.get("blender_version"), "color_space": worker.get("color_space"),
@@ -366,6 +374,8 @@ class SceneJob:
             doc["native_config"] = worker["native"]["config"]
         if gap is not None:
             doc["native_engine_gap"] = gap
+        if ladder_doc is not None:
+            doc["ladder"] = ladder_doc
         return doc
 
 

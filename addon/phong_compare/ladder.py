@@ -1,0 +1,297 @@
+"""The ladder, Blender's side: the file as saved, then one approximation removed per rung, down to
+the isolating configuration (render_setup.native_settings_list) with the file's own materials.
+
+The rungs and their order are phong_core.ladder.RUNGS (the core's rungs follow there); here each
+Blender rung is a list of (owner, attribute, value) triples, applied on top of the previous rungs'
+(the chain) or alone on top of the file as saved (order dependence):
+
+    as_saved       the file's own settings; only the output (linear EXR, coverage in alpha, the
+                   batch's size) and colour management are set (native_settings_list(as_is)),
+                   and Cycles' samples capped at ``samples`` (the ladder's cost stays bounded)
+    no_camera      no depth of field, no motion blur
+    direct_only    Cycles: max bounces 0; EEVEE: no ambient occlusion, screen-space
+                   reflections, ray tracing or fast GI
+    no_shadows     no object casts a shadow, no light casts one
+    point_lights   point and spot radius 0, sun angle 0 (area lights as the isolating render
+                   keeps them: today's core skips area lights, the extraction names each)
+    no_world       no world light on surfaces (the course's ambient term is the core's)
+    isolated       the isolating configuration itself (exact: one sample per light, summed;
+                   emission lighting nothing else, volumes muted): what is left over is the
+                   noise of the samples and those last switches
+
+API (pipeline.run_task and the add-on's ladder operator call it):
+
+    rung_triples(bl_scene, engine, key) -> list      the triples of that rung alone
+    chain_triples(bl_scene, engine, key, *, samples, seed, alone=False) -> list
+                                                     what a render of that rung applies
+    skip_reason(bl_scene, engine, key) -> str | None a rung that changes nothing for this file
+    render_ladder(bl_scene, engine, out_dir, *, samples, isolated=None, alone=True) -> dict
+                                                     every Blender rung rendered (two seeds), or
+                                                     skipped with its reason
+
+Runs in Blender 3.4 to 5.x; every setting is given back afterwards (render_setup.applied).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from . import render_setup, renders, unmodelled
+from .core import module as core_module
+
+SAMPLES = 16  # the default cap on the file's own Cycles samples in the ladder's Blender rungs
+
+
+def blender_rungs() -> list[str]:
+    return [r.key for r in core_module("ladder").RUNGS if r.side == "blender"]
+
+
+def _lights(bl_scene):
+    return [ob for ob in bl_scene.objects if ob.type == "LIGHT" and not ob.hide_render]
+
+
+def rung_triples(bl_scene, engine: str, key: str) -> list:
+    """(owner, attribute, value) triples that remove this rung's approximation alone."""
+    engine = render_setup.engine_id(engine)
+    out: list = []
+    if key == "as_saved":
+        return out
+    if key == "no_camera":
+        cam = bl_scene.camera
+        if cam is not None and cam.type == "CAMERA" and getattr(cam.data, "dof", None) is not None:
+            out.append((cam.data.dof, "use_dof", False))
+        out.append((bl_scene.render, "use_motion_blur", False))
+        if engine != "CYCLES":
+            out.append((bl_scene.eevee, "use_motion_blur", False))
+        return out
+    if key == "direct_only":
+        if engine == "CYCLES":
+            return [(bl_scene.cycles, "max_bounces", 0)]
+        e = bl_scene.eevee
+        return [(e, a, False) for a in ("use_gtao", "use_ssr", "use_raytracing", "use_fast_gi")]
+    if key == "no_shadows":
+        for ob in bl_scene.objects:
+            if hasattr(ob, "visible_shadow"):
+                out.append((ob, "visible_shadow", False))
+            if ob.type == "LIGHT":
+                out.append((ob.data, "use_shadow", False))
+                cycles = getattr(ob.data, "cycles", None)
+                if cycles is not None:
+                    out.append((cycles, "cast_shadow", False))  # Blender 3.x's Cycles switch
+        if engine != "CYCLES":
+            out += [(bl_scene.eevee, "use_shadows", False), (bl_scene.eevee, "use_soft_shadows", False)]
+        return out
+    if key == "point_lights":
+        for ob in _lights(bl_scene):
+            out += _point_light(ob)
+        return out
+    if key == "no_world":
+        return [(bl_scene, "world", None)]
+    if key == "isolated":  # rendered by renders.render_native, not by triples
+        return out
+    raise ValueError(f"unknown Blender rung {key!r}; rungs: {', '.join(blender_rungs())}")
+
+
+def _point_light(ob) -> list:
+    """A light as a point: what the isolating configuration sets (radius 0, sun angle 0). Area
+    lights keep their size, as the isolating render keeps them; the core's treatment of area
+    lights decides what this rung should do with them (today the extraction skips them)."""
+    light = ob.data
+    if light.type in ("POINT", "SPOT"):
+        return [(light, "shadow_soft_size", 0.0)]
+    if light.type == "SUN":
+        return [(light, "angle", 0.0)]
+    return []
+
+
+def _as_saved(bl_scene, engine: str, samples: int, seed: int) -> list:
+    out = render_setup.native_settings_list(bl_scene, engine, as_is=True, seed=seed)
+    if engine == "CYCLES":
+        out.append((bl_scene.cycles, "samples", max(1, min(int(bl_scene.cycles.samples), int(samples)))))
+    else:
+        e = bl_scene.eevee
+        out.append((e, "taa_render_samples", max(1, min(int(e.taa_render_samples), int(samples)))))
+    return out
+
+
+def chain_triples(bl_scene, engine: str, key: str, *, samples: int = SAMPLES, seed: int = 0,
+                  alone: bool = False) -> list:
+    """Everything a render of rung ``key`` applies: the file as saved (samples capped), then each
+    rung's triples up to ``key`` in order (``alone``: only ``key``'s)."""
+    engine = render_setup.engine_id(engine)
+    keys = blender_rungs()
+    if key not in keys or key == "isolated":
+        raise ValueError(f"rung {key!r} is not rendered from triples; rungs: {', '.join(keys[:-1])}")
+    out = _as_saved(bl_scene, engine, samples, seed)
+    for k in ([key] if alone else keys[:keys.index(key) + 1]):
+        out += rung_triples(bl_scene, engine, k)
+    if engine == "CYCLES":
+        out.append((bl_scene.cycles, "seed", int(seed)))  # after anything that might have set it
+    return out
+
+
+# ----------------------------------------------------------------------------- what a file needs
+def _geometry(bl_scene):
+    return [ob for ob in bl_scene.objects if ob.type not in ("LIGHT", "CAMERA", "EMPTY", "LIGHT_PROBE", "SPEAKER")
+            and not ob.hide_render and not unmodelled.volume_only(ob)]
+
+
+def _one_convex_object(bl_scene) -> bool:
+    """Whether the scene's geometry is a single closed convex mesh (no surface then sees another
+    surface, or another part of itself: no shadows on it, no indirect light). False when unsure."""
+    objs = _geometry(bl_scene)
+    if len(objs) != 1 or objs[0].type != "MESH":
+        return False
+    if bl_scene.as_pointer() != bpy.context.scene.as_pointer():
+        return False
+    ob = objs[0].evaluated_get(bpy.context.evaluated_depsgraph_get())
+    mesh = ob.to_mesh()
+    try:
+        n_v, n_f = len(mesh.vertices), len(mesh.polygons)
+        if n_v < 4 or n_f < 4 or n_v * n_f > 1_000_000:
+            return False
+        v = np.empty(n_v * 3)
+        mesh.vertices.foreach_get("co", v)
+        c, nrm = np.empty(n_f * 3), np.empty(n_f * 3)
+        mesh.polygons.foreach_get("center", c)
+        mesh.polygons.foreach_get("normal", nrm)
+        edges_open = _open_edges(mesh)
+    finally:
+        ob.to_mesh_clear()
+    if edges_open:
+        return False
+    v, c, nrm = v.reshape(-1, 3), c.reshape(-1, 3), nrm.reshape(-1, 3)
+    size = float(np.ptp(v, axis=0).max()) or 1.0
+    # convex: every vertex on the inner side of every face's plane (object space: an affine map keeps it)
+    side = np.einsum("fk,fvk->fv", nrm, v[None] - c[:, None])
+    return bool(side.max() <= 1e-5 * size)
+
+
+def _open_edges(mesh) -> bool:
+    counts: dict = {}
+    for p in mesh.polygons:
+        vs = list(p.vertices)
+        for a, b in zip(vs, vs[1:] + vs[:1]):
+            e = (a, b) if a < b else (b, a)
+            counts[e] = counts.get(e, 0) + 1
+    return any(n != 2 for n in counts.values())
+
+
+def _world_lights(world) -> bool:
+    """Whether the world sends light onto surfaces (False: none, or black, or strength 0)."""
+    if world is None:
+        return False
+    if not unmodelled._uses_nodes(world):
+        return any(float(x) > 0.0 for x in world.color[:3])
+    outs = unmodelled._outputs(world.node_tree, "OUTPUT_WORLD")
+    if not outs:
+        return False
+    surf = outs[0].inputs.get("Surface")
+    if surf is None or not surf.is_linked:
+        return False
+    node = surf.links[0].from_node
+    if node.type != "BACKGROUND":
+        return True  # a mix, an emission, a group: not known from here
+    color, strength = node.inputs.get("Color"), node.inputs.get("Strength")
+    if strength is not None and not strength.is_linked and float(strength.default_value) == 0.0:
+        return False
+    return color is None or color.is_linked or any(float(x) > 0.0 for x in color.default_value[:3])
+
+
+def skip_reason(bl_scene, engine: str, key: str) -> str | None:
+    """Why rung ``key`` changes nothing for this file (it is then not rendered), or None."""
+    engine = render_setup.engine_id(engine)
+    if key == "no_camera":
+        cam = bl_scene.camera
+        dof = cam is not None and cam.type == "CAMERA" and getattr(cam.data, "dof", None) is not None \
+            and cam.data.dof.use_dof
+        if not dof and not bl_scene.render.use_motion_blur:
+            return "the file has no depth of field and no motion blur"
+    elif key == "direct_only":
+        if engine == "CYCLES" and bl_scene.cycles.max_bounces == 0:
+            return "the file renders direct light only (Cycles max bounces 0)"
+        if engine != "CYCLES" and not any(getattr(bl_scene.eevee, a, False)
+                                          for a in ("use_gtao", "use_ssr", "use_raytracing", "use_fast_gi")):
+            return "EEVEE's ambient occlusion, reflections, ray tracing and fast GI are off in the file"
+        if _one_convex_object(bl_scene) and not _see_through(bl_scene):
+            return "one closed convex object: no light reaches it by way of another surface"
+    elif key == "no_shadows":
+        lights_cast = any(getattr(ob.data, "use_shadow", True) for ob in _lights(bl_scene))
+        if not _geometry(bl_scene) or not any(getattr(ob, "visible_shadow", True) for ob in _geometry(bl_scene)):
+            return "no object casts a shadow"
+        if not lights_cast and not _world_lights(bl_scene.world):
+            return "no light casts a shadow and the world sends no light"
+        if _one_convex_object(bl_scene):
+            return "one closed convex object: it casts no shadow on itself"
+    elif key == "point_lights":
+        soft = [ob.name for ob in _lights(bl_scene) if _point_light(ob)
+                and any(float(getattr(o, a)) != v for o, a, v in _point_light(ob))]
+        if not soft:
+            return "every light is a point already (radius 0, sun angle 0)"
+    elif key == "no_world":
+        if bl_scene.world is None:
+            return "the file has no world"
+        if not _world_lights(bl_scene.world):
+            return f"world '{bl_scene.world.name}' sends no light (black or strength 0)"
+    return None
+
+
+def _see_through(bl_scene) -> bool:
+    kinds = {f["kind"] for f in unmodelled.scan(bl_scene)}
+    return bool(kinds & {"transparency", "transmission", "subsurface", "object_volume", "world_volume"})
+
+
+# ----------------------------------------------------------------------------- render
+def render_ladder(bl_scene, engine, out_dir, *, samples: int = SAMPLES, isolated=None, alone: bool = True,
+                  seeds=(0, 1)) -> dict:
+    """Render every Blender rung of ``bl_scene`` with ``engine`` into ``out_dir``: per rung
+    ``<key>.npz`` and ``<key>-seed1.npz`` (rgba; the noise floor), and with ``alone``
+    ``<key>-alone.npz`` (that approximation alone removed from the file as saved). A rung that
+    changes nothing for the file is skipped with its reason. ``isolated``: the isolating
+    configuration's two renders already made (paths of two .npz), else rendered here.
+
+    Returns {"rungs": [{"key", "status": "rendered" | "skipped", "reason", "seconds",
+    "files": {...}}], "samples", "seconds"}."""
+    engine_name = render_setup.engine_id(engine)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t_all = time.perf_counter()
+    rungs = []
+    exr = out_dir / "render.exr"
+    for key in blender_rungs():
+        entry = {"key": key, "status": "rendered", "reason": None, "seconds": 0.0, "files": {}}
+        reason = None if key in ("as_saved", "isolated") else skip_reason(bl_scene, engine_name, key)
+        if reason:
+            entry.update(status="skipped", reason=reason)
+            rungs.append(entry)
+            continue
+        t = time.perf_counter()
+        if key == "isolated":
+            if isolated is not None:
+                entry["files"] = {"seed0": str(isolated[0]), "seed1": str(isolated[1])}
+                entry["reused"] = "the native run's renders"
+            else:
+                for s, name in zip(seeds, ("seed0", "seed1")):
+                    rgba, _, _ = renders.render_native(bl_scene, engine_name, exr, seed=s)
+                    path = out_dir / (f"{key}.npz" if name == "seed0" else f"{key}-seed1.npz")
+                    np.savez_compressed(path, rgba=rgba)
+                    entry["files"][name] = str(path)
+        else:
+            jobs = [("seed0", seeds[0], False, f"{key}.npz"), ("seed1", seeds[1], False, f"{key}-seed1.npz")]
+            if alone and key != "as_saved":
+                jobs.append(("alone", seeds[0], True, f"{key}-alone.npz"))
+            for name, seed, only, fname in jobs:
+                triples = chain_triples(bl_scene, engine_name, key, samples=samples, seed=seed, alone=only)
+                with render_setup.applied(bl_scene, triples):
+                    rgba, _ = render_setup.render_blender(bl_scene, engine_name, exr)
+                np.savez_compressed(out_dir / fname, rgba=rgba)
+                entry["files"][name] = str(out_dir / fname)
+        entry["seconds"] = time.perf_counter() - t
+        rungs.append(entry)
+    for p in out_dir.glob("render*.exr"):
+        p.unlink()
+    return {"rungs": rungs, "samples": int(samples), "seconds": time.perf_counter() - t_all}
