@@ -58,23 +58,24 @@ class Rung:
     fitted: bool = False  # core rungs: the fitted Phong parameters
     core_settings: tuple = ()  # core rungs: extra RenderSettings (name, value) pairs
     against: str | None = None  # side rungs: the chain rung they are compared with
+    short: str = ""  # the step's name in charts
 
 
 RUNGS = (
     Rung("as_saved", "the file as saved", "", "blender"),
-    Rung("no_camera", "no camera effects", "depth of field, motion blur", "blender"),
-    Rung("direct_only", "direct light only", "indirect light", "blender"),
-    Rung("no_shadows", "no shadows", "shadows", "blender"),
-    Rung("point_lights", "point lights", "soft lights (radius, sun angle)", "blender"),
-    Rung("no_world", "no world light", "world light", "blender"),
+    Rung("no_camera", "no camera effects", "depth of field, motion blur", "blender", short="camera effects"),
+    Rung("direct_only", "direct light only", "indirect light", "blender", short="indirect light"),
+    Rung("no_shadows", "no shadows", "shadows", "blender", short="shadows"),
+    Rung("point_lights", "point lights", "soft lights (radius, sun angle)", "blender", short="soft lights"),
+    Rung("no_world", "no world light", "world light", "blender", short="world light"),
     Rung("isolated", "the isolating configuration", "the rest of the isolating configuration "
-         "(emission lighting others, volumes, sampling noise)", "blender"),
+         "(emission lighting others, volumes, sampling noise)", "blender", short="rest of isolation"),
     Rung("core_fitted", "Phong, fitted parameters (core)", "the BRDF (Blender's materials -> fitted Phong)", "core",
-         shading="phong", fitted=True),
+         shading="phong", fitted=True, short="BRDF -> fitted Phong"),
     Rung("core_phong", "Phong, default mapping (core)", "the fit (fitted -> default mapping)", "core",
-         shading="phong"),
-    Rung("core_gouraud", "Gouraud (core)", "per-pixel lighting (Phong -> Gouraud)", "core", shading="gouraud"),
-    Rung("core_flat", "flat (core)", "interpolation (Gouraud -> flat)", "core", shading="flat"),
+         shading="phong", short="fit -> default mapping"),
+    Rung("core_gouraud", "Gouraud (core)", "per-pixel lighting (Phong -> Gouraud)", "core", shading="gouraud", short="per pixel -> Gouraud"),
+    Rung("core_flat", "flat (core)", "interpolation (Gouraud -> flat)", "core", shading="flat", short="Gouraud -> flat"),
 )
 SIDE_RUNGS = (
     Rung("core_shadows", "Phong with shadows (core)", "", "core", shading="phong",

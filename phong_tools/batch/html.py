@@ -5,12 +5,15 @@ first) as JSON, and draws from it only what is on screen: the table of runs a pa
 at a time (click a column to sort every run by it), the scenes' sections ten at a time, with
 images loaded as they scroll into view. A report of 10,000 runs opens as fast as one of ten
 (phong_tools/bench/speed.py measures it). Everything from the report reaches the page as text
-(textContent), never as markup: file and object names cannot inject anything.
+(textContent), never as markup: file and object names cannot inject anything; the one exception,
+the ladder's chart and image strip, is markup made by ladder_report.py with every text escaped.
 
 Per scene: the core and Blender images (hover or click to flip), the ΔE heat map and the
 statistics of each parity run; against Blender's own shading, the default mapping and the fitted
 parameters side by side, their CIEDE2000 / HyAB / FLIP heat maps, the noise floor and the
-engines' own gap. ``index.html?scene=NAME`` shows one scene's section alone (a link to share).
+engines' own gap; with ``--ladder``, the ladder (its waterfall chart, the rung images to flip
+through and its table) per engine. The page opens with the answer (ladder_report.Answer).
+``index.html?scene=NAME`` shows one scene's section alone (a link to share).
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ import shutil
 from pathlib import Path
 
 from phong_core.files import atomic_path
+
+from .ladder_report import Answer, page_ladder
 
 
 def worst(run: dict) -> float:
@@ -100,7 +105,7 @@ def page_section(s: dict) -> dict:
             "blender_version": s.get("blender_version"), "skipped": s.get("skipped") or [],
             "gpu_backend": s.get("gpu_backend"), "gpu_backend_notes": s.get("gpu_backend_notes") or [],
             "native_config": s.get("native_config"), "native_engine_gap": s.get("native_engine_gap"),
-            "runs": [_stats_block(r) for r in s["runs"]]}
+            "runs": [_stats_block(r) for r in s["runs"]], "ladder": page_ladder(s.get("ladder"))}
 
 
 PAGE_CSS = """
@@ -118,6 +123,11 @@ td.l,th.l{text-align:left} tr.err td{background:#fde2e2} th.sorted-desc::after{c
 .scene,.meta,p.error,li,td.error{overflow-wrap:anywhere} #runs{overflow-x:auto;max-width:100%}
 td.error{white-space:normal} tr.note td{border-top:none;font-size:.95em} .flip img,.heat img{max-width:100%} .run>*{min-width:0}
 .features li{font-size:.85em}
+.answer li{margin:.3em 0} .ladder-strip{outline:none;margin:.5em 0} .ladder-strip .frames{position:relative;display:inline-block}
+.ladder-strip .frames>*{display:none} .ladder-strip .frames>.on{display:block}
+.ladder-strip img{width:480px;max-width:100%;image-rendering:pixelated} .ladder-strip .skipped{width:480px;padding:2em 1em;background:#eee}
+.ladder-strip .rungs button{font-size:.75em;margin:.1em} .ladder-strip .rungs button.on{background:#333;color:#fff}
+.ladder-strip:focus{box-shadow:0 0 0 2px #69c}
 """
 
 PAGE_JS = r"""
@@ -234,7 +244,26 @@ function section(s){
     box.appendChild(el('p', {'class': 'tag', text: 'Blender renders the file\'s own materials and lights; the core renders the Phong model with the default mapping from them, and with Phong parameters fitted to each material.'}));
     nat.forEach(function(r){ if (r instanceof Node) { box.appendChild(r); } else { native(r).forEach(function(e){ box.appendChild(e); }); } });
     if (s.native_engine_gap) { gap(s.native_engine_gap).forEach(function(e){ box.appendChild(e); }); } }
+  if (s.ladder) { Object.keys(s.ladder).forEach(function(engine){ ladder(engine, s.ladder[engine]).forEach(function(e){ box.appendChild(e); }); }); }
   return box; }
+function html(markup){ var d = el('div'); d.innerHTML = markup; return d; }  // markup made (and escaped) by ladder_report.py
+function ladder(engine, L){
+  var out = [el('h3', {'class': 'ladder', text: engine + ': what each approximation costs (the ladder)'})];
+  if (L.error) { out.push(el('p', {'class': 'error', text: L.error})); return out; }
+  out.push(el('p', {'class': 'tag', text: 'Each rung removes one approximation from the one before; the bars are the change of the mean \u0394E2000 to the file as saved (grey band: the noise floor, grey bar: a step within the noise). Gap to the last rung ' + fmt(L.total) + ', shares sum to ' + fmt(L.share_sum) + '. Blender rungs at most ' + L.samples + ' samples. Blender time: ladder ' + fmt(L.seconds.ladder_blender) + ' s, the native run ' + fmt(L.seconds.native_blender) + ' s; core ' + fmt(L.seconds.core) + ' s.'}));
+  out.push(el('div', {'class': 'run'}, [html(L.waterfall), html(L.strip)]));
+  out.push(table(L.table, 'stats ladder-table'));
+  L.side.forEach(function(n){ out.push(el('p', {'class': 'tag', text: 'side rung ' + n})); });
+  return out; }
+function stripShow(strip, k){ var frames = strip.querySelectorAll('.frames>*'), buttons = strip.querySelectorAll('.rungs button');
+  k = Math.max(0, Math.min(frames.length - 1, k)); strip.setAttribute('data-k', String(k));
+  frames.forEach(function(f, i){ f.classList.toggle('on', i === k); }); buttons.forEach(function(b, i){ b.classList.toggle('on', i === k); });
+  var now = strip.querySelector('.now'); if (now) { now.textContent = buttons[k] ? buttons[k].textContent + ' \u2014 ' + buttons[k].title : ''; } }
+document.addEventListener('mouseover', function(ev){ var b = ev.target.closest && ev.target.closest('.ladder-strip .rungs button');
+  if (b) { stripShow(b.closest('.ladder-strip'), Number(b.getAttribute('data-k'))); } });
+document.addEventListener('keydown', function(ev){ var strip = document.activeElement && document.activeElement.closest && document.activeElement.closest('.ladder-strip');
+  if (!strip || (ev.key !== 'ArrowRight' && ev.key !== 'ArrowLeft')) { return; }
+  stripShow(strip, Number(strip.getAttribute('data-k') || 0) + (ev.key === 'ArrowRight' ? 1 : -1)); ev.preventDefault(); });
 function extras(r){ var out = [], where = r.engine + ' \u00b7 ' + r.shading + ' \u00b7 ' + (r.against || 'nodes');
   if (r.not_comparable) { out.push(el('p', {'class': 'error nc', text: where + ': not comparable: ' + r.not_comparable})); }
   var shown = (r.features || []).filter(function(f){ return f.state !== 'no effect'; });
@@ -308,7 +337,8 @@ def _json_for_script(doc) -> str:
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
-def write_html_page(path: Path, header: dict, count: int, errors: int, rows, sections, plot: bool) -> None:
+def write_html_page(path: Path, header: dict, count: int, errors: int, rows, sections, plot: bool,
+                    answer: str = "") -> None:
     """index.html from the report's header and the page data written so far (``rows`` and
     ``sections``: files holding comma-separated JSON values, copied into the page in blocks)."""
     esc = html.escape
@@ -318,6 +348,7 @@ def write_html_page(path: Path, header: dict, count: int, errors: int, rows, sec
                 f'<div class="meta">{count} scenes, {errors} with errors &middot; {esc(str(header.get("generated")))} &middot; '
                 f'{esc(str(header.get("machine")))} &middot; settings {esc(json.dumps(header.get("settings")))} &middot; '
                 f'shard {esc(str(header.get("shard")))}</div>'
+                + answer
                 + _split_table(header.get("time_split") or {}, header.get("seconds"))
                 + ('<div class="overview"><h2>Speed against error</h2><img src="speed_error.png" '
                    'alt="speed against error plot"></div>' if plot else "")
@@ -335,7 +366,10 @@ def write_html(path: Path, report: dict, plot: bool) -> None:
     """index.html of a report held in memory."""
     import io  # noqa: PLC0415
 
+    answer = Answer()
+    for sc in report["scenes"]:
+        answer.add(sc)
     rows = io.StringIO(",".join(row_json(r) for sc in report["scenes"] for r in page_rows(sc)))
     sections = io.StringIO(",".join(row_json(page_section(sc)) for sc in report["scenes"]))
     write_html_page(path, report, len(report["scenes"]), sum(sc["status"] != "ok" for sc in report["scenes"]),
-                    rows, sections, plot)
+                    rows, sections, plot, answer=answer.html())

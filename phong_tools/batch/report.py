@@ -27,6 +27,7 @@ from phong_core.files import atomic_path, write_bytes
 from phong_core.paths import printable
 
 from .html import page_rows, page_section, row_json, scene_badness, worst, write_html_page
+from .ladder_report import Answer
 from .jobs import ENGINES, SHADINGS, inside, safe_name
 
 CSV_FIELDS = ("scene", "status", "engine", "shading", "against", "delta_e2000_mean", "delta_e2000_p95", "delta_e2000_p99",
@@ -207,6 +208,7 @@ class ReportWriter:
         self.points = PlotPoints()
         self.worst: list = []  # (badness, name, one-line summary) of the 20 worst scenes
         self.fits = FitTally()
+        self.answer = Answer()
         self._stack = contextlib.ExitStack()
 
     def __enter__(self):
@@ -246,6 +248,7 @@ class ReportWriter:
         self.count += 1
         self.errors += scene["status"] != "ok"
         self.fits.add(scene)
+        self.answer.add(scene)
         heapq.heappush(self.worst, (out["badness"], scene["scene"], out["summary"]))
         if len(self.worst) > 20:
             heapq.heappop(self.worst)
@@ -265,7 +268,7 @@ class ReportWriter:
             plot = bool(self.points) and write_plot(Path(st.enter_context(atomic_path(out / "speed_error.png"))),
                                                     self.points)
             write_html_page(Path(st.enter_context(atomic_path(out / "index.html"))), self.header, self.count,
-                            self.errors, self.rows, self.sections, plot)
+                            self.errors, self.rows, self.sections, plot, answer=self.answer.html())
         except BaseException:
             if not self._stack.__exit__(*sys.exc_info()):
                 raise
@@ -387,15 +390,16 @@ def summary(report, out: Path) -> str:
     if isinstance(report, ReportWriter):
         worst_lines = [line for _, _, line in sorted(report.worst, reverse=True)]
         count, n_err, split, seconds = report.count, report.errors, report.split, report.header.get("seconds", 0.0)
-        fits = report.fits
+        fits, answer = report.fits, report.answer
     else:
         scenes = sorted(report["scenes"], key=lambda s: -scene_badness(s))
         worst_lines = [summary_line(s) for s in scenes[:20]]
         count, n_err = len(scenes), sum(s["status"] != "ok" for s in scenes)
         split, seconds = report.get("time_split") or {}, report.get("seconds", 0.0)
-        fits = FitTally()
+        fits, answer = FitTally(), Answer()
         for s in report["scenes"]:
             fits.add(s)
+            answer.add(s)
     lines = [f"{'scene':28s} {'status':6s} {'worst run':18s} {'mean':>7s} {'p99':>7s} {'max':>7s} {'>JND':>7s} {'cover':>7s} "
              f"{'visib':>7s}"] + worst_lines
     if count > 20:
@@ -405,6 +409,9 @@ def summary(report, out: Path) -> str:
         lines.append("time (s, summed over files): " + ", ".join(f"{k.replace('_', ' ')} {v:.1f}"
                                                                  for k, v in split.items() if v)
                      + f"; {seconds:.1f} s wall")
+    answer_lines = answer.text()
+    if answer_lines:
+        lines += ["The answer:"] + [f"  {t}" for t in answer_lines]
     lines.append(f"{count} scenes, {n_err} with errors. Report: {out / 'index.html'} "
                  f"(also report.json, report.csv)")
     return "\n".join(lines)
