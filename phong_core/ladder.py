@@ -6,6 +6,8 @@ the course's model in its crudest form, each rung removing one approximation fro
     RUNGS (in order; ``side`` says who renders it)
     as_saved        blender  the file as saved (Cycles' samples capped)
     no_camera       blender  no depth of field, no motion blur
+    point_sampled   blender  every sample through the pixel centre (no pixel filter: the core's
+                             one point per pixel, no antialiasing)
     direct_only     blender  direct light only (no indirect light)
     no_shadows      blender  no shadows
     point_lights    blender  point lights (radius 0, sun angle 0)
@@ -64,6 +66,8 @@ class Rung:
 RUNGS = (
     Rung("as_saved", "the file as saved", "", "blender"),
     Rung("no_camera", "no camera effects", "depth of field, motion blur", "blender", short="camera effects"),
+    Rung("point_sampled", "one sample position per pixel", "antialiasing (the pixel filter)", "blender",
+         short="antialiasing"),
     Rung("direct_only", "direct light only", "indirect light", "blender", short="indirect light"),
     Rung("no_shadows", "no shadows", "shadows", "blender", short="shadows"),
     Rung("point_lights", "point lights", "soft lights (radius, sun angle)", "blender", short="soft lights"),
@@ -134,7 +138,7 @@ def chain_stats(rungs: list[dict], color_space: str) -> dict:
     prev, prev_floor, prev_same = None, None, None
     for r in rungs:
         spec = BY_KEY[r["key"]]
-        entry = {"key": spec.key, "label": spec.label, "removes": spec.removes, "side": spec.side,
+        entry = {"key": spec.key, "label": spec.label, "removes": spec.removes, "short": spec.short, "side": spec.side,
                  "status": "skipped" if r.get("image") is None else "rendered", "reason": r.get("reason")}
         if r.get("image") is None:
             entry.update(vs_previous=None, vs_as_saved=None, noise_floor=prev_floor, within_noise=True, alone=None)

@@ -9,6 +9,9 @@ Blender rung is a list of (owner, attribute, value) triples, applied on top of t
                    batch's size) and colour management are set (native_settings_list(as_is)),
                    and Cycles' samples capped at ``samples`` (the ladder's cost stays bounded)
     no_camera      no depth of field, no motion blur
+    point_sampled  the pixel filter a box of 0.01 px (Cycles; EEVEE: filter size 0): every sample
+                   through the pixel centre, as the core samples, no antialiasing of edges (of
+                   objects, of a spot light's cone, of a shadow)
     direct_only    Cycles: max bounces 0; EEVEE: no ambient occlusion, screen-space
                    reflections, ray tracing or fast GI
     no_shadows     no object casts a shadow, no light casts one
@@ -68,6 +71,11 @@ def rung_triples(bl_scene, engine: str, key: str) -> list:
         if engine != "CYCLES":
             out.append((bl_scene.eevee, "use_motion_blur", False))
         return out
+    if key == "point_sampled":
+        if engine == "CYCLES":
+            c = bl_scene.cycles
+            return [(c, "pixel_filter_type", "BOX"), (c, "filter_width", 0.01), (c, "use_pixel_jitter", False)]
+        return [(bl_scene.render, "filter_size", 0.0)]
     if key == "direct_only":
         if engine == "CYCLES":
             return [(bl_scene.cycles, "max_bounces", 0)]
@@ -141,8 +149,9 @@ def _geometry(bl_scene):
 
 
 def _one_convex_object(bl_scene) -> bool:
-    """Whether the scene's geometry is a single closed convex mesh (no surface then sees another
-    surface, or another part of itself: no shadows on it, no indirect light). False when unsure."""
+    """Whether the scene's geometry is a single closed convex mesh, or a single flat one (no
+    surface then sees another surface, or another part of itself: no shadows on it, no indirect
+    light). False when unsure."""
     objs = _geometry(bl_scene)
     if len(objs) != 1 or objs[0].type != "MESH":
         return False
@@ -162,12 +171,12 @@ def _one_convex_object(bl_scene) -> bool:
         edges_open = _open_edges(mesh)
     finally:
         ob.to_mesh_clear()
-    if edges_open:
-        return False
     v, c, nrm = v.reshape(-1, 3), c.reshape(-1, 3), nrm.reshape(-1, 3)
     size = float(np.ptp(v, axis=0).max()) or 1.0
     # convex: every vertex on the inner side of every face's plane (object space: an affine map keeps it)
     side = np.einsum("fk,fvk->fv", nrm, v[None] - c[:, None])
+    if edges_open:  # an open surface shows its back faces too: only a flat one never sees itself
+        return bool(np.abs(side).max() <= 1e-5 * size)
     return bool(side.max() <= 1e-5 * size)
 
 
@@ -211,6 +220,12 @@ def skip_reason(bl_scene, engine: str, key: str) -> str | None:
             and cam.data.dof.use_dof
         if not dof and not bl_scene.render.use_motion_blur:
             return "the file has no depth of field and no motion blur"
+    elif key == "point_sampled":
+        c = bl_scene.cycles
+        if engine == "CYCLES" and c.pixel_filter_type == "BOX" and c.filter_width <= 0.01:
+            return "the file's pixel filter is a box of 0.01 px already (one point per pixel)"
+        if engine != "CYCLES" and bl_scene.render.filter_size == 0.0:
+            return "the file's filter size is 0 already (one point per pixel)"
     elif key == "direct_only":
         if engine == "CYCLES" and bl_scene.cycles.max_bounces == 0:
             return "the file renders direct light only (Cycles max bounces 0)"
@@ -218,7 +233,7 @@ def skip_reason(bl_scene, engine: str, key: str) -> str | None:
                                           for a in ("use_gtao", "use_ssr", "use_raytracing", "use_fast_gi")):
             return "EEVEE's ambient occlusion, reflections, ray tracing and fast GI are off in the file"
         if _one_convex_object(bl_scene) and not _see_through(bl_scene):
-            return "one closed convex object: no light reaches it by way of another surface"
+            return "one convex or flat object: no light reaches it by way of another surface"
     elif key == "no_shadows":
         lights_cast = any(getattr(ob.data, "use_shadow", True) for ob in _lights(bl_scene))
         if not _geometry(bl_scene) or not any(getattr(ob, "visible_shadow", True) for ob in _geometry(bl_scene)):
@@ -226,7 +241,7 @@ def skip_reason(bl_scene, engine: str, key: str) -> str | None:
         if not lights_cast and not _world_lights(bl_scene.world):
             return "no light casts a shadow and the world sends no light"
         if _one_convex_object(bl_scene):
-            return "one closed convex object: it casts no shadow on itself"
+            return "one convex or flat object: it casts no shadow on itself"
     elif key == "point_lights":
         soft = [ob.name for ob in _lights(bl_scene) if _point_light(ob)
                 and any(float(getattr(o, a)) != v for o, a, v in _point_light(ob))]

@@ -356,7 +356,8 @@ class SceneJob:
             from . import ladder as ladder_mod  # noqa: PLC0415
 
             ladder_doc = ladder_mod.compare_ladder(tmp, worker, self.name, bounds,
-                                                   backend=getattr(self.args, "backend", "numpy"))
+                                                   backend=getattr(self.args, "backend", "numpy"),
+                                                   native_runs=[r for r in runs if r.get("against") == "native"])
             errors += [f"{eng}/ladder: {d['error']}" for eng, d in ladder_doc.items() if d["status"] != "ok"]
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
                "error": paths.printable("; ".join(errors)) if errors else None, "key": key, "runs": runs,

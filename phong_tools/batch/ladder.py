@@ -29,7 +29,25 @@ def _load(path: Path):
         return f["rgba"]
 
 
-def compare_ladder(tmp: Path, worker: dict, scene_name: str, limits=None, backend: str = "numpy") -> dict:
+def _fit_for(native_runs, engine: str, fits: dict):
+    """(materials to fit, None) as the native Phong run's verdict kept them, or (None, why not)."""
+    if not fits:
+        return None, "no fitted parameters (no material could be fitted, or the fit failed)"
+    run = next((r for r in native_runs or [] if r.get("engine") == engine and r.get("shading") == "phong"
+                and r.get("status") == "ok"), None)
+    if run is None:
+        return set(fits), None  # no native Phong run to judge it: every usable fit
+    verdict = run.get("fit") or {}
+    if verdict.get("status") != "kept":
+        return None, verdict.get("note") or "the fit was not kept"
+    return set(verdict.get("materials") or ()), None
+
+
+def compare_ladder(tmp: Path, worker: dict, scene_name: str, limits=None, backend: str = "numpy",
+                   native_runs=None) -> dict:
+    """The ladder of each engine (see the module's docstring). ``native_runs``: this scene's native
+    runs (native.compare_runs): the fitted rung uses the fit as the Phong run's verdict kept it,
+    and is skipped with the verdict's note where the fit was rejected."""
     import json  # noqa: PLC0415
 
     from phong_core import ladder as core_ladder  # noqa: PLC0415
@@ -69,17 +87,18 @@ def compare_ladder(tmp: Path, worker: dict, scene_name: str, limits=None, backen
         if fits_path.exists():
             fits = usable_fits(json.loads(fits_path.read_text()))
         core_s = 0.0
+        chosen, why_not = _fit_for(native_runs, engine, fits)
         for spec in core_ladder.RUNGS:
             if spec.side != "core":
                 continue
             item = {"key": spec.key, "image": None, "reason": None}
-            if spec.fitted and not fits:
-                item["reason"] = "no fitted parameters (no material could be fitted, or the fit failed)"
+            if spec.fitted and chosen is None:
+                item["reason"] = why_not
                 rungs.append(item)
                 continue
-            key = (spec.shading, spec.fitted)
+            key = (spec.shading, spec.fitted, engine if spec.fitted else None)
             if key not in core_cache:
-                renderer = Renderer(fitted_scene(scene, fits)) if spec.fitted else default
+                renderer = Renderer(fitted_scene(scene, fits, chosen)) if spec.fitted else default
                 res = renderer.render(shading=spec.shading, backend=backend)
                 core_cache[key] = (res.rgba, res.surface, res.seconds)
             rgba, surface, seconds = core_cache[key]
