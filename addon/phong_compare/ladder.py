@@ -16,7 +16,8 @@ Blender rung is a list of (owner, attribute, value) triples, applied on top of t
                    reflections, ray tracing or fast GI
     no_shadows     no object casts a shadow, no light casts one
     point_lights   point and spot radius 0, sun angle 0 (area lights as the isolating render
-                   keeps them: today's core skips area lights, the extraction names each)
+                   keeps them: Blender's area light, which the core approximates by a grid of
+                   spot lights; the core's rungs carry that approximation)
     no_world       no world light on surfaces (the course's ambient term is the core's)
     isolated       the isolating configuration itself (exact: one sample per light, summed;
                    emission lighting nothing else, volumes muted): what is left over is the
@@ -106,8 +107,9 @@ def rung_triples(bl_scene, engine: str, key: str) -> list:
 
 def _point_light(ob) -> list:
     """A light as a point: what the isolating configuration sets (radius 0, sun angle 0). Area
-    lights keep their size, as the isolating render keeps them; the core's treatment of area
-    lights decides what this rung should do with them (today the extraction skips them)."""
+    lights keep their size, as the isolating render keeps them (the core lights with a grid of
+    spot lights over the area: a rung from Blender's area light to that grid would need the
+    grid as Blender lights)."""
     light = ob.data
     if light.type in ("POINT", "SPOT"):
         return [(light, "shadow_soft_size", 0.0)]
