@@ -1,0 +1,207 @@
+"""The batch's ladder (--ladder): report entries against the comparison functions called again on
+the rung images, the core's rungs against the core's own renders, skipped rungs with their reason,
+the page (its strip, chart and opening answer, parsed; and drawn by a browser), the printed answer;
+and the ladder's page markup (phong_tools/batch/ladder_report.py) parsed back."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from phong_core import ladder as L
+from phong_core.compare import compare
+
+ROOT = Path(__file__).resolve().parents[2]
+BATCH = ROOT / "scripts" / "batch.py"
+SCENES = ("05_phong_sum", "30_plain_sun_spot")
+
+
+def _run(args, timeout=900):
+    return subprocess.run([sys.executable, str(BATCH), *map(str, args), "--no-progress"], capture_output=True,
+                          text=True, timeout=timeout, cwd=ROOT)
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ladder")
+    p = _run([*(ROOT / "blend_scenes" / f"{s}.blend" for s in SCENES), "--out", out, "--resolution", "64x36",
+              "--shading", "phong", "--ladder", "--ladder-samples", "8"])
+    assert p.returncode == 0, p.stderr[-3000:] + p.stdout[-2000:]
+    return out, p.stdout, json.loads((out / "report.json").read_text())
+
+
+def _load(path):
+    with np.load(path) as f:
+        return f["rgba"]
+
+
+def _scene(report, name):
+    return next(s for s in report["scenes"] if s["scene"] == name)
+
+
+def test_the_ladder_of_each_scene_has_every_rung_in_order_and_its_shares_sum_to_one(batch):
+    out, _, report = batch
+    assert report["settings"]["ladder"] is True and "native" in report["settings"]["against"]
+    for name in SCENES:
+        lad = _scene(report, name)["ladder"]["cycles"]
+        assert lad["status"] == "ok"
+        assert [r["key"] for r in lad["rungs"]] == list(L.KEYS)
+        d = [r["d"] for r in lad["rungs"]]
+        assert lad["total"] == d[-1] > 0
+        assert [r["share"] for r in lad["rungs"][1:]] == pytest.approx([(d[k] - d[k - 1]) / d[-1]
+                                                                      for k in range(1, len(d))])
+        assert sum(r["share"] for r in lad["rungs"]) == pytest.approx(1.0)
+        assert lad["samples"] == 8
+
+
+def test_blender_rungs_measured_as_the_comparison_gives_them(batch):
+    out, _, report = batch
+    name = "30_plain_sun_spot"
+    lad = _scene(report, name)["ladder"]["cycles"]
+    folder = out / "scenes" / name / "cycles-ladder"
+    base = _load(folder / "as_saved.npz")
+    cs = _scene(report, name)["color_space"]
+    prev = base
+    for r in lad["rungs"][1:]:
+        if r["side"] != "blender" or r["status"] != "rendered":
+            continue
+        img = _load(folder / f"{r['key']}.npz") if r["key"] != "isolated" else _load(
+            out / "scenes" / name / "cycles-native" / "blender.npz")
+        assert r["vs_as_saved"]["delta_e2000"]["mean"] == pytest.approx(compare(img, base, cs).delta_e2000["mean"])
+        assert r["vs_previous"]["delta_e2000"]["max"] == pytest.approx(compare(img, prev, cs).delta_e2000["max"])
+        if r["key"] != "isolated":
+            seed1 = _load(folder / f"{r['key']}-seed1.npz")
+            assert r["noise_floor"]["mean"] == pytest.approx(compare(img, seed1, cs).delta_e2000["mean"])
+            alone = _load(folder / f"{r['key']}-alone.npz")
+            assert r["alone"]["delta_e2000"]["mean"] == pytest.approx(compare(alone, base, cs).delta_e2000["mean"])
+        prev = img
+
+
+def test_the_core_rungs_are_the_cores_own_renders(batch):
+    from phong_core import load_scene  # noqa: PLC0415
+    from phong_core.imageio import read_image  # noqa: PLC0415
+    from phong_core.render import Renderer  # noqa: PLC0415
+
+    out, _, report = batch
+    name = "05_phong_sum"
+    lad = _scene(report, name)["ladder"]["cycles"]
+    scene = load_scene(out / "scenes" / name / "native" / "scene.json")
+    renderer = Renderer(scene)
+    images = {m: renderer.render(shading=m).rgba for m in ("phong", "gouraud", "flat")}
+    by = {r["key"]: r for r in lad["rungs"]}
+    bg = np.asarray(scene.background, dtype=np.float32)
+    for key, mode in (("core_phong", "phong"), ("core_gouraud", "gouraud"), ("core_flat", "flat")):
+        png = read_image(out / by[key]["image"]).astype(np.float64)
+        shown = images[mode][..., :3] + (1.0 - images[mode][..., 3:4]) * bg
+        srgb = np.where(shown <= 0.0031308, 12.92 * shown, 1.055 * np.clip(shown, 0.0031308, None) ** (1 / 2.4) - 0.055)
+        assert np.abs(png[..., :3] - np.clip(srgb, 0, 1)).max() <= 1.0 / 255 + 1e-6, key
+    # flat against Gouraud, core against core, as the comparison gives it
+    expect = compare(images["flat"], images["gouraud"], scene.color_space).delta_e2000
+    assert by["core_flat"]["vs_previous"]["delta_e2000"]["mean"] == pytest.approx(expect["mean"])
+    assert by["core_flat"]["noise_floor"]["deterministic"]
+
+
+def test_a_rung_the_file_does_not_need_is_skipped_with_its_reason_and_not_rendered(batch):
+    out, _, report = batch
+    for name in SCENES:
+        by = {r["key"]: r for r in _scene(report, name)["ladder"]["cycles"]["rungs"]}
+        assert by["no_camera"]["status"] == "skipped" and "depth of field" in by["no_camera"]["reason"]
+        assert by["no_camera"]["share"] == 0.0
+        assert not (out / "scenes" / name / "cycles-ladder" / "no_camera.npz").exists()
+        side = _scene(report, name)["ladder"]["cycles"]["side"]
+        assert [s["key"] for s in side] == ["core_shadows"] and side[0]["reason"]
+
+
+class _Tags(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.tags = []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append((tag, dict(attrs)))
+
+
+def _parse(markup):
+    p = _Tags()
+    p.feed(markup)
+    return p.tags
+
+
+def test_the_page_opens_with_the_answer_and_has_each_ladders_strip_and_chart(batch):
+    out, _, report = batch
+    page = (out / "index.html").read_text()
+    assert page.index("The answer") < page.index("Where the time went") < page.index("All runs")
+    answer = page[page.index('class="overview answer"'):page.index("Where the time went")]
+    assert sum(1 for t, a in _parse(answer) if t == "rect" and a.get("class") == "share") == len(L.KEYS) - 1
+    links = [a["href"] for t, a in _parse(answer) if t == "a"]
+    assert links and all(h.split("=", 1)[1] in SCENES for h in links)
+    data = json.loads(re.search(r'<script id="report-data" type="application/json">(.*?)</script>', page, re.S)
+                      .group(1))
+    for section in data["scenes"]:
+        lad = section["ladder"]["cycles"]
+        bars = [a for t, a in _parse(lad["waterfall"]) if t == "rect" and a.get("class") == "step"]
+        rendered = [r for r in _scene(report, section["scene"])["ladder"]["cycles"]["rungs"][1:]
+                    if r["status"] == "rendered"]
+        assert [a["data-rung"] for a in bars] == [r["key"] for r in rendered]
+        tags = _parse(lad["strip"])
+        assert sum(1 for t, _ in tags if t == "button") == len(L.KEYS)
+        for t, a in tags:
+            if t == "img":
+                assert (out / a["src"]).is_file()
+        assert len(lad["table"]) == 1 + len(L.KEYS)
+
+
+def test_a_browser_draws_the_strip_and_the_chart(batch):
+    out, _, _ = batch
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert chromium, "chromium is needed to draw the page"
+    p = subprocess.run([chromium, "--headless", "--no-sandbox", "--dump-dom",
+                        f"file://{out / 'index.html'}?scene={SCENES[0]}"], capture_output=True, text=True, timeout=120)
+    dom = p.stdout
+    assert dom.count('class="ladder-strip"') == 1 and dom.count('class="waterfall"') == 1
+    assert "what each approximation costs" in dom
+
+
+def test_the_answer_is_printed_at_the_end_of_the_batch(batch):
+    _, stdout, _ = batch
+    tail = stdout[stdout.index("The answer:"):]
+    assert "cycles: parity" in tail and "costliest approximation" in tail and "median ΔE2000 p95" in tail
+    assert tail.splitlines()[-1].startswith("2 scenes")
+
+
+def test_ladder_refuses_native_as_is(tmp_path):
+    p = _run([ROOT / "blend_scenes" / f"{SCENES[0]}.blend", "--out", tmp_path, "--ladder", "--against", "native",
+              "--native-as-is"])
+    assert p.returncode == 2 and "--native-as-is" in p.stderr.strip().splitlines()[-1]
+
+
+def test_the_waterfall_and_the_strip_have_a_bar_and_a_frame_per_rung():
+    from phong_tools.batch import ladder_report  # noqa: PLC0415
+
+    def img(v):
+        return np.concatenate([np.full((8, 8, 3), v, np.float32), np.ones((8, 8, 1), np.float32)], axis=2)
+
+    rungs = [{"key": k, "image": None if k == "no_camera" else img(0.5 - 0.03 * i),
+              "seed1": None, "reason": "nothing to remove" if k == "no_camera" else None}
+             for i, k in enumerate(L.KEYS)]
+    stats = L.chain_stats(rungs, "Linear Rec.709")
+    for r in stats["rungs"]:
+        r["image"] = None if r["status"] == "skipped" else f"scenes/x/{r['key']}.png"
+    tags = _parse(ladder_report.waterfall_svg(stats))
+    steps = [a["data-rung"] for t, a in tags if t == "rect" and a.get("class") == "step"]
+    assert steps == [r["key"] for r in stats["rungs"][1:] if r["status"] == "rendered"]
+    tags = _parse(ladder_report.strip_html(stats))
+    frames = [a for t, a in tags if a.get("data-k") is not None and t in ("img", "div")]
+    buttons = [a for t, a in tags if t == "button"]
+    assert len(frames) == len(buttons) == len(L.RUNGS)
+    assert [a["src"] for a in frames if "src" in a] == [r["image"] for r in stats["rungs"] if r["image"]]
+    rows = ladder_report.table_rows(stats)
+    assert len(rows) == 1 + len(L.RUNGS) and "skipped: nothing to remove" in rows[2][-1]
