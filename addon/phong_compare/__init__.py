@@ -27,9 +27,9 @@ bl_info = {
 
 import bpy  # noqa: E402
 
-from . import engine, ops_compare, ops_fit, ops_materials, ops_render, panels, preferences, properties  # noqa: E402
+from . import engine, ops_compare, ops_fit, ops_ladder, ops_materials, ops_render, panels, preferences, properties  # noqa: E402
 
-MODULES = (preferences, properties, ops_materials, ops_render, ops_compare, ops_fit, panels, engine)
+MODULES = (preferences, properties, ops_materials, ops_render, ops_compare, ops_fit, ops_ladder, panels, engine)
 
 
 def _classes(module):

@@ -388,6 +388,34 @@ class PHONG_PT_render_details(_Properties, bpy.types.Panel):
         draw_details(self.layout, context)
 
 
+def draw_ladder(layout, context) -> None:
+    """The ladder on the open scene: the button and, once run, one line per rung (ops_ladder.py)."""
+    from . import ops_ladder  # noqa: PLC0415
+
+    layout.operator("phong.ladder", icon="SORTSIZE")
+    data = ops_ladder.stored(context.scene)
+    if data is None:
+        wrapped(layout, context, "Renders the scene as saved, then removes one approximation per step down to the "
+                                 "course's model; each step's share of the gap (mean ΔE2000 to the file as saved).",
+                icon="INFO")
+        return
+    col = layout.column(align=True)
+    size = data.get("size") or ["?", "?"]
+    col.label(text=f"{data.get('engine')}, {size[0]}x{size[1]}, gap ΔE {data['total']:.3g}")
+    for line in ops_ladder.rows(data):
+        wrapped(col, context, line)
+
+
+class PHONG_PT_render_ladder(_Properties, bpy.types.Panel):
+    bl_label = "What Each Approximation Costs"
+    bl_context = "render"
+    bl_parent_id = "PHONG_PT_render"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        draw_ladder(self.layout, context)
+
+
 class PHONG_PT_render_notes(_Properties, bpy.types.Panel):
     bl_label = "Objects"
     bl_context = "render"
@@ -490,7 +518,8 @@ def draw_image_header(self, context):
 
 
 classes = (PHONG_UL_notes, PHONG_PT_material, PHONG_PT_light, PHONG_PT_render, PHONG_PT_render_model,
-           PHONG_PT_render_fog, PHONG_PT_render_statistics, PHONG_PT_render_details, PHONG_PT_render_notes,
+           PHONG_PT_render_fog, PHONG_PT_render_statistics, PHONG_PT_render_details, PHONG_PT_render_ladder,
+           PHONG_PT_render_notes,
            PHONG_PT_sidebar, PHONG_PT_sidebar_statistics, PHONG_PT_sidebar_details, PHONG_PT_sidebar_notes,
            PHONG_PT_sidebar_model, PHONG_PT_sidebar_help, PHONG_PT_image)
 

@@ -148,3 +148,31 @@ def test_first_rung_is_a_plain_render_as_saved_and_the_isolated_rung_the_native_
     native, _, _ = renders.render_native(sc, "CYCLES", tmp_path / "native.exr", seed=0)
     assert np.array_equal(iso, native)
     assert not np.array_equal(first, iso)  # the ladder does span a gap
+
+
+def test_the_add_ons_ladder_runs_on_the_open_scene_and_keeps_its_table():
+    import json  # noqa: PLC0415
+
+    import phong_compare  # noqa: PLC0415
+    from phong_compare import ops_ladder  # noqa: PLC0415
+    from phong_core import ladder as L  # noqa: PLC0415
+
+    sc = _scene(samples=4)
+    registered = not hasattr(bpy.types, "PHONG_OT_ladder") and not hasattr(bpy.ops.phong, "ladder")
+    if registered:
+        phong_compare.register()
+    before = (sc.render.resolution_x, sc.cycles.max_bounces, sc.world)
+    try:
+        assert bpy.ops.phong.ladder(scale=0.5, samples=4) == {"FINISHED"}
+    finally:
+        if registered:
+            phong_compare.unregister()
+    assert (sc.render.resolution_x, sc.cycles.max_bounces, sc.world) == before  # the scene given back
+    data = json.loads(sc[ops_ladder.KEY])
+    assert [r["key"] for r in data["rungs"]] == list(L.KEYS) and data["size"] == [32, 18]
+    by = {r["key"]: r for r in data["rungs"]}
+    assert by["core_fitted"]["status"] == "skipped" and "not fitted here" in by["core_fitted"]["reason"]
+    assert all(by[k]["status"] == "rendered" for k in ("no_camera", "direct_only", "no_shadows", "no_world"))
+    assert sum(r["share"] for r in data["rungs"]) == pytest.approx(1.0)
+    lines = ops_ladder.rows(data)
+    assert len(lines) == len(L.KEYS) and "skipped (not fitted here" in lines[L.KEYS.index("core_fitted")]

@@ -1,0 +1,91 @@
+"""The ladder on the open scene (Render tab > Phong Comparison > What Each Approximation Costs).
+
+Run Ladder renders the scene as saved and then without one approximation after another
+(ladder.run_on_scene; the rungs and the share are phong_core.ladder's), at a fraction of its
+size, and keeps the table in the scene (``scene["phong_ladder"]``, JSON text, saved with the
+file) for the panel: per rung the step's mean ΔE2000, its share of the gap, and why a rung was
+skipped. The scene's settings are all given back.
+"""
+
+from __future__ import annotations
+
+import json
+
+import bpy
+from bpy.props import FloatProperty, IntProperty
+
+from .ops_common import execute_safely
+
+KEY = "phong_ladder"
+
+
+def stored(scene) -> dict | None:
+    text = scene.get(KEY)
+    if not text:
+        return None
+    try:
+        return json.loads(text)
+    except ValueError:
+        return None
+
+
+def compact(stats: dict) -> dict:
+    """What the panel shows of the ladder's statistics (no images)."""
+    rungs = []
+    for r in stats["rungs"]:
+        prev = (r.get("vs_previous") or {}).get("delta_e2000") or {}
+        rungs.append({"key": r["key"], "label": r["label"], "status": r["status"], "reason": r.get("reason"),
+                      "step": prev.get("mean"), "d": r["d"], "share": r.get("share"),
+                      "within_noise": r.get("within_noise"), "floor": (r.get("noise_floor") or {}).get("mean")})
+    return {"rungs": rungs, "total": stats["total"], "engine": stats.get("engine"), "size": stats.get("size"),
+            "samples": stats.get("samples"), "seconds": stats.get("seconds")}
+
+
+def rows(data: dict) -> list[str]:
+    """The panel's lines, one per rung."""
+    out = []
+    for k, r in enumerate(data["rungs"]):
+        if r["status"] == "skipped":
+            out.append(f"{k}. {r['label']}: skipped ({r['reason']})")
+        elif k == 0:
+            out.append(f"{k}. {r['label']}: noise floor ΔE {r['floor']:.2f}")
+        else:
+            share = "" if r["share"] is None else f", {100 * r['share']:.0f}% of the gap"
+            noise = " (within the noise)" if r["within_noise"] else ""
+            out.append(f"{k}. {r['label']}: step ΔE {r['step']:.2f}{share}{noise}")
+    return out
+
+
+class PHONG_OT_ladder(bpy.types.Operator):
+    """Render the scene as saved, then without one approximation after another (camera effects, antialiasing, \
+indirect light, shadows, soft lights, world light), then the core's Phong, Gouraud and flat; show what each step \
+costs"""
+
+    bl_idname = "phong.ladder"
+    bl_label = "Run Ladder"
+    bl_options = {"REGISTER"}
+
+    scale: FloatProperty(name="Scale", description="Render at this fraction of the scene's size", default=0.25,
+                         min=0.01, max=1.0)
+    samples: IntProperty(name="Samples", description="At most this many of the file's own samples per rung",
+                         default=16, min=1, max=4096)
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None and context.scene.camera is not None
+
+    def execute(self, context):
+        def run():
+            from . import ladder  # noqa: PLC0415 - loaded on use (renders)
+
+            scene = context.scene
+            stats = ladder.run_on_scene(scene, scene.phong.engine, scale=self.scale, samples=self.samples)
+            data = compact(stats)
+            scene[KEY] = json.dumps(data)
+            top = max((r for r in data["rungs"][1:] if r["share"] is not None), key=lambda r: r["share"], default=None)
+            return (f"ladder: gap {data['total']:.3g} (mean ΔE2000 to the file as saved)"
+                    + (f"; costliest step: {top['label']} ({100 * top['share']:.0f}%)" if top else ""))
+        return execute_safely(self, run)
+
+
+classes = (PHONG_OT_ladder,)
