@@ -158,9 +158,11 @@ def test_the_add_ons_ladder_runs_on_the_open_scene_and_keeps_its_table():
     from phong_core import ladder as L  # noqa: PLC0415
 
     sc = _scene(samples=4)
-    registered = not hasattr(bpy.types, "PHONG_OT_ladder") and not hasattr(bpy.ops.phong, "ladder")
-    if registered:
+    try:
         phong_compare.register()
+        registered = True
+    except ValueError:  # registered already in this process
+        registered = False
     before = (sc.render.resolution_x, sc.cycles.max_bounces, sc.world)
     try:
         assert bpy.ops.phong.ladder(scale=0.5, samples=4) == {"FINISHED"}
