@@ -1,7 +1,7 @@
 """The ladder on the open scene (Render tab > Phong Comparison > What Each Approximation Costs).
 
 Run Ladder renders the scene as saved and then without one approximation after another
-(ladder.run_on_scene; the rungs and the share are phong_core.ladder's), at a fraction of its
+(run_on_scene; the rungs and the share are phong_core.ladder's), at a fraction of its
 size, and keeps the table in the scene (``scene["phong_ladder"]``, JSON text, saved with the
 file) for the panel: per rung the step's mean ΔE2000, its share of the gap, and why a rung was
 skipped. The scene's settings are all given back.
@@ -56,6 +56,69 @@ def rows(data: dict) -> list[str]:
     return out
 
 
+def run_on_scene(bl_scene, engine="CYCLES", *, scale: float = 0.25, samples: int = 16, out_dir=None) -> dict:
+    """The whole ladder of the open scene, in this Blender: Blender's rungs (ladder.render_ladder), the
+    core's Phong, Gouraud and flat of the default mapping, and the statistics
+    (phong_core.ladder.chain_stats), at ``scale`` times the scene's size. The fitted rung is
+    skipped (the batch's ``--ladder`` fits; here Fit Phong to Blender is per material). Nothing
+    of the scene changes (every setting given back). Returns the statistics with "seconds"."""
+    import tempfile  # noqa: PLC0415
+    import time  # noqa: PLC0415
+    from pathlib import Path  # noqa: PLC0415
+
+    import numpy as np  # noqa: PLC0415
+
+    from .core import module as core_module  # noqa: PLC0415
+
+    from . import ladder, pipeline, render_setup  # noqa: PLC0415
+
+    core_ladder = core_module("ladder")
+    Renderer = core_module("render").Renderer
+    match = core_module("compare").same_surface
+    t0 = time.perf_counter()
+    r = bl_scene.render
+    w, h = pipeline.scaled_size(r.resolution_x, r.resolution_y, r.resolution_percentage, scale)
+    if w < 1 or h < 1:
+        raise ValueError(f"scale {scale} leaves a {w}x{h} image")
+    size = [(r, "resolution_x", w), (r, "resolution_y", h), (r, "resolution_percentage", 100)]
+    tmp = Path(out_dir or tempfile.mkdtemp(prefix="phong_ladder_", dir=bpy.app.tempdir or None))
+    with render_setup.applied(bl_scene, size):
+        core_scene, _ = pipeline.native_core_scene(bl_scene)
+        done = ladder.render_ladder(bl_scene, engine, tmp, samples=samples)
+        ids = None
+        try:
+            ids, objects = pipeline.surface_ids(bl_scene, core_scene, engine, tmp / "surface.exr")
+        except Exception:  # noqa: BLE001 - before Blender 4.2: every covered pixel is compared
+            ids = None
+    rungs = []
+    for entry in done["rungs"]:
+        item = {"key": entry["key"], "reason": entry["reason"], "image": None}
+        if entry["status"] == "rendered":
+            with np.load(entry["files"]["seed0"]) as f:
+                item["image"] = f["rgba"]
+            with np.load(entry["files"]["seed1"]) as f:
+                item["seed1"] = f["rgba"]
+            if "alone" in entry["files"]:
+                with np.load(entry["files"]["alone"]) as f:
+                    item["alone"] = f["rgba"]
+        rungs.append(item)
+    renderer = Renderer(core_scene)
+    for spec in core_ladder.RUNGS:
+        if spec.side != "core":
+            continue
+        if spec.fitted:
+            rungs.append({"key": spec.key, "image": None, "reason": "not fitted here: the batch's --ladder fits "
+                          "every material (in the add-on, Fit Phong to Blender fits one)"})
+            continue
+        res = renderer.render(shading=spec.shading)
+        same = match(ids, objects, res.surface) if ids is not None else None
+        rungs.append({"key": spec.key, "image": res.rgba, "same": same, "reason": None})
+    stats = core_ladder.chain_stats(rungs, core_scene.color_space)
+    stats.update(engine=render_setup.engine_id(engine), size=[w, h], samples=int(samples),
+                 seconds=time.perf_counter() - t0, blender_seconds=done["seconds"])
+    return stats
+
+
 class PHONG_OT_ladder(bpy.types.Operator):
     """Render the scene as saved, then without one approximation after another (camera effects, antialiasing, \
 indirect light, shadows, soft lights, world light), then the core's Phong, Gouraud and flat; show what each step \
@@ -76,10 +139,8 @@ costs"""
 
     def execute(self, context):
         def run():
-            from . import ladder  # noqa: PLC0415 - loaded on use (renders)
-
             scene = context.scene
-            stats = ladder.run_on_scene(scene, scene.phong.engine, scale=self.scale, samples=self.samples)
+            stats = run_on_scene(scene, scene.phong.engine, scale=self.scale, samples=self.samples)
             data = compact(stats)
             scene[KEY] = json.dumps(data)
             top = max((r for r in data["rungs"][1:] if r["share"] is not None), key=lambda r: r["share"], default=None)
