@@ -45,7 +45,7 @@ def waterfall_svg(lad: dict, width: int = 640, height: int = 260) -> str:
     def y(v):
         return pad + plot_h * (1.0 - v / top)
 
-    parts = [f'<svg class="waterfall" xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+    parts = [f'<svg class="waterfall" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif" width="{width}" height="{height}" '
              f'viewBox="0 0 {width} {height}" role="img"><title>ladder: mean ΔE2000 to the file as saved, step by '
              f'step (grey: noise floor)</title>',
              f'<line x1="{left}" y1="{y(0):.1f}" x2="{width - pad}" y2="{y(0):.1f}" stroke="#888"/>',
@@ -163,7 +163,7 @@ def shares_svg(medians: list, width: int = 620) -> str:
     def x(v):
         return left + plot * (v - lo) / span
 
-    parts = [f'<svg class="shares" xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+    parts = [f'<svg class="shares" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif" width="{width}" height="{height}" '
              f'viewBox="0 0 {width} {height}" role="img"><title>median share of the gap per step</title>',
              f'<line x1="{x(0):.1f}" y1="4" x2="{x(0):.1f}" y2="{height - 24}" stroke="#888"/>']
     for i, (label, m, n) in enumerate(medians):

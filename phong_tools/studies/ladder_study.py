@@ -85,11 +85,14 @@ def scene_table(ladders: list, kind_of: dict | None) -> str:
     lines = [head, "|" + "---|" * (3 + len(steps) + (1 if kind_of else 0))]
     for name, lad in ladders:
         cells = []
+        carried = False  # a core rung that could not be made: its step is in the next one's
         for r in lad["rungs"][1:]:
             if r["status"] == "skipped":
                 cells.append("skip")
+                carried = carried or r["side"] == "core"
             else:
-                cells.append(f"{100 * r['share']:.0f}%" + ("~" if r.get("within_noise") else ""))
+                cells.append(f"{100 * r['share']:.0f}%" + ("~" if r.get("within_noise") else "") + ("†" if carried else ""))
+                carried = False
         top = L.costliest(lad)
         lines.append(f"| {name} | " + (f"{kind_of.get(name, '?')} | " if kind_of else "") + f"{lad['total']:.2f} | "
                      + " | ".join(cells) + f" | {top['short'] if top and 'short' in top else (top['key'] if top else '–')} |")
@@ -125,6 +128,34 @@ def by_kind(ladders: list, kind_of: dict) -> list:
         top = ", ".join(f"{s} {100 * m:.0f}%" for m, s in per[:3])
         lines.append(f"| {kind} | {len(lads)} | {top} |")
     return ["| kind of scene | scenes | largest median shares |", "|---|---|---|", *lines]
+
+
+def findings(lads: list, what: str) -> str:
+    """Sentences read off the numbers (so they stay true when the study is run again)."""
+    if not lads:
+        return ""
+    med = medians(lads)
+    ranked = sorted(med, key=lambda m: -m[1])
+    top = ranked[0]
+    floors = [lad["rungs"][0]["noise_floor"]["mean"] for _, lad in lads if lad["rungs"][0].get("noise_floor")]
+    gaps = [lad["total"] for _, lad in lads]
+    wild = [name for name, lad in lads if sum(1 for r in lad["rungs"] if r.get("share") is not None
+                                               and abs(r["share"]) > 1.0)]
+    never = [m[0] for m in med if m[3] == 0]
+    text = (f"Over {what} the gap between the file as saved and flat shading is a median "
+            f"{statistics.median(gaps):.1f} ΔE2000 (mean over pixels; from {min(gaps):.1f} to {max(gaps):.1f}). "
+            f"The costliest step is **{top[0]}** (median share {100 * top[1]:.0f}%), then {ranked[1][0]} "
+            f"({100 * ranked[1][1]:.0f}%) and {ranked[2][0]} ({100 * ranked[2][1]:.0f}%). ")
+    if floors:
+        text += (f"The file as saved, at the capped samples, differs from itself (two seeds) by a median "
+                 f"{statistics.median(floors):.2f} ΔE2000: that much of every d_k is the reference's own noise. ")
+    if never:
+        text += f"Never needed here (skipped in every file): {', '.join(never)}. "
+    if wild:
+        text += (f"In {', '.join(wild)} two steps have shares beyond ±100%: they move the image away from the file "
+                 "as saved and back (e.g. Gouraud's error on huge triangles that flat shading happens to undo); read "
+                 "those ladders step by step (ΔE against the previous rung) rather than by share.")
+    return text + "\n"
 
 
 def write_doc(out: Path, corpus_note: str, seconds: dict, args) -> None:
@@ -206,7 +237,9 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
                      "| step | median share | scenes | rendered |\n|---|---|---|---|\n")
         for s, v, n, ran in medians(bundled):
             parts.append(f"| {s} | {100 * v:.0f}% | {n} | {ran} |\n")
-        parts.append("\nPer scene (share of each step; `~` within the noise):\n\n" + scene_table(bundled, None) + "\n")
+        parts.append("\n" + findings(bundled, "the bundled scenes"))
+        parts.append("\nPer scene (share of each step; `~` within the noise; † the step also carries a core rung "
+                     "that could not be made before it, e.g. a rejected fit):\n\n" + scene_table(bundled, None) + "\n")
     parts.append("\n## The real-world corpus\n\n")
     if corpus:
         parts.append(f"{len(corpus)} files ({corpus_note}; see docs/real-world.md for each file).\n\n"
@@ -214,9 +247,11 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
                      "| step | median share | scenes | rendered |\n|---|---|---|---|\n")
         for s, v, n, ran in medians(corpus):
             parts.append(f"| {s} | {100 * v:.0f}% | {n} | {ran} |\n")
+        parts.append("\n" + findings(corpus, "the corpus"))
         parts.append("\nWhich approximation dominates for which kind of scene (the corpus' kinds, from "
                      "corpus/SOURCES.toml):\n\n" + "\n".join(by_kind(corpus, kind_of)) + "\n")
-        parts.append("\nPer file:\n\n" + scene_table(corpus, kind_of) + "\n")
+        parts.append("\nPer file (`~` within the noise; † carries a core rung that could not be made, e.g. a rejected "
+                     "fit):\n\n" + scene_table(corpus, kind_of) + "\n")
         failed = [s["scene"] for s in reports["corpus"]["scenes"] if not (s.get("ladder") or {}).get(engine, {})
                   .get("total")]
         if failed:
@@ -230,7 +265,15 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
                      "starts is the noise floor.\n\n")
         for name in examples:
             parts.append(f"**{name}**\n\n![ladder of {name}](img/ladder/waterfall_{name}.svg)\n\n")
-    parts.append("\n## Cost\n\n" + "".join(f"- {k}: batch wall time {v:.0f} s\n" for k, v in seconds.items()) +
+    cost = []
+    for which, rep in reports.items():
+        lad_s = [(s["ladder"][engine].get("blender_seconds") or 0.0, s["ladder"][engine].get("native_seconds") or 0.0)
+                 for s in rep["scenes"] if (s.get("ladder") or {}).get(engine, {}).get("status") == "ok"]
+        if lad_s:
+            cost.append(f"- {which}: the ladder's Blender renders took a median {statistics.median(a for a, _ in lad_s):.2f} s "
+                        f"per file against {statistics.median(b for _, b in lad_s):.2f} s for the isolating native run's "
+                        f"two renders (the ladder: up to 7 rungs x 2 seeds + 5 alone, at the capped samples)\n")
+    parts.append("\n## Cost\n\n" + "".join(f"- {k}: batch wall time {v:.0f} s\n" for k, v in seconds.items()) + "".join(cost) +
                  "\nThe rungs share one Blender process, one scene load and one shader compile per engine; each "
                  "report gives the ladder's Blender time per scene beside the native run's.\n")
     write_text(DOC, "".join(parts))
