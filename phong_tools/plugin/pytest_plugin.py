@@ -14,7 +14,13 @@ A fixture serves hand-written tests::
         assert stats["delta_e2000"]["p99"] < 0.05
 
 and ``@pytest.mark.phong(p99=0.05, max=0.5)`` on such a test checks those limits on every
-statistics the fixture returns.
+statistics the fixture returns. ``phong_ladder`` gives the file's ladder (the batch's
+``--ladder``: what each approximation costs, docs/what-each-approximation-costs.md)::
+
+    def test_the_room_is_mostly_indirect_light(phong_ladder):
+        ladder = phong_ladder("scenes/room.blend", engine="cycles")
+        shares = {r["key"]: r["share"] for r in ladder["rungs"]}
+        assert shares["direct_only"] > 0.5
 
 Limits, first the defaults (the parity thresholds of docs/blender.md per engine; against Blender's own
 shading, the fit's p95 target and the noise floor), then ``[tool.phong_compare]`` in the project's
@@ -50,6 +56,7 @@ import pytest
 ENGINES = ("cycles", "eevee")
 SHADINGS = ("flat", "gouraud", "phong")
 DE_KEYS = ("mean", "p95", "p99", "p999", "max")
+LADDER_SAMPLES = 16  # the batch's --ladder-samples default
 # the parity thresholds of docs/blender.md (tests/blender/test_blender_parity.py holds them on the parity scenes)
 DEFAULTS = {
     "nodes": {"cycles": {"max": 0.15, "p99": 0.02, "coverage_mismatch_pixels": 3},
@@ -139,27 +146,30 @@ class Runner:
         cache = getattr(self.config, "cache", None)
         return Path(str(cache.mkdir("phong_compare"))) if cache is not None else self.root / ".phong_cache"
 
-    def settings(self, engines, shadings, against) -> dict:
+    def settings(self, engines, shadings, against, ladder: bool = False) -> dict:
         doc = {"engines": list(engines), "shadings": list(shadings), "resolution": None, "scale": None,
                "blender": "module" if not self.blender else Path(self.blender).name}
         if list(against) != ["nodes"]:
             doc.update(against=list(against), native_as_is=False)
+        if ladder:  # as the batch's settings_of with --ladder (its default sample cap)
+            doc.update(ladder=True, ladder_samples=LADDER_SAMPLES)
         if self.backend != "numpy":  # as the batch's settings_of
             doc.update(backend=self.backend)
         return doc
 
-    def scene(self, blend: Path, engines=None, shadings=None, against=None) -> dict:
-        """The batch's scene document for ``blend`` (runs for every engine x shading x mode)."""
+    def scene(self, blend: Path, engines=None, shadings=None, against=None, ladder: bool = False) -> dict:
+        """The batch's scene document for ``blend`` (runs for every engine x shading x mode; with
+        ``ladder``, the ladder of each engine)."""
         from phong_tools.batch import jobs  # noqa: PLC0415 - the batch only when a test needs it
         from phong_tools.batch.workers import PersistentWorker  # noqa: PLC0415
 
         engines, shadings, against = engines or self.engines, shadings or self.shadings, against or self.against
-        key = (str(blend.resolve()), tuple(engines), tuple(shadings), tuple(against))
+        key = (str(blend.resolve()), tuple(engines), tuple(shadings), tuple(against), ladder)
         with self.lock:
             if key in self.docs:
                 return self.docs[key]
             self.cache.mkdir(parents=True, exist_ok=True)
-            settings = self.settings(engines, shadings, against)
+            settings = self.settings(engines, shadings, against, ladder)
             import hashlib  # noqa: PLC0415
 
             tag = hashlib.sha256((str(blend.resolve()) + json.dumps(settings, sort_keys=True)).encode()).hexdigest()[:12]
@@ -379,5 +389,32 @@ def phong_compare(request, pytestconfig):
         return run
 
     yield compare
+    if getattr(pytestconfig, "_phong", None) is None:
+        runner.close()
+
+
+@pytest.fixture
+def phong_ladder(pytestconfig):
+    """``phong_ladder(path, engine="cycles")`` -> the file's ladder for that engine (report.json's
+    ``ladder`` entry: every rung with its ΔE against the previous rung and the file as saved, its
+    noise floor, its share of the gap, or why it was skipped)."""
+    runner = getattr(pytestconfig, "_phong", None) or Runner(pytestconfig)
+
+    def ladder(path, engine="cycles"):
+        blend = Path(path)
+        if not blend.is_absolute():
+            blend = runner.root / blend
+        if not blend.is_file():
+            raise FileNotFoundError(f"{path}: no such .blend file")
+        if engine not in ENGINES:
+            raise ValueError(f"engine {engine!r} is not one of {', '.join(ENGINES)}")
+        doc = runner.scene(blend, [engine], ["phong"], ["native"], ladder=True)
+        lad = (doc.get("ladder") or {}).get(engine)
+        if lad is None or lad.get("status") != "ok":
+            raise PhongMismatch(f"{path}: {engine} ladder: " + ((lad or {}).get("error") or doc.get("error")
+                                                                 or "no ladder"))
+        return lad
+
+    yield ladder
     if getattr(pytestconfig, "_phong", None) is None:
         runner.close()
