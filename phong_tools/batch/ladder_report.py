@@ -206,8 +206,10 @@ class Answer:
             else:
                 e["default"].append((r["delta_e2000"]["p95"], name, r["shading"]))
                 f = r.get("fitted")
-                if f and f.get("delta_e2000"):
-                    e["fitted"].append((f["delta_e2000"]["p95"], name, r["shading"]))
+                kept = (r.get("fit") or {}).get("status") == "kept" and f and f.get("delta_e2000")
+                # the fit as the run uses it: where it was rejected, the default mapping stands
+                e["fitted"].append((f["delta_e2000"]["p95"] if kept else r["delta_e2000"]["p95"], name, r["shading"],
+                                    bool(kept)))
         for engine, lad in (scene.get("ladder") or {}).items():
             if lad.get("status") != "ok" or lad.get("total") in (None, 0):
                 continue
@@ -233,11 +235,12 @@ class Answer:
                             f"{_f(worst[0])} ({worst[1]}, {worst[2]})", worst[1]))
             if e["default"]:
                 worst = max(e["default"])
-                fitted = _median([v for v, _, _ in e["fitted"]])
+                fitted = _median([x[0] for x in e["fitted"]])
+                kept = sum(1 for x in e["fitted"] if x[3])
                 out.append((f"{engine}: Phong against Blender's own shading: median ΔE2000 p95 "
                             f"{_f(_median([v for v, _, _ in e['default']]))} with the default mapping, {_f(fitted)} "
-                            f"fitted, over {len(e['default'])} runs; worst {_f(worst[0])} ({worst[1]}, {worst[2]})",
-                            worst[1]))
+                            f"fitted (the fit kept in {kept} of {len(e['fitted'])} runs, the default mapping in the "
+                            f"others); worst {_f(worst[0])} ({worst[1]}, {worst[2]})", worst[1]))
             if e["shares"]:
                 med = [(m, k) for k, (_, m, _) in zip([k for k in core_ladder.KEYS if k in e["shares"]],
                                                         self.medians(engine))]
