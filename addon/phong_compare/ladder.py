@@ -264,12 +264,14 @@ def _see_through(bl_scene) -> bool:
 
 # ----------------------------------------------------------------------------- render
 def render_ladder(bl_scene, engine, out_dir, *, samples: int = SAMPLES, isolated=None, alone: bool = True,
-                  seeds=(0, 1)) -> dict:
+                  seeds=(0, 1), only=None) -> dict:
     """Render every Blender rung of ``bl_scene`` with ``engine`` into ``out_dir``: per rung
-    ``<key>.npz`` and ``<key>-seed1.npz`` (rgba; the noise floor), and with ``alone``
+    ``<key>.npz`` and ``<key>-seed1.npz`` (rgba; the noise floor; EEVEE: only for the file as
+    saved when its two seeds give one image, its rungs are then deterministic), and with ``alone``
     ``<key>-alone.npz`` (that approximation alone removed from the file as saved). A rung that
     changes nothing for the file is skipped with its reason. ``isolated``: the isolating
-    configuration's two renders already made (paths of two .npz), else rendered here.
+    configuration's two renders already made (paths of two .npz), else rendered here. ``only``:
+    the rungs to render (the others skipped, "not asked for"; the file as saved always).
 
     Returns {"rungs": [{"key", "status": "rendered" | "skipped", "reason", "seconds",
     "files": {...}}], "samples", "seconds"}."""
@@ -279,9 +281,13 @@ def render_ladder(bl_scene, engine, out_dir, *, samples: int = SAMPLES, isolated
     t_all = time.perf_counter()
     rungs = []
     exr = out_dir / "render.exr"
+    deterministic, info = False, {}
     for key in blender_rungs():
+        images: dict = {}
         entry = {"key": key, "status": "rendered", "reason": None, "seconds": 0.0, "files": {}}
         reason = None if key in ("as_saved", "isolated") else skip_reason(bl_scene, engine_name, key)
+        if only is not None and key not in only and key != "as_saved":
+            reason = "not asked for"
         if reason:
             entry.update(status="skipped", reason=reason)
             rungs.append(entry)
@@ -298,18 +304,26 @@ def render_ladder(bl_scene, engine, out_dir, *, samples: int = SAMPLES, isolated
                     np.savez_compressed(path, rgba=rgba)
                     entry["files"][name] = str(path)
         else:
-            jobs = [("seed0", seeds[0], False, f"{key}.npz"), ("seed1", seeds[1], False, f"{key}-seed1.npz")]
+            jobs = [("seed0", seeds[0], False, f"{key}.npz")]
+            if not deterministic:
+                jobs.append(("seed1", seeds[1], False, f"{key}-seed1.npz"))
             if alone and key != "as_saved":
                 jobs.append(("alone", seeds[0], True, f"{key}-alone.npz"))
-            for name, seed, only, fname in jobs:
-                triples = chain_triples(bl_scene, engine_name, key, samples=samples, seed=seed, alone=only)
+            for name, seed, by_itself, fname in jobs:
+                triples = chain_triples(bl_scene, engine_name, key, samples=samples, seed=seed, alone=by_itself)
                 with render_setup.applied(bl_scene, triples):
                     rgba, _ = render_setup.render_blender(bl_scene, engine_name, exr)
                 np.savez_compressed(out_dir / fname, rgba=rgba)
                 entry["files"][name] = str(out_dir / fname)
+                images[name] = rgba
+            if key == "as_saved" and engine_name != "CYCLES" and np.array_equal(images["seed0"], images["seed1"]):
+                # EEVEE's samples follow a fixed pattern: two seeds give one image, so the rungs
+                # after it are rendered once (their noise floor is 0, as measured here)
+                deterministic = True
+                info["deterministic"] = "the two seeds of the file as saved give the same image"
         entry["seconds"] = time.perf_counter() - t
         rungs.append(entry)
     for p in out_dir.glob("render*.exr"):
         p.unlink()
-    return {"rungs": rungs, "samples": int(samples), "seconds": time.perf_counter() - t_all}
+    return {"rungs": rungs, "samples": int(samples), "seconds": time.perf_counter() - t_all, **info}
 

@@ -96,8 +96,9 @@ def run_on_scene(bl_scene, engine="CYCLES", *, scale: float = 0.25, samples: int
         if entry["status"] == "rendered":
             with np.load(entry["files"]["seed0"]) as f:
                 item["image"] = f["rgba"]
-            with np.load(entry["files"]["seed1"]) as f:
-                item["seed1"] = f["rgba"]
+            if "seed1" in entry["files"]:  # EEVEE, deterministic: one render per rung
+                with np.load(entry["files"]["seed1"]) as f:
+                    item["seed1"] = f["rgba"]
             if "alone" in entry["files"]:
                 with np.load(entry["files"]["alone"]) as f:
                     item["alone"] = f["rgba"]

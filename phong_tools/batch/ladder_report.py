@@ -119,7 +119,8 @@ def table_rows(lad: dict) -> list:
         note = f"skipped: {r['reason']}" if r["status"] == "skipped" else (
             "within the noise" if r.get("within_noise") else "")
         if fl.get("deterministic"):
-            note = (note + "; " if note else "") + "deterministic (core)"
+            note = (note + "; " if note else "") + ("deterministic (core)" if r["side"] == "core" else
+                                                    "deterministic (two seeds gave one image)")
         a = r.get("alone")
         rows.append([f"{r['key']}: {r['label']}", r["removes"], three(r.get("vs_previous")),
                      _f((r.get("vs_previous") or {}).get("delta_e_hyab", {}).get("mean")),

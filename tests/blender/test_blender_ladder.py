@@ -178,3 +178,22 @@ def test_the_add_ons_ladder_runs_on_the_open_scene_and_keeps_its_table():
     assert sum(r["share"] for r in data["rungs"]) == pytest.approx(1.0)
     lines = ops_ladder.rows(data)
     assert len(lines) == len(L.KEYS) and "skipped (not fitted here" in lines[L.KEYS.index("core_fitted")]
+
+
+def test_eevee_rungs_are_rendered_once_when_its_two_seeds_agree(tmp_path):
+    ladder, _, _ = _ladder()
+    sc = _scene(samples=2)
+    sc.render.resolution_x, sc.render.resolution_y = 32, 18
+    sc.eevee.taa_render_samples = 2
+    for ob in (bpy.data.objects["Point"], bpy.data.objects["Sun"]):
+        ob.data.use_shadow = False  # EEVEE's shadow maps are slow on a software GL driver
+    out = ladder.render_ladder(sc, "EEVEE", tmp_path / "eevee", samples=2, alone=False,
+                               only={"point_sampled", "no_world"})
+    by = {r["key"]: r for r in out["rungs"]}
+    with np.load(by["as_saved"]["files"]["seed0"]) as a, np.load(by["as_saved"]["files"]["seed1"]) as b:
+        same = np.array_equal(a["rgba"], b["rgba"])
+    assert same == ("deterministic" in out)
+    later = [r for r in out["rungs"][1:] if r["status"] == "rendered"]
+    assert [r["key"] for r in later] == ["point_sampled", "no_world"]
+    assert all(("seed1" in r["files"]) != same for r in later)
+    assert by["direct_only"]["reason"] == "not asked for"
