@@ -130,6 +130,24 @@ def by_kind(ladders: list, kind_of: dict) -> list:
     return ["| kind of scene | scenes | largest median shares |", "|---|---|---|", *lines]
 
 
+def alone_table(lads: list) -> str:
+    """Median share of each Blender step in the chain against the same effect removed alone."""
+    from phong_core import ladder as L  # noqa: PLC0415
+
+    lines = ["| step | median share, chained | median share, alone | files where it was rendered |", "|---|---|---|---|"]
+    for k, spec in enumerate(L.RUNGS[1:], start=1):
+        if spec.side != "blender" or spec.key == "isolated":
+            continue
+        rendered = [lad["rungs"][k] for _, lad in lads if lad["rungs"][k]["status"] == "rendered"]
+        alone = [r["alone_share"] for r in rendered if r.get("alone_share") is not None]
+        chained = [r["share"] for r in rendered if r.get("share") is not None]
+        if not rendered:
+            continue
+        lines.append(f"| {spec.short} | {100 * statistics.median(chained):.0f}% | "
+                     f"{(f'{100 * statistics.median(alone):.0f}%') if alone else '–'} | {len(rendered)} |")
+    return "\n".join(lines) + "\n"
+
+
 def findings(lads: list, what: str) -> str:
     """Sentences read off the numbers (so they stay true when the study is run again)."""
     if not lads:
@@ -208,9 +226,19 @@ course's model in its crudest form, removing one approximation per rung, and mea
     parts.append(f"""
 Blender's rungs are renders of the file with its own materials and lights, the settings of each
 step applied on top of the previous ones (`addon/phong_compare/ladder.py` lists every switch);
-rung 6 is the isolating configuration of `--against native` (one exact sample per light,
+rung {L.KEYS.index("isolated")} is the isolating configuration of `--against native` (one exact sample per light,
 summed). The core's rungs render the default mapping of the file's materials, and the Phong
-parameters fitted to them (`docs/phong-vs-blender.md`).
+parameters fitted to them (`docs/phong-vs-blender.md`), where the batch kept the fit (a fit that
+renders the scene further from Blender than the default mapping is rejected, and the rung is
+skipped: the next step then carries the whole BRDF, marked †).
+
+The order goes from what acts on the whole picture to what acts on one surface point: the camera
+and the film first (depth of field, motion blur, the pixel filter's antialiasing blur every
+edge), then the light transport from the global to the local (light arriving by way of other
+surfaces; light blocked by them; the size of the lights; the light of the sky), then the BRDF
+and the interpolation of the course's model. Because shadows go before the world, the world step
+measures the world's light unshadowed; the "alone" figures below show each effect as it is in
+the file.
 
 **How a step is measured.** Each rung is compared with the previous rung and with the file as
 saved: ΔE2000 (mean, p95, max) and ΔE HyAB (for differences too large for CIEDE2000). Let d_k be
@@ -238,6 +266,8 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
         for s, v, n, ran in medians(bundled):
             parts.append(f"| {s} | {100 * v:.0f}% | {n} | {ran} |\n")
         parts.append("\n" + findings(bundled, "the bundled scenes"))
+        parts.append("\nOrder dependence: each Blender step in the chain against the same effect removed alone from "
+                     "the file as saved (over the files where the rung was rendered):\n\n" + alone_table(bundled))
         parts.append("\nPer scene (share of each step; `~` within the noise; † the step also carries a core rung "
                      "that could not be made before it, e.g. a rejected fit):\n\n" + scene_table(bundled, None) + "\n")
     parts.append("\n## The real-world corpus\n\n")
@@ -248,6 +278,7 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
         for s, v, n, ran in medians(corpus):
             parts.append(f"| {s} | {100 * v:.0f}% | {n} | {ran} |\n")
         parts.append("\n" + findings(corpus, "the corpus"))
+        parts.append("\nOrder dependence (as above):\n\n" + alone_table(corpus))
         parts.append("\nWhich approximation dominates for which kind of scene (the corpus' kinds, from "
                      "corpus/SOURCES.toml):\n\n" + "\n".join(by_kind(corpus, kind_of)) + "\n")
         parts.append("\nPer file (`~` within the noise; † carries a core rung that could not be made, e.g. a rejected "
@@ -273,6 +304,12 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
             cost.append(f"- {which}: the ladder's Blender renders took a median {statistics.median(a for a, _ in lad_s):.2f} s "
                         f"per file against {statistics.median(b for _, b in lad_s):.2f} s for the isolating native run's "
                         f"two renders (the ladder: up to 7 rungs x 2 seeds + 5 alone, at the capped samples)\n")
+    parts.append("\n## Not in this study\n\nEEVEE: the batch's `--ladder --engines cycles,eevee` runs it (EEVEE's "
+                 "two seeds give one image, so each rung is rendered once), but on this machine's software GL driver "
+                 "a rung with shadow maps takes tens of seconds even at 64x36, too slow for 55 files here. The "
+                 "core's shadows: when `RenderSettings` gets a `shadows` field, the side rung `core_shadows` (Phong "
+                 "with shadows against Blender's rung with shadows) joins the report; today it is listed as skipped. "
+                 "Depth of field and motion blur: no file here has either, so that rung was never rendered.\n")
     parts.append("\n## Cost\n\n" + "".join(f"- {k}: batch wall time {v:.0f} s\n" for k, v in seconds.items()) + "".join(cost) +
                  "\nThe rungs share one Blender process, one scene load and one shader compile per engine; each "
                  "report gives the ladder's Blender time per scene beside the native run's.\n")
