@@ -351,14 +351,16 @@ class SceneJob:
                                                   backend=getattr(self.args, "backend", "numpy"))
             runs += native_runs
             errors += [f"{r['engine']}/{r['shading']}/native: {r['error']}" for r in native_runs if r["status"] != "ok"]
-        ladder_doc = None
+        ladder_doc, ladder_seconds = None, 0.0
         if worker.get("ladder"):
             from . import ladder as ladder_mod  # noqa: PLC0415
 
+            t_ladder = time.perf_counter()
             ladder_doc = ladder_mod.compare_ladder(tmp, worker, self.name, bounds,
                                                    backend=getattr(self.args, "backend", "numpy"),
                                                    native_runs=[r for r in runs if r.get("against") == "native"])
             errors += [f"{eng}/ladder: {d['error']}" for eng, d in ladder_doc.items() if d["status"] != "ok"]
+            ladder_seconds = (worker.get("timings") or {}).get("ladder", 0.0) + time.perf_counter() - t_ladder
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
                "error": paths.printable("; ".join(errors)) if errors else None, "key": key, "runs": runs,
                "blender_version": worker.get("blender_version"), "color_space": worker.get("color_space"),
@@ -371,6 +373,8 @@ class SceneJob:
                "missing_files": worker.get("missing_files") or [],
                "seconds": time.perf_counter() - t_start}
         doc["time_split"] = time_split(runs, worker)
+        if ladder_doc is not None:  # the scene's, not a run's: Blender's rungs, the core's, their comparisons
+            doc["time_split"]["ladder"] = ladder_seconds
         if worker.get("native"):
             doc["native_config"] = worker["native"]["config"]
         if gap is not None:

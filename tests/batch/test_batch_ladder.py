@@ -50,6 +50,10 @@ def _scene(report, name):
 def test_the_ladder_of_each_scene_has_every_rung_in_order_and_its_shares_sum_to_one(batch):
     out, _, report = batch
     assert report["settings"]["ladder"] is True and "native" in report["settings"]["against"]
+    # the ladder's time is the scene's: in its split and the report's, beside the runs' parts
+    assert all(_scene(report, n)["time_split"]["ladder"] > 0 for n in SCENES)
+    assert report["time_split"]["ladder"] == pytest.approx(sum(_scene(report, n)["time_split"]["ladder"]
+                                                               for n in SCENES))
     for name in SCENES:
         lad = _scene(report, name)["ladder"]["cycles"]
         assert lad["status"] == "ok"
