@@ -356,9 +356,13 @@ class SceneJob:
             from . import ladder as ladder_mod  # noqa: PLC0415
 
             t_ladder = time.perf_counter()
-            ladder_doc = ladder_mod.compare_ladder(tmp, worker, self.name, bounds,
-                                                   backend=getattr(self.args, "backend", "numpy"),
-                                                   native_runs=[r for r in runs if r.get("against") == "native"])
+            try:
+                ladder_doc = ladder_mod.compare_ladder(tmp, worker, self.name, bounds,
+                                                       backend=getattr(self.args, "backend", "numpy"),
+                                                       native_runs=[r for r in runs if r.get("against") == "native"])
+            except Exception as e:  # noqa: BLE001 - the scene's runs stand without its ladder
+                ladder_doc = {eng: {"status": "error", "error": f"the ladder's comparison failed: {type(e).__name__}: {e}"}
+                              for eng in worker["ladder"].get("engines", {})}
             errors += [f"{eng}/ladder: {d['error']}" for eng, d in ladder_doc.items() if d["status"] != "ok"]
             ladder_seconds = (worker.get("timings") or {}).get("ladder", 0.0) + time.perf_counter() - t_ladder
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",

@@ -247,7 +247,9 @@ the mean ΔE2000 of rung k against the file as saved (d_0 = 0). The **share** of
 brings the image back toward the file as saved has a negative share. ΔE is not additive, so the
 order matters: each of Blender's approximations is also removed **alone** from the file as
 saved, and the report shows both (a large difference between the chained share and the alone
-share means the effects overlap, e.g. shadows of indirect light). Each of Blender's rungs is
+share means the effects overlap, e.g. shadows of indirect light). A step can change the image a
+lot (its ΔE against the previous rung, in each report) and still have a small share: it then
+moves the image sideways, neither toward nor away from the file as saved. Each of Blender's rungs is
 rendered with two seeds; their ΔE2000 is the rung's **noise floor**, and a step whose mean is at
 most {L.NOISE_MARGIN} times the larger floor of its two rungs is marked as within the noise (`~`
 below). The as-saved render carries its own noise (its floor is in each report), which every
