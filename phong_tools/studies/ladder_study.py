@@ -307,17 +307,15 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
                         f"per file against {statistics.median(b for _, b in lad_s):.2f} s for the isolating native run's "
                         f"two renders (the ladder: up to 7 rungs x 2 seeds + 6 effects alone, at the capped samples; the native run: 1 sample per light)\n")
     parts.append("\n## Not in this study\n\nEEVEE: the batch's `--ladder --engines cycles,eevee` runs it (EEVEE's "
-                 "two seeds give one image, so each rung is rendered once), but on this machine's software GL driver "
-                 "a rung with shadow maps takes tens of seconds even at 64x36, too slow for 55 files here. The "
+                 "two seeds give one image, so each rung is rendered once), but on a software GL driver a rung with "
+                 "shadow maps is slow (docs/batch.md gives a measurement), too slow for 55 files here. The "
                  "core's shadows: when `RenderSettings` gets a `shadows` field, the side rung `core_shadows` (Phong "
                  "with shadows against Blender's rung with shadows) joins the report; today it is listed as skipped. "
                  "Depth of field and motion blur: no file here has either, so that rung was never rendered.\n")
     parts.append("\n## Cost\n\n" + "".join(f"- {k}: batch wall time {v:.0f} s\n" for k, v in seconds.items()) + "".join(cost) +
                  "\nThe rungs run in the file's worker after its native runs: one Blender process, one scene load; "
                  "only render settings change between rungs. Each report gives the ladder's Blender time per scene "
-                 "beside the native run's. On EEVEE (software GL here) a rung with shadow maps took about 20 s at "
-                 "64x36 and 16 samples, one without about 2.5 s (30_plain_sun_spot: 190 s for the ladder against "
-                 "4.4 s for the native run).\n")
+                 "beside the native run's.\n")
     write_text(DOC, "".join(parts))
     print(f"wrote {DOC.relative_to(ROOT)} and {IMG.relative_to(ROOT)}/")
 
