@@ -180,6 +180,7 @@ def test_the_add_ons_ladder_runs_on_the_open_scene_and_keeps_its_table():
     assert len(lines) == len(L.KEYS) and "skipped (not fitted here" in lines[L.KEYS.index("core_fitted")]
 
 
+@pytest.mark.slow  # EEVEE compiles its shaders on first use (about 20 s on a software GL driver)
 def test_eevee_rungs_are_rendered_once_when_its_two_seeds_agree(tmp_path):
     ladder, _, _ = _ladder()
     sc = _scene(samples=2)
