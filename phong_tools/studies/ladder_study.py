@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "what-each-approximation-costs.md"
 IMG = ROOT / "docs" / "img" / "ladder"
 OUT = ROOT / "out" / "ladder-study"
+SHOWN_RUNGS = ("as_saved", "direct_only", "isolated", "core_phong", "core_flat")  # the examples' images
 
 
 def corpus_folder() -> tuple[Path | None, str]:
@@ -199,10 +200,20 @@ def write_doc(out: Path, corpus_note: str, seconds: dict, args) -> None:
             m = [(s, v, n) for s, v, n, _ in medians(lads)]
             write_text(IMG / f"shares_{which}.svg", shares_svg(m))
     examples = []
-    for name, lad in [*bundled, *corpus]:
-        if name in args.examples:
+    import shutil  # noqa: PLC0415
+
+    for which, lads in (("bundled", bundled), ("corpus", corpus)):
+        for name, lad in lads:
+            if name not in args.examples:
+                continue
             write_text(IMG / f"waterfall_{name}.svg", waterfall_svg(lad))
-            examples.append(name)
+            shown = []
+            for key in SHOWN_RUNGS:  # the rung images beside the chart, from the report's folder
+                r = next(r for r in lad["rungs"] if r["key"] == key)
+                if r.get("image"):
+                    shutil.copyfile(out / which / r["image"], IMG / f"{name}_{key}.png")
+                    shown.append((key, r["label"]))
+            examples.append((name, lad, shown))
     meta = reports["bundled"]
     parts.append(f"""# What each approximation costs: the ladder
 
@@ -296,8 +307,13 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
         parts.append("\n## Examples\n\nEach bar is one step: its change of the mean ΔE2000 to the file as saved (red: "
                      "away from it, blue: back toward it, grey: within the noise); the grey band around where a step "
                      "starts is the noise floor.\n\n")
-        for name in examples:
-            parts.append(f"**{name}**\n\n![ladder of {name}](img/ladder/waterfall_{name}.svg)\n\n")
+        for name, lad, shown in examples:
+            top = L.costliest(lad)
+            parts.append(f"**{name}**: gap {lad['total']:.1f}; the costliest step {top['short']} "
+                         f"({100 * top['share']:.0f}%)\n\n![ladder of {name}](img/ladder/waterfall_{name}.svg)\n\n")
+            if shown:
+                parts.append("| " + " | ".join(label for _, label in shown) + " |\n|" + "---|" * len(shown) + "\n| "
+                             + " | ".join(f"![{key}](img/ladder/{name}_{key}.png)" for key, _ in shown) + " |\n\n")
     cost = []
     for which, rep in reports.items():
         lad_s = [(s["ladder"][engine].get("blender_seconds") or 0.0, s["ladder"][engine].get("native_seconds") or 0.0)
@@ -310,8 +326,7 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
                  "two seeds give one image, so each rung is rendered once), but on a software GL driver a rung with "
                  "shadow maps is slow (docs/batch.md gives a measurement), too slow for 55 files here. The "
                  "core's shadows: when `RenderSettings` gets a `shadows` field, the side rung `core_shadows` (Phong "
-                 "with shadows against Blender's rung with shadows) joins the report; today it is listed as skipped. "
-                 "Depth of field and motion blur: no file here has either, so that rung was never rendered.\n")
+                 "with shadows against Blender's rung with shadows) joins the report; today it is listed as skipped.\n")
     parts.append("\n## Cost\n\n" + "".join(f"- {k}: batch wall time {v:.0f} s\n" for k, v in seconds.items()) + "".join(cost) +
                  "\nThe rungs run in the file's worker after its native runs: one Blender process, one scene load; "
                  "only render settings change between rungs. Each report gives the ladder's Blender time per scene "
