@@ -332,7 +332,7 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
                  "only render settings change between rungs. Each report gives the ladder's Blender time per scene "
                  "beside the native run's.\n")
     write_text(DOC, "".join(parts))
-    print(f"wrote {DOC.relative_to(ROOT)} and {IMG.relative_to(ROOT)}/")
+    print(f"wrote {DOC} and {IMG}/")
 
 
 def main(argv=None) -> int:
