@@ -285,7 +285,8 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
                      "that could not be made before it, e.g. a rejected fit):\n\n" + scene_table(bundled, None) + "\n")
     parts.append("\n## The real-world corpus\n\n")
     if corpus:
-        parts.append(f"{len(corpus)} files ({corpus_note}; see docs/real-world.md for each file).\n\n"
+        parts.append(f"{len(corpus)} files with a ladder, of the {len(reports['corpus']['scenes'])} in the corpus batch "
+                     f"(see docs/real-world.md for each file).\n\n"
                      "![median share per step, corpus](img/ladder/shares_corpus.svg)\n\n"
                      "| step | median share | scenes | rendered |\n|---|---|---|---|\n")
         for s, v, n, ran in medians(corpus):
