@@ -221,6 +221,7 @@ class SceneJob:
                 "native_as_is": self.settings.get("native_as_is", False),
                 "native_shadows": self.settings.get("native_shadows", False),
                 "fit": self.settings.get("fit", "opengl"),
+                "ladder": bool(self.settings.get("ladder")), "ladder_samples": self.settings.get("ladder_samples"),
                 "fit_cache": str((self.out / "fit-cache").resolve()),
                 "guard": not getattr(self.args, "no_file_guard", False),
                 "allow_dirs": list(getattr(self.args, "allow_dir", []))}
@@ -351,6 +352,20 @@ class SceneJob:
                                                   backend=getattr(self.args, "backend", "numpy"))
             runs += native_runs
             errors += [f"{r['engine']}/{r['shading']}/native: {r['error']}" for r in native_runs if r["status"] != "ok"]
+        ladder_doc, ladder_seconds = None, 0.0
+        if worker.get("ladder"):
+            from . import ladder as ladder_mod  # noqa: PLC0415
+
+            t_ladder = time.perf_counter()
+            try:
+                ladder_doc = ladder_mod.compare_ladder(tmp, worker, self.name, bounds,
+                                                       backend=getattr(self.args, "backend", "numpy"),
+                                                       native_runs=[r for r in runs if r.get("against") == "native"])
+            except Exception as e:  # noqa: BLE001 - the scene's runs stand without its ladder
+                ladder_doc = {eng: {"status": "error", "error": f"the ladder's comparison failed: {type(e).__name__}: {e}"}
+                              for eng in worker["ladder"].get("engines", {})}
+            errors += [f"{eng}/ladder: {d['error']}" for eng, d in ladder_doc.items() if d["status"] != "ok"]
+            ladder_seconds = (worker.get("timings") or {}).get("ladder", 0.0) + time.perf_counter() - t_ladder
         doc = {"scene": self.name, "blend": str(self.blend), "status": "ok" if not errors else "error",
                "error": paths.printable("; ".join(errors)) if errors else None, "key": key, "runs": runs,
                "blender_version": worker.get("blender_version"), "color_space": worker.get("color_space"),
@@ -363,10 +378,14 @@ class SceneJob:
                "missing_files": worker.get("missing_files") or [],
                "seconds": time.perf_counter() - t_start}
         doc["time_split"] = time_split(runs, worker)
+        if ladder_doc is not None:  # the scene's, not a run's: Blender's rungs, the core's, their comparisons
+            doc["time_split"]["ladder"] = ladder_seconds
         if worker.get("native"):
             doc["native_config"] = worker["native"]["config"]
         if gap is not None:
             doc["native_engine_gap"] = gap
+        if ladder_doc is not None:
+            doc["ladder"] = ladder_doc
         return doc
 
 
