@@ -326,8 +326,9 @@ picture; the bundled scenes are small, evenly lit course figures, the corpus rea
     parts.append("\n## Not in this study\n\nEEVEE: the batch's `--ladder --engines cycles,eevee` runs it (EEVEE's "
                  "two seeds give one image, so each rung is rendered once), but on a software GL driver a rung with "
                  "shadow maps is slow (docs/batch.md gives a measurement), too slow for 55 files here. The "
-                 "core's shadows: when `RenderSettings` gets a `shadows` field, the side rung `core_shadows` (Phong "
-                 "with shadows against Blender's rung with shadows) joins the report; today it is listed as skipped.\n")
+                 "core's shadows: the batch's report has the side rung `core_shadows` (the core's Phong with hard "
+                 "shadows against Blender's direct-light rung, which keeps its shadows) per scene; this study's "
+                 "chain does not use it.\n")
     parts.append("\n## Cost\n\n" + "".join(f"- {k}: batch wall time {v:.0f} s\n" for k, v in seconds.items()) + "".join(cost) +
                  "\nThe rungs run in the file's worker after its native runs: one Blender process, one scene load; "
                  "only render settings change between rungs. Each report gives the ladder's Blender time per scene "

@@ -121,7 +121,30 @@ def test_a_rung_the_file_does_not_need_is_skipped_with_its_reason_and_not_render
         assert by["no_camera"]["share"] == 0.0
         assert not (out / "scenes" / name / "cycles-ladder" / "no_camera.npz").exists()
         side = _scene(report, name)["ladder"]["cycles"]["side"]
-        assert [s["key"] for s in side] == ["core_shadows"] and side[0]["reason"]
+        assert [s["key"] for s in side] == ["core_shadows"]
+
+
+def test_the_core_with_shadows_stands_beside_the_direct_light_rung(batch):
+    """The side rung: the core's Phong with hard shadows (RenderSettings(shadows=True)) against
+    Blender's direct-light rung, which keeps the file's shadows: its ΔE2000 is the comparison's of
+    those two images (rendered again here), and the shadow darkens the core's image."""
+    from phong_core import load_scene  # noqa: PLC0415
+    from phong_core.render import Renderer  # noqa: PLC0415
+
+    out, _, report = batch
+    name = "30_plain_sun_spot"  # a ground that catches the objects' shadows
+    (side,) = _scene(report, name)["ladder"]["cycles"]["side"]
+    assert side["status"] == "ok" and side["against"] == "direct_only", side
+    scene = load_scene(out / "scenes" / name / "native" / "scene.json")
+    renderer = Renderer(scene)
+    lit, shadowed = renderer.render(shading="phong").rgba, renderer.render(shading="phong", shadows=True).rgba
+    assert shadowed[..., :3].sum() < lit[..., :3].sum() - 1.0  # the shadows are there
+    blender = _load(out / "scenes" / name / "cycles-ladder" / "direct_only.npz")
+    want = compare(blender, shadowed, scene.color_space).delta_e2000
+    got = side["vs_against"]["delta_e2000"]
+    # the batch's figure also leaves out pixels where the two show other surfaces (surface ids)
+    assert got["mean"] == pytest.approx(want["mean"], rel=0.05) and got["max"] <= want["max"] + 1e-9
+    assert (out / side["image"]).exists()
 
 
 class _Tags(HTMLParser):
