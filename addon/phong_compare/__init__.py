@@ -12,6 +12,7 @@ register in the order below, and unregister in reverse:
 - ops_render: Render Core Image, Render Blender Image;
 - ops_compare: Compare (modal, Esc cancels), Show Image, Flip Core / Blender;
 - ops_fit: Fit Phong to Blender (the material's Phong values fitted to Blender's own shading);
+- ops_ladder: Run Ladder, what each approximation costs on the open scene (ladder.py);
 - panels: the 3D View sidebar's Phong tab, the Properties-editor panels, the Image Editor header.
 - engine: the render engine "Phong (course)" (F12 and the viewport's Rendered mode by phong_core).
 """
