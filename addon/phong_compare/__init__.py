@@ -7,10 +7,12 @@ register in the order below, and unregister in reverse:
 
 - preferences: the file guard for the open file (Check Files a Scene Reads, Allowed Folders);
 - properties: Material/Light/Scene ``phong`` PropertyGroups (from schema.py);
+- migrate: settings of add-on 0.1 moved where the panels show them when a file opens;
 - ops_materials: Build Phong Nodes, Restore Original Materials;
 - ops_render: Render Core Image, Render Blender Image;
 - ops_compare: Compare (modal, Esc cancels), Show Image, Flip Core / Blender;
 - ops_fit: Fit Phong to Blender (the material's Phong values fitted to Blender's own shading);
+- ops_ladder: Run Ladder, what each approximation costs on the open scene (ladder.py);
 - panels: the 3D View sidebar's Phong tab, the Properties-editor panels, the Image Editor header.
 - engine: the render engine "Phong (course)" (F12 and the viewport's Rendered mode by phong_core).
 """
@@ -27,9 +29,9 @@ bl_info = {
 
 import bpy  # noqa: E402
 
-from . import engine, ops_compare, ops_fit, ops_ladder, ops_materials, ops_render, panels, preferences, properties  # noqa: E402
+from . import engine, migrate, ops_compare, ops_fit, ops_ladder, ops_materials, ops_render, panels, preferences, properties  # noqa: E402
 
-MODULES = (preferences, properties, ops_materials, ops_render, ops_compare, ops_fit, ops_ladder, panels, engine)
+MODULES = (preferences, properties, migrate, ops_materials, ops_render, ops_compare, ops_fit, ops_ladder, panels, engine)
 
 
 def _classes(module):
@@ -49,6 +51,10 @@ def register():
         note = gpu_backend.in_blender_note()
         if note:
             print(f"Phong Compare: {note}")
+        # the first Compare should not wait for colour-science's import (a timer)
+        from .core import warm_up  # noqa: PLC0415
+
+        warm_up()
 
 
 def unregister():

@@ -27,6 +27,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 import bpy
+import numpy as np
 
 from . import core, images, live, notes, pipeline, stats
 from .core import pc
@@ -87,6 +88,19 @@ def as_user_error(fn, *args, **kw):
         raise UserError(str(e)) from None
 
 
+def world_background(rgba, bl_scene):
+    """Blender's image with the world colour where nothing is covered (alpha 0), as the core's
+    image has it: the renders are made with a transparent film (alpha = coverage), which leaves
+    RGB 0 there, so the Image Editor showed Blender's background darker than the core's. Pixels
+    with any coverage are not touched, and uncovered ones are never compared."""
+    from .extract import _world  # noqa: PLC0415
+
+    rgba = np.array(rgba, dtype=np.float32, copy=True)
+    empty = rgba[..., 3] == 0.0
+    rgba[empty, :3] = np.asarray(_world(bl_scene.world)[0], dtype=np.float32)
+    return rgba
+
+
 def blender_image(bl_scene, engine: str, core_scene=None):
     """Blender's image of the Phong node setup: (rgba, seconds, build report). The setup is the
     core's own plan for this render; the scene's materials are given back afterwards (the live
@@ -98,7 +112,7 @@ def blender_image(bl_scene, engine: str, core_scene=None):
         with pipeline.phong_setup(bl_scene, core_scene) as report:
             with tempfile.TemporaryDirectory(prefix="phong_compare_") as tmp:
                 rgba, seconds = pipeline.render(bl_scene, engine, os.path.join(tmp, "blender.exr"))
-        return rgba, seconds, report
+        return world_background(rgba, bl_scene), seconds, report
 
     try:
         return as_user_error(run)
@@ -113,7 +127,7 @@ def native_image(bl_scene, engine: str):
     check_scene(bl_scene)
     with tempfile.TemporaryDirectory(prefix="phong_compare_") as tmp:
         rgba, seconds, _passes = as_user_error(pipeline.render_native, bl_scene, engine, os.path.join(tmp, "native.exr"))
-    return rgba, seconds
+    return world_background(rgba, bl_scene), seconds
 
 
 def surfaces(bl_scene, core_scene, engine: str, core_surface, live_scene=None):
@@ -158,11 +172,13 @@ def _notes(bl_scene, core_scene, skipped, report=None) -> list:
 
 def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: bool = False):
     """The stages of Compare (see the module docstring); returns a Result."""
+    started = time.perf_counter()
     try:  # first, so a missing colour-science is said before two renders, not after
-        core.import_colour()
+        core.import_colour()  # already imported by core.warm_up when the add-on was enabled
     except ImportError as e:
         raise UserError(str(e)) from None
     timings, skipped, report, core_scene, same, note = {}, [], None, None, None, ""
+    timings["start"] = time.perf_counter() - started
     if use_existing:
         yield Checkpoint(0.0, "reading the images")
         got = {n: bpy.data.images.get(n) for n in (images.CORE, images.BLENDER)}
@@ -189,6 +205,8 @@ def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: boo
         same, note = surfaces(bl_scene, core_scene, engine, result.surface, None if native else core_scene)
         timings["surfaces"] = time.perf_counter() - t0
         color_space, mode = core_scene.color_space, core_scene.shading.mode
+        if native:  # Blender's own shaders against the core's Phong model of the mapped values
+            mode = f"own shading vs core {mode}"
     if a.shape != b.shape:
         raise UserError(f"the images differ in size ({a.shape[1]}x{a.shape[0]} core, "
                         f"{b.shape[1]}x{b.shape[0]} Blender): render both again")
@@ -204,10 +222,13 @@ def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: boo
 
     comparison, heat, vmax, timings["compare"] = yield Work(measure, (0.85, 0.95), "CIEDE2000 comparison")
     yield Checkpoint(0.95, "storing the images")
+    t0 = time.perf_counter()
     if not use_existing:
         images.store(images.CORE, a, color_space)
         images.store(images.BLENDER, b, color_space)
     images.store(images.HEAT, heat, "Linear Rec.709")  # the colour map is sRGB/Rec.709
+    timings["store"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - started
     values = stats.values_from_comparison(
         comparison.summary(), engine=engine, shading_mode=mode, size=(a.shape[1], a.shape[0]), timings=timings,
         heat_scale=vmax, skipped=skipped, surface_note=note)

@@ -14,7 +14,10 @@ Blender's RenderEngine template (bpy.types.RenderEngine, "Simple Render Engine")
                                size: rendered again only when the view, the size or the scene
                                changed, reusing the renderer's set-up (Renderer.with_scene), then
                                drawn with the gpu module (a float texture, the template's
-                               draw_texture_2d between bind/unbind_display_space_shader; no bgl)
+                               draw_texture_2d between bind/unbind_display_space_shader; no bgl);
+                               while the view moves, coarse frames first (progressive refinement,
+                               viewport.coarse_factor) and the full frame once it is still; the
+                               frame rate in the status bar (ViewportSession.status)
 
 No Python thread is started here: the core renders inside each call (its numpy stages run on
 the CPU's cores, as in the CLI) and the call returns with the image. Blender's own panels for
@@ -137,7 +140,9 @@ class PHONG_RE_course(bpy.types.RenderEngine):
             self.session.sync(depsgraph)
         region, rv3d = context.region, context.region_data
         scene = depsgraph.scene
-        self.session.frame(region.width, region.height, rv3d.view_matrix, rv3d.window_matrix)
+        self.session.frame(region.width, region.height, rv3d.view_matrix, rv3d.window_matrix, interactive=True)
+        if self.session.refine_pending:
+            _refine_later(self)
         t = time.perf_counter()
         import gpu  # noqa: PLC0415 - the viewport only
 
@@ -146,9 +151,107 @@ class PHONG_RE_course(bpy.types.RenderEngine):
         self.session.draw(scene.render.film_transparent)
         self.unbind_display_space_shader()
         gpu.state.blend_set("NONE")
+        overlay = getattr(context.space_data, "overlay", None)
+        if overlay is None or overlay.show_overlays:  # the depth is only for the overlays
+            self.session.draw_depth()
         self.session.drawn(time.perf_counter() - t)
         if self.session.error:
             self.update_stats("", f"Phong (course): {self.session.error}")
+        else:
+            self.update_stats("", self.session.status())
+
+
+_REFINING = set()  # ids of the engines a refinement redraw is registered for
+
+
+def _refine_later(engine) -> None:
+    """Ask for a redraw of ``engine``'s view REFINE_AFTER seconds from now (a timer: Blender
+    draws the viewport only when something asks for it), when the full frame is rendered."""
+    key = id(engine)
+    if key in _REFINING:
+        return
+    _REFINING.add(key)
+
+    def redraw():
+        _REFINING.discard(key)
+        try:
+            engine.tag_redraw()
+        except ReferenceError:  # the viewport closed or left Rendered mode
+            pass
+        return None
+
+    bpy.app.timers.register(redraw, first_interval=viewport.REFINE_AFTER + 0.01)
+
+
+class DepthShader:
+    """Draws a depth texture (R32F, window depth in [0, 1]) into the bound framebuffer's depth
+    buffer over the whole region: a full-screen triangle pair whose fragments write
+    gl_FragDepth from the texel under them (nearest: a coarse frame's texel covers several
+    pixels, and a blend of a surface's depth with the far plane's would be neither), colour
+    writes off, depth test ALWAYS (with the test off, OpenGL writes no depth) and depth writes
+    on; the previous state is put back."""
+
+    VERTEX = """
+void main()
+{
+  gl_Position = vec4(pos, 0.0, 1.0);
+}
+"""
+    FRAGMENT = """
+void main()
+{
+  ivec2 size = textureSize(depth_image, 0);
+  ivec2 texel = clamp(ivec2(gl_FragCoord.xy * vec2(size) / region_size), ivec2(0), size - 1);
+  gl_FragDepth = texelFetch(depth_image, texel, 0).r;
+  fragColor = vec4(0.0);
+}
+"""
+
+    def __init__(self):
+        import gpu  # noqa: PLC0415
+        from gpu_extras.batch import batch_for_shader  # noqa: PLC0415
+
+        info = gpu.types.GPUShaderCreateInfo()
+        info.vertex_in(0, "VEC2", "pos")
+        info.push_constant("VEC2", "region_size")
+        info.sampler(0, "FLOAT_2D", "depth_image")
+        info.fragment_out(0, "VEC4", "fragColor")
+        if hasattr(info, "depth_write"):  # Blender 4.2+: say the shader writes any depth
+            info.depth_write("ANY")
+        info.vertex_source(self.VERTEX)
+        info.fragment_source(self.FRAGMENT)
+        self.shader = gpu.shader.create_from_info(info)
+        self.batch = batch_for_shader(self.shader, "TRIS", {"pos": ((-1, -1), (1, -1), (1, 1), (-1, -1), (1, 1), (-1, 1))})
+
+    def draw(self, texture, region_size=None) -> None:
+        import gpu  # noqa: PLC0415
+
+        if region_size is None:
+            viewport_box = gpu.state.viewport_get()
+            region_size = (viewport_box[2], viewport_box[3])
+        depth_test, depth_mask = gpu.state.depth_test_get(), gpu.state.depth_mask_get()
+        gpu.state.color_mask_set(False, False, False, False)
+        gpu.state.depth_test_set("ALWAYS")
+        gpu.state.depth_mask_set(True)
+        try:
+            self.shader.bind()
+            self.shader.uniform_float("region_size", tuple(float(v) for v in region_size))
+            self.shader.uniform_sampler("depth_image", texture)
+            self.batch.draw(self.shader)
+        finally:
+            gpu.state.color_mask_set(True, True, True, True)
+            gpu.state.depth_mask_set(depth_mask)
+            gpu.state.depth_test_set(depth_test)
+
+
+_DEPTH_SHADER = []
+
+
+def depth_shader() -> DepthShader:
+    """The one DepthShader (compiled on first use, in the GPU context that draws)."""
+    if not _DEPTH_SHADER:
+        _DEPTH_SHADER.append(DepthShader())
+    return _DEPTH_SHADER[0]
 
 
 def set_pass(render_pass, pixels: np.ndarray) -> None:
@@ -185,6 +288,18 @@ class ViewportSession:
         self.renderer = None
         self.version = 0  # bumped by every sync
         self.key = None  # what the last image shows
+        self.changed_at = 0.0  # when the key last changed (perf_counter)
+        self.factor = 1  # the last image's resolution divisor (progressive refinement)
+        self.refine_pending = False  # a coarse image is shown: the full frame is owed
+        self.full_seconds = None  # the full frame's render time (measured, or estimated)
+        self.size = None  # the region's (width, height) of the last frame
+        self.scene = None  # the core scene of the last image (its camera, for the depth)
+        self.face = None  # the last image's visible face per pixel
+        self.matrices = None  # (view, window) of the last image, for its depth in the viewport's terms
+        self.depth_texture = None  # the last image's window depth (draw_depth), and what it shows
+        self.depth_key = None
+        self.depth_seconds = 0.0  # the last depth's computation and upload
+        self.rate = viewport.FrameRate()
         self.rgba: np.ndarray | None = None
         self.texture = None
         self.texture_key = None
@@ -206,49 +321,127 @@ class ViewportSession:
         self.syncs += 1
         self._update += time.perf_counter() - t
 
-    def frame(self, width: int, height: int, view_matrix, window_matrix) -> bool:
-        """Render the view if it, the region size or the scene changed since the last image."""
-        t0 = time.perf_counter()
+    def frame(self, width: int, height: int, view_matrix, window_matrix, interactive: bool = False,
+              now: float | None = None) -> bool:
+        """Render the view if it, the region size or the scene changed since the last image.
+
+        ``interactive`` (the 3D View): progressive refinement (viewport.coarse_factor): a change
+        is first rendered at 1/f of the size when the full frame would not fit the frame budget,
+        and ``refine_pending`` says the full frame is still owed; it is rendered by the first
+        call ``viewport.REFINE_AFTER`` seconds after the last change (the engine's timer asks
+        for that redraw). ``now``: the clock (perf_counter seconds), for tests."""
+        t0 = time.perf_counter() if now is None else now
         width, height = max(1, int(width)), max(1, int(height))
         view = np.array(view_matrix, dtype=np.float64)
         window = np.array(window_matrix, dtype=np.float64)
         key = (self.version, width, height, view.tobytes(), window.tobytes())
         if key == self.key:
-            self._frame = None
-            return False
-        self.key = key
+            if not self.refine_pending or t0 - self.changed_at < viewport.REFINE_AFTER:
+                self._frame = None
+                return False
+            factor = 1
+        else:
+            self.key, self.changed_at = key, t0
+            factor = viewport.coarse_factor(self.full_seconds) if interactive else 1
+        self.factor = factor
+        self.refine_pending = factor > 1
+        self.size = (width, height)
         if self.base is None:  # nothing to render (the error is in the status bar): draw nothing
             self.rgba = None
-            self._frame = (self._update + time.perf_counter() - t0, 0.0)
+            self.refine_pending = False
+            self._frame = (self._update + time.perf_counter() - t0 if now is None else self._update, 0.0)
             self._update = 0.0
             return True
-        camera = viewport.camera_from_view(view, window, width, height)
+        t0 = time.perf_counter()
+        w, h = -(-width // factor), -(-height // factor)
+        camera = viewport.camera_from_view(view, window, w, h)
         scene = replace(self.base, camera=camera,
-                        render=pc.Render(resolution_x=width, resolution_y=height, resolution_percentage=100))
+                        render=pc.Render(resolution_x=w, resolution_y=h, resolution_percentage=100))
         self.renderer = render_mod.Renderer(scene) if self.renderer is None else self.renderer.with_scene(scene)
+        self.scene = scene
+        self.matrices = (view, window)
         t1 = time.perf_counter()
-        self.rgba = self.renderer.render(render_mod.RenderSettings(threads=self.threads, bands_per_thread=1,
-                                                                   backend=self.backend)).rgba
+        result = self.renderer.render(render_mod.RenderSettings(threads=self.threads, bands_per_thread=1,
+                                                                backend=self.backend))
+        self.rgba, self.face = result.rgba, result.face
         t2 = time.perf_counter()
+        # the full frame's render time, measured or (coarse) estimated from the per-pixel cost
+        estimate = (t2 - t1) * factor * factor
+        self.full_seconds = estimate if self.full_seconds is None or factor == 1 else (
+            0.5 * self.full_seconds + 0.5 * estimate)
         self._frame = (self._update + (t1 - t0), t2 - t1)
         self._update = 0.0
+        self.rate.add(t2)
         return True
 
     def draw(self, transparent: bool) -> None:
-        """Draw the last image over the region (gpu module: texture, then the template's quad)."""
+        """Draw the last image over the region (gpu module: texture, then the template's quad),
+        a coarse one scaled up to the region's size."""
         import gpu  # noqa: PLC0415
         from gpu_extras.presets import draw_texture_2d  # noqa: PLC0415
 
         if self.rgba is None:
             return
         h, w = self.rgba.shape[:2]
-        if self.texture is None or self.texture_key != (self.key, transparent):
+        if self.texture is None or self.texture_key != (self.key, self.factor, transparent):
             pixels = viewport.display_pixels(self.rgba, transparent)
             buffer = gpu.types.Buffer("FLOAT", pixels.size, pixels.reshape(-1))
             # float32 as the core's image: no conversion on upload (1 ms less than RGBA16F at 640 x 360)
             self.texture = gpu.types.GPUTexture((w, h), format="RGBA32F", data=buffer)
-            self.texture_key = (self.key, transparent)
-        draw_texture_2d(self.texture, (0, 0), w, h)
+            self.texture_key = (self.key, self.factor, transparent)
+        width, height = self.size or (w, h)
+        draw_texture_2d(self.texture, (0, 0), width, height)
+
+    def window_depth(self, exact: bool = False) -> np.ndarray | None:
+        """(H, W) float32 depth of the last image as the viewport's depth buffer holds it, bottom
+        row first; 1 (the far plane) where no surface is seen; None without an image. From each
+        pixel's face plane (viewport.face_depth), or with ``exact`` from the surface point each
+        pixel centre sees (surface_points, viewport.window_depth: the reference, slower)."""
+        if self.rgba is None or self.face is None or self.matrices is None:
+            return None
+        if exact:
+            seen, points, _cam = surface_points(self.scene, self.renderer, self.face)
+            out = np.ones(self.face.shape, dtype=np.float32)
+            out.reshape(-1)[seen] = viewport.window_depth(points, *self.matrices)
+        else:
+            g = self.renderer.geometry
+            normals = g.face_normal
+            offsets = (normals * g.positions[g.triangles[:, 0]]).sum(1)
+            out = viewport.face_depth(self.face, normals, offsets, *self.matrices)
+        return np.ascontiguousarray(out[::-1])
+
+    def draw_depth(self) -> bool:
+        """Write the last image's depth into the bound framebuffer's depth buffer (colour
+        untouched), so that what Blender draws after the engine (the overlays: grid, axes,
+        outlines) is hidden behind the core's surfaces. Returns whether it drew."""
+        import gpu  # noqa: PLC0415
+
+        key = (self.key, self.factor)
+        if self.depth_key != key:
+            t = time.perf_counter()
+            depth = self.window_depth()
+            if depth is None:
+                self.depth_texture, self.depth_key = None, key
+                return False
+            h, w = depth.shape
+            buffer = gpu.types.Buffer("FLOAT", depth.size, depth.reshape(-1))
+            self.depth_texture = gpu.types.GPUTexture((w, h), format="R32F", data=buffer)
+            self.depth_key = key
+            self.depth_seconds = time.perf_counter() - t
+        if self.depth_texture is None:
+            return False
+        depth_shader().draw(self.depth_texture)
+        return True
+
+    def status(self) -> str:
+        """The status bar's line: frame rate, the last frame's time, its resolution."""
+        fps = self.rate.fps()
+        frames = self.times.frames
+        ms = 1000.0 * sum(frames[-1]) if frames else 0.0
+        size = f"{self.size[0]} x {self.size[1]}" if self.size else ""
+        part = f"1/{self.factor} resolution, refining" if self.factor > 1 else "full resolution"
+        rate = f"{fps:.1f} fps, " if fps is not None else ""
+        return f"Phong (course): {rate}{ms:.0f} ms per frame, {size}, {part}"
 
     def drawn(self, seconds: float) -> None:
         if self._frame is not None:
@@ -281,18 +474,15 @@ def geometry_changed(updates) -> set[str]:
     return out
 
 
-def view_depth(core_scene, renderer, face: np.ndarray | None) -> np.ndarray | None:
-    """(H, W) view depth (distance along the camera's axis) of the surface each pixel centre
-    shows: the pixel's camera ray intersected with the plane of its face; BACKGROUND_DEPTH where
-    no surface is seen. ``face``: the render's visible face per pixel (None: no depth)."""
-    if face is None:
-        return None
+def surface_points(core_scene, renderer, face: np.ndarray):
+    """(flat indices of the pixels that see a surface, (3, N) world points of those surfaces,
+    the CameraModel): each seen pixel centre's camera ray intersected with the plane of its face
+    (``face``: the render's visible face per pixel)."""
     h, w = face.shape
-    depth = np.full((h, w), BACKGROUND_DEPTH, dtype=np.float32)
     seen = np.flatnonzero(face.reshape(-1) >= 0)
-    if seen.size == 0:
-        return depth
     cam = camera_mod.CameraModel.from_scene(core_scene.camera, core_scene.render, w, h)
+    if seen.size == 0:
+        return seen, np.zeros((3, 0)), cam
     f = face.reshape(-1).take(seen)
     py, px = np.divmod(seen, w)
     o_rel, d_rel = cam.rays_from_raster(px + 0.5, py + 0.5, np.float64)
@@ -302,8 +492,21 @@ def view_depth(core_scene, renderer, face: np.ndarray | None) -> np.ndarray | No
     origin = np.zeros_like(v0) if o_rel is None else o_rel
     denom = (n * d_rel).sum(0)
     t = np.divide((n * (v0 - origin)).sum(0), denom, out=np.zeros_like(denom), where=denom != 0)
-    hit = origin + d_rel * t
-    depth.reshape(-1)[seen] = hit.T @ cam.forward
+    hit = origin + d_rel * t  # relative to the eye
+    return seen, hit + np.asarray(cam.eye, dtype=np.float64).reshape(3, 1), cam
+
+
+def view_depth(core_scene, renderer, face: np.ndarray | None) -> np.ndarray | None:
+    """(H, W) view depth (distance along the camera's axis) of the surface each pixel centre
+    shows (surface_points); BACKGROUND_DEPTH where no surface is seen. ``face``: the render's
+    visible face per pixel (None: no depth)."""
+    if face is None:
+        return None
+    depth = np.full(face.shape, BACKGROUND_DEPTH, dtype=np.float32)
+    seen, points, cam = surface_points(core_scene, renderer, face)
+    if seen.size:
+        eye = np.asarray(cam.eye, dtype=np.float64).reshape(3, 1)
+        depth.reshape(-1)[seen] = (points - eye).T @ cam.forward
     return depth
 
 

@@ -7,6 +7,10 @@ and per-object notes are drawn by one function each, used by the sidebar and the
 Buttons stand in the rows of ``ROWS`` (one row per tuple), which tests/addon/test_addon_ui.py measures
 against the panels' default widths, so no label is cut ("Restore Original M...").
 
+Settings this Blender cannot render (flat and Gouraud before 4.2, the provoking vertex) are
+drawn greyed with the reason (``unavailable``, ``draw_choice``): Build and Compare would refuse
+them. A note about settings moved from add-on 0.1 (migrate.py) tops the workflow until dismissed.
+
 The Material tab shows a generated copy '<name> [Phong]' as its original: the panel edits the
 original's values (the one place to edit; live.py writes them into the node setup at once).
 """
@@ -16,7 +20,7 @@ from __future__ import annotations
 import bpy
 
 from . import help as help_text
-from . import images, notes, stats
+from . import images, notes, schema, stats
 from .ops_common import Progress
 from .ops_materials import phong_nodes_active
 
@@ -108,9 +112,62 @@ def source_material(material):
 
 
 # ----------------------------------------------------------------------------- shared drawing
+def unavailable(prop: str) -> dict[str, str]:
+    """{enum item: why this Blender cannot render it} for ``scene.phong.shading.<prop>``: Build
+    and Compare refuse these (nodes._check_supported), so the panels grey them with the reason."""
+    from . import nodes_geometry  # noqa: PLC0415
+
+    if prop == "mode" and not nodes_geometry.supported():
+        need = ".".join(map(str, nodes_geometry.MIN_VERSION[:2]))
+        why = f"Flat and Gouraud need Blender {need}+ (this is {bpy.app.version_string})"
+        return {"FLAT": why, "GOURAUD": why}
+    if prop == "flat":
+        return {"PROVOKING": "Provoking Vertex: Blender's faces are polygons, not GL triangles"}
+    return {}
+
+
+CHOICE_SPLIT = 0.4  # the label's share of a draw_choice row; the buttons get the rest
+
+
+def draw_choice(layout, group, prop: str, text: str, context=None) -> None:
+    """An enum of ``scene.phong.shading`` as a row of buttons, the ones this Blender cannot do
+    greyed, and the reason under them (when one of them is chosen, or always when asked)."""
+    missing = unavailable(prop)
+    if not missing:
+        layout.prop(group, prop, text=text)
+        return
+    split = layout.split(factor=CHOICE_SPLIT, align=True)
+    head = split.row()
+    head.alignment = "RIGHT"
+    head.label(text=text)
+    # one button a line: three in a row were cut to "F", "G", "P" at the sidebar's default width
+    # (and a property-split layout drew each as a label beside a box)
+    col = split.column(align=True)
+    col.use_property_split = False
+    for item in group.bl_rna.properties[prop].enum_items:
+        sub = col.row(align=True)
+        sub.enabled = item.identifier not in missing
+        sub.prop_enum(group, prop, item.identifier)
+    for reason in dict.fromkeys(missing.values()):
+        if context is not None:
+            wrapped(layout, context, reason, icon="ERROR" if getattr(group, prop) in missing else "INFO")
+        else:
+            layout.label(text=reason, icon="INFO")
+
+
+def draw_migration_note(layout, context) -> None:
+    note = context.scene.phong.migration_note
+    if not note:
+        return
+    box = layout.box()
+    wrapped(box, context, note, icon="FILE_REFRESH", inset=20)
+    box.operator("phong.dismiss_note", text="Dismiss", icon="X")
+
+
 def draw_workflow(layout, context, renders: bool = False) -> None:
     scene = context.scene
     phong = scene.phong
+    draw_migration_note(layout, context)
     if phong_nodes_active(scene):
         layout.label(text="Phong nodes on", icon="NODETREE")
     else:
@@ -120,7 +177,7 @@ def draw_workflow(layout, context, renders: bool = False) -> None:
     col = layout.column()
     col.use_property_split = True
     col.use_property_decorate = False
-    col.prop(phong.shading, "mode", text="Shading")
+    draw_choice(col, phong.shading, "mode", "Shading", context)
     col.row().prop(phong, "engine", expand=True)
     running = Progress.current
     if running is not None:
@@ -137,7 +194,7 @@ def draw_statistics(layout, context) -> None:
     result = context.scene.phong.result
     rows = stats.panel_rows(result)
     if not rows:
-        layout.label(text="Press Compare to measure the difference", icon="INFO")
+        wrapped(layout, context, "Press Compare to measure the difference", icon="INFO")
         return
     wrapped(layout, context, stats.panel_notice(result), icon="CHECKMARK" if result.same_surface else "ERROR")
     draw_rows(layout, context, rows)
@@ -181,7 +238,7 @@ def draw_details(layout, context) -> None:
 def draw_notes(layout, context) -> None:
     phong = context.scene.phong
     if len(phong.notes) == 0:
-        layout.label(text="Build or Compare lists each object here", icon="INFO")
+        wrapped(layout, context, "Build or Compare lists each object here", icon="INFO")
         return
     wrapped(layout, context, f"{phong.notes_source}: {notes.summary(phong.notes)}")
     layout.template_list("PHONG_UL_notes", "", phong, "notes", phong, "notes_index", rows=4)
@@ -197,20 +254,23 @@ def draw_model(layout, context) -> None:
     phong = context.scene.phong
     shading = phong.shading
     layout.prop(phong, "defaults")
-    layout.prop(shading, "mode")
     if shading.mode == "FLAT":
-        layout.prop(shading, "flat")
+        draw_choice(layout, shading, "flat", "Flat", context)
     _fields(layout, shading, ("specular", "viewer", "two_sided", "toon"))
-    layout.prop(phong, "use_world_ambient")
-    row = layout.row()
-    row.active = not phong.use_world_ambient
-    row.prop(phong, "ambient")
+    # no split for these two: their labels would be cut at the sidebar's default width
+    col = layout.column(align=True)
+    col.use_property_split = False
+    col.prop(phong, "use_world_ambient")
+    sub = col.column(align=True)
+    sub.active = not phong.use_world_ambient
+    sub.label(text=schema.ui_label("scene", "ambient", dict(schema.fields("scene"))["ambient"]))
+    sub.prop(phong, "ambient", text="")
     layout.prop(phong, "backend")
     from .engine import core_backend  # noqa: PLC0415 - engine registers after the panels
 
     backend, why = core_backend(context.scene)
-    if why:
-        layout.label(text=f"Rendering with numpy: {why}", icon="INFO")
+    if why:  # broken into lines: one label was cut ("Rendering with numpy: nu...No module named 'numba'")
+        wrapped(layout, context, f"Rendering with numpy: {why}", icon="INFO")
     elif phong.backend != "NUMPY":
         layout.label(text=f"Rendering with {backend}", icon="CHECKMARK")
 
@@ -464,13 +524,20 @@ class PHONG_PT_sidebar_notes(_Sidebar, bpy.types.Panel):
 
 
 class PHONG_PT_sidebar_model(_Sidebar, bpy.types.Panel):
-    bl_label = "Lighting Model and Fog"
+    bl_label = "Lighting Model"
     bl_parent_id = "PHONG_PT_sidebar"
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         draw_model(self.layout, context)
-        self.layout.separator()
+
+
+class PHONG_PT_sidebar_fog(_Sidebar, bpy.types.Panel):
+    bl_label = "Fog"
+    bl_parent_id = "PHONG_PT_sidebar"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
         draw_fog(self.layout, context)
 
 
@@ -521,7 +588,7 @@ classes = (PHONG_UL_notes, PHONG_PT_material, PHONG_PT_light, PHONG_PT_render, P
            PHONG_PT_render_fog, PHONG_PT_render_statistics, PHONG_PT_render_details, PHONG_PT_render_ladder,
            PHONG_PT_render_notes,
            PHONG_PT_sidebar, PHONG_PT_sidebar_statistics, PHONG_PT_sidebar_details, PHONG_PT_sidebar_notes,
-           PHONG_PT_sidebar_model, PHONG_PT_sidebar_help, PHONG_PT_image)
+           PHONG_PT_sidebar_model, PHONG_PT_sidebar_fog, PHONG_PT_sidebar_help, PHONG_PT_image)
 
 
 def register():

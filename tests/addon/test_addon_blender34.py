@@ -68,3 +68,45 @@ def test_legacy_zip_in_real_blender(blender, built_zips, tmp_path):
     assert r["after_disable"]["registered"] == []
     assert r["after_disable"]["properties"] == {"Material": False, "Light": False, "Scene": False}
     assert r["uninstall_op"] == ["FINISHED"] and not r["addon_dir_exists"]
+
+
+def test_bundled_scenes_panel_settings_in_blender34(blender, tmp_path):
+    """Every bundled scene in Debian's Blender 3.4 (``blender -b``, the add-on from this checkout):
+    the panels show what the generator meant and what Compare and the engine use; flat and
+    Gouraud, which 3.4's Blender side cannot build, are greyed (tests/support/settings_child.py)."""
+    import json
+    import subprocess
+
+    from tests.addon.test_addon_settings import LIBRARY, SCENES, check_scene
+    from tests.support.addon_support import ROOT, foreign_blender_env
+
+    out = tmp_path / "settings.json"
+    files = [str(LIBRARY / f"{spec.name}.blend") for spec in SCENES]
+    r = subprocess.run([blender, "-b", "--factory-startup", "--python-exit-code", "1", "-P",
+                        str(ROOT / "tests" / "support" / "settings_child.py"), "--", str(out), *files],
+                       capture_output=True, text=True, timeout=300, env=foreign_blender_env(), cwd=tmp_path)
+    assert r.returncode == 0 and out.is_file(), r.stdout[-3000:] + r.stderr[-3000:]
+    report = json.loads(out.read_text(encoding="utf-8"))
+    if tuple(report["blender"][:2]) >= (4, 2):
+        pytest.skip(f"$BLENDER is {report['blender']}: this test is for the legacy (3.4-4.1) path")
+    for spec in SCENES:
+        check_scene(spec, report["files"][f"{spec.name}.blend"], {"phong"})
+
+
+def test_extension_zip_installs_as_a_legacy_addon_in_blender34(blender, built_zips, tmp_path):
+    """The 4.2+ extension zip given to 3.4's legacy installer: one package folder (nothing
+    scattered over the add-ons folder), enabled, and Compare runs with colour-science imported
+    from the zip's wheels (core._WheelFinder)."""
+    import os
+
+    r = real_blender_child(blender, built_zips["extension"], "legacy", "install,operators", tmp_path)
+    assert r["errors"] == [], "\n".join(r["errors"]) + r["_log"]
+    if tuple(r["blender"][:2]) >= (4, 2):
+        pytest.skip(f"$BLENDER is {r['blender']}: this test is for the legacy (3.4-4.1) path")
+    addons = tmp_path / "user" / "scripts" / "addons"
+    assert sorted(os.listdir(addons)) == ["phong_compare"], sorted(os.listdir(addons))
+    assert r["install"] == ["FINISHED"] and r["enable_op"] == ["FINISHED"]
+    assert r["after_install"]["enabled"] and "blender_manifest.toml" in r["installed_files"]
+    assert r["compare"] == ["FINISHED"], r["compare"]
+    assert r["result"]["valid"] and r["result"]["pixels_compared"] > 0
+    assert "fake_module" not in r["_log"]
