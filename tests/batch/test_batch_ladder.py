@@ -9,7 +9,6 @@ import json
 import re
 import shutil
 import subprocess
-import sys
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -18,6 +17,7 @@ import pytest
 
 from phong_core import ladder as L
 from phong_core.compare import compare
+from tests.support.helpers import run_batch
 
 ROOT = Path(__file__).resolve().parents[2]
 BATCH = ROOT / "scripts" / "batch.py"
@@ -25,8 +25,7 @@ SCENES = ("05_phong_sum", "30_plain_sun_spot")
 
 
 def _run(args, timeout=900):
-    return subprocess.run([sys.executable, str(BATCH), *map(str, args), "--no-progress"], capture_output=True,
-                          text=True, timeout=timeout, cwd=ROOT)
+    return run_batch(args, timeout)
 
 
 @pytest.fixture(scope="module")

@@ -9,12 +9,12 @@ both images; the same batch without --shadows has it in neither.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from tests.support.helpers import make_blends, run_batch
 
 ROOT = Path(__file__).resolve().parents[2]
 BATCH = ROOT / "scripts" / "batch.py"
@@ -44,16 +44,13 @@ bpy.ops.wm.save_as_mainfile(filepath=f"{out}/shadow.blend", compress=True)
 
 
 def _run(args, timeout=900):
-    return subprocess.run([sys.executable, str(BATCH), *map(str, args), "--no-progress"], capture_output=True,
-                          text=True, timeout=timeout, cwd=ROOT)
+    return run_batch(args, timeout)
 
 
 @pytest.fixture(scope="module")
 def batches(tmp_path_factory):
     d = tmp_path_factory.mktemp("shadow-blend")
-    (d / "make.py").write_text(MAKE)
-    p = subprocess.run([sys.executable, str(d / "make.py"), str(d)], capture_output=True, text=True, timeout=300)
-    assert p.returncode == 0, p.stderr[-2000:]
+    make_blends(d, MAKE)
     out = {}
     for flag in ((), ("--shadows",)):
         o = tmp_path_factory.mktemp("shadow-batch")

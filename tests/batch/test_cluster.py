@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from phong_tools.batch.diff import compare_reports
+from tests.support.helpers import make_blends
 
 ROOT = Path(__file__).resolve().parents[2]
 README = (ROOT / "docs" / "batch.md").read_text()
@@ -53,11 +54,7 @@ def _localize(text: str, scenes: Path, out: Path) -> str:
 @pytest.fixture(scope="module")
 def scenes(tmp_path_factory):
     d = tmp_path_factory.mktemp("cluster_scenes")
-    (d / "make.py").write_text(MAKE)
-    p = subprocess.run([sys.executable, str(d / "make.py"), str(d)], capture_output=True, text=True, timeout=300)
-    assert p.returncode == 0, p.stderr[-2000:]
-    (d / "make.py").unlink()
-    return d
+    return make_blends(d, MAKE)
 
 
 @pytest.fixture(scope="module")

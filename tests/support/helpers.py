@@ -91,3 +91,29 @@ def default_sigint() -> None:
     import signal  # noqa: PLC0415
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+BATCH = Path(__file__).resolve().parents[2] / "scripts" / "batch.py"
+
+
+def run_batch(args, timeout: float = 900):
+    """``scripts/batch.py ARGS --no-progress`` in a child process: its CompletedProcess (text)."""
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+
+    return subprocess.run([sys.executable, str(BATCH), *map(str, args), "--no-progress"], capture_output=True,
+                          text=True, timeout=timeout, cwd=BATCH.parents[1])
+
+
+def make_blends(folder: Path, script: str) -> Path:
+    """Run the bpy ``script`` (which saves its .blend files into ``sys.argv[1]``) for ``folder`` in
+    a child Python; the script itself is not left there. Returns ``folder``."""
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+
+    path = folder / "make.py"
+    path.write_text(script)
+    p = subprocess.run([sys.executable, str(path), str(folder)], capture_output=True, text=True, timeout=300)
+    path.unlink()
+    assert p.returncode == 0, p.stderr[-2000:]
+    return folder
