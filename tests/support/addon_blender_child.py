@@ -562,6 +562,8 @@ def run_all(a):
         except Exception:  # recorded for the test to show, the remaining steps still run
             r["errors"].append(f"{name}: {traceback.format_exc()}")
         r["step_seconds"][name] = round(time.perf_counter() - t0, 3)
+    if backend in bpy.app.handlers.load_post:  # a handler left registered hangs the bpy module 4.5 at exit
+        bpy.app.handlers.load_post.remove(backend)
     with open(a["out"], "w", encoding="utf-8") as f:
         json.dump(r, f, indent=1, default=str)
     # Blender 3.x with -P: multiprocessing (imported by colour-science) aliases the script's
@@ -571,9 +573,11 @@ def run_all(a):
         sys.modules.pop("__mp_main__", None)
     # The bpy module 4.2 segfaults at process exit once an add-on with panels has been enabled,
     # even after disabling it: a static SpaceType destructor frees Python class data after the
-    # interpreter is gone (PyGILState_Ensure with no interpreter, in bpy_class_free). The report
-    # is written: leave without the exit handlers.
-    if bpy.app.background and bpy.app.version[:2] == (4, 2) and not bpy.app.binary_path:
+    # interpreter is gone (PyGILState_Ensure with no interpreter, in bpy_class_free). The bpy
+    # module 4.5 hangs at exit after these steps instead: its exit handlers wait on its own
+    # worker threads (a GPU worker, the delayed-close thread; seen in gdb, the report already
+    # written). Either way the report is written: leave without the exit handlers.
+    if bpy.app.background and bpy.app.version[:2] in ((4, 2), (4, 5)) and not bpy.app.binary_path:
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(0)
