@@ -16,6 +16,7 @@ observed, never what was expected.
 
 import json
 import os
+import runpy
 import sys
 from unittest import mock
 
@@ -105,7 +106,8 @@ def observe(path):
 def main():
     args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
     out, files = args[0], args[1:]
-    sys.path[:0] = [ROOT, os.path.join(ROOT, "addon")]
+    # the checkout importable in a Blender executable: the project's one bootstrap
+    runpy.run_path(os.path.join(ROOT, "scripts", "blender_bootstrap.py"))
     import phong_compare
 
     phong_compare.register()
