@@ -270,7 +270,8 @@ def render_ladder(bl_scene, engine, out_dir, *, samples: int = SAMPLES, isolated
     saved when its two seeds give one image, its rungs are then deterministic), and with ``alone``
     ``<key>-alone.npz`` (that approximation alone removed from the file as saved). A rung that
     changes nothing for the file is skipped with its reason. ``isolated``: the isolating
-    configuration's two renders already made (paths of two .npz), else rendered here. ``only``:
+    configuration's two renders already made (paths of two .npz; the second None where the
+    engine renders one image for it), else rendered here. ``only``:
     the rungs to render (the others skipped, "not asked for"; the file as saved always).
 
     Returns {"rungs": [{"key", "status": "rendered" | "skipped", "reason", "seconds",
@@ -295,7 +296,9 @@ def render_ladder(bl_scene, engine, out_dir, *, samples: int = SAMPLES, isolated
         t = time.perf_counter()
         if key == "isolated":
             if isolated is not None:
-                entry["files"] = {"seed0": str(isolated[0]), "seed1": str(isolated[1])}
+                entry["files"] = {"seed0": str(isolated[0])}
+                if isolated[1] is not None:  # None: the engine renders one image for it (EEVEE)
+                    entry["files"]["seed1"] = str(isolated[1])
                 entry["reused"] = "the native run's renders"
             else:
                 for s, name in zip(seeds, ("seed0", "seed1")):

@@ -329,7 +329,8 @@ def run_task(task: dict) -> dict:
     build and render per mode, as before); against Blender's own
     shading ("native") extracts the default mapping into ``out/native/scene.json`` and renders
     ``<engine>-native/blender.npz`` (and ``blender-seed1.npz``, the same render with another seed:
-    the noise floor) per engine, with the fitted Phong parameters of its materials in
+    the noise floor; not for EEVEE's isolating configuration, which has no seed and renders one
+    image) per engine, with the fitted Phong parameters of its materials in
     ``<engine>-native/fits.json``; ``<engine>-surface.npz`` per engine. Returns what worker.json
     holds: timings, the skipped list and each run's error (a failed run does not stop the others)."""
     save_scene = core_module("scenefile").save_scene
@@ -486,9 +487,14 @@ def _native_runs(bl_scene, task, out: Path) -> dict:
             rgba, seconds, passes = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is, seed=0,
                                                   shadows=shadows)
             np.savez_compressed(run_dir / "blender.npz", rgba=rgba)
-            again, seconds_again, _ = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is, seed=1,
-                                                    shadows=shadows)
-            np.savez_compressed(run_dir / "blender-seed1.npz", rgba=again)
+            seconds_again = 0.0
+            if render_setup.engine_id(engine) == "CYCLES" or as_is:
+                # the noise floor's second render: Cycles with another seed; EEVEE has no seed, and
+                # its isolating configuration renders the same image twice (tests/blender/
+                # test_blender_native_floor.py), so it is rendered once there and its floor is 0
+                again, seconds_again, _ = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is,
+                                                        seed=1, shadows=shadows)
+                np.savez_compressed(run_dir / "blender-seed1.npz", rgba=again)
             for p in run_dir.glob("render*.exr"):
                 p.unlink()
             entry.update(ok=True, blender_seconds=float(seconds), floor_seconds=float(seconds_again), passes=passes)
@@ -519,6 +525,8 @@ def _ladder_runs(bl_scene, task, out: Path, native: dict | None) -> dict:
         isolated = None
         if (native or {}).get("engines", {}).get(engine, {}).get("ok"):
             isolated = (native_dir / "blender.npz", native_dir / "blender-seed1.npz")
+            if not isolated[1].exists():  # EEVEE's isolating configuration: one image (no seed)
+                isolated = (isolated[0], None)
         try:
             done = ladder.render_ladder(bl_scene, engine, out / f"{engine}-ladder",
                                         samples=int(task.get("ladder_samples") or ladder.SAMPLES), isolated=isolated)

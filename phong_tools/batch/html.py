@@ -213,7 +213,7 @@ function metricRows(a, b){ var out = [['', 'default mapping', b ? 'fitted' : '']
   return out; }
 function native(r){ var im = r.images, f = r.fitted, floor = r.noise_floor || {};
   var rows = metricRows(r, f); rows.push(['pixels compared', String(r.pixels_compared), f ? String(f.pixels_compared) : '']);
-  rows.push(['noise floor (max ΔE2000, two seeds)', fmt(floor.max), '']);
+  rows.push([floor.basis ? 'noise floor (max ΔE2000; no seed in this engine, one image)' : 'noise floor (max ΔE2000, two seeds)', fmt(floor.max), '']);
   var out = [el('h4', {text: r.engine + ' native \u00b7 core ' + r.shading}),
     el('div', {'class': 'run'}, [flip(im.core, im.blender, 'core (default mapping)'), heat(im.heat, 'ΔE2000, default mapping'),
       heat(im.heat_hyab, 'ΔE HyAB'), heat(im.heat_flip, 'FLIP'), table(rows)])];

@@ -2,7 +2,7 @@
 
 The worker (phong_compare.pipeline.run_task) renders the file's own materials and lights,
 untouched, in each engine (``<engine>-native/blender.npz``; again with another seed,
-``blender-seed1.npz``), extracts the default mapping (``native/scene.json``) and fits Phong
+``blender-seed1.npz``, except in EEVEE's isolating configuration, which has no seed), extracts the default mapping (``native/scene.json``) and fits Phong
 parameters to each material (``<engine>-native/fits.json``). Here the core renders that scene in
 each shading mode twice, with the default mapping and with the fitted parameters, and each is
 compared with Blender's image in CIEDE2000, ΔE HyAB and FLIP (the differences are large:
@@ -57,15 +57,24 @@ def edge_pixels(ids: np.ndarray | None, alpha: np.ndarray) -> np.ndarray:
     return edge
 
 
-def noise_floor(a: np.ndarray, b: np.ndarray, ids, color_space: str) -> dict:
-    """ΔE2000 between two renders that differ only in their seed, over pixels covered in both and
-    away from edges: the largest difference Blender's own sampling noise makes."""
-    from phong_core.compare import delta_e2000  # noqa: PLC0415
+SAME_IMAGE = ("EEVEE has no seed: its isolating configuration renders the same image every time, "
+              "so its noise floor is 0 and the second render is not made")
 
-    keep = (a[..., 3] >= 0.999) & (b[..., 3] >= 0.999) & ~edge_pixels(ids, a[..., 3])
+
+def noise_floor(a: np.ndarray, b: np.ndarray | None, ids, color_space: str) -> dict:
+    """ΔE2000 between two renders that differ only in their seed, over pixels covered in both and
+    away from edges: the largest difference Blender's own sampling noise makes. ``b`` None: the
+    engine renders one image for these settings (EEVEE's isolating configuration), floor 0 by
+    construction, said in ``basis``."""
+    from phong_core.compare import pixel_differences  # noqa: PLC0415
+
+    keep = (a[..., 3] >= 0.999) & ~edge_pixels(ids, a[..., 3])
+    if b is None:
+        return {"max": 0.0, "mean": 0.0, "pixels": int(keep.sum()), "basis": SAME_IMAGE}
+    keep &= b[..., 3] >= 0.999
     if not keep.any():
         return {"max": 0.0, "mean": 0.0, "pixels": 0}
-    de = delta_e2000(a[keep][:, :3].astype(np.float64), b[keep][:, :3].astype(np.float64), color_space)
+    de = pixel_differences(a[keep][:, :3], b[keep][:, :3], color_space)[0]  # CIEDE2000, compiled where it loads
     return {"max": float(de.max()), "mean": float(de.mean()), "pixels": int(keep.sum())}
 
 
@@ -171,7 +180,8 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
         natives[engine] = blender
         ids_path = tmp / f"{engine}-surface.npz"
         ids = np.load(ids_path)["ids"] if ids_path.exists() else None
-        floor = noise_floor(blender, _load(run_dir / "blender-seed1.npz"), ids, cs)
+        seed1 = run_dir / "blender-seed1.npz"
+        floor = noise_floor(blender, _load(seed1) if seed1.exists() else None, ids, cs)
         fits, usable, fit_error = {}, {}, e.get("fit_error")
         if (run_dir / "fits.json").exists():
             fits = json.loads((run_dir / "fits.json").read_text())

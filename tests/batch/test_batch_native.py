@@ -95,13 +95,21 @@ def test_native_runs_beside_the_parity_runs(isolated):
 @pytest.mark.slow
 def test_the_isolated_reference_is_deterministic(isolated):
     """Two renders with different seeds agree to max ΔE2000 <= 0.01 away from edges (Cycles: one
-    render per light, summed; EEVEE: rasterized), in every native run."""
+    render per light, summed), in every native run; EEVEE (no seed, the same image every time:
+    tests/blender/test_blender_native_floor.py) is rendered once and its floor says so."""
+    engines = set()
     for r in isolated[1]["scenes"][0]["runs"]:
         if r["against"] == "native":
             floor = r["noise_floor"]
+            engines.add(r["engine"])
             assert floor["pixels"] > 2000, floor
             assert floor["max"] <= 0.01, (r["engine"], floor)
             assert "floor_note" not in r
+            if r["engine"] == "eevee":
+                assert floor["max"] == 0.0 and "no seed" in floor["basis"], floor
+            else:
+                assert "basis" not in floor, floor  # measured from two seeds
+    assert engines == {"cycles", "eevee"}
 
 
 @pytest.mark.slow
