@@ -124,22 +124,69 @@ def delta_e_hyab(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "Linea
 
 
 def flip_map(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear Rec.709",
-             background=(0.0, 0.0, 0.0), pixels_per_degree: float = 67.0) -> np.ndarray:
+             background=(0.0, 0.0, 0.0), pixels_per_degree: float = 67.0, backend: str = "auto") -> np.ndarray:
     """(H, W) FLIP error in [0, 1] (Andersson et al. 2020, "FLIP: A Difference Evaluator for
     Alternating Images", HPG; NVIDIA's ``flip-evaluator``) of the two renders as a display shows
     them: each composited over ``background``, in Rec.709, sRGB-encoded and clamped (LDR-FLIP,
     the 'Standard' view), 67 pixels per degree (FLIP's default: a 0.7 m wide 4K screen at 0.7 m).
-    ``a`` is the reference."""
-    import flip_evaluator  # noqa: PLC0415 - optional, the batch's venv has it
+    ``a`` is the reference.
+
+    ``backend``: 'numpy' calls NVIDIA's ``flip_evaluator`` (the reference); 'numba' the compiled
+    FLIP of phong_core/jit/flip.py, which filters each image once and keeps its half of the
+    computation (``_flip_half``), so an image compared with several others (Blender's native
+    image against every shading mode and fit, the core's against both engines) is filtered
+    once: equal to the reference within 1e-4 per pixel, 1e-3 where the colour term is within
+    rounding of 0 (tests/core/test_flip_compiled.py);
+    'auto': numba where it loads."""
+    if backend not in ("numpy", "numba", "auto"):
+        raise ValueError(f"backend {backend!r} is not one of ['numpy', 'numba', 'auto']")
 
     def display(rgba):
         rgba = np.asarray(rgba, dtype=np.float64)
         rgb = rgba[..., :3] + (1.0 - np.clip(rgba[..., 3:4], 0.0, 1.0)) * np.asarray(background, dtype=np.float64)
         return np.ascontiguousarray(colour_mod.srgb_encode(colour_mod.to_rec709(rgb, color_space)), dtype=np.float32)
 
+    if backend != "numpy" and _compiled_metrics() is not None:
+        from .jit import flip as jflip  # noqa: PLC0415 - numba loads (checked above)
+
+        ref = _flip_half(display(a_rgba), pixels_per_degree)
+        test = _flip_half(display(b_rgba), pixels_per_degree)
+        return np.asarray(jflip.flip_from_features(ref, test), dtype=np.float64)
+    if backend == "numba":
+        from . import jit  # noqa: PLC0415
+
+        raise RuntimeError(f"backend 'numba': {jit.status()}")
+    import flip_evaluator  # noqa: PLC0415 - optional, the batch's venv has it
+
     error, _, _ = flip_evaluator.evaluate(display(a_rgba), display(b_rgba), "LDR", inputsRGB=True, applyMagma=False,
                                           computeMeanError=False, parameters={"ppd": float(pixels_per_degree)})
     return np.asarray(error, dtype=np.float64).reshape(a_rgba.shape[:2])
+
+
+_FLIP_HALVES: dict = {}  # (digest, shape, ppd) -> one display image's filtered half of FLIP
+_FLIP_BYTES = 256 * 2**20  # at most this much kept (a 1080p image's half is 41 MB)
+_FLIP_LOCK = threading.Lock()
+
+
+def _flip_half(srgb: np.ndarray, ppd: float) -> np.ndarray:
+    """phong_core.jit.flip.image_features of ``srgb``, computed once per distinct image (keyed by
+    a digest of its pixels) while it is among the most recent ones."""
+    import hashlib  # noqa: PLC0415
+
+    from .jit import flip as jflip  # noqa: PLC0415
+
+    key = (hashlib.blake2b(srgb.tobytes(), digest_size=20).digest(), srgb.shape, float(ppd))
+    with _FLIP_LOCK:
+        hit = _FLIP_HALVES.pop(key, None)
+        if hit is not None:
+            _FLIP_HALVES[key] = hit  # most recent last
+            return hit
+    half = jflip.image_features(srgb, ppd)
+    with _FLIP_LOCK:
+        _FLIP_HALVES[key] = half
+        while sum(v.nbytes for v in _FLIP_HALVES.values()) > _FLIP_BYTES and len(_FLIP_HALVES) > 1:
+            _FLIP_HALVES.pop(next(iter(_FLIP_HALVES)))
+    return half
 
 
 def _stats(x: np.ndarray, keys=("mean", "p95", "p99", "p999", "max")) -> dict:
@@ -243,7 +290,8 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
     those pixels are counted as visibility mismatches and left out of the ΔE statistics.
     ``metrics``: also ``"hyab"`` (ΔE HyAB) and ``"flip"`` (FLIP, over the display image composited
     over ``background``), for differences too large for CIEDE2000, statistics over the same
-    pixels. ``backend``: how the per-pixel differences are computed (``pixel_differences``)."""
+    pixels. ``backend``: how the per-pixel differences (``pixel_differences``) and FLIP
+    (``flip_map``) are computed."""
     unknown = set(metrics) - set(METRICS)
     if unknown:
         raise ValueError(f"unknown metric(s) {sorted(unknown)}; known: {list(METRICS)}")
@@ -281,7 +329,7 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
         heat_hyab[both] = hyab_all[in_both]
         extra.update(delta_e_hyab=_stats(heat_hyab[both]), heat_hyab=heat_hyab)
     if "flip" in metrics:
-        full = flip_map(a_rgba, b_rgba, color_space, background)
+        full = flip_map(a_rgba, b_rgba, color_space, background, backend=backend)
         heat_flip = np.where(both, full, np.nan)
         extra.update(flip=_stats(heat_flip[both]), heat_flip=heat_flip)
     return Comparison(

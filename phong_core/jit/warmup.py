@@ -19,7 +19,8 @@ def warm(dtypes=("float32", "float64")) -> float:
             r.render(backend="numba", precision=dt, shading=mode, threads=1)
     import numpy as np  # noqa: PLC0415
 
-    from ..compare import pixel_differences  # noqa: PLC0415 - the comparison's loop (jit/metrics.py)
-
+    from ..compare import flip_map, pixel_differences  # noqa: PLC0415 - the comparison's loops (jit/metrics.py,
+    #                                                    jit/flip.py)
     pixel_differences(np.ones((2, 3)), np.zeros((2, 3)), backend="numba")
+    flip_map(np.ones((4, 4, 4)), np.zeros((4, 4, 4)), backend="numba")
     return time.perf_counter() - t0
