@@ -141,16 +141,20 @@ def flip_map(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear 
     if backend not in ("numpy", "numba", "auto"):
         raise ValueError(f"backend {backend!r} is not one of ['numpy', 'numba', 'auto']")
 
-    def display(rgba):
+    def linear(rgba):  # composited, in Rec.709, clamped: what the display shows, before its encoding
         rgba = np.asarray(rgba, dtype=np.float64)
         rgb = rgba[..., :3] + (1.0 - np.clip(rgba[..., 3:4], 0.0, 1.0)) * np.asarray(background, dtype=np.float64)
-        return np.ascontiguousarray(colour_mod.srgb_encode(colour_mod.to_rec709(rgb, color_space)), dtype=np.float32)
+        return np.clip(colour_mod.to_rec709(rgb, color_space), 0.0, 1.0)
+
+    def display(rgba):
+        return np.ascontiguousarray(colour_mod.srgb_encode(linear(rgba)), dtype=np.float32)
 
     if backend != "numpy" and _compiled_metrics() is not None:
         from .jit import flip as jflip  # noqa: PLC0415 - numba loads (checked above)
 
-        ref = _flip_half(display(a_rgba), pixels_per_degree)
-        test = _flip_half(display(b_rgba), pixels_per_degree)
+        # the linear values themselves: FLIP's first step decodes the sRGB encoding again
+        ref = _flip_half(np.ascontiguousarray(linear(a_rgba), dtype=np.float32), pixels_per_degree)
+        test = _flip_half(np.ascontiguousarray(linear(b_rgba), dtype=np.float32), pixels_per_degree)
         return np.asarray(jflip.flip_from_features(ref, test), dtype=np.float64)
     if backend == "numba":
         from . import jit  # noqa: PLC0415
@@ -168,20 +172,21 @@ _FLIP_BYTES = 256 * 2**20  # at most this much kept (a 1080p image's half is 41 
 _FLIP_LOCK = threading.Lock()
 
 
-def _flip_half(srgb: np.ndarray, ppd: float) -> np.ndarray:
-    """phong_core.jit.flip.image_features of ``srgb``, computed once per distinct image (keyed by
-    a digest of its pixels) while it is among the most recent ones."""
+def _flip_half(rgb: np.ndarray, ppd: float) -> np.ndarray:
+    """phong_core.jit.flip.image_features of ``rgb`` (float32 linear Rec.709 in [0, 1]), computed
+    once per distinct image (keyed by a digest of its pixels) while it is among the most recent
+    ones."""
     import hashlib  # noqa: PLC0415
 
     from .jit import flip as jflip  # noqa: PLC0415
 
-    key = (hashlib.blake2b(srgb.tobytes(), digest_size=20).digest(), srgb.shape, float(ppd))
+    key = (hashlib.blake2b(rgb.tobytes(), digest_size=20).digest(), rgb.shape, float(ppd))
     with _FLIP_LOCK:
         hit = _FLIP_HALVES.pop(key, None)
         if hit is not None:
             _FLIP_HALVES[key] = hit  # most recent last
             return hit
-    half = jflip.image_features(srgb, ppd)
+    half = jflip.image_features(rgb, ppd, linear=True)
     with _FLIP_LOCK:
         _FLIP_HALVES[key] = half
         while sum(v.nbytes for v in _FLIP_HALVES.values()) > _FLIP_BYTES and len(_FLIP_HALVES) > 1:

@@ -118,18 +118,22 @@ def _lab_f(t):
 
 
 @njit(nogil=True, cache=True)
-def _features(srgb, ycx_w, cz_w, feat_w, rgb_to_xyz, xyz_to_rgb, white, inv_white, out):
+def _features(srgb, linear, ycx_w, cz_w, feat_w, rgb_to_xyz, xyz_to_rgb, white, inv_white, out):
     """out (h, w, 5) float32: Hunt-adjusted L*, a*, b* of the filtered image, edge and point
-    magnitudes. ``srgb`` (h, w, 3) float32 in [0, 1]."""
+    magnitudes. ``srgb`` (h, w, 3) float32 in [0, 1], sRGB-encoded, or linear if ``linear``."""
     h, w = srgb.shape[0], srgb.shape[1]
     ycxcz = np.empty((h, w, 3), dtype=np.float32)
     one = np.float32(1.0)
     zero = np.float32(0.0)
     for y in range(h):
         for x in range(w):
-            r = _srgb_to_linear(srgb[y, x, 0])
-            g = _srgb_to_linear(srgb[y, x, 1])
-            b = _srgb_to_linear(srgb[y, x, 2])
+            r = srgb[y, x, 0]
+            g = srgb[y, x, 1]
+            b = srgb[y, x, 2]
+            if not linear:
+                r = _srgb_to_linear(r)
+                g = _srgb_to_linear(g)
+                b = _srgb_to_linear(b)
             r = min(max(r, zero), one)  # LDR-FLIP clamps its linear input to [0, 1]
             g = min(max(g, zero), one)
             b = min(max(b, zero), one)
@@ -260,12 +264,14 @@ def _cmax() -> float:
 CMAX = F(_cmax())
 
 
-def image_features(srgb: np.ndarray, ppd: float = 67.0) -> np.ndarray:
-    """(h, w, 5) float32: one display image's half of FLIP (``srgb``: (h, w, 3) in [0, 1])."""
+def image_features(srgb: np.ndarray, ppd: float = 67.0, linear: bool = False) -> np.ndarray:
+    """(h, w, 5) float32: one display image's half of FLIP (``srgb``: (h, w, 3) in [0, 1],
+    sRGB-encoded as FLIP takes an LDR image; ``linear``: the linear Rec.709 values instead, which
+    FLIP's first step would decode the encoded ones back to, so the encoding is skipped)."""
     srgb = np.ascontiguousarray(srgb, dtype=F)
     ycx, cz = spatial_filters(ppd)
     out = np.empty(srgb.shape[:2] + (5,), dtype=F)
-    _features(srgb, ycx, cz, feature_filter(ppd), RGB_TO_XYZ, XYZ_TO_RGB, WHITE, INV_WHITE, out)
+    _features(srgb, bool(linear), ycx, cz, feature_filter(ppd), RGB_TO_XYZ, XYZ_TO_RGB, WHITE, INV_WHITE, out)
     return out
 
 

@@ -1,7 +1,10 @@
 """The comparison's cost: phong_core.compare.compare on one image pair, colour-science (the
 reference, backend numpy) against the compiled loop (backend numba, phong_core/jit/metrics.py),
 at the batch's default size and at 1080p, in one run (ratios in the same run: the machine is
-shared), and the largest difference of any per-pixel value between the two.
+shared), and the largest difference of any per-pixel value between the two; and FLIP (the native
+runs' metric for large differences): NVIDIA's flip_evaluator (the reference) against the compiled
+FLIP of phong_core/jit/flip.py, for a new pair and for a pair whose reference image was filtered
+before (the batch compares Blender's native image with six core images).
 
     python -m phong_tools.bench.metrics [--runs 5] [--publish]
 
@@ -57,6 +60,34 @@ def measure(runs: int) -> str:
         got = compare.pixel_differences(a[..., :3], b[..., :3], backend="numba")
         d2000, ditp = (float(np.abs(g - r).max()) for g, r in ((got[0], ref[0]), (got[2], ref[2])))
         lines.append(f"| {w}x{h} | {t_ref:.3f} s | {t_jit:.3f} s | {t_ref / t_jit:.1f}x | {d2000:.1e} / {ditp:.1e} |")
+    lines += ["", f"**FLIP** (compare.flip_map on one image pair; median of {runs})", "",
+              "| image | flip_evaluator | compiled, new pair | compiled, reference filtered before | "
+              "flip_evaluator / compiled (new, known reference) | largest difference |",
+              "|---|---|---|---|---|---|"]
+    for w, h in SIZES:
+        a, b = pair(w, h)
+        t_ref = median_seconds(lambda: compare.flip_map(a, b, backend="numpy"), runs)
+        k = [0]
+
+        def fresh():  # both images new to the cache: another noise pattern every call
+            k[0] += 1
+            rng = np.random.default_rng(1000 + k[0])
+            x = a.copy()
+            x[..., :3] = rng.random((h, w, 3))
+            compare.flip_map(x, b, backend="numba")
+
+        t_new = median_seconds(fresh, runs)
+
+        def known():  # the reference cached, the test image new
+            k[0] += 1
+            y = b.copy()
+            y[0, 0, 0] = 0.001 * k[0]
+            compare.flip_map(a, y, backend="numba")
+
+        t_known = median_seconds(known, runs)
+        diff = float(np.abs(compare.flip_map(a, b, backend="numba") - compare.flip_map(a, b, backend="numpy")).max())
+        lines.append(f"| {w}x{h} | {t_ref:.3f} s | {t_new:.3f} s | {t_known:.3f} s | "
+                     f"{t_ref / t_new:.1f}x, {t_ref / t_known:.1f}x | {diff:.1e} |")
     return "\n".join(lines)
 
 
