@@ -343,6 +343,10 @@ def run_batch(argv) -> int:
     t0 = time.perf_counter()
     previous = on_sigterm_raise()
     ex = cf.ThreadPoolExecutor(max_workers=args.jobs)
+    # a file's comparisons side by side (jobs.fan_out), as many at once as there are job slots:
+    # the last, largest file of a batch then uses the slots the others have left
+    args.compare_pool = cf.ThreadPoolExecutor(max_workers=args.jobs, thread_name_prefix="compare") \
+        if args.jobs > 1 else None
     try:
         for f in cf.as_completed([ex.submit(one, job) for job in jobs]):
             f.result()
@@ -361,6 +365,8 @@ def run_batch(argv) -> int:
         raise
     finally:
         ex.shutdown(wait=True)
+        if args.compare_pool is not None:
+            args.compare_pool.shutdown(wait=True)
         for w in workers:
             w.close()
         if shader_cache is not None:  # what the workers compiled, for the next batch

@@ -136,6 +136,17 @@ def hidden_outside(worker: dict) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- one scene
+def fan_out(args, fn, items) -> list:
+    """[fn(item) for item in items], through the batch's comparison pool (``args.compare_pool``,
+    a thread pool as wide as --jobs) when there is one: the comparisons' compiled loops, numpy and
+    OpenImageIO release the GIL, so a file's runs compare side by side. In the items' order."""
+    pool = getattr(args, "compare_pool", None)
+    items = list(items)
+    if pool is None or len(items) < 2:
+        return [fn(x) for x in items]
+    return list(pool.map(fn, items))
+
+
 class SceneJob:
     def __init__(self, blend: Path, name: str, args, settings: dict, code: str):
         self.blend, self.name, self.args, self.settings, self.code = blend, name, args, settings, code
@@ -290,23 +301,25 @@ class SceneJob:
         renderer = Renderer(scene)
         core_cache: dict[str, tuple] = {}
         core_surface: dict = {}
-        runs, errors = [], []
-        for w in worker["runs"]:
+        backend = getattr(self.args, "backend", "numpy")
+        for w in worker["runs"]:  # the core renders first, one per shading mode (one renderer, in order)
+            shading = w["shading"]
+            if w.get("ok") and shading not in core_cache:
+                res = renderer.render(shading=shading, backend=backend)
+                # core_seconds: the render and the renderer's set-up, as one core process spends them
+                core_cache[shading] = (res.rgba, renderer.setup_seconds + res.seconds,
+                                       {**res.stats, "setup_seconds": renderer.setup_seconds})
+                core_surface[shading] = res.surface
+
+        def one_run(w):
+            """(entry, error or None) of one node-setup run: its comparison and images."""
             engine, shading = w["engine"], w["shading"]
             entry = {"engine": engine, "shading": shading, "against": "nodes", "status": "ok", "error": None}
             run_dir = tmp / f"{engine}-{shading}"
             run_dir.mkdir(exist_ok=True)
             if not w.get("ok"):
                 entry.update(status="error", error=w.get("error"))
-                errors.append(f"{engine}/{shading}: {w.get('error')}")
-                runs.append(entry)
-                continue
-            if shading not in core_cache:
-                res = renderer.render(shading=shading, backend=getattr(self.args, "backend", "numpy"))
-                # core_seconds: the render and the renderer's set-up, as one core process spends them
-                core_cache[shading] = (res.rgba, renderer.setup_seconds + res.seconds,
-                                       {**res.stats, "setup_seconds": renderer.setup_seconds})
-                core_surface[shading] = res.surface
+                return entry, f"{engine}/{shading}: {w.get('error')}"
             core, core_s, stats = core_cache[shading]
             blender = blender_image(run_dir, scene.color_space)
             if blender.shape[2] == 3:
@@ -315,9 +328,7 @@ class SceneJob:
             if blender.shape != core.shape:
                 entry.update(status="error", error=f"image sizes differ: Blender {blender.shape[1]}x{blender.shape[0]}, "
                                                     f"core {core.shape[1]}x{core.shape[0]}")
-                errors.append(f"{engine}/{shading}: {entry['error']}")
-                runs.append(entry)
-                continue
+                return entry, f"{engine}/{shading}: {entry['error']}"
             t_compare = time.perf_counter()
             cmp = compare.compare(core, blender, scene.color_space, same_surface=same)
             write_exr(run_dir / "core.exr", core, scene.color_space)
@@ -345,11 +356,18 @@ class SceneJob:
             reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), "nodes")
             if reason:
                 entry["not_comparable"] = reason
-            runs.append(entry)
+            return entry, None
+
+        # the runs' comparisons side by side where the batch has a pool for them (compare_pool): a
+        # file compared while the other slots are idle (the batch's last, largest file) uses them
+        done = fan_out(self.args, one_run, worker["runs"])
+        runs = [entry for entry, _ in done]
+        errors = [err for _, err in done if err]
         gap = None
         if worker.get("native"):
             native_runs, gap = native.compare_runs(tmp, worker, self.name, self.settings["shadings"], bounds,
-                                                  backend=getattr(self.args, "backend", "numpy"))
+                                                  backend=getattr(self.args, "backend", "numpy"),
+                                                  fan=lambda fn, items: fan_out(self.args, fn, items))
             runs += native_runs
             errors += [f"{r['engine']}/{r['shading']}/native: {r['error']}" for r in native_runs if r["status"] != "ok"]
         ladder_doc, ladder_seconds = None, 0.0

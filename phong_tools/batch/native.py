@@ -153,9 +153,15 @@ def _heat_maps(compare, cmp, run_dir: Path, suffix: str = "") -> dict:
     return scales
 
 
+def _serial(fn, items) -> list:
+    return [fn(x) for x in items]
+
+
 def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None,
-                 backend: str = "numpy") -> tuple[list[dict], dict | None]:
-    """The native runs of one scene (engine x shading) and the engines' gap (None with one engine)."""
+                 backend: str = "numpy", fan=None) -> tuple[list[dict], dict | None]:
+    """The native runs of one scene (engine x shading) and the engines' gap (None with one engine).
+    ``fan(fn, items)``: how the engines' comparisons run (jobs.fan_out: side by side in the
+    batch's comparison pool); in order, one after the other by default."""
     from phong_core import compare, load_scene  # noqa: PLC0415
     from phong_core.imageio import write_png  # noqa: PLC0415
     from phong_core.render import Renderer  # noqa: PLC0415
@@ -167,17 +173,22 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
     cs, bg = scene.color_space, scene.background
     default = Renderer(scene)
     core_default: dict = {}
-    runs, natives = [], {}
-    for engine, e in info["engines"].items():
+    if any(e.get("ok") for e in info["engines"].values()):  # the core's renders first, shared by both engines
+        for shading in shadings:
+            res = default.render(shading=shading, backend=backend, shadows=shadows)
+            core_default[shading] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
+
+    def one_engine(item):
+        """(runs, Blender's native image or None) of one engine."""
+        engine, e = item
         run_dir = tmp / f"{engine}-native"
         base = {"engine": engine, "against": "native", "native_config": info["config"]}
         if shadows:
             base["native_shadows"] = True
         if not e.get("ok"):
-            runs += [{**base, "shading": s, "status": "error", "error": e.get("error")} for s in shadings]
-            continue
+            return [{**base, "shading": s, "status": "error", "error": e.get("error")} for s in shadings], None
         blender = _load(run_dir / "blender.npz")
-        natives[engine] = blender
+        runs = []
         ids_path = tmp / f"{engine}-surface.npz"
         ids = np.load(ids_path)["ids"] if ids_path.exists() else None
         seed1 = run_dir / "blender-seed1.npz"
@@ -197,9 +208,6 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
         for shading in shadings:
             entry = {**base, "shading": shading, "status": "ok", "error": None,
                      "blender_seconds": e.get("blender_seconds"), "passes": e.get("passes"), "noise_floor": floor}
-            if shading not in core_default:
-                res = default.render(shading=shading, backend=backend, shadows=shadows)
-                core_default[shading] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
             core, core_s, surface, material = core_default[shading]
             names = [m.name for m in scene.materials]
             same = same_surface(tmp, worker, engine, surface)
@@ -263,6 +271,16 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
             fitted_core = (entry.get("fitted") or {}).get("core_seconds", 0.0)
             entry["compare_seconds"] = time.perf_counter() - t_compare - fitted_core
             runs.append(entry)
+        return runs, blender
+
+    runs, natives = [], {}
+    # the engines side by side where the batch gives a pool (``fan``; each engine has its own
+    # fitted renderers, the core's default renders are shared and made above)
+    for (engine, _), (engine_runs, blender) in zip(info["engines"].items(),
+                                                    (fan or _serial)(one_engine, list(info["engines"].items()))):
+        runs += engine_runs
+        if blender is not None:
+            natives[engine] = blender
     gap = None
     if len(natives) == 2:
         a, b = natives["cycles"], natives["eevee"]
