@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 
 import bpy
 
-from . import nodes_geometry, nodes_shader
+from . import nodes_equation, nodes_geometry, nodes_shader
 from .core import module as core_module
 from .nodes_shader import GROUP_PREFIX, TAG
 
@@ -308,6 +308,9 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
         report.objects.append(ob.name)
     for g in list(phong_groups.values()) + ([fog_group] if fog_group else []):
         report.node_groups[g.name] = len(g.nodes)
+    for g in bpy.data.node_groups:  # the light groups the equation shares between lights (nodes_equation)
+        if g.get(nodes_equation.LIGHT_GROUP_KEY) is not None and _is_generated(g):
+            report.node_groups[g.name] = len(g.nodes)
     return report
 
 

@@ -205,39 +205,129 @@ def toon_levels(g: Graph, x, edges, step, label: str):
     return g.fmul(count, step)
 
 
-def attenuation(g: Graph, lt: LightInputs, Lv, label: str):
-    """att = 1 / max(kc + kl d + kq d^2, 1e-20) (glspec21 eq. 2.4), or None when it is 1."""
-    # [Lpos - P] => [Dot Lv.Lv]=d^2 (, [Length]=d) => [kc + kl d + kq d^2] => [1 / max(., 1e-20)]
+@dataclass(frozen=True)
+class LightShape:
+    """What the equation builds for one light: the decisions ``light_terms`` takes from its
+    values (which terms, attenuation and cone are there), none of the values themselves. Lights
+    of one shape in one tree share a light group (``light_group``)."""
+
+    kind: str
+    att: tuple  # (): none; ('const',): 1 / kc folded; ('poly', kc != 0, kl != 0, kq != 0, kq == 1)
+    spot: str  # '': no cone; 'inside': exponent 0; 'cone'
+    diffuse: bool
+    ambient: bool
+    specular: bool
+
+
+def light_shape(lt: LightInputs, mat: MaterialInputs) -> LightShape:
     if lt.kind == "directional" or (lt.kc == 1.0 and lt.kl == 0.0 and lt.kq == 0.0):
+        att = ()
+    elif not lt.kl and not lt.kq:
+        att = ("const",)
+    else:
+        att = ("poly", bool(lt.kc), bool(lt.kl), bool(lt.kq), lt.kq == 1.0)
+    spot = "" if lt.kind != "spot" or lt.cos_cutoff <= -1.0 else ("inside" if lt.exponent == 0.0 else "cone")
+    return LightShape(kind=lt.kind, att=att, spot=spot, diffuse=bool(lt.use_diffuse and any(_vec(lt.diffuse))),
+                      ambient=bool(lt.use_ambient), specular=bool(lt.use_specular and mat.has_specular))
+
+
+def constant_attenuation(lt: LightInputs) -> float:
+    """att of a light with kl = kq = 0: 1 / max(kc, 1e-20), folded (GL divides by kc = 0; the core floors it)."""
+    return 1.0 / max(float(lt.kc) if lt.kc else 0.0, 1e-20)
+
+
+def attenuation(g: Graph, lt: LightInputs, Lv, label: str, shape: LightShape | None = None):
+    """att = 1 / max(kc + kl d + kq d^2, 1e-20) (glspec21 eq. 2.4), or None when it is 1.
+    ``shape``: the decisions (``light_shape``; when ``lt`` holds sockets, those of its values)."""
+    # [Lpos - P] => [Dot Lv.Lv]=d^2 (, [Length]=d) => [kc + kl d + kq d^2] => [1 / max(., 1e-20)]
+    att = (shape or light_shape(lt, MaterialInputs(0, 0, 0, 0, 0))).att
+    if not att:
         return None
-    den = float(lt.kc) if lt.kc else None
-    if lt.kq:
+    if att[0] == "const":
+        return lt.kc if is_socket(lt.kc) else constant_attenuation(lt)  # a light group's input holds it folded
+    _, has_kc, has_kl, has_kq, kq_one = att
+    den = (lt.kc if is_socket(lt.kc) else float(lt.kc)) if has_kc else None
+    if has_kq:
         d2 = g.dot(Lv, Lv)
-        q = d2 if lt.kq == 1.0 else g.math("MULTIPLY", d2, lt.kq)
+        q = d2 if kq_one else g.math("MULTIPLY", d2, lt.kq)
         den = q if den is None else g.math("ADD", q, den)
-    if lt.kl:
+    if has_kl:
         d = g.vmath("LENGTH", Lv)
         term = g.math("MULTIPLY", d, lt.kl)
         den = term if den is None else g.math("ADD", term, den)
-    if den is None:  # kc = kl = kq = 0: GL divides by zero; the core floors the denominator
-        den = 0.0
-    if not is_socket(den):
-        return 1.0 / max(den, 1e-20)
     return g.math("DIVIDE", 1.0, g.math("MAXIMUM", den, 1e-20), label=f"{label} attenuation")
 
 
-def spot_effect(g: Graph, lt: LightInputs, L, label: str):
+def spot_effect(g: Graph, lt: LightInputs, L, label: str, shape: LightShape | None = None):
     """(-L.S)^e inside the cone, 0 outside (glspec21 eq. 2.5), or None for no cone."""
     # [L . Z_light]=c => [1 - (c < cos cutoff)] x [clamp(c)^e]
-    if lt.kind != "spot" or lt.cos_cutoff <= -1.0:
+    spot = (shape or light_shape(lt, MaterialInputs(0, 0, 0, 0, 0))).spot
+    if not spot:
         return None
     c = g.dot(L, lt.z_axis)  # -L.S with S = -Z_light
     # inside when c >= cos cutoff, the edge included (GL: the spot factor is 0 when c < cos cutoff)
     inside = g.math("SUBTRACT", 1.0, g.math("LESS_THAN", c, lt.cos_cutoff), label=f"{label} inside cone")
-    if lt.exponent == 0.0:
+    if spot == "inside":
         return inside
     cone = g.math("POWER", g.math("MAXIMUM", c, 0.0), lt.exponent, label=f"{label} spot exponent")
     return g.math("MULTIPLY", inside, cone)
+
+
+def light_terms(g: Graph, P, N, V, nv, mat: MaterialInputs, lt: LightInputs, opts: EquationOptions,
+                shape: LightShape):
+    """(term, spec) of one light: its ambient + diffuse term and its specular term, each None
+    when absent. ``shape`` makes every decision, so ``lt`` and ``mat`` may hold sockets where
+    the inline equation has constants (a light group's inputs) and the nodes stay the same."""
+    label = lt.name
+    # point/spot: [Lpos] - [P] => [Normalize] = L;  sun: L = +Z of the light
+    if shape.kind == "directional":
+        L, factor = lt.z_axis, None
+    else:
+        Lv = g.sub(lt.position, P)
+        L = g.normalize(Lv)
+        factor = attenuation(g, lt, Lv, label, shape)
+        spot = spot_effect(g, lt, L, label, shape)
+        if spot is not None:
+            factor = g.fmul(factor, spot)
+        if factor is not None and opts.attenuation_cutoff > 0.0 and (shape.spot or shape.att[:1] == ("poly",)):
+            # Mesa: a light whose attenuation is below the cutoff is skipped (a folded constant
+            # attenuation is the plan's to cull)
+            keep = g.math("GREATER_THAN", factor, opts.attenuation_cutoff)
+            factor = g.math("MULTIPLY", factor, keep)
+    # [N . L] => [max 0] => [x Id Kd]  (+ [Ia_l Ka])  => [x att spot]
+    ndl = g.dot(N, L)
+    term = None
+    if shape.diffuse:
+        lambert = (toon_levels(g, ndl, mat.toon_edges, mat.toon_step, f"{label} N.L") if opts.toon
+                   else g.math("MAXIMUM", ndl, 0.0, label=f"{label} N.L"))
+        term = g.scale(g.mul(lt.diffuse, mat.diffuse), lambert)
+    if shape.ambient:
+        term = g.add(term, g.mul(lt.ambient, mat.ambient))
+    if factor is not None and term is not None:
+        term = g.scale(term, factor)
+    spec = None
+    if shape.specular:
+        # phong: [2 (N.L)(N.V) - L.V] clamped => [^n] x [N.L > 0] => [x Is Ks]
+        # blinn: [Normalize L + V]=H => [N . H] clamped => [^n] x [N.L > 0] => [x Is Ks]
+        if opts.specular_model == "phong":
+            t = g.math("MULTIPLY", ndl, nv)
+            base = g.math("SUBTRACT", g.math("ADD", t, t), g.dot(L, V), clamp=True, label=f"{label} R.V")
+        else:
+            H = g.normalize(g.add(L, V))
+            base = g.math("MULTIPLY", g.dot(N, H), 1.0, clamp=True, label=f"{label} N.H")
+        s = g.math("POWER", base, mat.shininess, label=f"{label} ^n")
+        s = g.math("MULTIPLY", s, g.math("GREATER_THAN", ndl, 0.0))
+        if opts.toon:
+            s = toon_levels(g, s, mat.toon_edges, mat.toon_step, f"{label} specular")
+        if factor is not None:
+            s = g.fmul(s, factor)
+        spec = g.scale(g.mul(lt.specular, mat.specular), s)
+    return term, spec
+
+
+# Lights of one shape from which a shared light group replaces a copy of their nodes per light
+GROUP_MIN_LIGHTS = 3
+LIGHT_GROUP_KEY = "phong_compare_light_group"  # on a light group: what it was built for
 
 
 def phong_equation(g: Graph, P, N, V, mat: MaterialInputs, lights, opts: EquationOptions, split: bool = False):
@@ -245,56 +335,29 @@ def phong_equation(g: Graph, P, N, V, mat: MaterialInputs, lights, opts: Equatio
 
     ``split``: with clamped colours and a separate specular colour, return the two clamped
     colours (primary, secondary) instead: Gouraud interpolates them apart and adds them per
-    pixel (GL_SEPARATE_SPECULAR_COLOR; phong_core/shading.py)."""
+    pixel (GL_SEPARATE_SPECULAR_COLOR; phong_core/shading.py).
+
+    Point and spot lights that share their shape (``light_shape``) with at least
+    GROUP_MIN_LIGHTS - 1 others (an area light's grid) are one node group each, built once
+    (``light_group``) with the light's values as inputs, in place of a copy of every node per
+    light: the same nodes, in the same order, so the same values; Blender's cost of adding a node
+    grows with the nodes already in its tree, so copies cost quadratic time."""
     # [Ke] + [Ia x Ka]
     primary = g.add(mat.emission, g.mul(opts.global_ambient, mat.ambient))
     secondary = None
-    specular_lights = [lt for lt in lights if lt.use_specular and mat.has_specular]
-    nv = g.dot(N, V) if specular_lights and opts.specular_model == "phong" else None
-    for lt in lights:
-        label = lt.name
-        # point/spot: [Lpos] - [P] => [Normalize] = L;  sun: L = +Z of the light
-        if lt.kind == "directional":
-            L, factor = lt.z_axis, None
-        else:
-            Lv = g.sub(lt.position, P)
-            L = g.normalize(Lv)
-            factor = attenuation(g, lt, Lv, label)
-            spot = spot_effect(g, lt, L, label)
-            if spot is not None:
-                factor = g.fmul(factor, spot)
-            if factor is not None and opts.attenuation_cutoff > 0.0 and is_socket(factor):
-                # Mesa: a light whose attenuation is below the cutoff is skipped
-                keep = g.math("GREATER_THAN", factor, opts.attenuation_cutoff)
-                factor = g.math("MULTIPLY", factor, keep)
-        # [N . L] => [max 0] => [x Id Kd]  (+ [Ia_l Ka])  => [x att spot]
-        ndl = g.dot(N, L)
-        term = None
-        if lt.use_diffuse and any(lt.diffuse):
-            lambert = (toon_levels(g, ndl, mat.toon_edges, mat.toon_step, f"{label} N.L") if opts.toon
-                       else g.math("MAXIMUM", ndl, 0.0, label=f"{label} N.L"))
-            term = g.scale(g.mul(lt.diffuse, mat.diffuse), lambert)
-        if lt.use_ambient:
-            term = g.add(term, g.mul(lt.ambient, mat.ambient))
-        if factor is not None and term is not None:
-            term = g.scale(term, factor)
+    shapes = [light_shape(lt, mat) for lt in lights]
+    nv = g.dot(N, V) if any(s.specular for s in shapes) and opts.specular_model == "phong" else None
+    counts: dict = {}
+    for s in shapes:
+        counts[s] = counts.get(s, 0) + 1
+    for lt, shape in zip(lights, shapes):
+        if shape.kind != "directional" and counts[shape] >= GROUP_MIN_LIGHTS and (shape.diffuse or shape.ambient
+                                                                               or shape.specular):
+            primary, secondary = light_group_node(g, shape, lt, P, N, V, nv, mat, opts, primary, secondary)
+            continue
+        term, spec = light_terms(g, P, N, V, nv, mat, lt, opts, shape)
         primary = g.add(primary, term)
-        if lt in specular_lights:
-            # phong: [2 (N.L)(N.V) - L.V] clamped => [^n] x [N.L > 0] => [x Is Ks]
-            # blinn: [Normalize L + V]=H => [N . H] clamped => [^n] x [N.L > 0] => [x Is Ks]
-            if opts.specular_model == "phong":
-                t = g.math("MULTIPLY", ndl, nv)
-                base = g.math("SUBTRACT", g.math("ADD", t, t), g.dot(L, V), clamp=True, label=f"{label} R.V")
-            else:
-                H = g.normalize(g.add(L, V))
-                base = g.math("MULTIPLY", g.dot(N, H), 1.0, clamp=True, label=f"{label} N.H")
-            s = g.math("POWER", base, mat.shininess, label=f"{label} ^n")
-            s = g.math("MULTIPLY", s, g.math("GREATER_THAN", ndl, 0.0))
-            if opts.toon:
-                s = toon_levels(g, s, mat.toon_edges, mat.toon_step, f"{label} specular")
-            if factor is not None:
-                s = g.fmul(s, factor)
-            spec = g.scale(g.mul(lt.specular, mat.specular), s)
+        if spec is not None:
             secondary = g.add(secondary, spec)
     if opts.clamp and opts.separate_specular and split:
         return g.clamp01(primary), (g.clamp01(secondary) if secondary is not None else (0.0, 0.0, 0.0))
@@ -304,6 +367,123 @@ def phong_equation(g: Graph, P, N, V, mat: MaterialInputs, lights, opts: Equatio
     if opts.clamp:
         colour = g.clamp01(colour)
     return colour
+
+
+# ----------------------------------------------------------------------------- light groups
+_ONE = (1.0, 1.0, 1.0)
+
+
+def _group_inputs(shape: LightShape, mat: MaterialInputs, opts: EquationOptions):
+    """The inputs of a light group of ``shape``: (name, 'VECTOR' | 'FLOAT') in order."""
+    vec, flt = "VECTOR", "FLOAT"
+    out = []
+    if shape.diffuse or shape.ambient:
+        out.append(("Primary", vec))
+    if shape.specular:
+        out.append(("Secondary", vec))
+    out += [("P", vec), ("N", vec)]
+    if shape.specular:
+        out.append(("V", vec))
+        if opts.specular_model == "phong":
+            out.append(("N.V", flt))
+    out.append(("Position", vec))
+    if shape.spot:
+        out += [("Z", vec), ("Cos Cutoff", flt)] + ([("Exponent", flt)] if shape.spot == "cone" else [])
+    if shape.att[:1] == ("const",):
+        out.append(("Attenuation", flt))
+    elif shape.att:
+        _, has_kc, has_kl, has_kq, kq_one = shape.att
+        out += [(k, flt) for k, on in (("kc", has_kc), ("kl", has_kl), ("kq", has_kq and not kq_one)) if on]
+    for key, on, sock in (("Ambient", shape.ambient, "Ka"), ("Diffuse", shape.diffuse, "Kd"),
+                          ("Specular", shape.specular, "Ks")):
+        if on:
+            out.append((key, vec))  # the light's colour, times the material's when that is a constant
+            if is_socket(getattr(mat, {"Ka": "ambient", "Kd": "diffuse", "Ks": "specular"}[sock])):
+                out.append((sock, vec))
+    if shape.specular and is_socket(mat.shininess):
+        out.append(("n", flt))
+    if opts.toon:
+        out += [(f"Toon Edge {i + 1}", flt) for i, e in enumerate(mat.toon_edges) if is_socket(e)]
+        if is_socket(mat.toon_step):
+            out.append(("Toon Step", flt))
+    return out
+
+
+def _group_key(tree_type, shape, mat, opts, inputs) -> str:
+    """What a light group depends on besides its inputs: the material constants it holds."""
+    def const(v):
+        return None if is_socket(v) else (_vec(v) if isinstance(v, (tuple, list)) else float(v))
+    baked = (const(mat.shininess), tuple(const(e) for e in mat.toon_edges), const(mat.toon_step))
+    return repr((tree_type, shape, opts.specular_model, opts.toon, opts.attenuation_cutoff, baked,
+                 tuple(n for n, _ in inputs)))
+
+
+def light_group(tree_type: str, shape: LightShape, mat: MaterialInputs, opts: EquationOptions):
+    """The node group (``tree_type``: ShaderNodeTree or GeometryNodeTree) of one light of
+    ``shape``: Primary and Secondary in, the light's terms added to them out (``light_terms``
+    on its inputs). Found again when built before for the same shape and constants."""
+    from .nodes_shader import new_interface_socket, set_interface_range, tag, layout  # noqa: PLC0415
+
+    inputs = _group_inputs(shape, mat, opts)
+    key = _group_key(tree_type, shape, mat, opts, inputs)
+    for tree in bpy.data.node_groups:
+        if tree.get(LIGHT_GROUP_KEY) == key and tree.bl_idname == tree_type:
+            return tree, inputs
+    count = sum(1 for t in bpy.data.node_groups if t.get(LIGHT_GROUP_KEY) is not None)
+    tree = bpy.data.node_groups.new(f"PhongCompare Light {count + 1} ({shape.kind})", tree_type)
+    tree[LIGHT_GROUP_KEY] = key
+    types = {"VECTOR": "NodeSocketVector", "FLOAT": "NodeSocketFloat"}
+    for name, kind in inputs:
+        set_interface_range(new_interface_socket(tree, name, "INPUT", types[kind]))
+    outputs = [n for n in ("Primary", "Secondary") if n in dict(inputs)]
+    for name in outputs:
+        new_interface_socket(tree, name, "OUTPUT", "NodeSocketVector")
+    gg = Graph(tree)
+    gin, gout = gg.new("NodeGroupInput"), gg.new("NodeGroupOutput")
+    sock = {name: gin.outputs[name] for name, _ in inputs}
+    get = sock.get
+    lt = LightInputs(name="light", kind=shape.kind, position=sock["Position"], z_axis=get("Z"),
+                     ambient=get("Ambient", (0.0, 0.0, 0.0)), diffuse=get("Diffuse", (0.0, 0.0, 0.0)),
+                     specular=get("Specular", (0.0, 0.0, 0.0)),
+                     kc=get("Attenuation", get("kc", 0.0)), kl=get("kl", 0.0), kq=get("kq", 1.0),
+                     cos_cutoff=get("Cos Cutoff", -2.0), exponent=get("Exponent", 0.0))
+    m = MaterialInputs(ambient=get("Ka", _ONE), diffuse=get("Kd", _ONE), specular=get("Ks", _ONE), emission=None,
+                       shininess=get("n", mat.shininess), has_specular=shape.specular,
+                       toon_edges=tuple(get(f"Toon Edge {i + 1}", e) for i, e in enumerate(mat.toon_edges)),
+                       toon_step=get("Toon Step", mat.toon_step))
+    term, spec = light_terms(gg, sock["P"], sock["N"], get("V"), get("N.V"), m, lt, opts, shape)
+    if "Primary" in outputs:
+        gg.feed(gout.inputs["Primary"], gg.add(sock["Primary"], term))
+    if "Secondary" in outputs:
+        gg.feed(gout.inputs["Secondary"], gg.add(sock["Secondary"], spec))
+    tag(tree)
+    layout(tree)
+    return tree, inputs
+
+
+def light_group_node(g: Graph, shape, lt: LightInputs, P, N, V, nv, mat: MaterialInputs, opts, primary, secondary):
+    """One light as an instance of its ``light_group``: returns (primary, secondary) with its terms added."""
+    tree, inputs = light_group(g.tree.bl_idname, shape, mat, opts)
+    node = g.new("ShaderNodeGroup" if g.tree.bl_idname == "ShaderNodeTree" else "GeometryNodeGroup", lt.name)
+    node.node_tree = tree
+    names = dict(inputs)
+    values = {"Primary": primary, "Secondary": secondary if secondary is not None else (0.0, 0.0, 0.0),
+              "P": P, "N": N, "V": V, "N.V": nv, "Position": lt.position, "Z": lt.z_axis,
+              "Cos Cutoff": lt.cos_cutoff, "Exponent": lt.exponent, "kc": lt.kc, "kl": lt.kl, "kq": lt.kq,
+              "n": mat.shininess, "Toon Step": mat.toon_step, "Ka": mat.ambient, "Kd": mat.diffuse,
+              "Ks": mat.specular}
+    if "Attenuation" in names:
+        values["Attenuation"] = constant_attenuation(lt)
+    for key, field in (("Ambient", "ambient"), ("Diffuse", "diffuse"), ("Specular", "specular")):
+        mv = getattr(mat, field)
+        # the material's constant is folded into the light's colour here, as the inline equation folds it
+        values[key] = getattr(lt, field) if is_socket(mv) else g.mul(getattr(lt, field), mv)
+    for i, e in enumerate(mat.toon_edges):
+        values[f"Toon Edge {i + 1}"] = e
+    for name in names:
+        g.feed(node.inputs[name], values[name])
+    return (node.outputs["Primary"] if "Primary" in names else primary,
+            node.outputs["Secondary"] if "Secondary" in names else secondary)
 
 
 def light_inputs(light, plan_entry, position, z_axis) -> LightInputs:

@@ -313,23 +313,28 @@ def tag(id_block):
 
 
 def layout(tree, dx=220.0, dy=170.0):
-    """Columns by distance from the outputs (layout kept apart from the graph logic)."""
-    depth = {}
-    feeding = {}  # node name -> the nodes linked into its inputs (from tree.links once: a socket's
-    for link in tree.links:  # .links property scans every link of the tree on each call)
-        feeding.setdefault(link.to_node.name, []).append(link.from_node)
-    outputs = [n for n in tree.nodes if not n.outputs or n.type in ("GROUP_OUTPUT", "OUTPUT_MATERIAL")]
-    stack = [(n, 0) for n in outputs]
-    while stack:
-        n, d = stack.pop()
-        if depth.get(n.name, -1) >= d:
-            continue
-        depth[n.name] = d
-        for m in feeding.get(n.name, ()):
-            stack.append((m, d + 1))
+    """Columns by distance from the outputs (layout kept apart from the graph logic): a node's
+    column is the longest path from it to a node that feeds none, found in one pass over the
+    links in reverse topological order (linear in nodes and links)."""
+    nodes = list(tree.nodes)
+    index = {n.name: i for i, n in enumerate(nodes)}
+    feeding = [[] for _ in nodes]  # per node: the nodes linked into its inputs (tree.links read once:
+    consumers = [0] * len(nodes)  # a socket's .links property scans every link of the tree on each call)
+    for link in tree.links:
+        src, dst = index[link.from_node.name], index[link.to_node.name]
+        feeding[dst].append(src)
+        consumers[src] += 1
+    depth = [0] * len(nodes)
+    ready = [i for i, c in enumerate(consumers) if c == 0]
+    while ready:
+        i = ready.pop()
+        for j in feeding[i]:
+            depth[j] = max(depth[j], depth[i] + 1)
+            consumers[j] -= 1
+            if consumers[j] == 0:
+                ready.append(j)
     rows = {}
-    for n in tree.nodes:
-        d = depth.get(n.name, 0)
+    for n, d in zip(nodes, depth):
         k = rows.get(d, 0)
         rows[d] = k + 1
         n.location = (-dx * d, -dy * k)
