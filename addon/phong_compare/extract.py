@@ -262,8 +262,11 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False, mesh_cache=None, 
             remap[s] = mat_index[key]
         meshes.append(replace(mesh_rec, material_index=remap[local]))
 
-    for ob, M, label in areas:  # their grids follow the light's size as the meshes see it
-        grid, why = _area_light(ob, M, label, settings, mapping_only, meshes)
+    # area lights: their grids follow each light's size as the meshes see it, within one budget
+    wanted = [_area_grid_wanted(ob, M, label, meshes) for ob, M, label in areas]
+    grids = iter(mapping.area_grid_budget([w for w in wanted if w is not None]))
+    for (ob, M, label), want in zip(areas, wanted):
+        grid, why = _area_light(ob, M, label, settings, mapping_only, want, None if want is None else next(grids))
         lights += grid
         if why:
             skipped.append((label, why))
@@ -639,33 +642,54 @@ def _light(ob, M, label, scene_settings, mapping_only=False):
 AREA_GRID = " (area grid "  # the label of a grid point: 'Panel (area grid 3 of 16)'
 
 
-def _area_light(ob, M, label, scene_settings, mapping_only, meshes):
+def _area_emits(ob, M, label):
+    """Why an area light emits nothing (None when it does)."""
+    if not np.isfinite(M).all():
+        raise ExtractionError(f"light '{label}' has a non-finite transform")
+    if getattr(getattr(ob.data, "cycles", None), "is_portal", False):
+        return "a light portal (an area light that emits nothing in Cycles)"
+    if np.linalg.norm(M[:3, 2]) == 0.0:
+        return "zero scale: no direction"
+    return None
+
+
+def _area_size(data):
+    size_x = float(data.size)
+    return size_x, (float(data.size_y) if data.shape in ("RECTANGLE", "ELLIPSE") else size_x)
+
+
+def _area_grid_wanted(ob, M, label, meshes):
+    """(nu, nv): the grid an area light gets for its own size as the meshes see it
+    (``mapping.area_grid_side``), before the scene's budget; None when it emits nothing."""
+    if _area_emits(ob, M, label) is not None:
+        return None
+    size_x, size_y = _area_size(ob.data)
+    distance = _distance_to_meshes(M[:3, 3], meshes)
+    nu = mapping.area_grid_side(np.linalg.norm(M[:3, 0] * size_x), distance)
+    nv = mapping.area_grid_side(np.linalg.norm(M[:3, 1] * size_y), distance)
+    if ob.data.shape in ("SQUARE", "DISK"):
+        nu = nv = max(nu, nv)
+    return nu, nv
+
+
+def _area_light(ob, M, label, scene_settings, mapping_only, wanted, grid):
     """(lights, note) for an area light: a grid of spot lights of cut-off 90 degrees and
     exponent 1 (a one-sided Lambert emitter, Cycles' area light), at the centres of equal cells
     of its square, rectangle, disk or ellipse (``mapping.area_grid``), each with an equal share of
-    its power (``mapping.area_intensity``). The grid has more points the larger the light looks
-    from the nearest extracted geometry (``mapping.area_grid_side``). An approximation of the
-    true area light (docs/blender-mapping.md measures how close); the note says so."""
+    its power (``mapping.area_intensity``). ``wanted``: the grid its size as the nearest extracted
+    geometry sees it asks for (``_area_grid_wanted``); ``grid``: the one it gets within the
+    scene's budget of grid points (``mapping.area_grid_budget``). An approximation of the true
+    area light (docs/blender-mapping.md measures how close); the note says so, with the grid."""
+    why = _area_emits(ob, M, label)
+    if why is not None:
+        return [], why
     data = ob.data
-    if not np.isfinite(M).all():
-        raise ExtractionError(f"light '{label}' has a non-finite transform")
-    cycles = getattr(data, "cycles", None)
-    if getattr(cycles, "is_portal", False):
-        return [], "a light portal (an area light that emits nothing in Cycles)"
     z = M[:3, 2]
     nz = np.linalg.norm(z)
-    if nz == 0.0:
-        return [], "zero scale: no direction"
     shape = data.shape
-    size_x = float(data.size)
-    size_y = float(data.size_y) if shape in ("RECTANGLE", "ELLIPSE") else size_x
-    ax_u, ax_v = M[:3, 0] * size_x, M[:3, 1] * size_y  # the light's sides in world space
+    size_x, size_y = _area_size(data)
     centre = M[:3, 3]
-    distance = _distance_to_meshes(centre, meshes)
-    nu = mapping.area_grid_side(np.linalg.norm(ax_u), distance)
-    nv = mapping.area_grid_side(np.linalg.norm(ax_v), distance)
-    if shape in ("SQUARE", "DISK"):
-        nu = nv = max(nu, nv)
+    nu, nv = grid
     local = mapping.area_grid(shape, size_x, size_y, nu, nv)
     count = len(local)
     direction = tuple(float(v) for v in -z / nz)
@@ -694,6 +718,9 @@ def _area_light(ob, M, label, scene_settings, mapping_only, meshes):
     note = (f"area light ({shape.lower()}) approximated by a grid of {nu} x {nv} point lights"
             if count > 1 or shape != "SQUARE" else "area light approximated by one point light at its centre")
     note += " (one-sided, cosine falloff)"
+    if tuple(grid) != tuple(wanted):
+        note += (f"; {wanted[0]} x {wanted[1]} for its size, fewer within the scene's budget of "
+                 f"{mapping.AREA_POINT_BUDGET} grid points for all its area lights")
     spread = float(getattr(data, "spread", math.pi))
     if spread < math.pi - 1e-6:
         note += f"; its spread {math.degrees(spread):.0f} degrees is not modelled (180 degrees)"

@@ -148,6 +148,9 @@ def default_surface() -> dict:
 AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
 AREA_CELL_ANGLE = 0.25  # largest angle (radians) one grid cell subtends from the nearest scene point
 AREA_MAX_SIDE = 8  # at most 8 x 8 point lights per area light
+# at most this many grid points for all of a scene's area lights together: each is a light of the
+# core and of the node setup (a node group instance per point and tree), and of every render
+AREA_POINT_BUDGET = 64
 
 
 def area_grid_side(extent: float, distance: float, cell_angle: float = AREA_CELL_ANGLE,
@@ -162,6 +165,22 @@ def area_grid_side(extent: float, distance: float, cell_angle: float = AREA_CELL
     if not distance > 0.0:
         return max_side
     return max(1, min(max_side, math.ceil(extent / (float(distance) * cell_angle) - 1e-9)))
+
+
+def area_grid_budget(sides, budget: int | None = None) -> list[tuple[int, int]]:
+    """The (nu, nv) grids of a scene's area lights within ``budget`` points in all: ``sides``,
+    each light's own (``area_grid_side`` per axis), when they fit; otherwise every side scaled by
+    one factor (the largest that fits, each light keeping at least one point, a square grid
+    square), so the lights keep their proportions. Both renderers use these grids."""
+    budget = AREA_POINT_BUDGET if budget is None else int(budget)
+    sides = [(max(1, int(nu)), max(1, int(nv))) for nu, nv in sides]
+    if sum(nu * nv for nu, nv in sides) <= budget:
+        return sides
+    def scaled(f):
+        return [(max(1, math.floor(nu * f + 1e-9)), max(1, math.floor(nv * f + 1e-9))) for nu, nv in sides]
+    # the points grow with the factor, which changes them only at k / side: the largest that fits
+    factors = sorted({k / s for side in sides for s in side for k in range(1, s + 1)}, reverse=True)
+    return next((g for g in map(scaled, factors) if sum(nu * nv for nu, nv in g) <= budget), scaled(0.0))
 
 
 def _concentric(a: float, b: float) -> tuple[float, float]:

@@ -4,8 +4,11 @@
 - extraction: every grid point is the light's matrix applied to its cell centre, the points
   share the power (P colour / pi^2 in all), disks and ellipses stay inside their outline, and the
   grid grows with the light's size as the scene sees it;
+- the scene's budget of grid points: several near area lights share it, each grid scaled down;
 - parity: the Phong node setup builds the same lights, so core and Blender (Cycles) agree at the
-  thresholds of the other lights (test_blender_parity.py's);
+  thresholds of the other lights (test_blender_parity.py's), a near light's 8 x 8 grid included,
+  whose Build stays small (one light node group instance per grid point, nodes_equation) and
+  renders exactly as the setup that copies every node per light;
 - against Cycles' own area light (a Lambert plane under square, disk and rectangle lights): the
   grid is an approximation, measured here and in docs/blender-mapping.md.
 """
@@ -24,7 +27,7 @@ from tests.blender.test_blender_parity import CYCLES_AS_IS, CYCLES_EXPLAINED, _c
 
 bpy = bs.bpy
 extract, nodes, render_setup, precision = bs.pipeline()
-from phong_compare import mapping  # noqa: E402
+from phong_compare import mapping, nodes_equation, pipeline  # noqa: E402
 
 pytestmark = pytest.mark.blender
 ROOT = Path(__file__).resolve().parents[2]
@@ -58,6 +61,20 @@ def test_points_share_the_power():
     one = mapping.area_intensity(100.0, (1.0, 0.5, 0.0), 1)
     assert one == pytest.approx((100 / math.pi ** 2, 50 / math.pi ** 2, 0.0))
     assert mapping.area_intensity(100.0, (1.0, 0.5, 0.0), 16)[0] * 16 == pytest.approx(one[0])
+
+
+def test_budget_scales_every_grid_by_one_factor():
+    assert mapping.area_grid_budget([(8, 8)], 64) == [(8, 8)]  # within the budget: the light's own grid
+    assert mapping.area_grid_budget([(3, 2), (1, 1)], 7) == [(3, 2), (1, 1)]
+    # four 8 x 8 grids in 64 points: sqrt(64 / 256) = 1/2 of every side
+    assert mapping.area_grid_budget([(8, 8)] * 4, 64) == [(4, 4)] * 4
+    # two 8 x 8 grids in 64: the largest s with 2 s^2 <= 64 is 5
+    assert mapping.area_grid_budget([(8, 8), (8, 8)], 64) == [(5, 5), (5, 5)]
+    # an 8 x 2 rectangle and a 4 x 4 square in 16: the factor 7/8 gives 7 x 1 and 3 x 3 (16 points);
+    # every larger one, up to 1, the full 8 x 2 and 4 x 4 (32)
+    assert mapping.area_grid_budget([(8, 2), (4, 4)], 16) == [(7, 1), (3, 3)]
+    # more lights than the budget: one point each, never none
+    assert mapping.area_grid_budget([(2, 2)] * 5, 3) == [(1, 1)] * 5
 
 
 # ----------------------------------------------------------------------------- extraction
@@ -118,6 +135,30 @@ def test_phong_values_are_shared_and_portals_skipped():
     assert "portal" in dict(skipped)["Portal"]
 
 
+def test_near_area_lights_share_the_budget():
+    scene = bs.reset()
+    bs.camera(scene)
+    bs.plane("Ground", 4.0, (0.0, 0.0, 0.0))
+    panels = [(-1.0, -1.0, 300.0), (1.0, -1.0, 100.0), (-1.0, 1.0, 100.0), (1.0, 1.0, 100.0)]
+    for k, (x, y, watts) in enumerate(panels):
+        bs.light(scene, "area", f"Panel{k}", location=(x, y, 0.3), target=(x, y, 0.0), size=2.0, energy=watts)
+    core_scene, skipped = extract.extract_scene(scene)
+    notes = dict(skipped)
+    per_light = {f"Panel{k}": [lt for lt in core_scene.lights if lt.name.startswith(f"Panel{k} ")] for k in range(4)}
+    # each wants 8 x 8 (2 / (0.3 x 0.25) cells per side, at most 8); four share the 64 points: 4 x 4 each
+    assert [len(v) for v in per_light.values()] == [16] * 4 and len(core_scene.lights) <= mapping.AREA_POINT_BUDGET
+    for k, (_, _, watts) in enumerate(panels):
+        note = notes[f"Panel{k}"]
+        assert "grid of 4 x 4 point lights" in note and "8 x 8 for its size" in note and "budget of 64" in note
+        # the light's power is shared among the points it gets: P / pi^2 in all
+        assert np.sum([lt.diffuse for lt in per_light[f"Panel{k}"]], axis=0) == pytest.approx([watts / math.pi ** 2] * 3)
+    # one near light alone keeps its 8 x 8 grid, and its note names no budget
+    for k in range(1, 4):
+        bpy.data.objects.remove(bpy.data.objects[f"Panel{k}"])
+    core_scene, skipped = extract.extract_scene(scene)
+    assert len(core_scene.lights) == 64 and "budget" not in dict(skipped)["Panel0"]
+
+
 # ----------------------------------------------------------------------------- parity with the node setup
 @pytest.mark.parametrize("mode,kind", [("phong", k) for k in bs.AREA_LIGHTS] + [("gouraud", "area_disk"),
                                                                                ("flat", "area_rectangle")])
@@ -129,6 +170,68 @@ def test_area_light_parity_cycles(mode, kind, tmp_path):
           f"ΔE max {case['explained']['de_max']:.3g}")
     assert case["raw"]["pixels"] > 2000
     assert not problems, _save(case, problems)
+
+
+def _near_panel():
+    """The parity scene under a 3 x 3 square light 1.6 above the origin: 8 x 8 grid points.
+    60 W keeps the values in the range of the other parity scenes (at most about 1.5)."""
+    scene = bs.parity_scene("area_square", False, 96, 72)
+    lamp = bpy.data.objects["Lamp"]
+    bs.look_at(lamp, (0.0, -0.5, 1.6), (0.0, 0.0, 0.0))
+    lamp.data.size, lamp.data.energy = 3.0, 60.0
+    return scene
+
+
+@pytest.mark.parametrize("mode", ["phong", "gouraud"])
+def test_near_area_light_builds_small_and_keeps_parity(mode, tmp_path):
+    import time
+
+    scene = _near_panel()
+    core_scene, _ = pipeline.extract(scene, shading=mode)
+    n = len(core_scene.lights)
+    assert n == 64
+    t = time.perf_counter()
+    report = nodes.build_phong_nodes(scene, core_scene, mode=mode, live=mode == "phong")  # live: the Build button
+    seconds = time.perf_counter() - t
+    light_groups = {g.name: len(g.nodes) for g in bpy.data.node_groups if g.get(nodes_equation.LIGHT_GROUP_KEY)}
+    trees = {k: v for k, v in report.node_groups.items() if k not in light_groups}
+    print(f"{mode}: {n} grid points, build {seconds:.2f} s, {sum(report.node_groups.values())} nodes: {report.node_groups}")
+    # a copy of the equation per light was 30 to 40 nodes per light and tree (3275 nodes per-pixel,
+    # 7553 Gouraud on this scene, 44 s and 130 s); now one group node per light and tree
+    assert light_groups and all(v <= 40 for v in light_groups.values())
+    assert all(v <= n + 80 for v in trees.values()), trees
+    instances = [nd for g in bpy.data.node_groups if g.name in trees for nd in g.nodes
+                 if nd.type == "GROUP" and nd.node_tree.name in light_groups]
+    assert len(instances) == n * len(trees)
+    assert seconds < 20.0  # 0.5 s per-pixel, 1.5 s Gouraud when measured, alone on the machine
+    nodes.restore_original_materials(scene)
+    assert not any(g.get(nodes_equation.LIGHT_GROUP_KEY) for g in bpy.data.node_groups)
+    # and the same thresholds as every other light against the core
+    case = run_case("area_near", False, mode, "CYCLES", tmp_path, build=_near_panel)
+    problems = _check(case, "raw", CYCLES_AS_IS) + _check(case, "explained", CYCLES_EXPLAINED)
+    print(f"near {mode}: raw max abs {case['raw']['max_abs']:.2g} ΔE max {case['raw']['de_max']:.3g}; "
+          f"explained max abs {case['explained']['max_abs']:.2g} ΔE max {case['explained']['de_max']:.3g}")
+    assert case["raw"]["pixels"] > 2000
+    assert not problems, _save(case, problems)
+
+
+@pytest.mark.parametrize("mode", ["phong", "flat"])
+def test_light_groups_render_as_the_copied_nodes(mode, tmp_path, monkeypatch):
+    """The same setup with a copy of the equation per light (no light groups) and with the
+    light groups: Cycles renders the same pixels, bit for bit."""
+    scene = bs.parity_scene("area_disk", False, 64, 48)
+    core_scene, _ = pipeline.extract(scene, shading=mode)
+    assert len(core_scene.lights) >= nodes_equation.GROUP_MIN_LIGHTS
+    images, counts = [], []
+    for min_lights in (10 ** 9, nodes_equation.GROUP_MIN_LIGHTS):
+        monkeypatch.setattr(nodes_equation, "GROUP_MIN_LIGHTS", min_lights)
+        with pipeline.phong_setup(scene, core_scene, mode) as report:
+            images.append(pipeline.render(scene, "CYCLES", tmp_path / f"{mode}_{min_lights}.exr")[0])
+        counts.append(sum(report.node_groups.values()))
+    print(f"{mode}: {len(core_scene.lights)} lights, {counts[0]} nodes copied, {counts[1]} with light groups")
+    assert counts[1] < counts[0] / 2
+    assert images[0][..., 3].min() < 0.5 < images[0][..., 3].max()  # the scene is in view
+    assert np.array_equal(images[0], images[1])
 
 
 # ----------------------------------------------------------------------------- against Cycles' area light
