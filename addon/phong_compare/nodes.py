@@ -235,9 +235,15 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
             source = ("attribute", "split")
         else:
             source = ("attribute",)
-        if mode != "phong" and values.textured:
-            report.notes.append(f"{base}: textures are built for per-pixel Phong only; {mode} uses the "
-                                "material's factors without them")
+        left_out = [t for t in (getattr(values, f"{k}_texture") for k in ("ambient", "diffuse", "emission"))
+                    if t and not nodes_geometry.textures_built(mode, textures[t])]
+        if mode != "phong" and left_out:
+            why = ("the core samples them at each triangle's mean UV, one colour per triangle, which a polygon's "
+                   "face value cannot hold" if mode == "flat" else
+                   "CLIP with Closest or an 8-bit sRGB image, or an 8-bit sRGB image before Blender 5.3, which "
+                   "the Geometry Nodes Image Texture samples otherwise")
+            report.notes.append(f"{base}: textures are not built for {mode} ({why}); it uses the material's "
+                                "factors without them")
         nodes_shader.build_material_tree(mat, source, fog_group)
         generated[key] = mat
         report.materials.append(mat.name)
@@ -301,7 +307,8 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
             slots = [s or filler for s in slot_materials] or [filler]
             group = nodes_geometry.build_geometry_group(f"{GROUP_PREFIX} {mode.title()} {ob.name}", core_scene, plan,
                                                         mode, slots, light_objects, camera_ob,
-                                                        nodes_geometry.evaluated_normals_domain(ob), live=live)
+                                                        nodes_geometry.evaluated_normals_domain(ob), live=live,
+                                                        uv_map=nodes_geometry.render_uv_map(ob))
             mod = ob.modifiers.new(MODIFIER, "NODES")
             mod.node_group = group
             report.node_groups[group.name] = len(group.nodes)

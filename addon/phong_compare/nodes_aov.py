@@ -168,7 +168,7 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
                 group = nodes_geometry.build_geometry_group(
                     f"{nodes_shader.GROUP_PREFIX} {mode.title()} AOV {ob.name}", core_scene, plan, mode,
                     [v or filler for v in values], light_objects, bl_scene.camera,
-                    domains[ob.name], attributes=attributes)
+                    domains[ob.name], attributes=attributes, uv_map=nodes_geometry.render_uv_map(ob))
                 mod = ob.modifiers.new(nodes_mod.MODIFIER, "NODES")
                 mod.node_group = group
                 added.append((ob, mod))

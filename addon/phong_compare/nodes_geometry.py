@@ -136,6 +136,79 @@ def newell_normal(g: Graph):
     return total.outputs["Value"]
 
 
+def render_uv_map(ob) -> str | None:
+    """The name of the render UV map of ``ob``'s evaluated mesh (what the extraction reads), or None."""
+    data = ob.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    layers = getattr(data, "uv_layers", None)
+    layer = next((u for u in layers if u.active_render), None) if layers is not None and len(layers) else None
+    return None if layer is None else layer.name
+
+
+def textures_built(mode: str, texture) -> bool:
+    """Whether the ``mode`` geometry group samples core ``texture`` as the core does: Gouraud per
+    corner at the corner's UV (``texture_colour``), except CLIP with Closest or with an 8-bit sRGB
+    image, which the Geometry Nodes Image Texture samples otherwise (measured, bpy 5.3, at 400
+    random UVs: Closest up to the full texel value off inside [0, 1], Linear on sRGB bytes 0.24
+    near the edges; every other case within 1e-6 of phong_core/texture.py); flat not at all (the
+    core samples at each triangle's mean UV, which Blender's face domain cannot hold for a
+    polygon of several triangles). 8-bit sRGB images from Blender SRGB_BYTES_ENCODED on only."""
+    clip_differs = texture.extension == "CLIP" and (texture.interpolation == "Closest" or texture.srgb_encoded)
+    return mode == "gouraud" and not clip_differs and (not texture.srgb_encoded or bpy.app.version >= SRGB_BYTES_ENCODED)
+
+
+# The Geometry Nodes Image Texture returns an 8-bit sRGB image's values encoded (as the core
+# interpolates them) in 5.3; 4.2 and 4.5 return them decoded before the interpolation (measured:
+# 0.17 off the core's per-corner colour with Linear). Versions between are not measured: left out.
+SRGB_BYTES_ENCODED = (5, 3, 0)
+
+
+def srgb_decode(g: Graph, colour):
+    """The sRGB transfer function per channel (phong_core/texture.py srgb_to_linear):
+    c / 12.92 where c <= 0.04045, ((c + 0.055) / 1.055)^2.4 elsewhere."""
+    sep = g.new("ShaderNodeSeparateXYZ")
+    g.feed(sep.inputs[0], colour)
+    out = g.new("ShaderNodeCombineXYZ")
+    for i in range(3):
+        c = sep.outputs[i]
+        low = g.math("GREATER_THAN", c, 0.04045)  # 1 on the power branch
+        curve = g.math("POWER", g.math("DIVIDE", g.math("ADD", g.math("MAXIMUM", c, 0.04045), 0.055), 1.055), 2.4)
+        linear = g.math("DIVIDE", c, 12.92)
+        # [low] x curve + (1 - [low]) x linear: one branch is multiplied by exactly 0
+        g.feed(out.inputs[i], g.math("ADD", g.math("MULTIPLY", curve, low),
+                                     g.math("MULTIPLY", linear, g.math("SUBTRACT", 1.0, low))))
+    return out.outputs[0]
+
+
+def texture_colour(g: Graph, texture, uv_map: str):
+    """The colour of core ``texture`` (texture.py) at the UV map ``uv_map`` on the evaluated
+    domain (the corner's own UV for Gouraud): the Geometry Nodes Image Texture of its Blender
+    image, interpolation and extension, which returns 8-bit sRGB images encoded, as the core
+    interpolates them (decoded after the lookup here). No image, or one whose file is missing:
+    the core's one magenta pixel, a constant. Shared within the tree."""
+    cache = g.__dict__.setdefault("_texture_colours", {})
+    if texture.name in cache:
+        return cache[texture.name]
+    image = bpy.data.images.get(texture.source) if texture.source else None
+    if image is None or tuple(image.size) == (0, 0):  # no image, or its file missing: the core's magenta pixel
+        colour = tuple(float(x) for x in texture.pixels[0, 0, :3])
+        if texture.srgb_encoded:
+            colour = tuple(x / 12.92 if x <= 0.04045 else ((x + 0.055) / 1.055) ** 2.4 for x in colour)
+    else:
+        uv = g.new("GeometryNodeInputNamedAttribute")
+        uv.data_type = "FLOAT_VECTOR"
+        uv.inputs["Name"].default_value = uv_map
+        node = g.new("GeometryNodeImageTexture", f"{texture.name}")
+        node.interpolation = texture.interpolation
+        node.extension = texture.extension
+        node.inputs["Image"].default_value = image
+        g.feed(node.inputs["Vector"], uv.outputs["Attribute"])
+        colour = node.outputs["Color"]
+        if texture.srgb_encoded:
+            colour = srgb_decode(g, colour)
+    cache[texture.name] = colour
+    return colour
+
+
 def _modifier_group(name: str):
     """A new geometry node group usable as a modifier: Geometry in, Geometry out."""
     tree = bpy.data.node_groups.new(name, "GeometryNodeTree")
@@ -149,13 +222,15 @@ def _modifier_group(name: str):
 
 def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials, light_objects, camera_ob,
                          normals_domain: str = "CORNER", live: bool = False,
-                         attributes=(ATTRIBUTE, SPECULAR_ATTRIBUTE)):
+                         attributes=(ATTRIBUTE, SPECULAR_ATTRIBUTE), uv_map: str | None = None):
     """The per-object geometry node group. ``slot_materials``: per slot, (core Material, has_specular);
     ``normals_domain``: the object's (``evaluated_normals_domain``), for ``corner_normal``;
     ``live``: the material values stay in named Index Switch nodes (never folded into the
     equation's constants), so ``write_slot_values`` can change them without a rebuild;
     ``attributes``: the names it stores (colour, separate specular colour), which the material
-    reads (nodes_shader.material_colour; the single-render setup gives each mode its own)."""
+    reads (nodes_shader.material_colour; the single-render setup gives each mode its own);
+    ``uv_map``: the object's render UV map (``render_uv_map``), which textured slots sample
+    (``textures_built``: Gouraud), each coefficient the texture times its factor, as the core."""
     if not supported():
         raise RuntimeError(f"{mode} shading in Blender needs Blender {'.'.join(map(str, MIN_VERSION))}+ "
                            f"(geometry nodes with matrices); this is {bpy.app.version_string}. Per-pixel Phong works here.")
@@ -217,12 +292,22 @@ def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials,
     mats = [m for m, _ in slot_materials]
     has_spec = any(s for _, s in slot_materials)
     label = (lambda key: f"Phong {key}") if live else (lambda key: None)
+    textures = {t.name: t for t in core_scene.textures}
+
+    def coefficient(m, kind):
+        """A slot's Ka / Kd / Ke: its colour, or [texture at the UV] x its colour where textured."""
+        name = getattr(m, f"{kind}_texture")
+        value = tuple(getattr(m, kind))
+        if not name or uv_map is None or not textures_built(mode, textures[name]):
+            return value
+        return g.vmath("MULTIPLY", texture_colour(g, textures[name], uv_map), value)
+
     mat = eq.MaterialInputs(
-        ambient=_switch(g, index, [tuple(m.ambient) for m in mats], "VECTOR", label("ambient")),
-        diffuse=_switch(g, index, [tuple(m.diffuse) for m in mats], "VECTOR", label("diffuse")),
+        ambient=_switch(g, index, [coefficient(m, "ambient") for m in mats], "VECTOR", label("ambient")),
+        diffuse=_switch(g, index, [coefficient(m, "diffuse") for m in mats], "VECTOR", label("diffuse")),
         specular=_switch(g, index, [tuple(m.specular) if s else (0.0, 0.0, 0.0) for m, s in slot_materials], "VECTOR",
                          label("specular")),
-        emission=_switch(g, index, [tuple(m.emission) for m in mats], "VECTOR", label("emission")),
+        emission=_switch(g, index, [coefficient(m, "emission") for m in mats], "VECTOR", label("emission")),
         shininess=_switch(g, index, [float(m.shininess) for m in mats], "FLOAT", label("shininess")),
         has_specular=has_spec,
     )
