@@ -218,15 +218,15 @@ def _backfacing_faces(setup: ShadingSetup, faces: np.ndarray) -> np.ndarray:
     return dot(n, setup.forward) > 0
 
 
-def _light(setup: ShadingSetup, P, N, mat_index, slots=None, bary=None):
+def _light(setup: ShadingSetup, P, N, mat_index, slots=None, bary=None, uv=None):
     """Illuminate with clamping as configured. Returns (3, N) or (primary, secondary).
     ``slots``: the points' faces (positions in ``setup.faces``), which textured coefficients (with
     the points' barycentrics ``bary``) and the shadow rays need: each ray starts off its face's
     plane and skips that face (shadows.py)."""
     V = _view_vectors(setup, P)
     mat = setup.materials.at(mat_index)
-    if setup.textures is not None and slots is not None and bary is not None:
-        mat = setup.textures.apply(mat, mat_index, setup.faces.faces.take(slots), bary)
+    if setup.textures is not None and slots is not None and (bary is not None or uv is not None):
+        mat = setup.textures.apply(mat, mat_index, setup.faces.faces.take(slots), bary, uv)
     shadow = None
     if setup.shadows is not None:
         ng, faces = take(setup.faces.ng_world, slots), setup.faces.faces.take(slots)
@@ -360,12 +360,13 @@ def _flat_colours(setup: ShadingSetup, faces: np.ndarray):
         P, N = take(fd.center_rel, faces), take(fd.flat_n_world, faces)
     if setup.two_sided:
         N = np.where(_backfacing_faces(setup, faces), -N, N)
-    corner = np.zeros((3, faces.size))
     if setup.flat == "provoking":
-        corner[2] = 1.0
-    else:
-        corner[:] = 1.0 / 3.0  # the triangle's mean UV
-    return _light(setup, P, N, _mat_index(setup, faces), faces, corner)
+        corner = np.zeros((3, faces.size))
+        corner[2] = 1.0  # the provoking vertex's UV
+        return _light(setup, P, N, _mat_index(setup, faces), faces, corner)
+    # centroid: the UV of the polygon's centre, the mean of its corners' (as Blender's face domain)
+    uv = setup.textures.polygon_uv(fd.geometry, fd.faces.take(faces)) if setup.textures is not None else None
+    return _light(setup, P, N, _mat_index(setup, faces), faces, uv=uv)
 
 
 def shade_flat(setup: ShadingSetup, samples: Samples) -> np.ndarray:

@@ -5,7 +5,10 @@ A material's ``diffuse_texture`` / ``ambient_texture`` / ``emission_texture`` na
 texture's colour at the point's UV (the material's colour is then the factor: Principled's
 1 - Metallic, an emission strength). UVs are per corner (``Mesh.uvs``) and interpolated with the
 sample's barycentrics, which the renderer computes perspective-correct (the ray-face
-intersection), so textures are perspective-correct as in OpenGL and Blender.
+intersection), so textures are perspective-correct as in OpenGL and Blender. Gouraud lights each
+corner with the coefficients at the corner's own UV; flat (centroid) lights a polygon at its
+centre with them at the mean UV of its corners (``TextureSet.polygon_uv``, Blender's face-domain
+average), flat at the provoking vertex at that vertex's UV.
 
 Sampling follows Blender's Image Texture node (Cycles' image lookup):
 - pixel (i, j) of a W x H image covers u in [i / W, (i + 1) / W), row j counted from the bottom
@@ -117,12 +120,31 @@ class TextureSet:
         c = self.corner_uvs.take(faces, axis=0)  # (N, 3, 2)
         return (c * np.asarray(bary, dtype=np.float64).T[:, :, None]).sum(axis=1).T
 
-    def apply(self, mat, mat_index, faces, bary):
-        """``mat`` (lighting.MaterialArrays) with its textured colours multiplied per point."""
+    def polygon_uv(self, geometry, faces: np.ndarray) -> np.ndarray:
+        """(2, n) UV of flat shading for the (global) ``faces``: the mean UV of each one's
+        polygon's distinct corners (geometry.face_polygon), as Blender's face domain averages
+        a corner attribute, where the flat-shading point is the polygon's centre; a triangle's
+        mean UV without polygons. Per polygon, made once."""
+        if geometry.face_polygon is None:
+            return self.uv(faces, np.full((3, faces.shape[0]), 1.0 / 3.0))
+        if getattr(self, "_polygon_uv", None) is None:
+            poly = geometry.face_polygon
+            npoly = int(poly.max()) + 1 if poly.size else 0
+            corners = self.corner_uvs.reshape(-1, 2)  # corner k of face f at 3 f + k
+            key = (poly[:, None] * geometry.positions.shape[0] + geometry.triangles).ravel()
+            _, first = np.unique(key, return_index=True)  # a polygon's corner: one vertex, one UV
+            owner = poly.repeat(3)[first]
+            count = np.maximum(np.bincount(owner, minlength=npoly), 1).astype(np.float64)
+            self._polygon_uv = np.stack([np.bincount(owner, weights=corners[first, k], minlength=npoly) / count
+                                         for k in range(2)])
+        return self._polygon_uv[:, geometry.face_polygon.take(faces)]
+
+    def apply(self, mat, mat_index, faces, bary, uv=None):
+        """``mat`` (lighting.MaterialArrays) with its textured colours multiplied per point
+        (at the points' barycentrics ``bary`` in ``faces``, or at the given (2, N) ``uv``)."""
         from dataclasses import replace  # noqa: PLC0415
 
         n = faces.shape[0]
-        uv = None
         changes = {}
         for kind in self.KINDS:
             idx = self.index[kind]

@@ -238,9 +238,7 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
         left_out = [t for t in (getattr(values, f"{k}_texture") for k in ("ambient", "diffuse", "emission"))
                     if t and not nodes_geometry.textures_built(mode, textures[t])]
         if mode != "phong" and left_out:
-            why = ("the core samples them at each triangle's mean UV, one colour per triangle, which a polygon's "
-                   "face value cannot hold" if mode == "flat" else
-                   "CLIP with Closest or an 8-bit sRGB image, or an 8-bit sRGB image before Blender 5.3, which "
+            why = ("CLIP with Closest or an 8-bit sRGB image, or an 8-bit sRGB image before Blender 5.3, which "
                    "the Geometry Nodes Image Texture samples otherwise")
             report.notes.append(f"{base}: textures are not built for {mode} ({why}); it uses the material's "
                                 "factors without them")

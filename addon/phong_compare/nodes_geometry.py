@@ -145,15 +145,17 @@ def render_uv_map(ob) -> str | None:
 
 
 def textures_built(mode: str, texture) -> bool:
-    """Whether the ``mode`` geometry group samples core ``texture`` as the core does: Gouraud per
-    corner at the corner's UV (``texture_colour``), except CLIP with Closest or with an 8-bit sRGB
-    image, which the Geometry Nodes Image Texture samples otherwise (measured, bpy 5.3, at 400
-    random UVs: Closest up to the full texel value off inside [0, 1], Linear on sRGB bytes 0.24
-    near the edges; every other case within 1e-6 of phong_core/texture.py); flat not at all (the
-    core samples at each triangle's mean UV, which Blender's face domain cannot hold for a
-    polygon of several triangles). 8-bit sRGB images from Blender SRGB_BYTES_ENCODED on only."""
+    """Whether the ``mode`` geometry group samples core ``texture`` as the core does
+    (``texture_colour``): Gouraud per corner at the corner's UV, flat per polygon at the mean UV
+    of its corners (the face domain's average; the core's flat point is the polygon's centre,
+    phong_core/texture.py polygon_uv). Except CLIP with Closest or with an 8-bit sRGB image,
+    which the Geometry Nodes Image Texture samples otherwise (measured, bpy 5.3, at 400 random
+    UVs: Closest up to the full texel value off inside [0, 1], Linear on sRGB bytes 0.24 near the
+    edges; every other case within 1e-6 of phong_core/texture.py), and 8-bit sRGB images before
+    Blender SRGB_BYTES_ENCODED."""
     clip_differs = texture.extension == "CLIP" and (texture.interpolation == "Closest" or texture.srgb_encoded)
-    return mode == "gouraud" and not clip_differs and (not texture.srgb_encoded or bpy.app.version >= SRGB_BYTES_ENCODED)
+    return (mode in ("gouraud", "flat") and not clip_differs
+            and (not texture.srgb_encoded or bpy.app.version >= SRGB_BYTES_ENCODED))
 
 
 # The Geometry Nodes Image Texture returns an 8-bit sRGB image's values encoded (as the core
@@ -181,7 +183,7 @@ def srgb_decode(g: Graph, colour):
 
 def texture_colour(g: Graph, texture, uv_map: str):
     """The colour of core ``texture`` (texture.py) at the UV map ``uv_map`` on the evaluated
-    domain (the corner's own UV for Gouraud): the Geometry Nodes Image Texture of its Blender
+    domain (the corner's own UV for Gouraud, the mean of the face's corners for flat): the Geometry Nodes Image Texture of its Blender
     image, interpolation and extension, which returns 8-bit sRGB images encoded, as the core
     interpolates them (decoded after the lookup here). No image, or one whose file is missing:
     the core's one magenta pixel, a constant. Shared within the tree."""
@@ -230,7 +232,7 @@ def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials,
     ``attributes``: the names it stores (colour, separate specular colour), which the material
     reads (nodes_shader.material_colour; the single-render setup gives each mode its own);
     ``uv_map``: the object's render UV map (``render_uv_map``), which textured slots sample
-    (``textures_built``: Gouraud), each coefficient the texture times its factor, as the core."""
+    (``textures_built``), each coefficient the texture times its factor, as the core."""
     if not supported():
         raise RuntimeError(f"{mode} shading in Blender needs Blender {'.'.join(map(str, MIN_VERSION))}+ "
                            f"(geometry nodes with matrices); this is {bpy.app.version_string}. Per-pixel Phong works here.")

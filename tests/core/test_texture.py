@@ -197,3 +197,25 @@ def test_compiled_backend_leaves_textured_scenes_to_the_reference_and_says_so():
     got = pc.render(scene, backend="numba")
     assert np.array_equal(got.rgba, ref.rgba)
     assert got.stats["backend"] == "numpy" and "textured" in got.stats["backend_note"]
+
+
+def test_flat_samples_the_polygons_mean_uv():
+    """A quad that is one polygon (polygon_index 0 for both triangles): flat shading lights it at
+    the polygon's centre, so it samples the mean UV of its four corners, one colour for the
+    polygon (Blender's face domain averages a corner attribute so), not each triangle's own mean."""
+    from dataclasses import replace
+
+    two = np.zeros((1, 2, 4))
+    two[0, 0, :3], two[0, 1, :3] = (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)  # u < 1/2 red, u >= 1/2 blue
+    corner_uv = np.array([[0.0, 0.5], [1.0, 0.5], [1.0, 0.5], [0.4, 0.5]])
+    T = np.array([[0, 1, 2], [0, 2, 3]])
+    # the polygon's mean u: (0 + 1 + 1 + 0.4) / 4 = 0.6, blue; the second triangle's alone 0.467, red
+    assert corner_uv[:, 0].mean() > 0.5 > corner_uv[T[1], 0].mean()
+    scene = _quad_scene(Texture(name="t", pixels=two, interpolation="Closest"), eye=(0.0, -3.0, 0.0), uvs=corner_uv[T])
+    quad = validate_scene(replace(scene, meshes=(replace(scene.meshes[0], polygon_index=np.zeros(2, dtype=np.int64)),)))
+    img = pc.render(quad, shading="flat").rgba
+    below, above = img[34, 40, :3], img[14, 24, :3]  # one pixel in each triangle
+    assert np.allclose(below, (0.0, 0.0, 2.0)) and np.allclose(above, (0.0, 0.0, 2.0))
+    # two separate triangles: each its own mean UV
+    img = pc.render(scene, shading="flat").rgba
+    assert np.allclose(img[34, 40, :3], (0.0, 0.0, 2.0)) and np.allclose(img[14, 24, :3], (0.5, 0.0, 0.0))

@@ -1,9 +1,9 @@
-"""Image textures in the Gouraud node setup (nodes_geometry.texture_colour) against the core,
-which samples them per corner at the corner's own UV and lights each corner with the textured
-Ka, Kd, Ke (phong_core/shading.py _gouraud_corners), in Cycles at the thresholds of the
-untextured scenes (test_blender_parity.py); the flat setup, which cannot hold the core's colour
-per triangle of a polygon, and the CLIP cases the Geometry Nodes Image Texture samples otherwise,
-leave textures out and say so. Scenes: phong_tools.oracles.blender_scenes.texture_scene (a plane
+"""Image textures in the Gouraud and flat node setups (nodes_geometry.texture_colour) against the
+core, which lights each Gouraud corner with Ka, Kd, Ke textured at the corner's own UV
+(phong_core/shading.py _gouraud_corners) and each flat polygon with them at the mean UV of its
+corners (texture.py polygon_uv), in Cycles at the thresholds of the untextured scenes
+(test_blender_parity.py); the CLIP cases the Geometry Nodes Image Texture samples otherwise leave
+textures out and say so. Scenes: phong_tools.oracles.blender_scenes.texture_scene (a plane
 whose UVs run outside [0, 1] and a UV sphere with Blender's seams), as test_blender_textures.py."""
 
 from __future__ import annotations
@@ -36,21 +36,21 @@ CASES = [("png", "Linear", "EXTEND", "sRGB", "Base Color"), ("png", "Linear", "M
          ("missing", "Linear", "REPEAT", "sRGB", "Base Color")]
 
 
-def _left_out(path, interpolation, extension, space, socket) -> bool:
+def _left_out(path, interpolation, extension, space, socket, mode="gouraud") -> bool:
     """True, once the build's note is checked, where this Blender's Geometry Nodes Image Texture
     samples otherwise and the setup leaves the texture out: 8-bit sRGB before 5.3
     (nodes_geometry.SRGB_BYTES_ENCODED; 4.2 and 4.5 decode before interpolating, 0.17 off)."""
     from phong_compare import nodes_geometry
 
     scene = bs.texture_scene(path, interpolation, extension, space, socket)
-    core_scene, _ = extract.extract_scene(scene, shading="gouraud")
+    core_scene, _ = extract.extract_scene(scene, shading=mode)
     (tex,) = core_scene.textures
-    if nodes_geometry.textures_built("gouraud", tex):
+    if nodes_geometry.textures_built(mode, tex):
         return False
     assert tex.srgb_encoded and bpy.app.version < nodes_geometry.SRGB_BYTES_ENCODED
-    report = nodes.build_phong_nodes(scene, core_scene, mode="gouraud")
+    report = nodes.build_phong_nodes(scene, core_scene, mode=mode)
     nodes.restore_original_materials(scene)
-    assert any("textures are not built for gouraud" in n and "before Blender 5.3" in n for n in report.notes), report.notes
+    assert any(f"textures are not built for {mode}" in n and "before Blender 5.3" in n for n in report.notes), report.notes
     print(f"{interpolation} {extension} {space} {socket}: left out and noted in Blender {bpy.app.version_string}")
     return True
 
@@ -91,6 +91,25 @@ def test_gouraud_closest_texture_parity_cycles(images, extension, tmp_path):
     assert not problems, _save(case, problems)
 
 
+@pytest.mark.parametrize("image,interpolation,extension,space,socket", [c for c in CASES if c[0] != "missing"])
+def test_flat_textured_parity_cycles(images, image, interpolation, extension, space, socket, tmp_path):
+    """The explained thresholds, and the raw p99 and coverage ones. Not the raw maxima: on this
+    scene a few pixels' centres lie on a polygon boundary, where Cycles' sub-pixel sample offset
+    (reproduced in the explained render) picks the neighbouring polygon's flat colour; measured
+    raw max abs 0.03 to 0.1 with and without a texture (a missing image's constant magenta: 0.073)."""
+    name = f"flat_{image}_{interpolation}_{extension}_{space.replace(' ', '')}_{socket.replace(' ', '')}"
+    if _left_out(images[image], interpolation, extension, space, socket, "flat"):
+        return
+    case = run_case(name, False, "flat", "CYCLES", tmp_path,
+                    build=lambda: bs.texture_scene(images[image], interpolation, extension, space, socket))
+    raw_limits = {k: CYCLES_AS_IS[k] for k in ("de_p99", "coverage_mismatch")}
+    problems = _check(case, "raw", raw_limits) + _check(case, "explained", CYCLES_EXPLAINED)
+    print(f"{name}: raw max abs {case['raw']['max_abs']:.2g} p99 {case['raw']['de_p99']:.3g}; explained max abs "
+          f"{case['explained']['max_abs']:.2g} ΔE max {case['explained']['de_max']:.3g}")
+    assert case["raw"]["pixels"] > 2000
+    assert not problems, _save(case, problems)
+
+
 def test_the_texture_is_what_brings_gouraud_close(images, tmp_path, monkeypatch):
     """The same case with the geometry nodes' textures left out (the factors alone, as before)
     is far from the core: the parity above is the texture's, not the lighting's alone."""
@@ -102,30 +121,26 @@ def test_the_texture_is_what_brings_gouraud_close(images, tmp_path, monkeypatch)
     assert case["explained"]["max_abs"] > 100 * CYCLES_EXPLAINED["max_abs"], case["explained"]
 
 
-@pytest.mark.parametrize("mode,interpolation,extension,why", [
-    ("flat", "Linear", "REPEAT", "triangle's mean UV"),
-    ("gouraud", "Closest", "CLIP", "CLIP with Closest"),
-    ("gouraud", "Linear", "CLIP", "CLIP with Closest or an 8-bit sRGB image")])
-def test_textures_left_out_are_noted(images, mode, interpolation, extension, why):
+@pytest.mark.parametrize("mode,interpolation,extension", [("gouraud", "Closest", "CLIP"), ("flat", "Linear", "CLIP")])
+def test_textures_left_out_are_noted(images, mode, interpolation, extension):
     scene = bs.texture_scene(images["png"], interpolation, extension, "sRGB")
     core_scene, _ = extract.extract_scene(scene, shading=mode)
     report = nodes.build_phong_nodes(scene, core_scene, mode=mode)
     try:
         notes = [n for n in report.notes if "textures are not built" in n]
-        assert len(notes) == 1 and why in notes[0] and mode in notes[0], report.notes
+        assert len(notes) == 1 and "CLIP with Closest or an 8-bit sRGB image" in notes[0] and mode in notes[0], report.notes
         kinds = {nd.bl_idname for g in bpy.data.node_groups if g.get("phong_compare_generated") for nd in g.nodes}
         assert "GeometryNodeImageTexture" not in kinds
     finally:
         nodes.restore_original_materials(scene)
-    # and built where it is (Gouraud, no CLIP): one Image Texture node per tree, no note
-    if mode == "flat":
-        scene = bs.texture_scene(images["png"], interpolation, extension, "Non-Color")
-        core_scene, _ = extract.extract_scene(scene, shading="gouraud")
-        report = nodes.build_phong_nodes(scene, core_scene, mode="gouraud")
-        try:
-            assert not [n for n in report.notes if "textures are not built" in n], report.notes
-            trees = [g for g in bpy.data.node_groups if g.get("phong_compare_generated") and g.bl_idname == "GeometryNodeTree"]
-            assert trees and all(sum(nd.bl_idname == "GeometryNodeImageTexture" for nd in g.nodes) == 1 for g in trees)
-            assert np.all([t.interpolation == "Linear" for g in trees for t in g.nodes if t.bl_idname == "GeometryNodeImageTexture"])
-        finally:
-            nodes.restore_original_materials(scene)
+    # built where it is (no CLIP, Non-Color): one Image Texture node per tree, no note
+    scene = bs.texture_scene(images["png"], interpolation, "REPEAT", "Non-Color")
+    core_scene, _ = extract.extract_scene(scene, shading=mode)
+    report = nodes.build_phong_nodes(scene, core_scene, mode=mode)
+    try:
+        assert not [n for n in report.notes if "textures are not built" in n], report.notes
+        trees = [g for g in bpy.data.node_groups if g.get("phong_compare_generated") and g.bl_idname == "GeometryNodeTree"]
+        tex = [[t for t in g.nodes if t.bl_idname == "GeometryNodeImageTexture"] for g in trees]
+        assert trees and all(len(t) == 1 and t[0].interpolation == interpolation for t in tex)
+    finally:
+        nodes.restore_original_materials(scene)
