@@ -480,7 +480,8 @@ def step_notes(r, a):
     grey.node_tree.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
     area = bpy.data.objects.new("Panel Light", bpy.data.lights.new("Panel Light", "AREA"))
     # 2 above the scene's box (a 1 m square: a 2 x 2 grid of point lights); at the origin, inside
-    # the box, it was the largest grid, 8 x 8, and the live Build of 66 lights took 58-82 s here
+    # the box, it is the largest grid, 8 x 8, whose live Build took 58-82 s here before the light
+    # groups (tests/blender/test_blender_area_lights.py times a near light's Build now)
     area.location = (0.0, -3.0, 4.0)
     scene.collection.objects.link(area)
     scene.collection.objects.link(bpy.data.objects.new("Marker", None))
