@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 
 import bpy
 
-from . import nodes_geometry, nodes_shader
+from . import nodes_equation, nodes_geometry, nodes_shader
 from .core import module as core_module
 from .nodes_shader import GROUP_PREFIX, TAG
 
@@ -235,9 +235,13 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
             source = ("attribute", "split")
         else:
             source = ("attribute",)
-        if mode != "phong" and values.textured:
-            report.notes.append(f"{base}: textures are built for per-pixel Phong only; {mode} uses the "
-                                "material's factors without them")
+        left_out = [t for t in (getattr(values, f"{k}_texture") for k in ("ambient", "diffuse", "emission"))
+                    if t and not nodes_geometry.textures_built(mode, textures[t])]
+        if mode != "phong" and left_out:
+            why = ("CLIP with Closest or an 8-bit sRGB image, or an 8-bit sRGB image before Blender 5.3, which "
+                   "the Geometry Nodes Image Texture samples otherwise")
+            report.notes.append(f"{base}: textures are not built for {mode} ({why}); it uses the material's "
+                                "factors without them")
         nodes_shader.build_material_tree(mat, source, fog_group)
         generated[key] = mat
         report.materials.append(mat.name)
@@ -301,13 +305,17 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
             slots = [s or filler for s in slot_materials] or [filler]
             group = nodes_geometry.build_geometry_group(f"{GROUP_PREFIX} {mode.title()} {ob.name}", core_scene, plan,
                                                         mode, slots, light_objects, camera_ob,
-                                                        nodes_geometry.evaluated_normals_domain(ob), live=live)
+                                                        nodes_geometry.evaluated_normals_domain(ob), live=live,
+                                                        uv_map=nodes_geometry.render_uv_map(ob))
             mod = ob.modifiers.new(MODIFIER, "NODES")
             mod.node_group = group
             report.node_groups[group.name] = len(group.nodes)
         report.objects.append(ob.name)
     for g in list(phong_groups.values()) + ([fog_group] if fog_group else []):
         report.node_groups[g.name] = len(g.nodes)
+    for g in bpy.data.node_groups:  # the light groups the equation shares between lights (nodes_equation)
+        if g.get(nodes_equation.LIGHT_GROUP_KEY) is not None and _is_generated(g):
+            report.node_groups[g.name] = len(g.nodes)
     return report
 
 
