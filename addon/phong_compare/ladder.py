@@ -29,9 +29,12 @@ API (pipeline.run_task and the add-on's ladder operator call it):
     chain_triples(bl_scene, engine, key, *, samples, seed, alone=False) -> list
                                                      what a render of that rung applies
     skip_reason(bl_scene, engine, key) -> str | None a rung that changes nothing for this file
-    render_ladder(bl_scene, engine, out_dir, *, samples, isolated=None, alone=True) -> dict
+    cannot_render(bl_scene, engine) -> str | None    why this Blender cannot render the file as saved
+    render_ladder(bl_scene, engine, out_dir, *, samples, isolated=None, alone=True, settings=()) -> dict
                                                      every Blender rung rendered (two seeds), or
                                                      skipped with its reason
+    render_ladder_steps(...)                         the same as a generator, one render per step
+                                                     (the add-on's Run Ladder shows its progress)
 
 Runs in Blender 3.4 to 5.x; every setting is given back afterwards (render_setup.applied).
 """
@@ -257,6 +260,20 @@ def skip_reason(bl_scene, engine: str, key: str) -> str | None:
     return None
 
 
+def cannot_render(bl_scene, engine: str) -> str | None:
+    """Why this Blender cannot render the file as saved (the ladder's first rung), or None:
+    Cycles' denoising on in a build with no denoiser (Debian's Blender 3.4 has no
+    OpenImageDenoise: its render fails with "Build without OpenImageDenoiser")."""
+    if render_setup.engine_id(engine) != "CYCLES":
+        return None
+    c = bl_scene.cycles
+    if getattr(c, "use_denoising", False) and not getattr(c, "denoiser", "x"):
+        return (f"scene '{bl_scene.name}': Cycles denoising is on (Render > Sampling > Render > Denoise) and this "
+                f"Blender {bpy.app.version_string} has no denoiser: the file as saved cannot be rendered here; "
+                "turn Denoise off for the ladder")
+    return None
+
+
 def _see_through(bl_scene) -> bool:
     kinds = {f["kind"] for f in unmodelled.scan(bl_scene)}
     return bool(kinds & {"transparency", "transmission", "subsurface", "object_volume", "world_volume"})
@@ -264,7 +281,7 @@ def _see_through(bl_scene) -> bool:
 
 # ----------------------------------------------------------------------------- render
 def render_ladder(bl_scene, engine, out_dir, *, samples: int = SAMPLES, isolated=None, alone: bool = True,
-                  seeds=(0, 1), only=None) -> dict:
+                  seeds=(0, 1), only=None, settings=()) -> dict:
     """Render every Blender rung of ``bl_scene`` with ``engine`` into ``out_dir``: per rung
     ``<key>.npz`` and ``<key>-seed1.npz`` (rgba; the noise floor; EEVEE: only for the file as
     saved when its two seeds give one image, its rungs are then deterministic), and with ``alone``
@@ -272,58 +289,116 @@ def render_ladder(bl_scene, engine, out_dir, *, samples: int = SAMPLES, isolated
     changes nothing for the file is skipped with its reason. ``isolated``: the isolating
     configuration's two renders already made (paths of two .npz), else rendered here. ``only``:
     the rungs to render (the others skipped, "not asked for"; the file as saved always).
+    ``settings``: (owner, attribute, value) triples in force for every render and every check
+    (the add-on's smaller size), given back after each.
 
     Returns {"rungs": [{"key", "status": "rendered" | "skipped", "reason", "seconds",
-    "files": {...}}], "samples", "seconds"}."""
+    "files": {...}}], "samples", "seconds"}. ``render_ladder_steps`` is the same one render at
+    a time."""
+    steps = render_ladder_steps(bl_scene, engine, out_dir, samples=samples, isolated=isolated, alone=alone,
+                                seeds=seeds, only=only, settings=settings)
+    while True:
+        try:
+            next(steps)
+        except StopIteration as stop:
+            return stop.value
+
+
+def _jobs(key: str, deterministic: bool, alone: bool, seeds) -> list:
+    """(name, seed, alone, file name) of each render of a rung made from triples."""
+    jobs = [("seed0", seeds[0], False, f"{key}.npz")]
+    if not deterministic:
+        jobs.append(("seed1", seeds[1], False, f"{key}-seed1.npz"))
+    if alone and key != "as_saved":
+        jobs.append(("alone", seeds[0], True, f"{key}-alone.npz"))
+    return jobs
+
+
+def render_ladder_steps(bl_scene, engine, out_dir, *, samples: int = SAMPLES, isolated=None, alone: bool = True,
+                        seeds=(0, 1), only=None, settings=()):
+    """``render_ladder`` as a generator: before each render it yields ``(done, total, key, job)``
+    (renders made so far, renders planned, the rung, "seed0" | "seed1" | "alone"), with every
+    setting of the scene as it was (the renders' own settings are applied around each render
+    and given back at once; closing the generator there leaves the scene untouched). Its return
+    value is ``render_ladder``'s."""
     engine_name = render_setup.engine_id(engine)
+    problem = cannot_render(bl_scene, engine_name)
+    if problem:
+        raise ValueError(problem)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
     rungs = []
     exr = out_dir / "render.exr"
     deterministic, info = False, {}
-    for key in blender_rungs():
-        images: dict = {}
-        entry = {"key": key, "status": "rendered", "reason": None, "seconds": 0.0, "files": {}}
-        reason = None if key in ("as_saved", "isolated") else skip_reason(bl_scene, engine_name, key)
+    keys = blender_rungs()
+    with render_setup.applied(bl_scene, settings):
+        reasons = {key: None if key in ("as_saved", "isolated") else skip_reason(bl_scene, engine_name, key)
+                   for key in keys}
+    for key in keys:
         if only is not None and key not in only and key != "as_saved":
-            reason = "not asked for"
-        if reason:
-            entry.update(status="skipped", reason=reason)
-            rungs.append(entry)
-            continue
-        t = time.perf_counter()
-        if key == "isolated":
-            if isolated is not None:
-                entry["files"] = {"seed0": str(isolated[0]), "seed1": str(isolated[1])}
-                entry["reused"] = "the native run's renders"
-            else:
-                for s, name in zip(seeds, ("seed0", "seed1")):
-                    rgba, _, _ = renders.render_native(bl_scene, engine_name, exr, seed=s)
-                    path = out_dir / (f"{key}.npz" if name == "seed0" else f"{key}-seed1.npz")
-                    np.savez_compressed(path, rgba=rgba)
-                    entry["files"][name] = str(path)
-        else:
-            jobs = [("seed0", seeds[0], False, f"{key}.npz")]
-            if not deterministic:
-                jobs.append(("seed1", seeds[1], False, f"{key}-seed1.npz"))
-            if alone and key != "as_saved":
-                jobs.append(("alone", seeds[0], True, f"{key}-alone.npz"))
-            for name, seed, by_itself, fname in jobs:
-                triples = chain_triples(bl_scene, engine_name, key, samples=samples, seed=seed, alone=by_itself)
-                with render_setup.applied(bl_scene, triples):
-                    rgba, _ = render_setup.render_blender(bl_scene, engine_name, exr)
-                np.savez_compressed(out_dir / fname, rgba=rgba)
-                entry["files"][name] = str(out_dir / fname)
-                images[name] = rgba
-            if key == "as_saved" and engine_name != "CYCLES" and np.array_equal(images["seed0"], images["seed1"]):
-                # EEVEE's samples follow a fixed pattern: two seeds give one image, so the rungs
-                # after it are rendered once (their noise floor is 0, as measured here)
-                deterministic = True
-                info["deterministic"] = "the two seeds of the file as saved give the same image"
-        entry["seconds"] = time.perf_counter() - t
-        rungs.append(entry)
-    for p in out_dir.glob("render*.exr"):
-        p.unlink()
-    return {"rungs": rungs, "samples": int(samples), "seconds": time.perf_counter() - t_all, **info}
+            reasons[key] = "not asked for"
 
+    def planned():
+        n = 0
+        for key in keys:
+            if reasons[key]:
+                continue
+            if key == "isolated":
+                n += 0 if isolated is not None else len(seeds)
+            else:
+                n += len(_jobs(key, deterministic, alone, seeds))
+        return n
+
+    done = 0
+    try:
+        for key in keys:
+            images: dict = {}
+            entry = {"key": key, "status": "rendered", "reason": None, "seconds": 0.0, "files": {}}
+            if reasons[key]:
+                entry.update(status="skipped", reason=reasons[key])
+                rungs.append(entry)
+                continue
+            t = time.perf_counter()
+            if key == "isolated":
+                if isolated is not None:
+                    entry["files"] = {"seed0": str(isolated[0]), "seed1": str(isolated[1])}
+                    entry["reused"] = "the native run's renders"
+                else:
+                    for s, name in zip(seeds, ("seed0", "seed1")):
+                        t_wait = time.perf_counter()
+                        yield done, planned(), key, name
+                        waited = time.perf_counter() - t_wait  # the time between steps is not the rung's
+                        t, t_all = t + waited, t_all + waited
+                        with render_setup.applied(bl_scene, settings):
+                            rgba, _, _ = renders.render_native(bl_scene, engine_name, exr, seed=s)
+                        done += 1
+                        path = out_dir / (f"{key}.npz" if name == "seed0" else f"{key}-seed1.npz")
+                        np.savez_compressed(path, rgba=rgba)
+                        entry["files"][name] = str(path)
+            else:
+                for name, seed, by_itself, fname in _jobs(key, deterministic, alone, seeds):
+                    t_wait = time.perf_counter()
+                    yield done, planned(), key, name
+                    waited = time.perf_counter() - t_wait
+                    t, t_all = t + waited, t_all + waited
+                    with render_setup.applied(bl_scene, settings):
+                        triples = chain_triples(bl_scene, engine_name, key, samples=samples, seed=seed,
+                                                alone=by_itself)
+                        with render_setup.applied(bl_scene, triples):
+                            rgba, _ = render_setup.render_blender(bl_scene, engine_name, exr)
+                    done += 1
+                    np.savez_compressed(out_dir / fname, rgba=rgba)
+                    entry["files"][name] = str(out_dir / fname)
+                    images[name] = rgba
+                if key == "as_saved" and engine_name != "CYCLES" and np.array_equal(images["seed0"], images["seed1"]):
+                    # EEVEE's samples follow a fixed pattern: two seeds give one image, so the rungs
+                    # after it are rendered once (their noise floor is 0, as measured here)
+                    deterministic = True
+                    info["deterministic"] = "the two seeds of the file as saved give the same image"
+            entry["seconds"] = time.perf_counter() - t
+            rungs.append(entry)
+    finally:
+        for p in out_dir.glob("render*.exr"):
+            p.unlink()
+    return {"rungs": rungs, "samples": int(samples), "seconds": time.perf_counter() - t_all, **info}

@@ -14,6 +14,12 @@ the generator): a modal operator calls ``tick()`` on each timer event and ``canc
 ``run()`` does everything at once (scripts, background mode). A job cancelled while its work
 runs stops at the work's next progress report (``Cancelled``); the thread touches no Blender
 data, so the operator ends at once and the thread's result is dropped.
+
+``JobOperator`` is what an operator running such a job mixes in (Compare, Run Ladder): from the
+UI (invoke with a window) a modal operator ticked by a timer, one step per tick, Esc cancelling;
+from a script or in background mode (no event loop: modal operators never run) ``execute``
+does every step at once. One job at a time: ``Progress.current`` is the running one, and the
+operators' polls refuse while it is set.
 """
 
 from __future__ import annotations
@@ -170,9 +176,9 @@ class Steps:
     ``error`` set); ``cancel()`` stops it (the generator's ``finally`` blocks run); ``run()``
     does every step in the calling thread's loop and returns the result (or raises)."""
 
-    def __init__(self, steps, progress: Progress):
+    def __init__(self, steps, progress: Progress | None = None):
         self.steps = steps
-        self.progress = progress
+        self.progress = progress if progress is not None else _Silent()
         self.result = None
         self.error = None
         self.done = False
@@ -253,3 +259,121 @@ class Steps:
         if self.error is not None:
             raise self.error
         return self.result
+
+
+class _Silent:
+    """The progress of a job nobody watches (a script's call of the job's steps)."""
+
+    fraction, text = 0.0, ""
+
+    def update(self, fraction: float, text: str | None = None) -> None:
+        self.fraction = fraction
+        if text is not None:
+            self.text = text
+
+
+def running_refusal(cls) -> bool:
+    """For an operator's poll: False, with the reason shown on the greyed button, while a job runs."""
+    current = Progress.current
+    if current is None:
+        return True
+    cls.poll_message_set(f"{current.title} is running (Esc cancels it)")
+    return False
+
+
+class JobOperator:
+    """Mixin of an operator that runs a job of ``Steps`` (see the module docstring).
+
+    The operator defines ``job_title`` (the status bar's), ``job_steps(context)`` (the
+    generator), ``job_finish(context, result)`` (store the result, return the report line) and
+    ``cancelled_message``; ``job_check(context)`` may refuse with a UserError before anything
+    starts. ``modal`` ticks the job on each timer event and swallows other events (the scene
+    stays as the job sees it until it ends); Esc cancels: the generator is closed, so its
+    ``finally`` and ``with`` blocks give back what it changed, and nothing is stored."""
+
+    TICK = 0.05  # seconds between the modal operator's timer events
+    job_title = "Phong job"
+    cancelled_message = "cancelled"
+    _steps = None
+    _timer = None
+    _progress = None
+
+    def job_check(self, context) -> None:
+        return None
+
+    def job_steps(self, context):
+        raise NotImplementedError
+
+    def job_finish(self, context, result) -> str:
+        raise NotImplementedError
+
+    def _job_start(self, context, hint: str = "") -> None:
+        self._progress = Progress(context, self.job_title, hint=hint)
+        self._steps = Steps(self.job_steps(context), self._progress)
+
+    def _job_finish(self, context):
+        if self._steps.error is not None:
+            raise self._steps.error
+        return self.job_finish(context, self._steps.result)
+
+    def execute(self, context):
+        def run():
+            self.job_check(context)
+            self._job_start(context)
+            with self._progress:
+                try:
+                    self._steps.run()
+                except BaseException:
+                    self._steps.cancel()
+                    raise
+                return self._job_finish(context)
+        return execute_safely(self, run)
+
+    def invoke(self, context, event):
+        import bpy  # noqa: PLC0415 - this module is importable without Blender (tests)
+
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        if execute_safely(self, lambda: self.job_check(context)) != {"FINISHED"}:
+            return {"CANCELLED"}
+        self._job_start(context, hint="Esc cancels")
+        self._progress.begin()
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(self.TICK, window=context.window)
+        wm.modal_handler_add(self)
+        self._redraw(context)
+        return {"RUNNING_MODAL"}
+
+    def _job_end(self, context) -> None:
+        if self._timer is not None:
+            context.window_manager.event_timer_remove(self._timer)
+            self._timer = None
+        self._progress.end()
+        self._redraw(context)
+
+    @staticmethod
+    def _redraw(context) -> None:
+        for area in context.screen.areas if context.screen else ():
+            if area.type in {"VIEW_3D", "PROPERTIES", "IMAGE_EDITOR", "STATUSBAR"}:
+                area.tag_redraw()
+
+    def modal(self, context, event):
+        if event.type == "ESC" and event.value == "PRESS":
+            self._steps.cancel()
+            self._job_end(context)
+            self.report({"WARNING"}, self.cancelled_message)
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"RUNNING_MODAL"}  # the scene stays as the job sees it until it ends
+        try:
+            running = self._steps.tick()
+        except BaseException as e:  # noqa: BLE001 - Steps keeps errors; this is a bug in the driver
+            self._steps.error = e
+            running = False
+        self._redraw(context)
+        if running:
+            return {"RUNNING_MODAL"}
+        self._job_end(context)
+        if isinstance(self._steps.error, Cancelled):
+            return {"CANCELLED"}
+        return execute_safely(self, lambda: self._job_finish(context))

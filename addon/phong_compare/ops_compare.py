@@ -3,10 +3,11 @@
 Compare runs comparison.compare_steps: from the UI as a modal operator driven by a timer, one
 stage per tick (the core render and the CIEDE2000 comparison in a worker thread, so the cursor
 counter, the status bar and the Phong panels show the progress), Esc cancelling between stages
-or during the core render (the previous results stay); from a script (EXEC) all at once. At
-the end: the images 'Phong Core', 'Phong Blender', 'Phong ΔE2000' (packed into the .blend),
-the statistics in ``scene.phong.result``, the per-object notes in ``scene.phong.notes``, and the
-heat map in an Image Editor fitted to it. Undoable as one step.
+or during the core render (the previous results stay); from a script (EXEC) all at once
+(ops_common.JobOperator, which Run Ladder shares). At the end: the images 'Phong Core',
+'Phong Blender', 'Phong ΔE2000' (packed into the .blend), the statistics in
+``scene.phong.result``, the per-object notes in ``scene.phong.notes``, and the heat map in an
+Image Editor fitted to it. Undoable as one step.
 
 Show Image switches an Image Editor between the three images; Flip toggles core and Blender.
 """
@@ -17,9 +18,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty
 
 from . import images
-from .ops_common import Cancelled, Progress, Steps, UserError, execute_safely
-
-TICK = 0.05  # seconds between the modal operator's timer events
+from .ops_common import JobOperator, UserError, execute_safely, running_refusal
 
 
 def describe(result, shown: str) -> str:
@@ -32,7 +31,7 @@ def describe(result, shown: str) -> str:
             f"{100 * c.above_jnd:.3g} % above 1 JND; {c.coverage_mismatch_pixels} coverage mismatch px{other}; {shown}")
 
 
-class PHONG_OT_compare(bpy.types.Operator):
+class PHONG_OT_compare(JobOperator, bpy.types.Operator):
     """Render the core and Blender images, compare them in CIEDE2000 and show the ΔE heat map; \
 the statistics appear in the Phong panels. Esc cancels"""
 
@@ -53,32 +52,23 @@ the statistics appear in the Phong panels. Esc cancels"""
         default=False,
     )
 
-    _steps = None
-    _timer = None
-    _progress = None
+    job_title = "Phong compare"
+    cancelled_message = "Compare cancelled: the previous results are kept"
 
     @classmethod
     def poll(cls, context):
         if context.scene is None:
             return False
-        if Progress.current is not None:
-            cls.poll_message_set("a comparison is running (Esc cancels it)")
-            return False
-        return True
+        return running_refusal(cls)
 
-    def _start(self, context):
+    def job_steps(self, context):
         from . import comparison  # noqa: PLC0415 - loaded on use (the pipeline)
         scene = context.scene
-        self._progress = Progress(context, "Phong compare", hint="Esc cancels" if not bpy.app.background else "")
-        self._steps = Steps(comparison.compare_steps(scene, scene.phong.engine, self.native, self.use_existing),
-                            self._progress)
+        return comparison.compare_steps(scene, scene.phong.engine, self.native, self.use_existing)
 
-    def _finish(self, context):
-        """Store the finished job's results and say what they are (raises its error)."""
+    def job_finish(self, context, result):
+        """Store the finished job's results and say what they are."""
         from . import comparison  # noqa: PLC0415
-        if self._steps.error is not None:
-            raise self._steps.error
-        result = self._steps.result
         scene = context.scene
         comparison.store_result(scene, result.values)
         if result.notes:
@@ -86,71 +76,11 @@ the statistics appear in the Phong panels. Esc cancels"""
         shown = images.show(context, bpy.data.images[result.heat_name])
         return describe(result, shown)
 
-    def _guard(self, context) -> None:
+    def job_check(self, context) -> None:
         """The file guard of the add-on's preferences (preferences.py): refusals raise UserError."""
         from . import preferences  # noqa: PLC0415
         for note in preferences.check_open_file(*preferences.settings(context)):
             self.report({"WARNING"}, note)
-
-    def execute(self, context):
-        def run():
-            self._guard(context)
-            self._start(context)
-            with self._progress:
-                try:
-                    self._steps.run()
-                except BaseException:
-                    self._steps.cancel()
-                    raise
-                return self._finish(context)
-        return execute_safely(self, run)
-
-    def invoke(self, context, event):
-        if bpy.app.background or context.window is None:
-            return self.execute(context)
-        if execute_safely(self, lambda: self._guard(context)) != {"FINISHED"}:
-            return {"CANCELLED"}
-        self._start(context)
-        self._progress.begin()
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(TICK, window=context.window)
-        wm.modal_handler_add(self)
-        self._redraw(context)
-        return {"RUNNING_MODAL"}
-
-    def _end(self, context):
-        if self._timer is not None:
-            context.window_manager.event_timer_remove(self._timer)
-            self._timer = None
-        self._progress.end()
-        self._redraw(context)
-
-    @staticmethod
-    def _redraw(context):
-        for area in context.screen.areas if context.screen else ():
-            if area.type in {"VIEW_3D", "PROPERTIES", "IMAGE_EDITOR", "STATUSBAR"}:
-                area.tag_redraw()
-
-    def modal(self, context, event):
-        if event.type == "ESC" and event.value == "PRESS":
-            self._steps.cancel()
-            self._end(context)
-            self.report({"WARNING"}, "Compare cancelled: the previous results are kept")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"RUNNING_MODAL"}  # the scene stays as the comparison sees it until it ends
-        try:
-            running = self._steps.tick()
-        except BaseException as e:  # noqa: BLE001 - Steps keeps errors; this is a bug in the driver
-            self._steps.error = e
-            running = False
-        self._redraw(context)
-        if running:
-            return {"RUNNING_MODAL"}
-        self._end(context)
-        if isinstance(self._steps.error, Cancelled):
-            return {"CANCELLED"}
-        return execute_safely(self, lambda: self._finish(context))
 
 
 class PHONG_OT_show_image(bpy.types.Operator):

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import bpy
 
-from .ops_common import UserError, execute_safely
+from .ops_common import UserError, execute_safely, running_refusal
 
 LAST_FIT = "phong_compare_fit"  # ID property on the material: the last fit's description
 FIELDS = (("ambient", "Ka"), ("diffuse", "Kd"), ("specular", "Ks"), ("shininess", "n"), ("emission", "Ke"))
@@ -113,7 +113,7 @@ and specular model) and tick its Use Phong"""
         if getattr(context, "material", None) is None:
             cls.poll_message_set("no active material")
             return False
-        return context.scene is not None
+        return context.scene is not None and running_refusal(cls)
 
     def execute(self, context):
         def run():

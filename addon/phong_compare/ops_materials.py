@@ -13,7 +13,7 @@ import contextlib
 
 import bpy
 
-from .ops_common import UserError, execute_safely
+from .ops_common import UserError, execute_safely, running_refusal
 
 
 def phong_nodes_active(scene) -> bool:
@@ -66,7 +66,7 @@ Phong values. Restore Originals undoes it"""
 
     @classmethod
     def poll(cls, context):
-        return context.scene is not None
+        return context.scene is not None and running_refusal(cls)
 
     def execute(self, context):
         def run():
@@ -88,7 +88,7 @@ node groups"""
         if context.scene is None or not phong_nodes_active(context.scene):
             cls.poll_message_set("no Phong nodes to remove: the scene has its original materials")
             return False
-        return True
+        return running_refusal(cls)
 
     def execute(self, context):
         def run():

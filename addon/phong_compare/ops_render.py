@@ -13,7 +13,7 @@ from __future__ import annotations
 import bpy
 
 from . import images
-from .ops_common import Progress, Steps, execute_safely
+from .ops_common import Progress, Steps, execute_safely, running_refusal
 
 
 def _core_steps(scene):
@@ -34,7 +34,7 @@ class PHONG_OT_render_core(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return context.scene is not None
+        return context.scene is not None and running_refusal(cls)
 
     def execute(self, context):
         def run():
@@ -62,7 +62,7 @@ settings) into the image 'Phong Blender'; your render settings and materials are
 
     @classmethod
     def poll(cls, context):
-        return context.scene is not None
+        return context.scene is not None and running_refusal(cls)
 
     def execute(self, context):
         def run():

@@ -449,9 +449,15 @@ class PHONG_PT_render_details(_Properties, bpy.types.Panel):
 
 
 def draw_ladder(layout, context) -> None:
-    """The ladder on the open scene: the button and, once run, one line per rung (ops_ladder.py)."""
+    """The ladder on the open scene: while it runs, its rung and percentage; the button (greyed
+    while a job runs) and, once run, one line per rung (ops_ladder.py)."""
     from . import ops_ladder  # noqa: PLC0415
 
+    running = Progress.current
+    if running is not None and running.title == ops_ladder.PHONG_OT_ladder.job_title:
+        box = layout.box()
+        wrapped(box, context, f"{running.text}: {100.0 * running.fraction:.0f} %", icon="SORTTIME", inset=20)
+        box.label(text="Esc cancels", icon="CANCEL")
     layout.operator("phong.ladder", icon="SORTSIZE")
     data = ops_ladder.stored(context.scene)
     if data is None:

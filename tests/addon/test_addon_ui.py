@@ -119,3 +119,34 @@ def test_compare_shows_progress_and_esc_cancels_it(blender_with_display, built_z
     assert got["stats_kept"] and got["core_image_kept"], "a cancelled Compare changed the previous results"
     percents = [int(line.split(" %")[0].rsplit(" ", 1)[1]) for line in got["lines"] if "core render" in line]
     assert len(percents) >= 2 and percents == sorted(percents), got["lines"]
+
+
+def test_run_ladder_shows_each_rung_and_esc_cancels_it(blender_with_display, built_zips, tmp_path):
+    """Run Ladder from its button in Blender 3.4's UI: modal, the status bar and its panel show
+    "rung k of N: its label" and the percentage (screenshots under the test's folder, shots/),
+    the scene's settings are as before at every tick and after; a second run cancelled by a
+    real Esc keeps the first run's table and leaves the scene as it was. Cycles' denoising on
+    in a Blender without a denoiser (Debian's 3.4) is refused at once, saying so."""
+    r = real_blender_gui_child(blender_with_display, built_zips["legacy"], "legacy", "install,gui_ladder", tmp_path,
+                               exit_codes=(0, 1))  # 1: Esc was pressed in the session (see above)
+    assert r["errors"] == [], "\n".join(r["errors"]) + r["_log"]
+    assert r["gui_ladder_invoke"] == ["RUNNING_MODAL"] and r["gui_ladder_cancel_invoke"] == ["RUNNING_MODAL"]
+    if r["gui_ladder_denoising"] == [True, ""]:  # denoising on, no denoiser in this build: said at once
+        refused = r["gui_ladder_denoise"]
+        assert refused[0] == "ERROR" and "no denoiser" in refused[1], refused
+    got = r["gui_ladder"]
+    rungs = [line for line in got["lines"] if line.startswith("Phong ladder: rung ")]
+    assert any(line.startswith("Phong ladder: rung 1 of 12: the file as saved") for line in rungs), r["_log"]
+    assert len({line.split()[3] for line in rungs}) >= 4, rungs  # several rungs went by, one at a time
+    ks = [int(line.split()[3]) for line in rungs]
+    assert ks == sorted(ks) and all(line.endswith("(Esc cancels)") for line in got["lines"])
+    percents = [int(line.split(" %")[0].rsplit(" ", 1)[1]) for line in got["lines"]]
+    assert percents == sorted(percents) and percents[-1] >= 97, got["lines"]
+    assert got["changed_between_steps"] == [] and got["after"] == [], (got["changed_between_steps"], got["after"])
+    assert not got["running_after"] and got["table"] is not None and got["table"]["size"] == [80, 45]
+    assert got["panel_draws"].get("while_running", 0) > 0, "the ladder's panel never drew while it ran"
+    assert got["shots"] and all(code == 0 for _p, _t, code in got["shots"]), got["shots"]
+    cancel = r["gui_ladder_cancel"]
+    assert cancel["xdotool"] == 0 and ": rung " in cancel["esc_at"], cancel
+    assert not cancel["running_after"] and cancel["seconds_to_cancel"] < 10.0, cancel
+    assert cancel["table_kept"] and cancel["after"] == [] and cancel["changed_between_steps"] == [], cancel

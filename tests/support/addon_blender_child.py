@@ -11,7 +11,7 @@ ARGS: --zip ZIP --kind extension|legacy --steps a,b,... --out RESULT.json [--ima
 Each step records what it observed in the JSON (never what it expected: the test decides).
 Steps: install, classes, no_images, operators, bad_states, fit, default_cube, live, notes,
 persist, disable, enable, uninstall; with a UI (xvfb-run): gui_show, gui_panels, gui_fit,
-gui_live, gui_undo, gui_cancel. A step may be a generator: with a UI it yields the seconds to
+gui_live, gui_undo, gui_cancel, gui_ladder. A step may be a generator: with a UI it yields the seconds to
 wait (the UI draws, timers and modal operators run in between); in background mode it runs
 through.
 """

@@ -1,5 +1,5 @@
 """The add-on child's steps that need a UI (xvfb-run): gui_show, gui_panels, gui_fit, gui_live,
-gui_undo, gui_cancel. Not a module: addon_blender_child.py executes this file in its own
+gui_undo, gui_cancel, gui_ladder. Not a module: addon_blender_child.py executes this file in its own
 namespace (its scene helpers, operator runner, STEPS and the kind of add-on installed are the
 names used here), exactly as if it stood at the end of that file. Blender runs the child as a
 ``-P`` script and frees that script's namespace when the script ends, while these steps run later
@@ -362,5 +362,156 @@ def step_gui_cancel(r, a):
                        and bool((image_array("Phong Core") == core_before).all())}
 
 
+def settings_dump(scene):
+    """What the ladder switches, as plain values: the scene's render (its image settings
+    included), Cycles and colour settings, the world, each object's, light's and camera's
+    settings (every readable RNA value of those structs, one level of nested structs)."""
+    def rna(struct, depth=1):
+        out = {}
+        for prop in struct.bl_rna.properties:
+            name = prop.identifier
+            if name in ("rna_type", "linear_colorspace_settings") or prop.type == "COLLECTION":
+                continue  # the colour space of linear files: derived by Blender from the format
+            try:
+                value = getattr(struct, name)
+            except Exception:
+                continue
+            if prop.type == "POINTER":
+                if value is None or isinstance(value, bpy.types.ID):
+                    out[name] = getattr(value, "name", None)
+                elif depth > 0:
+                    out[name] = rna(value, depth - 1)
+            elif prop.type in ("INT", "FLOAT", "BOOLEAN") and prop.array_length:
+                out[name] = [round(v, 6) if isinstance(v, float) else v for v in value]
+            else:
+                out[name] = round(value, 6) if isinstance(value, float) else value
+        return out
+
+    out = {"render": rna(scene.render), "cycles": rna(scene.cycles), "view": rna(scene.view_settings),
+           "world": scene.world.name if scene.world else None}
+    for ob in scene.objects:
+        out[f"object {ob.name}"] = rna(ob, 0)
+        if ob.type in ("LIGHT", "CAMERA"):
+            out[f"data {ob.name}"] = rna(ob.data, 1)
+    return out
+
+
+def dump_diff(a, b, path=""):
+    if not isinstance(a, dict) or not isinstance(b, dict):
+        return [] if a == b else [f"{path}: {a!r} -> {b!r}"]
+    return [d for k in sorted(set(a) | set(b)) for d in dump_diff(a.get(k), b.get(k), f"{path}.{k}")]
+
+
+def step_gui_ladder(r, a):
+    """With a window, as a user: Run Ladder from its button (invoke: modal), the status bar and
+    the panels show "rung k of N: its label" and the percentage, screenshots of the screen taken
+    on the way (ImageMagick's ``import`` of the virtual display); the scene's settings checked
+    at every tick against those before; then a second run cancelled by a real Esc key press
+    (xdotool) after its second rung: the first run's table stays, the scene as it was."""
+    import json
+    import shutil
+    import subprocess
+    import time
+    window = bpy.context.window_manager.windows[0]
+    scene = window.scene
+    make_scene(scene, 320, 180)
+    scene.render.engine = "CYCLES"
+    scene.cycles.samples = 4
+    scene.cycles.device = "CPU"
+    scene.phong.engine = "CYCLES"
+    screen = window.screen
+    mod = addon(a)
+    panels_mod, progress = mod.panels, mod.ops_common.Progress
+    # the ladder's panel open (it is closed by default) and the Properties editor on the Render
+    # tab, filling the window, so the screenshot shows the panel's progress box
+    cls = panels_mod.PHONG_PT_render_ladder
+    bpy.utils.unregister_class(cls)
+    cls.bl_options = set()
+    bpy.utils.register_class(cls)
+    props = max((ar for ar in screen.areas if ar.type == "PROPERTIES"), key=lambda ar: ar.height)
+    props.spaces.active.context = "RENDER"
+    drawn = {}
+    original = cls.draw
+
+    def counting(self, context):
+        drawn["ladder"] = drawn.get("ladder", 0) + 1
+        if progress.current is not None:
+            drawn["while_running"] = drawn.get("while_running", 0) + 1
+        original(self, context)
+
+    cls.draw = counting
+    with bpy.context.temp_override(window=window, screen=screen, area=props):
+        bpy.ops.screen.screen_full_area()
+    yield 1.0
+    screen = window.screen  # the full-area screen
+    props = next(ar for ar in screen.areas if ar.type == "PROPERTIES")
+    shots = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "shots")
+    os.makedirs(shots, exist_ok=True)
+    before = settings_dump(scene)
+    lines, changed, taken, seen_progress = [], [], [], []
+
+    def on_tick(current):
+        diff = dump_diff(before, settings_dump(scene))
+        if diff:
+            changed.append([current.line(), diff[:5]])
+        seen_progress.append(current)
+        if current.text.startswith("rung ") and len(taken) < 2 and (not taken or taken[-1][1] != current.text):
+            path = os.path.join(shots, f"ladder-{len(taken)}.png")
+            if shutil.which("import"):  # ImageMagick: the X display as it is
+                code = subprocess.run(["import", "-window", "root", path], capture_output=True, timeout=30).returncode
+            else:  # Blender's own: the window as last drawn
+                with bpy.context.temp_override(window=window, screen=window.screen):
+                    code = 0 if bpy.ops.screen.screenshot(filepath=path) == {"FINISHED"} else 1
+            taken.append([path, current.text, code if os.path.exists(path) else -1])
+
+    win_x, win_y = window.width // 2, window.height // 2
+    xdotool("mousemove", win_x, win_y, "click", "--repeat", "40", "--delay", "20", "5")  # scrolled to the end
+    yield 0.5
+    r["gui_ladder_denoising"] = [bool(scene.cycles.use_denoising), scene.cycles.denoiser]
+    if scene.cycles.use_denoising:  # the startup file's; Debian's 3.4 has no denoiser to render it with
+        with bpy.context.temp_override(window=window, screen=screen, area=props):
+            run_op(r, "gui_ladder_denoise", lambda: bpy.ops.phong.ladder("INVOKE_DEFAULT"))
+        scene.cycles.use_denoising = False
+    before = settings_dump(scene)
+    with bpy.context.temp_override(window=window, screen=screen, area=props):
+        run_op(r, "gui_ladder_invoke", lambda: bpy.ops.phong.ladder("INVOKE_DEFAULT", scale=0.25, samples=4))
+    t0 = time.time()
+    yield from wait_for_job(a, seen=lines, on_tick=on_tick)
+    first_table = scene.get(mod.ops_ladder.KEY)
+    # every status line the job showed (Progress.texts), not only those a tick here saw go by
+    r["gui_ladder"] = {"lines": seen_progress[-1].texts if seen_progress else lines,
+                       "changed_between_steps": changed, "shots": taken,
+                       "seconds": round(time.time() - t0, 2), "running_after": progress.current is not None,
+                       "table": json.loads(first_table) if first_table else None,
+                       "after": dump_diff(before, settings_dump(scene)), "panel_draws": dict(drawn)}
+    yield 0.5
+    # the second run, cancelled by Esc once its second rung's line shows
+    sent, lines2 = {}, []
+
+    def press_esc(current):
+        on_tick(current)
+        rungs = {line.split(": rung ")[1].split()[0] for line in lines2 if ": rung " in line}
+        if "esc" not in sent and current.text.startswith("rung ") and len(rungs) >= 2:
+            sent["esc"] = time.time()
+            sent["at"] = current.line()
+            sent["xdotool"] = xdotool("key", "Escape").returncode
+
+    changed.clear()
+    seen_progress.clear()
+    with bpy.context.temp_override(window=window, screen=screen, area=props):
+        run_op(r, "gui_ladder_cancel_invoke", lambda: bpy.ops.phong.ladder("INVOKE_DEFAULT", scale=0.25, samples=4))
+    yield from wait_for_job(a, seen=lines2, on_tick=press_esc)
+    r["gui_ladder_cancel"] = {"lines": seen_progress[-1].texts if seen_progress else lines2,
+                              "esc_at": sent.get("at"), "xdotool": sent.get("xdotool"),
+                              "seconds_to_cancel": (time.time() - sent["esc"]) if "esc" in sent else None,
+                              "running_after": progress.current is not None, "changed_between_steps": changed,
+                              "table_kept": scene.get(mod.ops_ladder.KEY) == first_table,
+                              "after": dump_diff(before, settings_dump(scene))}
+    cls.draw = original
+    with bpy.context.temp_override(window=window, screen=screen, area=props):
+        bpy.ops.screen.back_to_previous()
+
+
 STEPS.update({"gui_show": step_gui_show, "gui_live": step_gui_live, "gui_undo": step_gui_undo,
-              "gui_cancel": step_gui_cancel, "gui_fit": step_gui_fit, "gui_panels": step_gui_panels})
+              "gui_cancel": step_gui_cancel, "gui_fit": step_gui_fit, "gui_panels": step_gui_panels,
+              "gui_ladder": step_gui_ladder})
