@@ -251,11 +251,15 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
         raise ValueError(f"image sizes differ: {a_rgba.shape[1]}x{a_rgba.shape[0]} vs {b_rgba.shape[1]}x{b_rgba.shape[0]}")
     if a_rgba.ndim != 3 or a_rgba.shape[2] != 4:
         raise ValueError(f"expected (H, W, 4) RGBA images, got shape {a_rgba.shape}")
-    a_rgba = np.asarray(a_rgba, dtype=np.float64)
-    b_rgba = np.asarray(b_rgba, dtype=np.float64)
-    cov_a, cov_b = a_rgba[..., 3] >= 0.5, b_rgba[..., 3] >= 0.5
+    # the images as given (a render's float32): only the alpha planes, and the pixels compared,
+    # are made float64 (the values are those of a float64 copy of the whole image)
+    a_in, b_in = np.asarray(a_rgba), np.asarray(b_rgba)
+    if a_in.dtype not in (np.float32, np.float64) or b_in.dtype not in (np.float32, np.float64):
+        a_in, b_in = a_in.astype(np.float64), b_in.astype(np.float64)
+    alpha_a, alpha_b = a_in[..., 3].astype(np.float64), b_in[..., 3].astype(np.float64)
+    cov_a, cov_b = alpha_a >= 0.5, alpha_b >= 0.5
     mismatch = cov_a != cov_b
-    covered = (a_rgba[..., 3] >= 0.999) & (b_rgba[..., 3] >= 0.999)
+    covered = (alpha_a >= 0.999) & (alpha_b >= 0.999)
     if same_surface is not None:
         same_surface = np.asarray(same_surface, dtype=bool)
         if same_surface.shape != covered.shape:
@@ -265,23 +269,23 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
         visibility = np.zeros_like(covered)
     both = covered & ~visibility
     # every per-pixel difference in one pass over the covered pixels (CIE Lab once per image)
-    de_all, hyab_all, itp_all = pixel_differences(a_rgba[covered][:, :3], b_rgba[covered][:, :3], color_space,
+    de_all, hyab_all, itp_all = pixel_differences(a_in[covered][:, :3], b_in[covered][:, :3], color_space,
                                                   backend)
     in_both = both[covered]  # the compared pixels among the covered ones, in the same order
-    heat = np.full(a_rgba.shape[:2], np.nan)
+    heat = np.full(a_in.shape[:2], np.nan)
     heat[covered] = de_all
     de = heat[both]
-    ra, rb = a_rgba[both][:, :3], b_rgba[both][:, :3]
+    ra, rb = a_in[both][:, :3].astype(np.float64), b_in[both][:, :3].astype(np.float64)
     itp = itp_all[in_both]
     extra = {}
     if same_surface is not None:
         extra = dict(delta_e2000_all=_stats(de_all), above_jnd_all=float((de_all > JND).mean()) if de_all.size else 0.0)
     if "hyab" in metrics:
-        heat_hyab = np.full(a_rgba.shape[:2], np.nan)
+        heat_hyab = np.full(a_in.shape[:2], np.nan)
         heat_hyab[both] = hyab_all[in_both]
         extra.update(delta_e_hyab=_stats(heat_hyab[both]), heat_hyab=heat_hyab)
     if "flip" in metrics:
-        full = flip_map(a_rgba, b_rgba, color_space, background)
+        full = flip_map(a_in, b_in, color_space, background)
         heat_flip = np.where(both, full, np.nan)
         extra.update(flip=_stats(heat_flip[both]), heat_flip=heat_flip)
     return Comparison(
@@ -291,7 +295,9 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
         coverage_mismatch=float(mismatch.mean()),
         coverage_mismatch_pixels=int(mismatch.sum()),
         pixels_compared=int(both.sum()),
-        oiio=oiio_compare(np.where(both[..., None], a_rgba[..., :3], 0.0), np.where(both[..., None], b_rgba[..., :3], 0.0)),
+        # float32, as OpenImageIO is given them (a float64 copy first rounds to the same values)
+        oiio=oiio_compare(np.where(both[..., None], a_in[..., :3].astype(np.float32, copy=False), np.float32(0.0)),
+                          np.where(both[..., None], b_in[..., :3].astype(np.float32, copy=False), np.float32(0.0))),
         max_abs_linear=float(np.abs(ra - rb).max()) if ra.size else 0.0,
         heat=heat,
         visibility_mismatch=float(visibility.mean()),

@@ -46,8 +46,10 @@ def inferno_srgb(t: np.ndarray) -> np.ndarray:
     return INFERNO_SRGB[i] * (1.0 - frac) + INFERNO_SRGB[i + 1] * frac
 
 
-def heat_srgb(heat: np.ndarray, vmax: float | None = None, marks: np.ndarray | None = None):
-    """(H, W) ΔE (NaN = not compared) -> ((H, W, 3) sRGB-encoded colours in [0, 1], vmax)."""
+def _colours(heat: np.ndarray, vmax: float | None, marks: np.ndarray | None):
+    """(vmax, pixels coloured by the map (H, W) bool, their sRGB colours (n, 3), marks (H, W)
+    bool or None): the map's colours computed for the compared, unmarked pixels only (a render
+    compares a fraction of its pixels; the others take one of two fixed colours)."""
     heat = np.asarray(heat, dtype=np.float64)
     if heat.ndim != 2:
         raise ValueError(f"heat map must be (H, W), got shape {heat.shape}")
@@ -56,19 +58,32 @@ def heat_srgb(heat: np.ndarray, vmax: float | None = None, marks: np.ndarray | N
     vmax = scale_max(heat, marks) if vmax is None else float(vmax)
     if not vmax > 0.0:
         raise ValueError(f"heat-map scale must be positive, got {vmax!r}")
-    ok = np.isfinite(heat)
-    srgb = inferno_srgb(np.where(ok, heat, 0.0) / vmax)
-    srgb[~ok] = NOT_COMPARED_SRGB
+    marks = None if marks is None else np.asarray(marks, dtype=bool)
+    coloured = np.isfinite(heat) if marks is None else np.isfinite(heat) & ~marks
+    return vmax, coloured, inferno_srgb(heat[coloured] / vmax), marks
+
+
+def heat_srgb(heat: np.ndarray, vmax: float | None = None, marks: np.ndarray | None = None):
+    """(H, W) ΔE (NaN = not compared) -> ((H, W, 3) sRGB-encoded colours in [0, 1], vmax)."""
+    vmax, coloured, colours, marks = _colours(heat, vmax, marks)
+    srgb = np.empty(np.shape(heat) + (3,))
+    srgb[...] = NOT_COMPARED_SRGB
+    srgb[coloured] = colours
     if marks is not None:
-        srgb[np.asarray(marks, dtype=bool)] = MARKED_SRGB
+        srgb[marks] = MARKED_SRGB
     return srgb, vmax
 
 
 def heat_rgba(heat: np.ndarray, vmax: float | None = None, marks: np.ndarray | None = None):
     """(H, W) ΔE -> ((H, W, 4) float32 scene-linear RGBA, vmax): the sRGB decode of the colours,
     so that a float image shown with the display transform only (Blender's Image with
-    use_view_as_render off) shows exactly the heat-map colours."""
-    srgb, vmax = heat_srgb(heat, vmax, marks)
-    rgba = np.ones(srgb.shape[:2] + (4,), dtype=np.float32)
-    rgba[..., :3] = srgb_decode(srgb)
+    use_view_as_render off) shows exactly the heat-map colours. The two fixed colours are
+    decoded once, the map's colours per compared pixel (the same values as decoding every
+    pixel: tests/core/test_heatmap.py)."""
+    vmax, coloured, colours, marks = _colours(heat, vmax, marks)
+    rgba = np.ones(np.shape(heat) + (4,), dtype=np.float32)
+    rgba[..., :3] = srgb_decode(np.asarray(NOT_COMPARED_SRGB, dtype=np.float64))
+    rgba[coloured, :3] = srgb_decode(colours)
+    if marks is not None:
+        rgba[marks, :3] = srgb_decode(np.asarray(MARKED_SRGB, dtype=np.float64))
     return rgba, vmax

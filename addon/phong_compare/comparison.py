@@ -3,15 +3,18 @@
     extract_scene(bl_scene, native=False) -> (core_scene, skipped, seconds)
     core_image(core_scene) -> Work                    the core render in a worker thread, in bands
     blender_image(bl_scene, engine, core_scene) -> (rgba, seconds, BuildReport)
+    blender_image_and_surfaces(bl_scene, engine, core_scene, core_surface)
+        -> (rgba, seconds, BuildReport, same_surface or None, note)   one render for both
     native_image(bl_scene, engine) -> (rgba, seconds)  Blender's own shading, isolated
     surfaces(bl_scene, core_scene, engine, core_surface) -> (same_surface or None, note)
     compare_steps(bl_scene, engine, native=False, use_existing=False)
         generator of ops_common.Checkpoint / Work steps; returns a ``Result``
 
 ``compare_steps`` is the whole Compare: extract, core render (numpy in a worker thread, its
-progress band by band), the Blender render (one blocking ``bpy.ops.render.render``), the
-surface-id render (Blender 4.2+: which polygon Blender shows per pixel, pipeline.surface_ids),
-then CIEDE2000 over the pixels showing the same surface in both (phong_core.compare, as the
+progress band by band), the Blender render (one blocking ``bpy.ops.render.render``) with the
+surface ids as an AOV of it (Blender 4.2+: which polygon Blender shows per pixel; against
+Blender's own shading a render of its own, pipeline.surface_ids; the time split's "surfaces"
+is then what the step took beside the render call), then CIEDE2000 over the pixels showing the same surface in both (phong_core.compare, as the
 batch does) and the heat map (both in a worker thread). Between stages it yields, so a modal
 operator redraws the progress and sees Esc (ops_compare.py); ``ops_common.Steps.run`` runs
 it at once. The images, statistics and notes are stored only at the end: a cancelled Compare
@@ -121,6 +124,44 @@ def blender_image(bl_scene, engine: str, core_scene=None):
             live.build(bl_scene, core_scene)
 
 
+def blender_image_and_surfaces(bl_scene, engine: str, core_scene, core_surface):
+    """Blender's image of the Phong node setup and which surface each pixel shows, from one
+    render: the setup's colour in the combined pass, the surface ids in an AOV of the same
+    samples (pipeline.mode_setup and render_modes, as the batch renders every mode;
+    tests/blender/test_blender_single_render.py checks that one render gives the separate
+    renders' values). Returns (rgba, seconds, build report, same_surface or None, note). Where
+    that render cannot be made (an AOV this scene's setup refuses) the two renders are made
+    apart, as ``blender_image`` and ``surfaces``."""
+    check_scene(bl_scene)
+    if bpy.app.version < (4, 2, 0) or core_surface is None:  # no surface ids: the plain render
+        rgba, seconds, report = blender_image(bl_scene, engine, core_scene)
+        return (rgba, seconds, report, None, f"surface ids need Blender 4.2+ (this is {bpy.app.version_string})"
+                if core_surface is not None else "the core image has no surface ids")
+    had_live = live.is_live(bl_scene)
+    try:
+        with pipeline.mode_setup(bl_scene, core_scene, [core_scene.shading.mode], surface=True) as setup:
+            if not setup.aov.surface:
+                raise RuntimeError(setup.aov.surface_error or "no surface-id AOV")
+            with tempfile.TemporaryDirectory(prefix="phong_compare_") as tmp:
+                out = pipeline.render_modes(bl_scene, setup, engine, os.path.join(tmp, "blender.exr"))
+            report = setup.build
+    except (ValueError, RuntimeError):
+        out = None
+    finally:
+        if had_live:
+            live.build(bl_scene, core_scene)
+    if out is None:  # the two renders apart
+        rgba, seconds, report = blender_image(bl_scene, engine, core_scene)
+        same, note = surfaces(bl_scene, core_scene, engine, core_surface, core_scene)
+        return rgba, seconds, report, same, note
+    ids, objects = out.surface
+    same = core.module("compare").same_surface(ids, objects, core_surface)
+    if same is None:
+        return world_background(out.images[setup.primary], bl_scene), out.seconds, report, None, \
+            "the surface-id image has another size"
+    return world_background(out.images[setup.primary], bl_scene), out.seconds, report, same, ""
+
+
 def native_image(bl_scene, engine: str):
     """Blender's own rendering of the file (its materials and lights, direct light only, no
     shadows, no world light: pipeline.render_native). Returns (rgba, seconds)."""
@@ -195,15 +236,21 @@ def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: boo
         core_scene, skipped, timings["extract"] = extract_scene(bl_scene, native)
         result = yield core_image(core_scene, (0.05, 0.45), _backend(bl_scene))
         a, timings["core"] = result.rgba, result.seconds
-        yield Checkpoint(0.45, f"{engine.title()} render" + (" of Blender's own shading" if native else ""))
+        core_exr = images.Encoding(a)  # its packed file, written while Blender renders
+        yield Checkpoint(0.45, f"{engine.title()} render" + (" of Blender's own shading" if native else
+                                                              " (and which polygon each pixel shows)"))
         if native:
             b, timings["blender"] = native_image(bl_scene, engine)
-        else:
-            b, timings["blender"], report = blender_image(bl_scene, engine, core_scene)
-        yield Checkpoint(0.75, "surface ids (which polygon each pixel shows)")
-        t0 = time.perf_counter()
-        same, note = surfaces(bl_scene, core_scene, engine, result.surface, None if native else core_scene)
-        timings["surfaces"] = time.perf_counter() - t0
+            yield Checkpoint(0.75, "surface ids (which polygon each pixel shows)")
+            t0 = time.perf_counter()
+            same, note = surfaces(bl_scene, core_scene, engine, result.surface, None)
+            timings["surfaces"] = time.perf_counter() - t0
+        else:  # one render: the surface ids are an AOV of it (their time is in the Blender render's)
+            t0 = time.perf_counter()
+            b, timings["blender"], report, same, note = blender_image_and_surfaces(bl_scene, engine, core_scene,
+                                                                                 result.surface)
+            timings["surfaces"] = time.perf_counter() - t0 - timings["blender"]
+        blender_exr = images.Encoding(b)  # written while the comparison runs
         color_space, mode = core_scene.color_space, core_scene.shading.mode
         if native:  # Blender's own shaders against the core's Phong model of the mapped values
             mode = f"own shading vs core {mode}"
@@ -218,15 +265,16 @@ def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: boo
         comparison = core.module("compare").compare(a, b, color_space, same_surface=same, backend="numpy")
         report_progress(0.8)
         heat, vmax = core.module("heatmap").heat_rgba(comparison.heat, marks=comparison.visibility)
-        return comparison, heat, vmax, time.perf_counter() - t0
+        seconds = time.perf_counter() - t0
+        return comparison, heat, vmax, seconds, images.encode_exr(heat)
 
-    comparison, heat, vmax, timings["compare"] = yield Work(measure, (0.85, 0.95), "CIEDE2000 comparison")
+    comparison, heat, vmax, timings["compare"], heat_exr = yield Work(measure, (0.85, 0.95), "CIEDE2000 comparison")
     yield Checkpoint(0.95, "storing the images")
     t0 = time.perf_counter()
     if not use_existing:
-        images.store(images.CORE, a, color_space)
-        images.store(images.BLENDER, b, color_space)
-    images.store(images.HEAT, heat, "Linear Rec.709")  # the colour map is sRGB/Rec.709
+        images.store(images.CORE, a, color_space, exr=core_exr.result())
+        images.store(images.BLENDER, b, color_space, exr=blender_exr.result())
+    images.store(images.HEAT, heat, "Linear Rec.709", exr=heat_exr)  # the colour map is sRGB/Rec.709
     timings["store"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - started
     values = stats.values_from_comparison(

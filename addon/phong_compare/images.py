@@ -42,8 +42,63 @@ def _set_colorspace(image, names) -> str:
     return image.colorspace_settings.name
 
 
-def store(name: str, rgba: np.ndarray, color_space: str = "Linear Rec.709"):
-    """Create or overwrite the float Image ``name`` with (H, W, 4) top-row-first pixels."""
+def encode_exr(rgba: np.ndarray) -> bytes | None:
+    """The packed file of ``store``, made without Blender: (H, W, 4) top-row-first pixels as a
+    ZIP-compressed 32-bit float RGBA OpenEXR, written by OpenImageIO (numpy and OpenImageIO
+    only: a worker thread may call it while Blender renders). None where OpenImageIO is missing
+    (Blender 3.4's Python) or fails: ``store`` then writes the file with Blender."""
+    try:
+        import OpenImageIO as oiio  # noqa: PLC0415
+    except ImportError:
+        return None
+    rgba = np.ascontiguousarray(rgba, dtype=np.float32)
+    if rgba.ndim != 3 or rgba.shape[2] != 4:
+        return None
+    h, w = rgba.shape[:2]
+    with tempfile.TemporaryDirectory(prefix="phong_compare_") as tmp:
+        path = os.path.join(tmp, "image.exr")
+        spec = oiio.ImageSpec(w, h, 4, "float")
+        spec.channelnames = ("R", "G", "B", "A")
+        spec.attribute("compression", "zip")
+        out = oiio.ImageOutput.create(path)
+        if out is None or not out.open(path, spec):
+            return None
+        ok = out.write_image(rgba)
+        out.close()
+        if not ok:
+            return None
+        with open(path, "rb") as f:
+            return f.read()
+
+
+class Encoding:
+    """``encode_exr(rgba)`` in a daemon thread from now on; ``result()`` waits for its bytes
+    (None: ``store`` packs the Blender way). Dropping it unread is fine (a cancelled Compare)."""
+
+    def __init__(self, rgba: np.ndarray):
+        import threading  # noqa: PLC0415
+
+        self._box = {}
+        self._thread = threading.Thread(target=self._run, args=(rgba,), name="phong-exr", daemon=True)
+        self._thread.start()
+
+    def _run(self, rgba):
+        try:
+            self._box["data"] = encode_exr(rgba)
+        except Exception:  # noqa: BLE001 - store falls back to Blender's own writer
+            self._box["data"] = None
+
+    def result(self) -> bytes | None:
+        self._thread.join()
+        return self._box.get("data")
+
+
+def store(name: str, rgba: np.ndarray, color_space: str = "Linear Rec.709", exr: bytes | None = None):
+    """Create or overwrite the float Image ``name`` with (H, W, 4) top-row-first pixels.
+
+    ``exr``: those pixels' packed file already made (``encode_exr``, in a worker thread): the
+    image is packed from it and reads its pixels from it, as from Blender's own (the same
+    values: tests/addon/test_compare_speed.py); the pixels are then not copied in twice."""
     rgba = np.asarray(rgba, dtype=np.float32)
     if rgba.ndim != 3 or rgba.shape[2] != 4:
         raise ValueError(f"expected (H, W, 4) RGBA pixels, got shape {rgba.shape}")
@@ -58,9 +113,17 @@ def store(name: str, rgba: np.ndarray, color_space: str = "Linear Rec.709"):
     _set_colorspace(image, (color_space, *LINEAR_FALLBACKS))
     image.use_view_as_render = False
     image.alpha_mode = "CHANNEL_PACKED"  # RGB and alpha apart: the EXR keeps uncovered pixels' colour
-    image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1]).ravel())
-    image.update()
-    pack(image)  # inside the .blend: survives Undo and reopening
+    if exr and image.source != "FILE":  # a new image: its pixels are read from the packed file
+        image.pack(data=exr, data_len=len(exr))  # inside the .blend: survives Undo and reopening
+        image.source = "FILE"
+    elif exr:  # the previous Compare's: its buffer gets the pixels, the new file replaces the old
+        image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1]).ravel())
+        image.update()
+        image.pack(data=exr, data_len=len(exr))
+    else:
+        image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1]).ravel())
+        image.update()
+        pack(image)  # inside the .blend: survives Undo and reopening
     image.use_fake_user = True
     return image
 

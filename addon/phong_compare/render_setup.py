@@ -315,13 +315,21 @@ def decode_surface_ids(rgba: np.ndarray) -> np.ndarray:
     -1 where nothing was hit (alpha < 0.5)."""
     from .nodes_geometry import SURFACE_BASE  # noqa: PLC0415
 
-    rgba = np.asarray(rgba, dtype=np.float64)
-    digits = np.floor(rgba[..., :3]).astype(np.int64)
-    ids = np.stack([digits[..., 0], digits[..., 1] * SURFACE_BASE + digits[..., 2]], axis=-1)
-    bad = (digits < 0).any(-1) | (digits[..., 1:] >= SURFACE_BASE).any(-1)
+    rgba = np.asarray(rgba)
+    if rgba.dtype not in (np.float32, np.float64):
+        rgba = rgba.astype(np.float64)
+    # floor in the image's own precision (float32 to float64 is exact, floor too): no float64
+    # copy of a 1080p image
+    obj, hi, lo = (np.floor(rgba[..., k]).astype(np.int64) for k in range(3))
+    bad = (obj < 0) | (hi < 0) | (lo < 0) | (hi >= SURFACE_BASE) | (lo >= SURFACE_BASE)
+    empty = rgba[..., 3] < 0.5
+    ids = np.empty(rgba.shape[:-1] + (2,), dtype=np.int32)
+    hi *= SURFACE_BASE
+    hi += lo
+    ids[..., 0], ids[..., 1] = obj, hi
     ids[bad] = 0  # not an id (a surface without the id setup): unknown
-    ids[rgba[..., 3] < 0.5] = -1
-    return ids.astype(np.int32)
+    ids[empty] = -1
+    return ids
 
 
 def render_surface_ids(bl_scene, engine, out_path) -> np.ndarray:

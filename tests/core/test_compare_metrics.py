@@ -52,3 +52,25 @@ def test_compare_reports_the_metrics_over_the_compared_pixels_only():
     assert "delta_e_hyab" not in compare.compare(a, b).summary()
     with pytest.raises(ValueError, match="unknown metric"):
         compare.compare(a, b, metrics=("psnr",))
+
+
+def test_a_render_as_float32_is_compared_as_its_float64_copy():
+    """compare() reads a render's float32 pixels as they are (only the alpha planes and the
+    compared pixels made float64): every figure and the heat map are those of comparing a
+    float64 copy of the two images, bit for bit (coverage thresholds at 0.5 and 0.999 included:
+    alphas at, just below and just above them)."""
+    rng = np.random.default_rng(7)
+    h, w = 60, 80
+    a = rng.random((h, w, 4)).astype(np.float32) * np.float32(1.4)
+    b = np.clip(a + rng.normal(0.0, 0.03, a.shape).astype(np.float32), 0.0, None)
+    edges = np.array([0.5, np.nextafter(np.float32(0.5), 0), 0.999, np.nextafter(np.float32(0.999), 0),
+                      np.nextafter(np.float32(0.999), 2), 1.0, 0.0], dtype=np.float32)
+    a[..., 3] = rng.choice(edges, (h, w))
+    b[..., 3] = rng.choice(edges, (h, w))
+    same = rng.random((h, w)) > 0.1
+    for kw in ({}, {"same_surface": same}, {"metrics": ("hyab",)}):
+        got = compare.compare(a, b, "Linear Rec.709", backend="numpy", **kw)
+        want = compare.compare(a.astype(np.float64), b.astype(np.float64), "Linear Rec.709", backend="numpy", **kw)
+        assert got.summary() == want.summary()
+        assert np.array_equal(got.heat, want.heat, equal_nan=True)
+        assert got.pixels_compared > 0 and got.coverage_mismatch_pixels > 0

@@ -87,3 +87,21 @@ def test_written_heat_map_holds_the_pixels_and_a_colour_bar(tmp_path):
     yellow = (bar[..., 0] > 200) & (bar[..., 1] > 200) & (bar[..., 2] < 180)
     rows_dark, rows_yellow = np.flatnonzero(dark.any(1)), np.flatnonzero(yellow.any(1))
     assert rows_dark.size and rows_yellow.size and rows_yellow.max() < rows_dark.min()  # 1 at the top
+
+
+def test_heat_rgba_is_the_decode_of_every_pixel_of_heat_srgb():
+    """heat_rgba colours the compared pixels and decodes the two fixed colours once: the same
+    float32 values, bit for bit, as decoding heat_srgb's whole image pixel by pixel."""
+    from phong_core.colour import srgb_decode
+
+    rng = np.random.default_rng(11)
+    heat = rng.gamma(1.5, 2.0, (90, 160))
+    heat[rng.random(heat.shape) < 0.4] = np.nan
+    heat[:3] = 0.0
+    marks = rng.random(heat.shape) < 0.05
+    for kw in ({}, {"marks": marks}, {"marks": marks, "vmax": 3.0}):
+        srgb, vmax = heatmap.heat_srgb(heat, **kw)
+        want = np.ones(heat.shape + (4,), dtype=np.float32)
+        want[..., :3] = srgb_decode(srgb)
+        got, got_vmax = heatmap.heat_rgba(heat, **kw)
+        assert got_vmax == vmax and got.dtype == np.float32 and np.array_equal(got, want)
