@@ -114,7 +114,16 @@ def state(sc) -> dict:
             "world": sc.world.name if sc.world else None,
             "data": {kind: sorted(x.name for x in getattr(bpy.data, kind))
                      for kind in ("materials", "node_groups", "worlds", "objects", "lights", "cameras", "meshes")},
-            "custom": {k: sc[k] for k in sc.keys() if k != "phong"}}
+            # custom properties, not the storage of registered settings (Cycles', the add-on's:
+            # compared above through RNA; Blender 4.x stores a value set back to its default there)
+            "custom": {k: _plain(sc[k]) for k in sc.keys() if k not in sc.bl_rna.properties.keys()}}
+
+
+def _plain(value):
+    """A custom property as plain values (Blender 4.x keeps Cycles' settings as one, a group)."""
+    if hasattr(value, "to_dict"):
+        return value.to_dict()
+    return value.to_list() if hasattr(value, "to_list") else value
 
 
 def diff(a: dict, b: dict, path="") -> list[str]:
