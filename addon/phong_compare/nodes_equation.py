@@ -422,7 +422,7 @@ def light_group(tree_type: str, shape: LightShape, mat: MaterialInputs, opts: Eq
     """The node group (``tree_type``: ShaderNodeTree or GeometryNodeTree) of one light of
     ``shape``: Primary and Secondary in, the light's terms added to them out (``light_terms``
     on its inputs). Found again when built before for the same shape and constants."""
-    from .nodes_shader import new_interface_socket, set_interface_range, tag, layout  # noqa: PLC0415
+    from .nodes_tree import new_interface_socket, set_interface_range, tag, layout  # noqa: PLC0415
 
     inputs = _group_inputs(shape, mat, opts)
     key = _group_key(tree_type, shape, mat, opts, inputs)

@@ -24,25 +24,11 @@ from __future__ import annotations
 
 from . import nodes_equation as eq
 from .nodes_equation import Graph
+from .nodes_tree import TAG, layout, new_interface_socket, set_interface_range, tag  # noqa: F401 - this module's API
 
 GROUP_PREFIX = "PhongCompare"
 ATTRIBUTE = "phong_color"  # written by the geometry nodes (Gouraud, flat), read here
 SPECULAR_ATTRIBUTE = "phong_specular"  # the separate specular colour, when it is kept apart
-
-
-# ----------------------------------------------------------------------------- compatibility
-def new_interface_socket(tree, name: str, in_out: str, socket_type: str):
-    """A group input/output socket (Blender 4.0+ ``interface``, 3.x ``inputs``/``outputs``)."""
-    if hasattr(tree, "interface"):
-        return tree.interface.new_socket(name, in_out=in_out, socket_type=socket_type)
-    coll = tree.inputs if in_out == "INPUT" else tree.outputs
-    return coll.new(socket_type, name)
-
-
-def set_interface_range(item, lo=-1.0e30, hi=1.0e30):
-    for attr, v in (("min_value", lo), ("max_value", hi)):
-        if hasattr(item, attr):
-            setattr(item, attr, v)
 
 
 def group_io(g: Graph):
@@ -302,39 +288,3 @@ def build_surface_id_tree(mat, attribute: str):
     attr.attribute_type = "GEOMETRY"
     attr.attribute_name = attribute
     _emission_output(tree, g, attr.outputs["Vector"])
-
-
-# ----------------------------------------------------------------------------- helpers
-TAG = "phong_compare_generated"
-
-
-def tag(id_block):
-    id_block[TAG] = 1
-
-
-def layout(tree, dx=220.0, dy=170.0):
-    """Columns by distance from the outputs (layout kept apart from the graph logic): a node's
-    column is the longest path from it to a node that feeds none, found in one pass over the
-    links in reverse topological order (linear in nodes and links)."""
-    nodes = list(tree.nodes)
-    index = {n.name: i for i, n in enumerate(nodes)}
-    feeding = [[] for _ in nodes]  # per node: the nodes linked into its inputs (tree.links read once:
-    consumers = [0] * len(nodes)  # a socket's .links property scans every link of the tree on each call)
-    for link in tree.links:
-        src, dst = index[link.from_node.name], index[link.to_node.name]
-        feeding[dst].append(src)
-        consumers[src] += 1
-    depth = [0] * len(nodes)
-    ready = [i for i, c in enumerate(consumers) if c == 0]
-    while ready:
-        i = ready.pop()
-        for j in feeding[i]:
-            depth[j] = max(depth[j], depth[i] + 1)
-            consumers[j] -= 1
-            if consumers[j] == 0:
-                ready.append(j)
-    rows = {}
-    for n, d in zip(nodes, depth):
-        k = rows.get(d, 0)
-        rows[d] = k + 1
-        n.location = (-dx * d, -dy * k)
