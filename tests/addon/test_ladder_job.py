@@ -10,7 +10,6 @@ runs."""
 from __future__ import annotations
 
 import json
-import math
 import os
 import tempfile
 import warnings
@@ -19,32 +18,17 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from phong_tools.oracles import blender_scenes as bs  # noqa: E402
+from tests.blender.test_blender_ladder import _scene as _ladder_scene  # noqa: E402
 
 pytestmark = pytest.mark.blender
 SCALE, SAMPLES = 0.5, 2  # 32x18 renders of two samples: the whole ladder in a few seconds
 
 
 def _scene():
-    """Every Blender rung changes something here: depth of field, a Gaussian pixel filter, 12
-    bounces, shadows, a soft point light and a sun with an angle, a grey world."""
-    sc = bs.reset()
-    sc.render.engine = "CYCLES"
-    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 64, 36, 100
-    sc.cycles.samples, sc.cycles.max_bounces = 8, 12
-    sc.cycles.pixel_filter_type, sc.cycles.filter_width = "GAUSSIAN", 1.5
-    cam = bs.camera(sc, location=(0.0, -6.0, 2.0), target=(0.0, 0.0, 0.0))
-    cam.data.dof.use_dof, cam.data.dof.focus_distance, cam.data.dof.aperture_fstop = True, 6.0, 8.0
-    bs.uv_sphere(mat=bs.material("Red", base_colour=(0.8, 0.2, 0.1)))
-    bs.plane(mat=bs.material("Grey", base_colour=(0.6, 0.6, 0.6)))
-    bs.light(sc, "point", name="Point", energy=600.0, shadow_soft_size=0.5)
-    bs.light(sc, "directional", name="Sun", location=(-2, -1, 5), energy=2.0, angle=math.radians(10))
-    w = bpy.data.worlds.new("W")
-    sc.world = w
-    if w.node_tree is None:
-        w.use_nodes = True
-    w.node_tree.nodes["Background"].inputs["Color"].default_value = (0.2, 0.2, 0.2, 1.0)
-    return sc
+    """Every Blender rung changes something here (tests/blender/test_blender_ladder.py's scene:
+    depth of field, a Gaussian pixel filter, 12 bounces, shadows, a soft point light and a sun
+    with an angle, a grey world), at 8 samples."""
+    return _ladder_scene(samples=8)
 
 
 @pytest.fixture()
