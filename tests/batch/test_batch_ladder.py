@@ -17,24 +17,20 @@ import pytest
 
 from phong_core import ladder as L
 from phong_core.compare import compare
-from tests.support.helpers import run_batch
+from tests.support.helpers import batch_report, run_batch
 
 ROOT = Path(__file__).resolve().parents[2]
 BATCH = ROOT / "scripts" / "batch.py"
 SCENES = ("05_phong_sum", "30_plain_sun_spot")
 
 
-def _run(args, timeout=900):
-    return run_batch(args, timeout)
-
 
 @pytest.fixture(scope="module")
 def batch(tmp_path_factory):
     out = tmp_path_factory.mktemp("ladder")
-    p = _run([*(ROOT / "blend_scenes" / f"{s}.blend" for s in SCENES), "--out", out, "--resolution", "64x36",
-              "--shading", "phong", "--ladder", "--ladder-samples", "8"])
-    assert p.returncode == 0, p.stderr[-3000:] + p.stdout[-2000:]
-    return out, p.stdout, json.loads((out / "report.json").read_text())
+    p, report = batch_report([*(ROOT / "blend_scenes" / f"{s}.blend" for s in SCENES), "--out", out, "--resolution",
+                              "64x36", "--shading", "phong", "--ladder", "--ladder-samples", "8"], out)
+    return out, p.stdout, report
 
 
 def _load(path):
@@ -204,8 +200,8 @@ def test_the_answer_is_printed_at_the_end_of_the_batch(batch):
 
 
 def test_ladder_refuses_native_as_is(tmp_path):
-    p = _run([ROOT / "blend_scenes" / f"{SCENES[0]}.blend", "--out", tmp_path, "--ladder", "--against", "native",
-              "--native-as-is"])
+    p = run_batch([ROOT / "blend_scenes" / f"{SCENES[0]}.blend", "--out", tmp_path, "--ladder", "--against", "native",
+                   "--native-as-is"])
     assert p.returncode == 2 and "--native-as-is" in p.stderr.strip().splitlines()[-1]
 
 

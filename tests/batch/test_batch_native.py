@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.support.helpers import make_blends, run_batch
+from tests.support.helpers import batch_report, make_blends, run_batch
 
 ROOT = Path(__file__).resolve().parents[2]
 BATCH = ROOT / "scripts" / "batch.py"
@@ -60,9 +60,6 @@ bpy.ops.wm.save_as_mainfile(filepath=f"{out}/spheres.blend", compress=True)
 '''
 
 
-def _run(args, timeout=900):
-    return run_batch(args, timeout)
-
 
 @pytest.fixture(scope="module")
 def blend(tmp_path_factory):
@@ -74,9 +71,9 @@ def blend(tmp_path_factory):
 @pytest.fixture(scope="module")
 def isolated(blend, tmp_path_factory):
     out = tmp_path_factory.mktemp("isolated")
-    p = _run([blend, "--out", out, "--engines", "cycles,eevee", "--against", "nodes,native", "--shading", "phong"])
-    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
-    return out, json.loads((out / "report.json").read_text())
+    _, report = batch_report([blend, "--out", out, "--engines", "cycles,eevee", "--against", "nodes,native",
+                              "--shading", "phong"], out)
+    return out, report
 
 
 @pytest.mark.slow
@@ -150,10 +147,9 @@ def test_large_difference_metrics_and_the_engines_gap(isolated):
 
 @pytest.mark.slow
 def test_as_saved_renders_the_whole_gap_and_says_so(blend, tmp_path):
-    p = _run([blend, "--out", tmp_path, "--engines", "cycles", "--against", "native", "--native-as-is",
-              "--shading", "phong"])
-    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
-    (scene,) = json.loads((tmp_path / "report.json").read_text())["scenes"]
+    _, report = batch_report([blend, "--out", tmp_path, "--engines", "cycles", "--against", "native",
+                              "--native-as-is", "--shading", "phong"], tmp_path)
+    (scene,) = report["scenes"]
     assert scene["native_config"] == "as-is"
     (run,) = scene["runs"]
     assert run["against"] == "native" and run["native_config"] == "as-is"
@@ -169,6 +165,6 @@ def test_as_saved_renders_the_whole_gap_and_says_so(blend, tmp_path):
     (["--against", "native,native"], "given twice"),
 ])
 def test_bad_against_arguments(tmp_path, args, message):
-    p = _run([ROOT / "blend_scenes" / "01_ambient_only.blend", "--out", tmp_path, *args], timeout=60)
+    p = run_batch([ROOT / "blend_scenes" / "01_ambient_only.blend", "--out", tmp_path, *args], timeout=60)
     assert p.returncode == 2 and message in p.stderr, p.stderr
     assert not (tmp_path / "report.json").exists()

@@ -8,13 +8,12 @@ both images; the same batch without --shadows has it in neither.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tests.support.helpers import make_blends, run_batch
+from tests.support.helpers import batch_report, make_blends, run_batch
 
 ROOT = Path(__file__).resolve().parents[2]
 BATCH = ROOT / "scripts" / "batch.py"
@@ -43,9 +42,6 @@ bpy.ops.wm.save_as_mainfile(filepath=f"{out}/shadow.blend", compress=True)
 '''
 
 
-def _run(args, timeout=900):
-    return run_batch(args, timeout)
-
 
 @pytest.fixture(scope="module")
 def batches(tmp_path_factory):
@@ -54,10 +50,9 @@ def batches(tmp_path_factory):
     out = {}
     for flag in ((), ("--shadows",)):
         o = tmp_path_factory.mktemp("shadow-batch")
-        p = _run([d / "shadow.blend", "--out", o, "--engines", "cycles", "--against", "native", "--shading", "phong",
-                  *flag])
-        assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
-        out[bool(flag)] = (o, json.loads((o / "report.json").read_text()))
+        _, report = batch_report([d / "shadow.blend", "--out", o, "--engines", "cycles", "--against", "native",
+                                  "--shading", "phong", *flag], o)
+        out[bool(flag)] = (o, report)
     return out
 
 
@@ -86,6 +81,6 @@ def test_batch_shadows_on_both_sides_of_the_native_comparison(batches):
 
 @pytest.mark.parametrize("args", [["--shadows"], ["--against", "native", "--native-as-is", "--shadows"]])
 def test_shadows_needs_the_isolating_native_comparison(tmp_path, args):
-    p = _run([ROOT / "blend_scenes" / "01_ambient_only.blend", "--out", tmp_path, *args], timeout=60)
+    p = run_batch([ROOT / "blend_scenes" / "01_ambient_only.blend", "--out", tmp_path, *args], timeout=60)
     assert p.returncode == 2 and "--shadows needs --against native" in p.stderr, p.stderr
     assert not (tmp_path / "report.json").exists()

@@ -105,6 +105,16 @@ def run_batch(args, timeout: float = 900):
                           text=True, timeout=timeout, cwd=BATCH.parents[1])
 
 
+def batch_report(args, out: Path, timeout: float = 900):
+    """``run_batch(args)`` that must exit 0 (the tails of its output as the failure's message),
+    and the report.json it wrote into ``out``: (CompletedProcess, report)."""
+    import json  # noqa: PLC0415
+
+    p = run_batch(args, timeout)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
+    return p, json.loads((Path(out) / "report.json").read_text())
+
+
 def make_blends(folder: Path, script: str) -> Path:
     """Run the bpy ``script`` (which saves its .blend files into ``sys.argv[1]``) for ``folder`` in
     a child Python; the script itself is not left there. Returns ``folder``."""
