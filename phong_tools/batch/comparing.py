@@ -1,6 +1,7 @@
 """The compare helpers the batch's two kinds of run share (jobs.py against the Phong node setup,
 native.py against Blender's own shading): which pixels show the same surface in both images,
-the heat map a check counts pixels in, and the float32 label of scenes far from the origin.
+the heat map a check counts pixels in, the float32 label of scenes far from the origin, and how
+a file's comparisons share the batch's pool (``fan_out``).
 """
 
 from __future__ import annotations
@@ -13,6 +14,16 @@ import numpy as np
 # exceeds this fraction of a pixel at its nearest geometry: Blender's float32 world-space hit
 # points then move by more than Cycles' sample offset (2^-11 px), which the emulation reproduces.
 FAR_SPACING_PX = 2.0 ** -11
+
+
+def fan_out(pool, fn, items) -> list:
+    """[fn(item) for item in items] in the items' order, through ``pool`` (the batch's comparison
+    pool, a thread pool as wide as --jobs; None: one after the other): the comparisons' compiled
+    loops, numpy and OpenImageIO release the GIL, so a file's runs compare side by side."""
+    items = list(items)
+    if pool is None or len(items) < 2:
+        return [fn(x) for x in items]
+    return list(pool.map(fn, items))
 
 
 def far_from_origin(scene) -> dict:

@@ -34,7 +34,7 @@ from phong_core.files import write_text
 
 from . import native
 from . import features as features_mod
-from .comparing import far_from_origin, same_surface, save_heat
+from .comparing import fan_out, far_from_origin, same_surface, save_heat
 from . import workers as workers_mod
 from .workers import PerFileWorker
 
@@ -136,17 +136,6 @@ def hidden_outside(worker: dict) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- one scene
-def fan_out(args, fn, items) -> list:
-    """[fn(item) for item in items], through the batch's comparison pool (``args.compare_pool``,
-    a thread pool as wide as --jobs) when there is one: the comparisons' compiled loops, numpy and
-    OpenImageIO release the GIL, so a file's runs compare side by side. In the items' order."""
-    pool = getattr(args, "compare_pool", None)
-    items = list(items)
-    if pool is None or len(items) < 2:
-        return [fn(x) for x in items]
-    return list(pool.map(fn, items))
-
-
 class SceneJob:
     def __init__(self, blend: Path, name: str, args, settings: dict, code: str):
         self.blend, self.name, self.args, self.settings, self.code = blend, name, args, settings, code
@@ -360,14 +349,14 @@ class SceneJob:
 
         # the runs' comparisons side by side where the batch has a pool for them (compare_pool): a
         # file compared while the other slots are idle (the batch's last, largest file) uses them
-        done = fan_out(self.args, one_run, worker["runs"])
+        pool = getattr(self.args, "compare_pool", None)
+        done = fan_out(pool, one_run, worker["runs"])
         runs = [entry for entry, _ in done]
         errors = [err for _, err in done if err]
         gap = None
         if worker.get("native"):
             native_runs, gap = native.compare_runs(tmp, worker, self.name, self.settings["shadings"], bounds,
-                                                  backend=getattr(self.args, "backend", "numpy"),
-                                                  fan=lambda fn, items: fan_out(self.args, fn, items))
+                                                  backend=backend, pool=pool)
             runs += native_runs
             errors += [f"{r['engine']}/{r['shading']}/native: {r['error']}" for r in native_runs if r["status"] != "ok"]
         ladder_doc, ladder_seconds = None, 0.0

@@ -2,8 +2,9 @@
 
 The worker (phong_compare.pipeline.run_task) renders the file's own materials and lights,
 untouched, in each engine (``<engine>-native/blender.npz``; again with another seed,
-``blender-seed1.npz``, except in EEVEE's isolating configuration, which has no seed), extracts the default mapping (``native/scene.json``) and fits Phong
-parameters to each material (``<engine>-native/fits.json``). Here the core renders that scene in
+``blender-seed1.npz``, except in EEVEE's isolating configuration, which has no seed), extracts
+the default mapping (``native/scene.json``) and fits Phong parameters to each material
+(``<engine>-native/fits.json``). Here the core renders that scene in
 each shading mode twice, with the default mapping and with the fitted parameters, and each is
 compared with Blender's image in CIEDE2000, ΔE HyAB and FLIP (the differences are large:
 CIEDE2000 is meant for small ones). Per engine the noise floor (the two seeds against each
@@ -36,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from . import features as features_mod
-from .comparing import same_surface, save_heat
+from .comparing import fan_out, same_surface, save_heat
 
 METRICS = ("hyab", "flip")
 FLOOR_LIMIT = 0.01  # the isolating configuration's noise floor must stay below this (max ΔE2000)
@@ -153,15 +154,11 @@ def _heat_maps(compare, cmp, run_dir: Path, suffix: str = "") -> dict:
     return scales
 
 
-def _serial(fn, items) -> list:
-    return [fn(x) for x in items]
-
-
 def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None,
-                 backend: str = "numpy", fan=None) -> tuple[list[dict], dict | None]:
+                 backend: str = "numpy", pool=None) -> tuple[list[dict], dict | None]:
     """The native runs of one scene (engine x shading) and the engines' gap (None with one engine).
-    ``fan(fn, items)``: how the engines' comparisons run (jobs.fan_out: side by side in the
-    batch's comparison pool); in order, one after the other by default."""
+    ``pool``: the batch's comparison pool, where the engines' comparisons run side by side
+    (comparing.fan_out); None: one after the other."""
     from phong_core import compare, load_scene  # noqa: PLC0415
     from phong_core.imageio import write_png  # noqa: PLC0415
     from phong_core.render import Renderer  # noqa: PLC0415
@@ -274,10 +271,10 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
         return runs, blender
 
     runs, natives = [], {}
-    # the engines side by side where the batch gives a pool (``fan``; each engine has its own
-    # fitted renderers, the core's default renders are shared and made above)
-    for (engine, _), (engine_runs, blender) in zip(info["engines"].items(),
-                                                    (fan or _serial)(one_engine, list(info["engines"].items()))):
+    # the engines side by side where the batch gives a pool (each engine has its own fitted
+    # renderers, the core's default renders are shared and made above)
+    engines = list(info["engines"].items())
+    for (engine, _), (engine_runs, blender) in zip(engines, fan_out(pool, one_engine, engines)):
         runs += engine_runs
         if blender is not None:
             natives[engine] = blender
