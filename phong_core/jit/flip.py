@@ -25,6 +25,7 @@ within float32 rounding. Serial loops, for the reason phong_core/jit/metrics.py 
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -49,6 +50,7 @@ XYZ_TO_RGB = np.array([[3.241003275, -1.537398934, -0.498615861],
                        [0.055639423, -0.204011202, 1.057148933]], dtype=F)
 
 
+@functools.lru_cache(maxsize=8)  # per viewing distance: every image of a batch has the same
 def spatial_filters(ppd: float) -> tuple[np.ndarray, np.ndarray]:
     """(ycx, cz): (2r+1, 2) float32 1D weights. ycx[:, 0], ycx[:, 1]: the achromatic and red-green
     Gaussians, each summing to 1; cz[:, 0], cz[:, 1]: the square-root weights of blue-yellow's two
@@ -75,6 +77,7 @@ def spatial_filters(ppd: float) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(ycx), np.ascontiguousarray(cz)
 
 
+@functools.lru_cache(maxsize=8)
 def feature_filter(ppd: float) -> np.ndarray:
     """(2r+1, 3) float32: the Gaussian (summing to 1), its first and its second derivative (positive
     weights summing to 1, negative to -1), sd = 0.5 * 0.082 * ppd, r = ceil(3 sd)."""
@@ -269,9 +272,9 @@ def image_features(srgb: np.ndarray, ppd: float = 67.0, linear: bool = False) ->
     sRGB-encoded as FLIP takes an LDR image; ``linear``: the linear Rec.709 values instead, which
     FLIP's first step would decode the encoded ones back to, so the encoding is skipped)."""
     srgb = np.ascontiguousarray(srgb, dtype=F)
-    ycx, cz = spatial_filters(ppd)
+    ycx, cz = spatial_filters(float(ppd))  # the cached weights, read only by the kernel
     out = np.empty(srgb.shape[:2] + (5,), dtype=F)
-    _features(srgb, bool(linear), ycx, cz, feature_filter(ppd), RGB_TO_XYZ, XYZ_TO_RGB, WHITE, INV_WHITE, out)
+    _features(srgb, bool(linear), ycx, cz, feature_filter(float(ppd)), RGB_TO_XYZ, XYZ_TO_RGB, WHITE, INV_WHITE, out)
     return out
 
 
