@@ -24,6 +24,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from phong_tools.scenes.registry import SCENES  # noqa: E402
+from tests.support.helpers import registered_addon  # noqa: E402
 
 pytestmark = pytest.mark.blender
 ROOT = Path(__file__).resolve().parents[2]
@@ -34,14 +35,8 @@ LEGACY = {"07_shading_spheres", "08_shading_suzanne", "09_gouraud_missed_highlig
 
 @pytest.fixture(scope="module")
 def addon():
-    import phong_compare  # noqa: PLC0415
-
-    mine = not hasattr(bpy.types.Material, "phong")
-    if mine:
-        phong_compare.register()
-    yield phong_compare
-    if mine:
-        phong_compare.unregister()
+    with registered_addon() as phong_compare:
+        yield phong_compare
     bpy.ops.wm.read_homefile(use_empty=True)
 
 

@@ -12,21 +12,16 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from phong_tools.oracles import blender_scenes as bs  # noqa: E402
+from tests.support.helpers import registered_addon  # noqa: E402
 
 pytestmark = pytest.mark.blender
 
 
 @pytest.fixture()
 def addon():
-    import phong_compare  # noqa: PLC0415
-
     sc = bs.reset()  # a factory reset first: it would unregister the add-on
-    mine = not hasattr(bpy.types.Scene, "phong")
-    if mine:
-        phong_compare.register()
-    yield sc
-    if mine:
-        phong_compare.unregister()
+    with registered_addon():
+        yield sc
 
 
 def _scene(sc):

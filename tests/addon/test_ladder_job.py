@@ -19,6 +19,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from tests.blender.test_blender_ladder import _scene as _ladder_scene  # noqa: E402
+from tests.support.helpers import registered_addon  # noqa: E402
 
 pytestmark = pytest.mark.blender
 SCALE, SAMPLES = 0.5, 2  # 32x18 renders of two samples: the whole ladder in a few seconds
@@ -33,18 +34,12 @@ def _scene():
 
 @pytest.fixture()
 def addon():
-    import phong_compare  # noqa: PLC0415
-
     sc = _scene()  # a factory reset first: it would unregister the add-on
-    mine = not hasattr(bpy.types.Scene, "phong")
-    if mine:
-        phong_compare.register()
-    from phong_compare import ops_common, ops_ladder  # noqa: PLC0415
+    with registered_addon():
+        from phong_compare import ops_common, ops_ladder  # noqa: PLC0415
 
-    yield sc, ops_common, ops_ladder
-    ops_common.Progress.current = None
-    if mine:
-        phong_compare.unregister()
+        yield sc, ops_common, ops_ladder
+        ops_common.Progress.current = None
 
 
 # ----------------------------------------------------------------------------- the scene's state

@@ -9,6 +9,7 @@ are in phong_tools.oracles.reference and phong_tools.oracles.simple_scenes.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
@@ -103,6 +104,23 @@ def run_batch(args, timeout: float = 900):
 
     return subprocess.run([sys.executable, str(BATCH), *map(str, args), "--no-progress"], capture_output=True,
                           text=True, timeout=timeout, cwd=BATCH.parents[1])
+
+
+@contextlib.contextmanager
+def registered_addon():
+    """The add-on registered in this bpy module for the block (and unregistered after it, unless
+    it was registered before): yields the phong_compare package."""
+    import bpy  # noqa: PLC0415
+    import phong_compare  # noqa: PLC0415
+
+    mine = not hasattr(bpy.types.Scene, "phong")
+    if mine:
+        phong_compare.register()
+    try:
+        yield phong_compare
+    finally:
+        if mine:
+            phong_compare.unregister()
 
 
 def batch_report(args, out: Path, timeout: float = 900):
