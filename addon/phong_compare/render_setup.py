@@ -104,6 +104,11 @@ def _settings(bl_scene, engine: str, spp: int = 1):
             (c, "use_pixel_jitter", False),  # 5.x: no jitter of the pixel sample position
             (c, "use_layer_samples", "IGNORE"),
             (c, "film_transparent_glass", False),
+            # SVM, not Open Shading Language: under OSL Cycles writes no AOV outputs (a public
+            # file saved with OSL on gave every further mode and the surface ids as zeros); the
+            # node setup and the file's built-in nodes shade alike under either. As saved keeps
+            # the file's choice (its script nodes need OSL); unmodelled.scan names them.
+            (c, "shading_system", False),
         ]
     else:
         e = bl_scene.eevee
@@ -365,9 +370,22 @@ def render_passes(bl_scene, engine, out_path, passes=()) -> tuple[dict, float]:
     finally:
         _ACTIVE.add(bl_scene.as_pointer())  # still inside the caller's deterministic_settings
     out = {"combined": _pass(channels, "Combined", "RGBA", out_path)}
+    covered = int(np.count_nonzero(out["combined"][..., 3] > 0))
     for name in passes:
         out[name] = _pass(channels, name, "RGB", out_path)
+        written = _written(channels, name)
+        if covered and written is not None and not written.any():
+            raise RuntimeError(f"{out_path}: the render wrote nothing to the AOV '{name}' though surfaces cover "
+                               f"{covered} pixels ({engine_id(engine)}; Cycles writes no AOVs under the Open "
+                               "Shading Language shading system)")
     return out, seconds
+
+
+def _written(channels: dict, name: str):
+    """Where the render wrote AOV ``name`` (its alpha, which Blender sets to 1 where a surface's
+    AOV Output ran), or None when the pass has no alpha channel."""
+    key = next((k for k in channels if k.endswith(f".{name}.A") or k == f"{name}.A"), None)
+    return None if key is None else channels[key] > 0
 
 
 def _render_multilayer(bl_scene, engine, out_path):

@@ -385,6 +385,12 @@ def _material(mat, obs) -> list[dict]:
     if missing:
         out.append(_feature("missing_image", name, f"image(s) {', '.join(repr(m) for m in missing)} not found: Blender "
                             "draws them magenta", _MATERIAL, obs))
+    scripts = sorted(n.name for n in nodes if n.type == "SCRIPT")
+    if scripts:
+        out.append(_feature("shader", name, f"Open Shading Language script node(s) ({', '.join(scripts[:3])}): the core "
+                            "cannot run them; the deterministic and isolating renders shade with SVM, where a script "
+                            "node gives nothing, as saved keeps the file's shading system",
+                            {"nodes": NONE, "isolated": OFF, "as-is": IN}, obs))
     if types & COLOUR_ATTRIBUTE_NODES:
         out.append(_feature("vertex_colours", name, "colour attributes (vertex colours) feed the shader: the core takes "
                             "the inputs' unlinked values", _MATERIAL, obs))

@@ -37,9 +37,11 @@ def _pipeline():
     return pipeline
 
 
-def _separate_and_single(name, engine, tmp_path):
+def _separate_and_single(name, engine, tmp_path, edit=None):
     pipeline = _pipeline()
     bl_scene = pipeline.open_blend(ROOT / "blend_scenes" / f"{name}.blend")
+    if edit is not None:
+        edit(bl_scene)
     pipeline.localize(bl_scene)
     pipeline.set_size(bl_scene, SIZE)
     core_scene, _ = pipeline.extract(bl_scene)
@@ -81,6 +83,41 @@ def test_cycles_single_render_is_bitwise_the_separate_renders(name, tmp_path):
 def test_eevee_single_render_is_the_separate_renders_to_half_float(name, tmp_path):
     separate, surface, single = _separate_and_single(name, "EEVEE", tmp_path)
     _check(name, "EEVEE", separate, surface, single, lambda v: np.maximum(v * 2.0 ** -11, 2.0 ** -24) * 1.0001)
+
+
+def test_a_file_saved_with_osl_gives_every_mode_and_the_surface_ids(tmp_path):
+    """A public file saved with Cycles' Open Shading Language on gave zeros for every AOV (the
+    further modes and the surface ids: Cycles writes no AOVs under OSL) and so a parity run far
+    apart. The deterministic settings shade with SVM: the single render is again bitwise the
+    separate renders, and the file's own choice is back afterwards."""
+    def osl_on(bl_scene):
+        bl_scene.cycles.shading_system = True
+
+    separate, surface, single = _separate_and_single("07_shading_spheres", "CYCLES", tmp_path, osl_on)
+    assert bpy.context.scene.cycles.shading_system is True
+    assert (surface[0][..., 0] > 0).any()  # the separate surface-id render has surfaces
+    _check("07_shading_spheres", "CYCLES", separate, surface, single, lambda v: np.zeros_like(v))
+
+
+def test_an_aov_left_empty_by_the_render_is_an_error_naming_it(tmp_path):
+    """Where the combined pass has surfaces and an AOV's alpha is zero everywhere, the render
+    wrote nothing to it: a RuntimeError naming the AOV, not zeros read as an image."""
+    from phong_compare import render_setup  # noqa: PLC0415
+
+    pipeline = _pipeline()
+    bl_scene = pipeline.open_blend(ROOT / "blend_scenes" / "07_shading_spheres.blend")
+    pipeline.set_size(bl_scene, (40, 24))
+    core_scene, _ = pipeline.extract(bl_scene)
+    with pipeline.mode_setup(bl_scene, core_scene, MODES, surface=True) as setup, \
+            render_setup.deterministic_settings(bl_scene, "CYCLES"):
+        bl_scene.cycles.shading_system = True  # what the settings switch off, forced back on
+        names = [f"phong_compare_{m}" for m in setup.aov.modes]
+        with pytest.raises(RuntimeError, match=r"wrote nothing to the AOV 'phong_compare_(flat|gouraud)' though "
+                                               r"surfaces cover \d+ pixels"):
+            render_setup.render_passes(bl_scene, "CYCLES", tmp_path / "modes.exr", names)
+        bl_scene.cycles.shading_system = False
+        passes, _ = render_setup.render_passes(bl_scene, "CYCLES", tmp_path / "modes.exr", names)
+        assert all(passes[n].any() for n in names)
 
 
 def test_read_exr_channels_matches_openimageio(tmp_path):

@@ -94,3 +94,30 @@ def test_the_renders_switch_off_what_they_can():
     assert not vol_link.is_muted
     with render_setup.applied(sc, render_setup.native_settings_list(sc, "CYCLES", as_is=True)):
         assert cam.data.dof.use_dof and not fog.hide_render and not vol_link.is_muted
+
+
+def test_an_osl_script_node_is_named_and_the_renders_shade_with_svm():
+    """A file saved with Cycles' Open Shading Language and a script node on a colour input: the
+    scan names the script (the core cannot run it); the deterministic and isolating renders
+    switch OSL off (Cycles writes no AOVs under it), as saved keeps it."""
+    sc = bs.reset()
+
+    def scripted(tree, bsdf, out):
+        script = tree.nodes.new("ShaderNodeScript")
+        script.name = "Wood.osl"
+        script.mode = "INTERNAL"
+        script.outputs.new("NodeSocketColor", "Out")  # the socket a compiled script declares
+        tree.links.new(script.outputs["Out"], bsdf.inputs["Base Color"])
+
+    _mesh("Carved", _material("Carved", scripted))
+    sc.cycles.shading_system = True
+    found = {(f["kind"], f["name"]): f for f in unmodelled.scan(sc)}
+    shader = found[("shader", "material 'Carved'")]
+    assert "Open Shading Language" in shader["detail"] and "Wood.osl" in shader["detail"]
+    assert shader["objects"] == ["Carved"] and shader["runs"]["as-is"] == "in picture"
+    for settings in (render_setup.native_settings_list(sc, "CYCLES"), None):
+        with (render_setup.applied(sc, settings) if settings else render_setup.deterministic_settings(sc, "CYCLES")):
+            assert sc.cycles.shading_system is False
+        assert sc.cycles.shading_system is True
+    with render_setup.applied(sc, render_setup.native_settings_list(sc, "CYCLES", as_is=True)):
+        assert sc.cycles.shading_system is True
