@@ -268,6 +268,7 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
         objects.append(ob)
     by_key = {material_key(m): m for m in bpy.data.materials if not _is_generated(m)}
     instanced = {m.name.split(" (instance ")[0] for m in core_scene.meshes if " (instance " in m.name}
+    shared_groups: dict = {}  # nodes_geometry.group_key -> the geometry group objects alike share
     for ob in objects:
         if len(ob.material_slots) == 0 and ob.type == "MESH":
             ob.data.materials.append(None)
@@ -303,10 +304,13 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
             if filler is None:
                 continue
             slots = [s or filler for s in slot_materials] or [filler]
-            group = nodes_geometry.build_geometry_group(f"{GROUP_PREFIX} {mode.title()} {ob.name}", core_scene, plan,
-                                                        mode, slots, light_objects, camera_ob,
-                                                        nodes_geometry.evaluated_normals_domain(ob), live=live,
-                                                        uv_map=nodes_geometry.render_uv_map(ob))
+            domain, uv_map = nodes_geometry.evaluated_normals_domain(ob), nodes_geometry.render_uv_map(ob)
+            group = shared_groups.get(nodes_geometry.group_key(mode, slots, domain, uv_map)) if not live else None
+            if group is None:
+                group = nodes_geometry.build_geometry_group(f"{GROUP_PREFIX} {mode.title()} {ob.name}", core_scene,
+                                                            plan, mode, slots, light_objects, camera_ob, domain,
+                                                            live=live, uv_map=uv_map)
+                shared_groups[nodes_geometry.group_key(mode, slots, domain, uv_map)] = group
             mod = ob.modifiers.new(MODIFIER, "NODES")
             mod.node_group = group
             report.node_groups[group.name] = len(group.nodes)

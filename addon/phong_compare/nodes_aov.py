@@ -144,8 +144,11 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
         if ob is not None and ob.type == "LIGHT":
             light_objects[i] = ob
     fog_group = None
+    # read from the evaluated meshes before any modifier is added here: each read after one is
+    # added evaluates the scene again (0.24 s an object on a file with 57 grid lights)
     domains = {ob.name: nodes_geometry.evaluated_normals_domain(ob) for ob in objects} \
         if any(m != "phong" for m in modes) else {}
+    uv_maps = {ob.name: nodes_geometry.render_uv_map(ob) for ob in objects} if domains else {}
     for mode in modes:
         try:
             nodes_mod._check_supported(core_scene, mode)
@@ -157,6 +160,7 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
         attributes = mode_attributes(mode)
         groups_before = set(bpy.data.node_groups)
         added = []
+        shared: dict = {}  # nodes_geometry.group_key -> the group objects alike share
         try:
             for ob in objects:
                 slots = _generated_slots(ob, core_index)
@@ -165,10 +169,14 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
                 filler = next((v for v in values if v is not None), None)
                 if filler is None:
                     continue
-                group = nodes_geometry.build_geometry_group(
-                    f"{nodes_shader.GROUP_PREFIX} {mode.title()} AOV {ob.name}", core_scene, plan, mode,
-                    [v or filler for v in values], light_objects, bl_scene.camera,
-                    domains[ob.name], attributes=attributes, uv_map=nodes_geometry.render_uv_map(ob))
+                slots = [v or filler for v in values]
+                key = nodes_geometry.group_key(mode, slots, domains[ob.name], uv_maps[ob.name])
+                group = shared.get(key)
+                if group is None:
+                    group = shared[key] = nodes_geometry.build_geometry_group(
+                        f"{nodes_shader.GROUP_PREFIX} {mode.title()} AOV {ob.name}", core_scene, plan, mode,
+                        slots, light_objects, bl_scene.camera, domains[ob.name], attributes=attributes,
+                        uv_map=uv_maps[ob.name])
                 mod = ob.modifiers.new(nodes_mod.MODIFIER, "NODES")
                 mod.node_group = group
                 added.append((ob, mod))

@@ -222,6 +222,15 @@ def _modifier_group(name: str):
     return tree, g, g.new("NodeGroupInput"), g.new("NodeGroupOutput")
 
 
+def group_key(mode: str, slot_materials, normals_domain: str, uv_map: str | None):
+    """What a (not live) geometry group of ``build_geometry_group`` depends on besides the scene:
+    the mode, each slot's core material (by identity) and specular flag, the normals' domain and
+    the UV map. Objects alike share one group: it reads its object's transform from the Self
+    Object node, so nothing in it is the object's own (Blender's cost of a node grows with the
+    nodes of its tree: a group per object made 57 grid lights cost 0.8 s an object)."""
+    return (mode, tuple((id(m), bool(s)) for m, s in slot_materials), normals_domain, uv_map)
+
+
 def build_geometry_group(name: str, core_scene, plan, mode: str, slot_materials, light_objects, camera_ob,
                          normals_domain: str = "CORNER", live: bool = False,
                          attributes=(ATTRIBUTE, SPECULAR_ATTRIBUTE), uv_map: str | None = None):

@@ -234,6 +234,36 @@ def test_light_groups_render_as_the_copied_nodes(mode, tmp_path, monkeypatch):
     assert np.array_equal(images[0], images[1])
 
 
+@pytest.mark.parametrize("mode", ["flat", "gouraud"])
+def test_objects_alike_share_one_geometry_group(mode, tmp_path, monkeypatch):
+    """Objects with the same slots, normals domain and UV map share one geometry group (it reads
+    its object's transform from Self Object): the same pixels, bit for bit, as a group per
+    object, one group per kind of object (a file with 13 objects under 57 grid lights: 8 groups,
+    its setup 27 -> 11 s)."""
+    from phong_compare import nodes_geometry  # noqa: PLC0415
+
+    scene = bs.parity_scene("area_disk", False, 64, 48)
+    core_scene, _ = pipeline.extract(scene, shading=mode)
+    meshes = [ob for ob in scene.objects if ob.type == "MESH"]
+    alike = {(tuple(s.material.name for s in ob.material_slots), nodes_geometry.evaluated_normals_domain(ob),
+              nodes_geometry.render_uv_map(ob)) for ob in meshes}
+    assert len(alike) < len(meshes)  # the scene has objects alike (the same material on flat meshes)
+    images, groups = [], []
+    for share in (False, True):
+        if not share:
+            monkeypatch.setattr(nodes_geometry, "group_key", lambda *a: object())
+        else:
+            monkeypatch.undo()
+        with pipeline.phong_setup(scene, core_scene, mode):
+            images.append(pipeline.render(scene, "CYCLES", tmp_path / f"{mode}_{share}.exr")[0])
+            groups.append({m.node_group.name for ob in meshes for m in ob.modifiers
+                           if m.type == "NODES" and m.node_group is not None
+                           and m.node_group.name.startswith(f"PhongCompare {mode.title()}")})
+    assert len(groups[0]) == len(meshes) and len(groups[1]) == len(alike), groups
+    assert images[0][..., 3].min() < 0.5 < images[0][..., 3].max()  # the scene is in view
+    assert np.array_equal(images[0], images[1])
+
+
 # ----------------------------------------------------------------------------- against Cycles' area light
 W, H = 64, 48
 
