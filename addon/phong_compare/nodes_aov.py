@@ -144,6 +144,15 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
         if ob is not None and ob.type == "LIGHT":
             light_objects[i] = ob
     fog_group = None
+    swapped = _realize_swapped(objects, core_scene) if any(m != "phong" for m in modes) else {}
+    if swapped:  # the generated materials the swap puts on their evaluated meshes get the AOV outputs too
+        dg = bpy.context.evaluated_depsgraph_get()
+        for name in swapped:
+            data = bpy.data.objects[name].evaluated_get(dg).data
+            for m in getattr(data, "materials", ()):
+                m = getattr(m, "original", m)
+                if m is not None and m.get(nodes_shader.TAG) and m not in materials:
+                    materials.append(m)
     # read from the evaluated meshes before any modifier is added here: each read after one is
     # added evaluates the scene again (0.24 s an object on a file with 57 grid lights)
     domains = {ob.name: nodes_geometry.evaluated_normals_domain(ob) for ob in objects} \
@@ -163,9 +172,12 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
         shared: dict = {}  # nodes_geometry.group_key -> the group objects alike share
         try:
             for ob in objects:
-                slots = _generated_slots(ob, core_index)
-                values = [(core_scene.materials[i], plan.material_specular[i]) if i is not None else None
-                          for _, i in slots]
+                if ob.name in swapped:  # its own Geometry Nodes set the materials: the evaluated mesh's
+                    values = swapped[ob.name] = swapped[ob.name] or nodes_mod._realized_slots(
+                        ob, core_scene, core_index, plan)
+                else:
+                    values = [(core_scene.materials[i], plan.material_specular[i]) if i is not None else None
+                              for _, i in _generated_slots(ob, core_index)]
                 filler = next((v for v in values if v is not None), None)
                 if filler is None:
                     continue
@@ -198,6 +210,26 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
     if surface:
         _add_surface(bl_scene, core_scene, objects, materials, report)
     return report
+
+
+def _realize_swapped(objects, core_scene) -> dict:
+    """The objects whose own Geometry Nodes got the setup's material swap (nodes.py: instances, or
+    materials set by the nodes, which the slots do not reach): {name: None}, their slots read
+    later from the evaluated mesh (nodes._realized_slots). Those with instances get a Realize
+    Instances modifier after the swap, as the separate Gouraud and flat setups realize them, so
+    the modes' geometry groups light every instance's faces (the combined pass renders the same
+    triangles realized)."""
+    instanced = {m.name.split(" (instance ")[0] for m in core_scene.meshes if " (instance " in m.name}
+    out = {}
+    for ob in objects:
+        if not any(m.type == "NODES" and m.name == nodes_mod.MODIFIER + " Materials" for m in ob.modifiers):
+            continue
+        out[ob.name] = None
+        if ob.name in instanced:
+            group = nodes_geometry.build_material_swap_group(
+                f"{nodes_shader.GROUP_PREFIX} Realize {ob.name}", [], realize=True)
+            ob.modifiers.new(nodes_mod.MODIFIER + " Realize", "NODES").node_group = group
+    return out
 
 
 def _add_surface(bl_scene, core_scene, objects, materials, report: AovReport) -> None:

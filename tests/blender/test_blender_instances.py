@@ -132,3 +132,55 @@ def test_collection_instances_in_gouraud_are_named_as_lit_at_their_source(tmp_pa
         pass
     assert any(n.startswith("PropsA: its collection instances are lit where their source objects stand")
                for n in report.notes)
+
+
+def _set_material_object(scene):
+    """A cube with no material slot whose own Geometry Nodes give it a material (as files made
+    with node-based add-ons have): the slots do not reach that material."""
+    mat = bs.material("Painted")
+    bsdf = next(n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    bsdf.inputs["Base Color"].default_value = (0.2, 0.5, 0.9, 1.0)
+    tree = bpy.data.node_groups.new("Paint", "GeometryNodeTree")
+    tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    gin, gout = tree.nodes.new("NodeGroupInput"), tree.nodes.new("NodeGroupOutput")
+    setm = tree.nodes.new("GeometryNodeSetMaterial")
+    setm.inputs["Material"].default_value = mat
+    tree.links.new(gin.outputs[0], setm.inputs["Geometry"])
+    tree.links.new(setm.outputs["Geometry"], gout.inputs[0])
+    bpy.ops.mesh.primitive_cube_add(size=1.2, location=(1.8, 0.5, 0.6))
+    ob = bpy.context.active_object
+    ob.name = "PaintedCube"
+    ob.modifiers.new("Paint", "NODES").node_group = tree
+    assert len(ob.material_slots) == 0
+    return scene
+
+
+@pytest.mark.parametrize("kind", ["gn_points", "set_material"])
+def test_one_render_lights_what_geometry_nodes_make(kind, tmp_path):
+    """The single-render setup (every mode from one render, nodes_aov.py) on objects whose own
+    Geometry Nodes make instances or set the material: each mode's image is the separate setup's
+    (which realizes and reads the evaluated mesh's materials). They were left unlit (black) in
+    the further modes: a public file with a node-made molecule was 8.2 ΔE2000 apart in flat."""
+    from phong_compare import pipeline  # noqa: PLC0415
+
+    scene = bs.instance_scene("gn_points")
+    if kind == "set_material":
+        _set_material_object(scene)
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 64, 48, 100
+    core_scene, _ = pipeline.extract(scene)
+    modes = ("flat", "gouraud", "phong")
+    separate = {m: pipeline.render_phong(scene, core_scene, m, "CYCLES", tmp_path / f"{m}.exr")[0] for m in modes}
+    with pipeline.mode_setup(scene, core_scene, modes, surface=True) as setup:
+        assert setup.errors == {}
+        single = pipeline.render_modes(scene, setup, "CYCLES", tmp_path / "modes.exr")
+    assert not [m for ob in scene.objects for m in ob.modifiers if m.name.startswith("PhongCompare")]
+    for m in modes:
+        a, b = separate[m], single.images[m]
+        assert np.array_equal(a[..., 3], b[..., 3]), m
+        lit = a[..., 3] > 0.999
+        assert a[..., :3][lit].max() > 0.05, m  # the separate render is lit
+        # the realized geometry in the combined pass (phong) may round differently from instances
+        tol = 0.0 if m != "phong" else 1e-5
+        diff = np.abs(a[..., :3] - b[..., :3]).max()
+        assert diff <= tol, f"{kind} {m}: the single render differs from the separate one by {diff:.3g}"
