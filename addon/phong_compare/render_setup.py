@@ -78,6 +78,8 @@ def _settings(bl_scene, engine: str, spp: int = 1):
         (r, "use_motion_blur", False),
         (r, "use_file_extension", True),
         (r, "use_single_layer", True),
+        *([(img, "media_type", "IMAGE")] if hasattr(img, "media_type") else []),  # 5.x: a file saved for
+        # video output ('VIDEO') offers no image format ("Cannot write a single file with an animation format")
         (img, "file_format", "OPEN_EXR"),
         (img, "color_mode", "RGBA"),
         (img, "color_depth", "32"),
@@ -166,7 +168,7 @@ def deterministic_settings(bl_scene, engine, spp: int = 1):
 _OUTPUT_ONLY = {"engine", "view_transform", "look", "exposure", "gamma", "use_curve_mapping", "use_white_balance",
                 "dither_intensity", "film_transparent", "use_compositing", "use_sequencer", "use_border",
                 "use_crop_to_border", "use_multiview", "use_file_extension", "use_single_layer", "file_format",
-                "color_mode", "color_depth", "exr_codec", "use_preview", "color_management", "device", "seed",
+                "color_mode", "color_depth", "exr_codec", "media_type", "use_preview", "color_management", "device", "seed",
                 "use_animated_seed"}
 
 

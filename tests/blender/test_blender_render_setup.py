@@ -83,6 +83,25 @@ def test_render_blender_reads_top_row_first_and_writes_atomically(tmp_path):
     assert np.array_equal(back, rgba)
 
 
+@pytest.mark.parametrize("as_is", [False, True])
+def test_a_file_saved_for_video_output_renders_its_image(tmp_path, as_is):
+    """A public file saved with its output set to video (5.x: media type VIDEO, FFmpeg) failed
+    every native render ("Cannot write a single file with an animation format selected"): the
+    deterministic, isolating and as-saved settings write an image, and give the video back."""
+    scene = bs.reset()
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 32, 24, 100
+    bs.camera(scene, location=(0, -6, 3), target=(0, 0, 0))
+    bs.plane("Ground", 3.0)
+    img = scene.render.image_settings
+    if hasattr(img, "media_type"):
+        img.media_type = "VIDEO"
+    img.file_format = "FFMPEG"
+    with render_setup.applied(scene, render_setup.native_settings_list(scene, "CYCLES", as_is=as_is)):
+        rgba, _ = render_setup.render_blender(scene, "CYCLES", tmp_path / "native.exr")
+    assert rgba.shape == (24, 32, 4) and rgba[..., 3].max() == 1.0
+    assert img.file_format == "FFMPEG" and getattr(img, "media_type", "VIDEO") == "VIDEO"
+
+
 def test_engine_names():
     assert render_setup.engine_id("cycles") == "CYCLES"
     assert render_setup.engine_id("EEVEE") in ("BLENDER_EEVEE", "BLENDER_EEVEE_NEXT")
