@@ -54,6 +54,7 @@ class AovReport:
     surface: bool = False  # the surface ids are an AOV of the render
     surface_objects: list = field(default_factory=list)  # per core mesh: its object's number (0: none)
     surface_error: str | None = None
+    notes: list = field(default_factory=list)  # "<datablock>: what a mode's setup leaves out", as BuildReport's
 
 
 def _generated_slots(ob, core_index):
@@ -131,11 +132,14 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
     plan = nodes_mod.as_plan(plan, core_scene)
     report = AovReport()
     core_index = {m.name: i for i, m in enumerate(core_scene.materials)}
-    objects = []
+    objects, unlit = [], []
     for mesh in core_scene.meshes:
         ob = nodes_mod._source_object(mesh.name)
         if ob is not None and ob not in objects and ob.type == "MESH":
             objects.append(ob)
+        elif ob is not None and ob.type != "MESH" and ob not in unlit:
+            unlit.append(ob)
+    report.notes += [note for mode in modes if mode != "phong" for note in _mode_notes(core_scene, mode, unlit)]
     materials = list({slot.material for ob in objects for slot, i in _generated_slots(ob, core_index)
                       if i is not None})
     light_objects = {}
@@ -210,6 +214,24 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
     if surface:
         _add_surface(bl_scene, core_scene, objects, materials, report)
     return report
+
+
+def _mode_notes(core_scene, mode: str, unlit) -> list[str]:
+    """What the ``mode`` setup leaves out, named as the separate setups name it (nodes.py): objects
+    that are not meshes (a curve or text object's evaluated mesh gets no geometry nodes, so
+    Blender draws it unlit there while the core lights it), and textures the Geometry Nodes
+    Image Texture does not sample as the core does (nodes_geometry.textures_built)."""
+    notes = [f"{ob.name}: a {ob.type} object gets no geometry nodes; {mode} lights only meshes per corner/face "
+             "in Blender (unlit there, lit by the core)" for ob in unlit]
+    textures = {t.name: t for t in core_scene.textures}
+    for m in core_scene.materials:
+        left = sorted({t for t in (getattr(m, f"{k}_texture") for k in ("ambient", "diffuse", "emission"))
+                       if t and not nodes_geometry.textures_built(mode, textures[t])})
+        if left:
+            notes.append(f"material '{m.name}': its textures ({', '.join(left)}) are not built for {mode} (CLIP with "
+                         "Closest or an 8-bit sRGB image, or an 8-bit sRGB image before Blender 5.3, which the "
+                         "Geometry Nodes Image Texture samples otherwise); it uses the material's factors without them")
+    return notes
 
 
 def _realize_swapped(objects, core_scene) -> dict:

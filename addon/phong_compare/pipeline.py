@@ -397,6 +397,7 @@ def _node_runs(bl_scene, core_scene, task, out: Path, result: dict) -> None:
             return _node_runs_per_mode(bl_scene, core_scene, task, out, result)
         built = [m for m in modes if m not in setup.errors]
         build = (time.perf_counter() - t) / max(1, len(built) * len(engines))  # one setup serves every run
+        _note_build(result, list(setup.build.notes) + list(setup.aov.notes))
         surfaces = result.setdefault("surface_ids", {"objects": None, "engines": {}})
         for engine in engines:
             entries = []
@@ -429,11 +430,21 @@ def _node_runs(bl_scene, core_scene, task, out: Path, result: dict) -> None:
                 surfaces["engines"][engine] = {"ok": True, "error": None, "from_render": True}
 
 
+def _note_build(result: dict, notes) -> None:
+    """The node setup's notes ("<datablock>: what it leaves out") join the file's notes, once."""
+    skipped = result.setdefault("skipped", [])
+    for note in notes:
+        name, _, why = str(note).partition(": ")
+        entry = [name, f"node setup: {why}"] if why else ["node setup", name]
+        if entry not in skipped:
+            skipped.append(entry)
+
+
 def _node_runs_per_mode(bl_scene, core_scene, task, out: Path, result: dict) -> None:
     for shading in task["shadings"]:
         t = time.perf_counter()
         try:
-            build_nodes(bl_scene, core_scene, mode=shading)
+            _note_build(result, build_nodes(bl_scene, core_scene, mode=shading).notes)
         except Exception as e:  # noqa: BLE001 - the run fails, the others go on
             for engine in task["engines"]:
                 result["runs"].append({"engine": engine, "shading": shading, "ok": False,

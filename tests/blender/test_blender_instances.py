@@ -11,6 +11,7 @@ Each reaches parity with Blender (Cycles) at the thresholds of test_blender_pari
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -184,3 +185,34 @@ def test_one_render_lights_what_geometry_nodes_make(kind, tmp_path):
         tol = 0.0 if m != "phong" else 1e-5
         diff = np.abs(a[..., :3] - b[..., :3]).max()
         assert diff <= tol, f"{kind} {m}: the single render differs from the separate one by {diff:.3g}"
+
+
+def test_what_the_further_modes_leave_unlit_is_named_in_the_files_notes(tmp_path):
+    """A beveled curve (a CURVE object: its evaluated mesh gets no geometry nodes) is unlit in
+    Blender's Gouraud and flat setups while the core lights it; the batch's run of the file names
+    it in the file's notes instead of leaving a parity gap unexplained (a public file's curve
+    instances were 1.76 ΔE2000 apart with no word)."""
+    from phong_compare import pipeline  # noqa: PLC0415
+
+    scene = bs.instance_scene("gn_points")
+    curve = bpy.data.curves.new("Ring", "CURVE")
+    curve.dimensions = "3D"
+    curve.bevel_depth = 0.15
+    spline = curve.splines.new("POLY")
+    spline.points.add(3)
+    for k, p in enumerate(spline.points):
+        p.co = (math.cos(k * 1.6) - 1.5, math.sin(k * 1.6), 0.5, 1.0)
+    spline.use_cyclic_u = True
+    ring = bpy.data.objects.new("Ring", curve)
+    scene.collection.objects.link(ring)
+    blend = tmp_path / "ring.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    out = tmp_path / "out"
+    out.mkdir()
+    task = {"blend": str(blend), "named": str(blend), "out": str(out), "engines": ["cycles"],
+            "shadings": ["flat", "gouraud", "phong"], "resolution": [48, 36], "against": ["nodes"],
+            "guard": False, "allow_dirs": []}
+    result = pipeline.run_task(task)
+    notes = [n for n in result["skipped"] if n[0] == "Ring" and n[1].startswith("node setup: ")]
+    assert len(notes) == 2 and {("flat" in n[1], "gouraud" in n[1]) for n in notes} == {(True, False), (False, True)}
+    assert all("CURVE object gets no geometry nodes" in n[1] for n in notes), notes
