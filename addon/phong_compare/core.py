@@ -8,8 +8,9 @@ Three layouts, one import (``from .core import pc``; sub-modules with ``core.mod
 - repository checkout (the project's venv, where ``make venv`` installs the checkout, or a
   Blender executable running a script after scripts/blender_bootstrap.py): ``phong_core`` is an
   importable top-level package;
-- the pure-Python dependencies Blender does not ship (colour-science, typing-extensions): the
-  4.2+ extension gets them from the wheels its manifest lists (Blender installs those itself);
+- the dependencies Blender does not ship (colour-science, typing-extensions; numba and llvmlite
+  for the compiled backend, Linux x86_64 only): the 4.2+ extension gets them from the wheels its
+  manifest lists (Blender installs those of its platform and Python itself);
   the legacy zip carries them unpacked in ``phong_compare/_vendor/``, which ``add_vendor_path``
   makes importable with a finder for exactly those top-level names, placed after Python's own
   finders (so a copy the user installed in Blender's Python wins). ``sys.path`` is never edited.
@@ -90,7 +91,9 @@ def add_vendor_path() -> bool:
     """Make the legacy zip's unpacked dependencies importable (or, without them, the extension
     zip's wheels where Blender did not install them: before 4.2). True if either exists."""
     if not VENDOR_DIR.is_dir():
-        wheels = sorted(WHEELS_DIR.glob("*.whl")) if WHEELS_DIR.is_dir() else []
+        # the pure-Python ones only: numba's and llvmlite's compiled wheels cannot run from a zip
+        # (and are for Blender 4.2+'s Python), so Blender 3.4-4.1 render with numpy
+        wheels = sorted(WHEELS_DIR.glob("*-none-any.whl")) if WHEELS_DIR.is_dir() else []
         if not wheels:
             return False
         if not any(isinstance(f, _WheelFinder) and f.folder == str(WHEELS_DIR) for f in sys.meta_path):

@@ -11,14 +11,23 @@ phong_compare/phong_core/ (see addon/phong_compare/core.py):
 - dist/phong_compare-VERSION-legacy.zip: the legacy add-on for Blender 3.4 to 4.1 (bl_info),
   the same wheels unpacked under phong_compare/_vendor/ (no manifest).
 
-The wheels (pure Python: colour-science and typing-extensions, which Blender does not ship)
-are downloaded with pip at the versions and sha256 hashes of requirements.lock; the manifest
-names them, and a mismatch between manifest, lock, bl_info and pyproject is an error. Only what
+The wheels Blender does not ship are downloaded with pip at the versions and sha256 hashes of
+requirements.lock (whose hashes cover every platform's files): colour-science and
+typing-extensions (pure Python), and numba and llvmlite for the compiled backend, as built for
+Linux x86_64 at Python 3.11 (Blender 4.2-4.5) and 3.13 (Blender 5), each fetched for its own
+platform and Python (pip download --platform/--python-version/--abi). The manifest names them,
+and a mismatch between manifest, lock, bl_info and pyproject is an error, as is a platform wheel
+whose version an LTS lock (requirements-bpy45.lock, -bpy42.lock, the Python 3.11 tests) pins
+differently. Blender installs only the wheels of its own platform and Python; the legacy zip
+vendors only the pure-Python ones (numba's 200 MB unpacked would land in the add-on's folder),
+so Blender 3.4-4.1 render with numpy, as the panel says. Only what
 runs is shipped: colour-science 0.4.7's wheel carries a 78 MB coverage report (colour/htmlcov)
 and its test suites, which Blender would unpack into the extensions' site-packages (97 MB in
 all); ``trim_wheel`` rewrites each verified wheel without them (every other file byte for byte,
-RECORD regenerated), so the extension unpacks to 7.5 MB, and the legacy zip vendors the
-same files.
+RECORD regenerated), so the add-on and its pure wheels unpack to 7.5 MB, and the legacy zip
+vendors the same files. numba's test suites (4.8 MB) go the same way; llvmlite's (0.3 MB of
+its 179 MB, nearly all libllvmlite.so) are left, as rewriting the wheel would recompress the
+library for nothing (``worth_trimming``).
 Exit status 0 on success, 1 with one 'build_addon: error: ...' line otherwise; nothing is
 left in dist/ from a failed build (each zip is built under a temporary name beside its target:
 phong_core.files.atomic_path).
@@ -60,6 +69,7 @@ SKIP_DIRS = {"__pycache__", ".pytest_cache", "_vendor", "wheels", "phong_core"}
 # 78 MB coverage report, and test suites are not needed at run time.
 VENDOR_SKIP = re.compile(r"^[^/]+/(htmlcov|tests?)/|/tests?/")
 EXIT_ERROR = 1
+LTS_LOCKS = ("requirements-bpy45.lock", "requirements-bpy42.lock")  # Python 3.11, as Blender 4.2-4.5
 
 
 class BuildError(Exception):
@@ -81,6 +91,16 @@ def read_manifest() -> dict:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, tomllib.TOMLDecodeError) as e:
         raise BuildError(f"cannot read {path}: {e}") from None
+
+
+def wheel_tags(rel: str) -> tuple[str, str, str]:
+    """(python tag, abi tag, platform tag) of a wheel file name (PEP 427)."""
+    return tuple(Path(rel).name[:-4].split("-")[-3:])
+
+
+def is_pure(rel: str) -> bool:
+    """A wheel for every platform and Python 3 (py3-none-any)."""
+    return wheel_tags(rel)[1:] == ("none", "any")
 
 
 def wheel_pins(manifest: dict) -> list[tuple[str, str, str]]:
@@ -121,6 +141,12 @@ def check_versions(manifest: dict, pins, lock: dict) -> str:
         if locked[0] != ver:
             raise BuildError(f"manifest wheel {rel} is {dist} {ver} but requirements.lock pins {locked[0]}: "
                              "update the manifest's wheels")
+    for lts in LTS_LOCKS:
+        pinned = lock_hashes(ROOT / lts)
+        for rel, dist, ver in pins:
+            if not is_pure(rel) and wheel_tags(rel)[0] == "cp311" and pinned.get(_norm(dist), (ver,))[0] != ver:
+                raise BuildError(f"manifest wheel {rel} is {dist} {ver} but {lts} pins {pinned[_norm(dist)][0]}: "
+                                 "the Blender 4.x tests would run another version")
     return version
 
 
@@ -139,25 +165,50 @@ def fetch_wheels(pins, lock: dict, dest: Path, wheel_dir: Path | None) -> None:
                 raise BuildError(f"--wheel-dir {wheel_dir} has no {src.name}")
             shutil.copy2(src, dest / src.name)
     else:
-        with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as req:
-            for _rel, dist, ver in pins:
-                hashes = " ".join(f"--hash=sha256:{h}" for h in sorted(lock[_norm(dist)][1]))
-                req.write(f"{dist}=={ver} {hashes}\n")
-        try:
-            cmd = [sys.executable, "-m", "pip", "download", "--quiet", "--disable-pip-version-check",
-                   "--no-deps", "--only-binary=:all:", "--require-hashes", "-r", req.name, "-d", str(dest)]
-            r = subprocess.run(cmd, capture_output=True, text=True)
-        finally:
-            os.unlink(req.name)
-        if r.returncode != 0:
-            last = (r.stderr.strip().splitlines() or ["(no output)"])[-1]
-            raise BuildError(f"pip download of the wheels failed: {last}")
+        groups: dict[tuple[str, str, str], list] = {}  # one pip download per platform and Python
+        for pin in pins:
+            groups.setdefault(("", "", "") if is_pure(pin[0]) else wheel_tags(pin[0]), []).append(pin)
+        for tags, group in groups.items():
+            _pip_download(group, lock, dest, tags)
     for rel, dist, _ver in pins:
         path = dest / Path(rel).name
         if not path.is_file():
             raise BuildError(f"pip did not produce {path.name} (is the manifest's file name exact?)")
         if sha256(path) not in lock[_norm(dist)][1]:
             raise BuildError(f"{path.name}: sha256 does not match requirements.lock")
+
+
+def _pip_download(pins, lock: dict, dest: Path, tags: tuple[str, str, str]) -> None:
+    """pip download ``pins`` (hash-checked against ``lock``); ``tags`` (python, abi, platform) of a
+    platform wheel ask for that wheel whatever this Python is, ('', '', '') for pure ones."""
+    with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as req:
+        for _rel, dist, ver in pins:
+            hashes = " ".join(f"--hash=sha256:{h}" for h in sorted(lock[_norm(dist)][1]))
+            req.write(f"{dist}=={ver} {hashes}\n")
+    target = []
+    if tags[0]:
+        python, abi, platform = tags
+        target = ["--implementation", python[:2], "--python-version", f"{python[2]}.{python[3:]}", "--abi", abi]
+        for plat in platform.split("."):  # a compressed tag set: each one its own --platform
+            target += ["--platform", plat]
+    try:
+        cmd = [sys.executable, "-m", "pip", "download", "--quiet", "--disable-pip-version-check",
+               "--no-deps", "--only-binary=:all:", *target, "--require-hashes", "-r", req.name, "-d", str(dest)]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+    finally:
+        os.unlink(req.name)
+    if r.returncode != 0:
+        last = (r.stderr.strip().splitlines() or ["(no output)"])[-1]
+        raise BuildError(f"pip download of the wheels failed: {last}")
+
+
+def worth_trimming(path: Path, skip=VENDOR_SKIP, share: float = 0.01) -> bool:
+    """True if the files ``skip`` matches are at least ``share`` of the wheel unpacked: a wheel
+    rewritten is recompressed whole (llvmlite: 179 MB of library for 0.3 MB of tests)."""
+    with zipfile.ZipFile(path) as z:
+        infos = [i for i in z.infolist() if not i.is_dir()]
+    total = sum(i.file_size for i in infos)
+    return sum(i.file_size for i in infos if skip.search(i.filename)) >= share * max(total, 1)
 
 
 def _record_hash(data: bytes) -> str:
@@ -192,15 +243,20 @@ def trim_wheel(path: Path, skip=VENDOR_SKIP) -> tuple[int, int]:
     return len(dropped), sum(i.file_size for i in dropped)
 
 
-def unpacked_size(zip_path: Path) -> int:
+def unpacked_size(zip_path: Path, python: str | None = "cp313") -> int:
     """Bytes on disk once Blender has installed ``zip_path``: its files, with each wheel it
-    carries counted as its unpacked contents (what lands in the extensions' site-packages)."""
+    carries counted as its unpacked contents (what lands in the extensions' site-packages).
+    Blender installs only the wheels of its own Python: ``python`` ('cp311', 'cp313') counts the
+    pure wheels and that Python's, None the pure ones only (a platform without numba's wheels)."""
     total = 0
     with zipfile.ZipFile(zip_path) as z:
         for info in z.infolist():
             if info.filename.endswith(".whl"):
+                if not is_pure(info.filename) and wheel_tags(info.filename)[0] != python:
+                    total += info.file_size  # in the zip's folder, never unpacked
+                    continue
                 with zipfile.ZipFile(io.BytesIO(z.read(info.filename))) as w:
-                    total += sum(i.file_size for i in w.infolist())
+                    total += sum(i.file_size for i in w.infolist()) + info.file_size
             else:
                 total += info.file_size
     return total
@@ -260,8 +316,9 @@ def build_extension(stage: Path, tool: Path, out_zip: Path) -> None:
     try:
         with zipfile.ZipFile(flat) as src, zipfile.ZipFile(out_zip, "w", zipfile.ZIP_DEFLATED) as dst:
             for info in src.infolist():
-                if not info.is_dir():
-                    dst.writestr(f"{PACKAGE}/{info.filename}", src.read(info.filename), zipfile.ZIP_DEFLATED)
+                if not info.is_dir():  # a wheel is compressed already: stored, not deflated again
+                    dst.writestr(f"{PACKAGE}/{info.filename}", src.read(info.filename),
+                                 zipfile.ZIP_STORED if info.filename.endswith(".whl") else zipfile.ZIP_DEFLATED)
     finally:
         flat.unlink(missing_ok=True)
     run_blender_ext(tool, "validate", str(out_zip))
@@ -274,7 +331,7 @@ def build_legacy(stage: Path, wheels: Path, out_zip: Path) -> None:
             rel = path.relative_to(stage)
             if path.is_file() and rel.parts[0] != "wheels" and rel.name != "blender_manifest.toml":
                 z.write(path, f"{PACKAGE}/{rel.as_posix()}")
-        for whl in sorted(wheels.glob("*.whl")):
+        for whl in sorted(w for w in wheels.glob("*.whl") if is_pure(w.name)):
             with zipfile.ZipFile(whl) as w:
                 for info in w.infolist():
                     if info.is_dir() or VENDOR_SKIP.search(info.filename):
@@ -296,7 +353,8 @@ def build(out_dir: Path, wheel_dir: Path | None, blender_ext: str | None, legacy
         stage_package(stage)
         fetch_wheels(pins, lock, stage / "wheels", wheel_dir)
         for rel, _dist, _ver in pins:  # verified against the lock above; now only what runs
-            trim_wheel(stage / "wheels" / Path(rel).name)
+            if worth_trimming(stage / "wheels" / Path(rel).name):
+                trim_wheel(stage / "wheels" / Path(rel).name)
         targets = []
         if extension:
             targets.append((out_dir / f"{PACKAGE}-{version}.zip", lambda p: build_extension(stage, tool, p)))
@@ -327,6 +385,12 @@ def main(argv=None) -> int:
         return EXIT_ERROR
     for path in outputs:
         kind = "legacy add-on (Blender 3.4-4.1)" if path.name.endswith("-legacy.zip") else "extension (Blender 4.2+)"
-        print(f"{path}  [{kind}, {path.stat().st_size / 1e6:.1f} MB, {unpacked_size(path) / 1e6:.1f} MB installed]")
+        if kind.startswith("legacy"):
+            print(f"{path}  [{kind}, {path.stat().st_size / 1e6:.1f} MB, {unpacked_size(path) / 1e6:.1f} MB installed]")
+        else:
+            print(f"{path}  [{kind}, {path.stat().st_size / 1e6:.1f} MB; installed: "
+                  f"{unpacked_size(path, 'cp313') / 1e6:.0f} MB on Linux x86_64 with Blender 5 (numba), "
+                  f"{unpacked_size(path, 'cp311') / 1e6:.0f} MB with Blender 4.2-4.5 (numba), "
+                  f"{unpacked_size(path, None) / 1e6:.0f} MB elsewhere (numpy)]")
     return 0
 

@@ -97,31 +97,69 @@ def test_extension_wheels_are_the_locked_files_minus_what_never_runs(built_zips,
         assert set(shipped.namelist()) <= set(locked.namelist()), f"{rel}: files the locked wheel has not"
         assert all(re.search(r"/(htmlcov|tests?)/", n) for n in dropped), sorted(dropped)[:5]
         record = _record(shipped)
-        for name in shipped.namelist():
+        files = [n for n in shipped.namelist() if not n.endswith("/")]  # llvmlite's, as downloaded, lists folders
+        for name in files:
             data = shipped.read(name)
             if name.endswith(".dist-info/RECORD"):
                 continue
             assert data == locked.read(name), f"{rel}: {name} differs from the locked wheel's"
             digest = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode()
             assert record[name] == f"sha256={digest}", f"{rel}: RECORD is wrong for {name}"
-        assert set(record) == set(shipped.namelist())
+        assert set(record) == set(files)
         if "colour_science" in rel:
             assert any("/htmlcov/" in n for n in dropped), "the coverage report was expected in the locked wheel"
 
 
-def test_extension_unpacks_to_at_most_20_mb(built_zips):
-    """Issue 14: the 9.2 MB extension unpacked to 97 MB, most of it colour-science's coverage report."""
-    total = 0
-    z = zipfile.ZipFile(built_zips["extension"])
+def _installed(z: zipfile.ZipFile, python: str | None) -> int:
+    """Bytes on disk after Blender installs the zip: every file of it, and the wheels it unpacks
+    for ``python`` (the pure ones and that Python's; None: a platform without numba's wheels)."""
     import io
 
+    total = 0
     for info in z.infolist():
-        if info.filename.endswith(".whl"):
+        total += info.file_size
+        tag = info.filename.rsplit("-", 3)[-3] if info.filename.endswith(".whl") else None
+        if tag is not None and (info.filename.endswith("-none-any.whl") or tag == python):
             total += sum(i.file_size for i in zipfile.ZipFile(io.BytesIO(z.read(info.filename))).infolist())
-        else:
-            total += info.file_size
-    assert total <= 20e6, f"the extension unpacks to {total / 1e6:.1f} MB"
+    return total
+
+
+def test_extension_size_stays_within_its_bounds(built_zips):
+    """Issue 14: the 9.2 MB extension unpacked to 97 MB, most of it colour-science's coverage report.
+    Issue 25: numba and llvmlite for Linux x86_64 (two Pythons) add about 125 MB to the zip,
+    and an install unpacks one Python's pair (llvmlite's library alone is 179 MB)."""
+    z = zipfile.ZipFile(built_zips["extension"])
+    platform_wheels = sum(i.file_size for i in z.infolist()
+                          if i.filename.endswith(".whl") and not i.filename.endswith("-none-any.whl"))
+    assert _installed(z, None) - platform_wheels <= 20e6, "the add-on and its pure wheels unpack to more than 20 MB"
+    assert built_zips["extension"].stat().st_size <= 140e6
+    for python in ("cp311", "cp313"):
+        assert 150e6 < _installed(z, python) - _installed(z, None) <= 220e6, python
     assert sum(i.file_size for i in zipfile.ZipFile(built_zips["legacy"]).infolist()) <= 20e6
+
+
+def test_numba_wheels_for_both_blender_pythons_and_the_lts_locks():
+    """The manifest bundles numba and llvmlite for Blender 4.2-4.5 (cp311) and 5 (cp313) on Linux
+    x86_64, at the versions every lock pins, and the locks' hashes cover those files."""
+    from phong_tools.packaging import addon_build
+
+    pins = [(rel, dist, ver) for rel, dist, ver in addon_build.wheel_pins(MANIFEST) if not rel.endswith("-none-any.whl")]
+    got = {(dist, rel.split("-")[2]) for rel, dist, _ver in pins}
+    assert got == {(d, py) for d in ("numba", "llvmlite") for py in ("cp311", "cp313")}, got
+    assert all("manylinux" in rel and rel.endswith("_x86_64.whl") for rel, _d, _v in pins)
+    for lock in ("requirements.lock", "requirements-bpy45.lock", "requirements-bpy42.lock"):
+        text = (ROOT / lock).read_text(encoding="utf-8")
+        for _rel, dist, ver in pins:
+            assert re.search(rf"^{dist}=={re.escape(ver)} \\$", text, re.M), f"{lock} does not pin {dist}=={ver}"
+
+
+def test_built_numba_wheels_match_the_locks_hashes(built_zips):
+    z = zipfile.ZipFile(built_zips["extension"])
+    for wheel in MANIFEST["wheels"]:
+        if "llvmlite" in wheel:  # shipped as downloaded (worth_trimming): its hash is the lock's
+            digest = hashlib.sha256(z.read("phong_compare/" + wheel.removeprefix("./"))).hexdigest()
+            for lock in ("requirements.lock", "requirements-bpy45.lock", "requirements-bpy42.lock"):
+                assert f"sha256:{digest}" in (ROOT / lock).read_text(encoding="utf-8"), (wheel, lock)
 
 
 def test_legacy_zip_layout(built_zips):
@@ -131,6 +169,7 @@ def test_legacy_zip_layout(built_zips):
     assert "phong_compare/_vendor/colour/__init__.py" in names
     assert "phong_compare/_vendor/typing_extensions.py" in names
     assert "phong_compare/blender_manifest.toml" not in names
+    assert not any(n.startswith(("phong_compare/_vendor/numba", "phong_compare/_vendor/llvmlite")) for n in names)
     assert not any("/htmlcov/" in n or "/tests/" in n or "/wheels/" in n for n in names)
     assert all(n.startswith("phong_compare/") for n in names)
 
