@@ -14,7 +14,9 @@ register in the order below, and unregister in reverse:
 - ops_fit: Fit Phong to Blender (the material's Phong values fitted to Blender's own shading);
 - ops_ladder: Run Ladder, what each approximation costs on the open scene (ladder.py);
 - panels: the 3D View sidebar's Phong tab, the Properties-editor panels, the Image Editor header.
-- engine: the render engine "Phong (course)" (F12 and the viewport's Rendered mode by phong_core).
+- engine: the render engine "Phong (course)" (F12 and the viewport's Rendered mode by phong_core);
+- jit_warmup: Compile Compiled Backend, and with a window the same job started on enable (numba's
+  loops compiled on a thread with a progress line, so the first render does not wait for them).
 """
 
 bl_info = {
@@ -29,9 +31,9 @@ bl_info = {
 
 import bpy  # noqa: E402
 
-from . import engine, migrate, ops_compare, ops_fit, ops_ladder, ops_materials, ops_render, panels, preferences, properties  # noqa: E402
+from . import engine, jit_warmup, migrate, ops_compare, ops_fit, ops_ladder, ops_materials, ops_render, panels, preferences, properties  # noqa: E402
 
-MODULES = (preferences, properties, migrate, ops_materials, ops_render, ops_compare, ops_fit, ops_ladder, panels, engine)
+MODULES = (preferences, properties, migrate, ops_materials, ops_render, ops_compare, ops_fit, ops_ladder, panels, engine, jit_warmup)
 
 
 def _classes(module):
@@ -55,6 +57,7 @@ def register():
         from .core import warm_up  # noqa: PLC0415
 
         warm_up()
+        jit_warmup.start_with_ui()  # numba's loops compiled (or loaded) on a thread, with progress
 
 
 def unregister():

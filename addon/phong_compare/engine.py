@@ -60,9 +60,15 @@ def core_backend(scene) -> tuple[str, str]:
     asked = getattr(getattr(scene, "phong", None), "backend", "AUTO").lower()
     if asked == "numpy":
         return "numpy", ""
-    if jit_mod.available():
-        return "numba", ""
-    return "numpy", jit_mod.status()
+    if not jit_mod.available():
+        return "numpy", jit_mod.status()
+    from . import jit_warmup  # noqa: PLC0415 - registers after the engine
+
+    if jit_warmup.STATE["running"]:  # a render now would wait for the compiler: the same image by numpy
+        return "numpy", jit_warmup.progress_line().removeprefix("Phong: ") + " in the background"
+    if jit_warmup.STATE["error"]:  # the loops did not compile here: numpy, and the reason
+        return "numpy", jit_warmup.progress_line().removeprefix("Phong: ")
+    return "numba", ""
 
 
 class PHONG_RE_course(bpy.types.RenderEngine):

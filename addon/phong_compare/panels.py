@@ -273,6 +273,11 @@ def draw_model(layout, context) -> None:
         wrapped(layout, context, f"Rendering with numpy: {why}", icon="INFO")
     elif phong.backend != "NUMPY":
         layout.label(text=f"Rendering with {backend}", icon="CHECKMARK")
+    from . import jit_warmup  # noqa: PLC0415
+
+    if phong.backend != "NUMPY" and jit_warmup.jit_mod.available() and not jit_warmup.STATE["done"]:
+        # idle: the job can be run by hand (once per install; the loops are then cached)
+        layout.operator("phong.warm_jit", icon="SORTTIME")
 
 
 def draw_fog(layout, context) -> None:
