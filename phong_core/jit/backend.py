@@ -62,15 +62,21 @@ class BandKernels:
         fog = scene.fog
         needs_points = not (shading.mode == "flat" and fog.mode == "off")
         screen = shading.interpolation == "screen"
-        # one row per face: P0, P1, P2, N0, N1, N2, NG (kernels.shade_band)
+        # one row per face: P0, P1, P2, N0, N1, N2, NG (kernels.shade_band), gathered from the
+        # float64 geometry by a compiled pass (kernels.face_table: FaceData's p_rel, n_world and
+        # ng_world, the same values, without their per-corner temporaries)
+        want_p = needs_points or shading.mode != "flat"
+        want_n = shading.mode != "flat"  # Phong interpolates them; Gouraud lights its corners with them
         FT = np.zeros((nf, 21), dtype=dtype)
-        if needs_points or shading.mode != "flat":
-            for i in range(3):
-                FT[:, 3 * i:3 * i + 3] = fd.p_rel[i].T
-        if shading.mode == "phong":
-            for i in range(3):
-                FT[:, 9 + 3 * i:12 + 3 * i] = fd.n_world[i].T
-            FT[:, 18:21] = fd.ng_world.T
+        if nf and (want_p or want_n):
+            first = np.cumsum([0] + [nrm.shape[0] for nrm in geometry.source_normals])
+            bounds = np.searchsorted(faces, first)
+            eye = np.ascontiguousarray(cam.eye, dtype=np.float64)
+            for i, nrm in enumerate(geometry.source_normals):
+                lo, hi = int(bounds[i]), int(bounds[i + 1])
+                if hi > lo:
+                    k.face_table(faces, lo, hi, int(first[i]), geometry.positions, geometry.triangles,
+                                 _c(nrm, np.float64), geometry.face_normal, eye, want_p, want_n, FT)
         ER = k.eye_ray_table(FT) if (needs_points and cam.perspective and not screen and nf) else np.zeros((0, 12))
         one_material = setup.materials.shininess.shape[0] == 1
         MATF = np.zeros(nf, dtype=np.int64) if one_material else _c(fd.material, np.int64)
@@ -124,8 +130,8 @@ class BandKernels:
             CP, CS = self._light(_c(P.T), _c(N.T), flip, MATF, light_args, nf)
         elif shading.mode == "gouraud":
             back = _backfacing_faces(fsetup, np.arange(nf)) if setup.two_sided else np.zeros(nf, dtype=bool)
-            P = _c(np.concatenate(fd.p_rel, axis=1).T)  # corner-major rows: corner i of slot s at i nf + s
-            N = _c(np.concatenate(fd.n_world, axis=1).T)
+            P = _c(np.concatenate([FT[:, 0:3], FT[:, 3:6], FT[:, 6:9]]))  # corner-major rows: corner i of slot s at i nf + s
+            N = _c(np.concatenate([FT[:, 9:12], FT[:, 12:15], FT[:, 15:18]]))
             CP, CS = self._light(P, N, np.tile(back, 3), np.tile(MATF, 3), light_args, 3 * nf)
             CP, CS = (_c(x.reshape(3, nf, 3).transpose(1, 0, 2).reshape(nf, 9)) for x in (CP, CS))
         else:

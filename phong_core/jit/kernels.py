@@ -362,6 +362,46 @@ def eye_ray_table(FT):
     return out
 
 
+@njit(nogil=True, cache=True, error_model="numpy", parallel=True)
+def face_table(faces, lo, hi, first, positions, triangles, normals, face_normal, eye, want_p, want_n, FT):
+    """Rows lo..hi of the face table FT (``shade_band``; working dtype) for ``faces[lo:hi]``, the
+    faces of one mesh whose own corner normals ``normals`` (F_i, 3, 3) start at face ``first``:
+    the camera-relative corners (world minus the eye in float64, then rounded: FaceData.p_rel)
+    when ``want_p``; the unit corner normals and the geometric normal (FaceData.n_world,
+    .ng_world) when ``want_n``. A normal is normalized as geometry._normalize3 does it (s =
+    max |n_i|, w = n / s, w / sqrt((w0^2 + w1^2) + w2^2)); one without a direction (zero or
+    not finite) takes the face's geometric normal, as Geometry.corner_normals_of."""
+    for j in prange(lo, hi):
+        f = faces[j]
+        if want_p:
+            for i in range(3):
+                v = triangles[f, i]
+                for k in range(3):
+                    FT[j, 3 * i + k] = positions[v, k] - eye[k]
+        if want_n:
+            local = f - first
+            for i in range(3):
+                n0, n1, n2 = normals[local, i, 0], normals[local, i, 1], normals[local, i, 2]
+                a0, a1, a2 = abs(n0), abs(n1), abs(n2)
+                ok = np.isfinite(a0) and np.isfinite(a1) and np.isfinite(a2)
+                sc = a0 if a0 >= a1 else a1
+                sc = sc if sc >= a2 else a2
+                if ok and sc > 0.0:
+                    w0, w1, w2 = n0 / sc, n1 / sc, n2 / sc
+                    nn = w0 * w0
+                    nn += w1 * w1
+                    nn += w2 * w2
+                    nn = math.sqrt(nn)
+                    FT[j, 9 + 3 * i] = w0 / nn
+                    FT[j, 10 + 3 * i] = w1 / nn
+                    FT[j, 11 + 3 * i] = w2 / nn
+                else:
+                    for k in range(3):
+                        FT[j, 9 + 3 * i + k] = face_normal[f, k]
+            for k in range(3):
+                FT[j, 18 + k] = face_normal[f, k]
+
+
 # ----------------------------------------------------------------------------- one band
 @njit(**INLINE)
 def _clamp_bary(b):

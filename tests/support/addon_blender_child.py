@@ -529,9 +529,9 @@ with open(_GUI, encoding="utf-8") as _f:
 
 def _core_backend(a):
     """The scenes' Core Backend for every step (--backend, NUMPY unless given): these steps
-    test the add-on, not the backend (tests/core compares the two). The zip bundles no numba,
-    so a Blender renders with numpy; this Python may have numba, and Auto would then compile
-    its kernels afresh in each child (the installed copy's cache is new: 20-30 s here)."""
+    test the add-on, not the backend (tests/core compares the two). The zip bundles numba for
+    Linux x86_64, and Auto would then compile its kernels afresh in each child (the installed
+    copy's cache is new: a minute here); tests/addon/test_addon_numba.py tests that numba."""
     want = a.get("backend", "NUMPY")
 
     def apply(*_args):
