@@ -88,6 +88,97 @@ def _frames(scene, backend: str, frames: int = 30) -> float:
     return statistics.median(times)
 
 
+def _median_of(fn, n: int = 3) -> float:
+    times = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def stage_profile(scene, runs: int) -> dict:
+    """Where a warm numba Phong render and the renderer's set-up spend their time (issue 25's
+    0.15 s and 0.1 s targets): the set-up's two halves timed alone (the flattening, and the
+    closed meshes with the default plan that run beside it on a second thread); a warm render's
+    stages timed inside it (BandKernels' per-render tables, the bands' raster and shading calls,
+    summed over the threads that run them) at the default threads, and the shading of one
+    covered sample on one thread (threads=1: shade seconds / covered samples)."""
+    import phong_core.geometry as geometry_mod  # noqa: PLC0415
+    from phong_core.jit.backend import BandKernels  # noqa: PLC0415
+
+    out = {"setup": {"total": _median_of(lambda: Renderer(scene)),
+                     "flatten": _median_of(lambda: geometry_mod.build(scene))}}
+    from phong_core.plan import make_plan  # noqa: PLC0415
+    from phong_core.visibility import HiddenFaces  # noqa: PLC0415
+
+    out["setup"]["closed_meshes"] = _median_of(lambda: HiddenFaces(scene).closed_meshes())
+    out["setup"]["plan"] = _median_of(lambda: make_plan(scene))
+    out["setup"]["closed_meshes_and_plan"] = out["setup"]["closed_meshes"] + out["setup"]["plan"]
+    r = Renderer(scene)
+    spent: dict = {}
+    originals = {name: getattr(BandKernels, name) for name in ("__init__", "rasterize", "shade")}
+
+    def timer(name):
+        f = originals[name]
+
+        def g(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return f(*a, **k)
+            finally:
+                spent[name] = spent.get(name, 0.0) + time.perf_counter() - t0
+        return g
+
+    try:
+        for name in originals:
+            setattr(BandKernels, name, timer(name))
+        for threads, key in ((0, "render"), (1, "render_1_thread")):
+            kw = dict(shading="phong", backend="numba", threads=threads)
+            r.render(**kw)
+            spent.clear()
+            walls = []
+            for _ in range(runs):
+                t0 = time.perf_counter()
+                res = r.render(**kw)
+                walls.append(time.perf_counter() - t0)
+            out[key] = {"wall": statistics.median(walls), **{k: v / runs for k, v in spent.items()},
+                        "samples_covered": res.stats["samples_covered"], "pixels": res.rgba.shape[0] * res.rgba.shape[1]}
+    finally:
+        for name, f in originals.items():
+            setattr(BandKernels, name, f)
+    one = out["render_1_thread"]
+    out["shade_ns_per_sample_1_thread"] = one["shade"] / max(one["samples_covered"], 1) * 1e9
+    print(f"  profile: set-up {out['setup']['total']:.3f} s (flatten {out['setup']['flatten']:.3f}, closed meshes + "
+          f"plan {out['setup']['closed_meshes_and_plan']:.3f}); warm Phong {out['render']['wall']:.3f} s, tables "
+          f"{out['render']['__init__']:.3f}, raster {out['render']['rasterize']:.3f}, shade "
+          f"{out['render']['shade']:.3f} (thread-seconds); {out['shade_ns_per_sample_1_thread']:.0f} ns per "
+          "covered sample on one thread", flush=True)
+    return out
+
+
+def profile_markdown(pr: dict) -> str:
+    st, rd, one = pr["setup"], pr["render"], pr["render_1_thread"]
+    rest = rd["wall"] - rd["__init__"]
+    return "\n".join([
+        "", "**What stands in the way** of the 0.15 s warm Phong and 0.1 s set-up targets (numba, benchmark "
+        "scene, 1920x1080, same run; `stage_profile` in phong_tools/bench/backends.py):", "",
+        "| part | seconds | |", "|---|---:|---|",
+        f"| set-up, `Renderer(scene)` | {st['total']:.3f} | the larger of the two halves below, which run side by side |",
+        f"| set-up: flattening the meshes (geometry.build, numpy) | {st['flatten']:.3f} | |",
+        f"| set-up: closed meshes (visibility.HiddenFaces, numpy, second thread) | {st['closed_meshes']:.3f} | |",
+        f"| set-up: the default shading plan (second thread, after the closed meshes) | {st['plan']:.3f} | |",
+        f"| warm Phong render, default threads | {rd['wall']:.3f} | {rd['samples_covered']:,} covered of "
+        f"{rd['pixels']:,} samples |",
+        f"| render: per-render face tables (BandKernels, serial) | {rd['__init__']:.3f} | {rd['__init__'] / rd['wall']:.0%} |",
+        f"| render: raster calls (summed over threads) | {rd['rasterize']:.3f} | |",
+        f"| render: shading calls (summed over threads) | {rd['shade']:.3f} | |",
+        f"| render: the rest (plan, visibility reused, threads) | {max(rest - (rd['rasterize'] + rd['shade']) / 2, 0):.3f} | "
+        "the wall time left after the tables and half the thread-seconds |",
+        f"| shading, one thread (threads=1) | {one['shade']:.3f} | {pr['shade_ns_per_sample_1_thread']:.0f} ns per covered sample |",
+    ]) + "\n"
+
+
 def backend_section(args, blender=None) -> dict:
     runs = args.runs
     doc: dict = {"load": [cpu_pressure()]}
@@ -121,6 +212,8 @@ def backend_section(args, blender=None) -> dict:
     except Exception as e:  # noqa: BLE001 - no OSMesa: the row says why
         warm["llvmpipe/opengl-gouraud"] = {"error": f"{type(e).__name__}: {e}"}
     doc["warm"] = warm
+    if jit.available():
+        doc["profile"] = stage_profile(scene, runs)
     # whole processes
     procs = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -193,6 +286,8 @@ def markdown(doc: dict) -> str:
             if f"numpy/{name}" in v:
                 lines.append(f"| {name} ({v[f'numpy/{name}']['triangles']:,} triangles) | "
                              f"{v[f'numpy/{name}']['fps']:.0f} fps | {v[f'numba/{name}']['fps']:.0f} fps |")
+    if doc.get("profile"):
+        lines.append(profile_markdown(doc["profile"]).rstrip("\n"))
     return "\n".join(lines) + "\n"
 
 

@@ -19,7 +19,9 @@ All timings of one run compare as ratios measured on the same machine at the sam
    (tracemalloc, a separate untimed run); Cycles (1 spp, the emission Phong node tree) and
    EEVEE renders of the same scene, median of 3.
 2. Study: for each bundled scene, every shading mode x spp (1, 4, 16) x precision (float32,
-   float64) x plan (full, minimal): core wall time (median of --runs after a warm-up) and
+   float64) x plan (full, minimal) x backend (numpy, and numba where it loads; the two give
+   the same images, tests/core/test_backend_numba.py, so a numba row's error is the numpy
+   row's, measured again): core wall time (median of --runs after a warm-up) and
    peak memory; error (a) against Blender Cycles rendering the same node setup at the same
    spp (1 spp: the pixel-centre ray; 4 and 16: box filter of one pixel), (b) against the
    model's own reference, per-pixel Phong at 16 spp in float64 with every term. Errors are
@@ -63,6 +65,13 @@ SHADINGS = ("flat", "gouraud", "phong")
 SPPS = (1, 4, 16)
 PRECISIONS = ("float32", "float64")
 PLANS = ("full", "minimal")
+
+
+def study_backends() -> tuple[str, ...]:
+    """numpy, and numba where it loads (the study's backend dimension)."""
+    from phong_core import jit  # noqa: PLC0415
+
+    return ("numpy", "numba") if jit.available() else ("numpy",)
 
 
 def machine() -> str:
@@ -414,8 +423,8 @@ def study_scene(path: Path, args, blender: BlenderSide | None) -> dict:
     for shading in SHADINGS:
         for spp in SPPS:
             for precision in PRECISIONS:
-                for plan in PLANS:
-                    kw = dict(shading=shading, spp=spp, precision=precision, plan=plan)
+                for plan, backend in ((pl, b) for pl in PLANS for b in study_backends()):
+                    kw = dict(shading=shading, spp=spp, precision=precision, plan=plan, backend=backend)
                     med, _, res = timed(r, args.runs, **kw)
                     cfg = {**kw, "seconds": med, "peak_bytes": peak_memory(r, **kw),
                            "vs_reference": error_stats(res.rgba, ref, cs)}
@@ -472,25 +481,28 @@ def plot_speed_error(path: Path, study: list[dict], key: str = "vs_reference") -
         t, e = row["time"], max(row["ref" if key == "vs_reference" else "cyc"], 1e-4)
         shading, spp, precision, plan = row["shading"], row["spp"], row["precision"], row["plan"]
         pts.append((t, e))
-        labels.append((shading, spp, precision, plan))
+        labels.append((shading, spp, precision, plan, row["backend"]))
+        numba = row["backend"] == "numba"
         ax.scatter(t, e, color=colors[shading], marker=markers[spp], s=46 if plan == "minimal" else 26,
-                   facecolors=colors[shading] if precision == "float32" else "none", linewidths=1.2, alpha=0.9)
+                   facecolors=colors[shading] if precision == "float32" else "none", linewidths=1.2,
+                   alpha=0.9, edgecolors="black" if numba else colors[shading])
     front = pareto(pts)
     fx, fy = zip(*sorted(pts[i] for i in front))
     ax.step(fx, fy, where="post", color="0.3", lw=1, ls="--", label="Pareto front")
     for i in front:
-        s, n, p, pl = labels[i]
-        ax.annotate(f"{s} {n}spp {p[5:]} {pl}", pts[i], fontsize=6, xytext=(4, 3), textcoords="offset points")
+        s, n, p, pl, b = labels[i]
+        ax.annotate(f"{s} {n}spp {p[5:]} {pl} {b}", pts[i], fontsize=6, xytext=(4, 3), textcoords="offset points")
     ax.axhline(1.0, color="0.6", lw=0.8)
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("core time relative to Phong 1 spp float32 minimal (geometric mean over scenes)")
+    ax.set_xlabel("core time relative to Phong 1 spp float32 minimal numpy (geometric mean over scenes)")
     ax.set_ylabel("ΔE2000 p99 vs reference (Phong 16 spp float64), median over scenes")
     from matplotlib.lines import Line2D  # noqa: PLC0415
 
     handles = [Line2D([], [], color=c, marker="o", ls="", label=s) for s, c in colors.items()]
     handles += [Line2D([], [], color="0.4", marker=m, ls="", label=f"{n} spp") for n, m in markers.items()]
     handles += [Line2D([], [], color="0.4", marker="o", ls="", markerfacecolor="none", label="float64 (hollow)"),
+                Line2D([], [], color="0.4", marker="o", ls="", markeredgecolor="black", label="numba (black edge)"),
                 Line2D([], [], color="0.3", ls="--", label="Pareto front")]
     ax.legend(handles=handles, fontsize=7, loc="upper right")
     ax.set_title("Speed against error of each approximation (big markers: minimal plan)")
@@ -583,18 +595,6 @@ def markdown(doc: dict) -> str:
         for row in doc["targets"]:
             lines.append(f"| {row['target']} | {row['measured']:.3g} {row['unit']} | {row['limit']:g} | "
                          f"{'met' if row['met'] else '**not met**'} |")
-    if doc.get("study"):
-        lines += ["", "**Speed against error**, every configuration, averaged over the bundled scenes "
-                  "(time relative to Phong 1 spp float32 minimal, geometric mean over scenes; ΔE2000 p99 "
-                  "against the reference = Phong 16 spp float64 full, and against Cycles at the same spp, "
-                  "median over scenes):", "",
-                  "| shading | spp | precision | plan | relative time | ΔE p99 vs reference | ΔE p99 vs Cycles | Pareto |",
-                  "|---|---:|---|---|---:|---:|---:|:-:|"]
-        rows = aggregate(doc["study"])
-        front = set(pareto([(r["time"], max(r["ref"], 1e-4)) for r in rows]))
-        for i, r in sorted(enumerate(rows), key=lambda t: t[1]["time"]):
-            lines.append(f"| {r['shading']} | {r['spp']} | {r['precision']} | {r['plan']} | {r['time']:.2f} | "
-                         f"{r['ref']:.3g} | {r['cyc']:.3g} | {'*' if i in front else ''} |")
     pl = doc.get("plan")
     if pl and "no_plan_seconds" in pl:
         w, h = pl["resolution"]
@@ -622,18 +622,46 @@ def markdown(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def study_markdown(doc: dict) -> str:
+    """The speed-against-error table (docs/benchmarks.md's study-bench section), with how the
+    run was made: its own section, so ``--only-study`` regenerates it without the rest."""
+    lines = []
+    if doc.get("study"):
+        lines += ["**Speed against error**, every configuration, averaged over the bundled scenes "
+                  "(time relative to Phong 1 spp float32 minimal numpy, geometric mean over scenes; ΔE2000 p99 "
+                  "against the reference = Phong 16 spp float64 full numpy, and against Cycles at the same spp, "
+                  "median over scenes):", "",
+                  "| shading | spp | precision | plan | backend | relative time | ΔE p99 vs reference | ΔE p99 vs Cycles | Pareto |",
+                  "|---|---:|---|---|---|---:|---:|---:|:-:|"]
+        rows = aggregate(doc["study"])
+        front = set(pareto([(r["time"], max(r["ref"], 1e-4)) for r in rows]))
+        for i, r in sorted(enumerate(rows), key=lambda t: t[1]["time"]):
+            lines.append(f"| {r['shading']} | {r['spp']} | {r['precision']} | {r['plan']} | {r['backend']} | "
+                         f"{r['time']:.2f} | {r['ref']:.3g} | {r['cyc']:.3g} | {'*' if i in front else ''} |")
+    if lines:
+        n = len(doc["study"])
+        cmd = f"python scripts/bench.py {doc.get('study_args', '')}".strip()
+        lines.insert(0, f"Measured by `{cmd}`" +
+                     f" on {doc['machine']}, {doc['date']} ({n} bundled scenes, median of {doc['runs']} "
+                     f"renders after a warm-up per configuration; machine at the start and end: "
+                     f"{' ; '.join(x for x in doc.get('load', []) if x)}). The two backends give the same "
+                     "images (tests/core/test_backend_numba.py), so a numba row's errors are its numpy "
+                     "row's, measured again.\n")
+    return "\n".join(lines) + "\n"
+
+
 def aggregate(study):
     groups = {}
     for s in study:
         base = next(c["seconds"] for c in s["configs"] if c["shading"] == "phong" and c["spp"] == 1
-                    and c["precision"] == "float32" and c["plan"] == "minimal")
+                    and c["precision"] == "float32" and c["plan"] == "minimal" and c.get("backend", "numpy") == "numpy")
         for c in s["configs"]:
-            k = (c["shading"], c["spp"], c["precision"], c["plan"])
+            k = (c["shading"], c["spp"], c["precision"], c["plan"], c.get("backend", "numpy"))
             groups.setdefault(k, []).append((c["seconds"] / base, c["vs_reference"]["p99"],
                                              c.get("vs_cycles", {}).get("p99", float("nan"))))
     rows = []
-    for (sh, spp, pr, pl), v in groups.items():
-        rows.append({"shading": sh, "spp": spp, "precision": pr, "plan": pl,
+    for (sh, spp, pr, pl, be), v in groups.items():
+        rows.append({"shading": sh, "spp": spp, "precision": pr, "plan": pl, "backend": be,
                      "time": float(np.exp(np.mean(np.log([a for a, _, _ in v])))),
                      "ref": float(np.median([b for _, b, _ in v])), "cyc": float(np.nanmedian([c for _, _, c in v]))})
     return rows
@@ -653,6 +681,9 @@ def main(argv=None) -> int:
     ap.add_argument("--skip", default="benchmark", help="comma list of name parts: scenes left out of the study")
     ap.add_argument("--no-eevee", dest="eevee", action="store_false", help="no EEVEE renders in the study")
     ap.add_argument("--no-study", action="store_true")
+    ap.add_argument("--only-study", action="store_true",
+                    help="only the speed-against-error study (with --publish: its table, docs/benchmarks.md's "
+                         "study-bench section, and its plot)")
     ap.add_argument("--no-processes", action="store_true", help="no whole-process timings (section 0)")
     ap.add_argument("--no-scaling", action="store_true")
     ap.add_argument("--quick", action="store_true", help="1 run, 2 scenes at quarter size, no scaling (a smoke test)")
@@ -708,12 +739,16 @@ def main(argv=None) -> int:
             bench_backends.publish(md)
         if args.only_backends:
             return 0
+    doc["study_args"] = " ".join(a for a in (argv or []) if a != "--publish")
+    if args.only_study:
+        args.no_processes = args.no_scaling = True
     if not args.no_processes:
         print("whole processes (benchmark scene):", flush=True)
         doc["processes"] = whole_processes(args, blender)
-    print("target (benchmark scene, in process):", flush=True)
-    doc["target"] = target(args, blender)
-    doc["plan"] = plan_speedup(args)
+    if not args.only_study:
+        print("target (benchmark scene, in process):", flush=True)
+        doc["target"] = target(args, blender)
+        doc["plan"] = plan_speedup(args)
     if not args.no_study:
         blends = sorted(Path(args.scenes).glob("*.blend"))
         skip = set(filter(None, args.skip.split(",")))
@@ -747,12 +782,12 @@ def main(argv=None) -> int:
         if code != 0:
             print(f"  the batch bench failed (exit {code}): see {batch_out}", flush=True)
     doc["load"].append(cpu_pressure())
-    doc["targets"] = targets(doc)
+    doc["targets"] = targets(doc) if "target" in doc else []
     for row in doc["targets"]:
         print(f"  {'met' if row['met'] else 'NOT met'}: {row['target']}: {row['measured']:.3g} {row['unit']} "
               f"(limit {row['limit']:g})", flush=True)
     write_text(out / "bench.json", json.dumps(doc, indent=1))
-    md = markdown(doc)
+    md = (markdown(doc) if "target" in doc else "") + ("\n" + study_markdown(doc) if doc.get("study") else "")
     if doc.get("batch") and Path(doc["batch"]["results"]).exists():
         md += "\n**Batch throughput** (`--batch`, phong_tools.bench.batch):\n\n" + Path(doc["batch"]["results"]).read_text()
     write_text(out / "bench.md", md)
@@ -773,7 +808,10 @@ def publish(out: Path, doc: dict) -> None:
     from phong_tools.studies.doc_sections import replace_section  # noqa: PLC0415
 
     readme = ROOT / "docs" / "benchmarks.md"
-    replace_section(readme, "bench", markdown(doc).rstrip("\n"))
+    if "target" in doc:  # a full run (not --only-study)
+        replace_section(readme, "bench", markdown(doc).rstrip("\n"))
+    if doc.get("study"):
+        replace_section(readme, "study-bench", study_markdown(doc).rstrip("\n"))
     print(f"published the plots to {img} and the tables to {readme}")
 
 
