@@ -31,6 +31,7 @@ _EXP_ARG_MAX = 1e4  # fog.py's
 _KIND = {"point": 0, "spot": 1, "directional": 2}
 _MODE = {"flat": 0, "gouraud": 1, "phong": 2}
 _FOG = {"off": 0, "linear": 1, "exp": 2, "exp2": 3}
+PARALLEL_ROWS = 32768  # faces from which the face table is gathered by a parallel loop
 
 
 def _c(a, dtype=None):
@@ -75,7 +76,8 @@ class BandKernels:
             for i, nrm in enumerate(geometry.source_normals):
                 lo, hi = int(bounds[i]), int(bounds[i + 1])
                 if hi > lo:
-                    k.face_table(faces, lo, hi, int(first[i]), geometry.positions, geometry.triangles,
+                    table = k.face_table if hi - lo >= PARALLEL_ROWS else k.face_table_serial
+                    table(faces, lo, hi, int(first[i]), geometry.positions, geometry.triangles,
                                  _c(nrm, np.float64), geometry.face_normal, eye, want_p, want_n, FT)
         ER = k.eye_ray_table(FT) if (needs_points and cam.perspective and not screen and nf) else np.zeros((0, 12))
         one_material = setup.materials.shininess.shape[0] == 1

@@ -362,6 +362,39 @@ def eye_ray_table(FT):
     return out
 
 
+@njit(**INLINE)
+def _face_row(j, faces, first, positions, triangles, normals, face_normal, eye, want_p, want_n, FT):
+    """Row j of the face table (``face_table``)."""
+    f = faces[j]
+    if want_p:
+        for i in range(3):
+            v = triangles[f, i]
+            for k in range(3):
+                FT[j, 3 * i + k] = positions[v, k] - eye[k]
+    if want_n:
+        local = f - first
+        for i in range(3):
+            n0, n1, n2 = normals[local, i, 0], normals[local, i, 1], normals[local, i, 2]
+            a0, a1, a2 = abs(n0), abs(n1), abs(n2)
+            ok = np.isfinite(a0) and np.isfinite(a1) and np.isfinite(a2)
+            sc = a0 if a0 >= a1 else a1
+            sc = sc if sc >= a2 else a2
+            if ok and sc > 0.0:
+                w0, w1, w2 = n0 / sc, n1 / sc, n2 / sc
+                nn = w0 * w0
+                nn += w1 * w1
+                nn += w2 * w2
+                nn = math.sqrt(nn)
+                FT[j, 9 + 3 * i] = w0 / nn
+                FT[j, 10 + 3 * i] = w1 / nn
+                FT[j, 11 + 3 * i] = w2 / nn
+            else:
+                for k in range(3):
+                    FT[j, 9 + 3 * i + k] = face_normal[f, k]
+        for k in range(3):
+            FT[j, 18 + k] = face_normal[f, k]
+
+
 @njit(nogil=True, cache=True, error_model="numpy", parallel=True)
 def face_table(faces, lo, hi, first, positions, triangles, normals, face_normal, eye, want_p, want_n, FT):
     """Rows lo..hi of the face table FT (``shade_band``; working dtype) for ``faces[lo:hi]``, the
@@ -372,34 +405,15 @@ def face_table(faces, lo, hi, first, positions, triangles, normals, face_normal,
     max |n_i|, w = n / s, w / sqrt((w0^2 + w1^2) + w2^2)); one without a direction (zero or
     not finite) takes the face's geometric normal, as Geometry.corner_normals_of."""
     for j in prange(lo, hi):
-        f = faces[j]
-        if want_p:
-            for i in range(3):
-                v = triangles[f, i]
-                for k in range(3):
-                    FT[j, 3 * i + k] = positions[v, k] - eye[k]
-        if want_n:
-            local = f - first
-            for i in range(3):
-                n0, n1, n2 = normals[local, i, 0], normals[local, i, 1], normals[local, i, 2]
-                a0, a1, a2 = abs(n0), abs(n1), abs(n2)
-                ok = np.isfinite(a0) and np.isfinite(a1) and np.isfinite(a2)
-                sc = a0 if a0 >= a1 else a1
-                sc = sc if sc >= a2 else a2
-                if ok and sc > 0.0:
-                    w0, w1, w2 = n0 / sc, n1 / sc, n2 / sc
-                    nn = w0 * w0
-                    nn += w1 * w1
-                    nn += w2 * w2
-                    nn = math.sqrt(nn)
-                    FT[j, 9 + 3 * i] = w0 / nn
-                    FT[j, 10 + 3 * i] = w1 / nn
-                    FT[j, 11 + 3 * i] = w2 / nn
-                else:
-                    for k in range(3):
-                        FT[j, 9 + 3 * i + k] = face_normal[f, k]
-            for k in range(3):
-                FT[j, 18 + k] = face_normal[f, k]
+        _face_row(j, faces, first, positions, triangles, normals, face_normal, eye, want_p, want_n, FT)
+
+
+@njit(**JIT)
+def face_table_serial(faces, lo, hi, first, positions, triangles, normals, face_normal, eye, want_p, want_n, FT):
+    """``face_table`` on the calling thread: for a few faces (a viewport frame of a small scene)
+    a parallel region costs more than the rows, the more so on a loaded machine."""
+    for j in range(lo, hi):
+        _face_row(j, faces, first, positions, triangles, normals, face_normal, eye, want_p, want_n, FT)
 
 
 # ----------------------------------------------------------------------------- one band
