@@ -739,7 +739,11 @@ def main(argv=None) -> int:
             bench_backends.publish(md)
         if args.only_backends:
             return 0
-    doc["study_args"] = " ".join(a for a in (argv or []) if a != "--publish")
+    shown = [a for a in (argv or []) if a != "--publish"]
+    if "--out" in shown:  # where this run wrote its files is no part of how it was measured
+        i = shown.index("--out")
+        del shown[i:i + 2]
+    doc["study_args"] = " ".join(shown)
     if args.only_study:
         args.no_processes = args.no_scaling = True
     if not args.no_processes:
