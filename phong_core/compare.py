@@ -385,61 +385,147 @@ def write_heatmap(path, heat: np.ndarray, vmax: float | None = None, title: str 
                   marks: np.ndarray | None = None) -> float:
     """A ΔE heat-map PNG: heatmap.heat_srgb's colours (grey: not compared, cyan: ``marks``, the
     visibility mismatches) one image pixel per PNG pixel, and to its right a colour bar from 0 to
-    the scale's top with its ticks and ``title``, drawn by matplotlib. Returns the scale's top.
+    the scale's top with its ticks and ``title``. Returns the scale's top.
 
-    Only the colour bar goes through matplotlib (its figure kept per thread and image height, the
-    ticks redrawn for each scale), the heat map's pixels are placed by numpy: a 96x72 map costs a
-    few ms instead of ~0.1 s for a whole framed figure, a 1920x1080 one ~0.2 s instead of ~5 s."""
-    from .heatmap import heat_srgb  # noqa: PLC0415
+    Everything is placed by numpy: the bar's colours and frame, and its text, whose glyphs are
+    rasterised by matplotlib's font renderer (FreeType, the font matplotlib uses; each label
+    once) at the ticks matplotlib's locator and formatter choose for a colour bar of that
+    height; no figure is drawn (drawing one for each map's own scale was ~40 ms a map)."""
+    from .heatmap import heat_srgb8  # noqa: PLC0415
     from .imageio import write_png8  # noqa: PLC0415
 
-    srgb, vmax = heat_srgb(heat, vmax, marks)
+    code, vmax = heat_srgb8(heat, vmax, marks)
     h, w = heat.shape
-    bar = _colour_bar(h, title, vmax)  # (max(h, 60), bw, 4) uint8 RGBA on white
+    bar = _colour_bar(h, title, vmax)  # (max(h, 60), BAR_WIDTH, 3) uint8 on white
     pad, bh, bw = 6, bar.shape[0], bar.shape[1]
     out = np.full((max(h, bh) + 2 * pad, pad + w + bw + pad, 3), 255, dtype=np.uint8)
     y = pad + (max(h, bh) - h) // 2
-    out[y:y + h, pad:pad + w] = np.clip(np.rint(srgb * 255.0), 0, 255).astype(np.uint8)
+    out[y:y + h, pad:pad + w] = code
     y = pad + (max(h, bh) - bh) // 2
-    out[y:y + bh, pad + w:pad + w + bw] = bar[..., :3]
+    out[y:y + bh, pad + w:pad + w + bw] = bar
     write_png8(path, out)
     return vmax
 
 
-_BARS = threading.local()  # per thread (the batch compares in threads): matplotlib figures are not shared
+BAR_WIDTH = 90  # pixels: the colour bar's strip beside a heat map (the bar, its ticks, labels and title)
+BAR_DPI = 100  # the text's size: matplotlib's default 10 pt at 100 dots per inch
+_BAR_LOCK = threading.Lock()  # FreeType font objects are not shared between threads
+_GLYPHS: dict = {}  # (text, rotated) -> (h, w) uint8 coverage
+_BASES: dict = {}  # (bar height, title) -> (base strip (bh, BAR_WIDTH, 3) uint8, geometry)
+
+
+def _text_mask(text: str, rotated: bool = False) -> np.ndarray:
+    """(h, w) uint8 coverage of ``text`` in matplotlib's default font and size at BAR_DPI, as its
+    Agg backend rasterises it (antialiased, its hinting); ``rotated``: turned a quarter turn
+    anticlockwise (read bottom to top, as an axis label)."""
+    key = (text, rotated)
+    with _BAR_LOCK:
+        hit = _GLYPHS.get(key)
+        if hit is None:
+            import matplotlib as mpl  # noqa: PLC0415
+            from matplotlib.backends.backend_agg import get_hinting_flag  # noqa: PLC0415
+            from matplotlib.font_manager import FontProperties, findfont, get_font  # noqa: PLC0415
+
+            font = get_font(findfont(FontProperties()))
+            font.clear()
+            font.set_size(float(mpl.rcParams["font.size"]), BAR_DPI)
+            font.set_text(text, 0.0, flags=get_hinting_flag())
+            font.draw_glyphs_to_bitmap(antialiased=True)
+            img = np.array(font.get_image(), dtype=np.uint8)
+            ys, xs = np.nonzero(img)
+            img = img[ys.min():ys.max() + 1, xs.min():xs.max() + 1] if ys.size else img[:1, :1]
+            hit = np.ascontiguousarray(np.rot90(img)) if rotated else img
+            if len(_GLYPHS) >= 512:
+                _GLYPHS.clear()
+            _GLYPHS[key] = hit
+    return hit
+
+
+def _stamp(strip: np.ndarray, mask: np.ndarray, top: int, left: int) -> int:
+    """Black text of coverage ``mask`` over ``strip`` at (top, left), clipped to the strip;
+    returns the column after its right edge."""
+    h, w = mask.shape
+    y0, x0 = max(top, 0), max(left, 0)
+    y1, x1 = min(top + h, strip.shape[0]), min(left + w, strip.shape[1])
+    if y1 > y0 and x1 > x0:
+        cover = mask[y0 - top:y1 - top, x0 - left:x1 - left, None].astype(np.float64) / 255.0
+        region = strip[y0:y1, x0:x1].astype(np.float64)
+        strip[y0:y1, x0:x1] = np.rint(region * (1.0 - cover)).astype(np.uint8)
+    return left + w
+
+
+def _bar_base(bh: int, title: str):
+    """The parts of a colour bar that do not depend on its scale: the strip with the colour
+    gradient (inferno's 256 entries, 0 at the bottom) in a black frame, and its geometry."""
+    key = (bh, title)
+    with _BAR_LOCK:
+        hit = _BASES.get(key)
+    if hit is not None:
+        return hit
+    from .heatmap import inferno_srgb  # noqa: PLC0415
+
+    margin = min(0.08, 10.0 / bh)  # the bar's place in its strip, as the matplotlib figure had it
+    left, right = round(0.06 * BAR_WIDTH), round(0.22 * BAR_WIDTH)
+    top = round(margin * bh)
+    bottom = bh - top
+    strip = np.full((bh, BAR_WIDTH, 3), 255, dtype=np.uint8)
+    table = np.clip(np.rint(inferno_srgb(np.linspace(0.0, 1.0, 256)) * 255.0), 0, 255).astype(np.uint8)
+    t = (bottom - 0.5 - np.arange(top, bottom)) / (bottom - top)  # each row's value over the scale
+    strip[top:bottom, left:right] = table[np.clip((t * 256).astype(np.intp), 0, 255)][:, None]
+    strip[top - 1, left - 1:right + 1] = strip[bottom, left - 1:right + 1] = 0  # the frame
+    strip[top - 1:bottom + 1, left - 1] = strip[top - 1:bottom + 1, right] = 0
+    hit = (strip, {"left": left, "right": right, "top": top, "bottom": bottom})
+    with _BAR_LOCK:
+        if len(_BASES) >= 16:
+            _BASES.clear()
+        _BASES[key] = hit
+    return hit
+
+
+def bar_ticks(vmax: float, length_px: int) -> tuple[np.ndarray, list[str], str]:
+    """(tick values, their labels, the axis' offset text) of a colour bar from 0 to ``vmax``
+    ``length_px`` pixels long at BAR_DPI: matplotlib's choice for a colour bar's axis (its
+    AutoLocator: MaxNLocator with steps 1, 2, 2.5, 5, 10 and a tick per 2 label heights; its
+    ScalarFormatter), made without drawing a figure."""
+    import matplotlib as mpl  # noqa: PLC0415
+    from matplotlib.ticker import MaxNLocator, ScalarFormatter  # noqa: PLC0415
+
+    size = float(mpl.rcParams["ytick.labelsize"] if isinstance(mpl.rcParams["ytick.labelsize"], (int, float))
+                 else mpl.rcParams["font.size"])
+    nbins = int(np.clip(np.floor(length_px / BAR_DPI * 72.0 / (2.0 * size)), 1, 9))
+    locator = MaxNLocator(nbins=nbins, steps=[1, 2, 2.5, 5, 10])
+    locator.create_dummy_axis()
+    locator.axis.set_view_interval(0.0, vmax)
+    ticks = np.asarray(locator.tick_values(0.0, vmax), dtype=np.float64)
+    tol = 1e-10 * vmax
+    ticks = ticks[(ticks >= -tol) & (ticks <= vmax + tol)]
+    fmt = ScalarFormatter()
+    fmt.create_dummy_axis()
+    fmt.axis.set_view_interval(0.0, vmax)
+    fmt.axis.set_data_interval(0.0, vmax)
+    labels = fmt.format_ticks(list(ticks))
+    return ticks, labels, fmt.get_offset()
 
 
 def _colour_bar(h: int, title: str, vmax: float) -> np.ndarray:
-    """(max(h, 60), bw, 4) uint8: a colour bar beside a heat map h pixels tall, 0 to ``vmax``,
-    labelled ``title`` (matplotlib's object API, no pyplot: no global figure state across threads)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
-    from matplotlib.cm import ScalarMappable  # noqa: PLC0415
-    from matplotlib.colors import ListedColormap, Normalize  # noqa: PLC0415
-    from matplotlib.figure import Figure  # noqa: PLC0415
-
-    from .heatmap import inferno_srgb  # noqa: PLC0415
-
-    cache = _BARS.__dict__.setdefault("bars", {})
-    key = (max(h, 60), title)
-    if key not in cache:
-        if len(cache) >= 8:
-            cache.clear()
-        dpi, bh = 100, key[0]
-        fig = Figure(figsize=(90 / dpi, bh / dpi), dpi=dpi, facecolor="white")
-        FigureCanvasAgg(fig)
-        margin = min(0.08, 10.0 / bh)
-        cax = fig.add_axes([0.06, margin, 0.16, 1.0 - 2 * margin])
-        mappable = ScalarMappable(norm=Normalize(0.0, 1.0),
-                                  cmap=ListedColormap(inferno_srgb(np.linspace(0, 1, 256))))
-        fig.colorbar(mappable, cax=cax).set_label(title)
-        cache[key] = (fig, mappable)
-    drawn = _BARS.__dict__.setdefault("drawn", {})  # (key, vmax) -> image: most maps of a parity
-    hit = drawn.get((key, vmax))                    # batch share the 1-JND floor of the scale
-    if hit is None:
-        fig, mappable = cache[key]
-        mappable.set_clim(0.0, vmax)
-        fig.canvas.draw()
-        if len(drawn) >= 32:
-            drawn.clear()
-        hit = drawn[(key, vmax)] = np.array(fig.canvas.buffer_rgba())
-    return hit
+    """(max(h, 60), BAR_WIDTH, 3) uint8: a colour bar beside a heat map h pixels tall, 0 to
+    ``vmax``, with its ticks, their labels and ``title`` (read bottom to top) at its right."""
+    bh = max(h, 60)
+    base, g = _bar_base(bh, title)
+    strip = base.copy()
+    left, right, top, bottom = g["left"], g["right"], g["top"], g["bottom"]
+    tick_px = round(3.5 * BAR_DPI / 72.0)  # matplotlib's tick length and pad: 3.5 pt
+    ticks, labels, offset = bar_ticks(vmax, bottom - top)
+    text_right = right + 2 * tick_px
+    for v, label in zip(ticks, labels):
+        row = int(round(bottom - v / vmax * (bottom - top + 1)))
+        row = min(max(row, top - 1), bottom)
+        strip[row, right:right + tick_px] = 0
+        mask = _text_mask(label)
+        text_right = max(text_right, _stamp(strip, mask, row - mask.shape[0] // 2, right + 2 * tick_px))
+    if offset:  # a common factor of the labels (e.g. 1e6), above the bar as matplotlib puts it
+        mask = _text_mask(offset)
+        _stamp(strip, mask, max(top - 1 - mask.shape[0] - 1, 0), left)
+    mask = _text_mask(title, rotated=True)
+    _stamp(strip, mask, (top + bottom) // 2 - mask.shape[0] // 2, text_right + round(4.0 * BAR_DPI / 72.0))
+    return strip

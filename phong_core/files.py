@@ -87,3 +87,25 @@ def write_bytes(path, data: bytes) -> None:
 
 def write_text(path, text: str) -> None:
     atomic_write(path, lambda f: f.write(text.encode("utf-8")))
+
+
+NPZ_LEVEL = 1  # zlib level of the .npz files written (numpy's savez_compressed uses 6)
+
+
+def save_npz(file, level: int = NPZ_LEVEL, **arrays) -> None:
+    """np.savez_compressed's format (``np.load`` reads it the same, the arrays bit for bit) at
+    zlib ``level`` (0: stored, not compressed). ``file``: a path or an open binary file. Level 1
+    writes a render's float32 RGBA 3-4x faster than numpy's level 6, the file ~10% larger."""
+    import zipfile  # noqa: PLC0415
+
+    import numpy as np  # noqa: PLC0415
+    from numpy.lib import format as npy  # noqa: PLC0415
+
+    if not 0 <= int(level) <= 9:
+        raise ValueError(f"npz compression level must be 0-9, got {level!r}")
+    method = zipfile.ZIP_STORED if level == 0 else zipfile.ZIP_DEFLATED
+    with zipfile.ZipFile(file, mode="w", compression=method, compresslevel=None if level == 0 else int(level),
+                         allowZip64=True) as zf:
+        for name, value in arrays.items():
+            with zf.open(name + ".npy", "w", force_zip64=True) as f:
+                npy.write_array(f, np.asanyarray(value), allow_pickle=False)

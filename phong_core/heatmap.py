@@ -87,3 +87,20 @@ def heat_rgba(heat: np.ndarray, vmax: float | None = None, marks: np.ndarray | N
     if marks is not None:
         rgba[marks, :3] = srgb_decode(np.asarray(MARKED_SRGB, dtype=np.float64))
     return rgba, vmax
+
+
+def _code8(srgb) -> np.ndarray:
+    return np.clip(np.rint(np.asarray(srgb, dtype=np.float64) * 255.0), 0, 255).astype(np.uint8)
+
+
+def heat_srgb8(heat: np.ndarray, vmax: float | None = None, marks: np.ndarray | None = None):
+    """((H, W, 3) uint8 8-bit code values, vmax): heat_srgb's colours rounded to 8 bits (the same
+    values as rounding its whole image; the map's colours are computed and rounded for the
+    compared pixels only, the two fixed colours once)."""
+    vmax, coloured, colours, marks = _colours(heat, vmax, marks)
+    code = np.empty(np.shape(heat) + (3,), dtype=np.uint8)
+    code[...] = _code8(NOT_COMPARED_SRGB)
+    code[coloured] = _code8(colours)
+    if marks is not None:
+        code[marks] = _code8(MARKED_SRGB)
+    return code, vmax

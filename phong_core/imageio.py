@@ -70,12 +70,19 @@ def write_png(path, rgb_linear: np.ndarray, color_space: str = "Linear Rec.709")
     write_png8(path, code)
 
 
+# zlib level 1 and libpng's "up" filter alone: a 1920x1080 render's PNG in ~35 ms instead of
+# ~220 ms at libpng's defaults (level 6, adaptive filters), 1.6x the bytes; the pixels are the same
+PNG_COMPRESSION = {"png:compressionLevel": 1, "png:filter": 32}
+
+
 def write_png8(path, code: np.ndarray) -> None:
-    """(H, W, C) uint8 code values -> PNG, tagged sRGB."""
+    """(H, W, C) uint8 code values -> PNG, tagged sRGB (compressed for speed: PNG_COMPRESSION)."""
     code = np.ascontiguousarray(code, dtype=np.uint8)
     h, w, c = code.shape
     spec = oiio.ImageSpec(w, h, c, "uint8")
     spec.attribute("oiio:ColorSpace", "srgb_rec709_scene")
+    for name, value in PNG_COMPRESSION.items():
+        spec.attribute(name, value)
     _atomic(Path(path), lambda tmp: _write(tmp, spec, code))
 
 

@@ -36,7 +36,7 @@ import numpy as np
 from .fields import (MAX_INTENSITY, MAX_MAGNITUDE, MIN_POSITIVE, REQUIRED, FieldSpec, HugeInt, SceneError, applies,
                      check, finite_number, fmt, json_key, kind_of, object_schema, specs, validate_record, value_schema)
 from .camera import LookAtError, look_at
-from .files import atomic_write
+from .files import atomic_write, save_npz
 from .limits import DEFAULTS, LimitError, Limits, size_text
 from .scene import (COLOR_SPACES, LIGHT_TYPES, MAX_RESOLUTION, Camera, Fog, Light, Material, Mesh,
                     Render, Scene, Shading, Texture)
@@ -764,7 +764,7 @@ def save_scene(scene: Scene, path: str | os.PathLike) -> Path:
     doc, arrays = scene_to_dict(scene, npz_path.name)
     json_path.parent.mkdir(parents=True, exist_ok=True)
     if arrays:
-        atomic_write(npz_path, lambda f: np.savez_compressed(f, **arrays))
+        atomic_write(npz_path, lambda f: save_npz(f, **arrays))
     atomic_write(json_path, lambda f: f.write(json.dumps(doc, indent=1).encode()))
     return json_path
 

@@ -62,6 +62,12 @@ from .core import module as core_module
 ExtractionError = extract_mod.ExtractionError
 
 
+def save_npz(path, level: int | None = None, **arrays) -> None:
+    """The arrays as an .npz (phong_core.files.save_npz: zlib level 1 by default, 0 stored)."""
+    files = core_module("files")
+    files.save_npz(path, files.NPZ_LEVEL if level is None else level, **arrays)
+
+
 # ----------------------------------------------------------------------------- open and size
 def open_blend(path, scene: str | None = None, *, allowed=None, notes=None):
     """Open ``path`` with Python scripts disabled and return its scene (the active one, or the
@@ -419,12 +425,13 @@ def _node_runs(bl_scene, core_scene, task, out: Path, result: dict) -> None:
             for entry in entries:
                 run_dir = out / f"{engine}-{entry['shading']}"
                 run_dir.mkdir(exist_ok=True)
-                np.savez_compressed(run_dir / "blender.npz", rgba=done.images[entry["shading"]])
+                # read once by the batch and removed (blender.exr stays): stored, not compressed
+                save_npz(run_dir / "blender.npz", 0, rgba=done.images[entry["shading"]])
                 # the one render's time, shared by the runs it serves
                 entry.update(ok=True, error=None, blender_seconds=float(done.seconds) / len(entries),
                              renders_shared=len(entries))
             if done.surface is not None:
-                np.savez_compressed(out / f"{engine}-surface.npz", ids=done.surface[0])
+                save_npz(out / f"{engine}-surface.npz", ids=done.surface[0])
                 surfaces["objects"] = done.surface[1]
                 surfaces["engines"][engine] = {"ok": True, "error": None, "from_render": True}
 
@@ -486,7 +493,7 @@ def _native_runs(bl_scene, task, out: Path) -> dict:
         try:
             rgba, seconds, passes = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is, seed=0,
                                                   shadows=shadows)
-            np.savez_compressed(run_dir / "blender.npz", rgba=rgba)
+            save_npz(run_dir / "blender.npz", rgba=rgba)
             seconds_again = 0.0
             if render_setup.engine_id(engine) == "CYCLES" or as_is:
                 # the noise floor's second render: Cycles with another seed; EEVEE has no seed, and
@@ -494,7 +501,7 @@ def _native_runs(bl_scene, task, out: Path) -> dict:
                 # test_blender_native_floor.py), so it is rendered once there and its floor is 0
                 again, seconds_again, _ = render_native(bl_scene, engine, run_dir / "render.exr", as_is=as_is,
                                                         seed=1, shadows=shadows)
-                np.savez_compressed(run_dir / "blender-seed1.npz", rgba=again)
+                save_npz(run_dir / "blender-seed1.npz", rgba=again)
             for p in run_dir.glob("render*.exr"):
                 p.unlink()
             entry.update(ok=True, blender_seconds=float(seconds), floor_seconds=float(seconds_again), passes=passes)
@@ -506,7 +513,8 @@ def _native_runs(bl_scene, task, out: Path) -> dict:
 
             t = time.perf_counter()
             fits = probes.fit_scene_materials(bl_scene, core_scene, engine, core_scene.shading.specular,
-                                              cache_dir=task.get("fit_cache"), ranges=task.get("fit") or "opengl")
+                                              cache_dir=task.get("fit_cache"), ranges=task.get("fit") or "opengl",
+                                              other_models=False)  # a batch uses the scene's model only
             core_module("files").write_text(run_dir / "fits.json", json.dumps(fits, indent=1))
             entry["fit_seconds"] = time.perf_counter() - t
         except Exception as e:  # noqa: BLE001 - the default mapping's comparison goes on without it
@@ -548,7 +556,7 @@ def _surface_ids(bl_scene, core_scene, task, out: Path, result: dict) -> None:
             continue  # an AOV of the node runs' render already
         try:
             ids, objects = surface_ids(bl_scene, core_scene, engine, out / f"{engine}-surface.exr")
-            np.savez_compressed(out / f"{engine}-surface.npz", ids=ids)
+            save_npz(out / f"{engine}-surface.npz", ids=ids)
             (out / f"{engine}-surface.exr").unlink()
             surfaces["objects"] = objects
             surfaces["engines"][engine] = {"ok": True, "error": None}

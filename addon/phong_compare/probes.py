@@ -24,7 +24,8 @@ radiance Blender rendered.
             probe.probe(lights, engine) -> [fit.Samples per sphere, all lights]
     fit_materials(materials, engine, models=('phong', 'blinn'), *, cache_dir=None, radius_px=48,
                   timings=None, ranges='opengl') -> {material key: {model: entry}}
-    fit_scene_materials(bl_scene, core_scene, engine, specular_model, cache_dir=None, ranges='opengl')
+    fit_scene_materials(bl_scene, core_scene, engine, specular_model, cache_dir=None, ranges='opengl',
+                        other_models=True)
         -> {core material name: entry}      core_scene: an extraction of bl_scene (its materials
                                             are looked up by name_full; '(no material)': None)
     entry = {"ambient", "diffuse", "specular", "emission", "shininess", "specular_model", "ranges",
@@ -739,7 +740,7 @@ def _key_name(mat) -> str:
 
 
 def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=None, radius_px: int = 48,
-                  timings: dict | None = None, ranges: str = "opengl") -> dict:
+                  timings: dict | None = None, ranges: str = "opengl", other_models: bool = True) -> dict:
     """Fit every material of ``materials`` (None: faces without one) for each specular model.
 
     A generated copy '<name> [Phong]' (the Phong node setup that Build puts in the slots) is
@@ -757,7 +758,10 @@ def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=Non
     fits in any batch, whatever ran before. Probes again, all together, unless every material's
     fit is in the cache; the 'default' error is that of the default mapping
     (``default_material``). Returns {material key: {model: entry}}. ``timings`` (a dict) receives
-    'render', 'fit' and 'total' seconds."""
+    'render', 'fit' and 'total' seconds. ``other_models``: the probe also fits and caches the
+    specular models not asked for (the add-on: switching the model needs no new probe); False
+    fits ``models`` only (the batch, which uses one model per scene: half the fitting), the same
+    entries for them."""
     t_start = time.perf_counter()
     models = tuple(models)
     if ranges not in fit.RANGES:
@@ -787,7 +791,7 @@ def fit_materials(materials, engine, models=("phong", "blinn"), *, cache_dir=Non
         t_render = time.perf_counter() - t0
         t0 = time.perf_counter()
         for (d, mat), samples in zip(reps.items(), per_material):
-            for model in ("phong", "blinn"):  # one probe serves both models: cache both
+            for model in (("phong", "blinn") if other_models else models):  # one probe serves both models
                 entry = fit_samples(samples, model, default_material(mat, model), color_space, ranges)
                 cache.put(key(mat, model), entry)
                 if model in models:
@@ -812,13 +816,15 @@ def _blender_material(name: str):
     raise KeyError(f"no Blender material '{name}'")
 
 
-def fit_scene_materials(bl_scene, core_scene, engine, specular_model, cache_dir=None, ranges: str = "opengl") -> dict:
+def fit_scene_materials(bl_scene, core_scene, engine, specular_model, cache_dir=None, ranges: str = "opengl",
+                        other_models: bool = True) -> dict:
     """Fitted Phong values for every material of ``core_scene`` (an extraction of ``bl_scene``,
     e.g. ``pipeline.extract(bl_scene, mapping_only=True)``): {core material name: entry}.
     The 'default' error is that of the default mapping, measured on the same probe.
-    ``ranges``: 'opengl' (default) or 'free' (``fit_samples``)."""
+    ``ranges``: 'opengl' (default) or 'free' (``fit_samples``); ``other_models``: as in
+    ``fit_materials``."""
     model = str(specular_model).lower()
     names = [m.name for m in core_scene.materials]
     fitted = fit_materials([_blender_material(n) for n in names], engine, (model,), cache_dir=cache_dir,
-                           ranges=ranges)
+                           ranges=ranges, other_models=other_models)
     return {name: fitted[name][model] for name in names}

@@ -59,7 +59,9 @@ def save_heat(path: Path, cmp) -> None:
     """The run's per-pixel ΔE2000 over the pixels its statistics cover (NaN elsewhere: not
     compared, or a visibility mismatch), float32: what a check counts pixels above a limit in."""
     heat = np.where(cmp.visibility, np.nan, cmp.heat).astype(np.float32)
-    np.savez_compressed(path, delta_e2000=heat)
+    from phong_core.files import save_npz  # noqa: PLC0415
+
+    save_npz(path, delta_e2000=heat)
 
 
 def same_surface(tmp: Path, worker: dict, engine: str, core_surface):

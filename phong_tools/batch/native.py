@@ -157,12 +157,15 @@ def _heat_maps(compare, cmp, run_dir: Path, suffix: str = "") -> dict:
 def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None,
                  backend: str = "numpy", pool=None) -> tuple[list[dict], dict | None]:
     """The native runs of one scene (engine x shading) and the engines' gap (None with one engine).
-    ``pool``: the batch's comparison pool, where the engines' comparisons run side by side
-    (comparing.fan_out); None: one after the other."""
+    ``pool``: the batch's comparison pool, where the runs' comparisons run side by side
+    (comparing.fan_out: every engine and shading of the file, so a file compared while the other
+    slots are idle, often the batch's last and largest, uses them even with one engine); None:
+    one after the other. The values are those of one-after-the-other comparisons."""
+    import threading  # noqa: PLC0415
+
     from phong_core import compare, load_scene  # noqa: PLC0415
     from phong_core.imageio import write_png  # noqa: PLC0415
     from phong_core.render import Renderer  # noqa: PLC0415
-
 
     info = worker["native"]
     shadows = bool(info.get("shadows"))  # Blender's native renders kept hard shadows: the core casts them too
@@ -174,18 +177,20 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
         for shading in shadings:
             res = default.render(shading=shading, backend=backend, shadows=shadows)
             core_default[shading] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
+    names = [m.name for m in scene.materials]
 
-    def one_engine(item):
-        """(runs, Blender's native image or None) of one engine."""
+    def prepare(item):
+        """What an engine's runs share: Blender's native image, the noise floor, the fits, the
+        fitted scenes' renderers (one per set of fitted materials, each used under its lock: a
+        Renderer keeps the last view's visibility stage for the next mode)."""
         engine, e = item
         run_dir = tmp / f"{engine}-native"
         base = {"engine": engine, "against": "native", "native_config": info["config"]}
         if shadows:
             base["native_shadows"] = True
         if not e.get("ok"):
-            return [{**base, "shading": s, "status": "error", "error": e.get("error")} for s in shadings], None
+            return {"base": base, "error": e.get("error")}
         blender = _load(run_dir / "blender.npz")
-        runs = []
         ids_path = tmp / f"{engine}-surface.npz"
         ids = np.load(ids_path)["ids"] if ids_path.exists() else None
         seed1 = run_dir / "blender-seed1.npz"
@@ -199,92 +204,108 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
                     f"{k}: {f['degenerate']}" for k, f in fits.items() if isinstance(f, dict) and f.get("degenerate"))
         elif fit_error is None:
             fit_error = "no fitted parameters"
-        fitted_renderers: dict = {}  # frozenset of fitted material names -> Renderer
         shown = blender[..., :3] + (1.0 - blender[..., 3:4]) * np.asarray(bg, dtype=np.float32)
         write_png(run_dir / "blender.png", shown, cs)
-        for shading in shadings:
-            entry = {**base, "shading": shading, "status": "ok", "error": None,
-                     "blender_seconds": e.get("blender_seconds"), "passes": e.get("passes"), "noise_floor": floor}
-            core, core_s, surface, material = core_default[shading]
-            names = [m.name for m in scene.materials]
-            same = same_surface(tmp, worker, engine, surface)
-            out_dir = run_dir / shading
-            out_dir.mkdir(exist_ok=True)
-            t_compare = time.perf_counter()
-            cmp = compare.compare(core, blender, cs, same_surface=same, metrics=METRICS, background=bg)
-            write_png(out_dir / "core.png", core, cs)
-            scales = _heat_maps(compare, cmp, out_dir)
-            save_heat(out_dir / "heat.npz", cmp)
-            entry.update(core_seconds=core_s, heat_scale=scales["heat"], **_stats_of(cmp))
-            entry["per_material"] = per_material(np.where(cmp.visibility, np.nan, cmp.heat), material, names)
-            images = {"core": f"scenes/{scene_name}/{engine}-native/{shading}/core.png",
-                      "blender": f"scenes/{scene_name}/{engine}-native/blender.png",
-                      **{k: f"scenes/{scene_name}/{engine}-native/{shading}/{k}.png" for k in scales}}
-            default_mean = float(entry["delta_e2000"]["mean"])
-            if usable:
-                def try_fit(only):
-                    key = frozenset(only)
-                    if key not in fitted_renderers:
-                        fitted_renderers[key] = Renderer(fitted_scene(scene, usable, key))
-                    res = fitted_renderers[key].render(shading=shading, backend=backend, shadows=shadows)
-                    c = compare.compare(res.rgba, blender, cs, same_surface=same, metrics=METRICS, background=bg)
-                    return key, res, c
+        return {"base": base, "error": None, "engine": engine, "e": e, "run_dir": run_dir, "blender": blender,
+                "floor": floor, "fits": fits, "usable": usable, "fit_error": fit_error,
+                "renderers": {}, "lock": threading.Lock()}
 
-                best = try_fit(usable)
-                fitted_seconds = best[1].seconds
-                pm_default = entry["per_material"]
-                pm_fitted = per_material(np.where(best[2].visibility, np.nan, best[2].heat), material, names)
-                better = {k for k in usable if k in pm_fitted and k in pm_default
-                          and pm_fitted[k]["mean"] < pm_default[k]["mean"]}
-                if better and better != set(usable):  # some materials' fits help, others do not
-                    other = try_fit(better)
-                    fitted_seconds += other[1].seconds
-                    if other[2].summary()["delta_e2000"]["mean"] < best[2].summary()["delta_e2000"]["mean"]:
-                        best = other
-                key, fitted, cmp_f = best
-                write_png(out_dir / "core_fitted.png", fitted.rgba, cs)
-                scales_f = _heat_maps(compare, cmp_f, out_dir, "_fitted")
-                save_heat(out_dir / "heat_fitted.npz", cmp_f)
-                entry["fit"] = fit_verdict(default_mean, float(cmp_f.summary()["delta_e2000"]["mean"]), key)
-                shown = {k: {**f, "used": k in key and entry["fit"]["status"] == "kept"} for k, f in fits.items()}
-                entry["fitted"] = {**_stats_of(cmp_f), "materials": shown, "core_seconds": fitted_seconds,
-                                   "fitted_materials": sorted(key),
-                                   "per_material": per_material(np.where(cmp_f.visibility, np.nan, cmp_f.heat),
-                                                                material, names)}
-                images["core_fitted"] = f"scenes/{scene_name}/{engine}-native/{shading}/core_fitted.png"
-                images.update({k: f"scenes/{scene_name}/{engine}-native/{shading}/{k}.png" for k in scales_f})
-            else:
-                entry["fitted"] = None
-                entry["fit_error"] = fit_error
-                entry["fit"] = fit_verdict(default_mean, None, error=fit_error)
-            if floor["max"] > FLOOR_LIMIT and info["config"] == "isolated":
-                entry["floor_note"] = (f"the noise floor (max ΔE2000 {floor['max']:.3g} between two seeds) is above "
-                                       f"{FLOOR_LIMIT}: Blender's own noise explains differences up to it")
-            entry["images"] = images
-            entry["features"] = features_mod.run_features(tmp, worker, engine, info["config"])
-            reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), info["config"])
-            if reason:
-                entry["not_comparable"] = reason
-            fitted_core = (entry.get("fitted") or {}).get("core_seconds", 0.0)
-            entry["compare_seconds"] = time.perf_counter() - t_compare - fitted_core
-            runs.append(entry)
-        return runs, blender
+    def one_run(item):
+        """The entry of one native run (engine x shading)."""
+        ctx, shading = item
+        engine, e, run_dir, blender, floor = ctx["engine"], ctx["e"], ctx["run_dir"], ctx["blender"], ctx["floor"]
+        fits, usable, fit_error = ctx["fits"], ctx["usable"], ctx["fit_error"]
+        entry = {**ctx["base"], "shading": shading, "status": "ok", "error": None,
+                 "blender_seconds": e.get("blender_seconds"), "passes": e.get("passes"), "noise_floor": floor}
+        core, core_s, surface, material = core_default[shading]
+        same = same_surface(tmp, worker, engine, surface)
+        out_dir = run_dir / shading
+        out_dir.mkdir(exist_ok=True)
+        t_compare = time.perf_counter()
+        cmp = compare.compare(core, blender, cs, same_surface=same, metrics=METRICS, background=bg)
+        write_png(out_dir / "core.png", core, cs)
+        scales = _heat_maps(compare, cmp, out_dir)
+        save_heat(out_dir / "heat.npz", cmp)
+        entry.update(core_seconds=core_s, heat_scale=scales["heat"], **_stats_of(cmp))
+        entry["per_material"] = per_material(np.where(cmp.visibility, np.nan, cmp.heat), material, names)
+        images = {"core": f"scenes/{scene_name}/{engine}-native/{shading}/core.png",
+                  "blender": f"scenes/{scene_name}/{engine}-native/blender.png",
+                  **{k: f"scenes/{scene_name}/{engine}-native/{shading}/{k}.png" for k in scales}}
+        default_mean = float(entry["delta_e2000"]["mean"])
+        if usable:
+            def try_fit(only):
+                key = frozenset(only)
+                with ctx["lock"]:  # the engine's fitted renderers, shared by its shadings
+                    if key not in ctx["renderers"]:
+                        ctx["renderers"][key] = (Renderer(fitted_scene(scene, usable, key)), threading.Lock())
+                    renderer, lock = ctx["renderers"][key]
+                with lock:
+                    res = renderer.render(shading=shading, backend=backend, shadows=shadows)
+                c = compare.compare(res.rgba, blender, cs, same_surface=same, metrics=METRICS, background=bg)
+                return key, res, c
 
-    runs, natives = [], {}
-    # the engines side by side where the batch gives a pool (each engine has its own fitted
-    # renderers, the core's default renders are shared and made above)
-    engines = list(info["engines"].items())
-    for (engine, _), (engine_runs, blender) in zip(engines, fan_out(pool, one_engine, engines)):
-        runs += engine_runs
-        if blender is not None:
-            natives[engine] = blender
-    gap = None
-    if len(natives) == 2:
-        a, b = natives["cycles"], natives["eevee"]
-        cmp = compare.compare(a, b, cs, metrics=METRICS, background=bg)
+            best = try_fit(usable)
+            fitted_seconds = best[1].seconds
+            pm_default = entry["per_material"]
+            pm_fitted = per_material(np.where(best[2].visibility, np.nan, best[2].heat), material, names)
+            better = {k for k in usable if k in pm_fitted and k in pm_default
+                      and pm_fitted[k]["mean"] < pm_default[k]["mean"]}
+            if better and better != set(usable):  # some materials' fits help, others do not
+                other = try_fit(better)
+                fitted_seconds += other[1].seconds
+                if other[2].summary()["delta_e2000"]["mean"] < best[2].summary()["delta_e2000"]["mean"]:
+                    best = other
+            key, fitted, cmp_f = best
+            write_png(out_dir / "core_fitted.png", fitted.rgba, cs)
+            scales_f = _heat_maps(compare, cmp_f, out_dir, "_fitted")
+            save_heat(out_dir / "heat_fitted.npz", cmp_f)
+            entry["fit"] = fit_verdict(default_mean, float(cmp_f.summary()["delta_e2000"]["mean"]), key)
+            shown = {k: {**f, "used": k in key and entry["fit"]["status"] == "kept"} for k, f in fits.items()}
+            entry["fitted"] = {**_stats_of(cmp_f), "materials": shown, "core_seconds": fitted_seconds,
+                               "fitted_materials": sorted(key),
+                               "per_material": per_material(np.where(cmp_f.visibility, np.nan, cmp_f.heat),
+                                                            material, names)}
+            images["core_fitted"] = f"scenes/{scene_name}/{engine}-native/{shading}/core_fitted.png"
+            images.update({k: f"scenes/{scene_name}/{engine}-native/{shading}/{k}.png" for k in scales_f})
+        else:
+            entry["fitted"] = None
+            entry["fit_error"] = fit_error
+            entry["fit"] = fit_verdict(default_mean, None, error=fit_error)
+        if floor["max"] > FLOOR_LIMIT and info["config"] == "isolated":
+            entry["floor_note"] = (f"the noise floor (max ΔE2000 {floor['max']:.3g} between two seeds) is above "
+                                   f"{FLOOR_LIMIT}: Blender's own noise explains differences up to it")
+        entry["images"] = images
+        entry["features"] = features_mod.run_features(tmp, worker, engine, info["config"])
+        reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), info["config"])
+        if reason:
+            entry["not_comparable"] = reason
+        fitted_core = (entry.get("fitted") or {}).get("core_seconds", 0.0)
+        entry["compare_seconds"] = time.perf_counter() - t_compare - fitted_core
+        return entry
+
+    def engine_gap(natives):
+        """EEVEE's native image against Cycles'."""
+        cmp = compare.compare(natives["cycles"], natives["eevee"], cs, metrics=METRICS, background=bg)
         gap_dir = tmp / "native-engine-gap"
         gap_dir.mkdir(exist_ok=True)
         scales = _heat_maps(compare, cmp, gap_dir)
-        gap = {"reference": "cycles", "test": "eevee", **_stats_of(cmp), "heat_scale": scales["heat"],
-               "images": {k: f"scenes/{scene_name}/native-engine-gap/{k}.png" for k in scales}}
+        return {"reference": "cycles", "test": "eevee", **_stats_of(cmp), "heat_scale": scales["heat"],
+                "images": {k: f"scenes/{scene_name}/native-engine-gap/{k}.png" for k in scales}}
+
+    # the engines' shared parts, then every (engine, shading) run and the engines' gap, side by
+    # side where the batch gives a pool; the runs in the order engine by engine, shading by shading
+    contexts = fan_out(pool, prepare, list(info["engines"].items()))
+    natives = {c["engine"]: c["blender"] for c in contexts if c["error"] is None}
+    items = [(one_run, (c, s)) for c in contexts if c["error"] is None for s in shadings]
+    if len(natives) == 2:
+        items.append((engine_gap, natives))
+    done = fan_out(pool, lambda item: item[0](item[1]), items)
+    gap = done.pop() if len(natives) == 2 else None
+    done = iter(done)
+    runs = []
+    for ctx in contexts:
+        if ctx["error"] is not None:
+            runs += [{**ctx["base"], "shading": s, "status": "error", "error": ctx["error"]} for s in shadings]
+        else:
+            runs += [next(done) for _ in shadings]
     return runs, gap

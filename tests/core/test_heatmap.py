@@ -105,3 +105,45 @@ def test_heat_rgba_is_the_decode_of_every_pixel_of_heat_srgb():
         want[..., :3] = srgb_decode(srgb)
         got, got_vmax = heatmap.heat_rgba(heat, **kw)
         assert got_vmax == vmax and got.dtype == np.float32 and np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("h, title, vmax", [(54, "ΔE2000", 57.3), (180, "ΔE2000", 1.0), (180, "ΔE HyAB", 3.7),
+                                            (360, "ΔE HyAB", 250.0), (1080, "FLIP", 1.0), (90, "ΔE2000", 12300.0)])
+def test_colour_bar_is_matplotlibs(h, title, vmax):
+    """The colour bar placed by numpy (compare._colour_bar) against the matplotlib colour bar it
+    replaces, drawn here as it was (a 90-pixel wide figure as tall as the map, at least 60, the
+    bar at [0.06, margin, 0.16, 1 - 2 margin]): the same size, the same colours in the bar (within
+    a few 8-bit codes: the same 256-entry table), the same ticks with the same labels, each tick
+    within 1.5 pixels of matplotlib's, and its text as dark pixels right of the bar."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import ListedColormap, Normalize
+    from matplotlib.figure import Figure
+
+    from phong_core import compare
+
+    bh = max(h, 60)
+    fig = Figure(figsize=(90 / 100, bh / 100), dpi=100, facecolor="white")
+    FigureCanvasAgg(fig)
+    margin = min(0.08, 10.0 / bh)
+    cax = fig.add_axes([0.06, margin, 0.16, 1.0 - 2 * margin])
+    mappable = ScalarMappable(norm=Normalize(0.0, vmax), cmap=ListedColormap(heatmap.inferno_srgb(np.linspace(0, 1, 256))))
+    fig.colorbar(mappable, cax=cax).set_label(title)
+    fig.canvas.draw()
+    want = np.array(fig.canvas.buffer_rgba())[..., :3].astype(int)
+    ticks = [(v, t.get_text()) for v, t in zip(cax.get_yticks(), cax.get_yticklabels()) if -1e-9 <= v <= vmax * (1 + 1e-9)]
+    want_rows = [bh - cax.transData.transform((0.0, v))[1] for v, _ in ticks]
+
+    got = compare._colour_bar(h, title, vmax).astype(int)
+    assert got.shape == want.shape == (bh, compare.BAR_WIDTH, 3)
+    inner = (slice(12, bh - 12), slice(8, 17))  # inside the bar, away from its frame
+    assert np.abs(got[inner] - want[inner]).max() <= 4
+    values, labels, offset = compare.bar_ticks(vmax, bh - 2 * round(margin * bh))
+    assert [(float(v), s) for v, s in zip(values, labels)] == [(float(v), s) for v, s in ticks] and offset == ""
+    bottom, top = bh - round(margin * bh), round(margin * bh)
+    for v, row in zip(values, want_rows):
+        got_row = round(bottom - v / vmax * (bottom - top + 1))
+        assert abs(got_row - row) <= 1.5, (v, got_row, row)
+        assert (got[got_row, 20:25].sum(-1) < 100).all()  # the tick mark, black
+        assert (got[max(got_row - 3, 0):got_row + 4, 28:60].sum(-1) < 384).any()  # its label beside it
+    assert (got[bh // 2 - 15:bh // 2 + 15, 45:].sum(-1) < 384).any()  # the title
