@@ -360,6 +360,20 @@ def compare(a_rgba: np.ndarray, b_rgba: np.ndarray, color_space: str = "Linear R
     )
 
 
+def warm_up() -> None:
+    """Compile the comparison's loops (phong_core/jit/metrics.py, flip.py), or load them from
+    numba's cache, on a 4 x 4 pair of images: the batch calls it in a thread of its own at its
+    start, while its workers start Blender, so a first batch (an empty cache: ~8 s of compiling)
+    does not hold its first comparisons waiting. Nothing where numba does not load."""
+    if _compiled_metrics() is None:
+        return
+    a = np.zeros((4, 4, 4), dtype=np.float32)
+    a[..., 3] = 1.0
+    b = a.copy()
+    b[..., 0] = 0.5
+    compare(a, b, metrics=METRICS)
+
+
 def same_surface(blender_ids: np.ndarray, objects, core_surface: np.ndarray) -> np.ndarray | None:
     """(H, W) bool: False where Blender shows another surface than the core.
 

@@ -38,11 +38,13 @@ def core_only(out: Path) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog=prog("scripts/demo.py"), description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "demo")
+    ap.add_argument("--engines", default="cycles,eevee",
+                    help="the batch's engines (default cycles,eevee; --engines cycles: the demo without EEVEE)")
     args = ap.parse_args(argv)
     blends = sorted((ROOT / "blend_scenes").glob("*.blend"))
     batch = ROOT / "scripts" / "batch.py"
     if blends and batch.exists():
         jobs = str(max(1, min(4, len(os.sched_getaffinity(0)))))
         return subprocess.call([sys.executable, str(batch), str(ROOT / "blend_scenes"), "--out", str(args.out),
-                                "--engines", "cycles,eevee", "--against", "nodes,native", "--jobs", jobs])
+                                "--engines", args.engines, "--against", "nodes,native", "--jobs", jobs])
     return core_only(args.out)

@@ -265,6 +265,9 @@ def linking_supported(engine) -> bool:
     return bpy.app.version >= ((4, 0, 0) if render_setup.engine_id(engine) == "CYCLES" else (4, 2, 0))
 
 
+_CELLS: dict = {}  # (segments, radius_px, cell_px, engine, offset, rounding) -> cell_geometry
+
+
 class ProbeScene:
     """A temporary scene with one probe sphere per material (module docstring).
 
@@ -473,7 +476,13 @@ class ProbeScene:
         key = render_setup.engine_id(engine)
         if key not in self._geometry:
             offset, normals = engine_rounding(key)
-            cj, ci, N, P_rel = cell_geometry(self._made["meshes"][0], self.radius_px, self.cell_px, offset, normals)
+            # every probe's sphere is the same mesh (uv_sphere of these segments): one cell's
+            # geometry per process, size and engine, not per probe
+            cell_key = (self.segments, self.radius_px, self.cell_px, key, tuple(offset), normals)
+            if cell_key not in _CELLS:
+                _CELLS[cell_key] = cell_geometry(self._made["meshes"][0], self.radius_px, self.cell_px, offset,
+                                                 normals)
+            cj, ci, N, P_rel = _CELLS[cell_key]
             count = len(self.spheres)
             k = np.repeat(np.arange(count), len(ci))
             col, row = np.array([self._cell(m) for m in range(count)], dtype=np.int64).reshape(-1, 2)[k].T

@@ -275,6 +275,17 @@ def clean_stale(scenes_dir: Path) -> None:
             shutil.rmtree(d, ignore_errors=True)
 
 
+def _warm_compare() -> None:
+    """The comparison's compiled loops made ready while the workers start (compare.warm_up); a
+    failure here is left to the first real comparison to report."""
+    try:
+        from phong_core import compare  # noqa: PLC0415
+
+        compare.warm_up()
+    except Exception:  # noqa: BLE001, S110 - only a head start: the comparison itself says what fails
+        pass
+
+
 def run_batch(argv) -> int:
     args = parse_args(argv)
 
@@ -342,6 +353,7 @@ def run_batch(argv) -> int:
 
     t0 = time.perf_counter()
     previous = on_sigterm_raise()
+    threading.Thread(target=_warm_compare, name="warm-compare", daemon=True).start()
     ex = cf.ThreadPoolExecutor(max_workers=args.jobs)
     # a file's comparisons side by side (jobs.fan_out), as many at once as there are job slots:
     # the last, largest file of a batch then uses the slots the others have left
