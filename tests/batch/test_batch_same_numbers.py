@@ -30,10 +30,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 BASELINE = "85116b1"  # the tree before the heat maps, PNG / .npz writes and fits were made cheaper
 SCENES = ("07_shading_spheres", "10_vertex_normals_mean_vs_angle", "16_coloured_lights")
-ARGS = ["--engines", "cycles", "--against", "nodes,native", "--resolution", f"{W}x{H}", "--jobs", "1", "--no-progress"]
 W, H = 96, 54
 PAD = 6  # the heat map's white border (phong_core.compare.write_heatmap), its bar at least 60 pixels tall
 TOP = PAD + (max(H, 60) - H) // 2
+ARGS = ["--engines", "cycles", "--against", "nodes,native", "--resolution", f"{W}x{H}", "--jobs", "1", "--no-progress"]
 
 pytestmark = [pytest.mark.blender, pytest.mark.slow]
 
