@@ -10,9 +10,15 @@ the course's model in its crudest form, each rung removing one approximation fro
                              one point per pixel, no antialiasing)
     direct_only     blender  direct light only (no indirect light)
     no_shadows      blender  no shadows
-    point_lights    blender  point lights (radius 0, sun angle 0)
+    point_lights    blender  point lights (point and spot radius 0, sun angle 0; area lights
+                             stay Blender's area lights here, see area_grid)
     no_world        blender  no world light (the course's ambient term stands for it)
     isolated        blender  the isolating configuration with the file's own materials
+    area_grid       blender  the isolating configuration with each area light replaced by the
+                             core's grid of point lights (the same grid, one-sided cosine
+                             emitters of an equal share of the power: Blender area lights of
+                             negligible size), so Blender's soft area light -> the course's point
+                             lights is a step of its own; skipped without area lights
     core_fitted     core     Phong with parameters fitted to each material, per pixel
     core_phong      core     Phong with the default mapping, per pixel
     core_gouraud    core     Gouraud (the default mapping)
@@ -70,10 +76,13 @@ RUNGS = (
          short="antialiasing"),
     Rung("direct_only", "direct light only", "indirect light", "blender", short="indirect light"),
     Rung("no_shadows", "no shadows", "shadows", "blender", short="shadows"),
-    Rung("point_lights", "point lights", "soft lights (radius, sun angle)", "blender", short="soft lights"),
+    Rung("point_lights", "point lights (area lights kept)", "soft lights (point and spot radius, sun angle; "
+         "area lights stay until area_grid)", "blender", short="soft lights"),
     Rung("no_world", "no world light", "world light", "blender", short="world light"),
     Rung("isolated", "the isolating configuration", "the rest of the isolating configuration "
          "(emission lighting others, volumes, sampling noise)", "blender", short="rest of isolation"),
+    Rung("area_grid", "area lights as the core's grid of point lights",
+         "Blender's soft area light (-> the core's grid of point lights)", "blender", short="area light -> grid"),
     Rung("core_fitted", "Phong, fitted parameters (core)", "the BRDF (Blender's materials -> fitted Phong)", "core",
          shading="phong", fitted=True, short="BRDF -> fitted Phong"),
     Rung("core_phong", "Phong, default mapping (core)", "the fit (fitted -> default mapping)", "core",

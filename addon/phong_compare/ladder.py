@@ -15,13 +15,18 @@ Blender rung is a list of (owner, attribute, value) triples, applied on top of t
     direct_only    Cycles: max bounces 0; EEVEE: no ambient occlusion, screen-space
                    reflections, ray tracing or fast GI
     no_shadows     no object casts a shadow, no light casts one
-    point_lights   point and spot radius 0, sun angle 0 (area lights as the isolating render
-                   keeps them: Blender's area light, which the core approximates by a grid of
-                   spot lights; the core's rungs carry that approximation)
+    point_lights   point and spot radius 0, sun angle 0; area lights stay Blender's area lights
+                   (as the isolating render keeps them) until ``area_grid``
     no_world       no world light on surfaces (the course's ambient term is the core's)
     isolated       the isolating configuration itself (exact: one sample per light, summed;
                    emission lighting nothing else, volumes muted): what is left over is the
                    noise of the samples and those last switches
+    area_grid      the isolating configuration with every area light replaced by the grid of
+                   point lights the core lights with (extract._area_light: the same points, from
+                   mapping.area_grid_budget, and each point's direction): each point a Blender
+                   area light of negligible size (a one-sided cosine emitter, the core's spot of
+                   cut-off 90 degrees and exponent 1) with an equal share of the light's power,
+                   spread 180 degrees (the core does not model spread); skipped without area lights
 
 API (pipeline.run_task and the add-on's ladder operator call it):
 
@@ -30,6 +35,8 @@ API (pipeline.run_task and the add-on's ladder operator call it):
                                                      what a render of that rung applies
     skip_reason(bl_scene, engine, key) -> str | None a rung that changes nothing for this file
     cannot_render(bl_scene, engine) -> str | None    why this Blender cannot render the file as saved
+    area_grid_plan(bl_scene) -> (plan, why)          each area light's grid of points as the core has it
+    area_grid_lights(bl_scene, plan)                 a context: the area lights replaced by their grids
     render_ladder(bl_scene, engine, out_dir, *, samples, isolated=None, alone=True, settings=()) -> dict
                                                      every Blender rung rendered (two seeds), or
                                                      skipped with its reason
@@ -41,6 +48,7 @@ Runs in Blender 3.4 to 5.x; every setting is given back afterwards (render_setup
 
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 
@@ -51,6 +59,8 @@ from . import render_setup, renders, unmodelled
 from .core import module as core_module
 
 SAMPLES = 16  # the default cap on the file's own Cycles samples in the ladder's Blender rungs
+GRID_POINT_SIZE = 1e-3  # a grid point's size, a fraction of its area light's: a point to 1e-6 of its light
+NATIVE_RUNGS = ("isolated", "area_grid")  # rendered by renders.render_native, not from triples
 
 
 def blender_rungs() -> list[str]:
@@ -103,16 +113,15 @@ def rung_triples(bl_scene, engine: str, key: str) -> list:
         return out
     if key == "no_world":
         return [(bl_scene, "world", None)]
-    if key == "isolated":  # rendered by renders.render_native, not by triples
+    if key in NATIVE_RUNGS:  # rendered by renders.render_native, not by triples
         return out
     raise ValueError(f"unknown Blender rung {key!r}; rungs: {', '.join(blender_rungs())}")
 
 
 def _point_light(ob) -> list:
     """A light as a point: what the isolating configuration sets (radius 0, sun angle 0). Area
-    lights keep their size, as the isolating render keeps them (the core lights with a grid of
-    spot lights over the area: a rung from Blender's area light to that grid would need the
-    grid as Blender lights)."""
+    lights keep their size, as the isolating render keeps them: the ``area_grid`` rung replaces
+    each by the core's grid of point lights (``area_grid_lights``)."""
     light = ob.data
     if light.type in ("POINT", "SPOT"):
         return [(light, "shadow_soft_size", 0.0)]
@@ -137,14 +146,92 @@ def chain_triples(bl_scene, engine: str, key: str, *, samples: int = SAMPLES, se
     rung's triples up to ``key`` in order (``alone``: only ``key``'s)."""
     engine = render_setup.engine_id(engine)
     keys = blender_rungs()
-    if key not in keys or key == "isolated":
-        raise ValueError(f"rung {key!r} is not rendered from triples; rungs: {', '.join(keys[:-1])}")
+    if key not in keys or key in NATIVE_RUNGS:
+        raise ValueError(f"rung {key!r} is not rendered from triples; rungs: "
+                         f"{', '.join(k for k in keys if k not in NATIVE_RUNGS)}")
     out = _as_saved(bl_scene, engine, samples, seed)
     for k in ([key] if alone else keys[:keys.index(key) + 1]):
         out += rung_triples(bl_scene, engine, k)
     if engine == "CYCLES":
         out.append((bl_scene.cycles, "seed", int(seed)))  # after anything that might have set it
     return out
+
+
+# ----------------------------------------------------------------------------- area lights -> the core's grid
+def area_grid_plan(bl_scene) -> tuple[list, str | None]:
+    """Each emitting area light with the grid of point lights the core lights with in its place,
+    read from the core's own extraction of the scene (extract.extract_scene, the default
+    mapping: the same grid points, the same directions, the same budget of grid points for all
+    the scene's area lights): ([{"object", "points": [(position, direction)], "note"}], None), or
+    ([], why) when there is none to replace (no area light; area lights that come from instances
+    have no switch of their own to turn the original off)."""
+    from . import extract  # noqa: PLC0415
+
+    areas = [ob for ob in _lights(bl_scene) if ob.data.type == "AREA"]
+    if not areas:
+        return [], "the file has no area light"
+    core_scene, skipped = extract.extract_scene(bl_scene, shading="phong", mapping_only=True)
+    points: dict = {}
+    for light in core_scene.lights:
+        if extract.AREA_GRID not in light.name:
+            continue
+        label = light.name.split(extract.AREA_GRID, 1)[0]
+        points.setdefault(label, []).append((tuple(light.position), tuple(light.direction)))
+    by_name = {ob.name: ob for ob in areas}
+    if any(label not in by_name for label in points):
+        return [], "its area lights come from instances (no switch of their own turns them off)"
+    notes = dict(skipped)
+    plan = [{"object": by_name[label], "points": pts, "note": notes.get(label, "")} for label, pts in points.items()]
+    if not plan:
+        why = "; ".join(f"{ob.name}: {notes.get(ob.name, 'not extracted')}" for ob in areas)
+        return [], f"no area light emits ({why})"
+    return plan, None
+
+
+@contextlib.contextmanager
+def area_grid_lights(bl_scene, plan):
+    """Within: every area light of ``plan`` switched off (hide_render) and replaced by its grid,
+    one Blender area light per point (a copy of the light's data: colour, temperature, exposure,
+    diffuse and specular factors, shadow switches; its power split equally over the points;
+    square, ``GRID_POINT_SIZE`` of the light's size, spread 180 degrees), facing the point's
+    direction, with the light's light linking. Removed afterwards, the originals given back."""
+    from mathutils import Matrix, Vector  # noqa: PLC0415
+
+    from . import render_setup  # noqa: PLC0415
+
+    made_obs, made_data = [], []
+    try:
+        for item in plan:
+            src = item["object"]
+            data = src.data
+            size = max(float(data.size), float(getattr(data, "size_y", 0.0)) if data.shape in ("RECTANGLE", "ELLIPSE")
+                       else 0.0)
+            scale = max(src.matrix_world.to_scale()) if size else 1.0
+            n = len(item["points"])
+            for k, (position, direction) in enumerate(item["points"]):
+                light = data.copy()
+                made_data.append(light)
+                light.energy = float(data.energy) / n
+                light.shape = "SQUARE"
+                light.size = max(1e-6, GRID_POINT_SIZE * size * scale)
+                if hasattr(light, "spread"):
+                    light.spread = 3.141592653589793
+                ob = bpy.data.objects.new(f"{src.name} grid {k + 1} of {n}", light)
+                made_obs.append(ob)
+                rot = Vector(direction).to_track_quat("-Z", "Y").to_matrix().to_4x4()
+                ob.matrix_world = Matrix.Translation(Vector(position)) @ rot
+                linking, src_linking = getattr(ob, "light_linking", None), getattr(src, "light_linking", None)
+                if linking is not None and src_linking is not None:
+                    for attr in ("receiver_collection", "blocker_collection"):
+                        setattr(linking, attr, getattr(src_linking, attr))
+                bl_scene.collection.objects.link(ob)
+        with render_setup.applied(bl_scene, [(item["object"], "hide_render", True) for item in plan]):
+            yield made_obs
+    finally:
+        for ob in made_obs:
+            bpy.data.objects.remove(ob)
+        for light in made_data:
+            bpy.data.lights.remove(light)
 
 
 # ----------------------------------------------------------------------------- what a file needs
@@ -251,7 +338,13 @@ def skip_reason(bl_scene, engine: str, key: str) -> str | None:
         soft = [ob.name for ob in _lights(bl_scene) if _point_light(ob)
                 and any(float(getattr(o, a)) != v for o, a, v in _point_light(ob))]
         if not soft:
-            return "every light is a point already (radius 0, sun angle 0)"
+            areas = [ob.name for ob in _lights(bl_scene) if ob.data.type == "AREA"]
+            return "every point, spot and sun light is a point already (radius 0, sun angle 0)" + (
+                f"; its area lights ({', '.join(areas[:3])}{', ...' if len(areas) > 3 else ''}) are replaced by "
+                "the core's grid at the area_grid rung" if areas else "")
+    elif key == "area_grid":
+        if not any(ob.data.type == "AREA" for ob in _lights(bl_scene)):
+            return "the file has no area light"
     elif key == "no_world":
         if bl_scene.world is None:
             return "the file has no world"
@@ -294,7 +387,8 @@ def render_ladder(bl_scene, engine, out_dir, *, samples: int = SAMPLES, isolated
     (the add-on's smaller size), given back after each.
 
     Returns {"rungs": [{"key", "status": "rendered" | "skipped", "reason", "seconds",
-    "files": {...}}], "samples", "seconds"}. ``render_ladder_steps`` is the same one render at
+    "files": {...}}], "samples", "seconds"}; the area_grid rung also lists its "grid" (per area
+    light its name, the number of points and the extraction's note naming the grid). ``render_ladder_steps`` is the same one render at
     a time."""
     steps = render_ladder_steps(bl_scene, engine, out_dir, samples=samples, isolated=isolated, alone=alone,
                                 seeds=seeds, only=only, settings=settings)
@@ -336,9 +430,16 @@ def render_ladder_steps(bl_scene, engine, out_dir, *, samples: int = SAMPLES, is
     with render_setup.applied(bl_scene, settings):
         reasons = {key: None if key in ("as_saved", "isolated") else skip_reason(bl_scene, engine_name, key)
                    for key in keys}
-    for key in keys:
-        if only is not None and key not in only and key != "as_saved":
-            reasons[key] = "not asked for"
+        for key in keys:
+            if only is not None and key not in only and key != "as_saved":
+                reasons[key] = "not asked for"
+        plan = []
+        if not reasons.get("area_grid"):
+            try:
+                plan, reasons["area_grid"] = area_grid_plan(bl_scene)
+            except Exception as e:  # noqa: BLE001 - an extraction error: the rung is skipped with it
+                reasons["area_grid"] = f"the core's extraction of the scene failed: {e}"
+    grid_seeds = seeds if engine_name == "CYCLES" else seeds[:1]  # EEVEE's isolating render has no seed
 
     def planned():
         n = 0
@@ -347,6 +448,8 @@ def render_ladder_steps(bl_scene, engine, out_dir, *, samples: int = SAMPLES, is
                 continue
             if key == "isolated":
                 n += 0 if isolated is not None else len(seeds)
+            elif key == "area_grid":
+                n += len(grid_seeds) + bool(alone)
             else:
                 n += len(_jobs(key, deterministic, alone, seeds))
         return n
@@ -379,6 +482,28 @@ def render_ladder_steps(bl_scene, engine, out_dir, *, samples: int = SAMPLES, is
                         path = out_dir / (f"{key}.npz" if name == "seed0" else f"{key}-seed1.npz")
                         np.savez_compressed(path, rgba=rgba)
                         entry["files"][name] = str(path)
+            elif key == "area_grid":
+                jobs = [(name, s, False, f"{key}.npz" if name == "seed0" else f"{key}-seed1.npz")
+                        for s, name in zip(grid_seeds, ("seed0", "seed1"))]
+                if alone:
+                    jobs.append(("alone", seeds[0], True, f"{key}-alone.npz"))
+                for name, seed, by_itself, fname in jobs:
+                    t_wait = time.perf_counter()
+                    yield done, planned(), key, name
+                    waited = time.perf_counter() - t_wait
+                    t, t_all = t + waited, t_all + waited
+                    with render_setup.applied(bl_scene, settings), area_grid_lights(bl_scene, plan):
+                        if by_itself:  # the file as saved with its area lights as the grid
+                            with render_setup.applied(bl_scene, chain_triples(bl_scene, engine_name, "as_saved",
+                                                                              samples=samples, seed=seed)):
+                                rgba, _ = render_setup.render_blender(bl_scene, engine_name, exr)
+                        else:
+                            rgba, _, _ = renders.render_native(bl_scene, engine_name, exr, seed=seed)
+                    done += 1
+                    np.savez_compressed(out_dir / fname, rgba=rgba)
+                    entry["files"][name] = str(out_dir / fname)
+                entry["grid"] = [{"light": item["object"].name, "points": len(item["points"]), "note": item["note"]}
+                                 for item in plan]
             else:
                 for name, seed, by_itself, fname in _jobs(key, deterministic, alone, seeds):
                     t_wait = time.perf_counter()

@@ -10,7 +10,8 @@ HyAB against the previous rung and the file as saved, its noise floor and its sh
 
 Scene entry ``ladder`` (report.json): {engine: {"status", "error", "rungs": [...], "side": [...],
 "total", "share_sum", "share_definition", "samples", "blender_seconds", "core_seconds",
-"native_seconds", "images": {key: png}}}.
+"native_seconds", "images": {key: png}}}; the area_grid rung's entry also has "grid": per area light
+{"light", "points", "note"} (the grid that stood in for it).
 """
 
 from __future__ import annotations
@@ -130,6 +131,9 @@ def compare_ladder(tmp: Path, worker: dict, scene_name: str, limits=None, backen
                        "blender_seconds": blender_s, "core_seconds": core_s,
                        "native_seconds": native_e.get("blender_seconds", 0.0) + native_e.get("floor_seconds", 0.0),
                        "compare_seconds": time.perf_counter() - t0 - core_s, "images": images}
+        grids = {r["key"]: r["grid"] for r in e["rungs"] if r.get("grid")}
         for entry in out[engine]["rungs"]:
             entry["image"] = images.get(entry["key"])
+            if entry["key"] in grids:  # area_grid: each area light's grid, as the extraction names it
+                entry["grid"] = grids[entry["key"]]
     return out

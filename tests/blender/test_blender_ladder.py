@@ -22,8 +22,8 @@ def _ladder():
 
 
 def _scene(samples=16):
-    """A sphere on a ground plane, a soft point light and a sun with an angle, a grey world, depth of
-    field, Cycles with 12 bounces: every Blender rung changes something."""
+    """A sphere on a ground plane, a soft point light, a sun with an angle and a small area light, a
+    grey world, depth of field, Cycles with 12 bounces: every Blender rung changes something."""
     sc = bs.reset()
     sc.render.engine = "CYCLES"
     sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 64, 36, 100
@@ -38,6 +38,7 @@ def _scene(samples=16):
     bs.plane(mat=bs.material("Grey", base_colour=(0.6, 0.6, 0.6)))
     bs.light(sc, "point", name="Point", energy=600.0, shadow_soft_size=0.5)
     bs.light(sc, "directional", name="Sun", location=(-2, -1, 5), energy=2.0, angle=math.radians(10))
+    bs.light(sc, "area", name="Panel", location=(2.0, -2.0, 3.0), energy=150.0, size=0.8)
     w = bpy.data.worlds.new("W")
     sc.world = w
     if w.node_tree is None:
@@ -52,13 +53,14 @@ def test_each_rung_sets_its_switches_and_gives_them_back():
     point, sun = bpy.data.objects["Point"], bpy.data.objects["Sun"]
     world = sc.world
     seen = {}
-    for key in ladder.blender_rungs()[:-1]:
+    for key in [k for k in ladder.blender_rungs() if k not in ladder.NATIVE_RUNGS]:
         with render_setup.applied(sc, ladder.chain_triples(sc, "CYCLES", key, samples=4, seed=3)):
             seen[key] = {"dof": sc.camera.data.dof.use_dof, "blur": sc.render.use_motion_blur,
                          "bounces": sc.cycles.max_bounces, "samples": sc.cycles.samples, "seed": sc.cycles.seed,
                          "light_shadow": [point.data.use_shadow, sun.data.use_shadow],
                          "cast": [ob.visible_shadow for ob in sc.objects],
                          "radius": point.data.shadow_soft_size, "angle": sun.data.angle, "world": sc.world,
+                         "area": (bpy.data.objects["Panel"].data.size, bpy.data.objects["Panel"].hide_render),
                          "filter": (sc.cycles.pixel_filter_type, sc.cycles.filter_width),
                          "view": sc.view_settings.view_transform, "transparent": sc.render.film_transparent}
     # every rung: the output set (Standard view, transparent film), samples capped, the seed given
@@ -73,6 +75,7 @@ def test_each_rung_sets_its_switches_and_gives_them_back():
     assert seen["no_shadows"]["light_shadow"] == [False, False] and not any(seen["no_shadows"]["cast"])
     assert seen["no_shadows"]["radius"] == pytest.approx(0.5)
     assert seen["point_lights"]["radius"] == 0.0 and seen["point_lights"]["angle"] == 0.0
+    assert seen["no_world"]["area"] == (pytest.approx(0.8), False)  # area lights stay until area_grid
     assert seen["point_lights"]["world"] == world and seen["no_world"]["world"] is None
     assert seen["no_world"]["bounces"] == 0 and seen["no_world"]["light_shadow"] == [False, False]
     # everything given back
@@ -148,6 +151,10 @@ def test_first_rung_is_a_plain_render_as_saved_and_the_isolated_rung_the_native_
     native, _, _ = renders.render_native(sc, "CYCLES", tmp_path / "native.exr", seed=0)
     assert np.array_equal(iso, native)
     assert not np.array_equal(first, iso)  # the ladder does span a gap
+    # the last Blender rung: the isolating render with the area light as the core's grid
+    grid = load(by["area_grid"]["files"]["seed0"])
+    assert by["area_grid"]["grid"][0]["light"] == "Panel" and not np.array_equal(grid, iso)
+    assert compare(iso, grid, "Linear Rec.709").delta_e2000["mean"] > 0
 
 
 def test_the_add_ons_ladder_runs_on_the_open_scene_and_keeps_its_table():

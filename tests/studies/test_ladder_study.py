@@ -53,7 +53,8 @@ def _ladder(values, seed):
 def test_the_document_is_written_from_the_reports_and_says_when_the_corpus_is_absent(tmp_path, monkeypatch):
     out = tmp_path / "out"
     (out / "bundled").mkdir(parents=True)
-    base = [0.5, 0.5, 0.48, 0.40, 0.35, 0.35, 0.30, 0.29, 0.27, 0.28, 0.26, 0.2]
+    base = [0.5, 0.5, 0.48, 0.40, 0.35, 0.35, 0.30, 0.29, 0.285, 0.27, 0.28, 0.26, 0.2]
+    assert len(base) == len(L.KEYS)
     scenes = [{"scene": f"s{k}", "blender_version": "5.3.0", "ladder": {"cycles": _ladder(base[:1] + [v - 0.01 * k
                                                                                           for v in base[1:]], k)}}
               for k in range(3)]
