@@ -529,7 +529,8 @@ def _ladder_runs(bl_scene, task, out: Path, native: dict | None) -> dict:
                 isolated = (isolated[0], None)
         try:
             done = ladder.render_ladder(bl_scene, engine, out / f"{engine}-ladder",
-                                        samples=int(task.get("ladder_samples") or ladder.SAMPLES), isolated=isolated)
+                                        samples=int(task.get("ladder_samples") or ladder.SAMPLES), isolated=isolated,
+                                        alone=bool(task.get("ladder_alone", True)))
             for r in done["rungs"]:  # paths relative to the scene folder (the batch moves it)
                 r["files"] = {k: os.path.relpath(v, out) for k, v in r["files"].items()}
             info["engines"][engine] = {"ok": True, "error": None, **done}

@@ -98,6 +98,10 @@ def parse_args(argv):
     ap.add_argument("--ladder-samples", type=int, default=16, metavar="N",
                     help="the ladder's Blender rungs render at most N Cycles samples (EEVEE TAA samples) of the "
                          "file's own (default 16): the noise floor of each rung says what that leaves")
+    ap.add_argument("--ladder-no-alone", action="store_true",
+                    help="the ladder without its renders of each approximation removed alone from the file as saved "
+                         "(the chain only: about a third fewer Blender renders; the order dependence is then not "
+                         "measured)")
     size = ap.add_mutually_exclusive_group()
     size.add_argument("--resolution", metavar="WxH", help="render every scene at this size")
     size.add_argument("--scale", type=float, metavar="S", help="scale each scene's own resolution (e.g. 0.5)")
@@ -216,6 +220,8 @@ def settings_of(args) -> dict:
             doc["native_shadows"] = True
     if getattr(args, "ladder", False):
         doc.update(ladder=True, ladder_samples=args.ladder_samples)
+        if getattr(args, "ladder_no_alone", False):  # (only when set: the --resume keys of other batches stay)
+            doc["ladder_alone"] = False
     if getattr(args, "backend", "numpy") != "numpy":  # the same images, other core timings
         doc.update(backend=args.backend)
     return doc

@@ -222,6 +222,7 @@ class SceneJob:
                 "native_shadows": self.settings.get("native_shadows", False),
                 "fit": self.settings.get("fit", "opengl"),
                 "ladder": bool(self.settings.get("ladder")), "ladder_samples": self.settings.get("ladder_samples"),
+                "ladder_alone": self.settings.get("ladder_alone", True),
                 "fit_cache": str((self.out / "fit-cache").resolve()),
                 "guard": not getattr(self.args, "no_file_guard", False),
                 "allow_dirs": list(getattr(self.args, "allow_dir", []))}

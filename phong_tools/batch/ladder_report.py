@@ -155,7 +155,7 @@ def shares_svg(medians: list, width: int = 620) -> str:
     """Horizontal bars: (label, median share, scenes) per step, in ladder order."""
     if not medians:
         return ""
-    row, left = 18, 150
+    row, left = 18, 190
     height = row * len(medians) + 30
     lo = min(0.0, *(m for _, m, _ in medians))
     hi = max(0.0, *(m for _, m, _ in medians)) or 1.0
@@ -219,10 +219,15 @@ class Answer:
             for r in lad["rungs"][1:]:
                 if r.get("share") is not None:
                     e["shares"].setdefault(r["key"], []).append((r["share"], name))
+                    e.setdefault("rendered", {}).setdefault(r["key"], 0)
+                    e["rendered"][r["key"]] += r.get("status") == "rendered"
 
     def medians(self, engine: str) -> list:
-        sh = self.engines.get(engine, {}).get("shares", {})
-        return [(core_ladder.BY_KEY[k].short or k, _median([s for s, _ in sh[k]]), len(sh[k]))
+        e = self.engines.get(engine, {})
+        sh, ran = e.get("shares", {}), e.get("rendered", {})
+        # a step skipped in every scene is 0 by definition, not measured: its label says so
+        return [((core_ladder.BY_KEY[k].short or k) + ("" if ran.get(k) else " (skipped in all)"),
+                 _median([s for s, _ in sh[k]]), len(sh[k]))
                 for k in core_ladder.KEYS if k in sh]
 
     def lines(self) -> list[tuple[str, str | None]]:

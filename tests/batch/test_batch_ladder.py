@@ -181,15 +181,40 @@ def test_the_page_opens_with_the_answer_and_has_each_ladders_strip_and_chart(bat
         assert len(lad["table"]) == 1 + len(L.KEYS)
 
 
-def test_a_browser_draws_the_strip_and_the_chart(batch):
-    out, _, _ = batch
+# run in the page after it has drawn: the strip focused, arrow keys, then a hover; the strip's
+# state after each (its data-k, the frame shown, the caption) into a <pre> the DOM dump carries
+FLIP = """<script>window.addEventListener('load', function(){ setTimeout(function(){
+  var strip = document.querySelector('.ladder-strip'), log = [];
+  function state(){ var on = strip.querySelector('.frames>.on');
+    return {k: strip.getAttribute('data-k'), on: on && on.getAttribute('data-k'), now: strip.querySelector('.now').textContent}; }
+  function key(k){ document.dispatchEvent(new KeyboardEvent('keydown', {key: k, bubbles: true})); log.push(state()); }
+  log.push(state()); strip.focus(); key('ArrowRight'); key('ArrowRight'); key('ArrowLeft'); key('ArrowLeft'); key('ArrowLeft');
+  strip.querySelectorAll('.rungs button')[HOVER].dispatchEvent(new MouseEvent('mouseover', {bubbles: true})); log.push(state());
+  var pre = document.createElement('pre'); pre.id = 'flip'; pre.textContent = JSON.stringify(log); document.body.appendChild(pre);
+}, 200); });</script>"""
+
+
+def test_a_browser_draws_the_strip_and_the_chart_and_flips_through_the_rungs(batch):
+    """In headless chromium: one strip and one chart for the scene asked for; the arrow keys (on
+    the focused strip) and a hover over a rung's name show that rung's frame and caption."""
+    out, _, report = batch
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     assert chromium, "chromium is needed to draw the page"
-    p = subprocess.run([chromium, "--headless", "--no-sandbox", "--dump-dom",
-                        f"file://{out / 'index.html'}?scene={SCENES[0]}"], capture_output=True, text=True, timeout=120)
+    hover = L.KEYS.index("core_phong")
+    page = (out / "index.html").read_text().replace("</body>", FLIP.replace("HOVER", str(hover)) + "</body>")
+    (out / "flip.html").write_text(page)
+    p = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=3000",
+                        "--dump-dom", f"file://{(out / 'flip.html').resolve()}?scene={SCENES[0]}"],
+                       capture_output=True, text=True, timeout=120)
     dom = p.stdout
     assert dom.count('class="ladder-strip"') == 1 and dom.count('class="waterfall"') == 1
     assert "what each approximation costs" in dom
+    log = json.loads(re.search(r'<pre id="flip">(.*?)</pre>', dom, re.S).group(1).replace("&quot;", '"'))
+    labels = [r["label"] for r in _scene(report, SCENES[0])["ladder"]["cycles"]["rungs"]]
+    assert [s["on"] for s in log] == ["0", "1", "2", "1", "0", "0", str(hover)]  # the first rung is the floor
+    assert all(s["k"] == s["on"] for s in log[1:])
+    assert log[2]["now"].startswith(f"2. {L.KEYS[2]}") and labels[2] in log[2]["now"]
+    assert log[-1]["now"].startswith(f"{hover}. core_phong") and labels[hover] in log[-1]["now"]
 
 
 def test_the_answer_is_printed_at_the_end_of_the_batch(batch):

@@ -9,6 +9,7 @@ A small file is made here: a Lambert (Diffuse BSDF) plane under a square area li
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +50,7 @@ def _load(path):
 def batch(tmp_path_factory):
     d = make_blends(tmp_path_factory.mktemp("panel-blend"), MAKE)
     out = tmp_path_factory.mktemp("panel-ladder")
+    shutil.copyfile(d / "panel.blend", out / "panel.blend")  # beside the report: the next test runs it again
     p, report = batch_report([d / "panel.blend", "--out", out, "--engines", "cycles", "--resolution", "64x36",
                               "--shading", "phong", "--ladder", "--ladder-samples", "8"], out)
     return out, p.stdout, report
@@ -96,3 +98,22 @@ def test_the_page_names_the_grid_in_the_rungs_note(batch):
     out, _, _ = batch
     page = (out / "index.html").read_text()
     assert "Panel: area light (square) approximated by a grid of 3 x 3 point lights" in page
+
+
+def test_ladder_no_alone_renders_the_chain_only(batch, tmp_path):
+    out, _, report = batch
+    o = tmp_path / "chain-only"
+    _, chain = batch_report([out / "panel.blend", "--out", o, "--engines", "cycles",
+                             "--resolution", "64x36", "--shading", "phong", "--ladder", "--ladder-samples", "8",
+                             "--ladder-no-alone"], o)
+    assert chain["settings"]["ladder_alone"] is False and "ladder_alone" not in report["settings"]
+    rungs = chain["scenes"][0]["ladder"]["cycles"]["rungs"]
+    assert all(r.get("alone") is None and r.get("alone_share") is None for r in rungs)
+    assert not list((o / "scenes" / "panel" / "cycles-ladder").glob("*-alone.npz"))
+    with_alone = {r["key"]: r for r in report["scenes"][0]["ladder"]["cycles"]["rungs"]}
+    assert with_alone["area_grid"]["alone"] is not None  # the full ladder has them
+    # the chain is the same renders: the same steps
+    for r in rungs:
+        if r["status"] == "rendered" and r["key"] != "as_saved":
+            assert r["vs_previous"]["delta_e2000"]["mean"] == pytest.approx(
+                with_alone[r["key"]]["vs_previous"]["delta_e2000"]["mean"])

@@ -52,23 +52,43 @@ def _ladder(values, seed):
 
 def test_the_document_is_written_from_the_reports_and_says_when_the_corpus_is_absent(tmp_path, monkeypatch):
     out = tmp_path / "out"
-    (out / "bundled").mkdir(parents=True)
     base = [0.5, 0.5, 0.48, 0.40, 0.35, 0.35, 0.30, 0.29, 0.285, 0.27, 0.28, 0.26, 0.2]
     assert len(base) == len(L.KEYS)
-    scenes = [{"scene": f"s{k}", "blender_version": "5.3.0", "ladder": {"cycles": _ladder(base[:1] + [v - 0.01 * k
-                                                                                          for v in base[1:]], k)}}
-              for k in range(3)]
-    (out / "bundled" / "report.json").write_text(json.dumps({"machine": "test", "scenes": scenes}))
+    scenes = {e: [{"scene": f"s{k}", "blender_version": "5.3.0",
+                   "ladder": {e: _ladder(base[:1] + [v - (0.01 if e == "cycles" else 0.02) * k for v in base[1:]],
+                                         k + (10 if e == "eevee" else 0))}}
+                  for k in range(3)] for e in ("cycles", "eevee")}
+    for e, sc in scenes.items():
+        (out / f"bundled-{e}").mkdir(parents=True)
+        (out / f"bundled-{e}" / "report.json").write_text(json.dumps({"machine": "test", "scenes": sc}))
     monkeypatch.setattr(ladder_study, "DOC", tmp_path / "doc.md")
     monkeypatch.setattr(ladder_study, "IMG", tmp_path / "img")
-    args = Namespace(engines="cycles", resolution="8x8", samples=4, examples=["s1"])
-    ladder_study.write_doc(out, "the real-world corpus is absent: (reason)", {"bundled scenes": 1.0}, args)
+    args = Namespace(engines="cycles,eevee", resolution="8x8", samples=4, eevee_samples=2, eevee_alone=False,
+                     examples=["s1"])
+    ladder_study.write_doc(out, "the real-world corpus is absent: (reason)", {"bundled-cycles": 1.0}, args)
     doc = (tmp_path / "doc.md").read_text()
     assert "**Not in this run:** the real-world corpus is absent: (reason)." in doc
-    assert "## The bundled scenes (3 scenes)" in doc
-    # the median share of each step is the median of the three ladders' shares
+    assert "## The bundled scenes (3 files)" in doc
+    # the median share of each step is the median of the three ladders' shares, per engine
     for k, spec in enumerate(L.RUNGS[1:], start=1):
-        m = float(np.median([s["ladder"]["cycles"]["rungs"][k]["share"] for s in scenes]))
-        assert f"| {spec.short} | {100 * m:.0f}% | 3 |" in doc
-    assert (tmp_path / "img" / "shares_bundled.svg").read_text().startswith("<svg")
-    assert (tmp_path / "img" / "waterfall_s1.svg").is_file() and "| s1 | " in doc
+        m = [float(np.median([s["ladder"][e]["rungs"][k]["share"] for s in scenes[e]])) for e in ("cycles", "eevee")]
+        assert f"| {spec.short} | {100 * m[0]:.0f}% | " in doc and f"| {100 * m[1]:.0f}% | " in doc
+    # the answer: the bundled scenes are one kind, its dominant step is the largest median share
+    for e in ("cycles", "eevee"):
+        med = {spec.short: float(np.median([s["ladder"][e]["rungs"][k]["share"] for s in scenes[e]]))
+               for k, spec in enumerate(L.RUNGS[1:], start=1)}
+        top = max(med, key=med.get)
+        assert f"**{top}** ({100 * med[top]:.0f}%)" in doc.split("## The ladder")[0]  # s0..s2: no library scene
+        assert (tmp_path / "img" / f"kinds_{e}.svg").read_text().startswith("<svg")
+        assert (tmp_path / "img" / f"waterfall_s1_{e}.svg").is_file()
+    assert doc.index("## The answer") < doc.index("## The ladder")
+    assert (tmp_path / "img" / "shares_bundled.svg").read_text().startswith("<svg") and "| s1 | " in doc
+
+
+def test_corpus_kinds_fall_into_the_groups_a_reader_compares():
+    kinds = set(ladder_study.kinds().values())
+    groups = {k: ladder_study.kind_group(k) for k in kinds}
+    assert groups["interior (area-lit room)"] == groups["interior-like room"] == "closed room (interior)"
+    assert groups["product shot (teapots)"] == groups["material test (subsurface)"]
+    assert ladder_study.kind_group("character") == ladder_study.OTHER_KIND
+    assert len(set(groups.values())) < len(kinds)  # fewer groups than kinds, each with its files
