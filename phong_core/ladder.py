@@ -80,7 +80,7 @@ RUNGS = (
          "area lights stay until area_grid)", "blender", short="soft lights"),
     Rung("no_world", "no world light", "world light", "blender", short="world light"),
     Rung("isolated", "the isolating configuration", "the rest of the isolating configuration "
-         "(emission lighting others, volumes, sampling noise)", "blender", short="rest of isolation"),
+         "(emission lighting others, volumes, sampling noise)", "blender", short="emission, volumes, noise"),
     Rung("area_grid", "area lights as the core's grid of point lights",
          "Blender's soft area light (-> the core's grid of point lights)", "blender", short="area light -> grid"),
     Rung("core_fitted", "Phong, fitted parameters (core)", "the BRDF (Blender's materials -> fitted Phong)", "core",

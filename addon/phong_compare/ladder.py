@@ -20,7 +20,9 @@ Blender rung is a list of (owner, attribute, value) triples, applied on top of t
     no_world       no world light on surfaces (the course's ambient term is the core's)
     isolated       the isolating configuration itself (exact: one sample per light, summed;
                    emission lighting nothing else, volumes muted): what is left over is the
-                   noise of the samples and those last switches
+                   noise of the samples and those last switches. With area lights (Cycles) their
+                   passes are rendered at the ladder's samples instead (``render_isolated``): an
+                   area light is sampled over its area, noisy at one sample
     area_grid      the isolating configuration with every area light replaced by the grid of
                    point lights the core lights with (extract._area_light: the same points, from
                    mapping.area_grid_budget, and each point's direction): each point a Blender
@@ -232,6 +234,14 @@ def area_grid_lights(bl_scene, plan):
             bpy.data.objects.remove(ob)
         for light in made_data:
             bpy.data.lights.remove(light)
+
+
+def render_isolated(bl_scene, engine, out_path, *, seed: int = 0, samples: int = SAMPLES):
+    """The isolating configuration as renders.render_native renders it (one pass per light), each
+    area light's pass at ``samples`` samples instead of one (an area light is sampled over its
+    area: noisy at one sample; a point light's pass stays exact at one). Returns (rgba, seconds)."""
+    rgba, seconds, _ = renders.render_native(bl_scene, engine, out_path, seed=seed, area_samples=samples)
+    return rgba, seconds
 
 
 # ----------------------------------------------------------------------------- what a file needs
@@ -447,7 +457,7 @@ def render_ladder_steps(bl_scene, engine, out_dir, *, samples: int = SAMPLES, is
             if reasons[key]:
                 continue
             if key == "isolated":
-                n += 0 if isolated is not None else len(seeds)
+                n += 0 if isolated is not None and not (plan and engine_name == "CYCLES") else len(seeds)
             elif key == "area_grid":
                 n += len(grid_seeds) + bool(alone)
             else:
@@ -464,7 +474,23 @@ def render_ladder_steps(bl_scene, engine, out_dir, *, samples: int = SAMPLES, is
                 rungs.append(entry)
                 continue
             t = time.perf_counter()
-            if key == "isolated":
+            if key == "isolated" and plan and engine_name == "CYCLES":
+                # an area light is not exact at one sample per light (the native run's render):
+                # rendered here at the ladder's samples, so the area_grid step stands above the noise
+                for s, name in zip(seeds, ("seed0", "seed1")):
+                    t_wait = time.perf_counter()
+                    yield done, planned(), key, name
+                    waited = time.perf_counter() - t_wait
+                    t, t_all = t + waited, t_all + waited
+                    with render_setup.applied(bl_scene, settings):
+                        rgba, _ = render_isolated(bl_scene, engine_name, exr, seed=s, samples=samples)
+                    done += 1
+                    path = out_dir / (f"{key}.npz" if name == "seed0" else f"{key}-seed1.npz")
+                    np.savez_compressed(path, rgba=rgba)
+                    entry["files"][name] = str(path)
+                entry["note"] = (f"each area light's pass at {int(samples)} samples, not the native run's one sample: "
+                                 "an area light is sampled over its area, noisy at one sample")
+            elif key == "isolated":
                 if isolated is not None:
                     entry["files"] = {"seed0": str(isolated[0])}
                     if isolated[1] is not None:  # None: the engine renders one image for it (EEVEE)

@@ -34,7 +34,7 @@ def native_lights(bl_scene) -> tuple[list, bool]:
 
 
 def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed: int = 0,
-                  separate_lights: bool = True, shadows: bool = False):
+                  separate_lights: bool = True, shadows: bool = False, area_samples: int = 1):
     """Blender's own rendering of the file: its materials and lights untouched, with the
     isolating configuration of render_setup.native_settings_list (direct light only, no shadows,
     radius 0, no world light) or, ``as_is``, as saved; ``shadows``: the isolating configuration
@@ -46,7 +46,10 @@ def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed:
     base. Each pass has one delta light and no world, which Cycles evaluates exactly at one
     sample. ``out_path``: the EXR folder's file name stem for the passes (kept beside it).
     ``separate_lights`` False: one render whatever the lights (each surface linked to one light
-    alone, as the fit's probe bands are, is exact at one sample without the passes)."""
+    alone, as the fit's probe bands are, is exact at one sample without the passes).
+    ``area_samples``: the Cycles samples of a pass whose light is an area light (sampled over its
+    area, so not exact at one sample; the ladder asks for more), and of a single render with an
+    area light among its lights."""
     import numpy as np  # noqa: PLC0415
 
     engine_name = render_setup.engine_id(engine)
@@ -56,15 +59,23 @@ def render_native(bl_scene, engine, out_path=None, *, as_is: bool = False, seed:
         triples.append((bl_scene, "world", None))  # no world light on surfaces (background not compared)
     with render_setup.applied(bl_scene, triples):
         lights, separable = native_lights(bl_scene)
+
+        def sampled(obs):  # more samples where an area light is on (Cycles, isolating only)
+            if engine_name != "CYCLES" or as_is or int(area_samples) <= 1 or not any(
+                    ob.data.type == "AREA" for ob in obs):
+                return []
+            return [(bl_scene.cycles, "samples", int(area_samples))]
+
         if engine_name != "CYCLES" or as_is or not separable or len(lights) <= 1 or not separate_lights:
-            rgba, seconds = render_setup.render_blender(bl_scene, engine_name, out_path)
+            with render_setup.applied(bl_scene, sampled(lights)):
+                rgba, seconds = render_setup.render_blender(bl_scene, engine_name, out_path)
             return rgba, seconds, 1
         off = [(ob, "hide_render", True) for ob in lights]
         with render_setup.applied(bl_scene, off):
             base, seconds = render_setup.render_blender(bl_scene, engine_name, out_path.with_suffix(".base.exr"))
             total = base.astype(np.float64)
             for k, ob in enumerate(lights):
-                with render_setup.applied(bl_scene, [(ob, "hide_render", False)]):
+                with render_setup.applied(bl_scene, [(ob, "hide_render", False), *sampled([ob])]):
                     rgba, t = render_setup.render_blender(bl_scene, engine_name,
                                                           out_path.with_suffix(f".light{k}.exr"))
                 total += rgba.astype(np.float64) - base

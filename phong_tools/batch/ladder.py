@@ -11,7 +11,8 @@ HyAB against the previous rung and the file as saved, its noise floor and its sh
 Scene entry ``ladder`` (report.json): {engine: {"status", "error", "rungs": [...], "side": [...],
 "total", "share_sum", "share_definition", "samples", "blender_seconds", "core_seconds",
 "native_seconds", "images": {key: png}}}; the area_grid rung's entry also has "grid": per area light
-{"light", "points", "note"} (the grid that stood in for it).
+{"light", "points", "note"} (the grid that stood in for it); a rung Blender rendered otherwise than its
+rule (the isolating rung of a file with area lights, at the ladder's samples) has "render_note".
 """
 
 from __future__ import annotations
@@ -132,8 +133,11 @@ def compare_ladder(tmp: Path, worker: dict, scene_name: str, limits=None, backen
                        "native_seconds": native_e.get("blender_seconds", 0.0) + native_e.get("floor_seconds", 0.0),
                        "compare_seconds": time.perf_counter() - t0 - core_s, "images": images}
         grids = {r["key"]: r["grid"] for r in e["rungs"] if r.get("grid")}
+        notes = {r["key"]: r["note"] for r in e["rungs"] if r.get("note")}
         for entry in out[engine]["rungs"]:
             entry["image"] = images.get(entry["key"])
             if entry["key"] in grids:  # area_grid: each area light's grid, as the extraction names it
                 entry["grid"] = grids[entry["key"]]
+            if entry["key"] in notes:  # how Blender rendered it, where it differs from the rule
+                entry["render_note"] = notes[entry["key"]]
     return out

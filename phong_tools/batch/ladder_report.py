@@ -121,6 +121,8 @@ def table_rows(lad: dict) -> list:
         if fl.get("deterministic"):
             note = (note + "; " if note else "") + ("deterministic (core)" if r["side"] == "core" else
                                                     "deterministic (two seeds gave one image)")
+        if r.get("render_note"):
+            note = "; ".join([*([note] if note else []), r["render_note"]])
         if r.get("grid"):  # area_grid: the grid that stood in for each area light
             note = "; ".join([*([note] if note else []), *(f"{g['light']}: {g['note']}" for g in r["grid"])])
         a = r.get("alone")

@@ -119,7 +119,7 @@ def _f(x, d=2):
 
 
 def _pct(x) -> str:
-    return "–" if x is None else f"{100 * x:.0f}%"
+    return "–" if x is None else "0%" if round(100 * x) == 0 else f"{100 * x:.0f}%"
 
 
 def _steps():
@@ -244,7 +244,7 @@ def kinds_svg(groups: dict, engine: str) -> str:
         cx = left + cw * j + cw / 2
         parts.append(f'<text x="{cx:.1f}" y="{top - 6}" font-size="10" transform="rotate(-50 {cx:.1f} {top - 6})">'
                      f'{esc(s.short)}</text>')
-    for i, (group, lads) in enumerate(sorted(groups.items())):
+    for i, (group, lads) in enumerate(sorted(groups.items(), key=lambda kv: ("bundled" not in kv[0], kv[0]))):
         y = top + ch * i
         med = median_shares(lads)
         best = max(med, key=lambda k: med[k][0]) if med else None
@@ -316,6 +316,36 @@ def findings(lads: list, what: str, engine: str) -> str:
     return text + "\n"
 
 
+MISSING_LIGHT = ("direct_only", "no_world")  # light the course's model leaves out: bounced, and the sky's
+COURSE_MODEL = ("core_fitted", "core_phong", "core_gouraud", "core_flat")  # the course's own approximations
+
+
+def summary(groups: dict, engines: list) -> str:
+    """What the kinds table says, in sentences read off it: for which kinds the largest step is
+    light the course's model leaves out (indirect, world) and for which its own approximations
+    (the BRDF, the fit, Gouraud, flat), per engine."""
+    out = ["\n**Read across the kinds.** "]
+    for e in engines:
+        missing, model, other = [], [], []
+        for g, lads in sorted(groups[e].items(), key=lambda kv: ("bundled" not in kv[0], kv[0])):
+            k1, m1, _, _ = dominant(lads)
+            item = f"{g} ({_short(k1)}, {_pct(m1)})"
+            (missing if k1 in MISSING_LIGHT else model if k1 in COURSE_MODEL else other).append(item)
+        name = ENGINE_NAMES.get(e, e)
+        out.append(f"With {name}, the largest step is light the course's model leaves out altogether (light "
+                   f"bounced off other surfaces, or the world's light) in {len(missing)} of "
+                   f"{len(missing) + len(model) + len(other)} kinds: {'; '.join(missing) or 'none'}. ")
+        out.append(f"It is the course's own simplification of the shading (the BRDF, the fit, Gouraud, flat) in "
+                   f"{len(model)}: {'; '.join(model) or 'none'}"
+                   + (f"; and something else in {len(other)}: {'; '.join(other)}" if other else "") + ". ")
+    out.append("A Phong image of a real file is then mostly *missing light*, not mis-shaded: the first thing to "
+               "add to the course's model for such a file is an ambient term that stands for the world and the "
+               "bounces, before any refinement of the highlight.\n" if any(
+                   sum(dominant(l)[0] in MISSING_LIGHT for g, l in groups[e].items() if "bundled" not in g) * 2
+                   > sum(1 for g in groups[e] if "bundled" not in g) for e in engines) else "\n")
+    return "".join(out)
+
+
 def _load_reports(out: Path, engines: list) -> dict:
     reports = {}
     for which in SETS:
@@ -363,7 +393,8 @@ def write_doc(out: Path, corpus_note: str, seconds: dict, args) -> None:
             write_text(IMG / f"waterfall_{name}_{e}.svg", waterfall_svg(lad))
         e0 = engines[0] if engines[0] in found else next(iter(found))
         w, lad = found[e0]
-        for key in SHOWN_RUNGS + (("area_grid",) if (_rung(lad, "area_grid") or {}).get("status") == "rendered" else ()):
+        keys = SHOWN_RUNGS + (("area_grid",) if (_rung(lad, "area_grid") or {}).get("status") == "rendered" else ())
+        for key in sorted(keys, key=L.KEYS.index):
             r = _rung(lad, key)
             if r and r.get("image"):
                 shutil.copyfile(out / f"{w}-{e0}" / r["image"], IMG / f"{name}_{key}.png")
@@ -400,7 +431,7 @@ simplification matters for the picture in front of them.
              "Blender's, blue where it brings it back; outlined: the largest in the row). Read per kind:\n\n")
     P.append("| kind of scene | scenes | " + " | ".join(f"{ENGINE_NAMES.get(e, e)}: dominated by" for e in engines)
              + " |\n|---|---|" + "---|" * len(engines) + "\n")
-    for g in sorted({g for e in engines for g in groups[e]}):
+    for g in sorted({g for e in engines for g in groups[e]}, key=lambda g: ("bundled" not in g, g)):
         n = max(len(groups[e].get(g, [])) for e in engines)
         cells = []
         for e in engines:
@@ -418,14 +449,8 @@ simplification matters for the picture in front of them.
                 P.append("- " + findings(lads[(which, e)], what, e))
     if not have_corpus:
         P.append(f"\n**Not in this run:** {corpus_note}.\n")
+    P.append(summary(groups, engines))
     P.append("""
-What a teacher can take from it, in the words of the figures above: in the small, evenly lit course
-figures the course's own approximations (flat against Gouraud, the BRDF) and the light that
-bounces are of a size; in real files the picture is dominated by what the course leaves out
-altogether: the light of the world (sky and environment) and indirect light, so a Phong image of
-such a file is mostly missing light, not mis-shaded. Which of the two leads, per kind, is in the
-table; the scenes behind each row are listed in the tables at the end.
-
 ## The ladder
 
 | rung | what it removes | who renders |
@@ -515,8 +540,21 @@ not rendered, and shown as `skip`.
             P.append(f"### {name}\n\n")
             for e, (w, lad) in found.items():
                 top = L.costliest(lad)
+                moved = sorted((r for r in lad["rungs"][1:] if r.get("vs_previous")),
+                               key=lambda r: -r["vs_previous"]["delta_e2000"]["mean"])[:3]
                 P.append(f"{ENGINE_NAMES.get(e, e)}: gap {lad['total']:.1f} ΔE2000; the costliest step "
-                         f"{top['short'] if top else '–'} ({_pct(top['share']) if top else '–'})\n\n"
+                         f"{top['short'] if top else '–'} ({_pct(top['share']) if top else '–'}). The steps that "
+                         "change the picture most (mean ΔE2000 against the rung before, and their share): "
+                         + "; ".join(f"{_short(r['key'])} {r['vs_previous']['delta_e2000']['mean']:.1f} ({_pct(r['share'])})"
+                                     for r in moved) + "."
+                         + (lambda g: f" Blender's area light against the core's grid of point lights (area_grid, "
+                            f"{'; '.join(str(x['points']) + ' points for ' + x['light'] for x in g.get('grid') or [])}): "
+                            f"mean ΔE2000 {g['vs_previous']['delta_e2000']['mean']:.2f} against the isolating render, "
+                            f"p95 {g['vs_previous']['delta_e2000']['p95']:.1f}, share {_pct(g['share'])}"
+                            + (f", {_pct(g['alone_share'])} alone from the file as saved" if g.get("alone_share")
+                               is not None else "") + "."
+                            if g and g.get("vs_previous") else "")(_rung(lad, "area_grid"))
+                         + "\n\n"
                          f"![{ENGINE_NAMES.get(e, e)} ladder of {name}](img/ladder/waterfall_{name}_{e}.svg)\n\n")
             if shown:
                 P.append("| " + " | ".join(label for _, label in shown) + " |\n|" + "---|" * len(shown) + "\n| "

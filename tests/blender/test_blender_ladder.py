@@ -147,10 +147,24 @@ def test_first_rung_is_a_plain_render_as_saved_and_the_isolated_rung_the_native_
     other = compare(first, plain1, "Linear Rec.709")
     assert floor.delta_e2000["mean"] > 0  # 16 samples are noisy ...
     assert other.delta_e2000["mean"] <= 1.25 * floor.delta_e2000["mean"]  # ... and another seed is within it
-    iso = load(by["isolated"]["files"]["seed0"])
+    # the isolating rung: with an area light in the file, at the ladder's samples rather than the
+    # native run's one sample per light (exact for point lights, noisy for an area light)
+    iso, iso1 = load(by["isolated"]["files"]["seed0"]), load(by["isolated"]["files"]["seed1"])
+    assert "pass at 16 samples" in by["isolated"]["note"]
     native, _, _ = renders.render_native(sc, "CYCLES", tmp_path / "native.exr", seed=0)
-    assert np.array_equal(iso, native)
+    native1, _, _ = renders.render_native(sc, "CYCLES", tmp_path / "native.exr", seed=1)
+    floor_iso = compare(iso, iso1, "Linear Rec.709").delta_e2000["mean"]
+    floor_native = compare(native, native1, "Linear Rec.709").delta_e2000["mean"]
+    assert floor_iso < 0.5 * floor_native  # the point of the samples
+    cov = (iso[..., 3] > 0.999) & (native[..., 3] > 0.999)
+    assert iso[..., :3][cov].mean() == pytest.approx(native[..., :3][cov].mean(), rel=0.02)  # one configuration
     assert not np.array_equal(first, iso)  # the ladder does span a gap
+    # without an area light the rung is the native run's render itself
+    bpy.data.objects.remove(bpy.data.objects["Panel"])
+    out = ladder.render_ladder(sc, "CYCLES", tmp_path / "ladder2", samples=16, alone=False, only={"isolated"})
+    plain = {r["key"]: r for r in out["rungs"]}["isolated"]
+    native, _, _ = renders.render_native(sc, "CYCLES", tmp_path / "native.exr", seed=0)
+    assert "note" not in plain and np.array_equal(load(plain["files"]["seed0"]), native)
     # the last Blender rung: the isolating render with the area light as the core's grid
     grid = load(by["area_grid"]["files"]["seed0"])
     assert by["area_grid"]["grid"][0]["light"] == "Panel" and not np.array_equal(grid, iso)
