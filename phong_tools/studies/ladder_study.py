@@ -302,6 +302,8 @@ def findings(lads: list, what: str, engine: str) -> str:
             f"{max(gaps):.1f}). The costliest step is **{_short(ranked[0][1])}** (median share "
             f"{_pct(ranked[0][0])}), then {_short(ranked[1][1])} ({_pct(ranked[1][0])}) and {_short(ranked[2][1])} "
             f"({_pct(ranked[2][0])}). ")
+    if floors and not any(floors) and engine == "eevee":
+        floors = []  # two seeds, one image: EEVEE's samples follow a fixed pattern
     if floors:
         text += (f"The file as saved, at the capped samples, differs from itself (two seeds) by a median "
                  f"{statistics.median(floors):.2f} ΔE2000: that much of every step is the reference's own noise. ")
@@ -309,6 +311,18 @@ def findings(lads: list, what: str, engine: str) -> str:
         text += "EEVEE's two seeds gave one image in every file: its rungs have no noise floor. "
     if never:
         text += f"Never needed here (skipped in every file): {', '.join(never)}. "
+    import collections  # noqa: PLC0415
+
+    for spec in _steps():
+        rs = [r for _, lad in lads if (r := _rung(lad, spec.key)) is not None]
+        skipped = [r.get("reason") or "" for r in rs if r["status"] == "skipped"]
+        done = [r for r in rs if r["status"] == "rendered" and r.get("vs_previous")]
+        if 0 < len(skipped) < len(rs) and 2 * len(skipped) >= len(rs):  # skipped in most files: the commonest why
+            why, n = collections.Counter(skipped).most_common(1)[0]
+            text += f"The {spec.short} step is skipped in {len(skipped)} of {len(rs)} files ({n}: {why}). "
+        if spec.side == "blender" and done and all(r["vs_previous"]["delta_e2000"]["max"] == 0 for r in done):
+            text += (f"The {spec.short} step was rendered in {len(done)} files and changed no pixel in any: "
+                     f"{ENGINE_NAMES.get(engine, engine)} draws the same image with its switches off. ")
     if wild:
         text += (f"In {', '.join(wild)} two steps have shares beyond ±100%: they move the image away from the file "
                  "as saved and back (e.g. Gouraud's error on huge triangles that flat shading happens to undo); read "
@@ -572,12 +586,15 @@ not rendered, and shown as `skip`.
              "the native run's renders per file, median s | ladder's Blender renders, all files, s |\n"
              "|---|---|---|---|---|---|\n" + "".join(cost) +
              "\nThe native run renders the isolating configuration (one sample per light); the ladder renders up to "
-             f"{sum(1 for r in L.RUNGS if r.side == 'blender') - 1} rungs at the capped samples (Cycles: two seeds "
-             "each, and each effect alone), reusing the native run's isolating render. The rungs run in the file's "
+             f"{sum(1 for r in L.RUNGS if r.side == 'blender') - 1} rungs after the file as saved at the capped "
+             "samples (Cycles: two seeds each, and each effect alone), reusing the native run's isolating render "
+             "(rendered again, each area light's pass at the capped samples, where the file has area lights: one "
+             "sample leaves an area light noisy). The rungs run in the file's "
              "worker after its native runs: one Blender process, one scene load; only render settings change "
              "between rungs (the area_grid rung adds its grid's lights for its renders and removes them). On this "
-             "machine's software GL driver each EEVEE sample re-renders the shadow maps, about a second at this "
-             "size: that, not the pixels, is EEVEE's cost, and why its samples are capped lower.\n")
+             "machine's software GL driver each EEVEE sample re-renders the shadow maps (about 1.3 s a sample "
+             "at 96x54, measured on 05_phong_sum: its ladder took 679 s at 64 samples with the effects alone, 35 s "
+             "at 4 samples without): that, not the pixels, is EEVEE's cost, and why its samples are capped lower.\n")
     P.append("\n## Limits of this study\n\n"
              f"- EEVEE at {args.eevee_samples} TAA samples: its antialiasing and soft shadows are those of "
              f"{args.eevee_samples} samples, not the file's own; the order dependence is measured with Cycles only"
