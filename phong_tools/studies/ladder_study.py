@@ -463,6 +463,11 @@ simplification matters for the picture in front of them.
                 P.append("- " + findings(lads[(which, e)], what, e))
     if not have_corpus:
         P.append(f"\n**Not in this run:** {corpus_note}.\n")
+    else:
+        for e in engines:
+            if not lads.get(("corpus", e)):
+                P.append(f"\n**Not in this run:** the corpus with {ENGINE_NAMES.get(e, e)} (no report in "
+                         f"corpus-{e}/ of the study's output): its columns are empty.\n")
     P.append(summary(groups, engines))
     P.append("""
 ## The ladder
@@ -549,7 +554,8 @@ not rendered, and shown as `skip`.
     if examples:
         P.append("\n## Examples\n\nEach bar is one step: its change of the mean ΔE2000 to the file as saved (red: "
                  "away from it, blue: back toward it, grey: within the noise); the grey band around where a step "
-                 "starts is the noise floor (Cycles; EEVEE has none). The images are the Cycles rungs.\n\n")
+                 "starts is the noise floor (Cycles; EEVEE has none). The images are the Cycles rungs (EEVEE's where "
+                 "Cycles has no ladder of the file).\n\n")
         for name, found, e0, shown in examples:
             P.append(f"### {name}\n\n")
             for e, (w, lad) in found.items():

@@ -72,13 +72,14 @@ def test_the_document_is_written_from_the_reports_and_says_when_the_corpus_is_ab
     # the median share of each step is the median of the three ladders' shares, per engine
     for k, spec in enumerate(L.RUNGS[1:], start=1):
         m = [float(np.median([s["ladder"][e]["rungs"][k]["share"] for s in scenes[e]])) for e in ("cycles", "eevee")]
-        assert f"| {spec.short} | {100 * m[0]:.0f}% | " in doc and f"| {100 * m[1]:.0f}% | " in doc
+        pct = ladder_study._pct  # whole percent, -0 written 0
+        assert f"| {spec.short} | {pct(m[0])} | " in doc and f"| {pct(m[1])} | " in doc
     # the answer: the bundled scenes are one kind, its dominant step is the largest median share
     for e in ("cycles", "eevee"):
         med = {spec.short: float(np.median([s["ladder"][e]["rungs"][k]["share"] for s in scenes[e]]))
                for k, spec in enumerate(L.RUNGS[1:], start=1)}
         top = max(med, key=med.get)
-        assert f"**{top}** ({100 * med[top]:.0f}%)" in doc.split("## The ladder")[0]  # s0..s2: no library scene
+        assert f"**{top}** ({ladder_study._pct(med[top])})" in doc.split("## The ladder")[0]  # s0..s2: no library scene
         assert (tmp_path / "img" / f"kinds_{e}.svg").read_text().startswith("<svg")
         assert (tmp_path / "img" / f"waterfall_s1_{e}.svg").is_file()
     assert doc.index("## The answer") < doc.index("## The ladder")
