@@ -69,7 +69,10 @@ def test_area_grid_rung_is_rendered_with_its_grid_and_measured_against_the_isola
     # the point-lights rung has nothing to do here and says where the area light goes
     assert by["point_lights"]["status"] == "skipped" and "area_grid" in by["point_lights"]["reason"]
     folder = out / "scenes" / "panel"
-    img, iso = _load(folder / "cycles-ladder" / "area_grid.npz"), _load(folder / "cycles-native" / "blender.npz")
+    # the isolating rung of a file with area lights is rendered at the ladder's samples (not the
+    # native run's one-sample render): its own image is what the grid rung is measured against
+    assert "samples" in str(by["isolated"]), sorted(by["isolated"])
+    img, iso = _load(folder / "cycles-ladder" / "area_grid.npz"), _load(folder / "cycles-ladder" / "isolated.npz")
     cs = scene["color_space"]
     assert grid["vs_previous"]["delta_e2000"]["mean"] == pytest.approx(compare(img, iso, cs).delta_e2000["mean"])
     seed1 = _load(folder / "cycles-ladder" / "area_grid-seed1.npz")
