@@ -37,6 +37,7 @@ class Geometry:
     flat_normal: np.ndarray  # (F or P, 3) float64 normal of flat shading (per polygon: zero where none)
     face_polygon: np.ndarray | None = None  # (F,) int64 polygon of each face, or None: the above are per face
     source_normals: tuple = ()  # per mesh, its (F_i, 3, 3) float64 corner normals as given
+    weighted: tuple = ()  # per mesh, Mesh.weighted_normals
 
     @property
     def face_count(self) -> int:
@@ -95,6 +96,25 @@ class Geometry:
                     out[lo:hi] = src.take(local, axis=0)
                 else:  # rows of the (3 F_i, 3) view (np.take copies a strided source whole)
                     out[lo:hi] = src.reshape(-1, 3).take(3 * local + corner, axis=0)
+        return out
+
+    def corner_blend_normals_of(self, faces: np.ndarray) -> np.ndarray:
+        """(n, 3, 3) the corner normals per-pixel Phong blends: unit (``corner_normals_of``),
+        times each given normal's length on the faces of a mesh with ``weighted_normals``: the
+        blend of M^-T n over the corners of an object-space mesh n, whose direction is the one
+        Cycles finds by interpolating n and mapping the result."""
+        out = self.corner_normals_of(faces)
+        if not any(self.weighted):
+            return out
+        faces = np.asarray(faces, dtype=np.int64)
+        weighted = np.repeat(np.asarray(self.weighted, dtype=bool), [n.shape[0] for n in self.source_normals])
+        sel = weighted.take(faces)
+        if sel.any():
+            given = np.empty((faces.size, 3, 3))
+            order = np.argsort(faces, kind="stable")
+            given[order] = self._given_normals(faces[order])
+            length = np.linalg.norm(given[sel], axis=2, keepdims=True)
+            out[sel] *= np.where(length > 0, length, 1.0)
         return out
 
     def corner_normals_of(self, faces: np.ndarray, corner: int | None = None) -> np.ndarray:
@@ -225,7 +245,8 @@ def build(scene: Scene) -> Geometry:
         center, flat_n = np.concatenate(centers), np.concatenate(flat_ns)
     else:
         flat_n = ng
-    return Geometry(P, T, M, ng, center, flat_n, face_polygon, normals)
+    return Geometry(P, T, M, ng, center, flat_n, face_polygon, normals,
+                    tuple(bool(getattr(m, "weighted_normals", False)) for m in meshes))
 
 
 def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:

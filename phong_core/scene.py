@@ -161,7 +161,8 @@ TEXTURE_EXTENSIONS = ("REPEAT", "EXTEND", "CLIP", "MIRROR")
 class Texture:
     """An image on a material's colour input, sampled as Blender's Image Texture node samples it
     (texture.py). ``pixels`` (H, W, 4) float: row 0 is the image's bottom row (v = 0); colours
-    in the scene's working space, or sRGB-encoded (``srgb_encoded``: decoded after the lookup)."""
+    in the scene's working space, or sRGB-encoded (``srgb_encoded``: decoded after the lookup, or
+    pixel by pixel before it with ``srgb_decode_first``)."""
 
     name: str = spec("string", "texture name (materials name it)")
     pixels: np.ndarray = spec("array", "(H, W, 4) RGBA, row 0 at the bottom", array=("f", (4,), False))
@@ -170,8 +171,12 @@ class Texture:
         choices=TEXTURE_INTERPOLATIONS)
     extension: Literal["REPEAT", "EXTEND", "CLIP", "MIRROR"] = spec(
         "choice", "outside [0, 1]: wrap, clamp to the edge, black, or mirror", "REPEAT", choices=TEXTURE_EXTENSIONS)
-    srgb_encoded: bool = spec("bool", "pixels hold sRGB-encoded values, decoded after interpolation (8-bit sRGB "
-                                      "images, as Cycles samples them)", False)
+    srgb_encoded: bool = spec("bool", "pixels hold sRGB-encoded values, decoded after interpolation (images in "
+                                      "sRGB, 8-bit or float, as Cycles samples them)", False)
+    srgb_decode_first: bool = spec("bool", "with srgb_encoded: each pixel decoded before the interpolation instead "
+                                           "(a GPU's sRGB texture, as EEVEE samples 8-bit sRGB images)", False)
+    float_image: bool = spec("bool", "the image is a float buffer (EXR, HDR, float PNG or TIFF): EEVEE keeps it as a "
+                                     "half-float GPU texture, decoded from sRGB by Blender before the upload", False)
     source: str = spec("string", "where the pixels came from (an image file's name, for reports)", "")
 
 
@@ -292,6 +297,9 @@ class Mesh:
                                             array=("i", (), True))
     uvs: np.ndarray | None = spec("array", "(F, 3, 2) texture coordinates of each corner (optional)", None,
                                   array=("f", (3, 2), True))
+    weighted_normals: bool = spec("bool", "per-pixel Phong blends the corner normals with their lengths as given, "
+                                          "then normalizes (a mesh Cycles interpolates in object space: the normals "
+                                          "mapped by the inverse transpose, not normalized)", False)
 
     @property
     def triangle_count(self) -> int:

@@ -425,6 +425,7 @@ _ARRAY_CHECKS = {"positions": _check_positions, "triangles": _check_triangles,
 def _mesh(o: JsonObject, arrays: _Arrays, n_materials: int, field: str) -> Mesh:
     name = o.field("name", specs(Mesh)["name"], "Mesh")
     key = o.field("key", FieldSpec("string", "the arrays' prefix in the .npz"))
+    weighted = o.field("weighted_normals", specs(Mesh)["weighted_normals"], False)
     o.done()
 
     def load(array, p, kind, trailing, count):
@@ -432,7 +433,7 @@ def _mesh(o: JsonObject, arrays: _Arrays, n_materials: int, field: str) -> Mesh:
             return None  # optional (polygon_index, uvs)
         return arrays.load(f"{key}.{array}", p, kind, trailing, count)
 
-    return Mesh(name=name, **_mesh_arrays(load, field, n_materials))
+    return Mesh(name=name, **_mesh_arrays(load, field, n_materials), weighted_normals=weighted)
 
 
 MAX_TEXTURE_SIDE = 16384
@@ -698,7 +699,7 @@ def validate_scene(scene: Scene, limits: Limits | None = None) -> Scene:
 
         arrays = _mesh_arrays(load, f"meshes[{i}]", len(scene.materials))
         same = all(arrays[k] is getattr(m, k) for k in arrays)
-        meshes.append(m if same else Mesh(name=m.name, **arrays))
+        meshes.append(m if same else Mesh(name=m.name, **arrays, weighted_normals=bool(m.weighted_normals)))
     changes = {}
     if any(a is not b for a, b in zip(meshes, scene.meshes)):
         changes["meshes"] = tuple(meshes)
@@ -741,7 +742,7 @@ def scene_to_dict(scene: Scene, arrays_name: str) -> tuple[dict, dict[str, np.nd
     arrays: dict[str, np.ndarray] = {}
     for i, m in enumerate(scene.meshes):
         key = f"m{i}"
-        doc["meshes"].append({"name": m.name, "key": key})
+        doc["meshes"].append({"name": m.name, "key": key, **({"weighted_normals": True} if m.weighted_normals else {})})
         for name, fs in ARRAY_FIELDS.items():
             a = getattr(m, name)
             if a is not None:
@@ -786,6 +787,7 @@ def json_schema() -> dict:
     camera["oneOf"] = [{"required": ["matrix_world"]}, {"required": ["position", "look_at"]}]
     mesh = {"type": "object", "additionalProperties": False, "patternProperties": {"^x-": {}}, "required": ["key"],
             "properties": {"name": value_schema(specs(Mesh)["name"]),
+                           "weighted_normals": value_schema(specs(Mesh)["weighted_normals"]),
                            "key": {"type": "string", "description": "prefix of this mesh's arrays in the .npz: "
                                    + ", ".join(f"KEY.{n} {fs.doc}" for n, fs in ARRAY_FIELDS.items())}}}
     top = object_schema(Scene, extra={

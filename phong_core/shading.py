@@ -83,6 +83,14 @@ class FaceData:
         return self._corner_tables(self.geometry.corner_normals_of)
 
     @cached_property
+    def n_blend(self) -> tuple:
+        """Three (3, nf) corner normals per-pixel Phong blends (Geometry.corner_blend_normals_of):
+        ``n_world`` unless a mesh has weighted normals."""
+        if not any(self.geometry.weighted):
+            return self.n_world
+        return self._corner_tables(self.geometry.corner_blend_normals_of)
+
+    @cached_property
     def ng_world(self) -> np.ndarray:
         """(3, nf) unit geometric normal."""
         return channels_first(self.geometry.face_normal.take(self.faces, axis=0), self.dtype)
@@ -261,7 +269,7 @@ def shade_phong(setup: ShadingSetup, samples: Samples) -> np.ndarray:
     fd = setup.faces
     P = samples.p_rel if samples.p_rel is not None else sum(take(fd.p_rel[i], f) * b[i] for i in range(3))
     ng = take(fd.ng_world, f)
-    N = normalize(take(fd.n_world[0], f) * b[0] + take(fd.n_world[1], f) * b[1] + take(fd.n_world[2], f) * b[2],
+    N = normalize(take(fd.n_blend[0], f) * b[0] + take(fd.n_blend[1], f) * b[1] + take(fd.n_blend[2], f) * b[2],
                   fallback=ng)
     if setup.two_sided:
         back = dot(ng, samples.d_rel) > 0

@@ -23,7 +23,11 @@ Sampling follows Blender's Image Texture node (Cycles' image lookup):
   (measured: a hard cut at [0, 1] differs from Cycles by up to 0.069 there, this by 1.5e-4 as is);
 - ``pixels`` hold the colours in the scene's working space (the extraction converts them from
   the image's colour space); with ``srgb_encoded`` they are the image's sRGB-encoded values,
-  interpolated as such and decoded after the lookup (8-bit sRGB images, as Cycles keeps them).
+  interpolated as such and decoded after the lookup (8-bit sRGB images, as Cycles keeps them),
+  or, with ``srgb_decode_first``, decoded pixel by pixel and then interpolated: a GPU's sRGB
+  texture format (EEVEE uploads 8-bit sRGB images as SRGB8_A8, whose texels the GPU decodes
+  before it filters them; measured in tests/blender/test_blender_textures_eevee.py).
+  ``for_engine`` sets that order for the engine a core image is compared with.
 """
 
 from __future__ import annotations
@@ -36,9 +40,16 @@ MISSING_COLOUR = (1.0, 0.0, 1.0)  # Blender draws a missing image magenta
 
 
 def srgb_to_linear(c):
-    """The sRGB transfer function (IEC 61966-2-1), applied per channel."""
+    """The sRGB transfer function (IEC 61966-2-1), applied per channel; negative values give 0,
+    as Cycles decodes them (an interpolated image's Cubic or CLIP taps)."""
     c = np.asarray(c)
-    return np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0.04045) + 0.055) / 1.055) ** 2.4)
+    return np.where(c <= 0.04045, np.maximum(c, 0.0) / 12.92, ((np.maximum(c, 0.04045) + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(c):
+    """The sRGB encoding (IEC 61966-2-1), the inverse of ``srgb_to_linear``, per channel."""
+    c = np.asarray(c)
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.maximum(c, 0.0031308) ** (1.0 / 2.4) - 0.055)
 
 
 def _wrap(i, n, extension):
@@ -62,13 +73,18 @@ def _weights(t, interpolation):
 
 
 def sample(pixels: np.ndarray, u, v, interpolation: str = "Linear", extension: str = "REPEAT",
-           srgb_encoded: bool = False) -> np.ndarray:
+           srgb_encoded: bool = False, srgb_decode_first: bool = False) -> np.ndarray:
     """The colour (3, N) of the image ``pixels`` ((H, W, C) float, row 0 at the bottom, C >= 3)
-    at texture coordinates ``u``, ``v`` ((N,) each), as Blender's Image Texture node samples it."""
+    at texture coordinates ``u``, ``v`` ((N,) each), as Blender's Image Texture node samples it.
+    ``srgb_encoded``: the pixels are sRGB-encoded, decoded after the interpolation (Cycles) or,
+    with ``srgb_decode_first``, before it (a GPU's sRGB texture, EEVEE)."""
     u = np.asarray(u, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
     H, W = pixels.shape[:2]
     img = pixels[..., :3]
+    if srgb_encoded and srgb_decode_first:
+        img = srgb_to_linear(np.asarray(img, dtype=np.float64))
+        srgb_encoded = False
     if interpolation == "Closest":
         x, y = np.floor(u * W).astype(np.int64), np.floor(v * H).astype(np.int64)
         ix, okx = _wrap(x, W, extension)
@@ -97,6 +113,28 @@ def sample(pixels: np.ndarray, u, v, interpolation: str = "Linear", extension: s
     return out.T
 
 
+def for_engine(scene, engine: str, shader_textures: bool = True):
+    """``scene`` with its sRGB-encoded textures sampled as ``engine`` samples them: 'cycles'
+    decodes after the interpolation, 'eevee' decodes each pixel before it (its GPU's sRGB
+    texture). ``shader_textures`` False: the textures are read by Geometry Nodes on the CPU
+    (the Gouraud and flat node setups), which decode after the interpolation in either engine.
+    The scene itself when nothing changes."""
+    from dataclasses import replace  # noqa: PLC0415
+
+    first = engine.strip().upper() in ("EEVEE", "BLENDER_EEVEE", "BLENDER_EEVEE_NEXT") and shader_textures
+    if not any(t.srgb_encoded and t.srgb_decode_first != first for t in scene.textures):
+        return scene
+    return replace(scene, textures=type(scene.textures)(
+        replace(t, srgb_decode_first=first) if t.srgb_encoded else t for t in scene.textures))
+
+
+def gpu_decoded(scene) -> bool:
+    """Whether how an engine decodes sRGB textures changes ``scene``'s image (it has an
+    sRGB-encoded texture that is filtered: Linear or Cubic)."""
+    return any(t.srgb_encoded and t.interpolation != "Closest" and t.pixels.shape[0] * t.pixels.shape[1] > 1
+               for t in scene.textures)
+
+
 class TextureSet:
     """The textures of a scene as the shading stage uses them: per material the texture of each
     textured coefficient, and the corner UVs of the flattened faces."""
@@ -114,6 +152,17 @@ class TextureSet:
             uv = m.uvs if m.uvs is not None else np.zeros((m.triangle_count, 3, 2))
             parts.append(np.asarray(uv, dtype=np.float64).reshape(m.triangle_count, 3, 2))
         self.corner_uvs = np.concatenate(parts) if parts else np.zeros((0, 3, 2))
+        self._decoded: dict[int, np.ndarray] = {}
+
+    def _pixels(self, t: int):
+        """(pixels, decode after the lookup?) of texture ``t``; a texture decoded before the
+        lookup is decoded once."""
+        tex = self.textures[t]
+        if not (tex.srgb_encoded and tex.srgb_decode_first):
+            return tex.pixels, tex.srgb_encoded
+        if t not in self._decoded:
+            self._decoded[t] = srgb_to_linear(np.asarray(tex.pixels[..., :3], dtype=np.float64))
+        return self._decoded[t], False
 
     def uv(self, faces: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """(2, N) UV of points with barycentrics ``bary`` (3, N) in the (global) ``faces``."""
@@ -160,7 +209,8 @@ class TextureSet:
             for t in np.unique(per_point[per_point >= 0]):
                 sel = per_point == t
                 tex = self.textures[int(t)]
-                col[:, sel] *= sample(tex.pixels, uv[0, sel], uv[1, sel], tex.interpolation, tex.extension,
-                                      tex.srgb_encoded).astype(base.dtype)
+                pixels, encoded = self._pixels(int(t))
+                col[:, sel] *= sample(pixels, uv[0, sel], uv[1, sel], tex.interpolation, tex.extension,
+                                      encoded).astype(base.dtype)
             changes[kind] = col
         return replace(mat, **changes) if changes else mat

@@ -67,7 +67,7 @@ class ExtractionError(ValueError):
 
 # ----------------------------------------------------------------------------- public API
 def extract_scene(bl_scene, depsgraph=None, *, shading=None, mapping_only=False, mesh_cache=None,
-                  viewport=False):
+                  viewport=False, engine=None, shader_textures=True):
     """Extract ``bl_scene`` into a core Scene. Returns (scene, skipped).
 
     ``mapping_only``: ignore the Phong properties of materials and lights (``use_phong``) and
@@ -80,7 +80,20 @@ def extract_scene(bl_scene, depsgraph=None, *, shading=None, mapping_only=False,
     ``viewport``: for a 3D View's own view (``depsgraph`` required): no mesh is left out for
     lying outside the scene camera's view, and a scene without a camera gets a placeholder
     one (the caller puts the view's camera in its place).
+    ``engine``: 'cycles' or 'eevee', the engine the core image is compared with: its sRGB
+    textures are sampled as that engine does (phong_core.texture.for_engine; ``shader_textures``
+    False where Geometry Nodes read them, as the Gouraud and flat node setups do); None keeps
+    Cycles' order.
     """
+    if engine is not None:
+        from phong_core import texture as texture_core  # noqa: PLC0415
+
+        scene, skipped = extract_scene(bl_scene, depsgraph, shading=shading, mapping_only=mapping_only,
+                                       mesh_cache=mesh_cache, viewport=viewport)
+        scene = texture_core.for_engine(scene, engine, shader_textures)
+        if render_setup_engine_is_eevee(engine) and shader_textures:
+            skipped = skipped + eevee_texture_notes(scene)
+        return scene, skipped
     if bl_scene is None:
         raise ExtractionError("no scene to extract")
     if viewport:
@@ -95,6 +108,25 @@ def extract_scene(bl_scene, depsgraph=None, *, shading=None, mapping_only=False,
     if depsgraph is not None:
         return _extract(bl_scene, depsgraph, shading, mapping_only, mesh_cache)
     return _with_render_depsgraph(bl_scene, lambda dg: _extract(bl_scene, dg, shading, mapping_only, mesh_cache))
+
+
+def render_setup_engine_is_eevee(engine: str) -> bool:
+    return str(engine).strip().upper() in ("EEVEE", "BLENDER_EEVEE", "BLENDER_EEVEE_NEXT")
+
+
+# what EEVEE's shaders do with a filtered image that the core does not (measured on Mesa's
+# llvmpipe, tests/blender/test_blender_textures_eevee.py)
+EEVEE_FILTER_NOTE = ("EEVEE samples a Linear or Cubic image through its GPU's mipmapped anisotropic sampler, "
+                     "the core at full resolution as Cycles does: the same where the image is magnified on a GPU "
+                     "whose anisotropic filter is bilinear there; Mesa's llvmpipe filters with an elliptical "
+                     "Gaussian (EWA) a texel wide or more (measured up to 0.10 off), and minified images read "
+                     "coarser mipmaps on any GPU: an approximation")
+
+
+def eevee_texture_notes(scene) -> list[tuple[str, str]]:
+    """The notes of ``scene``'s textures that EEVEE filters otherwise than the core."""
+    return [(t.source or t.name, EEVEE_FILTER_NOTE) for t in scene.textures
+            if t.interpolation != "Closest" and t.pixels.shape[0] * t.pixels.shape[1] > 1]
 
 
 class MeshCache:
@@ -113,11 +145,11 @@ class MeshCache:
         self.records = {k: v for k, v in self.records.items() if k in self.used}
         self.used = set()
 
-    def get(self, ob, M, label):
-        key = (ob.original.name, label, M.tobytes())
+    def get(self, ob, M, label, shared=False):
+        key = (ob.original.name, label, M.tobytes(), shared)
         self.used.add(key)
         if key not in self.records:
-            self.records[key] = _mesh(ob, M, label)
+            self.records[key] = _mesh(ob, M, label, shared)
             self.reads += 1
         return self.records[key]
 
@@ -208,6 +240,12 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False, mesh_cache=None, 
     render_mode = getattr(depsgraph, "mode", "RENDER") == "RENDER"
     if mesh_cache is not None:
         mesh_cache.begin()
+    # Cycles keeps a mesh that several instances use in object space and interpolates its
+    # normals there (it transforms a mesh used once into world space first): count the users
+    users: dict = {}
+    for inst in depsgraph.object_instances:
+        if inst.object.type in GEOMETRY_TYPES:
+            users[_geometry_key(inst.object)] = users.get(_geometry_key(inst.object), 0) + 1
     for k, inst in enumerate(depsgraph.object_instances):
         ob = inst.object
         orig = ob.original
@@ -237,7 +275,8 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False, mesh_cache=None, 
             skipped.append((label, "invisible to camera rays (Object Properties > Visibility > Camera)"))
             continue
         M = np.array(inst.matrix_world, dtype=np.float64)
-        got = _mesh(ob, M, label) if mesh_cache is None else mesh_cache.get(ob, M, label)
+        shared = users.get(_geometry_key(ob), 0) > 1
+        got = _mesh(ob, M, label, shared) if mesh_cache is None else mesh_cache.get(ob, M, label, shared)
         if got is None:
             skipped.append((label, "no faces"))
             continue
@@ -470,7 +509,13 @@ def _linked_node(socket):
 
 
 # ----------------------------------------------------------------------------- meshes
-def _mesh(ob, M, label):
+def _geometry_key(ob):
+    """What Cycles shares between instances: the evaluated object's geometry data."""
+    data = getattr(ob, "data", None)
+    return data.as_pointer() if data is not None else ob.as_pointer()
+
+
+def _mesh(ob, M, label, shared=False):
     """(Mesh record or None, slot materials, reason) for an evaluated geometry object; None if no faces."""
     me = ob.to_mesh()
     if me is None:  # a curve without splines, an empty text, a metaball without elements: no mesh at all
@@ -530,8 +575,15 @@ def _mesh(ob, M, label):
     # Normals map by the inverse transpose (Cycles' transform_direction_transposed_inverse).
     world_from_object_normal = np.linalg.inv(R).T
     cn = cn.reshape(nl, 3).astype(np.float64) @ world_from_object_normal.T
-    length = np.linalg.norm(cn, axis=1, keepdims=True)
-    cn = np.divide(cn, length, out=np.zeros_like(cn), where=length > 0)
+    # A mesh several instances share stays in object space in Cycles: it interpolates the unit
+    # object-space normals and maps the blend. Under a non-uniform scale that is another
+    # direction than blending the mapped unit normals: the mapped normals keep their lengths
+    # (Mesh.weighted_normals), whose blend is the map of the blend.
+    gram = R.T @ R
+    weighted = shared and np.abs(gram - np.eye(3) * (np.trace(gram) / 3.0)).max() > 1e-5 * np.trace(gram)  # float32 matrices
+    if not weighted:
+        length = np.linalg.norm(cn, axis=1, keepdims=True)
+        cn = np.divide(cn, length, out=np.zeros_like(cn), where=length > 0)
     tri_v = tri_v.reshape(nt, 3).astype(np.int64)
     tri_l = tri_l.reshape(nt, 3)
     if det < 0:  # a mirror reverses the winding: swap two corners to keep CCW-from-the-front
@@ -541,7 +593,7 @@ def _mesh(ob, M, label):
     mi = np.clip(mi.astype(np.int64), 0, nslots - 1)  # Blender clamps indices to the last slot
     uvs = uv.reshape(nl, 2).astype(np.float64)[tri_l] if uv is not None else None
     rec = pc.Mesh(name=label, positions=positions, triangles=tri_v, corner_normals=cn[tri_l],
-                  material_index=mi, polygon_index=poly.astype(np.int64), uvs=uvs)
+                  material_index=mi, polygon_index=poly.astype(np.int64), uvs=uvs, weighted_normals=bool(weighted))
     return rec, slot_mats, ""
 
 
@@ -868,6 +920,7 @@ def _image_texture(socket, label, textures):
             note = "; ".join(x for x in (note, f"{node.name}: {why}") if x)
         textures[key] = pc.Texture(name=key, pixels=pixels, interpolation=interpolation if pixels.shape[0] > 1 or pixels.shape[1] > 1 else "Closest",
                                    extension=node.extension, srgb_encoded=srgb_encoded,
+                                   float_image=bool(image is not None and image.is_float),
                                    source=image.name_full if image is not None else "")
     return key, note
 
@@ -914,6 +967,7 @@ def _image_pixels(image):
                 rgba[..., 3] = a[..., c - 1]
             px = rgba[::-1].copy()
             is_float = buf.spec().format.basetype in (oiio.FLOAT, oiio.HALF, oiio.DOUBLE)
+    read_by_blender = px is None
     if px is None:  # Blender's decoding: byte images as stored (sRGB-encoded), float ones linear
         if not image.has_data:
             image.reload()
@@ -929,9 +983,11 @@ def _image_pixels(image):
             px[..., 3] = a[..., 3]
         is_float = image.is_float
     if kind == "srgb":
-        if not is_float:  # 8-bit sRGB: Cycles interpolates the encoded values, then decodes
-            return px, True, ""
-        px[..., :3] = texture_mod.srgb_to_linear(px[..., :3])
-        return px, False, ("float image in sRGB: decoded by the sRGB curve; Cycles renders such an image "
-                           "otherwise (measured up to 0.33 apart): an approximation")
+        # Cycles keeps every image in sRGB encoded, 8-bit or float alike (its compress_as_srgb),
+        # interpolates the encoded values and decodes afterwards (negative ones to 0); EEVEE
+        # decodes first (texture.for_engine). Blender's own float pixels are decoded already:
+        # encoded again here (OpenImageIO gives the file's values as they are)
+        if is_float and read_by_blender:
+            px[..., :3] = texture_mod.linear_to_srgb(px[..., :3])
+        return px, True, ""
     return px, False, ""

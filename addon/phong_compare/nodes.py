@@ -238,8 +238,8 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
         left_out = [t for t in (getattr(values, f"{k}_texture") for k in ("ambient", "diffuse", "emission"))
                     if t and not nodes_geometry.textures_built(mode, textures[t])]
         if mode != "phong" and left_out:
-            why = ("CLIP with Closest or an 8-bit sRGB image, or an 8-bit sRGB image before Blender 5.3, which "
-                   "the Geometry Nodes Image Texture samples otherwise")
+            why = ("CLIP with Closest or an 8-bit sRGB image, an 8-bit sRGB image before Blender 5.3, or a float "
+                   "image in sRGB, which the Geometry Nodes Image Texture samples otherwise")
             report.notes.append(f"{base}: textures are not built for {mode} ({why}); it uses the material's "
                                 "factors without them")
         nodes_shader.build_material_tree(mat, source, fog_group)

@@ -152,9 +152,11 @@ def textures_built(mode: str, texture) -> bool:
     which the Geometry Nodes Image Texture samples otherwise (measured, bpy 5.3, at 400 random
     UVs: Closest up to the full texel value off inside [0, 1], Linear on sRGB bytes 0.24 near the
     edges; every other case within 1e-6 of phong_core/texture.py), and 8-bit sRGB images before
-    Blender SRGB_BYTES_ENCODED."""
+    Blender SRGB_BYTES_ENCODED; and a float image in sRGB, whose float buffer Blender holds
+    decoded (the core interpolates its encoded values, as Cycles' shaders do)."""
     clip_differs = texture.extension == "CLIP" and (texture.interpolation == "Closest" or texture.srgb_encoded)
-    return (mode in ("gouraud", "flat") and not clip_differs
+    float_srgb = texture.srgb_encoded and getattr(texture, "float_image", False)
+    return (mode in ("gouraud", "flat") and not clip_differs and not float_srgb
             and (not texture.srgb_encoded or bpy.app.version >= SRGB_BYTES_ENCODED))
 
 

@@ -183,13 +183,16 @@ def set_size(bl_scene, resolution=None, scale=None) -> tuple[int, int]:
 
 
 # ----------------------------------------------------------------------------- extract
-def extract(bl_scene, *, shading=None, depsgraph=None, mapping_only=False, mesh_cache=None, viewport=False):
+def extract(bl_scene, *, shading=None, depsgraph=None, mapping_only=False, mesh_cache=None, viewport=False,
+            engine=None, shader_textures=True):
     """(core scene, skipped) of ``bl_scene`` (extract.extract_scene; ``mapping_only``: the
     default mapping from Blender's own materials and lights, Phong properties ignored;
     ``mesh_cache``, ``viewport``: the render engine's viewport, which re-reads only the objects
-    that changed and renders the 3D View's own view)."""
+    that changed and renders the 3D View's own view; ``engine``, ``shader_textures``: the
+    textures sampled as that engine's shaders sample them, phong_core.texture.for_engine)."""
     return extract_mod.extract_scene(bl_scene, depsgraph, shading=shading, mapping_only=mapping_only,
-                                     mesh_cache=mesh_cache, viewport=viewport)
+                                     mesh_cache=mesh_cache, viewport=viewport, engine=engine,
+                                     shader_textures=shader_textures)
 
 
 def extract_file(path, *, scene=None, shading=None, allowed=None, notes=None):

@@ -27,6 +27,14 @@ picks one for a version; ``emulate`` and ``render_target`` apply it):
   EEVEE's float attributes are float32 (measured), and it samples the exact pixel centres.
   The same in 4.2.23, 4.5.18 and 5.3.0 (EEVEE Next and its successor; 3.4's legacy EEVEE is
   not measured: Debian's Blender has no EGL, so no EEVEE in ``blender -b``).
+- EEVEE's sRGB textures are decoded by the GPU before filtering (phong_core.texture
+  ``srgb_decode_first``, a property of the engine, not rounding); Mesa's llvmpipe decodes an
+  8-bit sRGB texel with a cubic polynomial, not the sRGB curve (its lp_bld_format_srgb.c:
+  b / (12.6 * 255) up to byte 15, else 0.3012 x^3 + 0.6935 x^2 + 0.0030 x + 0.0023, x = b / 255;
+  measured 2.6-2.8 half-float steps under the exact curve at bytes 51 and 204):
+  ``llvmpipe_srgb_decode``, applied by ``emulate(..., gpu="llvmpipe")``. EEVEE keeps a float
+  image as a half-float texture (RGBA16F, rounded to nearest: measured 0.603827 read back as
+  0.604004), decoded from sRGB by Blender on the CPU (the exact curve); ``eevee_textures``.
 - Cycles' hit point is a float32 world-space intersection, off the exact one by a few float32
   spacings, which at grazing incidence grow as 1 / cos: bounded (``hit_point_bound``), not
   reproduced. Far from the origin the spacing itself is large; phong_tools.oracles.parity shows that
@@ -188,8 +196,17 @@ def cycles_flat_triangles(scene):
 
 
 def with_normals(scene, fn):
-    """A copy of ``scene`` with ``fn`` applied to every mesh's corner normals."""
-    return replace(scene, meshes=tuple(replace(m, corner_normals=fn(m.corner_normals)) for m in scene.meshes))
+    """A copy of ``scene`` with ``fn`` applied to every mesh's corner normals; on a mesh with
+    weighted normals (an object-space mesh in Cycles) to their directions, the lengths kept
+    (the packing rounds the object-space normal, whose map is nearly the same rounding)."""
+    def one(m):
+        if not getattr(m, "weighted_normals", False):
+            return replace(m, corner_normals=fn(m.corner_normals))
+        n = np.asarray(m.corner_normals, dtype=np.float64)
+        length = np.linalg.norm(n, axis=2, keepdims=True)
+        unit = np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+        return replace(m, corner_normals=fn(unit) * length)
+    return replace(scene, meshes=tuple(one(m) for m in scene.meshes))
 
 
 # Cycles' hit point is its float32 world-space intersection: off the exact one by up to this many
@@ -243,14 +260,65 @@ def toward(blender: np.ndarray, core: np.ndarray, bound: np.ndarray) -> np.ndarr
     return out
 
 
-def emulate(scene, engine: str, mode: str, packed_normals: bool | None = None, version=None):
+def llvmpipe_srgb_decode(encoded: np.ndarray) -> np.ndarray:
+    """Mesa llvmpipe's decoding of 8-bit sRGB texels (values b / 255) to linear: its cubic
+    approximation of the sRGB curve (module docstring)."""
+    b = np.round(np.asarray(encoded, dtype=np.float64) * 255.0)
+    x = b / 255.0
+    poly = ((0.3012 * x + 0.6935) * x + 0.0030) * x + 0.0023
+    return np.where(b <= 15.0, b / (12.6 * 255.0), poly).astype(np.float32).astype(np.float64)
+
+
+def _half_nearest(x: np.ndarray) -> np.ndarray:
+    return np.asarray(x, dtype=np.float64).astype(np.float16).astype(np.float64)
+
+
+def eevee_textures(scene, gpu=None):
+    """``scene``'s textures as EEVEE's GPU holds them: a float image as a half-float texture
+    (RGBA16F, rounded to nearest; in sRGB decoded by Blender first, the exact curve), an 8-bit
+    sRGB image decoded per texel by the GPU (``gpu`` 'llvmpipe': that driver's cubic,
+    ``llvmpipe_srgb_decode``; otherwise the exact curve), then filtered as linear values."""
+    from phong_core import texture as texture_core  # noqa: PLC0415
+
+    out, changed = [], False
+    for t in scene.textures:
+        first = t.srgb_encoded and t.srgb_decode_first
+        if t.float_image or first:
+            px = np.array(t.pixels, dtype=np.float64, copy=True)
+            if first:
+                decode = llvmpipe_srgb_decode if (gpu == "llvmpipe" and not t.float_image) else texture_core.srgb_to_linear
+                px[..., :3] = decode(px[..., :3])
+            if t.float_image:
+                px = _half_nearest(px)
+            t = replace(t, pixels=px, srgb_encoded=t.srgb_encoded and not first, srgb_decode_first=False)
+            changed = True
+        out.append(t)
+    return replace(scene, textures=type(scene.textures)(out)) if changed else scene
+
+
+def gpu_name() -> str | None:
+    """'llvmpipe' where the running Blender's GPU is Mesa's llvmpipe (or lavapipe), else None
+    (outside Blender too)."""
+    try:
+        import gpu  # noqa: PLC0415
+
+        return "llvmpipe" if "llvmpipe" in gpu.platform.renderer_get().lower() else None
+    except Exception:  # noqa: BLE001 - no GPU module, no context: nothing known
+        return None
+
+
+def emulate(scene, engine: str, mode: str, packed_normals: bool | None = None, version=None, gpu=None):
     """The core scene as ``engine`` of Blender ``version`` sees it in shading ``mode`` (see the
     module docstring; ``version`` as for ``blender_version``: None is the running Blender).
 
     Normals only matter in per-pixel mode: Gouraud and flat read colours that geometry nodes
     computed from Blender's float corner normals. ``packed_normals`` overrides the version's
-    Cycles normal packing (the probes compare both)."""
+    Cycles normal packing (the probes compare both). ``gpu``: 'llvmpipe' reproduces that
+    driver's sRGB texel decoding in EEVEE (``gpu_name`` tells the running one); EEVEE's
+    half-float textures always (``eevee_textures``)."""
     c = conventions(version)
+    if engine.upper() != "CYCLES":
+        scene = eevee_textures(scene, gpu)
     if engine.upper() == "CYCLES":
         scene = cycles_sample_shift(scene, *c.cycles_sample_offset_px)
         if mode == "phong":

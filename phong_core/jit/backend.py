@@ -69,7 +69,7 @@ class BandKernels:
                 FT[:, 3 * i:3 * i + 3] = fd.p_rel[i].T
         if shading.mode == "phong":
             for i in range(3):
-                FT[:, 9 + 3 * i:12 + 3 * i] = fd.n_world[i].T
+                FT[:, 9 + 3 * i:12 + 3 * i] = fd.n_blend[i].T
             FT[:, 18:21] = fd.ng_world.T
         ER = k.eye_ray_table(FT) if (needs_points and cam.perspective and not screen and nf) else np.zeros((0, 12))
         one_material = setup.materials.shininess.shape[0] == 1

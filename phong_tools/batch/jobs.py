@@ -287,18 +287,30 @@ class SceneJob:
         # the render's estimated peak memory against what the machine has, before allocating it
         limits_mod.check_render(scene.triangle_count, sum(m.positions.shape[0] for m in scene.meshes),
                                 scene.render.width, scene.render.height, 1, bounds)
-        renderer = Renderer(scene)
-        core_cache: dict[str, tuple] = {}
+        from phong_core import texture as texture_mod  # noqa: PLC0415
+
+        renderers = {"cycles": Renderer(scene)}
+        if texture_mod.gpu_decoded(scene):
+            # EEVEE's per-pixel shader decodes sRGB texels before filtering (texture.for_engine);
+            # the Gouraud and flat setups read textures in Geometry Nodes, as Cycles does
+            renderers["eevee"] = Renderer(texture_mod.for_engine(scene, "eevee"))
+
+        def variant(engine, shading):
+            return "eevee" if engine == "eevee" and shading == "phong" and "eevee" in renderers else "cycles"
+
+        core_cache: dict[tuple, tuple] = {}
         core_surface: dict = {}
         backend = getattr(self.args, "backend", "numpy")
         for w in worker["runs"]:  # the core renders first, one per shading mode (one renderer, in order)
             shading = w["shading"]
-            if w.get("ok") and shading not in core_cache:
+            key = (variant(w["engine"], shading), shading)
+            if w.get("ok") and key not in core_cache:
+                renderer = renderers[key[0]]
                 res = renderer.render(shading=shading, backend=backend)
                 # core_seconds: the render and the renderer's set-up, as one core process spends them
-                core_cache[shading] = (res.rgba, renderer.setup_seconds + res.seconds,
-                                       {**res.stats, "setup_seconds": renderer.setup_seconds})
-                core_surface[shading] = res.surface
+                core_cache[key] = (res.rgba, renderer.setup_seconds + res.seconds,
+                                   {**res.stats, "setup_seconds": renderer.setup_seconds})
+                core_surface[key] = res.surface
 
         def one_run(w):
             """(entry, error or None) of one node-setup run: its comparison and images."""
@@ -309,11 +321,12 @@ class SceneJob:
             if not w.get("ok"):
                 entry.update(status="error", error=w.get("error"))
                 return entry, f"{engine}/{shading}: {w.get('error')}"
-            core, core_s, stats = core_cache[shading]
+            key = (variant(engine, shading), shading)
+            core, core_s, stats = core_cache[key]
             blender = blender_image(run_dir, scene.color_space)
             if blender.shape[2] == 3:
                 blender = np.concatenate([blender, np.ones_like(blender[..., :1])], axis=2)
-            same = same_surface(tmp, worker, engine, core_surface[shading])
+            same = same_surface(tmp, worker, engine, core_surface[key])
             if blender.shape != core.shape:
                 entry.update(status="error", error=f"image sizes differ: Blender {blender.shape[1]}x{blender.shape[0]}, "
                                                     f"core {core.shape[1]}x{core.shape[0]}")

@@ -166,14 +166,27 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
 
     info = worker["native"]
     shadows = bool(info.get("shadows"))  # Blender's native renders kept hard shadows: the core casts them too
+    from phong_core import texture as texture_mod  # noqa: PLC0415
+
     scene = load_scene(tmp / "native" / "scene.json", limits)
     cs, bg = scene.color_space, scene.background
-    default = Renderer(scene)
+    # the file's own materials sample their images in the engine's shaders: EEVEE decodes sRGB
+    # texels before filtering (texture.for_engine), so a scene with such a filtered image gets
+    # a core render per engine; otherwise both engines share one
+    scenes = {"cycles": scene}
+    if texture_mod.gpu_decoded(scene):
+        scenes["eevee"] = texture_mod.for_engine(scene, "eevee")
+
+    def variant(engine):
+        return engine if engine in scenes else "cycles"
+
     core_default: dict = {}
-    if any(e.get("ok") for e in info["engines"].values()):  # the core's renders first, shared by both engines
+    ok = {variant(engine) for engine, e in info["engines"].items() if e.get("ok")}
+    for v in sorted(ok):  # the core's renders first, shared by the engines that sample alike
+        default = Renderer(scenes[v])
         for shading in shadings:
             res = default.render(shading=shading, backend=backend, shadows=shadows)
-            core_default[shading] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
+            core_default[(v, shading)] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
 
     def one_engine(item):
         """(runs, Blender's native image or None) of one engine."""
@@ -205,7 +218,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
         for shading in shadings:
             entry = {**base, "shading": shading, "status": "ok", "error": None,
                      "blender_seconds": e.get("blender_seconds"), "passes": e.get("passes"), "noise_floor": floor}
-            core, core_s, surface, material = core_default[shading]
+            core, core_s, surface, material = core_default[(variant(engine), shading)]
             names = [m.name for m in scene.materials]
             same = same_surface(tmp, worker, engine, surface)
             out_dir = run_dir / shading
@@ -225,7 +238,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
                 def try_fit(only):
                     key = frozenset(only)
                     if key not in fitted_renderers:
-                        fitted_renderers[key] = Renderer(fitted_scene(scene, usable, key))
+                        fitted_renderers[key] = Renderer(fitted_scene(scenes[variant(engine)], usable, key))
                     res = fitted_renderers[key].render(shading=shading, backend=backend, shadows=shadows)
                     c = compare.compare(res.rgba, blender, cs, same_surface=same, metrics=METRICS, background=bg)
                     return key, res, c

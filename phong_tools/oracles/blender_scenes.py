@@ -177,7 +177,7 @@ def max_abs(a, b, mask):
 
 
 # ----------------------------------------------------------------------------- instances
-INSTANCE_KINDS = ("collection", "nested", "gn_points")
+INSTANCE_KINDS = ("collection", "nested", "gn_points", "linked", "single")  # and each "<kind>_skewed"
 
 
 def _lit_stage(scene, width, height):
@@ -225,6 +225,17 @@ def instance_scene(kind: str, width=96, height=72):
     rotated and scaled, and those instances instanced again on a second line)."""
     scene = reset()
     red, blue = _lit_stage(scene, width, height)
+    skewed = kind.endswith("_skewed")  # smooth instances with a non-uniform scale (Mesh.weighted_normals)
+    kind = kind.removesuffix("_skewed")
+    if kind in ("linked", "single"):  # a smooth sphere's mesh used by two objects, or by one
+        a = uv_sphere("BallA", 16, 8, (-0.9, 0.0, 0.0), 0.6, mat=red)
+        a.scale = (1.0, 1.4, 0.7) if skewed else (1.1, 1.1, 1.1)
+        if kind == "linked":
+            b = bpy.data.objects.new("BallB", a.data)
+            scene.collection.objects.link(b)
+            b.location, b.rotation_euler = (0.9, -0.5, 0.1), (0.3, 0.0, 0.5)
+            b.scale = (0.8, 0.8, 1.2) if skewed else (0.9, 0.9, 0.9)
+        return scene
     if kind == "collection":
         sphere = uv_sphere("PropSphere", 16, 8, (0.0, 0.0, 0.0), 0.5, mat=red)
         bpy.ops.mesh.primitive_cube_add(size=0.6, location=(0.9, 0.0, 0.0))
@@ -233,7 +244,7 @@ def instance_scene(kind: str, width=96, height=72):
         cube.data.materials.append(blue)
         cube.scale = (1.0, 1.5, 0.7)  # flat faces: a non-uniform scale keeps their normals' directions exact
         props = _collection("Props", [sphere, cube])
-        _instancer(scene, "PropsA", props, (-1.2, 0.2, -0.3), (0.0, 0.0, 0.4), (1.2, 1.2, 1.2))
+        _instancer(scene, "PropsA", props, (-1.2, 0.2, -0.3), (0.0, 0.0, 0.4), (1.0, 1.3, 0.8) if skewed else (1.2, 1.2, 1.2))
         _instancer(scene, "PropsB", props, (0.6, -0.8, -0.2), (0.3, 0.0, -0.6), (-0.9, 0.9, 0.9))
     elif kind == "nested":
         bpy.ops.mesh.primitive_cube_add(size=0.5, location=(0.0, 0.0, 0.3))
@@ -245,7 +256,7 @@ def instance_scene(kind: str, width=96, height=72):
         outer = _collection("Outer", [ball])
         _instancer(scene, "InnerInOuter", inner, (0.8, 0.0, 0.0), (0.0, 0.5, 0.3), (1.2, 1.0, 1.0), parent_coll=outer)
         _instancer(scene, "OuterA", outer, (-1.0, 0.0, -0.4), (0.0, 0.0, 0.7))
-        _instancer(scene, "OuterB", outer, (0.9, -1.0, -0.5), (0.0, 0.0, -0.4), (0.85, 0.85, 0.85))
+        _instancer(scene, "OuterB", outer, (0.9, -1.0, -0.5), (0.0, 0.0, -0.4), (0.8, 0.8, 1.1) if skewed else (0.85, 0.85, 0.85))
     elif kind == "gn_points":
         bpy.ops.mesh.primitive_plane_add(size=0.2, location=(-1.2, 0.0, -0.4))
         host = bpy.context.object

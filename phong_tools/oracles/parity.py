@@ -54,13 +54,14 @@ def run_case(kind: str, fog: bool, mode: str, engine: str, out_dir: Path | None 
     from . import blender_scenes as bs  # noqa: PLC0415
 
     scene = bs.parity_scene(kind, fog, width, height) if build is None else build()
-    core_scene, _ = pipeline.extract(scene, shading=mode)
+    core_scene, _ = pipeline.extract(scene, shading=mode, engine=engine, shader_textures=mode == "phong")
     core = phong_core.render(core_scene).rgba
-    explained_scene = precision.emulate(core_scene, engine, mode)  # this Blender's conventions
-    explained = precision.render_target(phong_core.render(explained_scene).rgba, engine)
     path = (out_dir or Path("out/parity")) / f"{engine.lower()}_{mode}_{kind}_{'fog' if fog else 'nofog'}.exr"
     with pipeline.phong_setup(scene, core_scene, mode) as report:
         blender, seconds = pipeline.render(scene, engine, path)
+    # this Blender's conventions (and its GPU's, known once it has rendered)
+    explained_scene = precision.emulate(core_scene, engine, mode, gpu=precision.gpu_name())
+    explained = precision.render_target(phong_core.render(explained_scene).rgba, engine)
     raw_c, exp_c = compare(core, blender, core_scene.color_space), compare(explained, blender, core_scene.color_space)
     both = (explained[..., 3] > 0.999) & (blender[..., 3] > 0.999)
     diff = np.abs(explained[..., :3] - blender[..., :3])

@@ -132,3 +132,46 @@ def test_collection_instances_in_gouraud_are_named_as_lit_at_their_source(tmp_pa
         pass
     assert any(n.startswith("PropsA: its collection instances are lit where their source objects stand")
                for n in report.notes)
+
+
+# Smooth meshes under a non-uniform scale. Cycles keeps a mesh that several instances (or
+# objects) share in object space, interpolates its normals there and maps the blend by the
+# inverse transpose; a mesh used once is mapped into world space first, normal by normal. The
+# extraction gives a shared mesh's mapped normals their lengths (Mesh.weighted_normals), whose
+# blend is the map of the blend. Measured before: the collection scene with an instance scaled
+# (1, 1.3, 0.8) max ΔE 2.0, p99 0.23, also explained; the nested one with (0.8, 0.8, 1.1) 1.1.
+SKEWED = ["collection_skewed", "nested_skewed", "linked_skewed", "single_skewed"]
+
+
+def test_only_shared_meshes_under_a_non_uniform_scale_get_weighted_normals():
+    for kind, want in (("linked_skewed", {"BallA": True, "BallB": True}), ("single_skewed", {"BallA": False}),
+                       ("linked", {"BallA": False, "BallB": False})):
+        core_scene, _ = extract.extract_scene(bs.instance_scene(kind))
+        got = {m.name: m.weighted_normals for m in core_scene.meshes if m.name.startswith("Ball")}
+        assert got == want, (kind, got)
+        for m in core_scene.meshes:
+            lengths = np.linalg.norm(m.corner_normals, axis=2)
+            assert m.weighted_normals or np.allclose(lengths, 1.0)  # unit unless weighted
+    core_scene, _ = extract.extract_scene(bs.instance_scene("collection_skewed"))
+    spheres = [m for m in core_scene.meshes if m.name.startswith("PropSphere")]
+    assert len(spheres) == 2 and any(m.weighted_normals for m in spheres)
+
+
+@pytest.mark.parametrize("kind", SKEWED)
+def test_smooth_instances_with_a_non_uniform_scale_reach_parity_cycles(kind, tmp_path):
+    case = run_case(kind, False, "phong", "CYCLES", tmp_path, build=lambda: bs.instance_scene(kind))
+    # The explanation packs a shared mesh's normals octahedrally in world space, where Cycles packs
+    # them in object space and maps the rounded normal: nearly, not exactly, the same rounding.
+    # Measured explained: max ΔE 0.00504 (collection), p99 0.00165 (linked), 0.00111 (single: the
+    # skewed ellipsoid of a mesh used once); raw max abs 0.00122 (linked: the larger, brighter
+    # ellipsoids under Cycles' 2^-11 px sample offset, 0.0048 ΔE p99 ... within the as-is p99).
+    explained_limits = dict(CYCLES_EXPLAINED, de_max=0.0075, de_p99=0.003)
+    raw_limits = dict(CYCLES_AS_IS, max_abs=2e-3) if kind == "linked_skewed" else CYCLES_AS_IS
+    if kind.removesuffix("_skewed") in EDGE_PIXELS:
+        raw_limits = {k: v for k, v in CYCLES_AS_IS.items() if k not in ("max_abs", "de_max")}
+    problems = _check(case, "raw", raw_limits) + _check(case, "explained", explained_limits)
+    print(f"{kind}: {case['raw']['pixels']} px, raw max abs {case['raw']['max_abs']:.2g} ΔE max "
+          f"{case['raw']['de_max']:.3g} p99 {case['raw']['de_p99']:.3g}; explained max abs "
+          f"{case['explained']['max_abs']:.2g} ΔE max {case['explained']['de_max']:.3g}")
+    assert case["raw"]["pixels"] > 500
+    assert not problems, _save(case, problems)

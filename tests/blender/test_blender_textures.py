@@ -49,14 +49,11 @@ def test_extraction_reads_the_image_as_blender_does(images):
     (lin,) = extract.extract_scene(bs.texture_scene(exr, color_space="Linear Rec.709"))[0].textures
     assert not lin.srgb_encoded and np.allclose(lin.pixels[..., :3], fpx[::-1], atol=1e-6)
     assert lin.pixels[..., :3].max() > 1.0
-    # an sRGB float image: decoded by the sRGB curve on reading, and noted (Cycles renders it
-    # otherwise: up to 0.33 apart, not reproduced yet)
+    # an sRGB float image: kept encoded, as Cycles keeps it (decoded after the interpolation)
     core_scene, skipped = extract.extract_scene(bs.texture_scene(exr, color_space="sRGB"))
-    (dec,) = core_scene.textures
-    x = fpx[::-1]
-    want = np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
-    assert not dec.srgb_encoded and np.allclose(dec.pixels[..., :3], want, rtol=1e-5)
-    assert any("float image in sRGB" in why for _, why in skipped)
+    (enc,) = core_scene.textures
+    assert enc.srgb_encoded and enc.float_image and np.allclose(enc.pixels[..., :3], fpx[::-1], atol=1e-6)
+    assert not raw.float_image and lin.float_image
 
 
 def test_a_missing_image_is_magenta_and_noted(images):
@@ -101,7 +98,8 @@ def _render_native(scene, engine, path):
 CASES = [("png", "Closest", "REPEAT", "sRGB", "Base Color"), ("png", "Linear", "EXTEND", "sRGB", "Base Color"),
          ("png", "Cubic", "CLIP", "sRGB", "Base Color"), ("png", "Linear", "MIRROR", "sRGB", "Base Color"),
          ("png", "Cubic", "REPEAT", "Non-Color", "Base Color"), ("exr", "Linear", "REPEAT", "Linear Rec.709", "Base Color"),
-         ("exr", "Cubic", "EXTEND", "Linear Rec.709", "Base Color"), ("png", "Linear", "REPEAT", "sRGB", "Emission Color"),
+         ("exr", "Cubic", "EXTEND", "Linear Rec.709", "Base Color"), ("exr", "Linear", "REPEAT", "sRGB", "Base Color"),
+         ("exr", "Cubic", "MIRROR", "sRGB", "Emission Color"), ("png", "Linear", "REPEAT", "sRGB", "Emission Color"),
          ("png", "Closest", "CLIP", "sRGB", "Diffuse"), ("missing", "Linear", "REPEAT", "sRGB", "Base Color")]
 
 
@@ -111,7 +109,13 @@ def test_textured_parity_cycles(images, image, interpolation, extension, space, 
     name = f"{image}_{interpolation}_{extension}_{space.replace(' ', '')}_{socket.replace(' ', '')}"
     case = run_case(name, False, "phong", "CYCLES", tmp_path,
                     build=lambda: bs.texture_scene(path, interpolation, extension, space, socket))
-    problems = _check(case, "raw", CYCLES_AS_IS) + _check(case, "explained", CYCLES_EXPLAINED)
+    raw = CYCLES_AS_IS
+    if image == "exr" and space == "sRGB":
+        # the float image in sRGB decodes to colours up to 2.5 with steep texel-to-texel steps, on
+        # which Cycles' 2^-11 px sample offset (reproduced in the explained render) moves the raw
+        # colour more: measured raw ΔE max 0.181, p99 0.0248 (Linear REPEAT); explained 8.5e-6 max abs
+        raw = {**CYCLES_AS_IS, "de_max": 0.25, "de_p99": 0.03}
+    problems = _check(case, "raw", raw) + _check(case, "explained", CYCLES_EXPLAINED)
     print(f"{name}: {case['raw']['pixels']} px, raw max abs {case['raw']['max_abs']:.2g} ΔE max "
           f"{case['raw']['de_max']:.3g} p99 {case['raw']['de_p99']:.3g}; explained max abs "
           f"{case['explained']['max_abs']:.2g} ΔE max {case['explained']['de_max']:.3g}")

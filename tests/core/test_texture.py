@@ -5,6 +5,7 @@ seams under Gouraud, the scene file's textures and UVs, and bad texture referenc
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -219,3 +220,46 @@ def test_flat_samples_the_polygons_mean_uv():
     # two separate triangles: each its own mean UV
     img = pc.render(scene, shading="flat").rgba
     assert np.allclose(img[34, 40, :3], (0.0, 0.0, 2.0)) and np.allclose(img[14, 24, :3], (0.5, 0.0, 0.0))
+
+
+# ----------------------------------------------------------------------------- engines' sRGB order
+def test_srgb_decode_first_interpolates_the_decoded_texels():
+    """EEVEE's order (a GPU sRGB texture): each texel decoded, then interpolated."""
+    enc = np.zeros((1, 2, 4))
+    enc[0, 0, :3], enc[0, 1, :3] = 0.2, 0.8
+    u, v = np.array([0.5, 0.375]), np.array([0.5, 0.5])  # halfway between the centres; a quarter of the way
+    got = tx.sample(enc, u, v, "Linear", "EXTEND", srgb_encoded=True, srgb_decode_first=True)[0]
+    dec = [((c + 0.055) / 1.055) ** 2.4 for c in (0.2, 0.8)]
+    assert np.allclose(got, [0.5 * dec[0] + 0.5 * dec[1], 0.75 * dec[0] + 0.25 * dec[1]])
+    after = tx.sample(enc, u, v, "Linear", "EXTEND", srgb_encoded=True)[0]
+    assert abs(after[0] - ((0.5 + 0.055) / 1.055) ** 2.4) < 1e-12 and abs(after[0] - got[0]) > 0.05
+    # Closest reads one texel: the order does not matter
+    assert np.array_equal(tx.sample(enc, u, v, "Closest", "EXTEND", True, True), tx.sample(enc, u, v, "Closest", "EXTEND", True))
+
+
+def test_for_engine_sets_the_order_of_srgb_textures_only():
+    srgb = Texture(name="s", pixels=IMG, srgb_encoded=True)
+    lin = Texture(name="l", pixels=IMG)
+    scene = _quad_scene(srgb)
+    scene = dataclasses.replace(scene, textures=(srgb, lin))
+    eevee = tx.for_engine(scene, "eevee")
+    assert [t.srgb_decode_first for t in eevee.textures] == [True, False]
+    assert tx.for_engine(scene, "cycles") is scene and tx.for_engine(scene, "EEVEE", shader_textures=False) is scene
+    assert tx.for_engine(eevee, "cycles").textures[0].srgb_decode_first is False
+    assert tx.gpu_decoded(scene) and not tx.gpu_decoded(_quad_scene(lin))
+    assert not tx.gpu_decoded(_quad_scene(Texture(name="c", pixels=IMG, srgb_encoded=True, interpolation="Closest")))
+
+
+def test_eevee_order_renders_as_a_texture_decoded_beforehand(tmp_path):
+    """A second way to the same image: the texels decoded here and sampled as linear values."""
+    enc = np.clip(IMG, 0.0, 1.0)
+    scene = tx.for_engine(_quad_scene(Texture(name="t", pixels=enc, interpolation="Cubic", srgb_encoded=True)), "eevee")
+    dec = enc.copy()
+    dec[..., :3] = tx.srgb_to_linear(enc[..., :3])
+    ref = _quad_scene(Texture(name="t", pixels=dec, interpolation="Cubic"))
+    got, want = pc.render(scene).rgba, pc.render(ref).rgba
+    assert np.abs(got - want).max() < 1e-6
+    cycles = _quad_scene(Texture(name="t", pixels=enc, interpolation="Cubic", srgb_encoded=True))
+    assert np.abs(got - pc.render(cycles).rgba).max() > 1e-3
+    save_scene(scene, tmp_path / "s")
+    assert load_scene(tmp_path / "s.json").textures[0].srgb_decode_first
