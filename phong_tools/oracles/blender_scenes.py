@@ -218,8 +218,10 @@ def _instancer(scene, name, coll, location, rotation=(0.0, 0.0, 0.0), scale=(1.0
 
 def instance_scene(kind: str, width=96, height=72):
     """Instances the extraction realizes: 'collection' (a collection of a smooth sphere and a
-    non-uniformly scaled cube instanced twice with rotations, a uniform and a mirrored scale;
-    smooth meshes instanced with a non-uniform scale differ: docs/blender-parity.md), 'nested' (instances of
+    non-uniformly scaled cube instanced twice with rotations, a uniform and a mirrored scale),
+    'linked' (one smooth sphere mesh used by two objects), 'single' (a sphere object alone), and
+    each '<kind>_skewed', where a smooth instance (or object) has a non-uniform scale
+    (Mesh.weighted_normals, docs/blender-parity.md section 9), 'nested' (instances of
     instances: a collection holding an instance of another collection, instanced itself), and
     'gn_points' (Geometry Nodes: ico spheres with Set Material instanced on the points of a line,
     rotated and scaled, and those instances instanced again on a second line)."""
