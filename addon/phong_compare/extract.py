@@ -91,7 +91,7 @@ def extract_scene(bl_scene, depsgraph=None, *, shading=None, mapping_only=False,
         scene, skipped = extract_scene(bl_scene, depsgraph, shading=shading, mapping_only=mapping_only,
                                        mesh_cache=mesh_cache, viewport=viewport)
         scene = texture_core.for_engine(scene, engine, shader_textures)
-        if render_setup_engine_is_eevee(engine) and shader_textures:
+        if _is_eevee(engine) and shader_textures:
             skipped = skipped + eevee_texture_notes(scene)
         return scene, skipped
     if bl_scene is None:
@@ -110,7 +110,7 @@ def extract_scene(bl_scene, depsgraph=None, *, shading=None, mapping_only=False,
     return _with_render_depsgraph(bl_scene, lambda dg: _extract(bl_scene, dg, shading, mapping_only, mesh_cache))
 
 
-def render_setup_engine_is_eevee(engine: str) -> bool:
+def _is_eevee(engine: str) -> bool:
     return str(engine).strip().upper() in ("EEVEE", "BLENDER_EEVEE", "BLENDER_EEVEE_NEXT")
 
 

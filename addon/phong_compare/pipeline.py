@@ -350,6 +350,8 @@ def run_task(task: dict) -> dict:
     set_size(bl_scene, task.get("resolution"), task.get("scale"))
     t_open = time.perf_counter()
     core_scene, skipped = extract(bl_scene)
+    if "eevee" in [str(e).lower() for e in task.get("engines", ())]:  # EEVEE's filtering, named (extract.py)
+        skipped = skipped + [(n, f"EEVEE: {why}") for n, why in extract_mod.eevee_texture_notes(core_scene)]
     features = unmodelled.scan(bl_scene)  # what Blender draws that the core does not model
     skipped = skipped + [(f["name"], f"{unmodelled.KINDS[f['kind']]}: {f['detail']}") for f in features]
     if not core_scene.meshes:
