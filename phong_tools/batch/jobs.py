@@ -303,14 +303,14 @@ class SceneJob:
         backend = getattr(self.args, "backend", "numpy")
         for w in worker["runs"]:  # the core renders first, one per shading mode (one renderer, in order)
             shading = w["shading"]
-            key = (variant(w["engine"], shading), shading)
-            if w.get("ok") and key not in core_cache:
-                renderer = renderers[key[0]]
+            ck = (variant(w["engine"], shading), shading)  # not ``key``: that is the scene's result key
+            if w.get("ok") and ck not in core_cache:
+                renderer = renderers[ck[0]]
                 res = renderer.render(shading=shading, backend=backend)
                 # core_seconds: the render and the renderer's set-up, as one core process spends them
-                core_cache[key] = (res.rgba, renderer.setup_seconds + res.seconds,
-                                   {**res.stats, "setup_seconds": renderer.setup_seconds})
-                core_surface[key] = res.surface
+                core_cache[ck] = (res.rgba, renderer.setup_seconds + res.seconds,
+                                  {**res.stats, "setup_seconds": renderer.setup_seconds})
+                core_surface[ck] = res.surface
 
         def one_run(w):
             """(entry, error or None) of one node-setup run: its comparison and images."""
@@ -321,12 +321,12 @@ class SceneJob:
             if not w.get("ok"):
                 entry.update(status="error", error=w.get("error"))
                 return entry, f"{engine}/{shading}: {w.get('error')}"
-            key = (variant(engine, shading), shading)
-            core, core_s, stats = core_cache[key]
+            ck = (variant(engine, shading), shading)
+            core, core_s, stats = core_cache[ck]
             blender = blender_image(run_dir, scene.color_space)
             if blender.shape[2] == 3:
                 blender = np.concatenate([blender, np.ones_like(blender[..., :1])], axis=2)
-            same = same_surface(tmp, worker, engine, core_surface[key])
+            same = same_surface(tmp, worker, engine, core_surface[ck])
             if blender.shape != core.shape:
                 entry.update(status="error", error=f"image sizes differ: Blender {blender.shape[1]}x{blender.shape[0]}, "
                                                     f"core {core.shape[1]}x{core.shape[0]}")
