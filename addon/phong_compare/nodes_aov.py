@@ -229,8 +229,8 @@ def _mode_notes(core_scene, mode: str, unlit) -> list[str]:
                        if t and not nodes_geometry.textures_built(mode, textures[t])})
         if left:
             notes.append(f"material '{m.name}': its textures ({', '.join(left)}) are not built for {mode} (CLIP with "
-                         "Closest or an 8-bit sRGB image, or an 8-bit sRGB image before Blender 5.3, which the "
-                         "Geometry Nodes Image Texture samples otherwise); it uses the material's factors without them")
+                         "Closest or an 8-bit sRGB image, an 8-bit sRGB image before Blender 5.3, or a float image "
+                         "in sRGB, which the Geometry Nodes Image Texture samples otherwise); it uses the material's factors without them")
     return notes
 
 

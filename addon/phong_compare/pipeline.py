@@ -189,13 +189,16 @@ def set_size(bl_scene, resolution=None, scale=None) -> tuple[int, int]:
 
 
 # ----------------------------------------------------------------------------- extract
-def extract(bl_scene, *, shading=None, depsgraph=None, mapping_only=False, mesh_cache=None, viewport=False):
+def extract(bl_scene, *, shading=None, depsgraph=None, mapping_only=False, mesh_cache=None, viewport=False,
+            engine=None, shader_textures=True):
     """(core scene, skipped) of ``bl_scene`` (extract.extract_scene; ``mapping_only``: the
     default mapping from Blender's own materials and lights, Phong properties ignored;
     ``mesh_cache``, ``viewport``: the render engine's viewport, which re-reads only the objects
-    that changed and renders the 3D View's own view)."""
+    that changed and renders the 3D View's own view; ``engine``, ``shader_textures``: the
+    textures sampled as that engine's shaders sample them, phong_core.texture.for_engine)."""
     return extract_mod.extract_scene(bl_scene, depsgraph, shading=shading, mapping_only=mapping_only,
-                                     mesh_cache=mesh_cache, viewport=viewport)
+                                     mesh_cache=mesh_cache, viewport=viewport, engine=engine,
+                                     shader_textures=shader_textures)
 
 
 def extract_file(path, *, scene=None, shading=None, allowed=None, notes=None):
@@ -353,6 +356,8 @@ def run_task(task: dict) -> dict:
     set_size(bl_scene, task.get("resolution"), task.get("scale"))
     t_open = time.perf_counter()
     core_scene, skipped = extract(bl_scene)
+    if "eevee" in [str(e).lower() for e in task.get("engines", ())]:  # EEVEE's filtering, named (extract.py)
+        skipped = skipped + [(n, f"EEVEE: {why}") for n, why in extract_mod.eevee_texture_notes(core_scene)]
     features = unmodelled.scan(bl_scene)  # what Blender draws that the core does not model
     skipped = skipped + [(f["name"], f"{unmodelled.KINDS[f['kind']]}: {f['detail']}") for f in features]
     if not core_scene.meshes:

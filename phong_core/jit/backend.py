@@ -79,6 +79,11 @@ class BandKernels:
                     table = k.face_table if hi - lo >= PARALLEL_ROWS else k.face_table_serial
                     table(faces, lo, hi, int(first[i]), geometry.positions, geometry.triangles,
                                  _c(nrm, np.float64), geometry.face_normal, eye, want_p, want_n, FT)
+        if shading.mode == "phong" and nf and any(geometry.weighted):
+            # a shared mesh under a non-uniform scale: per-pixel Phong blends its weighted
+            # normals (FaceData.n_blend), not the unit ones the compiled table gathers
+            for i in range(3):
+                FT[:, 9 + 3 * i:12 + 3 * i] = fd.n_blend[i].T
         ER = k.eye_ray_table(FT) if (needs_points and cam.perspective and not screen and nf) else np.zeros((0, 12))
         one_material = setup.materials.shininess.shape[0] == 1
         MATF = np.zeros(nf, dtype=np.int64) if one_material else _c(fd.material, np.int64)

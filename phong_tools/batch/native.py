@@ -169,14 +169,27 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
 
     info = worker["native"]
     shadows = bool(info.get("shadows"))  # Blender's native renders kept hard shadows: the core casts them too
+    from phong_core import texture as texture_mod  # noqa: PLC0415
+
     scene = load_scene(tmp / "native" / "scene.json", limits)
     cs, bg = scene.color_space, scene.background
-    default = Renderer(scene)
+    # the file's own materials sample their images in the engine's shaders: EEVEE decodes sRGB
+    # texels before filtering (texture.for_engine), so a scene with such a filtered image gets
+    # a core render per engine; otherwise both engines share one
+    scenes = {"cycles": scene}
+    if texture_mod.gpu_decoded(scene):
+        scenes["eevee"] = texture_mod.for_engine(scene, "eevee")
+
+    def variant(engine):
+        return engine if engine in scenes else "cycles"
+
     core_default: dict = {}
-    if any(e.get("ok") for e in info["engines"].values()):  # the core's renders first, shared by both engines
+    ok = {variant(engine) for engine, e in info["engines"].items() if e.get("ok")}
+    for v in sorted(ok):  # the core's renders first, shared by the engines that sample alike
+        default = Renderer(scenes[v])
         for shading in shadings:
             res = default.render(shading=shading, backend=backend, shadows=shadows)
-            core_default[shading] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
+            core_default[(v, shading)] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
     names = [m.name for m in scene.materials]
 
     def prepare(item):
@@ -217,7 +230,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
         fits, usable, fit_error = ctx["fits"], ctx["usable"], ctx["fit_error"]
         entry = {**ctx["base"], "shading": shading, "status": "ok", "error": None,
                  "blender_seconds": e.get("blender_seconds"), "passes": e.get("passes"), "noise_floor": floor}
-        core, core_s, surface, material = core_default[shading]
+        core, core_s, surface, material = core_default[(variant(engine), shading)]
         same = same_surface(tmp, worker, engine, surface)
         out_dir = run_dir / shading
         out_dir.mkdir(exist_ok=True)
@@ -237,7 +250,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
                 key = frozenset(only)
                 with ctx["lock"]:  # the engine's fitted renderers, shared by its shadings
                     if key not in ctx["renderers"]:
-                        ctx["renderers"][key] = (Renderer(fitted_scene(scene, usable, key)), threading.Lock())
+                        ctx["renderers"][key] = (Renderer(fitted_scene(scenes[variant(engine)], usable, key)), threading.Lock())
                     renderer, lock = ctx["renderers"][key]
                 with lock:
                     res = renderer.render(shading=shading, backend=backend, shadows=shadows)
