@@ -68,6 +68,17 @@ def _backend(bl_scene) -> str:
     return core_backend(bl_scene)[0]
 
 
+def metrics_backend(bl_scene) -> str:
+    """How Compare computes the per-pixel CIEDE2000 and ΔE ITP: with the compiled loop
+    (phong_core/jit/metrics.py, 'numba') where the scene's Core Backend renders with numba,
+    else with colour-science ('numpy', the reference; Blender's own Python has no numba). The
+    compiled loop's values equal colour-science's to a few ulp (tests/core/test_compare_compiled.py;
+    the panel's figures are the same, tests/addon/test_compare_metrics.py); its compile lands
+    where the core's kernels compile, at the first render of a numba backend (numba's cache
+    after that)."""
+    return "numba" if _backend(bl_scene) == "numba" else "numpy"
+
+
 def core_image(core_scene, span=(0.0, 1.0), backend: str = "numpy") -> Work:
     """The core render (one sample per pixel centre) as worker-thread work; its result is the
     RenderResult, with ``seconds`` including the renderer's set-up. ``backend``: the core's
@@ -258,11 +269,11 @@ def compare_steps(bl_scene, engine: str, native: bool = False, use_existing: boo
         raise UserError(f"the images differ in size ({a.shape[1]}x{a.shape[0]} core, "
                         f"{b.shape[1]}x{b.shape[0]} Blender): render both again")
 
+    metrics = metrics_backend(bl_scene)
+
     def measure(report_progress):
         t0 = time.perf_counter()
-        # colour-science, not the compiled loop: numba's first compile (seconds) must not land
-        # inside a Compare click, and Blender's own Python has no numba
-        comparison = core.module("compare").compare(a, b, color_space, same_surface=same, backend="numpy")
+        comparison = core.module("compare").compare(a, b, color_space, same_surface=same, backend=metrics)
         report_progress(0.8)
         heat, vmax = core.module("heatmap").heat_rgba(comparison.heat, marks=comparison.visibility)
         seconds = time.perf_counter() - t0

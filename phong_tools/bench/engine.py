@@ -131,8 +131,10 @@ def gui(blend: Path, frames: int, width: int, height: int, out: Path) -> dict:
     if exe is None or shutil.which("xvfb-run") is None:
         return {"error": "needs 'blender' and 'xvfb-run' on PATH"}
     out.mkdir(parents=True, exist_ok=True)
-    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", exe, "--factory-startup", "-p", "0", "0",
-           str(width), str(max(height + 120, 480)), "-P", str(ROOT / "scripts" / "engine_gui.py"), "--",
+    win_w, win_h = width, max(height + 120, 480)  # the 3D View's region is fitted to the size inside it
+    screen = f"-screen 0 {max(1280, win_w + 64)}x{max(800, win_h + 64)}x24"
+    cmd = ["xvfb-run", "-a", "-s", screen, exe, "--factory-startup", "-p", "0", "0",
+           str(win_w), str(win_h), "-P", str(ROOT / "scripts" / "engine_gui.py"), "--",
            str(out), "--blend", str(blend), "--frames", str(frames), "--size", f"{width}x{height}"]
     bpy_dir = os.path.dirname(importlib.util.find_spec("bpy").origin) if importlib.util.find_spec("bpy") else None
     env = {k: v for k, v in os.environ.items() if not (bpy_dir and bpy_dir in v)}  # no bpy OCIO config for 3.4
@@ -148,6 +150,64 @@ def gui(blend: Path, frames: int, width: int, height: int, out: Path) -> dict:
     r["how"] = f"Blender {r.get('blender')} UI under xvfb-run (Mesa llvmpipe), wm.redraw_timer per frame"
     r["load"] = load()
     return r
+
+
+COURSE_SCENES = "01-20,33"  # blend_scenes/README.md: the course's figures and its toon scene
+
+
+def course_scenes(spec: str = COURSE_SCENES) -> list[Path]:
+    """The bundled scenes numbered in ``spec`` ('01-20,33')."""
+    wanted = set()
+    for part in spec.split(","):
+        lo, _, hi = part.partition("-")
+        wanted.update(range(int(lo), int(hi or lo) + 1))
+    return sorted(p for p in (ROOT / "blend_scenes").glob("*.blend") if int(p.name[:2]) in wanted)
+
+
+def gui_orbits(scenes: list[Path], frames: int, width: int, height: int, out: Path) -> list[dict]:
+    """The orbit in Blender's UI (``gui``) for each scene: the frame rate while the view moves
+    (one whole redraw of the window per orbit step, ``wm.redraw_timer``: the engine's view_draw,
+    Blender's overlays and the buffer swap; 1 / the median redraw) and the seconds from the last
+    step to the engine's own full-resolution frame (``refined_after_s``)."""
+    rows = []
+    for blend in scenes:
+        r = gui(blend, frames, width, height, out / blend.stem)
+        s = r.get("summary") or {}
+        factors = r.get("factors") or []
+        rows.append({"scene": blend.stem, "error": r.get("error") or "; ".join(r.get("errors", [])) or None,
+                     "region": r.get("region"), "redraw_ms": r.get("redraw_ms", {}),
+                     "fps": 1000.0 / r["redraw_ms"]["median_ms"] if r.get("redraw_ms") else None,
+                     "factor": statistics.mode(factors) if factors else None,
+                     "frame_ms": (s.get("frame") or {}).get("median_ms"),
+                     "render_ms": (s.get("render") or {}).get("median_ms"),
+                     "refined_after_s": r.get("refined_after_s"), "depth_ms": r.get("depth_ms"),
+                     "blender": r.get("blender"), "load": r.get("load")})
+        print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def gui_table(rows: list[dict], frames: int, width: int, height: int) -> str:
+    ok = [r for r in rows if r["fps"] is not None]
+    lines = [f"Measured by `python scripts/engine_bench.py --gui-scenes {COURSE_SCENES} --size {width}x{height} "
+             f"--frames {frames}` on {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+             f"{time.strftime('%Y-%m-%d')}: Blender {ok[0]['blender'] if ok else '?'} under xvfb-run (Mesa llvmpipe), "
+             "the 3D View maximized, its region at that size, Rendered shading with Phong (course), the numpy "
+             f"backend (the zips bundle no numba); {frames} orbit steps, each one whole redraw of the window "
+             "(wm.redraw_timer: the engine's view_draw, Blender's overlays, the swap). Frames per second: 1 / "
+             "the median redraw. Refined: seconds from the last step to the engine's own full-resolution frame "
+             f"(its timer, {0.15:.2f} s after the last change, then the full render). Load average "
+             f"{ok[-1]['load'] if ok else '?'} at the end: wall-clock times on a shared machine.", "",
+             "| scene | fps while orbiting | redraw median / p95 (ms) | coarse factor | engine frame (ms) | "
+             "of it the core's render (ms) | refined after (s) |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        if r["fps"] is None:
+            lines.append(f"| {r['scene']} | error: {r['error']} | | | | | |")
+            continue
+        refined = f"{r['refined_after_s']:.2f}" if r["refined_after_s"] is not None else "not within 5 s"
+        lines.append(f"| {r['scene']} | {r['fps']:.1f} | {r['redraw_ms']['median_ms']:.0f} / "
+                     f"{r['redraw_ms']['p95_ms']:.0f} | 1/{r['factor']} | {r['frame_ms']:.1f} | {r['render_ms']:.1f} | "
+                     f"{refined} |")
+    return "\n".join(lines)
 
 
 def f12(runs: int, out: Path) -> dict:
@@ -225,11 +285,25 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", default="1", help="comma list of the viewport's core threads to measure (first: the engine's)")
     ap.add_argument("--gui", action="store_true", help="also the orbit in Blender's UI (blender, xvfb-run)")
     ap.add_argument("--f12", action="store_true", help="also F12 on the benchmark scene against the CLI")
+    ap.add_argument("--gui-scenes", default=None, metavar="NUMBERS",
+                    help=f"only the orbit in Blender's UI on these bundled scenes ('{COURSE_SCENES}': the course's), "
+                         "a table of frame rates (with --publish: into docs/blender.md, section engine-gui)")
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path("out/engine_bench"))
     ap.add_argument("--publish", action="store_true", help="write the tables into docs/blender.md")
     args = ap.parse_args(argv)
     w, h = (int(x) for x in args.size.split("x"))
+    if args.gui_scenes:
+        rows = gui_orbits(course_scenes(args.gui_scenes), args.frames, w, h, args.out / "gui-scenes")
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "engine_gui_scenes.json").write_text(json.dumps(rows, indent=1))
+        text = gui_table(rows, args.frames, w, h)
+        print(text)
+        if args.publish:
+            from ..studies.doc_sections import replace_section  # noqa: PLC0415
+
+            replace_section(ROOT / "docs" / "blender.md", "engine-gui", text)
+        return 0
     threads = [int(t) for t in args.threads.split(",")]
     result = {"viewport": viewport(args.scene, args.frames, w, h, threads=threads[0])}
     print(json.dumps(result["viewport"], indent=1), flush=True)

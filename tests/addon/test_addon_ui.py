@@ -11,25 +11,11 @@ as from its button shows its progress in the status bar and stops on a real Esc 
 
 from __future__ import annotations
 
-import shutil
-
 import pytest
 
-from tests.support.addon_support import HOW_TO_GET_BLENDER, blender_executable, built_zips, real_blender_gui_child  # noqa: F401
+from tests.support.addon_support import blender_with_display, built_zips, real_blender_gui_child  # noqa: F401
 
 pytestmark = [pytest.mark.slow]
-
-
-@pytest.fixture(scope="module")
-def blender_with_display():
-    exe = blender_executable()
-    if exe is None:
-        pytest.skip(f"no Blender executable on PATH or in $BLENDER: {HOW_TO_GET_BLENDER}")
-    if shutil.which("xvfb-run") is None:
-        pytest.skip("xvfb-run not found: apt-get install xvfb (Blender's UI needs a display)")
-    if shutil.which("xdotool") is None:
-        pytest.skip("xdotool not found: apt-get install xdotool (clicks and key presses on the display)")
-    return exe
 
 
 def test_compare_shows_the_heat_map_in_a_new_image_editor(blender_with_display, built_zips, tmp_path):

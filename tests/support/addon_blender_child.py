@@ -11,7 +11,7 @@ ARGS: --zip ZIP --kind extension|legacy --steps a,b,... --out RESULT.json [--ima
 Each step records what it observed in the JSON (never what it expected: the test decides).
 Steps: install, classes, no_images, operators, bad_states, fit, default_cube, live, notes,
 persist, disable, enable, uninstall; with a UI (xvfb-run): gui_show, gui_panels, gui_fit,
-gui_live, gui_undo, gui_cancel, gui_ladder. A step may be a generator: with a UI it yields the seconds to
+gui_live, gui_undo, gui_cancel, gui_ladder, gui_walk (--scenes DIR, --shots a,b). A step may be a generator: with a UI it yields the seconds to
 wait (the UI draws, timers and modal operators run in between); in background mode it runs
 through.
 """
@@ -523,8 +523,9 @@ STEPS = {"install": step_install, "fit": step_fit, "no_images": step_no_images, 
 # The GUI steps live in their own file beside this one, executed here as if they stood in this
 # file (addon_blender_gui.py says why it is not imported as a module).
 _GUI = os.path.join(os.path.dirname(os.path.abspath(__file__)), "addon_blender_gui.py")
-with open(_GUI, encoding="utf-8") as _f:
-    exec(compile(_f.read(), _GUI, "exec"))  # noqa: S102 - the project's own test file
+for _path in (_GUI, os.path.join(os.path.dirname(_GUI), "addon_blender_walk.py")):
+    with open(_path, encoding="utf-8") as _f:
+        exec(compile(_f.read(), _path, "exec"))  # noqa: S102 - the project's own test files
 
 
 def _core_backend(a):
@@ -601,7 +602,7 @@ def main():
             bpy.ops.wm.quit_blender()
             return None
 
-    bpy.app.timers.register(later, first_interval=1.5)
+    bpy.app.timers.register(later, first_interval=1.5, persistent=True)  # kept when a step opens a file
 
 
 kind_global = None

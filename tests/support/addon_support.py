@@ -135,8 +135,22 @@ def save_failure_images(name: str, images: dict) -> Path:
     return d
 
 
+@pytest.fixture(scope="module")
+def blender_with_display() -> str:
+    """Blender's executable, skipping (saying how to enable the test) without it, xvfb-run or
+    xdotool: the tests that drive Blender's UI (tests/addon/test_addon_ui.py, test_addon_walkthrough.py)."""
+    exe = blender_executable()
+    if exe is None:
+        pytest.skip(f"no Blender executable on PATH or in $BLENDER: {HOW_TO_GET_BLENDER}")
+    if shutil.which("xvfb-run") is None:
+        pytest.skip("xvfb-run not found: apt-get install xvfb (Blender's UI needs a display)")
+    if shutil.which("xdotool") is None:
+        pytest.skip("xdotool not found: apt-get install xdotool (clicks and key presses on the display)")
+    return exe
+
+
 def real_blender_gui_child(exe: str, built: Path, kind: str, steps: str, tmp: Path, size=(1280, 800),
-                           timeout: float = 300.0, exit_codes=(0,)) -> dict:
+                           timeout: float = 300.0, exit_codes=(0,), **extra) -> dict:
     """A real Blender with its UI on a virtual display (xvfb-run), user folders under ``tmp``.
     ``exit_codes``: Blender's UI exits with status 1 once Esc was pressed in the session (its
     exit status is the break flag G.is_break, which any Esc key press sets)."""
@@ -153,4 +167,4 @@ def real_blender_gui_child(exe: str, built: Path, kind: str, steps: str, tmp: Pa
         raise AssertionError(f"{exe} could not save an empty .blend ({made.returncode}): {made.stderr[-2000:]}")
     return run_child(["xvfb-run", "-a", "-s", f"-screen 0 {w}x{h}x24", exe, str(blend), "--factory-startup",
                       "--window-geometry", "0", "0", w, h, "--python-exit-code", "1", "-P", str(CHILD), "--"],
-                     env, {"zip": built, "kind": kind, "steps": steps}, tmp, timeout=timeout, exit_codes=exit_codes)
+                     env, {"zip": built, "kind": kind, "steps": steps, **extra}, tmp, timeout=timeout, exit_codes=exit_codes)

@@ -58,6 +58,38 @@ class Recorder:
         pass
 
 
+class Drawing:
+    """A real UILayout that records as ``Recorder`` does: each ``prop`` / ``prop_enum`` the panel
+    calls, with the value it draws and whether an enum button is enabled (its layout and every
+    layout above it), then draws it into Blender's layout. With Blender's UI the panels' draw
+    functions get one of these (tests/support/addon_blender_walk.py), so the values recorded are
+    those of the panel on screen."""
+
+    NESTED = ("row", "column", "split", "box", "column_flow", "grid_flow")
+
+    def __init__(self, shown, layout, parents=()):
+        self.__dict__.update(shown=shown, _layout=layout, _parents=parents)
+
+    def __getattr__(self, name):
+        attr = getattr(self._layout, name)
+        if name in self.NESTED:
+            return lambda *a, **k: Drawing(self.shown, attr(*a, **k), (*self._parents, self._layout))
+        return attr
+
+    def __setattr__(self, name, value):
+        setattr(self._layout, name, value)
+
+    def prop(self, data, name, **kw):
+        self.shown[f"{data.path_from_id()}.{name}"] = plain(getattr(data, name))
+        return self._layout.prop(data, name, **kw)
+
+    def prop_enum(self, data, name, value, **kw):
+        path = f"{data.path_from_id()}.{name}"
+        self.shown[path] = plain(getattr(data, name))
+        self.shown.setdefault(f"{path}:offered", {})[value] = all(lay.enabled for lay in (*self._parents, self._layout))
+        return self._layout.prop_enum(data, name, value, **kw)
+
+
 def plain(value):
     """A JSON value: enum items as the core's lower-case names, vectors as lists."""
     if isinstance(value, str):
