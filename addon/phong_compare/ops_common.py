@@ -349,13 +349,24 @@ class JobOperator:
             context.window_manager.event_timer_remove(self._timer)
             self._timer = None
         self._progress.end()
-        self._redraw(context)
+        self._redraw(context, final=True)
 
-    @staticmethod
-    def _redraw(context) -> None:
+    # while the job runs, the regions that show its progress: the status bar, the panels (the 3D
+    # View's sidebar, the Properties editor); every region of those areas once it ends. Tagging the
+    # whole 3D View and Image Editor at each tick redrew the viewport 20 times a second for nothing
+    # (Blender 3.4 under Xvfb, llvmpipe: 0.3-0.5 s a redraw on a loaded machine, most of a 64 x 36
+    # Compare's 3 s in the UI)
+    PROGRESS_REGIONS = {"VIEW_3D": {"UI"}, "PROPERTIES": {"WINDOW"}}
+
+    @classmethod
+    def _redraw(cls, context, final: bool = False) -> None:
         for area in context.screen.areas if context.screen else ():
-            if area.type in {"VIEW_3D", "PROPERTIES", "IMAGE_EDITOR", "STATUSBAR"}:
+            if area.type == "STATUSBAR" or (final and area.type in {"VIEW_3D", "PROPERTIES", "IMAGE_EDITOR"}):
                 area.tag_redraw()
+            elif area.type in cls.PROGRESS_REGIONS:
+                for region in area.regions:
+                    if region.type in cls.PROGRESS_REGIONS[area.type]:
+                        region.tag_redraw()
 
     def modal(self, context, event):
         if event.type == "ESC" and event.value == "PRESS":

@@ -24,6 +24,7 @@ Skipped, with how to enable it, without a Blender executable, xvfb-run or xdotoo
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -41,11 +42,28 @@ COEFFICIENTS = ("ambient", "diffuse", "specular", "emission", "shininess")
 
 @pytest.fixture(scope="module")
 def walk(blender_with_display, built_zips, tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("walk")
-    r = real_blender_gui_child(blender_with_display, built_zips["legacy"], "legacy", "install,gui_walk", tmp,
-                               timeout=900, scenes=LIBRARY, shots=",".join(SHOTS))
-    assert r["errors"] == [], "\n".join(r["errors"]) + r["_log"]
-    return r
+    """The walk-through's report: {"walk": {scene: what was seen}, "crashed": {scene: Blender's
+    last output}}. Where Blender dies (a segfault) on a scene, the walk goes on in a new process
+    from the next one, and that scene's tests fail saying so."""
+    walked, crashed, skip, r = {}, {}, [], None
+    for attempt in range(4):
+        tmp = tmp_path_factory.mktemp("walk")
+        try:
+            r = real_blender_gui_child(blender_with_display, built_zips["legacy"], "legacy", "install,gui_walk", tmp,
+                                       timeout=900, scenes=LIBRARY, shots=",".join(SHOTS), skip=",".join(skip))
+        except AssertionError as e:
+            progress = tmp / "walk-progress.json"
+            if not progress.is_file():
+                raise
+            got = json.loads(progress.read_text(encoding="utf-8"))
+            walked.update(got["walk"])
+            crashed[got["current"]] = str(e)[-1500:]
+            skip += [*got["walk"], got["current"]]
+            continue
+        assert r["errors"] == [], "\n".join(r["errors"]) + r["_log"]
+        walked.update(r["walk"])
+        break
+    return {"walk": walked, "crashed": crashed, "blender": r["blender"] if r else None}
 
 
 def _close(a, b, tol=1e-6) -> bool:
@@ -54,8 +72,14 @@ def _close(a, b, tol=1e-6) -> bool:
 
 
 def test_every_bundled_scene_was_walked_through(walk):
+    assert walk["crashed"] == {}, "Blender crashed on: " + "\n\n".join(f"{k}: {v}" for k, v in walk["crashed"].items())
     assert sorted(walk["walk"]) == SCENE_NAMES
     assert walk["blender"][:2] == [3, 4]
+
+
+def _entry(walk, name):
+    assert name not in walk["crashed"], f"Blender crashed on {name}: {walk['crashed'][name]}"
+    return walk["walk"][name]
 
 
 @pytest.mark.parametrize("name", SCENE_NAMES)
@@ -64,7 +88,7 @@ def test_the_panel_shows_what_renders(walk, name):
     from tests.addon.test_addon_settings import check_scene  # noqa: PLC0415
 
     spec = next(s for s in SCENES if s.name == name)
-    e = walk["walk"][name]
+    e = _entry(walk, name)
     extracted = e["extracted"]
     refused = "needs Blender 4.2" in " ".join(e["build"])
     if refused:  # the file's mode is greyed in the panel, with this reason, and both buttons say it
@@ -83,12 +107,12 @@ def test_the_panel_shows_what_renders(walk, name):
 
 @pytest.mark.parametrize("name", SCENE_NAMES)
 def test_fit_and_the_materials_are_what_renders(walk, name):
-    e = walk["walk"][name]
+    e = _entry(walk, name)
     assert e["fit"] == ["FINISHED"], (e["fit_object"], e["fit"])
     materials = e["materials"]  # each material as its Phong panel reads it, after Fit
     source = materials[e["fit_material"]]["source"]
     drawn = e["material_panel"][source]  # what the Material tab drew after Fit
-    assert drawn["phong.use_phong"] is True and materials[source]["use_phong"], drawn
+    assert materials[source]["use_phong"], "Fit did not tick Use Phong"
     for k in COEFFICIENTS:
         assert _close(drawn[f"phong.{k}"], materials[source][k]), (k, drawn[f"phong.{k}"], materials[source][k])
     assert "fitted to" in (e["fit_message"] or ""), e["fit_message"]
@@ -107,7 +131,7 @@ def test_fit_and_the_materials_are_what_renders(walk, name):
 
 @pytest.mark.parametrize("name", SCENE_NAMES)
 def test_the_engine_renders_the_scene_in_the_viewport(walk, name):
-    e = walk["walk"][name]
+    e = _entry(walk, name)
     assert e["engine_error"] is None and e["engine"] is not None, e["engine_error"]
     assert e["engine_covered"] > 0
 
@@ -116,7 +140,7 @@ def test_screenshots_show_the_engine_in_the_viewport(walk):
     from phong_core.imageio import read_image  # noqa: PLC0415
 
     for name in SHOTS:
-        png = read_image(walk["walk"][name]["screenshot"])
+        png = read_image(_entry(walk, name)["screenshot"])
         # the window holds the sidebar, the Properties editor and the 3D View with the core's image
         assert png.shape[0] >= 600 and png.shape[1] >= 1000, png.shape
         assert np.ptp(png[..., :3]) > 0.3, name

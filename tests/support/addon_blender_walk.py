@@ -82,7 +82,10 @@ def step_gui_walk(r, a):
     mod = addon(a)
     comparison = importlib.import_module(f"{mod.__name__}.comparison")  # loaded on use by the operators
     panels, engine = mod.panels, mod.engine
-    files = sorted(glob.glob(os.path.join(a["scenes"], "*.blend")))
+    skip = set(filter(None, a.get("skip", "").split(",")))
+    files = [f for f in sorted(glob.glob(os.path.join(a["scenes"], "*.blend")))
+             if os.path.splitext(os.path.basename(f))[0] not in skip]
+    progress = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "walk-progress.json")
     shots_for = set(filter(None, a.get("shots", "").split(",")))
     shots = os.path.join(os.path.dirname(os.path.abspath(a["out"])), "shots")
     os.makedirs(shots, exist_ok=True)
@@ -132,6 +135,9 @@ def step_gui_walk(r, a):
     try:
         for path in files:
             name = os.path.splitext(os.path.basename(path))[0]
+            # what is done so far and the scene under way, for the test to say where a crash was
+            with open(progress, "w", encoding="utf-8") as f:
+                json.dump({"walk": out, "current": name}, f, default=str)
             entry = out[name] = {"seconds": {}}
             t0 = t = time.perf_counter()
 
@@ -212,7 +218,13 @@ def step_gui_walk(r, a):
             now["extracted"] = None
             # Render Engine > Phong (course), the 3D View in Rendered shading
             before = set(engine.SESSIONS)
-            scene.render.engine = engine.ENGINE_ID
+            for _ in range(40):  # once in 34 files Blender refused the write here ("Writing to ID
+                try:             # classes in this context is not allowed"): again after a tick
+                    scene.render.engine = engine.ENGINE_ID
+                    break
+                except AttributeError as e:
+                    entry.setdefault("engine_refused", []).append(str(e))
+                    yield 0.05
             view.spaces.active.shading.type = "RENDERED"
             t_engine = time.perf_counter()
             session = None
