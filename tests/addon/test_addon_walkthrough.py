@@ -95,11 +95,13 @@ def test_the_panel_shows_what_renders(walk, name):
         mode = e["shown"]["phong.shading.mode"]
         assert mode in ("gouraud", "flat") and not e["shown"]["phong.shading.mode:offered"][mode.upper()], e["shown"]
         assert e["build"][0] == "ERROR" and f"{mode} shading needs Blender 4.2" in e["build"][1], e["build"]
-        assert "compare" not in extracted and not e["compare_valid"], e["compare"]
+        assert not e["compare_valid"], "Compare gave statistics of a mode this Blender cannot build"
     else:
         assert e["build"] == ["FINISHED"], e["build"]
         assert e["compare"] == ["RUNNING_MODAL"] and e["compare_valid"], e["compare"]
-    for used in (["compare"] if not refused else []) + ["core"]:
+        assert "compare" in extracted
+    assert "core" in extracted, "Render Core Image extracted nothing"
+    for used in [k for k in ("compare", "core") if k in extracted]:
         seen = {"legacy_left": e["legacy_left"], "note": e["note"], "shown": e["shown"],
                 "compare": extracted[used], "engine": e["engine"]}
         check_scene(spec, seen, {"phong"})

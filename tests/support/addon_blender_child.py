@@ -599,7 +599,14 @@ def main():
         try:
             return float(next(steps))
         except StopIteration:
-            bpy.ops.wm.quit_blender()
+            try:
+                bpy.ops.wm.quit_blender()
+            except RuntimeError:  # "can't modify blend data in this state (drawing/rendering)"
+                later.refused = getattr(later, "refused", 0) + 1
+                if later.refused < 40:
+                    return 0.25  # the report is written: try again on a later tick
+                sys.stdout.flush()
+                os._exit(3)
             return None
 
     bpy.app.timers.register(later, first_interval=1.5, persistent=True)  # kept when a step opens a file

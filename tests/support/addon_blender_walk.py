@@ -225,6 +225,10 @@ def step_gui_walk(r, a):
                 except AttributeError as e:
                     entry.setdefault("engine_refused", []).append(str(e))
                     yield 0.05
+            if scene.render.engine != engine.ENGINE_ID:  # said in the report, the walk goes on
+                entry["engine"], entry["engine_error"] = None, "; ".join(dict.fromkeys(entry["engine_refused"]))
+                continue
+            view.spaces.active.region_3d.view_perspective = "CAMERA"  # Numpad 0: the view that renders
             view.spaces.active.shading.type = "RENDERED"
             t_engine = time.perf_counter()
             session = None
