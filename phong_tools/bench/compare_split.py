@@ -41,6 +41,7 @@ def _open(case: str):
         scene = pipeline.open_blend(Path(case))
         scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 320, 180, 100
     scene.cycles.device = "CPU"
+    scene.phong.backend = "AUTO"  # numba where it loads: the core's kernels and the compiled metrics
     return scene
 
 
