@@ -217,7 +217,9 @@ def step_gui_walk(r, a):
                                               **{k: sc.plain(getattr(v, k)) for k in mod.live.COEFFICIENTS}}
             now["extracted"] = None
             # Render Engine > Phong (course), the 3D View in Rendered shading
-            before = set(engine.SESSIONS)
+            # ids, not the sessions: a reference held here past its engine would free the session's
+            # GPU textures later, from a timer, outside Blender's drawing
+            before = {id(s) for s in engine.SESSIONS}
             for _ in range(40):  # once in 34 files Blender refused the write here ("Writing to ID
                 try:             # classes in this context is not allowed"): again after a tick
                     scene.render.engine = engine.ENGINE_ID
@@ -231,10 +233,10 @@ def step_gui_walk(r, a):
             view.spaces.active.region_3d.view_perspective = "CAMERA"  # Numpad 0: the view that renders
             view.spaces.active.shading.type = "RENDERED"
             t_engine = time.perf_counter()
-            session = None
+            session, fresh = None, []
             while "engine" in do and time.perf_counter() - t_engine < 10.0:
                 yield 0.05  # Blender draws the view (the engine's view_draw), its timer the refined frame
-                fresh = [s for s in engine.SESSIONS if s not in before and s.base is not None]
+                fresh = [s for s in engine.SESSIONS if id(s) not in before and s.base is not None]
                 session = max(fresh, key=lambda s: s.syncs) if fresh else None
                 if session is not None and session.rgba is not None and not session.refine_pending:
                     break
@@ -242,6 +244,7 @@ def step_gui_walk(r, a):
             entry["engine"] = core_records(sc, session.base) if session is not None else None
             entry["engine_covered"] = int((session.rgba[..., 3] > 0).sum()) if session is not None and \
                 session.rgba is not None else 0
+            del session, fresh
             if name in shots_for:
                 png = os.path.join(shots, f"{name}.png")
                 with bpy.context.temp_override(window=window, screen=screen):
