@@ -197,14 +197,15 @@ def gui_table(rows: list[dict], frames: int, width: int, height: int) -> str:
              "the median redraw. Refined: seconds from the last step to the engine's own full-resolution frame "
              f"(its timer, {0.15:.2f} s after the last change, then the full render). Load average "
              f"{ok[-1]['load'] if ok else '?'} at the end: wall-clock times on a shared machine.", "",
-             "| scene | fps while orbiting | redraw median / p95 (ms) | coarse factor | engine frame (ms) | "
-             "of it the core's render (ms) | refined after (s) |", "|---|---:|---:|---:|---:|---:|---:|"]
+             "| scene | region | fps while orbiting | redraw median / p95 (ms) | coarse factor | engine frame (ms) | "
+             "of it the core's render (ms) | refined after (s) |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         if r["fps"] is None:
-            lines.append(f"| {r['scene']} | error: {r['error']} | | | | | |")
+            lines.append(f"| {r['scene']} | | error: {r['error'][-120:]} | | | | | |")
             continue
         refined = f"{r['refined_after_s']:.2f}" if r["refined_after_s"] is not None else "not within 5 s"
-        lines.append(f"| {r['scene']} | {r['fps']:.1f} | {r['redraw_ms']['median_ms']:.0f} / "
+        lines.append(f"| {r['scene']} | {r['region'][0]}x{r['region'][1]} | {r['fps']:.1f} | "
+                     f"{r['redraw_ms']['median_ms']:.0f} / "
                      f"{r['redraw_ms']['p95_ms']:.0f} | 1/{r['factor']} | {r['frame_ms']:.1f} | {r['render_ms']:.1f} | "
                      f"{refined} |")
     return "\n".join(lines)

@@ -111,8 +111,11 @@ def main(argv: list[str]) -> None:
         if region.height == want or fit_region.tries > 8:
             return False
         fit_region.tries += 1
-        with bpy.context.temp_override(window=win, area=area):
-            bpy.ops.screen.area_move(x=area.x + area.width // 2, y=area.y, delta=region.height - want)
+        try:
+            with bpy.context.temp_override(window=win, area=area):
+                bpy.ops.screen.area_move(x=area.x + area.width // 2, y=area.y, delta=region.height - want)
+        except RuntimeError:  # no edge below the 3D View to move (it fills the window): the size as it is
+            return False
         return True
 
     fit_region.tries = 0
