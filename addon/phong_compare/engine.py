@@ -165,7 +165,7 @@ _REFINING = set()  # ids of the engines a refinement redraw is registered for
 
 
 def _refine_later(engine) -> None:
-    """Ask for a redraw of ``engine``'s view REFINE_AFTER seconds from now (a timer: Blender
+    """Ask for a redraw of ``engine``'s view its session's refine_after seconds from now (a timer: Blender
     draws the viewport only when something asks for it), when the full frame is rendered."""
     key = id(engine)
     if key in _REFINING:
@@ -180,7 +180,8 @@ def _refine_later(engine) -> None:
             pass
         return None
 
-    bpy.app.timers.register(redraw, first_interval=viewport.REFINE_AFTER + 0.01)
+    wait = getattr(getattr(engine, "session", None), "refine_after", viewport.REFINE_AFTER)
+    bpy.app.timers.register(redraw, first_interval=wait + 0.01)
 
 
 class DepthShader:
@@ -291,6 +292,8 @@ class ViewportSession:
         self.changed_at = 0.0  # when the key last changed (perf_counter)
         self.factor = 1  # the last image's resolution divisor (progressive refinement)
         self.refine_pending = False  # a coarse image is shown: the full frame is owed
+        self.change_intervals: list[float] = []  # seconds between the last view changes
+        self.refine_after = viewport.REFINE_AFTER  # the stillness the full frame waits for (refine_wait)
         self.full_seconds = None  # the full frame's render time (measured, or estimated)
         self.size = None  # the region's (width, height) of the last frame
         self.scene = None  # the core scene of the last image (its camera, for the depth)
@@ -328,7 +331,7 @@ class ViewportSession:
         ``interactive`` (the 3D View): progressive refinement (viewport.coarse_factor): a change
         is first rendered at 1/f of the size when the full frame would not fit the frame budget,
         and ``refine_pending`` says the full frame is still owed; it is rendered by the first
-        call ``viewport.REFINE_AFTER`` seconds after the last change (the engine's timer asks
+        call ``refine_after`` seconds after the last change (viewport.refine_wait; the engine's timer asks
         for that redraw). ``now``: the clock (perf_counter seconds), for tests."""
         t0 = time.perf_counter() if now is None else now
         width, height = max(1, int(width)), max(1, int(height))
@@ -336,11 +339,14 @@ class ViewportSession:
         window = np.array(window_matrix, dtype=np.float64)
         key = (self.version, width, height, view.tobytes(), window.tobytes())
         if key == self.key:
-            if not self.refine_pending or t0 - self.changed_at < viewport.REFINE_AFTER:
+            if not self.refine_pending or t0 - self.changed_at < self.refine_after:
                 self._frame = None
                 return False
             factor = 1
         else:
+            if self.key is not None:
+                self.change_intervals = [*self.change_intervals[-4:], t0 - self.changed_at]
+                self.refine_after = viewport.refine_wait(self.change_intervals)
             self.key, self.changed_at = key, t0
             factor = viewport.coarse_factor(self.full_seconds) if interactive else 1
         self.factor = factor

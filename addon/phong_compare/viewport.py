@@ -150,6 +150,20 @@ class FrameTimes:
 FACTORS = (1, 2, 3, 4, 6, 8)
 FRAME_BUDGET = 1.0 / 20.0
 REFINE_AFTER = 0.15
+REFINE_MAX = 1.0  # the longest wait for the full frame, however slow the view's changes come
+INTERACTION_GAP = 1.0  # view changes further apart than this are not one orbit
+
+
+def refine_wait(intervals) -> float:
+    """Seconds of stillness before the full-resolution frame: REFINE_AFTER, or 1.5 x the median
+    interval between the recent view changes when they come slower than that (a redraw of the
+    whole window took 0.5-0.7 s in Blender 3.4 under Xvfb at 1400 x 800 on a loaded machine: the
+    refinement's timer then fired between every two steps of an orbit, and each step rendered a
+    full frame after its coarse one), at most REFINE_MAX."""
+    recent = [t for t in intervals if 0.0 < t <= INTERACTION_GAP]
+    if not recent:
+        return REFINE_AFTER
+    return min(REFINE_MAX, max(REFINE_AFTER, 1.5 * statistics.median(recent)))
 
 
 def coarse_factor(full_seconds: float | None, budget: float = FRAME_BUDGET) -> int:

@@ -181,6 +181,7 @@ def gui_orbits(scenes: list[Path], frames: int, width: int, height: int, out: Pa
                      "frame_ms": (s.get("frame") or {}).get("median_ms"),
                      "render_ms": (s.get("render") or {}).get("median_ms"),
                      "refined_after_s": r.get("refined_after_s"), "depth_ms": r.get("depth_ms"),
+                     "engine_frames": s.get("frames"),  # images the engine rendered: the orbit's, the first, the refined
                      "blender": r.get("blender"), "load": r.get("load")})
         print(json.dumps(rows[-1]), flush=True)
     return rows
@@ -198,16 +199,17 @@ def gui_table(rows: list[dict], frames: int, width: int, height: int) -> str:
              f"(its timer, {0.15:.2f} s after the last change, then the full render). Load average "
              f"{ok[-1]['load'] if ok else '?'} at the end: wall-clock times on a shared machine.", "",
              "| scene | region | fps while orbiting | redraw median / p95 (ms) | coarse factor | engine frame (ms) | "
-             "of it the core's render (ms) | refined after (s) |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+             "of it the core's render (ms) | engine images per step | refined after (s) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         if r["fps"] is None:
-            lines.append(f"| {r['scene']} | | error: {r['error'][-120:]} | | | | | |")
+            lines.append(f"| {r['scene']} | | error: {r['error'][-120:]} | | | | | | |")
             continue
         refined = f"{r['refined_after_s']:.2f}" if r["refined_after_s"] is not None else "not within 5 s"
         lines.append(f"| {r['scene']} | {r['region'][0]}x{r['region'][1]} | {r['fps']:.1f} | "
                      f"{r['redraw_ms']['median_ms']:.0f} / "
                      f"{r['redraw_ms']['p95_ms']:.0f} | 1/{r['factor']} | {r['frame_ms']:.1f} | {r['render_ms']:.1f} | "
-                     f"{refined} |")
+                     f"{(r.get('engine_frames') or 0) / frames:.2f} | {refined} |")
     return "\n".join(lines)
 
 

@@ -131,3 +131,17 @@ def test_frame_rate_counts_the_last_second():
         rate.add(10.0 + i / 20.0)  # 20 frames per second for 1.5 s
     assert rate.fps() == pytest.approx(20.0)
     assert rate.stamps[0] >= 11.5 - 1.0
+
+
+def test_refine_waits_longer_than_the_orbits_steps():
+    """The full frame waits REFINE_AFTER of stillness, or 1.5 x the median interval between the
+    recent view changes when they come slower (a slow window redraw): else the refinement's timer
+    fires between every two steps and each step renders a full frame after its coarse one."""
+    assert viewport.refine_wait([]) == viewport.REFINE_AFTER
+    assert viewport.refine_wait([0.03, 0.05, 0.04]) == viewport.REFINE_AFTER  # a fast orbit
+    assert viewport.refine_wait([0.6, 0.5, 0.7]) == pytest.approx(1.5 * 0.6)
+    # changes further apart than one interaction do not count; the wait has a ceiling
+    assert viewport.refine_wait([5.0, 30.0]) == viewport.REFINE_AFTER
+    assert viewport.refine_wait([0.9, 0.95, 1.0]) == viewport.REFINE_MAX
+    for gaps in ([0.2], [0.1, 0.4, 0.3], [0.8] * 5):
+        assert viewport.refine_wait(gaps) > max(g for g in gaps) * 1.0 or viewport.refine_wait(gaps) == viewport.REFINE_MAX
