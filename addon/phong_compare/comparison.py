@@ -73,7 +73,7 @@ def metrics_backend(bl_scene) -> str:
     (phong_core/jit/metrics.py, 'numba') where the scene's Core Backend renders with numba,
     else with colour-science ('numpy', the reference; Blender's own Python has no numba). The
     compiled loop's values equal colour-science's to a few ulp (tests/core/test_compare_compiled.py;
-    the panel's figures are the same, tests/addon/test_compare_metrics.py); its compile lands
+    ΔE ITP within 1e-9; the panel's figures are the same, tests/addon/test_compare_metrics.py); its compile lands
     where the core's kernels compile, at the first render of a numba backend (numba's cache
     after that)."""
     return "numba" if _backend(bl_scene) == "numba" else "numpy"

@@ -11,7 +11,7 @@ Compare did before) and ``compiled`` (``comparison.metrics_backend``: the compil
 scene's Core Backend renders with numba). Printed: the median of each part of the split
 (``scene.phong.result.seconds_*``: extraction, core, Blender render, surface ids, comparison,
 storing, total) per variant, the ratio of the totals, the CPU time, and whether the statistics
-Compare stores are equal (to a relative 1e-12; the figures the panel shows, to the character).
+Compare stores are equal (``same_statistics``; the figures the panel shows, to the character).
 The machine's load average is printed: wall-clock times on a shared machine.
 """
 
@@ -67,15 +67,17 @@ def run_compare(scene, variant: str) -> tuple[dict, float]:
 
 
 def same_statistics(a: dict, b: dict) -> list[str]:
-    """The stored statistics that differ (timings aside): floats beyond a relative 1e-12, any
-    other value, or a row of the panel as drawn."""
+    """The stored statistics that differ (timings aside): floats beyond a relative 1e-12 (ΔE ITP:
+    1e-9, absolute below one unit: the bound of tests/core/test_compare_compiled.py, PQ's steep
+    power near black amplifying last-bit differences), any other value, or a row of the panel."""
     out = []
     for k in a:
         if k.startswith("seconds_") or k == "_metrics":
             continue
         x, y = a[k], b.get(k)
         if isinstance(x, float) and isinstance(y, float):
-            if abs(x - y) > 1e-12 * max(1.0, abs(x), abs(y)):
+            tol = 1e-9 if k.startswith("delta_e_itp") else 1e-12
+            if abs(x - y) > tol * max(1.0, abs(x), abs(y)):
                 out.append(f"{k}: {x!r} vs {y!r}")
         elif x != y:
             out.append(f"{k}: {x!r} vs {y!r}")

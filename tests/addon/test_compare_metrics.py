@@ -1,8 +1,9 @@
 """Compare's per-pixel metrics by the compiled loop (comparison.metrics_backend: where the scene's
 Core Backend renders with numba) report what colour-science reports (bpy module): on the default
 cube and bundled scenes, a whole Compare (its renders, surfaces and comparison) run once per
-metrics backend gives the same stored statistics, to a relative 1e-12, and the panel's rows to
-the character. Where numba does not load, Compare keeps colour-science (said, not skipped)."""
+metrics backend gives the same stored statistics (compare_split.same_statistics: a relative
+1e-12; ΔE ITP 1e-9, absolute below one unit, the bound tests/core/test_compare_compiled.py states:
+measured 5e-12 on the default cube's maximum of 7.4e-4), and the panel's rows to the character. Where numba does not load, Compare keeps colour-science (said, not skipped)."""
 
 from __future__ import annotations
 
