@@ -1,6 +1,6 @@
-"""The panel's buttons in their order on every bundled scene, in Debian's Blender 3.4 UI (xvfb-run).
+"""The panel's buttons in their order on the bundled scenes, in Debian's Blender 3.4 UI (xvfb-run).
 
-One Blender process walks through all of blend_scenes/ as a student would
+One Blender process walks through blend_scenes/ (SUITE_WALK; PHONG_WALK_ALL=1: every file) as a student would
 (tests/support/addon_blender_walk.py): open the file, the sidebar's Phong tab, Build Phong Nodes,
 Compare from its button, Fit Phong to Blender on the selected object's material, Render Core
 Image, Render Engine > Phong (course) in Rendered shading; renders at 64x36. What the panels on
@@ -25,6 +25,7 @@ Skipped, with how to enable it, without a Blender executable, xvfb-run or xdotoo
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +37,16 @@ pytestmark = [pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[2]
 LIBRARY = ROOT / "blend_scenes"
 SHOTS = ("07_shading_spheres", "18_fog_linear", "33_toon_shading")
-SCENE_NAMES = sorted(p.stem for p in LIBRARY.glob("*.blend"))
+ALL_SCENES = sorted(p.stem for p in LIBRARY.glob("*.blend"))
+# The suite's walk: one scene of each kind the panel treats differently (the terms, the old flat
+# keys migrated on open: shading in 07 / 08 / 09 / 26, fog in 18-20; the lights; Gouraud and flat
+# refused on 3.4; a scene far from the origin; plain Principled materials; toon; fog on many
+# objects), about a quarter of the library and of the walk's 281 s on this 2-core machine.
+# PHONG_WALK_ALL=1 walks every bundled scene (the issue's check, measured: 104 tests passed).
+SUITE_WALK = ("01_ambient_only", "05_phong_sum", "07_shading_spheres", "13_light_spot", "18_fog_linear",
+              "20_fog_exp2", "22_hard_far_from_origin", "26_hard_ngons_concave", "29_plain_principled",
+              "33_toon_shading")
+SCENE_NAMES = ALL_SCENES if os.environ.get("PHONG_WALK_ALL") == "1" else [n for n in ALL_SCENES if n in SUITE_WALK]
 COEFFICIENTS = ("ambient", "diffuse", "specular", "emission", "shininess")
 
 
@@ -45,7 +55,8 @@ def walk(blender_with_display, built_zips, tmp_path_factory):
     """The walk-through's report: {"walk": {scene: what was seen}, "crashed": {scene: Blender's
     last output}}. Where Blender dies (a segfault) on a scene, the walk goes on in a new process
     from the next one, and that scene's tests fail saying so."""
-    walked, crashed, skip, r = {}, {}, [], None
+    walked, crashed, r = {}, {}, None
+    skip = [n for n in ALL_SCENES if n not in SCENE_NAMES]  # not walked in this run
     for attempt in range(4):
         tmp = tmp_path_factory.mktemp("walk")
         try:
