@@ -122,7 +122,9 @@ def test_run_ladder_shows_each_rung_and_esc_cancels_it(blender_with_display, bui
         assert refused[0] == "ERROR" and "no denoiser" in refused[1], refused
     got = r["gui_ladder"]
     rungs = [line for line in got["lines"] if line.startswith("Phong ladder: rung ")]
-    assert any(line.startswith("Phong ladder: rung 1 of 12: the file as saved") for line in rungs), r["_log"]
+    from phong_core.ladder import RUNGS  # noqa: PLC0415 - every rung of the ladder, in its order
+
+    assert any(line.startswith(f"Phong ladder: rung 1 of {len(RUNGS)}: the file as saved") for line in rungs), r["_log"]
     assert len({line.split()[3] for line in rungs}) >= 4, rungs  # several rungs went by, one at a time
     ks = [int(line.split()[3]) for line in rungs]
     assert ks == sorted(ks) and all(line.endswith("(Esc cancels)") for line in got["lines"])

@@ -54,10 +54,12 @@ COEFFICIENTS = ("ambient", "diffuse", "specular", "emission", "shininess")
 def walk(blender_with_display, built_zips, tmp_path_factory):
     """The walk-through's report: {"walk": {scene: what was seen}, "crashed": {scene: Blender's
     last output}}. Where Blender dies (a segfault) on a scene, the walk goes on in a new process
-    from the next one, and that scene's tests fail saying so."""
-    walked, crashed, r = {}, {}, None
+    from that scene once more (Blender 3.4's UI has segfaulted between two files about once in
+    three walks here, on different scenes, not traced to the add-on), and where it dies on the
+    same scene again from the next one, that scene's tests failing saying so."""
+    walked, crashed, retried, r = {}, {}, {}, None
     skip = [n for n in ALL_SCENES if n not in SCENE_NAMES]  # not walked in this run
-    for attempt in range(4):
+    for attempt in range(6):
         tmp = tmp_path_factory.mktemp("walk")
         try:
             r = real_blender_gui_child(blender_with_display, built_zips["legacy"], "legacy", "install,gui_walk", tmp,
@@ -68,13 +70,20 @@ def walk(blender_with_display, built_zips, tmp_path_factory):
                 raise
             got = json.loads(progress.read_text(encoding="utf-8"))
             walked.update(got["walk"])
+            skip += list(got["walk"])
+            if got["current"] not in retried:  # once more in a new Blender: a crash that comes back is the test's
+                retried[got["current"]] = str(e)[-300:]
+                continue
             crashed[got["current"]] = str(e)[-1500:]
-            skip += [*got["walk"], got["current"]]
+            skip.append(got["current"])
             continue
         assert r["errors"] == [], "\n".join(r["errors"]) + r["_log"]
         walked.update(r["walk"])
         break
-    return {"walk": walked, "crashed": crashed, "blender": r["blender"] if r else None}
+    if retried:  # Blender 3.4's UI has segfaulted between two files about once in three walks (not traced)
+        print("walk-through: Blender crashed and the scene was walked again in a new process: "
+              + "; ".join(f"{k}: ...{v[-120:]}" for k, v in retried.items()))
+    return {"walk": walked, "crashed": crashed, "retried": retried, "blender": r["blender"] if r else None}
 
 
 def _close(a, b, tol=1e-6) -> bool:
