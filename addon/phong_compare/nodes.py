@@ -62,6 +62,7 @@ from .nodes_shader import GROUP_PREFIX, TAG
 ORIGINAL = "phong_compare_original"
 ADDED_SLOT = "phong_compare_added_slot"
 MODIFIER = "PhongCompare"
+MATERIALS_MODIFIER = MODIFIER + " Materials"  # the material swap after an object's own Geometry Nodes
 SUFFIX = " [Phong]"
 LIVE = "phong_compare_live"  # on generated materials of a live setup
 MODES = ("phong", "gouraud", "flat")
@@ -238,10 +239,8 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
         left_out = [t for t in (getattr(values, f"{k}_texture") for k in ("ambient", "diffuse", "emission"))
                     if t and not nodes_geometry.textures_built(mode, textures[t])]
         if mode != "phong" and left_out:
-            why = ("CLIP with Closest or an 8-bit sRGB image, an 8-bit sRGB image before Blender 5.3, or a float "
-                   "image in sRGB, which the Geometry Nodes Image Texture samples otherwise")
-            report.notes.append(f"{base}: textures are not built for {mode} ({why}); it uses the material's "
-                                "factors without them")
+            report.notes.append(f"{base}: textures are not built for {mode} ({nodes_geometry.TEXTURES_LEFT_OUT}); "
+                                "it uses the material's factors without them")
         nodes_shader.build_material_tree(mat, source, fog_group)
         generated[key] = mat
         report.materials.append(mat.name)
@@ -267,7 +266,7 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
             continue
         objects.append(ob)
     by_key = {material_key(m): m for m in bpy.data.materials if not _is_generated(m)}
-    instanced = {m.name.split(" (instance ")[0] for m in core_scene.meshes if " (instance " in m.name}
+    instanced = instanced_objects(core_scene)
     shared_groups: dict = {}  # nodes_geometry.group_key -> the geometry group objects alike share
     for ob in objects:
         if len(ob.material_slots) == 0 and ob.type == "MESH":
@@ -293,24 +292,24 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
                      for key in sorted(keys_of.get(ob.name, ())) if key in by_key or key == NO_MATERIAL]
             realize = mode != "phong" and ob.type == "MESH"
             group = nodes_geometry.build_material_swap_group(f"{GROUP_PREFIX} Materials {ob.name}", pairs, realize)
-            ob.modifiers.new(MODIFIER + " Materials", "NODES").node_group = group
+            ob.modifiers.new(MATERIALS_MODIFIER, "NODES").node_group = group
             report.node_groups[group.name] = len(group.nodes)
             if realize:  # the lighting group indexes the realized mesh's materials
                 slot_materials = _realized_slots(ob, core_scene, core_index, plan)
         if mode != "phong" and ob.type != "MESH":
-            report.notes.append(f"{ob.name}: a {ob.type} object gets no geometry nodes; only meshes are lit per corner/face")
+            report.notes.append(unlit_note(ob, mode))
         elif mode != "phong":
             filler = next((s for s in slot_materials if s is not None), None)
             if filler is None:
                 continue
             slots = [s or filler for s in slot_materials] or [filler]
             domain, uv_map = nodes_geometry.evaluated_normals_domain(ob), nodes_geometry.render_uv_map(ob)
-            group = shared_groups.get(nodes_geometry.group_key(mode, slots, domain, uv_map)) if not live else None
+            key = nodes_geometry.group_key(mode, slots, domain, uv_map)
+            group = shared_groups.get(key) if not live else None
             if group is None:
-                group = nodes_geometry.build_geometry_group(f"{GROUP_PREFIX} {mode.title()} {ob.name}", core_scene,
-                                                            plan, mode, slots, light_objects, camera_ob, domain,
-                                                            live=live, uv_map=uv_map)
-                shared_groups[nodes_geometry.group_key(mode, slots, domain, uv_map)] = group
+                group = shared_groups[key] = nodes_geometry.build_geometry_group(
+                    f"{GROUP_PREFIX} {mode.title()} {ob.name}", core_scene, plan, mode, slots, light_objects,
+                    camera_ob, domain, live=live, uv_map=uv_map)
             mod = ob.modifiers.new(MODIFIER, "NODES")
             mod.node_group = group
             report.node_groups[group.name] = len(group.nodes)
@@ -321,6 +320,17 @@ def build_phong_nodes(bl_scene, core_scene=None, *, mode=None, plan=None, live=F
         if g.get(nodes_equation.LIGHT_GROUP_KEY) is not None and _is_generated(g):
             report.node_groups[g.name] = len(g.nodes)
     return report
+
+
+def instanced_objects(core_scene) -> set:
+    """Names of the objects whose instances the core scene holds (meshes '<object> (instance ...)')."""
+    return {m.name.split(" (instance ")[0] for m in core_scene.meshes if " (instance " in m.name}
+
+
+def unlit_note(ob, mode: str) -> str:
+    """The note of an object the ``mode`` (Gouraud, flat) setup cannot light: not a mesh."""
+    return (f"{ob.name}: a {ob.type} object gets no geometry nodes; {mode} lights only meshes per corner/face "
+            "in Blender (unlit there, lit by the core)")
 
 
 def _realized_slots(ob, core_scene, core_index, plan):

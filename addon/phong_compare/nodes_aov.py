@@ -148,7 +148,8 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
         if ob is not None and ob.type == "LIGHT":
             light_objects[i] = ob
     fog_group = None
-    swapped = _realize_swapped(objects, core_scene) if any(m != "phong" for m in modes) else {}
+    further = any(m != "phong" for m in modes)  # a mode lit by geometry nodes (Gouraud, flat)
+    swapped = _realize_swapped(objects, core_scene) if further else {}
     if swapped:  # the generated materials the swap puts on their evaluated meshes get the AOV outputs too
         dg = bpy.context.evaluated_depsgraph_get()
         for name in swapped:
@@ -159,9 +160,8 @@ def add_mode_aovs(bl_scene, core_scene, modes, *, plan=None, surface: bool = Fal
                     materials.append(m)
     # read from the evaluated meshes before any modifier is added here: each read after one is
     # added evaluates the scene again (0.24 s an object on a file with 57 grid lights)
-    domains = {ob.name: nodes_geometry.evaluated_normals_domain(ob) for ob in objects} \
-        if any(m != "phong" for m in modes) else {}
-    uv_maps = {ob.name: nodes_geometry.render_uv_map(ob) for ob in objects} if domains else {}
+    domains = {ob.name: nodes_geometry.evaluated_normals_domain(ob) for ob in objects} if further else {}
+    uv_maps = {ob.name: nodes_geometry.render_uv_map(ob) for ob in objects} if further else {}
     for mode in modes:
         try:
             nodes_mod._check_supported(core_scene, mode)
@@ -221,16 +221,14 @@ def _mode_notes(core_scene, mode: str, unlit) -> list[str]:
     that are not meshes (a curve or text object's evaluated mesh gets no geometry nodes, so
     Blender draws it unlit there while the core lights it), and textures the Geometry Nodes
     Image Texture does not sample as the core does (nodes_geometry.textures_built)."""
-    notes = [f"{ob.name}: a {ob.type} object gets no geometry nodes; {mode} lights only meshes per corner/face "
-             "in Blender (unlit there, lit by the core)" for ob in unlit]
+    notes = [nodes_mod.unlit_note(ob, mode) for ob in unlit]
     textures = {t.name: t for t in core_scene.textures}
     for m in core_scene.materials:
         left = sorted({t for t in (getattr(m, f"{k}_texture") for k in ("ambient", "diffuse", "emission"))
                        if t and not nodes_geometry.textures_built(mode, textures[t])})
         if left:
-            notes.append(f"material '{m.name}': its textures ({', '.join(left)}) are not built for {mode} (CLIP with "
-                         "Closest or an 8-bit sRGB image, an 8-bit sRGB image before Blender 5.3, or a float image "
-                         "in sRGB, which the Geometry Nodes Image Texture samples otherwise); it uses the material's factors without them")
+            notes.append(f"material '{m.name}': its textures ({', '.join(left)}) are not built for {mode} "
+                         f"({nodes_geometry.TEXTURES_LEFT_OUT}); it uses the material's factors without them")
     return notes
 
 
@@ -241,10 +239,10 @@ def _realize_swapped(objects, core_scene) -> dict:
     Instances modifier after the swap, as the separate Gouraud and flat setups realize them, so
     the modes' geometry groups light every instance's faces (the combined pass renders the same
     triangles realized)."""
-    instanced = {m.name.split(" (instance ")[0] for m in core_scene.meshes if " (instance " in m.name}
+    instanced = nodes_mod.instanced_objects(core_scene)
     out = {}
     for ob in objects:
-        if not any(m.type == "NODES" and m.name == nodes_mod.MODIFIER + " Materials" for m in ob.modifiers):
+        if not any(m.type == "NODES" and m.name == nodes_mod.MATERIALS_MODIFIER for m in ob.modifiers):
             continue
         out[ob.name] = None
         if ob.name in instanced:

@@ -160,6 +160,11 @@ def textures_built(mode: str, texture) -> bool:
             and (not texture.srgb_encoded or bpy.app.version >= SRGB_BYTES_ENCODED))
 
 
+# why a texture ``textures_built`` refuses is left out of the Gouraud and flat setups (their notes)
+TEXTURES_LEFT_OUT = ("CLIP with Closest or an 8-bit sRGB image, an 8-bit sRGB image before Blender 5.3, or a float "
+                     "image in sRGB, which the Geometry Nodes Image Texture samples otherwise")
+
+
 # The Geometry Nodes Image Texture returns an 8-bit sRGB image's values encoded (as the core
 # interpolates them) in 5.3; 4.2 and 4.5 return them decoded before the interpolation (measured:
 # 0.17 off the core's per-corner colour with Linear). Versions between are not measured: left out.

@@ -386,8 +386,13 @@ def render_passes(bl_scene, engine, out_path, passes=()) -> tuple[dict, float]:
 def _written(channels: dict, name: str):
     """Where the render wrote AOV ``name`` (its alpha, which Blender sets to 1 where a surface's
     AOV Output ran), or None when the pass has no alpha channel."""
-    key = next((k for k in channels if k.endswith(f".{name}.A") or k == f"{name}.A"), None)
+    key = _channel(channels, name, "A")
     return None if key is None else channels[key] > 0
+
+
+def _channel(channels: dict, name: str, letter: str):
+    """The key of pass ``name``'s channel ``letter`` ('<layer>.<name>.<letter>'), or None."""
+    return next((k for k in channels if k.endswith(f".{name}.{letter}") or k == f"{name}.{letter}"), None)
 
 
 def _render_multilayer(bl_scene, engine, out_path):
@@ -399,7 +404,7 @@ def _pass(channels: dict, name: str, letters: str, path) -> np.ndarray:
     """(H, W, len(letters)) of pass ``name``: its channels '<layer>.<name>.<letter>'."""
     found = []
     for c in letters:
-        key = next((k for k in channels if k.endswith(f".{name}.{c}") or k == f"{name}.{c}"), None)
+        key = _channel(channels, name, c)
         if key is None:
             raise RuntimeError(f"{path}: the render has no pass '{name}' (channel {c}; channels: "
                                f"{', '.join(sorted(channels)[:12])})")
