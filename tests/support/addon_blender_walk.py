@@ -63,7 +63,7 @@ def drawn(area, kind, done, tries=20):
             return
 
 
-def settled(scene, timeout=120.0):
+def threads_idle(scene, timeout=120.0):
     """Wait while Blender renders in a thread: a material preview (the Properties editor's Material
     tab and slot icons render with the scene's engine, Cycles here), a render job. While Cycles'
     Python render() runs in its thread, Blender refuses every write from Python on the main
@@ -187,7 +187,7 @@ def step_gui_walk(r, a):
             yield from drawn(view, "UI", lambda: "phong.fog.mode" in shown)
             entry["shown"], now["shown"] = shown, None
             lap("open")
-            yield from settled(scene)
+            yield from threads_idle(scene)
             now["extracted"] = entry["extracted"] = {}
             now["tag"] = "build"
             with bpy.context.temp_override(window=window, screen=screen, area=view):
@@ -195,7 +195,7 @@ def step_gui_walk(r, a):
                     run_op(entry, "build", lambda: bpy.ops.phong.build_nodes("EXEC_DEFAULT", True))
             lap("build")
             now["tag"] = "compare"
-            yield from settled(scene)
+            yield from threads_idle(scene)
             with bpy.context.temp_override(window=window, screen=screen, area=view):
                 if "compare" in do:
                     run_op(entry, "compare", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
@@ -214,7 +214,7 @@ def step_gui_walk(r, a):
                 bpy.context.view_layer.objects.active = ob
                 yield 0.0  # the Properties editor's tabs follow the active object on the next refresh
                 props.spaces.active.context = "MATERIAL"
-                yield from settled(scene)  # the Material tab's preview renders first
+                yield from threads_idle(scene)  # the Material tab's preview renders first
                 mat = ob.active_material
                 entry["fit_material"] = mat.name
                 with bpy.context.temp_override(window=window, screen=screen, area=props, material=mat):
@@ -226,7 +226,7 @@ def step_gui_walk(r, a):
                 entry["material_panel"], now["materials"] = now["materials"], None
             lap("fit")
             now["tag"] = "core"
-            yield from settled(scene)
+            yield from threads_idle(scene)
             with bpy.context.temp_override(window=window, screen=screen, area=view):
                 if "core" in do:
                     run_op(entry, "render_core", lambda: bpy.ops.phong.render_core("EXEC_DEFAULT", True))
@@ -246,7 +246,7 @@ def step_gui_walk(r, a):
             # ids, not the sessions: a reference held here past its engine would free the session's
             # GPU textures later, from a timer, outside Blender's drawing
             before = {id(s) for s in engine.SESSIONS}
-            yield from settled(scene)
+            yield from threads_idle(scene)
             for _ in range(40):  # once in 34 files Blender refused the write here ("Writing to ID
                 try:             # classes in this context is not allowed"): again after a tick
                     scene.render.engine = engine.ENGINE_ID
