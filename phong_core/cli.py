@@ -383,7 +383,7 @@ def _main(args, written: list[Path]) -> int:
     try:
         with warnings.catch_warnings():  # an overflow is reported once, as an error, by the renderer
             warnings.simplefilter("ignore", RuntimeWarning)
-            result = Renderer(scene).render(settings)
+            result = Renderer(scene, settings.backend).render(settings)
     except ValueError as e:
         return _fail(str(e), EXIT_BAD_INPUT)
     except RuntimeError as e:  # --backend numba where numba cannot load

@@ -142,12 +142,15 @@ class Renderer:
     ``hidden_faces`` finds the far side of closed meshes, which the visibility stage skips;
     None rasterizes every face (the reference the tests compare it with)."""
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, backend: str = "numpy"):
         """Flatten the scene and, side by side on a second thread, find its closed meshes and
-        the default plan: what every render needs whatever the eye."""
+        the default plan: what every render needs whatever the eye. ``backend`` (as
+        ``RenderSettings.backend``) finds the closed meshes: the compiled pass where it resolves
+        to numba (the same answers, jit/topology.py), numpy's sort otherwise; each render still
+        chooses its own backend."""
         t0 = time.perf_counter()
         self.scene = scene
-        self.hidden_faces: HiddenFaces | None = HiddenFaces(scene)
+        self.hidden_faces: HiddenFaces | None = HiddenFaces(scene, backend=jit_mod.resolve(backend))
         with _SideThread() as side:
             topology = side.submit(self._prepare_topology)
             self.geometry = geometry_mod.build(scene)
@@ -168,7 +171,7 @@ class Renderer:
             and (a.polygon_index is b.polygon_index) and np.array_equal(a.material_index, b.material_index)
             for a, b in zip(scene.meshes, old))
         if not same:
-            return Renderer(scene)
+            return Renderer(scene, self.hidden_faces.backend if self.hidden_faces is not None else "numpy")
         other = object.__new__(Renderer)
         other.__dict__.update({k: v for k, v in self.__dict__.items()
                                if k not in ("_plan_cache", "_visible_cache", "_texture_set")})
@@ -530,4 +533,5 @@ def _fog_distance(fog, p_rel, forward):
 
 def render(scene: Scene, settings: RenderSettings | None = None, **overrides) -> RenderResult:
     """Render ``scene``; keyword overrides as in ``RenderSettings`` (shading='gouraud', spp=4, ...)."""
-    return Renderer(scene).render(settings, **overrides)
+    backend = overrides.get("backend", settings.backend if settings is not None else RenderSettings().backend)
+    return Renderer(scene, backend).render(settings, **overrides)

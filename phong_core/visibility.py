@@ -234,8 +234,9 @@ class HiddenFaces:
     so one instance serves every render of a scene.
     """
 
-    def __init__(self, scene: Scene, geometry: Geometry | None = None):
+    def __init__(self, scene: Scene, geometry: Geometry | None = None, backend: str = "numpy"):
         self.scene = scene
+        self.backend = backend  # 'numba': the closed-mesh test by the compiled pass (jit/topology.py)
         self.geometry = geometry  # the scene's flattened geometry; the topology needs only the scene
         self._closed = None  # [(first face, end face, orientation)] of the closed meshes
         self._bounds: dict = {}  # first face -> (lo, hi) corners of the mesh's bounding box
@@ -250,7 +251,12 @@ class HiddenFaces:
             for m in self.scene.meshes:
                 f1 = f0 + m.triangle_count
                 p, t = np.asarray(m.positions), np.asarray(m.triangles)
-                o = geometry_mod.closed_orientation(p, t)
+                if self.backend == "numba":  # the same answer without the reference's sort of the edges
+                    from .jit import topology  # noqa: PLC0415 - numba is optional
+                    o = int(topology.closed_orientation(np.ascontiguousarray(p, dtype=np.float64),
+                                                        np.ascontiguousarray(t, dtype=np.int64)))
+                else:
+                    o = geometry_mod.closed_orientation(p, t)
                 if o:
                     out.append((f0, f1, o))
                     self._bounds[f0] = (p.min(axis=0), p.max(axis=0))

@@ -86,7 +86,7 @@ def core_image(core_scene, span=(0.0, 1.0), backend: str = "numpy") -> Work:
 
     def work(report):
         t0 = time.perf_counter()
-        result = pc.Renderer(core_scene).render(spp=1, progress=report, backend=backend)
+        result = pc.Renderer(core_scene, backend).render(spp=1, progress=report, backend=backend)
         _ = result.surface  # built here, off the main thread
         result.seconds = time.perf_counter() - t0
         return result

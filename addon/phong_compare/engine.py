@@ -95,11 +95,12 @@ class PHONG_RE_course(bpy.types.RenderEngine):
             self.empty_result(scene)
             return
         self.update_stats("", f"Phong (course): {core_scene.triangle_count:,} triangles, setting up")
-        renderer = render_mod.Renderer(core_scene)
+        backend = core_backend(scene)[0]
+        renderer = render_mod.Renderer(core_scene, backend)
         self.update_stats("", f"Phong (course): rendering {core_scene.render.width} x {core_scene.render.height}")
         try:
             result = renderer.render(render_mod.RenderSettings(progress=self.update_progress, cancel=self.test_break,
-                                                               backend=core_backend(scene)[0]))
+                                                               backend=backend))
         except render_mod.RenderCancelled:
             self.empty_result(scene)
             return
@@ -369,7 +370,7 @@ class ViewportSession:
         camera = viewport.camera_from_view(view, window, w, h)
         scene = replace(self.base, camera=camera,
                         render=pc.Render(resolution_x=w, resolution_y=h, resolution_percentage=100))
-        self.renderer = render_mod.Renderer(scene) if self.renderer is None else self.renderer.with_scene(scene)
+        self.renderer = render_mod.Renderer(scene, self.backend) if self.renderer is None else self.renderer.with_scene(scene)
         self.scene = scene
         self.matrices = (view, window)
         t1 = time.perf_counter()

@@ -26,7 +26,7 @@ def steps(dtypes=("float32", "float64"), comparison: bool = True) -> list[tuple[
 
     def renderer():
         if "r" not in holder:
-            holder["r"] = Renderer(benchmark_scene(segments=16, rings=8, width=32, height=18))
+            holder["r"] = Renderer(benchmark_scene(segments=16, rings=8, width=32, height=18), "numba")
         return holder["r"]
 
     out = []

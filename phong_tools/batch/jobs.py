@@ -290,11 +290,12 @@ class SceneJob:
                                 scene.render.width, scene.render.height, 1, bounds)
         from phong_core import texture as texture_mod  # noqa: PLC0415
 
-        renderers = {"cycles": Renderer(scene)}
+        backend = getattr(self.args, "backend", "numpy")
+        renderers = {"cycles": Renderer(scene, backend)}
         if texture_mod.gpu_decoded(scene):
             # EEVEE's per-pixel shader decodes sRGB texels before filtering (texture.for_engine);
             # the Gouraud and flat setups read textures in Geometry Nodes, as Cycles does
-            renderers["eevee"] = Renderer(texture_mod.for_engine(scene, "eevee"))
+            renderers["eevee"] = Renderer(texture_mod.for_engine(scene, "eevee"), backend)
 
         def variant(engine, shading):
             return "eevee" if engine == "eevee" and shading == "phong" and "eevee" in renderers else "cycles"

@@ -60,7 +60,7 @@ def compare_ladder(tmp: Path, worker: dict, scene_name: str, limits=None, backen
     info = worker["ladder"]
     scene = load_scene(tmp / "native" / "scene.json", limits)
     cs, bg = scene.color_space, np.asarray(scene.background, dtype=np.float32)
-    default = Renderer(scene)
+    default = Renderer(scene, backend)
     core_cache: dict = {}
     out: dict = {}
     for engine, e in info["engines"].items():
@@ -100,7 +100,7 @@ def compare_ladder(tmp: Path, worker: dict, scene_name: str, limits=None, backen
                 continue
             key = (spec.shading, spec.fitted, engine if spec.fitted else None)
             if key not in core_cache:
-                renderer = Renderer(fitted_scene(scene, fits, chosen)) if spec.fitted else default
+                renderer = Renderer(fitted_scene(scene, fits, chosen), backend) if spec.fitted else default
                 res = renderer.render(shading=spec.shading, backend=backend)
                 core_cache[key] = (res.rgba, res.surface, res.seconds)
             rgba, surface, seconds = core_cache[key]

@@ -186,7 +186,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
     core_default: dict = {}
     ok = {variant(engine) for engine, e in info["engines"].items() if e.get("ok")}
     for v in sorted(ok):  # the core's renders first, shared by the engines that sample alike
-        default = Renderer(scenes[v])
+        default = Renderer(scenes[v], backend)
         for shading in shadings:
             res = default.render(shading=shading, backend=backend, shadows=shadows)
             core_default[(v, shading)] = (res.rgba, res.seconds, res.surface, _material_ids(default, res))
@@ -250,7 +250,7 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
                 key = frozenset(only)
                 with ctx["lock"]:  # the engine's fitted renderers, shared by its shadings
                     if key not in ctx["renderers"]:
-                        ctx["renderers"][key] = (Renderer(fitted_scene(scenes[variant(engine)], usable, key)), threading.Lock())
+                        ctx["renderers"][key] = (Renderer(fitted_scene(scenes[variant(engine)], usable, key), backend), threading.Lock())
                     renderer, lock = ctx["renderers"][key]
                 with lock:
                     res = renderer.render(shading=shading, backend=backend, shadows=shadows)

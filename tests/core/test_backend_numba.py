@@ -82,6 +82,20 @@ LIBRARY_NAMES = sorted(p.stem for p in LIBRARY.glob("*.blend"))
 
 
 @needs_numba
+def test_bundled_scenes_same_closed_meshes(library):
+    """The set-up's closed-mesh test by the compiled pass (jit/topology.py) finds the meshes the
+    numpy reference finds, with the same orientation, in every bundled scene."""
+    from phong_core.visibility import HiddenFaces  # noqa: PLC0415
+
+    closed = 0
+    for name, scene in library.items():
+        want = HiddenFaces(scene).closed_meshes()
+        assert HiddenFaces(scene, backend="numba").closed_meshes() == want, name
+        closed += len(want)
+    assert closed > 10  # spheres, Suzanne's closed parts, the benchmark sphere: the test has cases
+
+
+@needs_numba
 @pytest.mark.parametrize("name", LIBRARY_NAMES)
 def test_bundled_scene_same_image(library, name):
     scene = library[name]
