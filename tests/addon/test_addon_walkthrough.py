@@ -80,6 +80,11 @@ def walk(blender_with_display, built_zips, tmp_path_factory):
         assert r["errors"] == [], "\n".join(r["errors"]) + r["_log"]
         walked.update(r["walk"])
         break
+    refused = {name: {k: len(v) for k, v in e.items() if k.endswith("_refused")} for name, e in walked.items()}
+    refused = {k: v for k, v in refused.items() if v}
+    if refused:  # Blender refused a step while a thread ran a callback that may not write (the walk waited)
+        print("walk-through: refused and waited for (ticks):", refused, "jobs seen:",
+              sorted({str(j) for e in walked.values() for k, v in e.items() if k.endswith("_refused") for j in v})[:8])
     if retried:  # Blender 3.4's UI has segfaulted between two files about once in three walks (not traced)
         print("walk-through: Blender crashed and the scene was walked again in a new process: "
               + "; ".join(f"{k}: ...{v[-120:]}" for k, v in retried.items()))

@@ -63,26 +63,45 @@ def drawn(area, kind, done, tries=20):
             return
 
 
-def threads_idle(scene, timeout=120.0):
-    """Wait while Blender renders in a thread: a material preview (the Properties editor's Material
-    tab and slot icons render with the scene's engine, Cycles here), a render job. While Cycles'
-    Python render() runs in its thread, Blender refuses every write from Python on the main
-    thread ("can't modify blend data in this state (drawing/rendering)"), a timer's included; a
-    student's click waits on the UI the same way. Yields the waits; gives up after ``timeout``
-    (the step that follows then reports the refusal)."""
-    import time
-    t0 = time.perf_counter()
-    while time.perf_counter() - t0 < timeout:
-        busy = [kind for kind in ("RENDER_PREVIEW", "RENDER") if bpy.app.is_job_running(kind)]
-        if busy:
-            print(f"walk: waiting on Blender's {busy} job", flush=True)
-        else:
-            try:
-                scene.render.resolution_percentage = scene.render.resolution_percentage
-                return
-            except AttributeError:  # "Writing to ID classes in this context is not allowed"
-                pass
+REFUSED = "can't modify blend data in this state"
+JOB_KINDS = ("RENDER", "RENDER_PREVIEW", "OBJECT_BAKE", "COMPOSITE", "SHADER_COMPILATION")
+
+
+def running_jobs():
+    return [kind for kind in JOB_KINDS if bpy.app.is_job_running(kind)]
+
+
+def run_op_when_writable(entry, key, op, override, tries=600):
+    """``run_op``, again after a tick while Blender refuses it for the state ("can't modify blend
+    data in this state (drawing/rendering)"). Blender 3.4 holds one flag for every thread: while
+    a Python callback that may not write runs on any thread (Cycles' render() for a material
+    preview or a slot's icon, in its job's thread), an operator called from Python on the main
+    thread, a timer's as here, is refused; a click on the button is not (the operator is called
+    from C and its execute() may write). Each refusal is kept in the entry with the jobs Blender
+    had running (``<key>_refused``), for the test's message. Yields the waits."""
+    for _ in range(tries):
+        with bpy.context.temp_override(**override):  # not across a yield: Blender runs in between
+            run_op(entry, key, op)
+        got = entry[key]
+        if not (got[:1] == ["ERROR"] and REFUSED in got[-1]):
+            return
+        entry.setdefault(f"{key}_refused", []).append(running_jobs())
         yield 0.05
+
+
+def write_when_allowed(entry, write, tries=600):
+    """Call ``write()`` (data writes from this timer), again after a tick while Blender refuses
+    them ("Writing to ID classes in this context is not allowed", the same flag as
+    ``run_op_when_writable``'s). Yields the waits; the last refusal is raised."""
+    for i in range(tries):
+        try:
+            write()
+            return
+        except AttributeError as e:
+            if "not allowed" not in str(e) or i == tries - 1:
+                raise
+            entry.setdefault("writes_refused", []).append(f"{e} (jobs running: {running_jobs()})")
+            yield 0.05
 
 
 def fit_target(scene):
@@ -172,8 +191,17 @@ def step_gui_walk(r, a):
             yield 0.05
             window = bpy.context.window_manager.windows[0]
             screen, scene = window.screen, window.scene
-            scene.render.resolution_x, scene.render.resolution_y = WALK_SIZE
-            scene.render.resolution_percentage = 100
+
+            def walk_size(render=scene.render):
+                render.resolution_x, render.resolution_y = WALK_SIZE
+                render.resolution_percentage = 100
+                # Cycles renders the Material tab's preview and the slots' icons at the viewport's
+                # samples (1024 as saved) in a thread whose callback holds Blender 3.4's one
+                # no-write flag: seconds to minutes here. The walk tests the panels, not previews.
+                if hasattr(scene, "cycles"):
+                    scene.cycles.preview_samples = 4
+
+            yield from write_when_allowed(entry, walk_size)
             view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
             view.spaces.active.shading.type = "SOLID"
             stored = mod.schema.stored(scene)
@@ -187,18 +215,16 @@ def step_gui_walk(r, a):
             yield from drawn(view, "UI", lambda: "phong.fog.mode" in shown)
             entry["shown"], now["shown"] = shown, None
             lap("open")
-            yield from threads_idle(scene)
             now["extracted"] = entry["extracted"] = {}
             now["tag"] = "build"
-            with bpy.context.temp_override(window=window, screen=screen, area=view):
-                if "build" in do:
-                    run_op(entry, "build", lambda: bpy.ops.phong.build_nodes("EXEC_DEFAULT", True))
+            in_view = dict(window=window, screen=screen, area=view)
+            if "build" in do:
+                yield from run_op_when_writable(entry, "build", lambda: bpy.ops.phong.build_nodes("EXEC_DEFAULT", True),
+                                                in_view)
             lap("build")
             now["tag"] = "compare"
-            yield from threads_idle(scene)
-            with bpy.context.temp_override(window=window, screen=screen, area=view):
-                if "compare" in do:
-                    run_op(entry, "compare", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"))
+            if "compare" in do:
+                yield from run_op_when_writable(entry, "compare", lambda: bpy.ops.phong.compare("INVOKE_DEFAULT"), in_view)
             if entry.get("compare") == ["RUNNING_MODAL"]:
                 yield from wait_for_job(a)
             result = scene.phong.result
@@ -211,14 +237,13 @@ def step_gui_walk(r, a):
             if ob is not None and "fit" in do:
                 for other in scene.objects:
                     other.select_set(other == ob)
-                bpy.context.view_layer.objects.active = ob
+                yield from write_when_allowed(entry, lambda: setattr(bpy.context.view_layer.objects, "active", ob))
                 yield 0.0  # the Properties editor's tabs follow the active object on the next refresh
                 props.spaces.active.context = "MATERIAL"
-                yield from threads_idle(scene)  # the Material tab's preview renders first
                 mat = ob.active_material
                 entry["fit_material"] = mat.name
-                with bpy.context.temp_override(window=window, screen=screen, area=props, material=mat):
-                    run_op(entry, "fit", lambda: bpy.ops.phong.fit_material("EXEC_DEFAULT", True))
+                yield from run_op_when_writable(entry, "fit", lambda: bpy.ops.phong.fit_material("EXEC_DEFAULT", True),
+                                                dict(window=window, screen=screen, area=props, material=mat))
                 source = panels.source_material(mat)
                 entry["fit_message"] = source.get("phong_compare_fit") if source is not None else None
                 now["materials"] = {}
@@ -226,10 +251,9 @@ def step_gui_walk(r, a):
                 entry["material_panel"], now["materials"] = now["materials"], None
             lap("fit")
             now["tag"] = "core"
-            yield from threads_idle(scene)
-            with bpy.context.temp_override(window=window, screen=screen, area=view):
-                if "core" in do:
-                    run_op(entry, "render_core", lambda: bpy.ops.phong.render_core("EXEC_DEFAULT", True))
+            if "core" in do:
+                yield from run_op_when_writable(entry, "render_core",
+                                                lambda: bpy.ops.phong.render_core("EXEC_DEFAULT", True), in_view)
             lap("render_core")
             # each material as its Phong panel reads it (the source's values, or its mapping)
             specular = scene.phong.shading.specular
@@ -246,13 +270,12 @@ def step_gui_walk(r, a):
             # ids, not the sessions: a reference held here past its engine would free the session's
             # GPU textures later, from a timer, outside Blender's drawing
             before = {id(s) for s in engine.SESSIONS}
-            yield from threads_idle(scene)
-            for _ in range(40):  # once in 34 files Blender refused the write here ("Writing to ID
-                try:             # classes in this context is not allowed"): again after a tick
+            for _ in range(600):  # refused while a thread runs a Python callback that may not write
+                try:              # ("Writing to ID classes ..."; run_op_when_writable): again after a tick
                     scene.render.engine = engine.ENGINE_ID
                     break
                 except AttributeError as e:
-                    entry.setdefault("engine_refused", []).append(str(e))
+                    entry.setdefault("engine_refused", []).append(f"{e} (jobs running: {running_jobs()})")
                     yield 0.05
             if scene.render.engine != engine.ENGINE_ID:  # said in the report, the walk goes on
                 entry["engine"], entry["engine_error"] = None, "; ".join(dict.fromkeys(entry["engine_refused"]))
