@@ -1,8 +1,8 @@
 """Native runs of the bundled scenes: the fitted result is never worse than the default mapping.
 
 One batch over the bundled scenes that hold every kind of material the library has (SCENES:
-Principled sweeps of Kd and n, the course's and OpenGL's defaults, coloured lights, fog,
-shininess extremes, plastic / gold / glossy / rough Principled, Diffuse, Emission and no
+a Principled sweep of Kd, the course's and OpenGL's defaults, fog, shininess from 0 to
+10,000, plastic / gold / glossy / rough Principled, Diffuse, Emission and no
 material), --against native, both engines, every shading, 96 x 54. (The whole library, 34 files,
 took 12 minutes of the suite on the shared 2-core machine; the same batch over blend_scenes/
 checks it whole: ``scripts/batch.py blend_scenes --against native --resolution 96x54``, whose
@@ -31,8 +31,10 @@ BATCH = ROOT / "scripts" / "batch.py"
 pytestmark = [pytest.mark.blender, pytest.mark.slow]
 
 
-SCENES = ("02_diffuse_kd_sweep", "04_specular_n_sweep", "06_course_gl_example", "16_coloured_lights", "18_fog_linear",
-          "24_hard_shininess_extremes", "29_plain_principled", "31_plain_diffuse_emission")
+# (04_specular_n_sweep's shininess range lies within 24's extremes, 16's coloured lights change no
+# material kind: left to the whole-library batch above, they took a fifth of this test's 92 s)
+SCENES = ("02_diffuse_kd_sweep", "06_course_gl_example", "18_fog_linear", "24_hard_shininess_extremes",
+          "29_plain_principled", "31_plain_diffuse_emission")
 
 
 @pytest.fixture(scope="module")

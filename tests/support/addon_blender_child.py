@@ -539,6 +539,13 @@ def _core_backend(a):
         for scene in bpy.data.scenes:
             if hasattr(scene, "phong"):
                 scene.phong.backend = want
+            # With a UI, Cycles renders the Material tab's preview and every slot's icon at the
+            # viewport's samples (1024 as saved) on a job thread, a core of this machine for
+            # seconds to minutes per file, and Blender 3.4 refuses writes from Python on the main
+            # thread while that thread's callback runs (tests/support/addon_blender_walk.py,
+            # run_op_when_writable). These steps test the add-on, not Blender's previews.
+            if not bpy.app.background and hasattr(scene, "cycles"):
+                scene.cycles.preview_samples = 4
 
     bpy.app.handlers.load_post.append(bpy.app.handlers.persistent(apply))  # kept when a step opens a file
     return apply

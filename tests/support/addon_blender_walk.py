@@ -195,11 +195,6 @@ def step_gui_walk(r, a):
             def walk_size(render=scene.render):
                 render.resolution_x, render.resolution_y = WALK_SIZE
                 render.resolution_percentage = 100
-                # Cycles renders the Material tab's preview and the slots' icons at the viewport's
-                # samples (1024 as saved) in a thread whose callback holds Blender 3.4's one
-                # no-write flag: seconds to minutes here. The walk tests the panels, not previews.
-                if hasattr(scene, "cycles"):
-                    scene.cycles.preview_samples = 4
 
             yield from write_when_allowed(entry, walk_size)
             view = max((ar for ar in screen.areas if ar.type == "VIEW_3D"), key=lambda ar: ar.width * ar.height)
