@@ -57,7 +57,12 @@ $(STAMP): requirements.lock pyproject.toml
 demo: $(STAMP)
 	$(PY) scripts/demo.py --out $(OUT)
 
-test: $(STAMP) sysdeps venv-lts
+# numba compiles the core's loops once, into its cache beside phong_core/jit/, while the system
+# packages and the LTS venvs install (on a fresh clone the loops are not compiled yet, and the
+# suite's two workers would each compile them: about a minute of both cores).
+test: $(STAMP)
+	@$(PY) -m phong_core.jit.warmup > $(VENV)/jit-warmup.log 2>&1 & warm=$$!; \
+	 $(MAKE) --no-print-directory sysdeps venv-lts; rc=$$?; wait $$warm; cat $(VENV)/jit-warmup.log; exit $$rc
 	$(PY) -m pytest -n $(JOBS) tests
 	@$(MAKE) --no-print-directory $(LTS:%=test-%)
 

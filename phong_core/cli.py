@@ -324,6 +324,10 @@ def _main(args, written: list[Path]) -> int:
     from .scenefile import SceneError, load_scene  # noqa: PLC0415 - keep --help fast
 
     limits = limits_from(args)
+    if args.command == "render" and args.backend != "numpy":
+        from . import jit  # noqa: PLC0415
+
+        jit.preload()  # numba's import and first cache load beside the scene file's reading
     try:
         scene = load_scene(args.scene, limits)
     except SceneError as e:

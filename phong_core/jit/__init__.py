@@ -43,8 +43,16 @@ def _no_tbb() -> None:
     numba.config.THREADING_LAYER_PRIORITY = list(THREADING_LAYERS)
 
 
+_LOCK = __import__("threading").Lock()
+
+
 @functools.cache
 def _load():
+    with _LOCK:  # once, also when preload's thread and a render ask together
+        return _load_once()
+
+
+def _load_once():
     """(kernels module or None, reason, seconds the import took)."""
     t0 = time.perf_counter()
     try:
@@ -70,6 +78,24 @@ def loaded():
     if mod is None:
         raise RuntimeError(f"backend 'numba': {reason}")
     return mod
+
+
+def preload() -> None:
+    """Import numba and load numba's cached machine code on a daemon thread, while the caller
+    goes on (the CLI reads the scene file meanwhile): numba's import and its first cache load,
+    which initializes LLVM's code generator, cost a whole process about half a second. Errors
+    stay for ``status()`` to tell, as without it."""
+    import threading  # noqa: PLC0415
+
+    def run():
+        mod = _load()[0]
+        if mod is not None:
+            try:
+                mod.warm()
+            except Exception:  # noqa: BLE001 - the render's own call reports a broken cache
+                pass
+
+    threading.Thread(target=run, name="phong-jit-preload", daemon=True).start()
 
 
 def resolve(backend: str) -> str:

@@ -61,3 +61,25 @@ def warm(dtypes=("float32", "float64"), progress: Callable[[int, int, str], None
     if progress is not None:
         progress(len(todo), len(todo), "")
     return time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m phong_core.jit.warmup``: compile (or load from numba's cache) every loop of
+    both dtypes and the comparison's, printing the seconds; exit 1 naming the reason when numba
+    cannot load. `make test` runs it beside the creation of the LTS venvs, so that the suite's
+    workers load the loops instead of compiling them each."""
+    import argparse  # noqa: PLC0415
+
+    from .. import jit  # noqa: PLC0415
+
+    ap = argparse.ArgumentParser(prog="python -m phong_core.jit.warmup", description=main.__doc__)
+    ap.parse_args(argv)
+    if not jit.available():
+        print(f"numba warm-up: {jit.status()}")
+        return 1
+    print(f"numba warm-up: {warm():.1f} s (every loop compiled or loaded from numba's cache)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
