@@ -262,3 +262,22 @@ def test_batch_settings_name_a_backend_other_than_numpy():
                      against_list=["nodes"], native_as_is=False, backend="numpy")
     assert "backend" not in settings_of(args)  # the --resume keys of numpy batches stay as they were
     assert settings_of(Namespace(**{**vars(args), "backend": "numba"}))["backend"] == "numba"
+
+
+@needs_numba
+def test_the_warm_up_entry_point_loads_every_loop():
+    """``python -m phong_core.jit.warmup`` (what make test runs before the suite): exit 0, and a
+    render after it in a new process finds its loops in numba's cache (no compile: a cache hit)."""
+    import subprocess  # noqa: PLC0415
+
+    root = HERE.parents[2]
+    p = subprocess.run([sys.executable, "-m", "phong_core.jit.warmup"], capture_output=True, text=True, cwd=root,
+                       timeout=900)
+    assert p.returncode == 0 and p.stdout.startswith("numba warm-up: "), p.stdout + p.stderr
+    probe = ("from phong_core.builders import benchmark_scene; from phong_core.render import Renderer; "
+             "from phong_core.jit import kernels; "
+             "Renderer(benchmark_scene(16, 8, 32, 18)).render(backend='numba', shading='phong', threads=1); "
+             "s = kernels.shade_band.stats; print(sum(s.cache_hits.values()), sum(s.cache_misses.values()))")
+    q = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=root, timeout=900)
+    hits, misses = map(int, q.stdout.split()[-2:])
+    assert hits >= 1 and misses == 0, q.stdout + q.stderr
