@@ -107,15 +107,18 @@ def stage_profile(scene, runs: int) -> dict:
     import phong_core.geometry as geometry_mod  # noqa: PLC0415
     from phong_core.jit.backend import BandKernels  # noqa: PLC0415
 
-    out = {"setup": {"total": _median_of(lambda: Renderer(scene)),
+    Renderer(scene, "numba")  # the compiled closed-mesh test loaded from numba's cache
+    out = {"setup": {"total": _median_of(lambda: Renderer(scene, "numba")),
+                     "total_numpy": _median_of(lambda: Renderer(scene, "numpy")),
                      "flatten": _median_of(lambda: geometry_mod.build(scene))}}
     from phong_core.plan import make_plan  # noqa: PLC0415
     from phong_core.visibility import HiddenFaces  # noqa: PLC0415
 
-    out["setup"]["closed_meshes"] = _median_of(lambda: HiddenFaces(scene).closed_meshes())
+    out["setup"]["closed_meshes"] = _median_of(lambda: HiddenFaces(scene, backend="numba").closed_meshes())
+    out["setup"]["closed_meshes_numpy"] = _median_of(lambda: HiddenFaces(scene).closed_meshes())
     out["setup"]["plan"] = _median_of(lambda: make_plan(scene))
     out["setup"]["closed_meshes_and_plan"] = out["setup"]["closed_meshes"] + out["setup"]["plan"]
-    r = Renderer(scene)
+    r = Renderer(scene, "numba")
     spent: dict = {}
     originals = {name: getattr(BandKernels, name) for name in ("__init__", "rasterize", "shade")}
 
@@ -164,9 +167,11 @@ def profile_markdown(pr: dict) -> str:
         "", "**What stands in the way** of the 0.15 s warm Phong and 0.1 s set-up targets (numba, benchmark "
         "scene, 1920x1080, same run; `stage_profile` in phong_tools/bench/backends.py):", "",
         "| part | seconds | |", "|---|---:|---|",
-        f"| set-up, `Renderer(scene)` | {st['total']:.3f} | the larger of the two halves below, which run side by side |",
+        f"| set-up, `Renderer(scene, 'numba')` | {st['total']:.3f} | the larger of the two halves below, which run side by "
+        f"side (`Renderer(scene, 'numpy')`: {st.get('total_numpy', float('nan')):.3f}) |",
         f"| set-up: flattening the meshes (geometry.build, numpy) | {st['flatten']:.3f} | |",
-        f"| set-up: closed meshes (visibility.HiddenFaces, numpy, second thread) | {st['closed_meshes']:.3f} | |",
+        f"| set-up: closed meshes (visibility.HiddenFaces, compiled pass jit/topology.py, second thread) | "
+        f"{st['closed_meshes']:.3f} | numpy's sort: {st.get('closed_meshes_numpy', float('nan')):.3f} |",
         f"| set-up: the default shading plan (second thread, after the closed meshes) | {st['plan']:.3f} | |",
         f"| warm Phong render, default threads | {rd['wall']:.3f} | {rd['samples_covered']:,} covered of "
         f"{rd['pixels']:,} samples |",
@@ -186,12 +191,17 @@ def backend_section(args, blender=None) -> dict:
 
     doc["numba"] = jit.status() or "loaded"
     scene = benchmark_scene()
-    setups = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        r = Renderer(scene)
-        setups.append(time.perf_counter() - t0)
-    doc["setup_seconds"] = statistics.median(setups)
+    setups = {}
+    for backend in ("numpy", "numba") if doc["numba"] == "loaded" else ("numpy",):
+        Renderer(scene, backend)  # numba's cache loaded before the timing
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            r = Renderer(scene, backend)
+            times.append(time.perf_counter() - t0)
+        setups[backend] = statistics.median(times)
+    doc["setup_seconds"] = setups.get("numba", setups["numpy"])
+    doc["setup_seconds_by_backend"] = setups
     doc["triangles"] = scene.triangle_count
     warm = {}
     for backend in BACKENDS:
@@ -262,7 +272,8 @@ def markdown(doc: dict) -> str:
     w = doc["warm"]
     gl = w.get("llvmpipe/opengl-gouraud", {}).get("seconds")
     lines = [f"**Backends** (benchmark scene, {doc['triangles']:,} triangles; one run, {doc['load'][0]}): "
-             f"set-up {doc['setup_seconds']:.3f} s",
+             f"set-up {doc['setup_seconds']:.3f} s (numpy's closed-mesh test: "
+             f"{doc.get('setup_seconds_by_backend', {}).get('numpy', float('nan')):.3f} s)",
              "", "| in one process, 1920x1080 | numpy | numba | numpy / numba | numba / llvmpipe |",
              "|---|---|---|---|---|"]
     for mode in (*SHADINGS, "opengl-gouraud"):
