@@ -49,7 +49,7 @@ from dataclasses import replace
 import bpy
 import numpy as np
 
-from . import mapping, schema
+from . import mapping, schema, unmodelled
 from .core import module as core_module
 from .core import pc
 
@@ -273,6 +273,10 @@ def _extract(bl_scene, depsgraph, shading, mapping_only=False, mesh_cache=None, 
             continue
         if not getattr(ob, "visible_camera", True):
             skipped.append((label, "invisible to camera rays (Object Properties > Visibility > Camera)"))
+            continue
+        if unmodelled.volume_only(orig):  # the renders hide it (render_setup); the core has no volumes
+            skipped.append((label, "a volume and no surface: the core draws surfaces only (hidden in the "
+                                   "deterministic and isolating renders)"))
             continue
         M = np.array(inst.matrix_world, dtype=np.float64)
         shared = users.get(_geometry_key(ob), 0) > 1

@@ -6,6 +6,7 @@ inside a surface, and as saved keeps them (render_setup.py)."""
 from __future__ import annotations
 
 import bpy as _bpy  # noqa: F401 - the bpy module (tests/conftest.py chose its GPU backend)
+import numpy as np
 import pytest
 
 from phong_tools.oracles import blender_scenes as bs
@@ -121,3 +122,49 @@ def test_an_osl_script_node_is_named_and_the_renders_shade_with_svm():
         assert sc.cycles.shading_system is True
     with render_setup.applied(sc, render_setup.native_settings_list(sc, "CYCLES", as_is=True)):
         assert sc.cycles.shading_system is True
+
+
+def _fog_in_front():
+    """A red cube behind a volume-only cube that covers part of it, lit by a sun."""
+    sc = bs.reset()
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 64, 36, 100
+    bs.camera(sc, location=(0.0, -6.0, 0.0), target=(0.0, 0.0, 0.0))
+    bpy.ops.mesh.primitive_cube_add(location=(0, 2, 0), size=2.0)
+    bpy.context.active_object.data.materials.append(bs.material("Red", base_colour=(0.8, 0.2, 0.1)))
+
+    def foggy(tree, bsdf, out):
+        vol = tree.nodes.new("ShaderNodeVolumePrincipled")
+        tree.links.new(vol.outputs[0], out.inputs["Volume"])
+        for lk in list(out.inputs["Surface"].links):
+            tree.links.remove(lk)
+
+    bpy.ops.mesh.primitive_cube_add(location=(0.8, 0, 0), size=1.5)
+    fog = bpy.context.active_object
+    fog.name = "Fog"
+    fog.data.materials.append(_material("FogVolume", foggy))
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
+    sc.collection.objects.link(sun)
+    sun.rotation_euler = (0.6, 0.3, 0.0)
+    return sc
+
+
+@pytest.mark.parametrize("engine", ["CYCLES", "BLENDER_EEVEE"])
+def test_a_volume_only_object_is_left_out_of_the_core_and_hidden_under_the_node_setup(engine, tmp_path):
+    """A public course scene's fog box (a cube whose material has only a Volume): the core drew
+    it as a black surface while Cycles' node-setup render hid it (15% of the pixels covered on
+    one side only), and under EEVEE the node setup gave it a Phong surface, so it was no longer
+    volume-only and stayed in Blender's picture too, hiding what stands behind it. The
+    extraction leaves it out with a note, the node setup leaves its material alone, and the
+    deterministic render hides it: both images show the red cube through where it stands."""
+    from phong_tools.oracles.parity import run_case
+
+    case = run_case("fog-box", False, "flat", engine, tmp_path, 64, 36, build=_fog_in_front)
+    core_scene = case["core_scene"]
+    assert [m.name for m in core_scene.meshes] == ["Cube"]
+    core, blender = case["images"]["core"], case["images"]["blender"]
+    covered_core, covered_blender = core[..., 3] > 0.5, blender[..., 3] > 0.5
+    assert covered_core.sum() > 200
+    assert (covered_core != covered_blender).sum() == 0
+    both = covered_core & covered_blender
+    assert np.abs(core[both, :3] - blender[both, :3]).max() < 0.02
+    assert bpy.data.objects["Fog"].active_material.name == "FogVolume"  # given back untouched
