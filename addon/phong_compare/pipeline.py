@@ -60,6 +60,7 @@ from .renders import native_lights, render, render_native  # noqa: F401 - part o
 from .core import module as core_module
 
 ExtractionError = extract_mod.ExtractionError
+OPEN_MARKER = "phong open marker"  # open_blend: the session's own text, not one of the file's
 
 
 def save_npz(path, level: int | None = None, **arrays) -> None:
@@ -90,12 +91,22 @@ def open_blend(path, scene: str | None = None, *, allowed=None, notes=None):
             listed = None  # Blender cannot read it as a library: the open below says why, in its words
         if listed is not None:
             external.check(listed, allowed, path)
+    # a datablock of the session being replaced: still there after the open only if Blender kept
+    # the old session (the file not read), gone once the file's data has replaced it
+    marker = bpy.data.texts.new(OPEN_MARKER)
     try:
         # where a link leads (the file the kernel reads): '//' paths are beside it, and are judged
         # against the folders allowed for the path as named (external.allowed_folders)
         bpy.ops.wm.open_mainfile(filepath=external.paths.opened(path), load_ui=False, use_scripts=False)
     except RuntimeError as e:
-        raise ExtractionError(f"{path}: cannot open: {_blender_message(e, path)}") from None
+        if bpy.data.texts.get(OPEN_MARKER) is not None:  # not read: the session is the old one
+            bpy.data.texts.remove(marker)
+            raise ExtractionError(f"{path}: cannot open: {_blender_message(e, path)}") from None
+        # read, with an error Blender reports and mends while reading (a shape key whose owner
+        # is gone: "it will be deleted"); Blender's own window opens the file the same way
+        if notes is not None:
+            notes.append((f"file '{os.path.basename(path)}'", "Blender reported on opening it (and opened it): "
+                          + _blender_message(e)))
     if allowed is not None:
         checked = external.check(external.after_open(bpy.data.filepath), allowed, path)
         if notes is not None:
@@ -348,7 +359,8 @@ def run_task(task: dict) -> dict:
     allowed = None
     if task.get("guard", True):  # the folder the user named (a linked .blend is opened where it points)
         allowed = external.allowed_folders(task.get("named") or task["blend"], task.get("allow_dirs", []))
-    bl_scene = open_blend(task["blend"], allowed=allowed)
+    open_notes: list = []
+    bl_scene = open_blend(task["blend"], allowed=allowed, notes=open_notes)
     # the files it reads (checked by open_blend when guarded): their hashes, and the files it names
     # that are missing, join the --resume key
     reads = external.check(external.after_open(bpy.data.filepath), allowed or [os.sep], task["blend"])
@@ -365,7 +377,7 @@ def run_task(task: dict) -> dict:
     save_scene(core_scene, out / "scene")
     result = {"ok": True, "error": None, "blender_version": bpy.app.version_string,
               "color_space": core_scene.color_space, "scene_name": bl_scene.name,
-              "skipped": [list(s) for s in [*reads.notes(), *skipped]], "extract_seconds": time.perf_counter() - t0,
+              "skipped": [list(s) for s in [*open_notes, *[n for n in reads.notes() if n not in open_notes], *skipped]], "extract_seconds": time.perf_counter() - t0,
               "features": features, "mesh_names": [m.name for m in core_scene.meshes],
               "width": core_scene.render.width, "height": core_scene.render.height,
               "triangles": core_scene.triangle_count, "lights": len(core_scene.lights), "runs": [],

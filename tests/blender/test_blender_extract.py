@@ -427,3 +427,58 @@ def test_extract_blend_errors(tmp_path):
     bad.write_bytes(b"not a blend file at all")
     with pytest.raises(extract.ExtractionError, match="cannot open"):
         pipeline.extract_file(bad)
+    assert bpy.data.texts.get(pipeline.OPEN_MARKER) is None  # the session it kept has no leftover
+
+
+def _blocks(data: bytes):
+    """(code, old address, data offset, length) of each block of an uncompressed .blend."""
+    import struct  # noqa: PLC0415
+
+    large = data[:9] == b"BLENDER17"  # Blender 5's header and 64-bit block lengths
+    off, head = (17, "<4siQqq") if large else (12, "<4siQii")
+    size = struct.calcsize(head)
+    while off + size <= len(data):
+        fields = struct.unpack_from(head, data, off)
+        code, old, length = (fields[0], fields[2], fields[3]) if large else (fields[0], fields[2], fields[1])
+        yield code, old, off + size, length
+        if code == b"ENDB":
+            return
+        off += size + length
+
+
+def test_a_file_blender_mends_while_reading_is_opened_with_a_note(tmp_path):
+    """A public three.js course file holds a shape key whose owner pointer is null: Blender
+    reads it, reports an error ("... it will be deleted") and opens it, as its window does, but
+    the operator raises, and the batch refused the file ("cannot open"). Made here: a cube with
+    shape keys, its key's pointer to the mesh zeroed in the saved file."""
+    import struct  # noqa: PLC0415
+
+    sc = bs.reset()
+    bs.camera(sc)
+    bpy.ops.mesh.primitive_cube_add()
+    cube = bpy.context.active_object
+    cube.shape_key_add(name="Basis")
+    cube.shape_key_add(name="Open")
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
+    sc.collection.objects.link(sun)
+    path = tmp_path / "key_without_owner.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=False)
+    data = bytearray(path.read_bytes())
+    blocks = list(_blocks(bytes(data)))
+    mesh_address = struct.pack("<Q", next(b for b in blocks if b[0] == b"ME\0\0")[1])
+    _, _, start, length = next(b for b in blocks if b[0] == b"KE\0\0")
+    at = data.find(mesh_address, start, start + length)  # Key.from: the mesh it belongs to
+    assert at >= 0
+    data[at:at + 8] = bytes(8)
+    path.write_bytes(bytes(data))
+    bs.reset()
+    with pytest.raises(RuntimeError, match="pointer"):  # what Blender's operator does with it
+        bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False, use_scripts=False)
+    bs.reset()
+    notes = []
+    scene = pipeline.open_blend(path, notes=notes)
+    assert bpy.data.filepath == str(path) and scene.camera is not None
+    assert any("Blender reported on opening it" in why and "pointer" in why for _, why in notes), notes
+    core_scene, _ = extract.extract_scene(scene)
+    assert [m.name for m in core_scene.meshes] == ["Cube"] and len(core_scene.lights) == 1
+    assert bpy.data.texts.get(pipeline.OPEN_MARKER) is None
