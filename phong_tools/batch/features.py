@@ -10,8 +10,9 @@ leaves the run comparable at all.
 ``config``: 'nodes' (the Phong node setup), 'isolated' or 'as-is' (native renders).
 A run is not comparable when Blender's image is black while a feature is in it (a fog box, a
 scene lit only by what the core does not model), when a feature in the picture covers at least
-DOMINATES of it, or when a native run's only lights are ones the core does not model. Such a
-run keeps its numbers, but is never reported as a match.
+DOMINATES of it, when a native run's only lights are ones the core does not model, or when no
+pixel is covered in both images (nothing compared). Such a run keeps its numbers, but is never
+reported as a match.
 """
 
 from __future__ import annotations
@@ -75,8 +76,13 @@ def run_features(folder: Path, worker: dict, engine: str, config: str) -> list[d
     return out
 
 
-def not_comparable(entries: list[dict], blender_rgba, core_rgba, core_lights: int, config: str) -> str | None:
-    """Why a run cannot be compared (its picture dominated by what the core does not model), or None."""
+def not_comparable(entries: list[dict], blender_rgba, core_rgba, core_lights: int, config: str,
+                   pixels_compared: int | None = None) -> str | None:
+    """Why a run cannot be compared (its picture dominated by what the core does not model, or
+    no pixel covered in both images: ``pixels_compared`` 0), or None."""
+    if pixels_compared == 0:
+        return ("no pixel shows a surface in both Blender's image and the core's: nothing was compared "
+                "(see the coverage mismatch)")
     shown = [e for e in entries if e["state"] == "in picture"]
     if not shown:
         return None

@@ -356,7 +356,8 @@ class SceneJob:
                 images={k: f"scenes/{self.name}/{engine}-{shading}/{k}.png" for k in ("core", "blender", "heat")},
             )
             entry["features"] = features_mod.run_features(tmp, worker, engine, "nodes")
-            reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), "nodes")
+            reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), "nodes",
+                                                 pixels_compared=s["pixels_compared"])
             if reason:
                 entry["not_comparable"] = reason
             return entry, None

@@ -289,7 +289,8 @@ def compare_runs(tmp: Path, worker: dict, scene_name: str, shadings, limits=None
                                    f"{FLOOR_LIMIT}: Blender's own noise explains differences up to it")
         entry["images"] = images
         entry["features"] = features_mod.run_features(tmp, worker, engine, info["config"])
-        reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), info["config"])
+        reason = features_mod.not_comparable(entry["features"], blender, core, len(scene.lights), info["config"],
+                                              pixels_compared=entry.get("pixels_compared"))
         if reason:
             entry["not_comparable"] = reason
         fitted_core = (entry.get("fitted") or {}).get("core_seconds", 0.0)

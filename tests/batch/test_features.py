@@ -59,3 +59,15 @@ def test_not_comparable(tmp_path):
     iso = features.run_features(tmp_path, w, "cycles", "isolated")
     assert "only lights" in features.not_comparable(iso, lit, black + 0.01, 0, "isolated")
     assert features.not_comparable(iso, lit, lit, 1, "isolated") is None
+
+
+def test_a_run_with_no_pixel_covered_in_both_images_is_not_comparable(tmp_path):
+    """A public scene whose core image and Blender's covered disjoint pixels (a fog box drawn on
+    one side only): not one pixel was compared, and the run was reported with a ΔE2000 of 0."""
+    w = _worker(tmp_path, np.full((4, 5, 2), -1, dtype=np.int32))
+    lit = np.full((4, 5, 4), 0.2, dtype=np.float32)
+    for config in ("nodes", "isolated", "as-is"):
+        entries = features.run_features(tmp_path, w, "cycles", config)
+        assert "nothing was compared" in features.not_comparable(entries, lit, lit, 1, config, pixels_compared=0)
+        assert features.not_comparable([], lit, lit, 1, config, pixels_compared=0)
+        assert features.not_comparable([], lit, lit, 1, config, pixels_compared=3) is None
