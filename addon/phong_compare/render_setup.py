@@ -135,8 +135,8 @@ def _settings(bl_scene, engine: str, spp: int = 1):
 
 def _unmodelled_off(bl_scene):
     """What the core does not model and a render can leave out (unmodelled.py names each):
-    the camera's depth of field, objects that are only a volume (hidden) and the world's volume
-    (its link muted). "As saved" keeps them (none of these is in _OUTPUT_ONLY)."""
+    the camera's depth of field, objects that are only a volume (hidden), holdouts and shadow
+    catchers (switched off) and the world's volume (its link muted). "As saved" keeps them (none of these is in _OUTPUT_ONLY)."""
     from . import unmodelled  # noqa: PLC0415
 
     out = []
@@ -144,6 +144,10 @@ def _unmodelled_off(bl_scene):
     if cam is not None and cam.type == "CAMERA" and getattr(cam.data, "dof", None) is not None:
         out.append((cam.data.dof, "use_dof", False))
     out += [(ob, "hide_render", True) for ob in bl_scene.objects if unmodelled.volume_only(ob) and not ob.hide_render]
+    # a holdout is a hole in the picture where the core draws a surface; a Cycles shadow catcher
+    # draws only the shadows it catches
+    out += [(ob, attr, False) for ob in bl_scene.objects if ob.type in unmodelled.HOLDOUT_TYPES
+            for attr in ("is_holdout", "is_shadow_catcher") if getattr(ob, attr, False)]
     world = bl_scene.world
     if world is not None and world.node_tree is not None:
         out += [(lk, "is_muted", True) for lk in unmodelled.volume_links(bl_scene, world=True)

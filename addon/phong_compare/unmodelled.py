@@ -55,6 +55,7 @@ KINDS = {
     "compositor": "compositor",
     "view_transform": "view transform / look / exposure",
     "shader": "shader the mapping does not cover",
+    "holdout": "holdout / shadow catcher",
 }
 
 IN, OFF, NONE = "in picture", "switched off", "no effect"
@@ -69,6 +70,9 @@ TEXTURE_NODES = {"TEX_IMAGE", "TEX_ENVIRONMENT", "TEX_NOISE", "TEX_VORONOI", "TE
 COLOUR_ATTRIBUTE_NODES = {"VERTEX_COLOR", "ATTRIBUTE"}
 SHADERS_MAPPED = {"BSDF_PRINCIPLED", "BSDF_DIFFUSE", "EMISSION"}
 GEOMETRY_CONVERTED = {"CURVE", "FONT", "SURFACE", "META"}
+# the objects whose holdout and shadow-catcher flags change the picture: those drawn as surfaces
+# (files saved by 2.9x-3.x bring lights flagged as shadow catchers, which changes nothing)
+HOLDOUT_TYPES = {"MESH", *GEOMETRY_CONVERTED}
 
 
 def _feature(kind, name, detail, runs, objects=None, scope="objects"):
@@ -259,6 +263,13 @@ def _objects(objs) -> list[dict]:
     out = []
     by_kind: dict = {}
     for ob in objs:
+        flags = [what for attr, what in (("is_holdout", "a holdout (a hole in the picture)"),
+                                         ("is_shadow_catcher", "a Cycles shadow catcher (only the shadows it catches "
+                                                               "are drawn)"))
+                 if getattr(ob, attr, False)] if ob.type in HOLDOUT_TYPES else []
+        if flags:
+            out.append(_feature("holdout", f"object '{ob.name}'", " and ".join(flags) + ": switched off in the "
+                                "deterministic and isolating renders, kept as saved", _AS_IS, [ob.name]))
         if ob.type == "LIGHT":
             light = ob.data
             if light.type == "AREA":

@@ -168,3 +168,59 @@ def test_a_volume_only_object_is_left_out_of_the_core_and_hidden_under_the_node_
     both = covered_core & covered_blender
     assert np.abs(core[both, :3] - blender[both, :3]).max() < 0.02
     assert bpy.data.objects["Fog"].active_material.name == "FogVolume"  # given back untouched
+
+
+def _catcher_and_holdout():
+    """A white cube marked shadow catcher, a black cube and a cube marked holdout, under a sun
+    marked shadow catcher too (as the lights of public files saved by 2.9x-3.x come)."""
+    sc = bs.reset()
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 64, 36, 100
+    bs.camera(sc, location=(0.0, -8.0, 0.0), target=(0.0, 0.0, 0.0))
+    for name, x, colour in (("White", -2.2, (0.8, 0.8, 0.8)), ("Black", 0.0, (0.0, 0.0, 0.0)),
+                            ("Hole", 2.2, (0.3, 0.5, 0.8))):
+        bpy.ops.mesh.primitive_cube_add(location=(x, 0, 0), size=1.6)
+        ob = bpy.context.active_object
+        ob.name = name
+        ob.data.materials.append(bs.material(name, base_colour=colour))
+    bpy.data.objects["Hole"].is_holdout = True
+    bpy.data.objects["White"].is_shadow_catcher = True
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
+    sc.collection.objects.link(sun)
+    sun.rotation_euler = (0.6, 0.3, 0.0)
+    sun.is_shadow_catcher = True
+    return sc
+
+
+def test_holdout_and_shadow_catcher_are_named_and_switched_off():
+    sc = _catcher_and_holdout()
+    found = {f["name"]: f for f in unmodelled.scan(sc) if f["kind"] == "holdout"}
+    # the sun's flag changes nothing (files saved by 2.9x-3.x bring lights flagged): not named
+    assert sorted(found) == ["object 'Hole'", "object 'White'"]
+    assert found["object 'Hole'"]["objects"] == ["Hole"] and "holdout" in found["object 'Hole'"]["detail"]
+    assert found["object 'White'"]["runs"] == {"nodes": "switched off", "isolated": "switched off",
+                                               "as-is": "in picture"}
+    assert "shadow catcher" in found["object 'White'"]["detail"]
+    hole, white = bpy.data.objects["Hole"], bpy.data.objects["White"]
+    with render_setup.deterministic_settings(sc, "CYCLES"):
+        assert not hole.is_holdout and not white.is_shadow_catcher
+    assert hole.is_holdout and white.is_shadow_catcher  # given back
+    with render_setup.applied(sc, render_setup.native_settings_list(sc, "CYCLES")):
+        assert not hole.is_holdout and not white.is_shadow_catcher
+    with render_setup.applied(sc, render_setup.native_settings_list(sc, "CYCLES", as_is=True)):
+        assert hole.is_holdout and white.is_shadow_catcher
+
+
+@pytest.mark.parametrize("engine", ["CYCLES", "BLENDER_EEVEE"])
+def test_a_holdout_and_a_shadow_catcher_leave_the_node_setup_comparable(engine, tmp_path):
+    """A holdout is a hole where the core draws a surface (both engines); a Cycles shadow
+    catcher draws only the shadows it catches. The deterministic render switches both off:
+    Blender's coverage is the core's, and the shading the same."""
+    from phong_tools.oracles.parity import run_case
+
+    case = run_case("catcher", False, "flat", engine, tmp_path, 64, 36, build=_catcher_and_holdout)
+    core, blender = case["images"]["core"], case["images"]["blender"]
+    covered_core, covered_blender = core[..., 3] > 0.5, blender[..., 3] > 0.5
+    assert covered_core.sum() > 300
+    assert (covered_core != covered_blender).sum() == 0
+    both = covered_core & covered_blender
+    assert np.abs(core[both, :3] - blender[both, :3]).max() < 0.02
