@@ -267,9 +267,18 @@ def write_material_values(mat, values) -> int:
 
 
 def _emission_output(tree, g, colour) -> None:
-    """[colour] => [Emission, strength 1] => [Material Output (active, all engines)]; lay out."""
+    """[colour] + [min(Is Camera Ray, 0)] => [Emission, strength 1] => [Material Output (active,
+    all engines)]; lay out.
+
+    The added zero is one Cycles cannot fold: a material whose Ka, Kd, Ks and Ke are all 0 has a
+    constant black colour, and Cycles drops an Emission of constant black; with an AOV Output in
+    the same material (the one-render setup's further modes and surface ids) such a surface then
+    wrote alpha 0, and its pixels left the coverage (a public calibration plate's black squares,
+    19% of the picture). Adding 0 leaves every colour as it is; only camera rays are traced."""
     emission = g.new("ShaderNodeEmission")
-    g.feed(emission.inputs["Color"], colour)
+    path = g.new("ShaderNodeLightPath")
+    zero = g.math("MINIMUM", path.outputs["Is Camera Ray"], 0.0)
+    g.feed(emission.inputs["Color"], g.vmath("ADD", colour, zero))
     emission.inputs["Strength"].default_value = 1.0
     out = g.new("ShaderNodeOutputMaterial")
     out.target = "ALL"

@@ -99,6 +99,25 @@ def test_a_file_saved_with_osl_gives_every_mode_and_the_surface_ids(tmp_path):
     _check("07_shading_spheres", "CYCLES", separate, surface, single, lambda v: np.zeros_like(v))
 
 
+def test_a_black_material_keeps_its_coverage_in_the_single_render(tmp_path):
+    """A public calibration plate's black squares (a material whose Ka, Kd, Ks and Ke come out
+    0): Cycles drops an Emission of constant black, and with the AOV Outputs of the single
+    render in the material the surface wrote alpha 0 there, 19% of the picture left the
+    coverage (parity 8.85 ΔE2000 mean). The setup's Emission takes a zero Cycles cannot fold:
+    the single render is again bitwise the separate renders, coverage included."""
+    from phong_compare import schema  # noqa: PLC0415
+
+    def black(bl_scene):
+        phong = schema.stored(bpy.data.materials["Red"])
+        for k in ("ambient", "diffuse", "specular", "emission"):
+            phong[k] = (0.0, 0.0, 0.0)
+
+    separate, surface, single = _separate_and_single("07_shading_spheres", "CYCLES", tmp_path, black)
+    covered = separate["phong"][..., 3] > 0.5
+    assert covered.sum() > 100 and not separate["phong"][covered, :3].any()
+    _check("07_shading_spheres", "CYCLES", separate, surface, single, lambda v: np.zeros_like(v))
+
+
 def test_an_aov_left_empty_by_the_render_is_an_error_naming_it(tmp_path):
     """Where the combined pass has surfaces and an AOV's alpha is zero everywhere, the render
     wrote nothing to it: a RuntimeError naming the AOV, not zeros read as an image."""
