@@ -370,6 +370,10 @@ def run_task(task: dict) -> dict:
     core_scene, skipped = extract(bl_scene)
     if "eevee" in [str(e).lower() for e in task.get("engines", ())]:  # EEVEE's filtering, named (extract.py)
         skipped = skipped + [(n, f"EEVEE: {why}") for n, why in extract_mod.eevee_texture_notes(core_scene)]
+    if "cycles" in [str(e).lower() for e in task.get("engines", ())] and \
+            "phong" in task.get("shadings", ()):
+        from . import precision  # noqa: PLC0415 - Cycles' flat non-planar polygons, named
+        skipped = skipped + list(precision.cycles_flat_triangle_notes(core_scene))
     features = unmodelled.scan(bl_scene)  # what Blender draws that the core does not model
     skipped = skipped + [(f["name"], f"{unmodelled.KINDS[f['kind']]}: {f['detail']}") for f in features]
     if not core_scene.meshes:

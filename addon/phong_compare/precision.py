@@ -195,6 +195,38 @@ def cycles_flat_triangles(scene):
     return replace(scene, meshes=tuple(meshes))
 
 
+# the angle (radians) from which a flat triangle's own normal counts as apart from its polygon's
+TILT_NOTE_RADIANS = 1e-3
+
+
+def cycles_flat_triangle_notes(scene, tilt: float = TILT_NOTE_RADIANS) -> list[tuple[str, str]]:
+    """(mesh, note) for each mesh of ``scene`` with flat (not smooth) faces whose triangles tilt
+    more than ``tilt`` from their polygon's normal: Cycles shades those triangle by triangle
+    (``cycles_flat_triangles``), the core, EEVEE and geometry nodes with the polygon's normal, so
+    Cycles' per-pixel (Phong) runs differ there by what is Blender's convention, not the model."""
+    notes = []
+    for m in scene.meshes:
+        n = np.asarray(m.corner_normals, dtype=np.float64)
+        if n.size == 0:
+            continue
+        p = np.asarray(m.positions, dtype=np.float64)[np.asarray(m.triangles)]
+        ng = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        length = np.linalg.norm(ng, axis=1)
+        flat = (np.abs(n - n[:, :1]).max(axis=(1, 2)) < 1e-7) & (length > 0)
+        if not flat.any():
+            continue
+        unit = n[flat, 0] / np.maximum(np.linalg.norm(n[flat, 0], axis=1, keepdims=True), 1e-30)
+        cos = np.clip(np.einsum("ij,ij->i", unit, ng[flat] / length[flat, None]), -1.0, 1.0)
+        angle = np.arccos(cos)
+        apart = int((angle > tilt).sum())
+        if apart:
+            notes.append((m.name, f"Cycles shades {apart} of its {int(flat.sum())} flat triangles with their own "
+                                  f"normal, up to {np.degrees(angle.max()):.3g} degrees from their non-planar "
+                                  "polygon's (the core, EEVEE and geometry nodes use the polygon's): Cycles' per-pixel "
+                                  "(phong) runs differ on those faces (docs/blender-parity.md, section 4)"))
+    return notes
+
+
 def with_normals(scene, fn):
     """A copy of ``scene`` with ``fn`` applied to every mesh's corner normals; on a mesh with
     weighted normals (an object-space mesh in Cycles) to their directions, the lengths kept

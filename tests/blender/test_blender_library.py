@@ -386,6 +386,27 @@ def test_nonplanar_flat_polygon_cycles_shades_triangles(tmp_path):
             "library_octagon_explained", explained, blender, both)
 
 
+def test_nonplanar_flat_polygons_are_named_for_cycles():
+    """A public three.js course's flat-shaded Suzanne (500 faces, many non-planar quads): Cycles'
+    Phong runs were 1.93 ΔE2000 mean apart from the core, EEVEE's 0.027, and nothing said why.
+    The batch names such meshes (precision.cycles_flat_triangle_notes, in the worker's notes
+    where Cycles and per-pixel shading run); a planar polygon gets no note."""
+    for tilt, named in ((0.35, ["Octagon"]), (0.0, [])):
+        scene, _ = _sun_scene(location=(-2.0, -4.0, 3.0), cam=((0.0, -5.0, 0.3), (0.0, 0.0, 0.0)))
+        verts = [(math.cos(a) * 1.4, tilt * (-1) ** k, math.sin(a) * 1.4)
+                 for k, a in enumerate(np.linspace(0.0, 2.0 * math.pi, 9)[:-1] + math.pi / 8)]
+        _mesh_object("Octagon", verts, [tuple(range(8))], _matte())
+        core_scene, _ = extract.extract_scene(scene, shading="phong")
+        notes = precision.cycles_flat_triangle_notes(core_scene)
+        assert [n for n, _ in notes] == named, notes
+        if named:  # the triangles that tilt, as Blender's own loop triangles give them
+            me = bpy.data.objects["Octagon"].data
+            me.calc_loop_triangles()
+            poly = me.polygons[0].normal
+            apart = sum(t.normal.angle(poly) > precision.TILT_NOTE_RADIANS for t in me.loop_triangles)
+            assert 0 < apart and f"Cycles shades {apart} of its {len(me.loop_triangles)} flat triangles" in notes[0][1]
+
+
 def _far_scene(offset, mode):
     scene = bs.reset()
     scene.render.resolution_x, scene.render.resolution_y = 96, 72
