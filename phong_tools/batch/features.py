@@ -10,9 +10,10 @@ leaves the run comparable at all.
 ``config``: 'nodes' (the Phong node setup), 'isolated' or 'as-is' (native renders).
 A run is not comparable when Blender's image is black while a feature is in it (a fog box, a
 scene lit only by what the core does not model), when a feature in the picture covers at least
-DOMINATES of it, when a native run's only lights are ones the core does not model, or when no
-pixel is covered in both images (nothing compared). Such a run keeps its numbers, but is never
-reported as a match.
+DOMINATES of it, when a native run's only lights are ones the core does not model, when no
+pixel is covered in both images (nothing compared), or when every surface is black in both
+(nothing lit: a scene lit only by its world, whose isolating render has none). Such a run keeps
+its numbers, but is never reported as a match.
 """
 
 from __future__ import annotations
@@ -77,6 +78,15 @@ def run_features(folder: Path, worker: dict, engine: str, config: str) -> list[d
     return out
 
 
+def _surfaces_black(rgba) -> bool:
+    """Whether the image has surfaces (alpha above 0.5) and every one of them is black."""
+    if rgba is None:
+        return False
+    a = np.asarray(rgba)
+    covered = a[..., 3] > 0.5
+    return bool(covered.any()) and float(np.abs(a[covered][:, :3]).max()) < BLACK
+
+
 def not_comparable(entries: list[dict], blender_rgba, core_rgba, core_lights: int, config: str,
                    pixels_compared: int | None = None) -> str | None:
     """Why a run cannot be compared (its picture dominated by what the core does not model, or
@@ -84,6 +94,9 @@ def not_comparable(entries: list[dict], blender_rgba, core_rgba, core_lights: in
     if pixels_compared == 0:
         return ("no pixel shows a surface in both Blender's image and the core's: nothing was compared "
                 "(see the coverage mismatch)")
+    if _surfaces_black(blender_rgba) and _surfaces_black(core_rgba):
+        return (f"every surface is black in both images ({core_lights} light(s) the core models; none reaches a "
+                "surface that reflects it, none emits): the shading was not compared")
     shown = [e for e in entries if e["state"] == "in picture"]
     if not shown:
         return None

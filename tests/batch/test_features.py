@@ -49,9 +49,14 @@ def test_not_comparable(tmp_path):
     assert "is black" in features.not_comparable(iso, black, black, 1, "isolated")
     as_is = features.run_features(tmp_path, w, "cycles", "as-is")
     assert "depth of field" in features.not_comparable(as_is, lit, lit, 1, "as-is")
-    # nothing of it in the nodes run's picture: comparable, black or not
+    # nothing of it in the nodes run's picture: comparable, unless every surface is black on
+    # both sides (nothing lit: the shading was not compared)
     nodes = features.run_features(tmp_path, w, "cycles", "nodes")
-    assert features.not_comparable(nodes, black, black, 0, "nodes") is None
+    assert features.not_comparable(nodes, lit, lit, 0, "nodes") is None
+    black_surfaces = black.copy()
+    black_surfaces[..., 3] = 1.0
+    assert "every surface is black in both" in features.not_comparable(nodes, black_surfaces, black_surfaces, 0, "nodes")
+    assert features.not_comparable(nodes, black, black, 0, "nodes") is None  # no surface: coverage decides
     # a native run whose only light is an area light
     ids[:] = -1
     ids[0, 0, 0] = 3
@@ -71,3 +76,22 @@ def test_a_run_with_no_pixel_covered_in_both_images_is_not_comparable(tmp_path):
         assert "nothing was compared" in features.not_comparable(entries, lit, lit, 1, config, pixels_compared=0)
         assert features.not_comparable([], lit, lit, 1, config, pixels_compared=0)
         assert features.not_comparable([], lit, lit, 1, config, pixels_compared=3) is None
+
+
+def test_a_run_whose_surfaces_are_all_black_on_both_sides_is_not_comparable(tmp_path):
+    """Two public files (a Bevy baked-lighting demo lit only by its sky texture, a tetra3d example
+    with no light): every surface black in Blender's image and the core's, in every run, each
+    reported as a match (ΔE2000 0). Black on one side only is a difference, and stays compared."""
+    w = _worker(tmp_path, np.full((4, 5, 2), -1, dtype=np.int32))
+    black = np.zeros((4, 5, 4), dtype=np.float32)
+    black[..., 3] = 1.0
+    black[0, 0, 3] = 0.0
+    black[0, 0, :3] = 0.3  # the core's background colour where no surface is: not a surface
+    lit = black.copy()
+    lit[1, 1, :3] = 0.2
+    for config in ("nodes", "isolated", "as-is"):
+        entries = features.run_features(tmp_path, w, "cycles", config)
+        assert "every surface is black in both" in features.not_comparable(entries, black, black, 0, config)
+        for one_side in (features.not_comparable(entries, black, lit, 1, config),
+                         features.not_comparable(entries, lit, black, 1, config)):
+            assert one_side is None or "black in both" not in one_side  # (as-is: its depth of field)
