@@ -185,7 +185,8 @@ def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int =
     transmission rays, materials' emission not sampled as a light), point and spot radius 0, sun angle 0, no world light on surfaces (a black world; the
     world stays out of the comparison, which covers surfaces only: film transparent), direct
     light only (Cycles max_bounces 0), EEVEE's light threshold at its smallest (lights are not
-    cut off at an influence distance) and no soft shadows. ``as_is``: the file's own settings
+    cut off at an influence distance), no soft shadows and no back-face culling (EEVEE's; the core
+    and Cycles draw faces seen from behind). ``as_is``: the file's own settings
     for everything that shapes the picture (samples, bounces, shadows, radii, world); only the
     output and its colour management are set. ``shadows`` (isolating only): the same, but with
     hard shadows kept, the core's ``--shadows`` model (phong_core/shadows.py): objects cast
@@ -223,6 +224,8 @@ def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int =
             cycles = getattr(mat, "cycles", None)  # and no light sampling of emissive meshes:
             if cycles is not None:  # Cycles would sample them as lights (noisy at 1 sample)
                 out += [(cycles, "emission_sampling", "NONE"), (cycles, "sample_as_light", False)]  # 3.5+ / 3.4
+            if getattr(mat, "use_backface_culling", False):  # EEVEE's only: the core and Cycles draw
+                out.append((mat, "use_backface_culling", False))  # the faces seen from behind
         # a volume inside a surface (a volume-only object is hidden already): its link muted
         from . import unmodelled  # noqa: PLC0415
 

@@ -56,6 +56,7 @@ KINDS = {
     "view_transform": "view transform / look / exposure",
     "shader": "shader the mapping does not cover",
     "holdout": "holdout / shadow catcher",
+    "backface_culling": "back-face culling",
 }
 
 IN, OFF, NONE = "in picture", "switched off", "no effect"
@@ -365,6 +366,10 @@ def _material(mat, obs) -> list[dict]:
     if blend == "BLENDED" or (blend is None and legacy_blend in ("BLEND", "HASHED", "CLIP")):
         out.append(_feature("transparency", name, f"alpha blending ({blend or legacy_blend}) in EEVEE: the core draws "
                             "it opaque", _MATERIAL, obs))
+    if getattr(mat, "use_backface_culling", False):
+        out.append(_feature("backface_culling", name, "back-face culling: EEVEE leaves out the faces seen from "
+                            "behind (Cycles and the core draw them): switched off in the isolating render, kept as "
+                            "saved", {"nodes": NONE, "isolated": OFF, "as-is": IN}, obs))
     if not _uses_nodes(mat):
         return out
     tree = mat.node_tree

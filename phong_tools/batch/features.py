@@ -33,7 +33,7 @@ LABELS = {
     "missing_image": "missing image", "hdri_world": "HDRI / textured world", "particles": "particles and hair",
     "curves_text": "curves and text", "grease_pencil": "grease pencil", "compositor": "compositor",
     "view_transform": "view transform / look / exposure", "shader": "shader the mapping does not cover",
-    "holdout": "holdout / shadow catcher",
+    "holdout": "holdout / shadow catcher", "backface_culling": "back-face culling",
 }
 UNMODELLED_LIGHTS = ("area_light", "light_nodes")
 

@@ -12,7 +12,7 @@ import pytest
 from phong_tools.oracles import blender_scenes as bs
 
 bpy = bs.bpy
-_, _, render_setup, _ = bs.pipeline()
+extract, _, render_setup, _ = bs.pipeline()
 from phong_compare import unmodelled  # noqa: E402 - after bs.pipeline() put the add-on on the path
 
 pytestmark = pytest.mark.blender
@@ -224,3 +224,39 @@ def test_a_holdout_and_a_shadow_catcher_leave_the_node_setup_comparable(engine, 
     assert (covered_core != covered_blender).sum() == 0
     both = covered_core & covered_blender
     assert np.abs(core[both, :3] - blender[both, :3]).max() < 0.02
+
+
+def test_backface_culling_is_named_and_switched_off_in_the_isolating_render(tmp_path):
+    """A public tetra3d example: a room whose material has back-face culling, seen from outside
+    with a light inside. EEVEE left out the wall facing away from the camera and showed the lit
+    inside; Cycles and the core draw that wall's back (unlit): EEVEE's native runs were 39
+    ΔE2000 mean apart with nothing named. Here: a plane seen from behind, lit from the front."""
+    import phong_core
+    from phong_compare import renders
+
+    sc = bs.reset()
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 64, 36, 100
+    bs.camera(sc, location=(0.0, -6.0, 0.0), target=(0.0, 0.0, 0.0))
+    bpy.ops.mesh.primitive_plane_add(size=3.0, rotation=(-1.5708, 0.0, 0.0))  # its normal: +y, away
+    wall = bpy.context.active_object
+    mat = bs.material("Culled")  # an Emission (EEVEE compiles it in seconds): coverage is what is tested
+    tree = mat.node_tree
+    tree.nodes.remove(tree.nodes["Principled BSDF"])
+    emission = tree.nodes.new("ShaderNodeEmission")
+    tree.links.new(emission.outputs[0], tree.nodes["Material Output"].inputs["Surface"])
+    mat.use_backface_culling = True
+    wall.data.materials.append(mat)
+    lamp = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "POINT"))
+    sc.collection.objects.link(lamp)
+    lamp.location = (0.0, 3.0, 0.0)
+    found = [f for f in unmodelled.scan(sc) if f["kind"] == "backface_culling"]
+    assert [(f["name"], f["objects"]) for f in found] == [("material 'Culled'", [wall.name])]
+    assert found[0]["runs"] == {"nodes": "no effect", "isolated": "switched off", "as-is": "in picture"}
+    core_scene, _ = extract.extract_scene(sc, mapping_only=True)
+    core_cover = phong_core.render(core_scene).rgba[..., 3] > 0.5
+    assert core_cover.sum() > 100
+    saved, _, _ = renders.render_native(sc, "BLENDER_EEVEE", tmp_path / "saved.exr", as_is=True)
+    isolated, _, _ = renders.render_native(sc, "BLENDER_EEVEE", tmp_path / "isolated.exr")
+    assert not (saved[..., 3] > 0.5).any()  # EEVEE as saved: the wall is culled
+    assert ((isolated[..., 3] > 0.5) != core_cover).sum() == 0  # isolating: drawn, as the core draws it
+    assert mat.use_backface_culling  # given back
