@@ -362,11 +362,15 @@ class FitTally:
     def __init__(self):
         self.counts = {"kept": 0, "rejected": 0, "error": 0}
         self.lines: list = []
+        self.not_comparable = 0  # native runs left out: not comparable, so their fit says nothing
 
     def add(self, scene: dict) -> None:
         for r in scene.get("runs") or []:
             verdict = r.get("fit")
             if r.get("against") != "native" or not isinstance(verdict, dict):
+                continue
+            if r.get("not_comparable"):  # nothing to fit against (a black picture, no pixel compared ...)
+                self.not_comparable += 1
                 continue
             status = verdict.get("status")
             self.counts[status] = self.counts.get(status, 0) + 1
@@ -376,10 +380,12 @@ class FitTally:
     def text(self) -> list:
         total = sum(self.counts.values())
         if not total:
-            return []
+            return [f"fitted Phong (native runs): {self.not_comparable} not comparable runs, no fit judged"] \
+                if self.not_comparable else []
         c = self.counts
         head = (f"fitted Phong (native runs): kept in {c['kept']} of {total}, rejected in {c['rejected']} "
-                f"(the default mapping renders the scene closer)" + (f", no fit in {c['error']}" if c["error"] else ""))
+                f"(the default mapping renders the scene closer)" + (f", no fit in {c['error']}" if c["error"] else "")
+                + (f"; {self.not_comparable} not comparable runs left out" if self.not_comparable else ""))
         more = c["rejected"] + c["error"] - len(self.lines)
         return [head, *self.lines] + ([f"  ... and {more} more in the report"] if more > 0 else [])
 

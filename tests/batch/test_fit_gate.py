@@ -126,6 +126,15 @@ def test_the_summary_counts_the_verdicts():
     text = summary({"scenes": scenes, "time_split": {}, "seconds": 1.0}, __import__("pathlib").Path("out"))
     assert "kept in 1 of 2, rejected in 1" in text
     assert "a cycles/phong: fit rejected: scene ΔE2000 mean 2 vs 1 (default mapping)" in text
+    # a not comparable run's fit says nothing (public files black on both sides listed "fit
+    # rejected: scene ΔE2000 mean 0 vs 0"): left out of the counts and the lines, and counted apart
+    black = {"engine": "cycles", "shading": "flat", "against": "native", "delta_e2000": {"mean": 0, "p99": 0, "max": 0},
+             "above_jnd": 0.0, "coverage_mismatch": 0.0, "fit": native.fit_verdict(0.0, 0.0, ["M"]),
+             "not_comparable": "every surface is black in both images"}
+    scenes.append({"scene": "b", "status": "ok", "runs": [black]})
+    text = summary({"scenes": scenes, "time_split": {}, "seconds": 1.0}, __import__("pathlib").Path("out"))
+    assert "kept in 1 of 2, rejected in 1" in text and "1 not comparable runs left out" in text
+    assert "b cycles/flat" not in text
 
 
 def test_the_batch_takes_the_fit_ranges_with_native_runs_only(tmp_path, capsys):
