@@ -379,9 +379,10 @@ def run_task(task: dict) -> dict:
     if not core_scene.meshes:
         raise ValueError("nothing to render: " + ("; ".join(f"{n}: {r}" for n, r in skipped[:6]) or "no mesh objects"))
     save_scene(core_scene, out / "scene")
+    notes = [*open_notes, *[n for n in reads.notes() if n not in open_notes], *skipped]
     result = {"ok": True, "error": None, "blender_version": bpy.app.version_string,
               "color_space": core_scene.color_space, "scene_name": bl_scene.name,
-              "skipped": [list(s) for s in [*open_notes, *[n for n in reads.notes() if n not in open_notes], *skipped]], "extract_seconds": time.perf_counter() - t0,
+              "skipped": [list(s) for s in notes], "extract_seconds": time.perf_counter() - t0,
               "features": features, "mesh_names": [m.name for m in core_scene.meshes],
               "width": core_scene.render.width, "height": core_scene.render.height,
               "triangles": core_scene.triangle_count, "lights": len(core_scene.lights), "runs": [],

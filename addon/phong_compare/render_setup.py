@@ -136,7 +136,8 @@ def _settings(bl_scene, engine: str, spp: int = 1):
 def _unmodelled_off(bl_scene):
     """What the core does not model and a render can leave out (unmodelled.py names each):
     the camera's depth of field, objects that are only a volume (hidden), holdouts and shadow
-    catchers (switched off) and the world's volume (its link muted). "As saved" keeps them (none of these is in _OUTPUT_ONLY)."""
+    catchers (switched off) and the world's volume (its link muted). "As saved" keeps them (none
+    of these is in _OUTPUT_ONLY)."""
     from . import unmodelled  # noqa: PLC0415
 
     out = []

@@ -55,7 +55,8 @@ def test_not_comparable(tmp_path):
     assert features.not_comparable(nodes, lit, lit, 0, "nodes") is None
     black_surfaces = black.copy()
     black_surfaces[..., 3] = 1.0
-    assert "every surface is black in both" in features.not_comparable(nodes, black_surfaces, black_surfaces, 0, "nodes")
+    reason = features.not_comparable(nodes, black_surfaces, black_surfaces, 0, "nodes")
+    assert "every surface is black in both" in reason
     assert features.not_comparable(nodes, black, black, 0, "nodes") is None  # no surface: coverage decides
     # a native run whose only light is an area light
     ids[:] = -1
