@@ -60,6 +60,7 @@ from .renders import native_lights, render, render_native  # noqa: F401 - part o
 from .core import module as core_module
 
 ExtractionError = extract_mod.ExtractionError
+OPEN_MARKER = "phong open marker"  # open_blend: the session's own text, not one of the file's
 
 
 def save_npz(path, level: int | None = None, **arrays) -> None:
@@ -90,12 +91,22 @@ def open_blend(path, scene: str | None = None, *, allowed=None, notes=None):
             listed = None  # Blender cannot read it as a library: the open below says why, in its words
         if listed is not None:
             external.check(listed, allowed, path)
+    # a datablock of the session being replaced: still there after the open only if Blender kept
+    # the old session (the file not read), gone once the file's data has replaced it
+    marker = bpy.data.texts.new(OPEN_MARKER)
     try:
         # where a link leads (the file the kernel reads): '//' paths are beside it, and are judged
         # against the folders allowed for the path as named (external.allowed_folders)
         bpy.ops.wm.open_mainfile(filepath=external.paths.opened(path), load_ui=False, use_scripts=False)
     except RuntimeError as e:
-        raise ExtractionError(f"{path}: cannot open: {_blender_message(e, path)}") from None
+        if bpy.data.texts.get(OPEN_MARKER) is not None:  # not read: the session is the old one
+            bpy.data.texts.remove(marker)
+            raise ExtractionError(f"{path}: cannot open: {_blender_message(e, path)}") from None
+        # read, with an error Blender reports and mends while reading (a shape key whose owner
+        # is gone: "it will be deleted"); Blender's own window opens the file the same way
+        if notes is not None:
+            notes.append((f"file '{os.path.basename(path)}'", "Blender reported on opening it (and opened it): "
+                          + _blender_message(e)))
     if allowed is not None:
         checked = external.check(external.after_open(bpy.data.filepath), allowed, path)
         if notes is not None:
@@ -348,7 +359,8 @@ def run_task(task: dict) -> dict:
     allowed = None
     if task.get("guard", True):  # the folder the user named (a linked .blend is opened where it points)
         allowed = external.allowed_folders(task.get("named") or task["blend"], task.get("allow_dirs", []))
-    bl_scene = open_blend(task["blend"], allowed=allowed)
+    open_notes: list = []
+    bl_scene = open_blend(task["blend"], allowed=allowed, notes=open_notes)
     # the files it reads (checked by open_blend when guarded): their hashes, and the files it names
     # that are missing, join the --resume key
     reads = external.check(external.after_open(bpy.data.filepath), allowed or [os.sep], task["blend"])
@@ -358,14 +370,19 @@ def run_task(task: dict) -> dict:
     core_scene, skipped = extract(bl_scene)
     if "eevee" in [str(e).lower() for e in task.get("engines", ())]:  # EEVEE's filtering, named (extract.py)
         skipped = skipped + [(n, f"EEVEE: {why}") for n, why in extract_mod.eevee_texture_notes(core_scene)]
+    if "cycles" in [str(e).lower() for e in task.get("engines", ())] and \
+            "phong" in task.get("shadings", ()):
+        from . import precision  # noqa: PLC0415 - Cycles' flat non-planar polygons, named
+        skipped = skipped + list(precision.cycles_flat_triangle_notes(core_scene))
     features = unmodelled.scan(bl_scene)  # what Blender draws that the core does not model
     skipped = skipped + [(f["name"], f"{unmodelled.KINDS[f['kind']]}: {f['detail']}") for f in features]
     if not core_scene.meshes:
         raise ValueError("nothing to render: " + ("; ".join(f"{n}: {r}" for n, r in skipped[:6]) or "no mesh objects"))
     save_scene(core_scene, out / "scene")
+    notes = [*open_notes, *[n for n in reads.notes() if n not in open_notes], *skipped]
     result = {"ok": True, "error": None, "blender_version": bpy.app.version_string,
               "color_space": core_scene.color_space, "scene_name": bl_scene.name,
-              "skipped": [list(s) for s in [*reads.notes(), *skipped]], "extract_seconds": time.perf_counter() - t0,
+              "skipped": [list(s) for s in notes], "extract_seconds": time.perf_counter() - t0,
               "features": features, "mesh_names": [m.name for m in core_scene.meshes],
               "width": core_scene.render.width, "height": core_scene.render.height,
               "triangles": core_scene.triangle_count, "lights": len(core_scene.lights), "runs": [],

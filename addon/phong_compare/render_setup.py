@@ -135,8 +135,9 @@ def _settings(bl_scene, engine: str, spp: int = 1):
 
 def _unmodelled_off(bl_scene):
     """What the core does not model and a render can leave out (unmodelled.py names each):
-    the camera's depth of field, objects that are only a volume (hidden) and the world's volume
-    (its link muted). "As saved" keeps them (none of these is in _OUTPUT_ONLY)."""
+    the camera's depth of field, objects that are only a volume (hidden), holdouts and shadow
+    catchers (switched off) and the world's volume (its link muted). "As saved" keeps them (none
+    of these is in _OUTPUT_ONLY)."""
     from . import unmodelled  # noqa: PLC0415
 
     out = []
@@ -144,6 +145,10 @@ def _unmodelled_off(bl_scene):
     if cam is not None and cam.type == "CAMERA" and getattr(cam.data, "dof", None) is not None:
         out.append((cam.data.dof, "use_dof", False))
     out += [(ob, "hide_render", True) for ob in bl_scene.objects if unmodelled.volume_only(ob) and not ob.hide_render]
+    # a holdout is a hole in the picture where the core draws a surface; a Cycles shadow catcher
+    # draws only the shadows it catches
+    out += [(ob, attr, False) for ob in bl_scene.objects if ob.type in unmodelled.HOLDOUT_TYPES
+            for attr in ("is_holdout", "is_shadow_catcher") if getattr(ob, attr, False)]
     world = bl_scene.world
     if world is not None and world.node_tree is not None:
         out += [(lk, "is_muted", True) for lk in unmodelled.volume_links(bl_scene, world=True)
@@ -181,7 +186,8 @@ def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int =
     transmission rays, materials' emission not sampled as a light), point and spot radius 0, sun angle 0, no world light on surfaces (a black world; the
     world stays out of the comparison, which covers surfaces only: film transparent), direct
     light only (Cycles max_bounces 0), EEVEE's light threshold at its smallest (lights are not
-    cut off at an influence distance) and no soft shadows. ``as_is``: the file's own settings
+    cut off at an influence distance), no soft shadows and no back-face culling (EEVEE's; the core
+    and Cycles draw faces seen from behind). ``as_is``: the file's own settings
     for everything that shapes the picture (samples, bounces, shadows, radii, world); only the
     output and its colour management are set. ``shadows`` (isolating only): the same, but with
     hard shadows kept, the core's ``--shadows`` model (phong_core/shadows.py): objects cast
@@ -219,6 +225,8 @@ def native_settings_list(bl_scene, engine: str, as_is: bool = False, seed: int =
             cycles = getattr(mat, "cycles", None)  # and no light sampling of emissive meshes:
             if cycles is not None:  # Cycles would sample them as lights (noisy at 1 sample)
                 out += [(cycles, "emission_sampling", "NONE"), (cycles, "sample_as_light", False)]  # 3.5+ / 3.4
+            if getattr(mat, "use_backface_culling", False):  # EEVEE's only: the core and Cycles draw
+                out.append((mat, "use_backface_culling", False))  # the faces seen from behind
         # a volume inside a surface (a volume-only object is hidden already): its link muted
         from . import unmodelled  # noqa: PLC0415
 
