@@ -22,6 +22,7 @@ is included as a second, independent opinion.
 
 from __future__ import annotations
 
+import os
 import threading
 import warnings
 from dataclasses import asdict, dataclass
@@ -250,14 +251,19 @@ def _compiled_metrics():
     return mod
 
 
+PARALLEL_PIXELS = 1 << 18  # from here the compiled loop runs on several threads (a 512x512 image)
+
+
 def pixel_differences(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "Linear Rec.709",
-                      backend: str = "auto") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                      backend: str = "auto", threads: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(CIEDE2000, HyAB, ΔE ITP) of each pixel pair of the (n, 3) linear RGB arrays.
 
     ``backend``: 'numpy' computes with colour-science (the reference); 'numba' with the compiled
     loop of phong_core/jit/metrics.py (one pass, the same formulas; equal to the reference
     within a few ulp, tests/core/test_compare_compiled.py), which needs neither colour-science
-    nor its import time; 'auto': numba where it loads."""
+    nor its import time; 'auto': numba where it loads. The compiled loop releases the GIL: from
+    PARALLEL_PIXELS pixels on it runs over ``threads`` contiguous slices at once (0: one per
+    core, at most 8), each pixel's values the same whatever the slicing."""
     if backend not in ("numpy", "numba", "auto"):
         raise ValueError(f"backend {backend!r} is not one of ['numpy', 'numba', 'auto']")
     rgb_a = np.ascontiguousarray(rgb_a, dtype=np.float64).reshape(-1, 3)
@@ -273,11 +279,25 @@ def pixel_differences(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "
         lab_a, lab_b = lab_from_rgb(rgb_a, color_space), lab_from_rgb(rgb_b, color_space)
         return (_delta_e2000_lab(lab_a, lab_b), _delta_e_hyab_lab(lab_a, lab_b),
                 delta_e_itp(rgb_a, rgb_b, color_space))
-    out = np.empty((rgb_a.shape[0], 3))
-    if rgb_a.size:
-        mod.pair_metrics(rgb_a, rgb_b, colour_mod.xyz_d65_matrix(color_space), colour_mod.xy_to_xyz(colour_mod.D65_XY),
-                         colour_mod.rgb_matrix(color_space, "Linear Rec.2020"), REFERENCE_WHITE_NITS,
-                         ICTCP_RGB_TO_LMS, ICTCP_LMS_P_TO_ICTCP, out)
+    n = rgb_a.shape[0]
+    out = np.empty((n, 3))
+    constants = (colour_mod.xyz_d65_matrix(color_space), colour_mod.xy_to_xyz(colour_mod.D65_XY),
+                 colour_mod.rgb_matrix(color_space, "Linear Rec.2020"), REFERENCE_WHITE_NITS,
+                 ICTCP_RGB_TO_LMS, ICTCP_LMS_P_TO_ICTCP)
+    if threads <= 0:
+        threads = min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+    parts = max(1, min(threads, n // (PARALLEL_PIXELS // 2))) if n >= PARALLEL_PIXELS else 1
+    if parts == 1:
+        if n:
+            mod.pair_metrics(rgb_a, rgb_b, *constants, out)
+        return out[:, 0], out[:, 1], out[:, 2]
+    from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415
+
+    cuts = np.linspace(0, n, parts + 1).astype(np.int64)
+    with ThreadPoolExecutor(parts, thread_name_prefix="phong-metrics") as pool:
+        for f in [pool.submit(mod.pair_metrics, rgb_a[i:j], rgb_b[i:j], *constants, out[i:j])
+                  for i, j in zip(cuts[:-1], cuts[1:])]:
+            f.result()
     return out[:, 0], out[:, 1], out[:, 2]
 
 

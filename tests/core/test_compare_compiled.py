@@ -119,3 +119,19 @@ def test_no_covered_pixel_and_a_bad_backend():
         assert c.pixels_compared == 0 and c.delta_e2000["max"] == 0.0
     with pytest.raises(ValueError, match="backend 'cuda' is not one of"):
         cmp.compare(a, a, backend="cuda")
+
+
+@pytest.mark.parametrize("threads", [2, 3, 8])
+def test_the_threaded_pass_gives_every_pixel_the_serial_passs_values(threads):
+    """From PARALLEL_PIXELS pixels on the compiled loop runs over contiguous slices on several
+    threads: each pixel's three values are bitwise those of one serial pass (n not a multiple
+    of the slice count, so the last slice is shorter)."""
+    rng = np.random.default_rng(11)
+    n = cmp.PARALLEL_PIXELS * 2 + 7
+    a = rng.random((n, 3)) * 2.0
+    b = a * rng.uniform(0.9, 1.1, (n, 1))
+    b[::97] = 0.0  # black against colour, and the achromatic branches
+    serial = cmp.pixel_differences(a, b, "ACEScg", backend="numba", threads=1)
+    got = cmp.pixel_differences(a, b, "ACEScg", backend="numba", threads=threads)
+    for s, g in zip(serial, got):
+        assert s.shape == g.shape == (n,) and np.array_equal(s, g)
