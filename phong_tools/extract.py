@@ -47,6 +47,11 @@ def main(argv=None) -> int:
                          "a file it names that does not exist is a note")
     ap.add_argument("--no-file-guard", action="store_true",
                     help="let IN.blend read files anywhere (no check before Blender evaluates it): only for your own files")
+    ap.add_argument("--frame-camera", action="store_true",
+                    help="a scene with no active camera (refused by default, as Blender refuses to render it) gets "
+                         "one, in memory (the file is not saved): a 50 mm perspective camera looking from Blender's "
+                         "default camera direction at the visible objects' bounding box, fitting it in the view; "
+                         "a note says so, with the camera's name. A scene with an active camera is unchanged")
     args = ap.parse_args(argv)
     for d in args.allow_dir:
         if not d.strip() or "\0" in d:
@@ -63,7 +68,7 @@ def main(argv=None) -> int:
         if args.blend:
             allowed = None if args.no_file_guard else pipeline.external.allowed_folders(args.blend, args.allow_dir)
             scene, skipped = pipeline.extract_file(args.blend, scene=args.scene, shading=args.shading, allowed=allowed,
-                                                   notes=notes)
+                                                   notes=notes, frame_camera=args.frame_camera)
         else:
             if not inside:
                 raise ExtractionError("give the .blend file to extract")
@@ -76,6 +81,9 @@ def main(argv=None) -> int:
             bl_scene = bpy.data.scenes.get(args.scene) if args.scene else bpy.context.scene
             if bl_scene is None:
                 raise ExtractionError(f"no scene named '{args.scene}'")
+            framed = pipeline.framing.camera_for_run(bl_scene, args.frame_camera)  # in memory: never saved
+            if framed is not None:
+                notes.append(framed)
             scene, skipped = pipeline.extract(bl_scene, shading=args.shading)
             from dataclasses import replace
             scene = replace(scene, name=os.path.splitext(os.path.basename(bpy.data.filepath))[0])

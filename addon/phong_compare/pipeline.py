@@ -54,6 +54,7 @@ import numpy as np
 
 from . import external
 from . import extract as extract_mod
+from . import framing
 from . import nodes as nodes_mod
 from . import render_setup, unmodelled
 from .renders import native_lights, render, render_native  # noqa: F401 - part of this module's API
@@ -212,10 +213,16 @@ def extract(bl_scene, *, shading=None, depsgraph=None, mapping_only=False, mesh_
                                      shader_textures=shader_textures)
 
 
-def extract_file(path, *, scene=None, shading=None, allowed=None, notes=None):
+def extract_file(path, *, scene=None, shading=None, allowed=None, notes=None, frame_camera=None):
     """Open ``path`` (scripts disabled; ``allowed``, ``notes``: see open_blend) and extract a scene;
+    ``frame_camera`` True or False: framing.camera_for_run (a scene with no camera framed, its note
+    joining ``notes``, or refused with the hint to pass --frame-camera); None: extract as it is;
     the core scene is named after the file ('file' or 'file:scene' when the file has several scenes)."""
     bl_scene = open_blend(path, scene, allowed=allowed, notes=notes)
+    if frame_camera is not None:
+        framed = framing.camera_for_run(bl_scene, frame_camera)
+        if framed is not None and notes is not None:
+            notes.append(framed)
     core_scene, skipped = extract(bl_scene, shading=shading)
     stem = os.path.splitext(os.path.basename(os.fspath(path)))[0]
     name = stem if len(bpy.data.scenes) == 1 else f"{stem}:{bl_scene.name}"
@@ -366,6 +373,11 @@ def run_task(task: dict) -> dict:
     reads = external.check(external.after_open(bpy.data.filepath), allowed or [os.sep], task["blend"])
     local = localize(bl_scene)
     set_size(bl_scene, task.get("resolution"), task.get("scale"))
+    # no active camera: refused, or with --frame-camera one framing the visible objects, added in
+    # memory after sizing (its distance depends on the aspect) and before anything reads scene.camera
+    framed = framing.camera_for_run(bl_scene, bool(task.get("frame_camera")))
+    if framed is not None:
+        open_notes.insert(0, framed)
     t_open = time.perf_counter()
     core_scene, skipped = extract(bl_scene)
     if "eevee" in [str(e).lower() for e in task.get("engines", ())]:  # EEVEE's filtering, named (extract.py)

@@ -121,6 +121,11 @@ def parse_args(argv):
     ap.add_argument("--sandbox", choices=("auto", "on", "off"), default="auto",
                     help="run the Blender workers in a bubblewrap sandbox (read-only system and inputs, only --out "
                          "writable, no network): auto (default) when bubblewrap runs here, on (an error if not), off")
+    ap.add_argument("--frame-camera", action="store_true",
+                    help="a file whose scene has no active camera (refused by default, as Blender refuses to render "
+                         "it) gets one in memory, never saved: a 50 mm perspective camera looking from Blender's "
+                         "default camera direction at the visible objects' bounding box, fitting it in the view; the "
+                         "file's notes say so, with the camera's name. A scene with an active camera is unchanged")
     ap.add_argument("--no-file-guard", action="store_true",
                     help="let files read outside their folder (the sandbox still hides everything else): for testing "
                          "the sandbox alone")
@@ -222,6 +227,8 @@ def settings_of(args) -> dict:
         doc.update(ladder=True, ladder_samples=args.ladder_samples)
         if getattr(args, "ladder_no_alone", False):  # (only when set: the --resume keys of other batches stay)
             doc["ladder_alone"] = False
+    if getattr(args, "frame_camera", False):  # (only when set: the --resume keys of other batches stay)
+        doc["frame_camera"] = True
     if getattr(args, "backend", "numpy") != "numpy":  # the same images, other core timings
         doc.update(backend=args.backend)
     return doc

@@ -225,7 +225,8 @@ class SceneJob:
                 "ladder_alone": self.settings.get("ladder_alone", True),
                 "fit_cache": str((self.out / "fit-cache").resolve()),
                 "guard": not getattr(self.args, "no_file_guard", False),
-                "allow_dirs": list(getattr(self.args, "allow_dir", []))}
+                "allow_dirs": list(getattr(self.args, "allow_dir", [])),
+                "frame_camera": bool(self.settings.get("frame_camera"))}
         task_path = tmp / "task.json"
         task_path.write_text(json.dumps(task))
         wj = tmp / "worker.json"

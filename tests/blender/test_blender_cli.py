@@ -258,7 +258,8 @@ def test_real_blender_error_is_one_line_and_nothing_written(tmp_path):
     r = blender("--disable-autoexec", empty, "-P", EXTRACT, "--", "-o", tmp_path / "out")
     assert r.returncode == 1
     errors = [l for l in r.stderr.splitlines() if l.startswith("error:")]
-    assert errors == [f"error: scene 'Scene' has no active camera: add one and make it active"]
+    assert errors == ["error: scene 'Scene' has no active camera: add one and make it active, "
+                      "or pass --frame-camera to frame the visible objects"]
     assert not (tmp_path / "out.json").exists() and not (tmp_path / "out.npz").exists()
 
 
