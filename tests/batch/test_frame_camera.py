@@ -176,3 +176,20 @@ def test_extract_scene_frames_the_camera_less_file(framed, blends, tmp_path):
     assert back == pytest.approx(default / np.linalg.norm(default), abs=1e-4)
     to_eye = M[:3, 3] - centre
     assert np.cross(to_eye / np.linalg.norm(to_eye), back) == pytest.approx(np.zeros(3), abs=1e-4)
+
+
+def test_the_option_is_part_of_the_resume_key(framed, blends):
+    """--resume must not reuse the framed result for a batch without the option (nor the
+    reverse); without it the settings, and so the keys of earlier batches, are as they were."""
+    from phong_tools.batch.cli import parse_args, settings_of  # noqa: PLC0415
+    from phong_tools.batch.jobs import SceneJob, code_version  # noqa: PLC0415
+
+    out, _ = framed
+    plain, with_option = parse_args(["--out", str(out), *ARGS]), parse_args(["--out", str(out), "--frame-camera", *ARGS])
+    assert "frame_camera" not in settings_of(plain) and settings_of(with_option)["frame_camera"] is True
+    code = code_version()
+    jobs = [SceneJob(blends / "nocam.blend", "nocam", a, settings_of(a), code) for a in (plain, with_option)]
+    key_plain, key_option = (j.key() for j in jobs)
+    assert key_plain != key_option
+    assert jobs[1].cached(key_option) is not None  # the framed result, reusable by the same batch
+    assert jobs[0].cached(key_plain) is None  # not by one without the option
