@@ -185,7 +185,8 @@ def test_the_option_is_part_of_the_resume_key(framed, blends):
     from phong_tools.batch.jobs import SceneJob, code_version  # noqa: PLC0415
 
     out, _ = framed
-    plain, with_option = parse_args(["--out", str(out), *ARGS]), parse_args(["--out", str(out), "--frame-camera", *ARGS])
+    plain = parse_args(["--out", str(out), *ARGS])
+    with_option = parse_args(["--out", str(out), "--frame-camera", *ARGS])
     assert "frame_camera" not in settings_of(plain) and settings_of(with_option)["frame_camera"] is True
     code = code_version()
     jobs = [SceneJob(blends / "nocam.blend", "nocam", a, settings_of(a), code) for a in (plain, with_option)]
@@ -193,3 +194,31 @@ def test_the_option_is_part_of_the_resume_key(framed, blends):
     assert key_plain != key_option
     assert jobs[1].cached(key_option) is not None  # the framed result, reusable by the same batch
     assert jobs[0].cached(key_plain) is None  # not by one without the option
+
+
+# the camera-less file again with a cube disabled in renders far away, and a file with a light only
+HIDDEN = MAKE.split("base(); save(")[0] + '''
+base()
+bpy.ops.mesh.primitive_cube_add(size=2, location=(40, 0, 0)); bpy.context.object.hide_render = True
+save("nocam_hidden")
+bpy.ops.wm.read_factory_settings(use_empty=True)
+l = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "POINT")); bpy.context.scene.collection.objects.link(l)
+save("nocam_nothing")
+'''
+
+
+def test_hidden_objects_are_not_framed_and_nothing_visible_is_refused(blends, tmp_path):
+    (tmp_path / "more").mkdir()
+    d = make_blends(tmp_path / "more", HIDDEN)
+    r = _extract(blends / "nocam.blend", tmp_path / "plain", "--frame-camera")
+    assert r.returncode == 0, r.stderr[-2000:]
+    r = _extract(d / "nocam_hidden.blend", tmp_path / "hidden", "--frame-camera")
+    assert r.returncode == 0, r.stderr[-2000:]
+    # a cube disabled in renders 40 units away: not framed (the camera as without it), not named
+    assert "'Cube.001'" not in r.stdout and "'Sphere', 'Cube')" in r.stdout, r.stdout
+    assert json.loads((tmp_path / "hidden.json").read_text())["camera"] == \
+        json.loads((tmp_path / "plain.json").read_text())["camera"]
+    r = _extract(d / "nocam_nothing.blend", tmp_path / "nothing", "--frame-camera")
+    assert r.returncode == 1 and not (tmp_path / "nothing.json").exists()
+    assert r.stderr.strip().splitlines()[-1] == ("error: scene 'Scene' has no active camera: add one and make it "
+                                                 "active (--frame-camera found no visible object to frame)")
