@@ -38,13 +38,12 @@ ROOT = Path(__file__).resolve().parents[2]
 LIBRARY = ROOT / "blend_scenes"
 SHOTS = ("07_shading_spheres", "18_fog_linear", "33_toon_shading")
 ALL_SCENES = sorted(p.stem for p in LIBRARY.glob("*.blend"))
-# The suite's walk: one scene of each kind the panel treats differently (the terms, the old flat
-# keys migrated on open: shading in 07 / 08 / 09 / 26, fog in 18-20; the lights; Gouraud and flat
-# refused on 3.4; a scene far from the origin; plain Principled materials; toon; fog on many
-# objects), about a quarter of the library and of the walk's 281 s on this 2-core machine.
-# PHONG_WALK_ALL=1 walks every bundled scene (the check, measured: 104 tests passed).
-SUITE_WALK = ("01_ambient_only", "05_phong_sum", "07_shading_spheres", "13_light_spot", "18_fog_linear",
-              "20_fog_exp2", "22_hard_far_from_origin", "26_hard_ngons_concave", "29_plain_principled",
+# The suite's walk: one scene of each kind the panel treats differently (the terms; the old flat
+# keys migrated on open: shading in 07 and 26, fog in 18; Gouraud and flat refused on 3.4; plain
+# Principled materials; toon), a sixth of the library and of the walk's 281 s on this 2-core
+# machine. PHONG_WALK_ALL=1 walks every bundled scene (the check, measured: 104 tests
+# passed), the lights, the spot, exp2 fog and the scene far from the origin among them.
+SUITE_WALK = ("01_ambient_only", "07_shading_spheres", "18_fog_linear", "26_hard_ngons_concave", "29_plain_principled",
               "33_toon_shading")
 SCENE_NAMES = ALL_SCENES if os.environ.get("PHONG_WALK_ALL") == "1" else [n for n in ALL_SCENES if n in SUITE_WALK]
 COEFFICIENTS = ("ambient", "diffuse", "specular", "emission", "shininess")

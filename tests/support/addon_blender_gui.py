@@ -242,6 +242,7 @@ def step_gui_live(r, a):
     os.makedirs(shots, exist_ok=True)
     scene.cycles.preview_samples = 1
     scene.cycles.device = "CPU"
+    scene.eevee.taa_samples = 1  # Material Preview settles on its first frame (16 accumulated as saved)
     for shading, engine in (("MATERIAL", "BLENDER_EEVEE"), ("RENDERED", "CYCLES")):
         red = bpy.data.materials["Red"]
         red.phong.shininess, red.phong.specular = 20.0, (0.5, 0.5, 0.5)
