@@ -47,7 +47,15 @@ def _example(name: str) -> str:
     return m.group(1)
 
 
+# The examples split the files into 8 shards; here 4 over the 3 scenes (one shard empty, as 5 of
+# the 8 were): each shard is a batch process of its own, half of the two tests' 65 s at 8.
+SHARDS = 4
+
+
 def _localize(text: str, scenes: Path, out: Path) -> str:
+    assert "/8" in text and ("--array=1-8" in text or "seq 1 8" in text), "the example's 8 shards changed"
+    text = text.replace("--array=1-8", f"--array=1-{SHARDS}").replace("/8", f"/{SHARDS}")
+    text = text.replace("seq 1 8", f"seq 1 {SHARDS}")
     return text.replace("/shared/scenes", str(scenes)).replace("/shared/out", str(out))
 
 
@@ -166,7 +174,7 @@ def test_the_readme_slurm_array_job(slurm, scenes, single, tmp_path):
     logs = " | ".join(q.read_text()[-500:] for q in sorted(tmp_path.glob("slurm-*.out")))
     assert p.returncode == 0, p.stdout + p.stderr + logs + slurm.logs()
     shards = sorted(tmp_path.glob("shard*"))
-    assert len(shards) == 8 and all((s / "report.json").exists() for s in shards), logs
+    assert len(shards) == SHARDS and all((s / "report.json").exists() for s in shards), logs
     _merge(script, tmp_path)
     merged = json.loads((tmp_path / "all" / "report.json").read_text())
     assert len(merged["scenes"]) == 3
@@ -182,7 +190,7 @@ def test_the_readme_gnu_parallel_example(scenes, single, tmp_path):
     run_line = script.split("\n.venv/bin/python scripts/batch.py merge")[0]
     p = subprocess.run(["bash", "-c", run_line], capture_output=True, text=True, timeout=1200, cwd=ROOT)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
-    assert len(list(tmp_path.glob("shard*"))) == 8
+    assert len(list(tmp_path.glob("shard*"))) == SHARDS
     _merge(script, tmp_path)
     merged = json.loads((tmp_path / "all" / "report.json").read_text())
     assert compare_reports(single, merged) == []
