@@ -37,7 +37,7 @@ from phong_core import Renderer, save_scene
 from phong_core.builders import benchmark_scene
 from phong_core.opengl import apply_model
 
-from .common import _LAUNCHER, ROOT, cpu_pressure, timed
+from .common import _LAUNCHER, ROOT, cpu_pressure, median_seconds, timed
 
 SHADINGS = ("flat", "gouraud", "phong")
 
@@ -88,15 +88,6 @@ def _frames(scene, backend: str, frames: int = 30) -> float:
     return statistics.median(times)
 
 
-def _median_of(fn, n: int = 3) -> float:
-    times = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
-
-
 def stage_profile(scene, runs: int) -> dict:
     """Where a warm numba Phong render and the renderer's set-up spend their time (issue 25's
     0.15 s and 0.1 s targets): the set-up's two halves timed alone (the flattening, and the
@@ -107,16 +98,15 @@ def stage_profile(scene, runs: int) -> dict:
     import phong_core.geometry as geometry_mod  # noqa: PLC0415
     from phong_core.jit.backend import BandKernels  # noqa: PLC0415
 
-    Renderer(scene, "numba")  # the compiled closed-mesh test loaded from numba's cache
-    out = {"setup": {"total": _median_of(lambda: Renderer(scene, "numba")),
-                     "total_numpy": _median_of(lambda: Renderer(scene, "numpy")),
-                     "flatten": _median_of(lambda: geometry_mod.build(scene))}}
+    out = {"setup": {"total": median_seconds(lambda: Renderer(scene, "numba")),
+                     "total_numpy": median_seconds(lambda: Renderer(scene, "numpy")),
+                     "flatten": median_seconds(lambda: geometry_mod.build(scene))}}
     from phong_core.plan import make_plan  # noqa: PLC0415
     from phong_core.visibility import HiddenFaces  # noqa: PLC0415
 
-    out["setup"]["closed_meshes"] = _median_of(lambda: HiddenFaces(scene, backend="numba").closed_meshes())
-    out["setup"]["closed_meshes_numpy"] = _median_of(lambda: HiddenFaces(scene).closed_meshes())
-    out["setup"]["plan"] = _median_of(lambda: make_plan(scene))
+    out["setup"]["closed_meshes"] = median_seconds(lambda: HiddenFaces(scene, backend="numba").closed_meshes())
+    out["setup"]["closed_meshes_numpy"] = median_seconds(lambda: HiddenFaces(scene).closed_meshes())
+    out["setup"]["plan"] = median_seconds(lambda: make_plan(scene))
     out["setup"]["closed_meshes_and_plan"] = out["setup"]["closed_meshes"] + out["setup"]["plan"]
     r = Renderer(scene, "numba")
     spent: dict = {}
@@ -191,15 +181,9 @@ def backend_section(args, blender=None) -> dict:
 
     doc["numba"] = jit.status() or "loaded"
     scene = benchmark_scene()
-    setups = {}
-    for backend in ("numpy", "numba") if doc["numba"] == "loaded" else ("numpy",):
-        Renderer(scene, backend)  # numba's cache loaded before the timing
-        times = []
-        for _ in range(3):
-            t0 = time.perf_counter()
-            r = Renderer(scene, backend)
-            times.append(time.perf_counter() - t0)
-        setups[backend] = statistics.median(times)
+    setups = {backend: median_seconds(lambda backend=backend: Renderer(scene, backend))
+              for backend in (("numpy", "numba") if doc["numba"] == "loaded" else ("numpy",))}
+    r = Renderer(scene, "numba" if "numba" in setups else "numpy")
     doc["setup_seconds"] = setups.get("numba", setups["numpy"])
     doc["setup_seconds_by_backend"] = setups
     doc["triangles"] = scene.triangle_count

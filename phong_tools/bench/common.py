@@ -24,6 +24,18 @@ def cpu_pressure() -> str:
     return ", ".join(parts)
 
 
+def median_seconds(fn, runs: int = 3) -> float:
+    """Median wall time of ``runs`` calls of ``fn()`` after one warm-up call (imports, numba's
+    cache, the file cache)."""
+    fn()
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
 def timed(renderer, runs: int, **kw):
     """Median wall time of ``runs`` renders of a phong_core Renderer after one warm-up; returns (median, all, last result)."""
     res = renderer.render(**kw)

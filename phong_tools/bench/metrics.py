@@ -15,14 +15,12 @@ before (the batch compares Blender's native image with six core images).
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import numpy as np
 
 from phong_core import compare
 
-from .common import ROOT, cpu_pressure
+from .common import ROOT, cpu_pressure, median_seconds
 
 SIZES = ((320, 180), (1920, 1080))
 
@@ -35,16 +33,6 @@ def pair(width: int, height: int, seed: int = 1):
     b = np.clip(a + rng.normal(0.0, 0.05, a.shape), 0.0, None)
     b[..., 3] = 1.0
     return a, b
-
-
-def median_seconds(fn, runs: int) -> float:
-    fn()  # warm: imports, the compiled loop from its cache
-    times = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def measure(runs: int) -> str:
