@@ -22,7 +22,6 @@ is included as a second, independent opinion.
 
 from __future__ import annotations
 
-import os
 import threading
 import warnings
 from dataclasses import asdict, dataclass
@@ -284,9 +283,9 @@ def pixel_differences(rgb_a: np.ndarray, rgb_b: np.ndarray, color_space: str = "
     constants = (colour_mod.xyz_d65_matrix(color_space), colour_mod.xy_to_xyz(colour_mod.D65_XY),
                  colour_mod.rgb_matrix(color_space, "Linear Rec.2020"), REFERENCE_WHITE_NITS,
                  ICTCP_RGB_TO_LMS, ICTCP_LMS_P_TO_ICTCP)
-    if threads <= 0:
-        threads = min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
-    parts = max(1, min(threads, n // (PARALLEL_PIXELS // 2))) if n >= PARALLEL_PIXELS else 1
+    from .render import worker_threads  # noqa: PLC0415 - the renderer's own count (render imports much)
+
+    parts = max(1, min(worker_threads(threads), n // (PARALLEL_PIXELS // 2))) if n >= PARALLEL_PIXELS else 1
     if parts == 1:
         if n:
             mod.pair_metrics(rgb_a, rgb_b, *constants, out)

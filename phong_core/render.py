@@ -130,7 +130,8 @@ class RenderResult:
         return self.rgba[..., 3]
 
 
-def _threads(n: int) -> int:
+def worker_threads(n: int) -> int:
+    """``n`` where positive, else one per core this process may use, at most 8."""
     if n > 0:
         return n
     return max(1, min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1))
@@ -245,7 +246,7 @@ class Renderer:
             stats["hidden_faces_skipped"] = visible.hidden_count
         stats["clipped"] = visible.clipped_count
         stats["raster_triangles"] = visible.raster.count
-        nthreads = _threads(settings.threads)
+        nthreads = worker_threads(settings.threads)
         rows = max(1, BAND_SAMPLES // (W * n * n))
         if nthreads > 1 and H >= 16 * nthreads:
             per_thread = settings.bands_per_thread or BANDS_PER_THREAD
@@ -507,7 +508,7 @@ class _SideThread:
         self.threads = threads  # as RenderSettings.threads: 0 = by the CPUs, 1 = none
 
     def __enter__(self):
-        self.pool = ThreadPoolExecutor(1, thread_name_prefix="phong-side") if _threads(self.threads) > 1 else None
+        self.pool = ThreadPoolExecutor(1, thread_name_prefix="phong-side") if worker_threads(self.threads) > 1 else None
         return self
 
     def submit(self, fn, *args) -> Future:
@@ -533,5 +534,5 @@ def _fog_distance(fog, p_rel, forward):
 
 def render(scene: Scene, settings: RenderSettings | None = None, **overrides) -> RenderResult:
     """Render ``scene``; keyword overrides as in ``RenderSettings`` (shading='gouraud', spp=4, ...)."""
-    backend = overrides.get("backend", settings.backend if settings is not None else RenderSettings().backend)
-    return Renderer(scene, backend).render(settings, **overrides)
+    settings = replace(settings or RenderSettings(), **overrides)
+    return Renderer(scene, settings.backend).render(settings)
