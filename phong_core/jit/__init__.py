@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
 import time
 
 BACKENDS = ("numpy", "numba", "auto")
@@ -43,7 +44,7 @@ def _no_tbb() -> None:
     numba.config.THREADING_LAYER_PRIORITY = list(THREADING_LAYERS)
 
 
-_LOCK = __import__("threading").Lock()
+_LOCK = threading.Lock()
 
 
 @functools.cache
@@ -85,8 +86,6 @@ def preload() -> None:
     goes on (the CLI reads the scene file meanwhile): numba's import and its first cache load,
     which initializes LLVM's code generator, cost a whole process about half a second. Errors
     stay for ``status()`` to tell, as without it."""
-    import threading  # noqa: PLC0415
-
     def run():
         mod = _load()[0]
         if mod is not None:
