@@ -161,13 +161,19 @@ def test_a_volume_only_object_is_left_out_of_the_core_and_hidden_under_the_node_
     case = run_case("fog-box", False, "flat", engine, tmp_path, 64, 36, build=_fog_in_front)
     core_scene = case["core_scene"]
     assert [m.name for m in core_scene.meshes] == ["Cube"]
+    assert_same_coverage_and_shading(case, more_than=200)
+    assert bpy.data.objects["Fog"].active_material.name == "FogVolume"  # given back untouched
+
+
+def assert_same_coverage_and_shading(case, more_than: int) -> None:
+    """The core's and Blender's images of a parity case cover the same pixels, more than
+    ``more_than`` of them, and shade them within 0.02."""
     core, blender = case["images"]["core"], case["images"]["blender"]
     covered_core, covered_blender = core[..., 3] > 0.5, blender[..., 3] > 0.5
-    assert covered_core.sum() > 200
+    assert covered_core.sum() > more_than
     assert (covered_core != covered_blender).sum() == 0
     both = covered_core & covered_blender
     assert np.abs(core[both, :3] - blender[both, :3]).max() < 0.02
-    assert bpy.data.objects["Fog"].active_material.name == "FogVolume"  # given back untouched
 
 
 def _catcher_and_holdout():
@@ -218,12 +224,7 @@ def test_a_holdout_and_a_shadow_catcher_leave_the_node_setup_comparable(engine, 
     from phong_tools.oracles.parity import run_case
 
     case = run_case("catcher", False, "flat", engine, tmp_path, 64, 36, build=_catcher_and_holdout)
-    core, blender = case["images"]["core"], case["images"]["blender"]
-    covered_core, covered_blender = core[..., 3] > 0.5, blender[..., 3] > 0.5
-    assert covered_core.sum() > 300
-    assert (covered_core != covered_blender).sum() == 0
-    both = covered_core & covered_blender
-    assert np.abs(core[both, :3] - blender[both, :3]).max() < 0.02
+    assert_same_coverage_and_shading(case, more_than=300)
 
 
 def test_backface_culling_is_named_and_switched_off_in_the_isolating_render(tmp_path):

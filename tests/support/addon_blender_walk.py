@@ -89,10 +89,11 @@ def run_op_when_writable(entry, key, op, override, tries=600):
         yield 0.05
 
 
-def write_when_allowed(entry, write, tries=600):
+def write_when_allowed(entry, write, key="writes_refused", tries=600):
     """Call ``write()`` (data writes from this timer), again after a tick while Blender refuses
     them ("Writing to ID classes in this context is not allowed", the same flag as
-    ``run_op_when_writable``'s). Yields the waits; the last refusal is raised."""
+    ``run_op_when_writable``'s), each refusal kept in ``entry[key]``. Yields the waits; the last
+    refusal is raised."""
     for i in range(tries):
         try:
             write()
@@ -100,7 +101,7 @@ def write_when_allowed(entry, write, tries=600):
         except AttributeError as e:
             if "not allowed" not in str(e) or i == tries - 1:
                 raise
-            entry.setdefault("writes_refused", []).append(f"{e} (jobs running: {running_jobs()})")
+            entry.setdefault(key, []).append(f"{e} (jobs running: {running_jobs()})")
             yield 0.05
 
 
@@ -265,13 +266,11 @@ def step_gui_walk(r, a):
             # ids, not the sessions: a reference held here past its engine would free the session's
             # GPU textures later, from a timer, outside Blender's drawing
             before = {id(s) for s in engine.SESSIONS}
-            for _ in range(600):  # refused while a thread runs a Python callback that may not write
-                try:              # ("Writing to ID classes ..."; run_op_when_writable): again after a tick
-                    scene.render.engine = engine.ENGINE_ID
-                    break
-                except AttributeError as e:
-                    entry.setdefault("engine_refused", []).append(f"{e} (jobs running: {running_jobs()})")
-                    yield 0.05
+            try:
+                yield from write_when_allowed(entry, lambda: setattr(scene.render, "engine", engine.ENGINE_ID),
+                                              key="engine_refused")
+            except AttributeError as e:
+                entry.setdefault("engine_refused", []).append(str(e))
             if scene.render.engine != engine.ENGINE_ID:  # said in the report, the walk goes on
                 entry["engine"], entry["engine_error"] = None, "; ".join(dict.fromkeys(entry["engine_refused"]))
                 continue
